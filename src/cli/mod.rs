@@ -1,0 +1,111 @@
+//! The `specc` command line (../shared/design/cli.md): argument parsing with clap,
+//! one function per subcommand, diagnostics on stderr, exit status 0 (job done),
+//! 1 (bad input) or 2 (bad command line).
+
+mod render;
+
+pub use render::{emit, render};
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::logic::{check, CheckError, CheckOptions, Program};
+use crate::syntax::{parse, Limits};
+
+#[derive(Parser, Debug)]
+#[command(name = "specc", version, about = "Compile temporal-logic specs into automata and plan with them")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Parse and check a spec file (exit 0 when it is well formed, 1 otherwise).
+    Check {
+        file: PathBuf,
+        /// Override a `param` of the file: NAME=VALUE.
+        #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
+        params: Vec<(String, f64)>,
+        /// Print the checked specs back as source, names expanded.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub(crate) fn parse_param(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s.split_once('=').ok_or_else(|| format!("`{s}` is not NAME=VALUE"))?;
+    let v: f64 = value.trim().parse().map_err(|_| format!("`{value}` is not a number"))?;
+    if !v.is_finite() {
+        return Err(format!("`{value}` is not a finite number"));
+    }
+    Ok((name.trim().to_string(), v))
+}
+
+/// Bad input, already reported on stderr: the command exits with status 1.
+#[derive(Debug)]
+pub struct Reported;
+
+/// Runs one command line; the exit status follows cli.md.
+pub fn run(cli: Cli) -> ExitCode {
+    let result = match cli.command {
+        Command::Check { file, params, json } => cmd_check(&file, params, json),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Reported) => ExitCode::from(1),
+    }
+}
+
+/// Reads a file as UTF-8 text, reporting failures as bad input.
+pub(crate) fn read_text(path: &Path) -> Result<String, Reported> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        eprintln!("error: cannot read {}: {e}", path.display());
+        Reported
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let before = &e.as_bytes()[..offset];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let column = offset - before.iter().rposition(|&b| b == b'\n').map(|p| p + 1).unwrap_or(0) + 1;
+        eprintln!("error[E0004]: {}:{line}:{column}: the file is not UTF-8 text (invalid byte at offset {offset})", path.display());
+        Reported
+    })
+}
+
+/// Parses and checks a spec file, reporting every diagnostic.
+pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<Program, Reported> {
+    let source = read_text(path)?;
+    let name = path.display().to_string();
+    let file = parse(&source, Limits::default()).map_err(|d| {
+        emit(&name, &source, &d);
+        Reported
+    })?;
+    check(&file, &source, &CheckOptions { params }).map_err(|e| {
+        match e {
+            CheckError::Source(d) => emit(&name, &source, &d),
+            other => eprintln!("error: {other}"),
+        }
+        Reported
+    })
+}
+
+fn cmd_check(path: &Path, params: Vec<(String, f64)>, json: bool) -> Result<(), Reported> {
+    let program = load_program(path, params)?;
+    if json {
+        let specs: Vec<serde_json::Value> = program
+            .specs
+            .iter()
+            .map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()}))
+            .collect();
+        println!("{}", serde_json::json!({"ok": true, "state": program.state, "specs": specs}));
+    } else {
+        for s in &program.specs {
+            println!("spec {}: {} predicate(s)", s.name, s.predicates.len());
+        }
+        println!("{}: ok", path.display());
+    }
+    Ok(())
+}

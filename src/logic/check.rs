@@ -1,0 +1,675 @@
+//! Name resolution, typing and lowering of a parsed file, collecting every error of
+//! the file in one run. Error codes: E01xx names, E02xx types, E03xx bounds and
+//! windows, E04xx items.
+
+use std::collections::HashMap;
+
+use super::expr::Expr;
+use super::formula::{Formula, Window};
+use super::{Param, Predicate, Program, Spec};
+use crate::syntax::ast::{self, ArithOp, Bound, BoundValue, Bounds, CompareOp, ExprKind, Function, Item, TemporalBinary, TemporalPrefix};
+use crate::syntax::{closest, Diagnostic, Span};
+
+/// What `check` takes besides the file.
+#[derive(Clone, Debug, Default)]
+pub struct CheckOptions {
+    /// `--param NAME=VALUE` overrides, applied to the file's `param` items.
+    pub params: Vec<(String, f64)>,
+}
+
+/// Why a file did not check.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CheckError {
+    /// Errors in the file, in source order.
+    Source(Vec<Diagnostic>),
+    /// A `--param` names no `param` of the file.
+    UnknownParam { name: String, suggestion: Option<String> },
+}
+
+impl std::fmt::Display for CheckError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CheckError::Source(d) => write!(f, "{} error(s) in the spec file", d.len()),
+            CheckError::UnknownParam { name, suggestion } => {
+                write!(f, "--param {name}: the file has no param `{name}`")?;
+                if let Some(s) = suggestion {
+                    write!(f, " (did you mean `{s}`?)")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl std::error::Error for CheckError {}
+
+const RESERVED: &[&str] = &[
+    "state", "param", "def", "pred", "spec", "true", "false", "inf", "in", "X", "WX", "F", "G", "U", "R", "W", "M", "not", "and", "or",
+    "implies", "iff", "next", "weak_next", "eventually", "always", "until", "release", "weak_until", "strong_release", "abs", "min", "max",
+    "sqrt", "exp", "sin", "cos", "norm", "dist",
+];
+
+/// Largest step count a bound may name; larger windows could never be compiled.
+const MAX_BOUND: u64 = 1 << 30;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    State,
+    Param,
+    Def,
+    Pred,
+    Spec,
+}
+
+impl Kind {
+    fn describe(self) -> &'static str {
+        match self {
+            Kind::State => "a state component",
+            Kind::Param => "a param",
+            Kind::Def => "a def",
+            Kind::Pred => "a pred",
+            Kind::Spec => "a spec",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Symbol {
+    kind: Kind,
+    /// Index into the table of its kind.
+    index: usize,
+    span: Span,
+}
+
+/// A comparison before numbering: its `mu` and how it was written.
+#[derive(Clone, Debug, PartialEq)]
+struct Atom {
+    mu: Expr,
+    span: Span,
+}
+
+struct Checker<'a> {
+    source: &'a str,
+    diags: Vec<Diagnostic>,
+    symbols: HashMap<String, Symbol>,
+    state: Vec<String>,
+    state_span: Option<Span>,
+    params: Vec<Param>,
+    defs: Vec<Option<Expr>>,
+    preds: Vec<Option<Formula<Atom>>>,
+    specs: Vec<(String, Span, Option<Formula<Atom>>)>,
+    current_item: usize,
+}
+
+/// Checks a parsed file and lowers its specs; see the module documentation.
+pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<Program, CheckError> {
+    let mut overrides: HashMap<&str, f64> = HashMap::new();
+    for (name, value) in &options.params {
+        overrides.insert(name.as_str(), *value);
+    }
+    let param_names: Vec<&str> = file
+        .items
+        .iter()
+        .filter_map(|i| match i {
+            Item::Param { name, .. } => Some(name.text.as_str()),
+            _ => None,
+        })
+        .collect();
+    for (name, _) in &options.params {
+        if !param_names.contains(&name.as_str()) {
+            return Err(CheckError::UnknownParam {
+                name: name.clone(),
+                suggestion: closest(name, param_names.iter().copied()).map(str::to_string),
+            });
+        }
+    }
+
+    let mut c = Checker {
+        source,
+        diags: Vec::new(),
+        symbols: HashMap::new(),
+        state: Vec::new(),
+        state_span: None,
+        params: Vec::new(),
+        defs: Vec::new(),
+        preds: Vec::new(),
+        specs: Vec::new(),
+        current_item: 0,
+    };
+    // Every name with its defining item first, so that a use before the definition
+    // can say where the definition is.
+    let mut later: HashMap<&str, (usize, Span)> = HashMap::new();
+    for (i, item) in file.items.iter().enumerate() {
+        for n in item_names(item) {
+            later.entry(n.text.as_str()).or_insert((i, n.span));
+        }
+    }
+    for (i, item) in file.items.iter().enumerate() {
+        c.current_item = i;
+        c.item(item, &overrides, &later);
+    }
+    if c.state_span.is_none() {
+        c.diags.push(
+            Diagnostic::new("E0401", "the file has no `state` item", Span::new(0, 0), "expected `state` here")
+                .with_help("name the state components first, for example `state x, y`"),
+        );
+    }
+    if !c.diags.is_empty() {
+        c.diags.sort_by_key(|d| d.primary.span.start);
+        return Err(CheckError::Source(c.diags));
+    }
+    let specs = c
+        .specs
+        .into_iter()
+        .map(|(name, span, f)| {
+            let f = f.expect("no diagnostics, so every spec lowered");
+            let mut predicates: Vec<Predicate> = Vec::new();
+            let formula = f.map_atoms(&mut |a: Atom| {
+                if let Some(i) = predicates.iter().position(|p| p.mu == a.mu) {
+                    i
+                } else {
+                    let text = source.get(a.span.range()).unwrap_or("").split_whitespace().collect::<Vec<_>>().join(" ");
+                    predicates.push(Predicate { mu: a.mu, text });
+                    predicates.len() - 1
+                }
+            });
+            Spec { name, span, predicates, formula }
+        })
+        .collect();
+    Ok(Program { state: c.state, params: c.params, specs })
+}
+
+fn item_names(item: &Item) -> Vec<&ast::Ident> {
+    match item {
+        Item::State { names, .. } => names.iter().collect(),
+        Item::Param { name, .. } | Item::Def { name, .. } | Item::Pred { name, .. } | Item::Spec { name, .. } => vec![name],
+    }
+}
+
+impl<'a> Checker<'a> {
+    fn error(&mut self, d: Diagnostic) {
+        self.diags.push(d);
+    }
+
+    fn line_of(&self, span: Span) -> usize {
+        self.source.get(..span.start as usize).map(|s| s.matches('\n').count() + 1).unwrap_or(1)
+    }
+
+    /// Declares a name; false if it is refused (reserved or taken).
+    fn declare(&mut self, name: &ast::Ident, kind: Kind, index: usize) -> bool {
+        if RESERVED.contains(&name.text.as_str()) {
+            self.error(
+                Diagnostic::new("E0101", format!("`{}` is a reserved word and cannot name {}", name.text, kind.describe()), name.span, "reserved word")
+                    .with_help(format!("choose another name, such as `{}_`", name.text)),
+            );
+            return false;
+        }
+        if let Some(prev) = self.symbols.get(&name.text) {
+            let prev = *prev;
+            self.error(
+                Diagnostic::new("E0102", format!("`{}` is defined twice", name.text), name.span, "defined again here")
+                    .with_secondary(prev.span, format!("first defined here, as {}", prev.kind.describe()))
+                    .with_help("items share one namespace; rename one of them"),
+            );
+            return false;
+        }
+        self.symbols.insert(name.text.clone(), Symbol { kind, index, span: name.span });
+        true
+    }
+
+    fn item(&mut self, item: &Item, overrides: &HashMap<&str, f64>, later: &HashMap<&str, (usize, Span)>) {
+        match item {
+            Item::State { names, span } => {
+                if let Some(first) = self.state_span {
+                    self.error(
+                        Diagnostic::new("E0402", "the file has a second `state` item", *span, "second `state` item")
+                            .with_secondary(first, "the first `state` item")
+                            .with_help("list every component in one `state` item"),
+                    );
+                    return;
+                }
+                self.state_span = Some(*span);
+                for n in names {
+                    let idx = self.state.len();
+                    if self.declare(n, Kind::State, idx) {
+                        self.state.push(n.text.clone());
+                    } else {
+                        // Keep indices aligned with the declared order.
+                        self.state.push(format!("{}#{idx}", n.text));
+                    }
+                }
+            }
+            Item::Param { name, value, span } => {
+                let value = overrides.get(name.text.as_str()).copied().unwrap_or(*value);
+                if !value.is_finite() {
+                    self.error(Diagnostic::new("E0201", "this number is too large to represent", *span, "not a finite number"));
+                }
+                let idx = self.params.len();
+                if self.declare(name, Kind::Param, idx) {
+                    self.params.push(Param { name: name.text.clone(), value, span: *span });
+                }
+            }
+            Item::Def { name, body, .. } => {
+                let lowered = self.real(body, later);
+                let idx = self.defs.len();
+                if self.declare(name, Kind::Def, idx) {
+                    self.defs.push(lowered);
+                }
+            }
+            Item::Pred { name, body, .. } => {
+                let lowered = self.formula(body, false, later);
+                let idx = self.preds.len();
+                if self.declare(name, Kind::Pred, idx) {
+                    self.preds.push(lowered);
+                }
+            }
+            Item::Spec { name, body, span } => {
+                let lowered = self.formula(body, true, later);
+                let idx = self.specs.len();
+                if self.declare(name, Kind::Spec, idx) {
+                    self.specs.push((name.text.clone(), *span, lowered));
+                }
+            }
+        }
+    }
+
+    /// Looks a name up for use at `span`; reports unknown names and uses before the
+    /// definition.
+    fn lookup(&mut self, name: &str, span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Symbol> {
+        if let Some(sym) = self.symbols.get(name) {
+            return Some(*sym);
+        }
+        if let Some(&(item, def_span)) = later.get(name) {
+            let d = if item == self.current_item {
+                Diagnostic::new("E0103", format!("`{name}` is used in its own definition"), span, "refers to itself")
+                    .with_help("a definition may use only names defined before it")
+            } else {
+                let line = self.line_of(def_span);
+                Diagnostic::new("E0104", format!("`{name}` is used before its definition"), span, "used here")
+                    .with_secondary(def_span, format!("defined later, on line {line}"))
+                    .with_help("move the definition above its first use")
+            };
+            self.error(d);
+            return None;
+        }
+        let mut d = Diagnostic::new("E0105", format!("unknown name `{name}`"), span, "not defined in this file");
+        let names: Vec<&str> = self.symbols.keys().map(String::as_str).collect();
+        if let Some(s) = closest(name, names) {
+            d = d.with_help(format!("did you mean `{s}`?"));
+        }
+        self.error(d);
+        None
+    }
+
+    /// Lowers a real-valued expression.
+    fn real(&mut self, e: &ast::Expr, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
+        
+        match &e.kind {
+            ExprKind::Number(v) => {
+                if v.is_finite() {
+                    Some(Expr::constant(*v))
+                } else {
+                    self.error(Diagnostic::new("E0201", "this number is too large to represent", e.span, "not a finite number"));
+                    None
+                }
+            }
+            ExprKind::Name(n) => {
+                let sym = self.lookup(n, e.span, later)?;
+                match sym.kind {
+                    Kind::State => Some(Expr::Var(sym.index)),
+                    Kind::Param => Some(Expr::constant(self.params[sym.index].value)),
+                    Kind::Def => self.defs[sym.index].clone(),
+                    Kind::Pred | Kind::Spec => {
+                        self.error(
+                            Diagnostic::new("E0202", format!("`{n}` is {}, a formula, where a number is needed", sym.kind.describe()), e.span, "a formula, not a number")
+                                .with_secondary(sym.span, "defined here"),
+                        );
+                        None
+                    }
+                }
+            }
+            ExprKind::Neg(a) => Some(Expr::Neg(Box::new(self.real(a, later)?))),
+            ExprKind::Arith(op, a, b) => {
+                let (a, b) = (self.real(a, later), self.real(b, later));
+                let (a, b) = (Box::new(a?), Box::new(b?));
+                Some(match op {
+                    ArithOp::Add => Expr::Add(a, b),
+                    ArithOp::Sub => Expr::Sub(a, b),
+                    ArithOp::Mul => Expr::Mul(a, b),
+                    ArithOp::Div => Expr::Div(a, b),
+                })
+            }
+            ExprKind::Call(f, args) => self.call(*f, args, e.span, later),
+            ExprKind::Tuple(_) => {
+                self.error(
+                    Diagnostic::new("E0203", "a tuple is not a number", e.span, "tuple")
+                        .with_help("tuples are the arguments of `dist((a1, a2), (b1, b2))`"),
+                );
+                None
+            }
+            _ => {
+                self.error(
+                    Diagnostic::new("E0204", "expected a real-valued expression, found a formula", e.span, "a formula")
+                        .with_help("arithmetic and functions take numbers: state components, params, defs and literals"),
+                );
+                None
+            }
+        }
+    }
+
+    fn call(&mut self, f: Function, args: &[ast::Expr], span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
+        let arity_error = |c: &mut Self, want: &str| {
+            c.error(
+                Diagnostic::new("E0205", format!("`{}` takes {want}, but {} were given", f.name(), args.len()), span, "wrong number of arguments")
+                    .with_help(match f {
+                        Function::Dist => "write `dist((x, y), (x0, y0))`".to_string(),
+                        Function::Min | Function::Max => format!("write `{}(a, b)`", f.name()),
+                        _ => format!("write `{}(e)`", f.name()),
+                    }),
+            );
+            None
+        };
+        match f {
+            Function::Abs | Function::Sqrt | Function::Exp | Function::Sin | Function::Cos => {
+                if args.len() != 1 {
+                    return arity_error(self, "1 argument");
+                }
+                let a = Box::new(self.real(&args[0], later)?);
+                Some(match f {
+                    Function::Abs => Expr::Abs(a),
+                    Function::Sqrt => Expr::Sqrt(a),
+                    Function::Exp => Expr::Exp(a),
+                    Function::Sin => Expr::Sin(a),
+                    _ => Expr::Cos(a),
+                })
+            }
+            Function::Min | Function::Max | Function::Norm => {
+                let min_args = if f == Function::Norm { 1 } else { 2 };
+                if args.len() < min_args {
+                    return arity_error(self, if min_args == 1 { "at least 1 argument" } else { "at least 2 arguments" });
+                }
+                let lowered: Vec<Option<Expr>> = args.iter().map(|a| self.real(a, later)).collect();
+                let lowered: Option<Vec<Expr>> = lowered.into_iter().collect();
+                let lowered = lowered?;
+                Some(match f {
+                    Function::Min => Expr::Min(lowered),
+                    Function::Max => Expr::Max(lowered),
+                    _ => Expr::Norm(lowered),
+                })
+            }
+            Function::Dist => {
+                if args.len() != 2 {
+                    return arity_error(self, "2 points");
+                }
+                let point = |c: &mut Self, a: &ast::Expr| -> Option<Vec<Expr>> {
+                    match &a.kind {
+                        ExprKind::Tuple(items) => {
+                            let v: Vec<Option<Expr>> = items.iter().map(|i| c.real(i, later)).collect();
+                            v.into_iter().collect()
+                        }
+                        _ => c.real(a, later).map(|e| vec![e]),
+                    }
+                };
+                let (p, q) = (point(self, &args[0]), point(self, &args[1]));
+                let (p, q) = (p?, q?);
+                if p.len() != q.len() {
+                    self.error(
+                        Diagnostic::new("E0206", format!("`dist` of a {}-point and a {}-point", p.len(), q.len()), span, "points of different dimension")
+                            .with_secondary(args[0].span, format!("{} components", p.len()))
+                            .with_secondary(args[1].span, format!("{} components", q.len())),
+                    );
+                    return None;
+                }
+                Some(Expr::Norm(p.into_iter().zip(q).map(|(a, b)| Expr::Sub(Box::new(a), Box::new(b))).collect()))
+            }
+        }
+    }
+
+    /// Lowers a formula; `temporal` is false inside `pred` items.
+    fn formula(&mut self, e: &ast::Expr, temporal: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Formula<Atom>> {
+        
+        match &e.kind {
+            ExprKind::Bool(true) => Some(Formula::True),
+            ExprKind::Bool(false) => Some(Formula::False),
+            ExprKind::Name(n) => {
+                let sym = self.lookup(n, e.span, later)?;
+                match sym.kind {
+                    Kind::Pred => self.preds[sym.index].clone(),
+                    Kind::Spec if temporal => self.specs[sym.index].2.clone(),
+                    Kind::Spec => {
+                        self.error(
+                            Diagnostic::new("E0207", format!("a pred cannot use the spec `{n}`"), e.span, "a temporal formula")
+                                .with_secondary(sym.span, "defined here as a spec")
+                                .with_help("preds are about one state; make this item a `spec`"),
+                        );
+                        None
+                    }
+                    _ => {
+                        self.error(
+                            Diagnostic::new("E0208", format!("expected a formula, found `{n}`, {}", sym.kind.describe()), e.span, "a number, not a formula")
+                                .with_help(format!("compare it, for example `{n} >= 0`")),
+                        );
+                        None
+                    }
+                }
+            }
+            ExprKind::Compare(op, a, b) => {
+                let (la, lb) = (self.real(a, later), self.real(b, later));
+                let (ge, strict_name) = match op {
+                    CompareOp::Ge | CompareOp::Gt => (true, ""),
+                    CompareOp::Le | CompareOp::Lt => (false, ""),
+                    CompareOp::Eq | CompareOp::Ne => (true, if *op == CompareOp::Eq { "==" } else { "!=" }),
+                };
+                if !strict_name.is_empty() {
+                    self.error(
+                        Diagnostic::new("E0209", format!("`{strict_name}` is not a predicate specc can plan with"), e.span, format!("`{strict_name}` here"))
+                            .with_help("equality of real numbers holds on a set of measure zero, so it gives no gradient and no robustness; write a tolerance such as `abs(a - b) <= 0.01` (or its negation)"),
+                    );
+                    return None;
+                }
+                let (la, lb) = (la?, lb?);
+                let mu = if ge { Expr::Sub(Box::new(la), Box::new(lb)) } else { Expr::Sub(Box::new(lb), Box::new(la)) };
+                Some(Formula::Atom(Atom { mu, span: e.span }))
+            }
+            ExprKind::In(x, lo, hi) => {
+                let (lx, llo, lhi) = (self.real(x, later), self.real(lo, later), self.real(hi, later));
+                let (lx, llo, lhi) = (lx?, llo?, lhi?);
+                if let (Some(a), Some(b)) = (llo.const_value(), lhi.const_value()) {
+                    if a > b {
+                        self.error(
+                            Diagnostic::new("E0301", format!("the interval [{a}, {b}] is empty"), lo.span.join(hi.span), "lower end above upper end")
+                                .with_help("write the lower end first"),
+                        );
+                        return None;
+                    }
+                }
+                Some(Formula::And(vec![
+                    Formula::Atom(Atom { mu: Expr::Sub(Box::new(lx.clone()), Box::new(llo)), span: e.span }),
+                    Formula::Atom(Atom { mu: Expr::Sub(Box::new(lhi), Box::new(lx)), span: e.span }),
+                ]))
+            }
+            ExprKind::Not(a) => Some(Formula::Not(Box::new(self.formula(a, temporal, later)?))),
+            ExprKind::And(v) | ExprKind::Or(v) => {
+                let parts: Vec<Option<Formula<Atom>>> = v.iter().map(|p| self.formula(p, temporal, later)).collect();
+                let parts: Vec<Formula<Atom>> = parts.into_iter().collect::<Option<_>>()?;
+                Some(if matches!(e.kind, ExprKind::And(_)) { Formula::And(parts) } else { Formula::Or(parts) })
+            }
+            ExprKind::Implies(a, b) | ExprKind::Iff(a, b) => {
+                let (fa, fb) = (self.formula(a, temporal, later), self.formula(b, temporal, later));
+                let (fa, fb) = (Box::new(fa?), Box::new(fb?));
+                Some(if matches!(e.kind, ExprKind::Implies(..)) { Formula::Implies(fa, fb) } else { Formula::Iff(fa, fb) })
+            }
+            ExprKind::Prefix(p, a) => {
+                if !temporal {
+                    return self.no_temporal(e.span);
+                }
+                let inner = self.formula(a, temporal, later);
+                let op_span = Span { start: e.span.start, end: a.span.start.max(e.span.start) };
+                let f = match p {
+                    TemporalPrefix::Next => return Some(Formula::Next(Box::new(inner?))),
+                    TemporalPrefix::WeakNext => return Some(Formula::WeakNext(Box::new(inner?))),
+                    TemporalPrefix::NextN(n) => {
+                        let n = self.bound(n, false, later);
+                        let (n, inner) = (n?, inner?);
+                        let n = n.expect("bound() refuses inf here");
+                        return Some(match n {
+                            0 => inner,
+                            1 => Formula::Next(Box::new(inner)),
+                            _ => Formula::Eventually(Window::new(n, Some(n)), Box::new(inner)),
+                        });
+                    }
+                    TemporalPrefix::Eventually(b) => {
+                        let w = self.window(b.as_ref(), true, later);
+                        Formula::Eventually(w?, Box::new(inner?))
+                    }
+                    TemporalPrefix::Always(b) => {
+                        let w = self.window(b.as_ref(), true, later);
+                        Formula::Always(w?, Box::new(inner?))
+                    }
+                    TemporalPrefix::StrongAlways(b) => {
+                        if matches!(b.hi.value, BoundValue::Inf) {
+                            self.error(
+                                Diagnostic::new("E0305", "`G!` needs a finite window", b.hi.span, "`inf` here")
+                                    .with_help("`G!` asks the whole window to fit in the trace; for an unbounded window use `G`"),
+                            );
+                            return None;
+                        }
+                        let w = self.window(Some(b), false, later);
+                        let (w, inner) = (w?, inner?);
+                        Formula::StrongAlways(w.lo, w.hi.expect("inf refused above"), Box::new(inner))
+                    }
+                };
+                let _ = op_span;
+                Some(f)
+            }
+            ExprKind::Binary(op, a, b) => {
+                if !temporal {
+                    return self.no_temporal(e.span);
+                }
+                let (fa, fb) = (self.formula(a, temporal, later), self.formula(b, temporal, later));
+                let (bounds, word, boundable) = match op {
+                    TemporalBinary::Until(bd) => (bd, "U", true),
+                    TemporalBinary::Release(bd) => (bd, "R", true),
+                    TemporalBinary::WeakUntil(bd) => (bd, "W", false),
+                    TemporalBinary::StrongRelease(bd) => (bd, "M", false),
+                };
+                if !boundable {
+                    if let Some(bd) = bounds {
+                        self.error(
+                            Diagnostic::new("E0306", format!("`{word}` takes no bounds"), bd.span, "bounds here")
+                                .with_help(format!("`{word}` is unbounded; for a window use `U[a,b]` or `R[a,b]`")),
+                        );
+                        return None;
+                    }
+                }
+                let w = self.window(bounds.as_ref(), true, later);
+                let (w, fa, fb) = (w?, Box::new(fa?), Box::new(fb?));
+                Some(match op {
+                    TemporalBinary::Until(_) => Formula::Until(w, fa, fb),
+                    TemporalBinary::Release(_) => Formula::Release(w, fa, fb),
+                    TemporalBinary::WeakUntil(_) => Formula::WeakUntil(fa, fb),
+                    TemporalBinary::StrongRelease(_) => Formula::StrongRelease(fa, fb),
+                })
+            }
+            _ => {
+                self.error(
+                    Diagnostic::new("E0210", "expected a formula, found a real-valued expression", e.span, "a number, not a formula")
+                        .with_help("compare it with something, for example `... >= 0`"),
+                );
+                None
+            }
+        }
+    }
+
+    fn no_temporal(&mut self, span: Span) -> Option<Formula<Atom>> {
+        self.error(
+            Diagnostic::new("E0211", "a temporal operator inside a `pred` or `def`", span, "temporal formula here")
+                .with_help("preds are about one state; put temporal operators in a `spec`"),
+        );
+        None
+    }
+
+    fn window(&mut self, b: Option<&Bounds>, allow_inf: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Window> {
+        let Some(b) = b else { return Some(Window::ALL) };
+        if b.colon {
+            let sep = Span { start: b.lo.span.end, end: b.hi.span.start };
+            self.error(
+                Diagnostic::new("E0302", "bounds are written `[a,b]`, not `[a:b]`", sep, "`:` here")
+                    .with_help("write `[a,b]` (rtamt's `[a:b]` is in time units; specc counts steps)"),
+            );
+            return None;
+        }
+        if matches!(b.lo.value, BoundValue::Inf) && !b.lo.negative {
+            self.error(Diagnostic::new("E0303", "a window cannot start at `inf`", b.lo.span, "`inf` here").with_help("the lower bound is a step count"));
+            return None;
+        }
+        let lo = self.bound(&b.lo, false, later);
+        let hi = self.bound(&b.hi, allow_inf, later);
+        let (lo, hi) = (lo?.expect("lower bound is finite"), hi?);
+        if let Some(h) = hi {
+            if lo > h {
+                self.error(
+                    Diagnostic::new("E0304", format!("the window [{lo},{h}] is empty: its start is after its end"), b.span, "start after end")
+                        .with_help(format!("write `[{h},{lo}]`")),
+                );
+                return None;
+            }
+        }
+        Some(Window::new(lo, hi))
+    }
+
+    /// Resolves one bound to a step count (`None` for `inf`).
+    fn bound(&mut self, b: &Bound, allow_inf: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Option<u32>> {
+        let value = match &b.value {
+            BoundValue::Inf => {
+                if b.negative || !allow_inf {
+                    self.error(Diagnostic::new("E0305", "`inf` is not allowed here", b.span, "`inf` here").with_help("use a finite step count"));
+                    return None;
+                }
+                return Some(None);
+            }
+            BoundValue::Number { value, integer } => {
+                if !integer {
+                    self.error(
+                        Diagnostic::new("E0307", "bounds are whole numbers of time steps", b.span, "not an integer literal")
+                            .with_help(format!("write an integer such as `{}`", value.round().max(0.0))),
+                    );
+                    return None;
+                }
+                *value
+            }
+            BoundValue::Name(n) => {
+                let sym = self.lookup(n, b.span, later)?;
+                if sym.kind != Kind::Param {
+                    self.error(
+                        Diagnostic::new("E0308", format!("a bound may name a param, but `{n}` is {}", sym.kind.describe()), b.span, "not a param")
+                            .with_secondary(sym.span, "defined here"),
+                    );
+                    return None;
+                }
+                let v = self.params[sym.index].value;
+                if v.fract() != 0.0 || !v.is_finite() {
+                    self.error(
+                        Diagnostic::new("E0307", format!("the bound `{n}` is {v}, not a whole number of steps"), b.span, "not an integer")
+                            .with_secondary(sym.span, "set here"),
+                    );
+                    return None;
+                }
+                v
+            }
+        };
+        let value = if b.negative { -value } else { value };
+        if value < 0.0 {
+            self.error(
+                Diagnostic::new("E0309", format!("the bound {value} is negative"), b.span, "negative bound")
+                    .with_help("windows look forward: bounds are step counts >= 0"),
+            );
+            return None;
+        }
+        if value > MAX_BOUND as f64 {
+            self.error(Diagnostic::new("E0310", format!("the bound {value} exceeds the limit of {MAX_BOUND} steps"), b.span, "too large"));
+            return None;
+        }
+        Some(Some(value as u32))
+    }
+}

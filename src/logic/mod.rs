@@ -1,0 +1,64 @@
+//! The checked program: what a parsed file means. `check` resolves names (one
+//! namespace, definition before use), assigns every node its type (real-valued or
+//! formula), refuses what the language forbids with precise diagnostics, and lowers
+//! each `spec` to a `Formula` over numbered predicates `mu_i(x) >= 0`, every name
+//! expanded. `Formula::to_nnf` gives the normal form the compiler consumes.
+
+mod check;
+mod expr;
+mod formula;
+
+pub use check::{check, CheckError, CheckOptions};
+pub use expr::{ConstBits, Expr, Tape};
+pub use formula::{Formula, Nnf, Window};
+
+use crate::syntax::Span;
+
+/// A checked file.
+#[derive(Clone, Debug)]
+pub struct Program {
+    /// Names of the state components, in order.
+    pub state: Vec<String>,
+    pub params: Vec<Param>,
+    /// Every spec of the file, in order.
+    pub specs: Vec<Spec>,
+}
+
+/// A `param` with its value after `--param` overrides.
+#[derive(Clone, Debug)]
+pub struct Param {
+    pub name: String,
+    pub value: f64,
+    pub span: Span,
+}
+
+/// One atomic predicate `mu(x) >= 0` of a spec.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Predicate {
+    pub mu: Expr,
+    /// The comparison as first written, for people.
+    pub text: String,
+}
+
+/// A checked, lowered spec.
+#[derive(Clone, Debug)]
+pub struct Spec {
+    pub name: String,
+    pub span: Span,
+    /// p_0, p_1, ... in order of first occurrence, names expanded.
+    pub predicates: Vec<Predicate>,
+    pub formula: Formula<usize>,
+}
+
+impl Program {
+    pub fn spec(&self, name: &str) -> Option<&Spec> {
+        self.specs.iter().find(|s| s.name == name)
+    }
+}
+
+impl Spec {
+    /// The negation normal form the compiler and monitor work on.
+    pub fn nnf(&self) -> Nnf {
+        self.formula.to_nnf()
+    }
+}

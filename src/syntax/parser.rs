@@ -1,0 +1,477 @@
+//! Text to AST. pest does the recognising; this file walks its pairs into `ast` nodes
+//! and turns pest's failures into diagnostics that say what was expected in words.
+//!
+//! Two guards run before pest so that no input can exhaust the stack or the memory:
+//! a size limit, and a scan that bounds how deeply brackets nest (the grammar nests
+//! only through brackets). After parsing, the AST's depth is bounded as well, since
+//! prefix chains such as `!!!!a` are read flat but build a deep tree.
+
+use pest::iterators::Pair;
+use pest::Parser as _;
+use pest_derive::Parser;
+
+use super::ast::*;
+use super::{Diagnostic, Span};
+
+#[derive(Parser)]
+#[grammar = "../grammar/spec.pest"]
+struct SpecParser;
+
+/// Bounds on what the front end accepts, so that hostile input fails fast.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    pub max_bytes: usize,
+    /// Deepest nesting of `(`/`[` the parser descends into.
+    pub max_bracket_depth: usize,
+    /// Deepest AST the later, recursive passes walk.
+    pub max_ast_depth: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { max_bytes: 16 << 20, max_bracket_depth: 500, max_ast_depth: 5000 }
+    }
+}
+
+/// Parses a whole file. On failure the diagnostics say where and what was expected.
+pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
+    if source.len() > limits.max_bytes {
+        return Err(vec![Diagnostic::new(
+            "E0003",
+            format!("the file is {} bytes; specc reads spec files of at most {} bytes", source.len(), limits.max_bytes),
+            Span::new(0, 0),
+            "file starts here",
+        )]);
+    }
+    if let Some((offset, depth)) = bracket_depth_exceeded(source, limits.max_bracket_depth) {
+        return Err(vec![Diagnostic::new(
+            "E0002",
+            format!("brackets nest more than {depth} levels deep"),
+            Span::new(offset, offset + 1),
+            format!("nesting level {} starts here", depth + 1),
+        )
+        .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow")]);
+    }
+    let mut pairs = SpecParser::parse(Rule::file, source).map_err(|e| vec![pest_error(e, source)])?;
+    let file_pair = pairs.next().expect("pest returns the `file` pair for a successful parse");
+    let mut items = Vec::new();
+    for pair in file_pair.into_inner() {
+        if pair.as_rule() == Rule::EOI {
+            break;
+        }
+        items.push(item(pair));
+    }
+    let file = File { items };
+    check_depth(&file, limits.max_ast_depth)?;
+    Ok(file)
+}
+
+/// The pair's span without trailing white space: pest leaves the white space it
+/// skipped before a failed optional tail inside the pair, so rules that can end in
+/// `?` or `*` end where their last child ends.
+fn span_of(pair: &Pair<Rule>) -> Span {
+    let s = pair.as_span();
+    let ends_in_optional = matches!(
+        pair.as_rule(),
+        Rule::state_item
+            | Rule::iff_chain
+            | Rule::implies_chain
+            | Rule::or_chain
+            | Rule::and_chain
+            | Rule::until_chain
+            | Rule::unary
+            | Rule::comparison
+            | Rule::sum
+            | Rule::product
+            | Rule::prefix
+            | Rule::binary_temporal
+            | Rule::formula
+            | Rule::def_item
+            | Rule::pred_item
+            | Rule::spec_item
+    );
+    let end = match pair.clone().into_inner().last() {
+        Some(last) if ends_in_optional => span_of(&last).end as usize,
+        _ => s.end(),
+    };
+    Span::new(s.start(), end)
+}
+
+fn ident(pair: Pair<Rule>) -> Ident {
+    Ident { text: pair.as_str().to_string(), span: span_of(&pair) }
+}
+
+fn item(pair: Pair<Rule>) -> Item {
+    let span = span_of(&pair);
+    let rule = pair.as_rule();
+    let mut inner = pair.into_inner();
+    let _keyword = inner.next();
+    match rule {
+        Rule::state_item => Item::State { names: inner.map(ident).collect(), span },
+        Rule::param_item => {
+            let name = ident(inner.next().expect("grammar: param has a name"));
+            let value_pair = inner.next().expect("grammar: param has a value");
+            let negative = value_pair.as_str().trim_start().starts_with('-');
+            let number = value_pair.into_inner().find(|p| p.as_rule() == Rule::number).expect("grammar: param value has a number");
+            let magnitude = parse_number(number.as_str());
+            Item::Param { name, value: if negative { -magnitude } else { magnitude }, span }
+        }
+        Rule::def_item | Rule::pred_item | Rule::spec_item => {
+            let name = ident(inner.next().expect("grammar: item has a name"));
+            let body = expr(inner.next().expect("grammar: item has a body"));
+            match rule {
+                Rule::def_item => Item::Def { name, body, span },
+                Rule::pred_item => Item::Pred { name, body, span },
+                _ => Item::Spec { name, body, span },
+            }
+        }
+        _ => unreachable!("grammar: `item` has five alternatives"),
+    }
+}
+
+fn parse_number(text: &str) -> f64 {
+    // The grammar admits only digit strings with an optional fraction and exponent,
+    // which `f64::from_str` always accepts (overflow gives inf, refused by the checker).
+    text.parse().unwrap_or(f64::INFINITY)
+}
+
+fn boxed(e: Expr) -> Box<Expr> {
+    Box::new(e)
+}
+
+/// Walks any expression-level pair; single-child chain rules collapse to their child.
+fn expr(pair: Pair<Rule>) -> Expr {
+    let span = span_of(&pair);
+    match pair.as_rule() {
+        Rule::formula => expr(pair.into_inner().next().expect("grammar: formula has a body")),
+        Rule::iff_chain | Rule::implies_chain => right_chain(pair),
+        Rule::or_chain | Rule::and_chain => {
+            let is_and = pair.as_rule() == Rule::and_chain;
+            let operands: Vec<Expr> = pair.into_inner().filter(|p| !matches!(p.as_rule(), Rule::op_and | Rule::op_or)).map(expr).collect();
+            if operands.len() == 1 {
+                operands.into_iter().next().expect("length checked")
+            } else if is_and {
+                Expr { kind: ExprKind::And(operands), span }
+            } else {
+                Expr { kind: ExprKind::Or(operands), span }
+            }
+        }
+        Rule::until_chain => until_chain(pair),
+        Rule::unary => {
+            let parts: Vec<Pair<Rule>> = pair.into_inner().collect();
+            let (operand, prefixes) = parts.split_last().expect("grammar: unary ends in a comparison");
+            let mut e = expr(operand.clone());
+            for p in prefixes.iter().rev() {
+                let pspan = span_of(p);
+                let full = Span { start: pspan.start, end: e.span.end };
+                e = prefix(p.clone(), e, full);
+            }
+            e
+        }
+        Rule::comparison => {
+            let mut inner = pair.into_inner();
+            let lhs = expr(inner.next().expect("grammar: comparison has a left side"));
+            match inner.next() {
+                None => lhs,
+                Some(op) if op.as_rule() == Rule::kw_in => {
+                    let range = inner.next().expect("grammar: `in` has a range");
+                    let mut bounds = range.into_inner();
+                    let lo = expr(bounds.next().expect("grammar: range has lo"));
+                    let hi = expr(bounds.next().expect("grammar: range has hi"));
+                    Expr { kind: ExprKind::In(boxed(lhs), boxed(lo), boxed(hi)), span }
+                }
+                Some(op) => {
+                    let cmp = match op.as_str() {
+                        ">=" => CompareOp::Ge,
+                        ">" => CompareOp::Gt,
+                        "<=" => CompareOp::Le,
+                        "==" => CompareOp::Eq,
+                        "!=" => CompareOp::Ne,
+                        _ => CompareOp::Lt,
+                    };
+                    let rhs = expr(inner.next().expect("grammar: comparison has a right side"));
+                    Expr { kind: ExprKind::Compare(cmp, boxed(lhs), boxed(rhs)), span }
+                }
+            }
+        }
+        Rule::sum | Rule::product => {
+            let mut inner = pair.into_inner();
+            let mut e = expr(inner.next().expect("grammar: chain has a first operand"));
+            while let Some(op) = inner.next() {
+                let op = match op.as_rule() {
+                    Rule::op_add => ArithOp::Add,
+                    Rule::op_sub => ArithOp::Sub,
+                    Rule::op_mul => ArithOp::Mul,
+                    _ => ArithOp::Div,
+                };
+                let rhs = expr(inner.next().expect("grammar: operator has a right operand"));
+                let s = e.span.join(rhs.span);
+                e = Expr { kind: ExprKind::Arith(op, boxed(e), boxed(rhs)), span: s };
+            }
+            e
+        }
+        Rule::negation => {
+            let parts: Vec<Pair<Rule>> = pair.into_inner().collect();
+            let (operand, minuses) = parts.split_last().expect("grammar: negation ends in a primary");
+            let mut e = expr(operand.clone());
+            for m in minuses.iter().rev() {
+                let s = Span { start: span_of(m).start, end: e.span.end };
+                e = Expr { kind: ExprKind::Neg(boxed(e)), span: s };
+            }
+            e
+        }
+        Rule::primary => expr(pair.into_inner().next().expect("grammar: primary has one child")),
+        Rule::number => Expr { kind: ExprKind::Number(parse_number(pair.as_str())), span },
+        Rule::kw_true => Expr { kind: ExprKind::Bool(true), span },
+        Rule::kw_false => Expr { kind: ExprKind::Bool(false), span },
+        Rule::name => Expr { kind: ExprKind::Name(pair.as_str().to_string()), span },
+        Rule::call => {
+            let mut inner = pair.into_inner();
+            let f = Function::from_name(inner.next().expect("grammar: call has a function").as_str()).expect("grammar: function names match Function");
+            Expr { kind: ExprKind::Call(f, inner.map(expr).collect()), span }
+        }
+        Rule::group => {
+            let mut elements: Vec<Expr> = pair.into_inner().map(expr).collect();
+            if elements.len() == 1 {
+                elements.pop().expect("length checked")
+            } else {
+                Expr { kind: ExprKind::Tuple(elements), span }
+            }
+        }
+        r => unreachable!("grammar: {r:?} is not an expression rule"),
+    }
+}
+
+/// `a -> b -> c` is `a -> (b -> c)`; likewise `<->`. Folded from the right, without recursion.
+fn right_chain(pair: Pair<Rule>) -> Expr {
+    let is_iff = pair.as_rule() == Rule::iff_chain;
+    let operands: Vec<Expr> = pair.into_inner().filter(|p| !matches!(p.as_rule(), Rule::op_iff | Rule::op_implies)).map(expr).collect();
+    let mut iter = operands.into_iter().rev();
+    let mut e = iter.next().expect("grammar: chain has an operand");
+    for lhs in iter {
+        let span = lhs.span.join(e.span);
+        e = Expr {
+            kind: if is_iff { ExprKind::Iff(boxed(lhs), boxed(e)) } else { ExprKind::Implies(boxed(lhs), boxed(e)) },
+            span,
+        };
+    }
+    e
+}
+
+fn until_chain(pair: Pair<Rule>) -> Expr {
+    let mut operands = Vec::new();
+    let mut ops = Vec::new();
+    for p in pair.into_inner() {
+        if p.as_rule() == Rule::binary_temporal {
+            ops.push(p);
+        } else {
+            operands.push(expr(p));
+        }
+    }
+    let mut e = operands.pop().expect("grammar: until chain has an operand");
+    while let Some(lhs) = operands.pop() {
+        let op = ops.pop().expect("grammar: one operator between operands");
+        let mut inner = op.into_inner();
+        let word = inner.next().expect("grammar: binary temporal has its word");
+        let bounds = inner.next().map(bounds);
+        let kind = match word.as_rule() {
+            Rule::op_until => TemporalBinary::Until(bounds),
+            Rule::op_release => TemporalBinary::Release(bounds),
+            Rule::op_weak_until => TemporalBinary::WeakUntil(bounds),
+            _ => TemporalBinary::StrongRelease(bounds),
+        };
+        let span = lhs.span.join(e.span);
+        e = Expr { kind: ExprKind::Binary(kind, boxed(lhs), boxed(e)), span };
+    }
+    e
+}
+
+fn prefix(pair: Pair<Rule>, operand: Expr, span: Span) -> Expr {
+    let mut inner = pair.into_inner();
+    let word = inner.next().expect("grammar: prefix has its operator");
+    let rest = inner.next();
+    let kind = match word.as_rule() {
+        Rule::op_not => return Expr { kind: ExprKind::Not(boxed(operand)), span },
+        Rule::op_weak_next => TemporalPrefix::WeakNext,
+        Rule::op_next => match rest {
+            None => TemporalPrefix::Next,
+            Some(count) => TemporalPrefix::NextN(bound(count.into_inner().next().expect("grammar: X[n] has n"))),
+        },
+        Rule::op_eventually => TemporalPrefix::Eventually(rest.map(bounds)),
+        Rule::op_always => TemporalPrefix::Always(rest.map(bounds)),
+        _ => TemporalPrefix::StrongAlways(bounds(rest.expect("grammar: G! has bounds"))),
+    };
+    Expr { kind: ExprKind::Prefix(kind, boxed(operand)), span }
+}
+
+fn bounds(pair: Pair<Rule>) -> Bounds {
+    let span = span_of(&pair);
+    let mut inner = pair.into_inner();
+    let lo = bound(inner.next().expect("grammar: bounds have lo"));
+    let colon = inner.next().expect("grammar: bounds have a separator").as_str() == ":";
+    let hi = bound(inner.next().expect("grammar: bounds have hi"));
+    Bounds { lo, hi, colon, span }
+}
+
+fn bound(pair: Pair<Rule>) -> Bound {
+    let span = span_of(&pair);
+    let mut negative = false;
+    let mut value = BoundValue::Inf;
+    for p in pair.into_inner() {
+        match p.as_rule() {
+            Rule::minus => negative = true,
+            Rule::number => {
+                let text = p.as_str();
+                let integer = text.bytes().all(|b| b.is_ascii_digit());
+                value = BoundValue::Number { value: parse_number(text), integer };
+            }
+            Rule::name => value = BoundValue::Name(p.as_str().to_string()),
+            _ => value = BoundValue::Inf,
+        }
+    }
+    Bound { negative, value, span }
+}
+
+/// Where bracket nesting first exceeds `limit`, skipping comments.
+fn bracket_depth_exceeded(source: &str, limit: usize) -> Option<(usize, usize)> {
+    let bytes = source.as_bytes();
+    let mut depth = 0usize;
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'/' if bytes.get(i + 1) == Some(&b'/') => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if bytes.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i < bytes.len() && !(bytes[i] == b'*' && bytes.get(i + 1) == Some(&b'/')) {
+                    i += 1;
+                }
+                i += 1;
+            }
+            b'(' | b'[' => {
+                depth += 1;
+                if depth > limit {
+                    return Some((i, limit));
+                }
+            }
+            b')' | b']' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+        i += 1;
+    }
+    None
+}
+
+/// Refuses ASTs deeper than `limit`, walking with an explicit stack.
+fn check_depth(file: &File, limit: usize) -> Result<(), Vec<Diagnostic>> {
+    let mut stack: Vec<(&Expr, usize)> = Vec::new();
+    for item in &file.items {
+        match item {
+            Item::Def { body, .. } | Item::Pred { body, .. } | Item::Spec { body, .. } => stack.push((body, 1)),
+            _ => {}
+        }
+        while let Some((e, depth)) = stack.pop() {
+            if depth > limit {
+                return Err(vec![Diagnostic::new(
+                    "E0002",
+                    format!("this formula nests more than {limit} operators deep"),
+                    Span { start: e.span.start, end: e.span.start.saturating_add(1).min(e.span.end.max(e.span.start + 1)) },
+                    format!("nesting level {} starts here", limit + 1),
+                )
+                .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow")]);
+            }
+            for child in children(e) {
+                stack.push((child, depth + 1));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The direct sub-expressions of a node, in source order.
+pub(crate) fn children(e: &Expr) -> Vec<&Expr> {
+    match &e.kind {
+        ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => vec![],
+        ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => vec![a],
+        ExprKind::Arith(_, a, b)
+        | ExprKind::Compare(_, a, b)
+        | ExprKind::Implies(a, b)
+        | ExprKind::Iff(a, b)
+        | ExprKind::Binary(_, a, b) => vec![a, b],
+        ExprKind::In(a, b, c) => vec![a, b, c],
+        ExprKind::Call(_, args) | ExprKind::Tuple(args) | ExprKind::And(args) | ExprKind::Or(args) => args.iter().collect(),
+    }
+}
+
+/// Turns pest's "expected one of these rules" into words a user knows.
+fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagnostic {
+    use pest::error::{ErrorVariant, InputLocation};
+    let offset = match error.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((s, _)) => s,
+    };
+    let mut expected: Vec<&'static str> = match &error.variant {
+        ErrorVariant::ParsingError { positives, .. } => positives.iter().filter_map(|r| describe(*r)).collect(),
+        ErrorVariant::CustomError { .. } => vec![],
+    };
+    expected.sort_unstable();
+    expected.dedup();
+    let found = found_at(source, offset);
+    let end = (offset + found.len().max(1)).min(source.len().max(offset));
+    let what = match expected.len() {
+        0 => "unexpected input".to_string(),
+        1 => format!("expected {}", expected[0]),
+        _ => {
+            let (last, rest) = expected.split_last().expect("length checked");
+            format!("expected {} or {}", rest.join(", "), last)
+        }
+    };
+    let found_text = if found.is_empty() { "the end of the file".to_string() } else { format!("`{found}`") };
+    let mut d = Diagnostic::new("E0001", format!("syntax error: {what}, found {found_text}"), Span::new(offset, end), what);
+    if found == "=" || found == "==" {
+        d = d.with_help("comparisons are `>=`, `>`, `<=`, `<`; items are `pred name = ...`");
+    } else if found.starts_with(':') {
+        d = d.with_help("write bounds as `[a,b]`");
+    }
+    d
+}
+
+fn found_at(source: &str, offset: usize) -> &str {
+    let rest = source.get(offset..).unwrap_or("");
+    let first = rest.chars().next();
+    let len = match first {
+        None => 0,
+        Some(c) if c.is_ascii_alphanumeric() || c == '_' => rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(rest.len()),
+        Some(c) if "<>=!-&|".contains(c) => rest.find(|c: char| !"<>=!-&|".contains(c)).unwrap_or(rest.len()).min(3),
+        Some(c) => c.len_utf8(),
+    };
+    &rest[..len.min(40)]
+}
+
+fn describe(rule: Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::EOI => "the end of the file",
+        Rule::kw_state | Rule::kw_param | Rule::kw_def | Rule::kw_pred | Rule::kw_spec => "an item (`state`, `param`, `def`, `pred`, `spec`)",
+        Rule::item_name | Rule::name | Rule::ident => "a name",
+        Rule::param_value => "a number",
+        Rule::number => "a number",
+        Rule::formula | Rule::iff_chain | Rule::implies_chain | Rule::or_chain | Rule::and_chain | Rule::until_chain => "a formula",
+        Rule::unary | Rule::comparison | Rule::sum | Rule::product | Rule::negation | Rule::primary => "an expression",
+        Rule::prefix | Rule::op_not | Rule::op_next | Rule::op_weak_next | Rule::op_eventually | Rule::op_always | Rule::strong_always => "an expression",
+        Rule::call | Rule::function => "an expression",
+        Rule::group => "`(`",
+        Rule::range | Rule::bounds | Rule::step_count => "`[`",
+        Rule::bound => "a bound (an integer, a param or `inf`)",
+        Rule::bound_sep => "`,`",
+        Rule::cmp_op => "a comparison",
+        Rule::kw_in => "`in`",
+        Rule::op_iff | Rule::op_implies | Rule::op_or | Rule::op_and | Rule::binary_temporal | Rule::op_until | Rule::op_release | Rule::op_weak_until | Rule::op_strong_release => "an operator",
+        Rule::op_add | Rule::op_sub | Rule::op_mul | Rule::op_div => "an operator",
+        Rule::minus => "`-`",
+        Rule::kw_true | Rule::kw_false => "an expression",
+        _ => return None,
+    })
+}
