@@ -7,4 +7,49 @@
 
 pub mod logic;
 pub mod syntax;
+pub mod automaton;
 pub mod cli;
+
+use automaton::{CompileError, CompileOptions, CompiledSpec};
+use logic::{CheckError, CheckOptions, Program};
+use syntax::{Diagnostic, Limits};
+
+/// Why a spec source did not compile.
+#[derive(Debug)]
+pub enum Error {
+    /// Syntax errors (and input over the front end's limits).
+    Parse(Vec<Diagnostic>),
+    Check(CheckError),
+    Compile(CompileError),
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::Parse(d) => match d.first() {
+                Some(first) => write!(f, "{}", first.message),
+                None => write!(f, "syntax error"),
+            },
+            Error::Check(CheckError::Source(d)) => match d.first() {
+                Some(first) => write!(f, "{}", first.message),
+                None => write!(f, "check error"),
+            },
+            Error::Check(e) => write!(f, "{e}"),
+            Error::Compile(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Parses and checks spec source text.
+pub fn check_str(source: &str, options: &CheckOptions) -> Result<Program, Error> {
+    let file = syntax::parse(source, Limits::default()).map_err(Error::Parse)?;
+    logic::check(&file, source, options).map_err(Error::Check)
+}
+
+/// Parses, checks and compiles every spec of a source text: the planner's entry point.
+pub fn compile_str(source: &str, check: &CheckOptions, compile: &CompileOptions) -> Result<Vec<CompiledSpec>, Error> {
+    let program = check_str(source, check)?;
+    automaton::compile_program(&program, compile).map_err(Error::Compile)
+}

@@ -2,6 +2,7 @@
 //! one function per subcommand, diagnostics on stderr, exit status 0 (job done),
 //! 1 (bad input) or 2 (bad command line).
 
+mod compile;
 mod render;
 
 pub use render::{emit, render};
@@ -29,10 +30,37 @@ pub enum Command {
         /// Override a `param` of the file: NAME=VALUE.
         #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
         params: Vec<(String, f64)>,
-        /// Print the checked specs back as source, names expanded.
+        /// Print a JSON summary on stdout.
         #[arg(long)]
         json: bool,
     },
+    /// Compile specs into minimal symbolic automata.
+    Compile {
+        file: PathBuf,
+        /// Compile only this spec (default: every spec of the file).
+        #[arg(long)]
+        spec: Option<String>,
+        /// Override a `param` of the file: NAME=VALUE.
+        #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
+        params: Vec<(String, f64)>,
+        /// Output format (default: json when -o ends in .json, else text).
+        #[arg(long, value_enum)]
+        emit: Option<Emit>,
+        /// Write here instead of stdout.
+        #[arg(short = 'o', long = "output", value_name = "OUT")]
+        output: Option<PathBuf>,
+        /// Stop the construction beyond this many states.
+        #[arg(long, default_value_t = 100_000)]
+        max_states: usize,
+    },
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Emit {
+    Json,
+    Dot,
+    Hoa,
+    Text,
 }
 
 pub(crate) fn parse_param(s: &str) -> Result<(String, f64), String> {
@@ -52,10 +80,25 @@ pub struct Reported;
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Check { file, params, json } => cmd_check(&file, params, json),
+        Command::Compile { file, spec, params, emit, output, max_states } => compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), max_states),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Reported) => ExitCode::from(1),
+    }
+}
+
+/// Writes to stdout; a closed pipe (`specc ... | head`) ends the output quietly.
+pub(crate) fn print_stdout(text: &str) -> Result<(), Reported> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => {
+            eprintln!("error: cannot write to stdout: {e}");
+            Err(Reported)
+        }
     }
 }
 
@@ -100,12 +143,13 @@ fn cmd_check(path: &Path, params: Vec<(String, f64)>, json: bool) -> Result<(), 
             .iter()
             .map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()}))
             .collect();
-        println!("{}", serde_json::json!({"ok": true, "state": program.state, "specs": specs}));
+        print_stdout(&format!("{}\n", serde_json::json!({"ok": true, "state": program.state, "specs": specs})))
     } else {
+        let mut text = String::new();
         for s in &program.specs {
-            println!("spec {}: {} predicate(s)", s.name, s.predicates.len());
+            text.push_str(&format!("spec {}: {} predicate(s)\n", s.name, s.predicates.len()));
         }
-        println!("{}: ok", path.display());
+        text.push_str(&format!("{}: ok\n", path.display()));
+        print_stdout(&text)
     }
-    Ok(())
 }

@@ -1,0 +1,416 @@
+//! Reduced ordered decision diagrams with integer leaves, hash-consed so that equal
+//! functions are equal ids. With leaves 0/1 they are BDDs (guards); with leaves that
+//! name states they are a state's whole transition function at once, which is what
+//! makes construction and minimisation symbolic: no letter of the 2^k alphabet is
+//! ever enumerated.
+//!
+//! Variables are predicate numbers; smaller numbers sit nearer the root.
+
+use std::collections::HashMap;
+
+/// A node or leaf id in a `Dd` manager. Leaves carry the top bit.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct NodeId(u32);
+
+const LEAF_BIT: u32 = 1 << 31;
+
+impl NodeId {
+    pub fn leaf(value: u32) -> NodeId {
+        debug_assert!(value < LEAF_BIT);
+        NodeId(value | LEAF_BIT)
+    }
+    pub fn is_leaf(self) -> bool {
+        self.0 & LEAF_BIT != 0
+    }
+    /// The leaf's value; meaningful only for leaves.
+    pub fn value(self) -> u32 {
+        self.0 & !LEAF_BIT
+    }
+    pub const FALSE: NodeId = NodeId(LEAF_BIT);
+    pub const TRUE: NodeId = NodeId(LEAF_BIT | 1);
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+struct Node {
+    var: u32,
+    lo: NodeId,
+    hi: NodeId,
+}
+
+/// A literal `p_var` (positive) or `!p_var`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Literal {
+    pub var: u32,
+    pub positive: bool,
+}
+
+/// A conjunction of literals over distinct variables, sorted by variable.
+pub type Cube = Vec<Literal>;
+
+/// The diagram store. Nodes are never freed; a `node_limit` bounds the memory.
+#[derive(Debug)]
+pub struct Dd {
+    nodes: Vec<Node>,
+    unique: HashMap<Node, NodeId>,
+    node_limit: usize,
+}
+
+/// The store grew past its node limit.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct NodeLimitExceeded(pub usize);
+
+impl Dd {
+    pub fn new(node_limit: usize) -> Dd {
+        Dd { nodes: Vec::new(), unique: HashMap::new(), node_limit }
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// The reduced node `if p_var then hi else lo`.
+    pub fn node(&mut self, var: u32, lo: NodeId, hi: NodeId) -> Result<NodeId, NodeLimitExceeded> {
+        if lo == hi {
+            return Ok(lo);
+        }
+        let n = Node { var, lo, hi };
+        if let Some(&id) = self.unique.get(&n) {
+            return Ok(id);
+        }
+        if self.nodes.len() >= self.node_limit {
+            return Err(NodeLimitExceeded(self.node_limit));
+        }
+        let id = NodeId(self.nodes.len() as u32);
+        self.nodes.push(n);
+        self.unique.insert(n, id);
+        Ok(id)
+    }
+
+    /// The variable tested at `id`, or `u32::MAX` for a leaf.
+    pub fn var(&self, id: NodeId) -> u32 {
+        if id.is_leaf() {
+            u32::MAX
+        } else {
+            self.nodes[id.0 as usize].var
+        }
+    }
+
+    /// The two cofactors of `id` with respect to `var` (both `id` if it does not test it).
+    pub fn cofactors(&self, id: NodeId, var: u32) -> (NodeId, NodeId) {
+        if id.is_leaf() {
+            return (id, id);
+        }
+        let n = self.nodes[id.0 as usize];
+        if n.var == var {
+            (n.lo, n.hi)
+        } else {
+            (id, id)
+        }
+    }
+
+    /// Combines two diagrams leaf by leaf. `memo` must be fresh for each distinct `op`.
+    pub fn apply(
+        &mut self,
+        a: NodeId,
+        b: NodeId,
+        memo: &mut HashMap<(NodeId, NodeId), NodeId>,
+        op: &mut dyn FnMut(u32, u32) -> Result<u32, NodeLimitExceeded>,
+    ) -> Result<NodeId, NodeLimitExceeded> {
+        if a.is_leaf() && b.is_leaf() {
+            return Ok(NodeId::leaf(op(a.value(), b.value())?));
+        }
+        if let Some(&r) = memo.get(&(a, b)) {
+            return Ok(r);
+        }
+        let v = self.var(a).min(self.var(b));
+        let (a0, a1) = self.cofactors(a, v);
+        let (b0, b1) = self.cofactors(b, v);
+        let lo = self.apply(a0, b0, memo, op)?;
+        let hi = self.apply(a1, b1, memo, op)?;
+        let r = self.node(v, lo, hi)?;
+        memo.insert((a, b), r);
+        Ok(r)
+    }
+
+    /// Replaces every leaf value through `f`, re-reducing.
+    pub fn map_leaves(&mut self, a: NodeId, memo: &mut HashMap<NodeId, NodeId>, f: &dyn Fn(u32) -> u32) -> Result<NodeId, NodeLimitExceeded> {
+        if a.is_leaf() {
+            return Ok(NodeId::leaf(f(a.value())));
+        }
+        if let Some(&r) = memo.get(&a) {
+            return Ok(r);
+        }
+        let n = self.nodes[a.0 as usize];
+        let lo = self.map_leaves(n.lo, memo, f)?;
+        let hi = self.map_leaves(n.hi, memo, f)?;
+        let r = self.node(n.var, lo, hi)?;
+        memo.insert(a, r);
+        Ok(r)
+    }
+
+    /// The distinct leaf values reachable from `a`, lo branches first.
+    pub fn leaves(&self, a: NodeId) -> Vec<u32> {
+        let mut out = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        let mut stack = vec![a];
+        while let Some(n) = stack.pop() {
+            if !seen.insert(n) {
+                continue;
+            }
+            if n.is_leaf() {
+                if !out.contains(&n.value()) {
+                    out.push(n.value());
+                }
+            } else {
+                let node = self.nodes[n.0 as usize];
+                stack.push(node.hi);
+                stack.push(node.lo);
+            }
+        }
+        out
+    }
+
+    /// The leaf reached under an assignment of the variables.
+    pub fn eval(&self, mut a: NodeId, assignment: &dyn Fn(u32) -> bool) -> u32 {
+        while !a.is_leaf() {
+            let n = self.nodes[a.0 as usize];
+            a = if assignment(n.var) { n.hi } else { n.lo };
+        }
+        a.value()
+    }
+
+    // Boolean operations on 0/1 diagrams.
+
+    pub fn and(&mut self, a: NodeId, b: NodeId) -> Result<NodeId, NodeLimitExceeded> {
+        if a == NodeId::FALSE || b == NodeId::FALSE {
+            return Ok(NodeId::FALSE);
+        }
+        if a == NodeId::TRUE {
+            return Ok(b);
+        }
+        if b == NodeId::TRUE || a == b {
+            return Ok(a);
+        }
+        self.apply(a, b, &mut HashMap::new(), &mut |x, y| Ok(x & y))
+    }
+
+    pub fn or(&mut self, a: NodeId, b: NodeId) -> Result<NodeId, NodeLimitExceeded> {
+        if a == NodeId::TRUE || b == NodeId::TRUE {
+            return Ok(NodeId::TRUE);
+        }
+        if a == NodeId::FALSE {
+            return Ok(b);
+        }
+        if b == NodeId::FALSE || a == b {
+            return Ok(a);
+        }
+        self.apply(a, b, &mut HashMap::new(), &mut |x, y| Ok(x | y))
+    }
+
+    pub fn not(&mut self, a: NodeId) -> Result<NodeId, NodeLimitExceeded> {
+        self.map_leaves(a, &mut HashMap::new(), &|x| 1 - x)
+    }
+
+    /// The BDD of one cube.
+    pub fn cube(&mut self, cube: &[Literal]) -> Result<NodeId, NodeLimitExceeded> {
+        let mut r = NodeId::TRUE;
+        for l in cube.iter().rev() {
+            r = if l.positive { self.node(l.var, NodeId::FALSE, r)? } else { self.node(l.var, r, NodeId::FALSE)? };
+        }
+        Ok(r)
+    }
+
+    /// Whether the cube implies the 0/1 diagram `f`.
+    pub fn cube_implies(&self, cube: &[Literal], f: NodeId) -> bool {
+        if f.is_leaf() {
+            return f == NodeId::TRUE;
+        }
+        let n = self.nodes[f.0 as usize];
+        let rest = cube.iter().position(|l| l.var >= n.var).map(|i| &cube[i..]).unwrap_or(&[]);
+        match rest.first() {
+            Some(l) if l.var == n.var => self.cube_implies(&rest[1..], if l.positive { n.hi } else { n.lo }),
+            _ => self.cube_implies(rest, n.lo) && self.cube_implies(rest, n.hi),
+        }
+    }
+
+    /// An irredundant sum of prime implicants of the 0/1 diagram `f`: Minato-Morreale
+    /// ISOP, then each cube widened to a prime and redundant cubes dropped, so that
+    /// no product and no literal can be removed.
+    pub fn irredundant_cover(&mut self, f: NodeId) -> Result<Vec<Cube>, NodeLimitExceeded> {
+        let mut memo = HashMap::new();
+        let (mut cubes, _) = self.isop(f, f, &mut memo)?;
+        for cube in cubes.iter_mut() {
+            let mut i = 0;
+            while i < cube.len() {
+                let mut wider = cube.clone();
+                wider.remove(i);
+                if self.cube_implies(&wider, f) {
+                    *cube = wider;
+                } else {
+                    i += 1;
+                }
+            }
+        }
+        cubes.sort();
+        cubes.dedup();
+        let mut i = 0;
+        while i < cubes.len() {
+            let mut rest = NodeId::FALSE;
+            for (j, c) in cubes.iter().enumerate() {
+                if j != i {
+                    let b = self.cube(c)?;
+                    rest = self.or(rest, b)?;
+                }
+            }
+            if self.cube_implies(&cubes[i], rest) {
+                cubes.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        Ok(cubes)
+    }
+
+    fn isop(&mut self, lower: NodeId, upper: NodeId, memo: &mut HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>) -> Result<(Vec<Cube>, NodeId), NodeLimitExceeded> {
+        if lower == NodeId::FALSE {
+            return Ok((Vec::new(), NodeId::FALSE));
+        }
+        if upper == NodeId::TRUE {
+            return Ok((vec![Vec::new()], NodeId::TRUE));
+        }
+        if let Some(r) = memo.get(&(lower, upper)) {
+            return Ok(r.clone());
+        }
+        let v = self.var(lower).min(self.var(upper));
+        let (l0, l1) = self.cofactors(lower, v);
+        let (u0, u1) = self.cofactors(upper, v);
+        let nu1 = self.not(u1)?;
+        let nu0 = self.not(u0)?;
+        let a0 = self.and(l0, nu1)?;
+        let (c0, r0) = self.isop(a0, u0, memo)?;
+        let a1 = self.and(l1, nu0)?;
+        let (c1, r1) = self.isop(a1, u1, memo)?;
+        let nr0 = self.not(r0)?;
+        let nr1 = self.not(r1)?;
+        let rest0 = self.and(l0, nr0)?;
+        let rest1 = self.and(l1, nr1)?;
+        let lstar = self.or(rest0, rest1)?;
+        let ustar = self.and(u0, u1)?;
+        let (cs, rs) = self.isop(lstar, ustar, memo)?;
+        let mut cubes = Vec::with_capacity(c0.len() + c1.len() + cs.len());
+        for (branch, positive) in [(c0, false), (c1, true)] {
+            for mut c in branch {
+                c.insert(0, Literal { var: v, positive });
+                cubes.push(c);
+            }
+        }
+        cubes.extend(cs);
+        let ite = self.node(v, r0, r1)?;
+        let r = self.or(ite, rs)?;
+        memo.insert((lower, upper), (cubes.clone(), r));
+        Ok((cubes, r))
+    }
+
+    /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), or
+    /// `None` if there are more than `limit`.
+    pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+        let mut memo = HashMap::new();
+        let r = self.primes(f, limit, &mut memo)?;
+        Ok(r.map(|mut v| {
+            v.sort();
+            v
+        }))
+    }
+
+    fn primes(&mut self, f: NodeId, limit: usize, memo: &mut HashMap<NodeId, Option<Vec<Cube>>>) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+        if f == NodeId::FALSE {
+            return Ok(Some(Vec::new()));
+        }
+        if f == NodeId::TRUE {
+            return Ok(Some(vec![Vec::new()]));
+        }
+        if let Some(r) = memo.get(&f) {
+            return Ok(r.clone());
+        }
+        let v = self.var(f);
+        let (f0, f1) = self.cofactors(f, v);
+        let both = self.and(f0, f1)?;
+        let result = (|| -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+            let Some(mut out) = self.primes(both, limit, memo)? else { return Ok(None) };
+            for (branch, other, positive) in [(f0, f1, false), (f1, f0, true)] {
+                let Some(ps) = self.primes(branch, limit, memo)? else { return Ok(None) };
+                for p in ps {
+                    if !self.cube_implies(&p, other) {
+                        let mut c = p;
+                        c.insert(0, Literal { var: v, positive });
+                        out.push(c);
+                    }
+                }
+                if out.len() > limit {
+                    return Ok(None);
+                }
+            }
+            Ok(Some(out))
+        })()?;
+        memo.insert(f, result.clone());
+        Ok(result)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lit(var: u32, positive: bool) -> Literal {
+        Literal { var, positive }
+    }
+
+    fn var(dd: &mut Dd, v: u32) -> NodeId {
+        dd.node(v, NodeId::FALSE, NodeId::TRUE).unwrap()
+    }
+
+    #[test]
+    fn equal_functions_are_equal_ids() {
+        let mut dd = Dd::new(1000);
+        let (a, b) = (var(&mut dd, 0), var(&mut dd, 1));
+        let ab = dd.and(a, b).unwrap();
+        let ba = dd.and(b, a).unwrap();
+        assert_eq!(ab, ba);
+        let na = dd.not(a).unwrap();
+        let t = dd.or(a, na).unwrap();
+        assert_eq!(t, NodeId::TRUE);
+    }
+
+    #[test]
+    fn consensus_term_is_a_prime_but_not_in_the_cover() {
+        // a b | !a c has primes {a b, !a c, b c}; b c is redundant.
+        let mut dd = Dd::new(1000);
+        let (a, b, c) = (var(&mut dd, 0), var(&mut dd, 1), var(&mut dd, 2));
+        let na = dd.not(a).unwrap();
+        let ab = dd.and(a, b).unwrap();
+        let nac = dd.and(na, c).unwrap();
+        let f = dd.or(ab, nac).unwrap();
+        let primes = dd.prime_implicants(f, 100).unwrap().unwrap();
+        assert_eq!(primes.len(), 3);
+        assert!(primes.contains(&vec![lit(1, true), lit(2, true)]));
+        let cover = dd.irredundant_cover(f).unwrap();
+        assert_eq!(cover.len(), 2);
+    }
+
+    #[test]
+    fn negated_box_has_one_prime_per_face() {
+        let mut dd = Dd::new(1000);
+        let mut f = NodeId::TRUE;
+        for v in 0..4 {
+            let x = var(&mut dd, v);
+            f = dd.and(f, x).unwrap();
+        }
+        let nf = dd.not(f).unwrap();
+        assert_eq!(dd.prime_implicants(nf, 100).unwrap().unwrap().len(), 4);
+        assert_eq!(dd.irredundant_cover(nf).unwrap().len(), 4);
+    }
+}

@@ -1,0 +1,358 @@
+//! Compiled specs to and from text: the versioned JSON a planner loads
+//! (`specc-compiled/1`, documented in docs/compiled-format.md), Graphviz DOT, HOA v1
+//! and a readable listing for people and snapshot tests. Loading validates everything
+//! and reports the first problem as a typed error.
+
+use std::fmt::{self, Write as _};
+
+use serde_json::{json, Value};
+
+use super::{Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
+use crate::logic::{Expr, Predicate};
+
+/// The format tag of compiled JSON; readers refuse any other.
+pub const FORMAT: &str = "specc-compiled/1";
+
+fn signed(l: &Literal) -> i64 {
+    if l.positive {
+        l.var as i64
+    } else {
+        -(l.var as i64 + 1)
+    }
+}
+
+fn cubes_json(cubes: &[Cube]) -> Value {
+    Value::Array(cubes.iter().map(|c| Value::Array(c.iter().map(|l| json!(signed(l))).collect())).collect())
+}
+
+/// A guard as people read it: `p0 & !p3 | p1`, `true` for the empty product.
+pub fn guard_text(cubes: &[Cube]) -> String {
+    if cubes.is_empty() {
+        return "false".into();
+    }
+    cubes
+        .iter()
+        .map(|c| {
+            if c.is_empty() {
+                "true".to_string()
+            } else {
+                c.iter().map(|l| format!("{}p{}", if l.positive { "" } else { "!" }, l.var)).collect::<Vec<_>>().join(" & ")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
+
+/// The expression tree of a predicate's `mu`, as nested arrays.
+pub fn expr_json(e: &Expr) -> Value {
+    let list = |tag: &str, args: &[Expr]| {
+        let mut v = vec![json!(tag)];
+        v.extend(args.iter().map(expr_json));
+        Value::Array(v)
+    };
+    match e {
+        Expr::Const(c) => json!(["const", c.get()]),
+        Expr::Var(i) => json!(["var", i]),
+        Expr::Neg(a) => json!(["neg", expr_json(a)]),
+        Expr::Add(a, b) => json!(["add", expr_json(a), expr_json(b)]),
+        Expr::Sub(a, b) => json!(["sub", expr_json(a), expr_json(b)]),
+        Expr::Mul(a, b) => json!(["mul", expr_json(a), expr_json(b)]),
+        Expr::Div(a, b) => json!(["div", expr_json(a), expr_json(b)]),
+        Expr::Abs(a) => json!(["abs", expr_json(a)]),
+        Expr::Sqrt(a) => json!(["sqrt", expr_json(a)]),
+        Expr::Exp(a) => json!(["exp", expr_json(a)]),
+        Expr::Sin(a) => json!(["sin", expr_json(a)]),
+        Expr::Cos(a) => json!(["cos", expr_json(a)]),
+        Expr::Min(v) => list("min", v),
+        Expr::Max(v) => list("max", v),
+        Expr::Norm(v) => list("norm", v),
+    }
+}
+
+/// One compiled spec as a JSON object.
+pub fn spec_json(spec: &CompiledSpec) -> Value {
+    let a = &spec.automaton;
+    let predicates: Vec<Value> = spec
+        .predicates
+        .iter()
+        .enumerate()
+        .map(|(i, p)| json!({"index": i, "text": p.text, "mu": p.mu.display(&spec.state).to_string(), "expr": expr_json(&p.mu)}))
+        .collect();
+    let states: Vec<Value> = (0..a.num_states()).map(|s| json!({"id": s, "accepting": a.is_accepting(StateId(s as u32))})).collect();
+    let transitions: Vec<Value> = a
+        .transitions()
+        .into_iter()
+        .map(|(f, t, g)| json!({"from": f.0, "to": t.0, "guard": cubes_json(&g.cover), "primes": cubes_json(&g.primes)}))
+        .collect();
+    json!({
+        "name": spec.name,
+        "state": spec.state,
+        "predicates": predicates,
+        "automaton": {
+            "states": states,
+            "initial": a.initial().0,
+            "accepting": a.accepting().map(|s| s.0).collect::<Vec<_>>(),
+            "transitions": transitions,
+        }
+    })
+}
+
+/// Compiled specs as the JSON document planners load.
+pub fn to_json(specs: &[CompiledSpec]) -> Value {
+    json!({"format": FORMAT, "specs": specs.iter().map(spec_json).collect::<Vec<_>>()})
+}
+
+/// A listing for people and snapshots: predicates, states, guards with their sizes.
+pub fn to_text(spec: &CompiledSpec) -> String {
+    let a = &spec.automaton;
+    let mut out = String::new();
+    let _ = writeln!(out, "spec {}: {} states, {} transitions, {} predicates", spec.name, a.num_states(), a.num_transitions(), spec.predicates.len());
+    for (i, p) in spec.predicates.iter().enumerate() {
+        let _ = writeln!(out, "  p{i}: {} >= 0    ({})", p.mu.display(&spec.state), p.text);
+    }
+    let transitions = a.transitions();
+    for s in 0..a.num_states() {
+        let id = StateId(s as u32);
+        let mut tags = Vec::new();
+        if id == a.initial() {
+            tags.push("initial");
+        }
+        if a.is_accepting(id) {
+            tags.push("accepting");
+        }
+        let _ = writeln!(out, "state {s}{}", if tags.is_empty() { String::new() } else { format!(" [{}]", tags.join(", ")) });
+        for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
+            let _ = writeln!(out, "  -> {}  {}    (size {}, {} primes)", t.0, guard_text(&g.cover), g.size(), g.primes.len());
+        }
+    }
+    out
+}
+
+/// Graphviz DOT: accepting states double circles, guards as edge labels.
+pub fn to_dot(spec: &CompiledSpec) -> String {
+    let a = &spec.automaton;
+    let mut out = format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=circle];\n  start [shape=point];\n", escape(&spec.name));
+    for s in 0..a.num_states() {
+        let shape = if a.is_accepting(StateId(s as u32)) { "doublecircle" } else { "circle" };
+        let _ = writeln!(out, "  q{s} [label=\"{s}\", shape={shape}];");
+    }
+    let _ = writeln!(out, "  start -> q{};", a.initial().0);
+    for (f, t, g) in a.transitions() {
+        let _ = writeln!(out, "  q{} -> q{} [label=\"{}\"];", f.0, t.0, escape(&guard_text(&g.cover)));
+    }
+    out.push_str("}\n");
+    out
+}
+
+fn escape(s: &str) -> String {
+    s.replace('\\', "\\\\").replace('"', "\\\"")
+}
+
+/// HOA v1. HOA has no finite-word acceptance, so accepting states carry set 0 under
+/// `Inf(0)` and a header comment says that acceptance is on finite words.
+pub fn to_hoa(spec: &CompiledSpec) -> String {
+    let a = &spec.automaton;
+    let k = spec.predicates.len();
+    let mut out = String::from("HOA: v1\n");
+    let _ = writeln!(out, "name: \"{}\"", escape(&spec.name));
+    let _ = writeln!(out, "/* specc: acceptance is on finite words: a finite trace is accepted iff its run ends in a state of set 0. Missing transitions go to a rejecting sink. */");
+    let _ = writeln!(out, "States: {}", a.num_states());
+    let _ = writeln!(out, "Start: {}", a.initial().0);
+    let aps: Vec<String> = spec.predicates.iter().map(|p| format!("\"{}\"", escape(&p.text))).collect();
+    let _ = writeln!(out, "AP: {k}{}{}", if k > 0 { " " } else { "" }, aps.join(" "));
+    let _ = writeln!(out, "Acceptance: 1 Inf(0)");
+    let _ = writeln!(out, "acc-name: Buchi");
+    let _ = writeln!(out, "properties: trans-labels explicit-labels state-acc deterministic");
+    out.push_str("--BODY--\n");
+    let transitions = a.transitions();
+    for s in 0..a.num_states() {
+        let id = StateId(s as u32);
+        let _ = writeln!(out, "State: {s}{}", if a.is_accepting(id) { " {0}" } else { "" });
+        for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
+            let label = g
+                .cover
+                .iter()
+                .map(|c| if c.is_empty() { "t".to_string() } else { c.iter().map(|l| format!("{}{}", if l.positive { "" } else { "!" }, l.var)).collect::<Vec<_>>().join("&") })
+                .collect::<Vec<_>>()
+                .join(" | ");
+            let _ = writeln!(out, "  [{label}] {}", t.0);
+        }
+    }
+    out.push_str("--END--\n");
+    out
+}
+
+/// Why a compiled JSON document was refused.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LoadError {
+    /// Where in the document, such as `specs[0].automaton.transitions[3].to`.
+    pub path: String,
+    pub message: String,
+}
+
+impl fmt::Display for LoadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.path.is_empty() {
+            write!(f, "{}", self.message)
+        } else {
+            write!(f, "at {}: {}", self.path, self.message)
+        }
+    }
+}
+
+impl std::error::Error for LoadError {}
+
+fn err(path: &str, message: impl Into<String>) -> LoadError {
+    LoadError { path: path.to_string(), message: message.into() }
+}
+
+fn field<'a>(v: &'a Value, path: &str, key: &str) -> Result<&'a Value, LoadError> {
+    v.get(key).ok_or_else(|| err(path, format!("missing field `{key}`")))
+}
+
+fn array<'a>(v: &'a Value, path: &str) -> Result<&'a Vec<Value>, LoadError> {
+    v.as_array().ok_or_else(|| err(path, "expected an array"))
+}
+
+fn index(v: &Value, path: &str, below: usize, what: &str) -> Result<usize, LoadError> {
+    let i = v.as_u64().ok_or_else(|| err(path, format!("expected a {what} index (a non-negative integer)")))?;
+    if i as usize >= below {
+        return Err(err(path, format!("{what} {i} does not exist (there are {below})")));
+    }
+    Ok(i as usize)
+}
+
+/// Reads compiled specs from JSON text: the `{"format", "specs": [...]}` document, or
+/// one spec object on its own.
+pub fn from_json(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
+    let doc: Value = serde_json::from_str(text).map_err(|e| err("", format!("not valid JSON: {e}")))?;
+    let specs = match doc.get("specs") {
+        Some(list) => {
+            match doc.get("format").and_then(Value::as_str) {
+                Some(FORMAT) => {}
+                Some(other) => return Err(err("format", format!("unsupported format `{other}`; this specc reads `{FORMAT}`"))),
+                None => return Err(err("", format!("missing field `format` (expected `{FORMAT}`)"))),
+            }
+            array(list, "specs")?.iter().enumerate().map(|(i, s)| spec_from_json(s, &format!("specs[{i}]"))).collect::<Result<Vec<_>, _>>()?
+        }
+        None => vec![spec_from_json(&doc, "")?],
+    };
+    Ok(specs)
+}
+
+fn join(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
+    let name = field(v, path, "name")?.as_str().ok_or_else(|| err(&join(path, "name"), "expected a string"))?.to_string();
+    let state_path = join(path, "state");
+    let state: Vec<String> = array(field(v, path, "state")?, &state_path)?
+        .iter()
+        .enumerate()
+        .map(|(i, s)| s.as_str().map(str::to_string).ok_or_else(|| err(&format!("{state_path}[{i}]"), "expected a string")))
+        .collect::<Result<_, _>>()?;
+    let preds_path = join(path, "predicates");
+    let mut predicates = Vec::new();
+    for (i, p) in array(field(v, path, "predicates")?, &preds_path)?.iter().enumerate() {
+        let pp = format!("{preds_path}[{i}]");
+        let text = p.get("text").and_then(Value::as_str).unwrap_or("").to_string();
+        let mu = expr_from_json(field(p, &pp, "expr")?, &join(&pp, "expr"), state.len())?;
+        predicates.push(Predicate { mu, text });
+    }
+    let apath = join(path, "automaton");
+    let a = field(v, path, "automaton")?;
+    let states_path = join(&apath, "states");
+    let states = array(field(a, &apath, "states")?, &states_path)?;
+    let n = states.len();
+    if n == 0 {
+        return Err(err(&states_path, "an automaton has at least one state"));
+    }
+    if index(field(a, &apath, "initial")?, &join(&apath, "initial"), n, "state")? != 0 {
+        return Err(err(&join(&apath, "initial"), "specc automata start in state 0"));
+    }
+    let mut accepting = vec![false; n];
+    let acc_path = join(&apath, "accepting");
+    for (i, s) in array(field(a, &apath, "accepting")?, &acc_path)?.iter().enumerate() {
+        accepting[index(s, &format!("{acc_path}[{i}]"), n, "state")?] = true;
+    }
+    let tpath = join(&apath, "transitions");
+    let mut edges = Vec::new();
+    let k = predicates.len();
+    for (i, t) in array(field(a, &apath, "transitions")?, &tpath)?.iter().enumerate() {
+        let p = format!("{tpath}[{i}]");
+        let from = index(field(t, &p, "from")?, &join(&p, "from"), n, "state")?;
+        let to = index(field(t, &p, "to")?, &join(&p, "to"), n, "state")?;
+        let cover = cubes_from_json(field(t, &p, "guard")?, &join(&p, "guard"), k)?;
+        let primes = match t.get("primes") {
+            Some(pr) => cubes_from_json(pr, &join(&p, "primes"), k)?,
+            None => cover.clone(),
+        };
+        edges.push((StateId(from as u32), StateId(to as u32), Guard { cover, primes }));
+    }
+    Ok(CompiledSpec { name, state, predicates, automaton: Automaton::from_parts(accepting, edges, k) })
+}
+
+fn cubes_from_json(v: &Value, path: &str, k: usize) -> Result<Vec<Cube>, LoadError> {
+    let mut cubes = Vec::new();
+    for (i, c) in array(v, path)?.iter().enumerate() {
+        let cp = format!("{path}[{i}]");
+        let mut cube: Cube = Vec::new();
+        for (j, l) in array(c, &cp)?.iter().enumerate() {
+            let lp = format!("{cp}[{j}]");
+            let s = l.as_i64().ok_or_else(|| err(&lp, "expected a signed literal (an integer)"))?;
+            let (var, positive) = if s >= 0 { (s, true) } else { (-s - 1, false) };
+            if var as usize >= k {
+                return Err(err(&lp, format!("literal {s} names predicate p{var}, but there are {k} predicates")));
+            }
+            if cube.iter().any(|x| x.var == var as u32) {
+                return Err(err(&lp, format!("predicate p{var} appears twice in one product")));
+            }
+            cube.push(Literal { var: var as u32, positive });
+        }
+        cube.sort();
+        cubes.push(cube);
+    }
+    Ok(cubes)
+}
+
+fn expr_from_json(v: &Value, path: &str, dim: usize) -> Result<Expr, LoadError> {
+    let items = array(v, path)?;
+    let tag = items.first().and_then(Value::as_str).ok_or_else(|| err(path, "expected [\"tag\", ...]"))?;
+    let args = &items[1..];
+    let sub = |i: usize| -> Result<Box<Expr>, LoadError> {
+        let a = args.get(i).ok_or_else(|| err(path, format!("`{tag}` needs {} operand(s)", i + 1)))?;
+        Ok(Box::new(expr_from_json(a, &format!("{path}[{}]", i + 1), dim)?))
+    };
+    let list = || -> Result<Vec<Expr>, LoadError> {
+        if args.is_empty() {
+            return Err(err(path, format!("`{tag}` needs operands")));
+        }
+        args.iter().enumerate().map(|(i, a)| expr_from_json(a, &format!("{path}[{}]", i + 1), dim)).collect()
+    };
+    Ok(match tag {
+        "const" => {
+            let c = args.first().and_then(Value::as_f64).ok_or_else(|| err(path, "`const` needs a number"))?;
+            Expr::constant(c)
+        }
+        "var" => Expr::Var(index(args.first().unwrap_or(&Value::Null), path, dim, "state component")?),
+        "neg" => Expr::Neg(sub(0)?),
+        "add" => Expr::Add(sub(0)?, sub(1)?),
+        "sub" => Expr::Sub(sub(0)?, sub(1)?),
+        "mul" => Expr::Mul(sub(0)?, sub(1)?),
+        "div" => Expr::Div(sub(0)?, sub(1)?),
+        "abs" => Expr::Abs(sub(0)?),
+        "sqrt" => Expr::Sqrt(sub(0)?),
+        "exp" => Expr::Exp(sub(0)?),
+        "sin" => Expr::Sin(sub(0)?),
+        "cos" => Expr::Cos(sub(0)?),
+        "min" => Expr::Min(list()?),
+        "max" => Expr::Max(list()?),
+        "norm" => Expr::Norm(list()?),
+        other => return Err(err(path, format!("unknown expression tag `{other}`"))),
+    })
+}

@@ -1,0 +1,341 @@
+//! Specs to minimal symbolic automata (../shared/design/semantics.md section 1).
+//!
+//! The pipeline: `construct` explores formula progression symbolically (decision
+//! diagrams over the predicates, `dd`), on obligations kept canonical by `terms`;
+//! `minimize` runs Moore refinement on those diagrams, once with the initial state
+//! accepting and once rejecting (its verdict on the empty trace is free), keeping the
+//! smaller; then the rejecting sink is trimmed and each transition gets its guard as
+//! an irredundant sum of products and as its Blake canonical form. The result, an
+//! `Automaton`, is held in a petgraph graph; `export` writes and reads it.
+
+mod construct;
+mod dd;
+pub mod export;
+mod minimize;
+mod terms;
+
+use std::collections::{HashMap, VecDeque};
+use std::fmt;
+
+use petgraph::graph::{DiGraph, NodeIndex};
+use petgraph::visit::EdgeRef;
+
+pub use dd::{Cube, Literal};
+
+use crate::logic::{Nnf, Predicate, Program, Spec};
+use construct::{construct, ConstructionLimit};
+use dd::{Dd, NodeId, NodeLimitExceeded};
+
+/// A state of an automaton, numbered from 0 in breadth-first order from the initial state.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct StateId(pub u32);
+
+impl StateId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// A transition's guard: a Boolean function of the predicates in two forms.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Guard {
+    /// An irredundant sum of prime implicants: what people and the JSON read.
+    pub cover: Vec<Cube>,
+    /// Every prime implicant (the Blake canonical form): what weights are defined on.
+    pub primes: Vec<Cube>,
+}
+
+impl Guard {
+    /// Whether the guard holds for the truth values `letter(i)` of the predicates.
+    pub fn holds(&self, letter: &dyn Fn(usize) -> bool) -> bool {
+        self.cover.iter().any(|c| c.iter().all(|l| letter(l.var as usize) == l.positive))
+    }
+
+    /// Total number of literals in the cover, the size reported in listings.
+    pub fn size(&self) -> usize {
+        self.cover.iter().map(Vec::len).sum()
+    }
+}
+
+/// A deterministic, minimal, trimmed automaton over a spec's predicates. Moving along
+/// no transition means moving into the (omitted) rejecting sink.
+#[derive(Clone, Debug)]
+pub struct Automaton {
+    graph: DiGraph<bool, Guard, u32>,
+    predicates: usize,
+}
+
+impl Automaton {
+    /// Builds an automaton from its parts; used by the JSON loader after validation.
+    pub(crate) fn from_parts(accepting: Vec<bool>, transitions: Vec<(StateId, StateId, Guard)>, predicates: usize) -> Automaton {
+        let mut graph = DiGraph::with_capacity(accepting.len(), transitions.len());
+        for a in accepting {
+            graph.add_node(a);
+        }
+        for (from, to, g) in transitions {
+            graph.add_edge(NodeIndex::new(from.index()), NodeIndex::new(to.index()), g);
+        }
+        Automaton { graph, predicates }
+    }
+
+    /// The automaton as a petgraph graph: node weights are acceptance, edges guards.
+    pub fn graph(&self) -> &DiGraph<bool, Guard, u32> {
+        &self.graph
+    }
+
+    pub fn num_states(&self) -> usize {
+        self.graph.node_count()
+    }
+
+    pub fn num_transitions(&self) -> usize {
+        self.graph.edge_count()
+    }
+
+    /// Number of predicates p_0..p_{k-1} the guards range over.
+    pub fn num_predicates(&self) -> usize {
+        self.predicates
+    }
+
+    /// The initial state is always state 0.
+    pub fn initial(&self) -> StateId {
+        StateId(0)
+    }
+
+    pub fn is_accepting(&self, s: StateId) -> bool {
+        self.graph[NodeIndex::new(s.index())]
+    }
+
+    pub fn accepting(&self) -> impl Iterator<Item = StateId> + '_ {
+        self.graph.node_indices().filter(|&n| self.graph[n]).map(|n| StateId(n.index() as u32))
+    }
+
+    /// Every transition as (from, to, guard), ordered by source then target.
+    pub fn transitions(&self) -> Vec<(StateId, StateId, &Guard)> {
+        let mut v: Vec<_> = self
+            .graph
+            .edge_references()
+            .map(|e| (StateId(e.source().index() as u32), StateId(e.target().index() as u32), e.weight()))
+            .collect();
+        v.sort_by_key(|(f, t, _)| (*f, *t));
+        v
+    }
+
+    /// The successor of `s` on a letter, or `None` for the rejecting sink.
+    pub fn step(&self, s: StateId, letter: &dyn Fn(usize) -> bool) -> Option<StateId> {
+        self.graph.edges(NodeIndex::new(s.index())).find(|e| e.weight().holds(letter)).map(|e| StateId(e.target().index() as u32))
+    }
+
+    /// Whether the automaton accepts a trace of letters (`trace[t][i]` is p_i at t).
+    pub fn accepts(&self, trace: &[Vec<bool>]) -> bool {
+        let mut s = self.initial();
+        for letter in trace {
+            match self.step(s, &|i| letter.get(i).copied().unwrap_or(false)) {
+                Some(next) => s = next,
+                None => return false,
+            }
+        }
+        self.is_accepting(s)
+    }
+}
+
+/// What `compile` may use.
+#[derive(Clone, Copy, Debug)]
+pub struct CompileOptions {
+    /// States the construction may create before it stops (before minimisation).
+    pub max_states: usize,
+    /// Decision-diagram nodes, which bound the memory.
+    pub max_nodes: usize,
+    /// Prime implicants per guard.
+    pub max_primes: usize,
+}
+
+impl Default for CompileOptions {
+    fn default() -> Self {
+        CompileOptions { max_states: 100_000, max_nodes: 20_000_000, max_primes: 100_000 }
+    }
+}
+
+/// Why a spec could not be compiled.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CompileError {
+    kind: CompileErrorKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum CompileErrorKind {
+    States { spec: String, limit: usize },
+    Nodes { spec: String, limit: usize },
+    Primes { spec: String, limit: usize },
+}
+
+impl fmt::Display for CompileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.kind {
+            CompileErrorKind::States { spec, limit } => write!(
+                f,
+                "spec `{spec}`: the automaton exceeds the limit of {limit} states (raise it with --max-states, or shorten the windows)"
+            ),
+            CompileErrorKind::Nodes { spec, limit } => write!(f, "spec `{spec}`: the construction exceeds the limit of {limit} decision-diagram nodes"),
+            CompileErrorKind::Primes { spec, limit } => write!(f, "spec `{spec}`: a guard has more than {limit} prime implicants"),
+        }
+    }
+}
+
+impl std::error::Error for CompileError {}
+
+/// A spec compiled for planners: its predicates and its automaton.
+#[derive(Clone, Debug)]
+pub struct CompiledSpec {
+    pub name: String,
+    /// Names of the state components the predicates read, in order.
+    pub state: Vec<String>,
+    pub predicates: Vec<Predicate>,
+    pub automaton: Automaton,
+}
+
+/// Compiles every spec of a checked program.
+pub fn compile_program(program: &Program, options: &CompileOptions) -> Result<Vec<CompiledSpec>, CompileError> {
+    program.specs.iter().map(|s| compile_spec(program, s, options)).collect()
+}
+
+/// Compiles one spec of a checked program.
+pub fn compile_spec(program: &Program, spec: &Spec, options: &CompileOptions) -> Result<CompiledSpec, CompileError> {
+    let automaton = compile_nnf(&spec.nnf(), spec.predicates.len(), options).map_err(|kind| CompileError { kind: kind.named(&spec.name) })?;
+    Ok(CompiledSpec { name: spec.name.clone(), state: program.state.clone(), predicates: spec.predicates.clone(), automaton })
+}
+
+/// A failure before the spec's name is attached.
+#[derive(Debug)]
+pub(crate) enum Limit {
+    States(usize),
+    Nodes(usize),
+    Primes(usize),
+}
+
+impl Limit {
+    fn named(self, spec: &str) -> CompileErrorKind {
+        let spec = spec.to_string();
+        match self {
+            Limit::States(limit) => CompileErrorKind::States { spec, limit },
+            Limit::Nodes(limit) => CompileErrorKind::Nodes { spec, limit },
+            Limit::Primes(limit) => CompileErrorKind::Primes { spec, limit },
+        }
+    }
+}
+
+impl From<NodeLimitExceeded> for Limit {
+    fn from(e: NodeLimitExceeded) -> Self {
+        Limit::Nodes(e.0)
+    }
+}
+
+impl From<ConstructionLimit> for Limit {
+    fn from(e: ConstructionLimit) -> Self {
+        match e {
+            ConstructionLimit::States(n) => Limit::States(n),
+            ConstructionLimit::Nodes(n) => Limit::Nodes(n),
+        }
+    }
+}
+
+/// The unminimised automaton, for tests that compare languages.
+pub(crate) fn construct_unminimized(formula: &Nnf, predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+    let mut dd = Dd::new(options.max_nodes);
+    let dfa = construct(&mut dd, formula, options.max_states, options.max_nodes)?;
+    let keep: Vec<bool> = vec![true; dfa.transitions.len()];
+    let order: Vec<u32> = (0..dfa.transitions.len() as u32).collect();
+    build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, predicates, options)
+}
+
+/// Compiles a normal-form formula over `predicates` predicates.
+pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+    let mut dd = Dd::new(options.max_nodes);
+    let dfa = construct(&mut dd, formula, options.max_states, options.max_nodes)?;
+    let mut best: Option<(usize, minimize::Quotient, Vec<bool>)> = None;
+    for initial_accepts in [false, true] {
+        let mut accepting = dfa.accepting.clone();
+        accepting[0] = initial_accepts;
+        let q = minimize::minimize(&mut dd, &dfa.transitions, &accepting)?;
+        let live = co_reachable(&dd, &q);
+        let size = live.iter().filter(|&&l| l).count().max(1);
+        // On a tie the rejecting variant, tried first, stays.
+        if best.as_ref().is_none_or(|(b, _, _)| size < *b) {
+            best = Some((size, q, live));
+        }
+    }
+    let (_, q, live) = best.expect("two variants were tried");
+    // Breadth-first numbering from the initial class, sink left out.
+    let mut order: Vec<u32> = Vec::new();
+    let mut number: HashMap<u32, u32> = HashMap::new();
+    let mut queue = VecDeque::from([0u32]);
+    number.insert(0, 0);
+    while let Some(c) = queue.pop_front() {
+        order.push(c);
+        if !live[c as usize] {
+            continue;
+        }
+        for t in dd.leaves(q.transitions[c as usize]) {
+            if live[t as usize] && !number.contains_key(&t) {
+                number.insert(t, number.len() as u32);
+                queue.push_back(t);
+            }
+        }
+    }
+    let renumbered: Vec<NodeId> = {
+        let mut memo = HashMap::new();
+        let mut out = Vec::with_capacity(order.len());
+        for &c in &order {
+            let sink = u32::MAX >> 1;
+            out.push(dd.map_leaves(q.transitions[c as usize], &mut memo, &|t| number.get(&t).copied().unwrap_or(sink))?);
+        }
+        out
+    };
+    let accepting: Vec<bool> = order.iter().map(|&c| q.accepting[c as usize]).collect();
+    let keep: Vec<bool> = order.iter().map(|&c| live[c as usize]).collect();
+    let identity: Vec<u32> = (0..order.len() as u32).collect();
+    build(&mut dd, &renumbered, &accepting, &keep, &identity, predicates, options)
+}
+
+/// Classes from which an accepting class can be reached.
+fn co_reachable(dd: &Dd, q: &minimize::Quotient) -> Vec<bool> {
+    let n = q.transitions.len();
+    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (c, &t) in q.transitions.iter().enumerate() {
+        for s in dd.leaves(t) {
+            preds[s as usize].push(c as u32);
+        }
+    }
+    let mut live = q.accepting.clone();
+    let mut stack: Vec<u32> = (0..n as u32).filter(|&c| live[c as usize]).collect();
+    while let Some(c) = stack.pop() {
+        for &p in &preds[c as usize] {
+            if !live[p as usize] {
+                live[p as usize] = true;
+                stack.push(p);
+            }
+        }
+    }
+    live
+}
+
+/// Turns per-state diagrams (leaves: state numbers in `order`'s numbering, or any
+/// number outside it for the sink) into an `Automaton` with guards.
+fn build(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool], keep: &[bool], order: &[u32], predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+    let n = order.len();
+    let mut edges = Vec::new();
+    for s in 0..n {
+        if !keep[s] {
+            continue;
+        }
+        let t = transitions[s];
+        let mut targets: Vec<u32> = dd.leaves(t).into_iter().filter(|&x| (x as usize) < n && keep[x as usize]).collect();
+        targets.sort_unstable();
+        for target in targets {
+            let g = dd.map_leaves(t, &mut HashMap::new(), &|x| (x == target) as u32)?;
+            let cover = dd.irredundant_cover(g)?;
+            let primes = dd.prime_implicants(g, options.max_primes)?.ok_or(Limit::Primes(options.max_primes))?;
+            edges.push((StateId(s as u32), StateId(target), Guard { cover, primes }));
+        }
+    }
+    Ok(Automaton::from_parts(accepting.to_vec(), edges, predicates))
+}

@@ -1,0 +1,331 @@
+//! Obligations: hash-consed formulas in negation normal form, built only through
+//! smart constructors that keep them in a canonical shape, so that equal obligations
+//! usually get equal ids and the construction stays finite and small.
+//!
+//! The shape: `&`/`|` flattened, sorted and deduplicated; constants absorbed;
+//! `p & !p` is false; and windows of one operator over the same operands merged or
+//! subsumed: in a conjunction `F[0,3] c & F[0,5] c` is `F[0,3] c` and
+//! `G[0,3] b & G[2,6] b` is `G[0,6] b`, in a disjunction the duals. Without those
+//! rules `G (a -> F[0,b] c)` would reach 2^b obligations before minimisation; with
+//! them it reaches b + 2.
+
+use std::collections::HashMap;
+
+use super::dd::{Dd, NodeId, NodeLimitExceeded};
+use crate::logic::{Nnf, Window};
+
+/// An obligation id; ids are only meaningful within their `Terms`.
+pub type TermId = u32;
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Term {
+    True,
+    False,
+    Lit(u32, bool),
+    And(Box<[TermId]>),
+    Or(Box<[TermId]>),
+    Next(TermId),
+    WeakNext(TermId),
+    Until(Window, TermId, TermId),
+    Release(Window, TermId, TermId),
+}
+
+/// The obligation store.
+#[derive(Debug)]
+pub struct Terms {
+    nodes: Vec<Term>,
+    index: HashMap<Term, TermId>,
+    /// Boolean functions over temporal atoms (variables are atom term ids), for
+    /// `canonical`.
+    atoms: Dd,
+    to_bdd: HashMap<TermId, NodeId>,
+    canonical: HashMap<TermId, TermId>,
+}
+
+pub const TRUE: TermId = 0;
+pub const FALSE: TermId = 1;
+
+impl Terms {
+    pub fn new(node_limit: usize) -> Terms {
+        let mut t = Terms {
+            nodes: Vec::new(),
+            index: HashMap::new(),
+            atoms: Dd::new(node_limit),
+            to_bdd: HashMap::new(),
+            canonical: HashMap::new(),
+        };
+        t.intern(Term::True);
+        t.intern(Term::False);
+        t
+    }
+
+    pub fn get(&self, id: TermId) -> &Term {
+        &self.nodes[id as usize]
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    fn intern(&mut self, t: Term) -> TermId {
+        if let Some(&id) = self.index.get(&t) {
+            return id;
+        }
+        let id = self.nodes.len() as TermId;
+        self.nodes.push(t.clone());
+        self.index.insert(t, id);
+        id
+    }
+
+    /// Interns a normal-form formula.
+    pub fn from_nnf(&mut self, f: &Nnf) -> TermId {
+        match f {
+            Nnf::True => TRUE,
+            Nnf::False => FALSE,
+            Nnf::Lit(i, pos) => self.lit(*i as u32, *pos),
+            Nnf::And(v) => {
+                let parts = v.iter().map(|g| self.from_nnf(g)).collect();
+                self.and(parts)
+            }
+            Nnf::Or(v) => {
+                let parts = v.iter().map(|g| self.from_nnf(g)).collect();
+                self.or(parts)
+            }
+            Nnf::Next(a) => {
+                let a = self.from_nnf(a);
+                self.next(a)
+            }
+            Nnf::WeakNext(a) => {
+                let a = self.from_nnf(a);
+                self.weak_next(a)
+            }
+            Nnf::Until(w, l, r) => {
+                let (l, r) = (self.from_nnf(l), self.from_nnf(r));
+                self.until(*w, l, r)
+            }
+            Nnf::Release(w, l, r) => {
+                let (l, r) = (self.from_nnf(l), self.from_nnf(r));
+                self.release(*w, l, r)
+            }
+        }
+    }
+
+    /// A representative of the obligation's class under propositional equivalence of
+    /// its `&`/`|` structure over temporal atoms: the irredundant sum of products of
+    /// its Boolean function, rebuilt with the smart constructors. Syntactic rules alone
+    /// do not make progression finite (`(G a) U (G b)` grows without bound under
+    /// distribution); classes of Boolean functions over the finitely many atoms do.
+    pub fn canonical(&mut self, t: TermId) -> Result<TermId, NodeLimitExceeded> {
+        if let Some(&c) = self.canonical.get(&t) {
+            return Ok(c);
+        }
+        let f = self.bdd(t)?;
+        let cover = self.atoms.irredundant_cover(f)?;
+        let products: Vec<TermId> = cover
+            .into_iter()
+            .map(|cube| {
+                // A monotone function's primes are positive.
+                let parts = cube.iter().map(|l| l.var).collect();
+                self.and(parts)
+            })
+            .collect();
+        let c = self.or(products);
+        self.canonical.insert(t, c);
+        self.canonical.insert(c, c);
+        Ok(c)
+    }
+
+    fn bdd(&mut self, t: TermId) -> Result<NodeId, NodeLimitExceeded> {
+        if let Some(&f) = self.to_bdd.get(&t) {
+            return Ok(f);
+        }
+        let f = match self.get(t).clone() {
+            Term::True => NodeId::TRUE,
+            Term::False => NodeId::FALSE,
+            Term::And(parts) | Term::Or(parts) => {
+                let conj = matches!(self.get(t), Term::And(_));
+                let mut acc = if conj { NodeId::TRUE } else { NodeId::FALSE };
+                for &p in parts.iter() {
+                    let g = self.bdd(p)?;
+                    acc = if conj { self.atoms.and(acc, g)? } else { self.atoms.or(acc, g)? };
+                }
+                acc
+            }
+            _ => self.atoms.node(t, NodeId::FALSE, NodeId::TRUE)?,
+        };
+        self.to_bdd.insert(t, f);
+        Ok(f)
+    }
+
+    pub fn lit(&mut self, p: u32, positive: bool) -> TermId {
+        self.intern(Term::Lit(p, positive))
+    }
+
+    pub fn next(&mut self, a: TermId) -> TermId {
+        if a == FALSE {
+            return FALSE;
+        }
+        self.intern(Term::Next(a))
+    }
+
+    pub fn weak_next(&mut self, a: TermId) -> TermId {
+        if a == TRUE {
+            return TRUE;
+        }
+        self.intern(Term::WeakNext(a))
+    }
+
+    pub fn until(&mut self, w: Window, l: TermId, r: TermId) -> TermId {
+        if r == FALSE {
+            return FALSE;
+        }
+        if w.lo == 0 && r == TRUE {
+            return TRUE;
+        }
+        if l == FALSE {
+            // No step before the witness may exist, so the witness is now.
+            return if w.lo == 0 { r } else { FALSE };
+        }
+        self.intern(Term::Until(w, l, r))
+    }
+
+    pub fn release(&mut self, w: Window, l: TermId, r: TermId) -> TermId {
+        if r == TRUE {
+            return TRUE;
+        }
+        if w.lo == 0 && r == FALSE {
+            return FALSE;
+        }
+        if l == TRUE {
+            return if w.lo == 0 { r } else { TRUE };
+        }
+        self.intern(Term::Release(w, l, r))
+    }
+
+    pub fn and(&mut self, parts: Vec<TermId>) -> TermId {
+        self.junction(parts, true)
+    }
+
+    pub fn or(&mut self, parts: Vec<TermId>) -> TermId {
+        self.junction(parts, false)
+    }
+
+    fn junction(&mut self, parts: Vec<TermId>, conj: bool) -> TermId {
+        let (unit, zero) = if conj { (TRUE, FALSE) } else { (FALSE, TRUE) };
+        let mut flat: Vec<TermId> = Vec::with_capacity(parts.len());
+        for p in parts {
+            match self.get(p) {
+                Term::And(children) if conj => flat.extend(children.iter().copied()),
+                Term::Or(children) if !conj => flat.extend(children.iter().copied()),
+                _ if p == unit => {}
+                _ if p == zero => return zero,
+                _ => flat.push(p),
+            }
+        }
+        flat.sort_unstable();
+        flat.dedup();
+        for &p in &flat {
+            if let Term::Lit(i, pos) = *self.get(p) {
+                if self.index.get(&Term::Lit(i, !pos)).is_some_and(|q| flat.binary_search(q).is_ok()) {
+                    return zero;
+                }
+            }
+        }
+        let flat = self.merge_windows(flat, conj);
+        match flat.len() {
+            0 => unit,
+            1 => flat[0],
+            _ => self.intern(if conj { Term::And(flat.into()) } else { Term::Or(flat.into()) }),
+        }
+    }
+
+    /// Merges or drops bounded operators over the same operands (see the module doc).
+    /// Until distributes over the union of its windows in a disjunction, release in a
+    /// conjunction; the other way round only containment is sound.
+    fn merge_windows(&mut self, parts: Vec<TermId>, conj: bool) -> Vec<TermId> {
+        let mut groups: HashMap<(bool, TermId, TermId), Vec<Window>> = HashMap::new();
+        let mut rest = Vec::new();
+        for &p in &parts {
+            match *self.get(p) {
+                Term::Until(w, l, r) => groups.entry((true, l, r)).or_default().push(w),
+                Term::Release(w, l, r) => groups.entry((false, l, r)).or_default().push(w),
+                _ => rest.push(p),
+            }
+        }
+        if groups.values().all(|w| w.len() == 1) {
+            return parts;
+        }
+        let mut keys: Vec<_> = groups.keys().copied().collect();
+        keys.sort_unstable();
+        for key in keys {
+            let (is_until, l, r) = key;
+            let mut windows = groups.remove(&key).expect("key from the map");
+            windows.sort_unstable();
+            let unions = is_until != conj;
+            let kept: Vec<Window> = if unions {
+                let mut merged: Vec<Window> = Vec::new();
+                for w in windows {
+                    match merged.last().and_then(|m| m.union(w)) {
+                        Some(u) => *merged.last_mut().expect("checked") = u,
+                        None => merged.push(w),
+                    }
+                }
+                merged
+            } else {
+                // Keep the strongest: for until in a conjunction the narrowest windows
+                // (a window inside another implies it), for release in a disjunction
+                // likewise the narrowest (weakest release).
+                windows.iter().copied().filter(|w| !windows.iter().any(|o| o != w && w.contains(*o))).collect()
+            };
+            for w in kept {
+                rest.push(if is_until { self.until(w, l, r) } else { self.release(w, l, r) });
+            }
+        }
+        rest.sort_unstable();
+        rest.dedup();
+        rest
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn w(lo: u32, hi: u32) -> Window {
+        Window::new(lo, Some(hi))
+    }
+
+    #[test]
+    fn conjunction_of_deadlines_keeps_the_tightest() {
+        let mut t = Terms::new(1000);
+        let c = t.lit(0, true);
+        let f3 = t.until(w(0, 3), TRUE, c);
+        let f5 = t.until(w(0, 5), TRUE, c);
+        assert_eq!(t.and(vec![f5, f3]), f3);
+        assert_eq!(t.or(vec![f5, f3]), f5);
+    }
+
+    #[test]
+    fn overlapping_always_windows_merge() {
+        let mut t = Terms::new(1000);
+        let b = t.lit(1, true);
+        let g1 = t.release(w(0, 3), FALSE, b);
+        let g2 = t.release(w(2, 6), FALSE, b);
+        let g = t.release(w(0, 6), FALSE, b);
+        assert_eq!(t.and(vec![g1, g2]), g);
+    }
+
+    #[test]
+    fn complementary_literals_cancel() {
+        let mut t = Terms::new(1000);
+        let (a, na) = (t.lit(0, true), t.lit(0, false));
+        assert_eq!(t.and(vec![a, na]), FALSE);
+        assert_eq!(t.or(vec![na, a]), TRUE);
+        let x = t.next(a);
+        assert_eq!(t.and(vec![x, TRUE, x]), x);
+    }
+}

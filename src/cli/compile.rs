@@ -1,0 +1,59 @@
+//! `specc compile`: specs to automata, in the format asked for.
+
+use std::path::Path;
+
+use super::{load_program, Emit, Reported};
+use crate::automaton::{compile_spec, export, CompileOptions, CompiledSpec};
+use crate::logic::Program;
+
+/// Picks the specs named on the command line, or all of them.
+pub(crate) fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) -> Result<Vec<&'a crate::logic::Spec>, Reported> {
+    match name {
+        None => Ok(program.specs.iter().collect()),
+        Some(n) => match program.spec(n) {
+            Some(s) => Ok(vec![s]),
+            None => {
+                let names: Vec<&str> = program.specs.iter().map(|s| s.name.as_str()).collect();
+                let hint = crate::syntax::closest(n, names.iter().copied()).map(|c| format!(" (did you mean `{c}`?)")).unwrap_or_default();
+                eprintln!("error: {} has no spec `{n}`{hint}; its specs are: {}", path.display(), names.join(", "));
+                Err(Reported)
+            }
+        },
+    }
+}
+
+/// Compiles one checked spec, reporting a limit as bad input.
+pub(crate) fn compile_one(program: &Program, spec: &crate::logic::Spec, max_states: usize) -> Result<CompiledSpec, Reported> {
+    let options = CompileOptions { max_states, ..CompileOptions::default() };
+    compile_spec(program, spec, &options).map_err(|e| {
+        eprintln!("error: {e}");
+        Reported
+    })
+}
+
+pub(crate) fn run(path: &Path, spec: Option<&str>, params: Vec<(String, f64)>, emit: Option<Emit>, output: Option<&Path>, max_states: usize) -> Result<(), Reported> {
+    let program = load_program(path, params)?;
+    let selected = select(&program, path, spec)?;
+    let compiled: Vec<CompiledSpec> = selected.into_iter().map(|s| compile_one(&program, s, max_states)).collect::<Result<_, _>>()?;
+    let emit = emit.unwrap_or(match output {
+        Some(p) if p.extension().is_some_and(|e| e == "json") => Emit::Json,
+        _ => Emit::Text,
+    });
+    let text = match emit {
+        Emit::Json => {
+            let mut s = serde_json::to_string_pretty(&export::to_json(&compiled)).expect("JSON values always serialise");
+            s.push('\n');
+            s
+        }
+        Emit::Text => compiled.iter().map(export::to_text).collect::<Vec<_>>().join("\n"),
+        Emit::Dot => compiled.iter().map(export::to_dot).collect::<Vec<_>>().join("\n"),
+        Emit::Hoa => compiled.iter().map(export::to_hoa).collect::<Vec<_>>().join(""),
+    };
+    match output {
+        Some(p) => std::fs::write(p, text).map_err(|e| {
+            eprintln!("error: cannot write {}: {e}", p.display());
+            Reported
+        }),
+        None => super::print_stdout(&text),
+    }
+}
