@@ -5,7 +5,7 @@
 //! diagram over the predicates whose leaves are successor states: the expansion of its
 //! obligation, computed once per obligation and shared by every state that owes it.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{Dd, NodeId, NodeLimitExceeded};
 use super::terms::{Term, TermId, Terms, FALSE, TRUE};
@@ -149,16 +149,16 @@ pub fn construct(dd: &mut Dd, formula: &Nnf, max_states: usize, max_nodes: usize
         dd,
         terms: Terms::new(max_nodes),
         leaves: Vec::new(),
-        leaf_index: HashMap::new(),
-        expansions: HashMap::new(),
-        and_memo: HashMap::new(),
-        or_memo: HashMap::new(),
+        leaf_index: HashMap::default(),
+        expansions: HashMap::default(),
+        and_memo: HashMap::default(),
+        or_memo: HashMap::default(),
     };
     let root = b.terms.from_nnf(formula);
     // State 0 is the fresh initial state; the others are leaves, by leaf value.
     let mut obligations: Vec<Option<u32>> = vec![None];
-    let mut state_of_leaf: HashMap<u32, u32> = HashMap::new();
-    let mut state_of_key: HashMap<(bool, TermId), u32> = HashMap::new();
+    let mut state_of_leaf: HashMap<u32, u32> = HashMap::default();
+    let mut state_of_key: HashMap<(bool, TermId), u32> = HashMap::default();
     let mut transitions = Vec::new();
     let mut accepting = vec![false];
     let mut next = 0usize;
@@ -190,7 +190,7 @@ pub fn construct(dd: &mut Dd, formula: &Nnf, max_states: usize, max_nodes: usize
             };
             state_of_leaf.insert(leaf, state);
         }
-        let mapped = b.dd.map_leaves(e, &mut HashMap::new(), &|leaf| state_of_leaf[&leaf])?;
+        let mapped = b.dd.map_leaves(e, &mut HashMap::default(), &|leaf| state_of_leaf[&leaf])?;
         transitions.push(mapped);
         next += 1;
     }

@@ -6,7 +6,7 @@
 //!
 //! Variables are predicate numbers; smaller numbers sit nearer the root.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// A node or leaf id in a `Dd` manager. Leaves carry the top bit.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -53,6 +53,11 @@ pub struct Dd {
     nodes: Vec<Node>,
     unique: HashMap<Node, NodeId>,
     node_limit: usize,
+    // Computed tables of the Boolean operations; ids are never reused, so entries
+    // stay valid for the life of the store.
+    and_cache: HashMap<(NodeId, NodeId), NodeId>,
+    or_cache: HashMap<(NodeId, NodeId), NodeId>,
+    not_cache: HashMap<NodeId, NodeId>,
 }
 
 /// The store grew past its node limit.
@@ -61,7 +66,14 @@ pub struct NodeLimitExceeded(pub usize);
 
 impl Dd {
     pub fn new(node_limit: usize) -> Dd {
-        Dd { nodes: Vec::new(), unique: HashMap::new(), node_limit }
+        Dd {
+            nodes: Vec::new(),
+            unique: HashMap::default(),
+            node_limit,
+            and_cache: HashMap::default(),
+            or_cache: HashMap::default(),
+            not_cache: HashMap::default(),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -155,7 +167,7 @@ impl Dd {
     /// The distinct leaf values reachable from `a`, lo branches first.
     pub fn leaves(&self, a: NodeId) -> Vec<u32> {
         let mut out = Vec::new();
-        let mut seen = std::collections::HashSet::new();
+        let mut seen = rustc_hash::FxHashSet::default();
         let mut stack = vec![a];
         while let Some(n) = stack.pop() {
             if !seen.insert(n) {
@@ -195,7 +207,18 @@ impl Dd {
         if b == NodeId::TRUE || a == b {
             return Ok(a);
         }
-        self.apply(a, b, &mut HashMap::new(), &mut |x, y| Ok(x & y))
+        let key = (a.min(b), a.max(b));
+        if let Some(&r) = self.and_cache.get(&key) {
+            return Ok(r);
+        }
+        let v = self.var(a).min(self.var(b));
+        let (a0, a1) = self.cofactors(a, v);
+        let (b0, b1) = self.cofactors(b, v);
+        let lo = self.and(a0, b0)?;
+        let hi = self.and(a1, b1)?;
+        let r = self.node(v, lo, hi)?;
+        self.and_cache.insert(key, r);
+        Ok(r)
     }
 
     pub fn or(&mut self, a: NodeId, b: NodeId) -> Result<NodeId, NodeLimitExceeded> {
@@ -208,11 +231,33 @@ impl Dd {
         if b == NodeId::FALSE || a == b {
             return Ok(a);
         }
-        self.apply(a, b, &mut HashMap::new(), &mut |x, y| Ok(x | y))
+        let key = (a.min(b), a.max(b));
+        if let Some(&r) = self.or_cache.get(&key) {
+            return Ok(r);
+        }
+        let v = self.var(a).min(self.var(b));
+        let (a0, a1) = self.cofactors(a, v);
+        let (b0, b1) = self.cofactors(b, v);
+        let lo = self.or(a0, b0)?;
+        let hi = self.or(a1, b1)?;
+        let r = self.node(v, lo, hi)?;
+        self.or_cache.insert(key, r);
+        Ok(r)
     }
 
     pub fn not(&mut self, a: NodeId) -> Result<NodeId, NodeLimitExceeded> {
-        self.map_leaves(a, &mut HashMap::new(), &|x| 1 - x)
+        if a.is_leaf() {
+            return Ok(NodeId::leaf(1 - a.value()));
+        }
+        if let Some(&r) = self.not_cache.get(&a) {
+            return Ok(r);
+        }
+        let n = self.nodes[a.0 as usize];
+        let lo = self.not(n.lo)?;
+        let hi = self.not(n.hi)?;
+        let r = self.node(n.var, lo, hi)?;
+        self.not_cache.insert(a, r);
+        Ok(r)
     }
 
     /// The BDD of one cube.
@@ -241,7 +286,7 @@ impl Dd {
     /// ISOP, then each cube widened to a prime and redundant cubes dropped, so that
     /// no product and no literal can be removed.
     pub fn irredundant_cover(&mut self, f: NodeId) -> Result<Vec<Cube>, NodeLimitExceeded> {
-        let mut memo = HashMap::new();
+        let mut memo = HashMap::default();
         let (mut cubes, _) = self.isop(f, f, &mut memo)?;
         for cube in cubes.iter_mut() {
             let mut i = 0;
@@ -318,7 +363,7 @@ impl Dd {
     /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), or
     /// `None` if there are more than `limit`.
     pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-        let mut memo = HashMap::new();
+        let mut memo = HashMap::default();
         let r = self.primes(f, limit, &mut memo)?;
         Ok(r.map(|mut v| {
             v.sort();

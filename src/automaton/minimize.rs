@@ -3,7 +3,7 @@
 //! leaf's class; diagrams are canonical, so equal signatures are equal ids and no
 //! letter is ever enumerated. Refinement stops when a round splits no class.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{Dd, NodeId, NodeLimitExceeded};
 
@@ -25,7 +25,7 @@ pub fn minimize(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool]) -> Resu
     let mut count = class_of.iter().max().map_or(0, |&m| m as usize + 1);
     let mut mapped: Vec<NodeId> = Vec::with_capacity(n);
     loop {
-        let mut memo = HashMap::new();
+        let mut memo = HashMap::default();
         mapped.clear();
         for &t in transitions {
             mapped.push(dd.map_leaves(t, &mut memo, &|s| class_of[s as usize])?);
@@ -39,7 +39,7 @@ pub fn minimize(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool]) -> Resu
         count = refined_count;
     }
     // One more relabelling so that leaves name the final classes.
-    let mut memo = HashMap::new();
+    let mut memo = HashMap::default();
     let mut class_transitions = vec![NodeId::FALSE; count];
     let mut class_accepting = vec![false; count];
     for s in 0..n {
@@ -51,7 +51,7 @@ pub fn minimize(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool]) -> Resu
 }
 
 fn number_by_first_appearance(signatures: impl Iterator<Item = (u32, NodeId)>) -> Vec<u32> {
-    let mut ids: HashMap<(u32, NodeId), u32> = HashMap::new();
+    let mut ids: HashMap<(u32, NodeId), u32> = HashMap::default();
     signatures
         .map(|sig| {
             let next = ids.len() as u32;

@@ -14,7 +14,8 @@ pub mod export;
 mod minimize;
 mod terms;
 
-use std::collections::{HashMap, VecDeque};
+use rustc_hash::FxHashMap as HashMap;
+use std::collections::VecDeque;
 use std::fmt;
 
 use petgraph::graph::{DiGraph, NodeIndex};
@@ -266,7 +267,7 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
     let (_, q, live) = best.expect("two variants were tried");
     // Breadth-first numbering from the initial class, sink left out.
     let mut order: Vec<u32> = Vec::new();
-    let mut number: HashMap<u32, u32> = HashMap::new();
+    let mut number: HashMap<u32, u32> = HashMap::default();
     let mut queue = VecDeque::from([0u32]);
     number.insert(0, 0);
     while let Some(c) = queue.pop_front() {
@@ -282,7 +283,7 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
         }
     }
     let renumbered: Vec<NodeId> = {
-        let mut memo = HashMap::new();
+        let mut memo = HashMap::default();
         let mut out = Vec::with_capacity(order.len());
         for &c in &order {
             let sink = u32::MAX >> 1;
@@ -331,7 +332,7 @@ fn build(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool], keep: &[bool],
         let mut targets: Vec<u32> = dd.leaves(t).into_iter().filter(|&x| (x as usize) < n && keep[x as usize]).collect();
         targets.sort_unstable();
         for target in targets {
-            let g = dd.map_leaves(t, &mut HashMap::new(), &|x| (x == target) as u32)?;
+            let g = dd.map_leaves(t, &mut HashMap::default(), &|x| (x == target) as u32)?;
             let cover = dd.irredundant_cover(g)?;
             let primes = dd.prime_implicants(g, options.max_primes)?.ok_or(Limit::Primes(options.max_primes))?;
             edges.push((StateId(s as u32), StateId(target), Guard { cover, primes }));

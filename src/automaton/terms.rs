@@ -9,7 +9,7 @@
 //! rules `G (a -> F[0,b] c)` would reach 2^b obligations before minimisation; with
 //! them it reaches b + 2.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{Dd, NodeId, NodeLimitExceeded};
 use crate::logic::{Nnf, Window};
@@ -40,6 +40,7 @@ pub struct Terms {
     atoms: Dd,
     to_bdd: HashMap<TermId, NodeId>,
     canonical: HashMap<TermId, TermId>,
+    by_function: HashMap<NodeId, TermId>,
 }
 
 pub const TRUE: TermId = 0;
@@ -49,10 +50,11 @@ impl Terms {
     pub fn new(node_limit: usize) -> Terms {
         let mut t = Terms {
             nodes: Vec::new(),
-            index: HashMap::new(),
+            index: HashMap::default(),
             atoms: Dd::new(node_limit),
-            to_bdd: HashMap::new(),
-            canonical: HashMap::new(),
+            to_bdd: HashMap::default(),
+            canonical: HashMap::default(),
+            by_function: HashMap::default(),
         };
         t.intern(Term::True);
         t.intern(Term::False);
@@ -124,6 +126,10 @@ impl Terms {
             return Ok(c);
         }
         let f = self.bdd(t)?;
+        if let Some(&c) = self.by_function.get(&f) {
+            self.canonical.insert(t, c);
+            return Ok(c);
+        }
         let cover = self.atoms.irredundant_cover(f)?;
         let products: Vec<TermId> = cover
             .into_iter()
@@ -134,6 +140,7 @@ impl Terms {
             })
             .collect();
         let c = self.or(products);
+        self.by_function.insert(f, c);
         self.canonical.insert(t, c);
         self.canonical.insert(c, c);
         Ok(c)
@@ -247,7 +254,7 @@ impl Terms {
     /// Until distributes over the union of its windows in a disjunction, release in a
     /// conjunction; the other way round only containment is sound.
     fn merge_windows(&mut self, parts: Vec<TermId>, conj: bool) -> Vec<TermId> {
-        let mut groups: HashMap<(bool, TermId, TermId), Vec<Window>> = HashMap::new();
+        let mut groups: HashMap<(bool, TermId, TermId), Vec<Window>> = HashMap::default();
         let mut rest = Vec::new();
         for &p in &parts {
             match *self.get(p) {
