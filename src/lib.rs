@@ -6,8 +6,11 @@
 //! weights) -> `monitor` (robustness). Lower layers never import higher ones.
 
 pub mod logic;
+pub mod monitor;
 pub mod syntax;
 pub mod automaton;
+pub mod operator;
+pub mod semiring;
 pub mod cli;
 
 use automaton::{CompileError, CompileOptions, CompiledSpec};

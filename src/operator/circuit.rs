@@ -1,0 +1,186 @@
+//! Guard weights as one shared arithmetic circuit over the semiring. Each guard's
+//! Blake canonical form (semantics.md section 2 defines the weight on it) is factored
+//! by distributivity, pulling out the literal most products share, and every gate is
+//! hash-consed, so a sub-formula shared by several guards is computed once per state
+//! `x`. Factoring changes the order of evaluation only, never the value (up to
+//! rounding), in any commutative semiring.
+
+use rustc_hash::FxHashMap;
+
+use crate::automaton::{Cube, Literal};
+use crate::semiring::Semiring;
+
+/// A gate; operands are indices of earlier gates.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum Gate {
+    One,
+    Literal { predicate: u32, positive: bool },
+    Sum(u32, u32),
+    Product(u32, u32),
+}
+
+/// Gates in topological order.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Circuit {
+    pub gates: Vec<Gate>,
+    index: FxHashMap<Gate, u32>,
+}
+
+impl Circuit {
+    fn push(&mut self, g: Gate) -> u32 {
+        let g = match g {
+            Gate::Sum(a, b) if a > b => Gate::Sum(b, a),
+            Gate::Product(a, b) if a > b => Gate::Product(b, a),
+            g => g,
+        };
+        if let Some(&i) = self.index.get(&g) {
+            return i;
+        }
+        let i = self.gates.len() as u32;
+        self.gates.push(g);
+        self.index.insert(g, i);
+        i
+    }
+
+    fn literal(&mut self, l: Literal) -> u32 {
+        self.push(Gate::Literal { predicate: l.var, positive: l.positive })
+    }
+
+    /// Adds the weight of a sum of products (non-empty, no product inside another)
+    /// and returns its gate.
+    pub fn add_sum_of_products(&mut self, cubes: &[Cube]) -> u32 {
+        let mut owned: Vec<Cube> = cubes.to_vec();
+        for c in owned.iter_mut() {
+            c.sort();
+        }
+        owned.sort();
+        self.factor(owned)
+    }
+
+    fn product(&mut self, cube: &[Literal]) -> u32 {
+        match cube.split_first() {
+            None => self.push(Gate::One),
+            Some((first, rest)) => {
+                let mut acc = self.literal(*first);
+                for l in rest {
+                    let g = self.literal(*l);
+                    acc = self.push(Gate::Product(acc, g));
+                }
+                acc
+            }
+        }
+    }
+
+    fn factor(&mut self, cubes: Vec<Cube>) -> u32 {
+        if cubes.len() == 1 {
+            return self.product(&cubes[0]);
+        }
+        let mut counts: FxHashMap<Literal, usize> = FxHashMap::default();
+        for c in &cubes {
+            for l in c {
+                *counts.entry(*l).or_default() += 1;
+            }
+        }
+        let best = counts.iter().filter(|(_, &n)| n >= 2).max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))).map(|(l, _)| *l);
+        let Some(l) = best else {
+            let mut gates = cubes.iter().map(|c| self.product(c));
+            let first = gates.next().expect("at least two cubes");
+            let rest: Vec<u32> = gates.collect();
+            return rest.into_iter().fold(first, |acc, g| self.push(Gate::Sum(acc, g)));
+        };
+        let (with, without): (Vec<Cube>, Vec<Cube>) = cubes.into_iter().partition(|c| c.contains(&l));
+        let quotient: Vec<Cube> = with.into_iter().map(|c| c.into_iter().filter(|x| *x != l).collect()).collect();
+        let lit = self.literal(l);
+        let inner = self.factor(quotient);
+        let factored = if matches!(self.gates[inner as usize], Gate::One) { lit } else { self.push(Gate::Product(lit, inner)) };
+        if without.is_empty() {
+            factored
+        } else {
+            let rest = self.factor(without);
+            self.push(Gate::Sum(factored, rest))
+        }
+    }
+
+    /// Gate values at one state: `mu[i]` is predicate i's value.
+    pub fn eval<S: Semiring>(&self, s: &S, margin: f64, mu: &[f64], values: &mut [f64]) {
+        for (i, g) in self.gates.iter().enumerate() {
+            values[i] = match *g {
+                Gate::One => s.one(),
+                Gate::Literal { predicate, positive } => {
+                    let m = mu[predicate as usize];
+                    s.literal(if positive { m - margin } else { -m - margin })
+                }
+                Gate::Sum(a, b) => s.add(values[a as usize], values[b as usize]),
+                Gate::Product(a, b) => s.mul(values[a as usize], values[b as usize]),
+            };
+        }
+    }
+
+    /// From seeds on gates (`adjoint`, overwritten) to `d/d mu_i` added into `d_mu`.
+    pub fn backward<S: Semiring>(&self, s: &S, margin: f64, mu: &[f64], values: &[f64], adjoint: &mut [f64], d_mu: &mut [f64]) {
+        for i in (0..self.gates.len()).rev() {
+            let g = adjoint[i];
+            if g == 0.0 {
+                continue;
+            }
+            match self.gates[i] {
+                Gate::One => {}
+                Gate::Literal { predicate, positive } => {
+                    let m = mu[predicate as usize];
+                    let d = s.d_literal(if positive { m - margin } else { -m - margin });
+                    d_mu[predicate as usize] += if positive { g * d } else { -g * d };
+                }
+                Gate::Sum(a, b) => {
+                    let (da, db) = s.d_add(values[a as usize], values[b as usize]);
+                    adjoint[a as usize] += g * da;
+                    adjoint[b as usize] += g * db;
+                }
+                Gate::Product(a, b) => {
+                    let (da, db) = s.d_mul(values[a as usize], values[b as usize]);
+                    adjoint[a as usize] += g * da;
+                    adjoint[b as usize] += g * db;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::semiring::{MaxPlus, SoftMaxPlus};
+
+    fn lit(var: u32, positive: bool) -> Literal {
+        Literal { var, positive }
+    }
+
+    fn direct<S: Semiring>(s: &S, cubes: &[Cube], mu: &[f64]) -> f64 {
+        cubes
+            .iter()
+            .map(|c| c.iter().fold(s.one(), |acc, l| s.mul(acc, s.literal(if l.positive { mu[l.var as usize] } else { -mu[l.var as usize] }))))
+            .fold(s.zero(), |acc, v| s.add(acc, v))
+    }
+
+    #[test]
+    fn factored_value_equals_the_sum_of_products() {
+        // (!p0 | !p1 | !p2 | !p3) & (!p4 | !p5): 8 products sharing literals.
+        let mut cubes = Vec::new();
+        for a in 0..4 {
+            for b in 4..6 {
+                cubes.push(vec![lit(a, false), lit(b, false)]);
+            }
+        }
+        let mut c = Circuit::default();
+        let out = c.add_sum_of_products(&cubes);
+        assert!(c.gates.len() < 8 * 3, "factoring shares gates: {}", c.gates.len());
+        let mu = [0.3, -0.2, 0.5, 0.1, 0.7, -0.4];
+        for s in [SoftMaxPlus { tau: 0.2 }] {
+            let mut v = vec![0.0; c.gates.len()];
+            c.eval(&s, 0.0, &mu, &mut v);
+            assert!((v[out as usize] - direct(&s, &cubes, &mu)).abs() < 1e-12);
+        }
+        let mut v = vec![0.0; c.gates.len()];
+        c.eval(&MaxPlus, 0.0, &mu, &mut v);
+        assert_eq!(v[out as usize], direct(&MaxPlus, &cubes, &mu));
+    }
+}

@@ -1,0 +1,313 @@
+//! The automaton matrix operator (semantics.md section 3): a compiled spec as a
+//! differentiable objective.
+//!
+//! `MatrixOperator` holds the predicates as one `Tape`, the guard weights as one shared
+//! `Circuit`, and only the transitions that exist, grouped by target (a 98-state
+//! automaton has a few hundred entries, not 9 604). `weight` computes
+//! w = q^T A(x_0) ... A(x_{n-1}) beta; `weight_gradient` adds dw/dx_t for every t by
+//! reverse-mode differentiation of exactly that computation (the forward-backward
+//! recursion), generic over the semiring; `step` is the one-step memoisation
+//! q' = q^T A(x) that MPC keeps. All scratch lives in a `Workspace` that grows to the
+//! longest trace seen and is then reused: the per-iteration loop never allocates.
+
+mod circuit;
+
+use crate::automaton::{CompiledSpec, StateId};
+use crate::logic::Tape;
+use crate::semiring::Semiring;
+use circuit::Circuit;
+
+/// A compiled spec's weight under a semiring and a margin.
+#[derive(Clone, Debug)]
+pub struct MatrixOperator<S: Semiring> {
+    semiring: S,
+    margin: f64,
+    tape: Tape,
+    circuit: Circuit,
+    dim: usize,
+    states: usize,
+    accepting: Vec<u32>,
+    /// Transitions grouped by target: `sources[k]` -> target, weight gate `gates[k]`;
+    /// the transitions into state j are `incoming[j]..incoming[j + 1]`.
+    sources: Vec<u32>,
+    gates: Vec<u32>,
+    incoming: Vec<u32>,
+    max_in_degree: usize,
+}
+
+/// Reusable scratch for one operator; see `MatrixOperator::workspace`.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    slots: Vec<f64>,
+    tape_adjoint: Vec<f64>,
+    mu: Vec<f64>,
+    d_mu: Vec<f64>,
+    gate_values: Vec<f64>,
+    gate_adjoint: Vec<f64>,
+    /// Forward vectors f_0..f_n, (n + 1) x |Q|.
+    forward: Vec<f64>,
+    /// Transition weights per step, n x |transitions|.
+    weights: Vec<f64>,
+    grad_next: Vec<f64>,
+    grad_here: Vec<f64>,
+    grad_weights: Vec<f64>,
+    terms: Vec<f64>,
+    prefix: Vec<f64>,
+    term_grads: Vec<f64>,
+    final_terms: Vec<f64>,
+    final_prefix: Vec<f64>,
+    final_grads: Vec<f64>,
+}
+
+impl<S: Semiring> MatrixOperator<S> {
+    /// The operator of a compiled spec. `margin` is m >= 0 of semantics.md section 2.
+    pub fn new(spec: &CompiledSpec, semiring: S, margin: f64) -> MatrixOperator<S> {
+        let a = &spec.automaton;
+        let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
+        let tape = Tape::new(&mus, spec.state.len());
+        let mut circuit = Circuit::default();
+        let mut by_target: Vec<Vec<(u32, u32)>> = vec![Vec::new(); a.num_states()];
+        for (from, to, guard) in a.transitions() {
+            if guard.primes.is_empty() {
+                continue;
+            }
+            let gate = circuit.add_sum_of_products(&guard.primes);
+            by_target[to.index()].push((from.0, gate));
+        }
+        let mut sources = Vec::new();
+        let mut gates = Vec::new();
+        let mut incoming = vec![0u32];
+        for list in &by_target {
+            for &(s, g) in list {
+                sources.push(s);
+                gates.push(g);
+            }
+            incoming.push(sources.len() as u32);
+        }
+        let max_in_degree = by_target.iter().map(Vec::len).max().unwrap_or(0);
+        MatrixOperator {
+            semiring,
+            margin,
+            tape,
+            circuit,
+            dim: spec.state.len(),
+            states: a.num_states(),
+            accepting: a.accepting().map(|s: StateId| s.0).collect(),
+            sources,
+            gates,
+            incoming,
+            max_in_degree,
+        }
+    }
+
+    pub fn semiring(&self) -> &S {
+        &self.semiring
+    }
+
+    pub fn num_states(&self) -> usize {
+        self.states
+    }
+
+    /// Stored transitions (matrix entries that are not 0~).
+    pub fn num_entries(&self) -> usize {
+        self.sources.len()
+    }
+
+    /// Gates of the shared guard circuit.
+    pub fn num_gates(&self) -> usize {
+        self.circuit.gates.len()
+    }
+
+    /// Components of the state vector x.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// A workspace for this operator, empty until first used.
+    pub fn workspace(&self) -> Workspace {
+        Workspace::default()
+    }
+
+    /// alpha: 1~ at the initial state, 0~ elsewhere.
+    pub fn initial_weights(&self) -> Vec<f64> {
+        let mut q = vec![self.semiring.zero(); self.states];
+        q[0] = self.semiring.one();
+        q
+    }
+
+    /// q^T beta: the weight of ending now.
+    pub fn final_weight(&self, q: &[f64]) -> f64 {
+        let s = &self.semiring;
+        self.accepting.iter().fold(s.zero(), |acc, &j| s.add(acc, q[j as usize]))
+    }
+
+    fn ensure(&self, ws: &mut Workspace, steps: usize) {
+        let grow = |v: &mut Vec<f64>, n: usize| {
+            if v.len() < n {
+                v.resize(n, 0.0);
+            }
+        };
+        grow(&mut ws.slots, self.tape.slots());
+        grow(&mut ws.tape_adjoint, self.tape.slots());
+        grow(&mut ws.mu, self.tape.outputs());
+        grow(&mut ws.d_mu, self.tape.outputs());
+        grow(&mut ws.gate_values, self.circuit.gates.len());
+        grow(&mut ws.gate_adjoint, self.circuit.gates.len());
+        grow(&mut ws.forward, (steps + 1) * self.states);
+        grow(&mut ws.weights, steps * self.sources.len());
+        grow(&mut ws.grad_next, self.states);
+        grow(&mut ws.grad_here, self.states);
+        grow(&mut ws.grad_weights, self.sources.len());
+        grow(&mut ws.terms, self.max_in_degree);
+        grow(&mut ws.prefix, self.max_in_degree);
+        grow(&mut ws.term_grads, self.max_in_degree);
+        grow(&mut ws.final_terms, self.accepting.len());
+        grow(&mut ws.final_prefix, self.accepting.len());
+        grow(&mut ws.final_grads, self.accepting.len());
+    }
+
+    /// Predicate values and gate values at x, into the workspace.
+    fn eval_state(&self, x: &[f64], ws: &mut Workspace) {
+        self.tape.eval(x, &mut ws.slots, &mut ws.mu);
+        self.circuit.eval(&self.semiring, self.margin, &ws.mu, &mut ws.gate_values);
+    }
+
+    /// `out = q^T A(x)`.
+    #[track_caller]
+    pub fn step(&self, q: &[f64], x: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+        assert!(q.len() == self.states && out.len() == self.states && x.len() >= self.dim, "step: dimensions do not match the operator");
+        self.ensure(ws, 0);
+        self.eval_state(x, ws);
+        let s = &self.semiring;
+        for j in 0..self.states {
+            let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
+            let mut acc = s.zero();
+            for k in lo..hi {
+                let term = s.mul(q[self.sources[k] as usize], ws.gate_values[self.gates[k] as usize]);
+                acc = if k == lo { term } else { s.add(acc, term) };
+            }
+            out[j] = acc;
+        }
+    }
+
+    /// Runs the forward recursion over `xs` (n states of `dim` components each, row
+    /// after row) from `q0`, keeping every f_t and every step's weights.
+    fn forward(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> usize {
+        let n = xs.len() / self.dim.max(1);
+        self.ensure(ws, n);
+        let (q, t_count) = (self.states, self.sources.len());
+        ws.forward[..q].copy_from_slice(q0);
+        let s = &self.semiring;
+        for t in 0..n {
+            let x = &xs[t * self.dim..(t + 1) * self.dim];
+            self.eval_state(x, ws);
+            for k in 0..t_count {
+                ws.weights[t * t_count + k] = ws.gate_values[self.gates[k] as usize];
+            }
+            let (before, after) = ws.forward.split_at_mut((t + 1) * q);
+            let f = &before[t * q..];
+            let next = &mut after[..q];
+            for (j, slot) in next.iter_mut().enumerate() {
+                let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
+                let mut acc = s.zero();
+                for k in lo..hi {
+                    let term = s.mul(f[self.sources[k] as usize], ws.weights[t * t_count + k]);
+                    acc = if k == lo { term } else { s.add(acc, term) };
+                }
+                *slot = acc;
+            }
+        }
+        n
+    }
+
+    /// w = q0^T A(x_0) ... A(x_{n-1}) beta for the trace `xs` (rows of `dim`).
+    #[track_caller]
+    pub fn weight(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> f64 {
+        assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0, "weight: dimensions do not match the operator");
+        let n = self.forward(q0, xs, ws);
+        self.final_weight(&ws.forward[n * self.states..(n + 1) * self.states])
+    }
+
+    /// The weight, with dw/dx_t added into `grad` (same layout as `xs`).
+    #[track_caller]
+    pub fn weight_gradient(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace, grad: &mut [f64]) -> f64 {
+        assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0 && grad.len() == xs.len(), "weight_gradient: dimensions do not match the operator");
+        let n = self.forward(q0, xs, ws);
+        let (q, t_count) = (self.states, self.sources.len());
+        let s = &self.semiring;
+        // w = fold over accepting states of f_n[j].
+        let f_n = n * q;
+        let acc = self.accepting.len();
+        for (i, &j) in self.accepting.iter().enumerate() {
+            ws.final_terms[i] = ws.forward[f_n + j as usize];
+        }
+        let w = self.final_weight(&ws.forward[f_n..f_n + q]);
+        backprop_fold(s, &ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads[..acc], 1.0);
+        ws.grad_next[..q].fill(0.0);
+        for (i, &j) in self.accepting.iter().enumerate() {
+            ws.grad_next[j as usize] += ws.final_grads[i];
+        }
+        for t in (0..n).rev() {
+            ws.grad_here[..q].fill(0.0);
+            ws.grad_weights[..t_count].fill(0.0);
+            let f = t * q;
+            let mut any = false;
+            for j in 0..q {
+                let g = ws.grad_next[j];
+                if g == 0.0 {
+                    continue;
+                }
+                let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
+                let m = hi - lo;
+                for (i, k) in (lo..hi).enumerate() {
+                    ws.terms[i] = s.mul(ws.forward[f + self.sources[k] as usize], ws.weights[t * t_count + k]);
+                }
+                backprop_fold(s, &ws.terms[..m], &mut ws.prefix[..m], &mut ws.term_grads[..m], g);
+                for (i, k) in (lo..hi).enumerate() {
+                    let ge = ws.term_grads[i];
+                    if ge == 0.0 {
+                        continue;
+                    }
+                    let src = self.sources[k] as usize;
+                    let (d_f, d_a) = s.d_mul(ws.forward[f + src], ws.weights[t * t_count + k]);
+                    ws.grad_here[src] += ge * d_f;
+                    ws.grad_weights[k] += ge * d_a;
+                    any |= d_a != 0.0;
+                }
+            }
+            if any {
+                let x = &xs[t * self.dim..(t + 1) * self.dim];
+                self.eval_state(x, ws);
+                ws.gate_adjoint[..self.circuit.gates.len()].fill(0.0);
+                for k in 0..t_count {
+                    ws.gate_adjoint[self.gates[k] as usize] += ws.grad_weights[k];
+                }
+                ws.d_mu[..self.tape.outputs()].fill(0.0);
+                self.circuit.backward(s, self.margin, &ws.mu, &ws.gate_values, &mut ws.gate_adjoint, &mut ws.d_mu);
+                self.tape.backward(&ws.slots, &ws.d_mu, &mut ws.tape_adjoint, &mut grad[t * self.dim..(t + 1) * self.dim]);
+            }
+            std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);
+        }
+        w
+    }
+}
+
+/// Backpropagates through the left fold `terms[0] (+) terms[1] (+) ...`, as evaluated:
+/// `grads[i]` becomes `g * d(fold)/d terms[i]`. `prefix` is scratch of the same length.
+fn backprop_fold<S: Semiring>(s: &S, terms: &[f64], prefix: &mut [f64], grads: &mut [f64], g: f64) {
+    let m = terms.len();
+    if m == 0 {
+        return;
+    }
+    prefix[0] = terms[0];
+    for i in 1..m {
+        prefix[i] = s.add(prefix[i - 1], terms[i]);
+    }
+    let mut acc = g;
+    for i in (1..m).rev() {
+        let (d_prev, d_term) = s.d_add(prefix[i - 1], terms[i]);
+        grads[i] = acc * d_term;
+        acc *= d_prev;
+    }
+    grads[0] = acc;
+}

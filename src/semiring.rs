@@ -1,0 +1,341 @@
+//! Semirings for automaton weights (../shared/design/semantics.md section 2).
+//!
+//! A weight lives in `f64` in every semiring here (0~ of the tropical ones is -inf).
+//! Besides (+), (x), 0~ and 1~, a semiring states the partial derivatives of (+) and
+//! (x), how a literal's slack becomes a weight (`literal`, with its derivative), and
+//! its algebraic properties, so that an algorithm can refuse a semiring it is not
+//! valid for. The operator requires (x) to be commutative: it reorders products when
+//! it factors guards.
+//!
+//! Derivatives are the ones of the computation as written: for `max` the operand that
+//! wins (the left one on a tie), for `min` likewise; every operation with a 0~ operand
+//! that yields 0~ has a zero gradient, never NaN.
+//!
+//! A user-defined semiring implements the trait; for example the probability-like
+//! semiring (max, x) over [0, 1] with literal weight `exp(min(v, 0))`:
+//!
+//! ```
+//! use specc::semiring::Semiring;
+//!
+//! #[derive(Clone, Copy)]
+//! struct MaxTimes;
+//!
+//! impl Semiring for MaxTimes {
+//!     fn name(&self) -> &'static str { "max-times" }
+//!     fn zero(&self) -> f64 { 0.0 }
+//!     fn one(&self) -> f64 { 1.0 }
+//!     fn add(&self, a: f64, b: f64) -> f64 { a.max(b) }
+//!     fn mul(&self, a: f64, b: f64) -> f64 { a * b }
+//!     fn d_add(&self, a: f64, b: f64) -> (f64, f64) { if a >= b { (1.0, 0.0) } else { (0.0, 1.0) } }
+//!     fn d_mul(&self, a: f64, b: f64) -> (f64, f64) { (b, a) }
+//!     fn literal(&self, slack: f64) -> f64 { slack.min(0.0).exp() }
+//!     fn d_literal(&self, slack: f64) -> f64 { if slack < 0.0 { slack.exp() } else { 0.0 } }
+//!     fn is_idempotent(&self) -> bool { true }
+//! }
+//!
+//! let s = MaxTimes;
+//! assert_eq!(s.mul(s.literal(-1.0), s.one()), (-1.0f64).exp());
+//! ```
+
+/// A commutative semiring over `f64` with the derivatives the gradient needs.
+pub trait Semiring: Copy + Send + Sync {
+    fn name(&self) -> &'static str;
+    /// 0~, the identity of (+) and annihilator of (x).
+    fn zero(&self) -> f64;
+    /// 1~, the identity of (x).
+    fn one(&self) -> f64;
+    fn add(&self, a: f64, b: f64) -> f64;
+    fn mul(&self, a: f64, b: f64) -> f64;
+    /// (d(a (+) b)/da, d(a (+) b)/db).
+    fn d_add(&self, a: f64, b: f64) -> (f64, f64);
+    /// (d(a (x) b)/da, d(a (x) b)/db).
+    fn d_mul(&self, a: f64, b: f64) -> (f64, f64);
+    /// The weight of a literal whose slack is `slack` (mu - m for p, -mu - m for !p).
+    fn literal(&self, slack: f64) -> f64;
+    fn d_literal(&self, slack: f64) -> f64;
+    /// Whether a (+) a = a; merging equivalent paths is sound only then.
+    fn is_idempotent(&self) -> bool;
+    /// Whether the weight of a trace is 1~ exactly when the automaton accepts it (at
+    /// margin 0, away from predicate boundaries).
+    fn decides_acceptance(&self) -> bool {
+        self.is_idempotent()
+    }
+}
+
+fn clip(v: f64) -> f64 {
+    v.min(0.0)
+}
+
+fn d_clip(v: f64) -> f64 {
+    if v < 0.0 {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+fn argmax(a: f64, b: f64) -> (f64, f64) {
+    if a == f64::NEG_INFINITY && b == f64::NEG_INFINITY {
+        (0.0, 0.0)
+    } else if a >= b {
+        (1.0, 0.0)
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// ({0, 1}, or, and, 0, 1): a literal weighs 1 iff its slack is >= 0.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Boolean;
+
+impl Semiring for Boolean {
+    fn name(&self) -> &'static str {
+        "boolean"
+    }
+    fn zero(&self) -> f64 {
+        0.0
+    }
+    fn one(&self) -> f64 {
+        1.0
+    }
+    fn add(&self, a: f64, b: f64) -> f64 {
+        a.max(b)
+    }
+    fn mul(&self, a: f64, b: f64) -> f64 {
+        a.min(b)
+    }
+    fn d_add(&self, _: f64, _: f64) -> (f64, f64) {
+        (0.0, 0.0)
+    }
+    fn d_mul(&self, _: f64, _: f64) -> (f64, f64) {
+        (0.0, 0.0)
+    }
+    fn literal(&self, slack: f64) -> f64 {
+        if slack >= 0.0 {
+            1.0
+        } else {
+            0.0
+        }
+    }
+    fn d_literal(&self, _: f64) -> f64 {
+        0.0
+    }
+    fn is_idempotent(&self) -> bool {
+        true
+    }
+}
+
+/// ([-inf, 0], max, min, -inf, 0).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MaxMin;
+
+impl Semiring for MaxMin {
+    fn name(&self) -> &'static str {
+        "max-min"
+    }
+    fn zero(&self) -> f64 {
+        f64::NEG_INFINITY
+    }
+    fn one(&self) -> f64 {
+        0.0
+    }
+    fn add(&self, a: f64, b: f64) -> f64 {
+        a.max(b)
+    }
+    fn mul(&self, a: f64, b: f64) -> f64 {
+        a.min(b)
+    }
+    fn d_add(&self, a: f64, b: f64) -> (f64, f64) {
+        argmax(a, b)
+    }
+    fn d_mul(&self, a: f64, b: f64) -> (f64, f64) {
+        if a == f64::NEG_INFINITY || b == f64::NEG_INFINITY {
+            (0.0, 0.0)
+        } else if a <= b {
+            (1.0, 0.0)
+        } else {
+            (0.0, 1.0)
+        }
+    }
+    fn literal(&self, slack: f64) -> f64 {
+        clip(slack)
+    }
+    fn d_literal(&self, slack: f64) -> f64 {
+        d_clip(slack)
+    }
+    fn is_idempotent(&self) -> bool {
+        true
+    }
+}
+
+/// ([-inf, 0], max, +, -inf, 0): the tropical semiring the paper recommends.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MaxPlus;
+
+impl Semiring for MaxPlus {
+    fn name(&self) -> &'static str {
+        "max-plus"
+    }
+    fn zero(&self) -> f64 {
+        f64::NEG_INFINITY
+    }
+    fn one(&self) -> f64 {
+        0.0
+    }
+    fn add(&self, a: f64, b: f64) -> f64 {
+        a.max(b)
+    }
+    fn mul(&self, a: f64, b: f64) -> f64 {
+        a + b
+    }
+    fn d_add(&self, a: f64, b: f64) -> (f64, f64) {
+        argmax(a, b)
+    }
+    fn d_mul(&self, a: f64, b: f64) -> (f64, f64) {
+        if a == f64::NEG_INFINITY || b == f64::NEG_INFINITY {
+            (0.0, 0.0)
+        } else {
+            (1.0, 1.0)
+        }
+    }
+    fn literal(&self, slack: f64) -> f64 {
+        clip(slack)
+    }
+    fn d_literal(&self, slack: f64) -> f64 {
+        d_clip(slack)
+    }
+    fn is_idempotent(&self) -> bool {
+        true
+    }
+}
+
+/// The log semiring scaled by a temperature: a (+) b = tau log(e^(a/tau) + e^(b/tau)),
+/// (x) = +. Smooth, not idempotent; tends to `MaxPlus` as tau -> 0.
+#[derive(Clone, Copy, Debug)]
+pub struct SoftMaxPlus {
+    pub tau: f64,
+}
+
+impl Semiring for SoftMaxPlus {
+    fn name(&self) -> &'static str {
+        "soft-max-plus"
+    }
+    fn zero(&self) -> f64 {
+        f64::NEG_INFINITY
+    }
+    fn one(&self) -> f64 {
+        0.0
+    }
+    fn add(&self, a: f64, b: f64) -> f64 {
+        if a == f64::NEG_INFINITY {
+            return b;
+        }
+        if b == f64::NEG_INFINITY {
+            return a;
+        }
+        let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
+        hi + self.tau * ((lo - hi) / self.tau).exp().ln_1p()
+    }
+    fn mul(&self, a: f64, b: f64) -> f64 {
+        a + b
+    }
+    fn d_add(&self, a: f64, b: f64) -> (f64, f64) {
+        match (a == f64::NEG_INFINITY, b == f64::NEG_INFINITY) {
+            (true, true) => (0.0, 0.0),
+            (true, false) => (0.0, 1.0),
+            (false, true) => (1.0, 0.0),
+            _ => {
+                // softmax weights, computed from the difference to stay finite
+                let wa = 1.0 / (1.0 + ((b - a) / self.tau).exp());
+                (wa, 1.0 - wa)
+            }
+        }
+    }
+    fn d_mul(&self, a: f64, b: f64) -> (f64, f64) {
+        MaxPlus.d_mul(a, b)
+    }
+    fn literal(&self, slack: f64) -> f64 {
+        clip(slack)
+    }
+    fn d_literal(&self, slack: f64) -> f64 {
+        d_clip(slack)
+    }
+    fn is_idempotent(&self) -> bool {
+        false
+    }
+}
+
+/// The semirings of semantics.md by name, for command lines and scenario files.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SemiringName {
+    Boolean,
+    MaxMin,
+    MaxPlus,
+    SoftMaxPlus,
+}
+
+impl SemiringName {
+    pub const ALL: [SemiringName; 4] = [SemiringName::Boolean, SemiringName::MaxMin, SemiringName::MaxPlus, SemiringName::SoftMaxPlus];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SemiringName::Boolean => "boolean",
+            SemiringName::MaxMin => "max-min",
+            SemiringName::MaxPlus => "max-plus",
+            SemiringName::SoftMaxPlus => "soft-max-plus",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<SemiringName> {
+        SemiringName::ALL.into_iter().find(|n| n.as_str() == s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_laws<S: Semiring>(s: S, samples: &[f64]) {
+        for &a in samples {
+            assert_eq!(s.add(a, s.zero()), a, "{}: 0 is the identity of +", s.name());
+            assert_eq!(s.mul(a, s.one()), a, "{}: 1 is the identity of x", s.name());
+            assert_eq!(s.mul(a, s.zero()), s.zero(), "{}: 0 annihilates", s.name());
+            for &b in samples {
+                assert!((s.add(a, b) - s.add(b, a)).abs() < 1e-12);
+                assert_eq!(s.mul(a, b), s.mul(b, a));
+                for &c in samples {
+                    let l = s.mul(a, s.add(b, c));
+                    let r = s.add(s.mul(a, b), s.mul(a, c));
+                    assert!(l == r || (l - r).abs() < 1e-12, "{}: x distributes over +: {l} vs {r}", s.name());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_four_semirings_obey_the_laws() {
+        let samples = [f64::NEG_INFINITY, -3.5, -1.0, -0.25, 0.0];
+        check_laws(MaxMin, &samples);
+        check_laws(MaxPlus, &samples);
+        check_laws(SoftMaxPlus { tau: 0.5 }, &samples);
+        check_laws(Boolean, &[0.0, 1.0]);
+    }
+
+    #[test]
+    fn soft_add_derivatives_match_finite_differences() {
+        let s = SoftMaxPlus { tau: 0.3 };
+        let (a, b, h) = (-0.4, -0.9, 1e-6);
+        let (da, db) = s.d_add(a, b);
+        assert!(((s.add(a + h, b) - s.add(a - h, b)) / (2.0 * h) - da).abs() < 1e-7);
+        assert!(((s.add(a, b + h) - s.add(a, b - h)) / (2.0 * h) - db).abs() < 1e-7);
+    }
+
+    #[test]
+    fn zero_operands_give_zero_gradients() {
+        let z = f64::NEG_INFINITY;
+        assert_eq!(MaxPlus.d_mul(z, -1.0), (0.0, 0.0));
+        assert_eq!(SoftMaxPlus { tau: 1.0 }.d_add(z, z), (0.0, 0.0));
+        assert_eq!(MaxMin.d_add(z, z), (0.0, 0.0));
+        assert!(!SoftMaxPlus { tau: 1.0 }.add(z, z).is_nan());
+    }
+}
