@@ -76,12 +76,16 @@ impl Dd {
         }
     }
 
-    pub fn len(&self) -> usize {
+    pub fn nodes(&self) -> usize {
         self.nodes.len()
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
+    pub fn node_limit(&self) -> usize {
+        self.node_limit
+    }
+
+    pub fn set_node_limit(&mut self, limit: usize) {
+        self.node_limit = limit;
     }
 
     /// The reduced node `if p_var then hi else lo`.
@@ -184,15 +188,6 @@ impl Dd {
             }
         }
         out
-    }
-
-    /// The leaf reached under an assignment of the variables.
-    pub fn eval(&self, mut a: NodeId, assignment: &dyn Fn(u32) -> bool) -> u32 {
-        while !a.is_leaf() {
-            let n = self.nodes[a.0 as usize];
-            a = if assignment(n.var) { n.hi } else { n.lo };
-        }
-        a.value()
     }
 
     // Boolean operations on 0/1 diagrams.

@@ -7,11 +7,10 @@ use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{Dd, NodeId, NodeLimitExceeded};
 
-/// The minimal automaton as classes of the input's states.
+/// The minimal automaton: one entry per class of the input's states; class 0 holds
+/// the initial state.
 #[derive(Debug)]
 pub struct Quotient {
-    /// Class of every input state; class 0 holds the initial state.
-    pub class_of: Vec<u32>,
     /// Per class, its transitions with leaves naming classes.
     pub transitions: Vec<NodeId>,
     pub accepting: Vec<bool>,
@@ -47,7 +46,7 @@ pub fn minimize(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool]) -> Resu
         class_transitions[c] = dd.map_leaves(transitions[s], &mut memo, &|t| class_of[t as usize])?;
         class_accepting[c] = accepting[s];
     }
-    Ok(Quotient { class_of, transitions: class_transitions, accepting: class_accepting })
+    Ok(Quotient { transitions: class_transitions, accepting: class_accepting })
 }
 
 fn number_by_first_appearance(signatures: impl Iterator<Item = (u32, NodeId)>) -> Vec<u32> {

@@ -8,6 +8,7 @@
 //! an irredundant sum of products and as its Blake canonical form. The result, an
 //! `Automaton`, is held in a petgraph graph; `export` writes and reads it.
 
+mod compare;
 mod construct;
 mod dd;
 pub mod export;
@@ -21,6 +22,7 @@ use std::fmt;
 use petgraph::graph::{DiGraph, NodeIndex};
 use petgraph::visit::EdgeRef;
 
+pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 
 use crate::logic::{Nnf, Predicate, Program, Spec};
@@ -240,7 +242,13 @@ impl From<ConstructionLimit> for Limit {
 }
 
 /// The unminimised automaton, for tests that compare languages.
-pub(crate) fn construct_unminimized(formula: &Nnf, predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+/// The automaton before minimisation (trimming nothing), for tests that compare
+/// languages; `None` past the limits.
+pub fn construct_unminimized(spec: &Spec, options: &CompileOptions) -> Option<Automaton> {
+    construct_unminimized_nnf(&spec.nnf(), spec.predicates.len(), options).ok()
+}
+
+fn construct_unminimized_nnf(formula: &Nnf, predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
     let mut dd = Dd::new(options.max_nodes);
     let dfa = construct(&mut dd, formula, options.max_states, options.max_nodes)?;
     let keep: Vec<bool> = vec![true; dfa.transitions.len()];

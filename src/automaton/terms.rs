@@ -43,6 +43,9 @@ pub struct Terms {
     by_function: HashMap<NodeId, TermId>,
 }
 
+/// Decision-diagram nodes one obligation's canonical form may add.
+const CANONICAL_BUDGET: usize = 200_000;
+
 pub const TRUE: TermId = 0;
 pub const FALSE: TermId = 1;
 
@@ -63,14 +66,6 @@ impl Terms {
 
     pub fn get(&self, id: TermId) -> &Term {
         &self.nodes[id as usize]
-    }
-
-    pub fn len(&self) -> usize {
-        self.nodes.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
     }
 
     fn intern(&mut self, t: Term) -> TermId {
@@ -125,7 +120,20 @@ impl Terms {
         if let Some(&c) = self.canonical.get(&t) {
             return Ok(c);
         }
-        let f = self.bdd(t)?;
+        // A bad atom order can make the diagram exponential; past a budget the
+        // syntactic form stands (the state limit still bounds the construction).
+        let limit = self.atoms.node_limit();
+        self.atoms.set_node_limit(limit.min(self.atoms.nodes() + CANONICAL_BUDGET));
+        let f = self.bdd(t);
+        self.atoms.set_node_limit(limit);
+        let f = match f {
+            Ok(f) => f,
+            Err(_) if self.atoms.nodes() < limit => {
+                self.canonical.insert(t, t);
+                return Ok(t);
+            }
+            Err(e) => return Err(e),
+        };
         if let Some(&c) = self.by_function.get(&f) {
             self.canonical.insert(t, c);
             return Ok(c);
@@ -197,6 +205,10 @@ impl Terms {
             // No step before the witness may exist, so the witness is now.
             return if w.lo == 0 { r } else { FALSE };
         }
+        if l == TRUE && r == TRUE {
+            // `F[a,b] true` only asks for a step t + a.
+            return self.intern(Term::Until(Window::new(w.lo, Some(w.lo)), l, r));
+        }
         self.intern(Term::Until(w, l, r))
     }
 
@@ -209,6 +221,10 @@ impl Terms {
         }
         if l == TRUE {
             return if w.lo == 0 { r } else { TRUE };
+        }
+        if l == FALSE && r == FALSE {
+            // `G[a,b] false` only says that step t + a does not exist.
+            return self.intern(Term::Release(Window::new(w.lo, Some(w.lo)), l, r));
         }
         self.intern(Term::Release(w, l, r))
     }
@@ -243,11 +259,84 @@ impl Terms {
             }
         }
         let flat = self.merge_windows(flat, conj);
+        let flat = self.absorb(flat, conj);
         match flat.len() {
             0 => unit,
             1 => flat[0],
             _ => self.intern(if conj { Term::And(flat.into()) } else { Term::Or(flat.into()) }),
         }
+    }
+
+    /// Whether obligation `a` implies obligation `b`, by rules that are cheap and
+    /// sound (never complete): equal terms, constants, and windows of one operator
+    /// over the same operands.
+    fn implies(&self, a: TermId, b: TermId) -> bool {
+        if a == b || b == TRUE || a == FALSE {
+            return true;
+        }
+        match (self.get(a), self.get(b)) {
+            (Term::Until(wa, la, ra), Term::Until(wb, lb, rb)) if la == lb && ra == rb => {
+                if *la == TRUE && *ra == TRUE {
+                    wa.lo >= wb.lo
+                } else {
+                    wb.contains(*wa)
+                }
+            }
+            (Term::Release(wa, la, ra), Term::Release(wb, lb, rb)) if la == lb && ra == rb => {
+                if *la == FALSE && *ra == FALSE {
+                    wa.lo <= wb.lo
+                } else {
+                    wa.contains(*wb)
+                }
+            }
+            _ => false,
+        }
+    }
+
+    /// The parts of a junction child: its conjuncts inside a disjunction, its
+    /// disjuncts inside a conjunction, else itself alone.
+    fn parts(&self, t: TermId, conj: bool) -> Vec<TermId> {
+        match self.get(t) {
+            Term::And(c) if !conj => c.to_vec(),
+            Term::Or(c) if conj => c.to_vec(),
+            _ => vec![t],
+        }
+    }
+
+    /// Absorption with implication: in a disjunction a child that implies another is
+    /// dropped (`x | (x & y) = x`, `F G![0,3] a | F G![0,4] a`-style candidates), in a
+    /// conjunction a child implied by another.
+    fn absorb(&mut self, children: Vec<TermId>, conj: bool) -> Vec<TermId> {
+        if children.len() < 2 {
+            return children;
+        }
+        let parts: Vec<Vec<TermId>> = children.iter().map(|&c| self.parts(c, conj)).collect();
+        // stronger(i, j): child i implies child j.
+        let stronger = |i: usize, j: usize| -> bool {
+            if conj {
+                // disjunction sets: every disjunct of i implies some disjunct of j
+                parts[i].iter().all(|&a| parts[j].iter().any(|&b| self.implies(a, b)))
+            } else {
+                // conjunction sets: every conjunct of j is implied by some conjunct of i
+                parts[j].iter().all(|&b| parts[i].iter().any(|&a| self.implies(a, b)))
+            }
+        };
+        let n = children.len();
+        let mut dropped = vec![false; n];
+        for i in 0..n {
+            for j in 0..n {
+                if i == j || dropped[j] || dropped[i] {
+                    continue;
+                }
+                // In a conjunction drop the weaker j; in a disjunction the stronger.
+                let (drop, keep) = if conj { (j, i) } else { (i, j) };
+                let _ = keep;
+                if stronger(i, j) && !(stronger(j, i) && drop < keep) {
+                    dropped[drop] = true;
+                }
+            }
+        }
+        children.into_iter().zip(dropped).filter(|(_, d)| !d).map(|(c, _)| c).collect()
     }
 
     /// Merges or drops bounded operators over the same operands (see the module doc).

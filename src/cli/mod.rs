@@ -3,7 +3,9 @@
 //! 1 (bad input) or 2 (bad command line).
 
 mod compile;
+mod monitor;
 mod render;
+mod trace;
 
 pub use render::{emit, render};
 
@@ -13,6 +15,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::logic::{check, CheckError, CheckOptions, Program};
+use crate::semiring::SemiringName;
 use crate::syntax::{parse, Limits};
 
 #[derive(Parser, Debug)]
@@ -53,6 +56,38 @@ pub enum Command {
         #[arg(long, default_value_t = 100_000)]
         max_states: usize,
     },
+    /// Monitor a trace: verdict, STL robustness and automaton weight.
+    Monitor {
+        file: PathBuf,
+        /// The spec to monitor (may be left out when the file has one).
+        #[arg(long)]
+        spec: Option<String>,
+        /// CSV: a header naming state components, then one row per step.
+        #[arg(long)]
+        trace: PathBuf,
+        #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
+        params: Vec<(String, f64)>,
+        /// boolean, max-min, max-plus or soft-max-plus.
+        #[arg(long, default_value = "max-plus", value_parser = parse_semiring)]
+        semiring: SemiringName,
+        #[arg(long, default_value_t = 0.0)]
+        margin: f64,
+        /// Temperature of soft-max-plus.
+        #[arg(long, default_value_t = 0.05)]
+        tau: f64,
+        #[arg(long)]
+        json: bool,
+        /// Show the run through the automaton step by step.
+        #[arg(long)]
+        explain: bool,
+    },
+}
+
+fn parse_semiring(s: &str) -> Result<SemiringName, String> {
+    SemiringName::parse(s).ok_or_else(|| {
+        let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
+        format!("unknown semiring `{s}`; the semirings are {}", names.join(", "))
+    })
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,6 +116,17 @@ pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Check { file, params, json } => cmd_check(&file, params, json),
         Command::Compile { file, spec, params, emit, output, max_states } => compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), max_states),
+        Command::Monitor { file, spec, trace, params, semiring, margin, tau, json, explain } => monitor::run(monitor::MonitorArgs {
+            file: &file,
+            spec: spec.as_deref(),
+            trace: &trace,
+            params,
+            semiring,
+            margin,
+            tau,
+            json,
+            explain,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

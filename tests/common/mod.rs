@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests: the conformance corpus beside the project.
 #![allow(dead_code)]
 
+pub mod formulas;
+
 use std::path::PathBuf;
 
 /// `../shared/conformance/NAME`, relative to the crate root.

@@ -1,0 +1,114 @@
+//! `specc monitor`: a trace's verdict, STL robustness and automaton weight.
+
+use std::path::Path;
+
+use serde_json::json;
+
+use super::compile::{compile_one, select};
+use super::trace::read_trace;
+use super::{load_program, print_stdout, Reported};
+use crate::automaton::CompiledSpec;
+use crate::monitor::robustness;
+use crate::operator::MatrixOperator;
+use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
+
+pub(crate) struct MonitorArgs<'a> {
+    pub file: &'a Path,
+    pub spec: Option<&'a str>,
+    pub trace: &'a Path,
+    pub params: Vec<(String, f64)>,
+    pub semiring: SemiringName,
+    pub margin: f64,
+    pub tau: f64,
+    pub json: bool,
+    pub explain: bool,
+}
+
+fn weight_with<S: Semiring>(spec: &CompiledSpec, s: S, margin: f64, xs: &[f64]) -> f64 {
+    let op = MatrixOperator::new(spec, s, margin);
+    let mut ws = op.workspace();
+    op.weight(&op.initial_weights(), xs, &mut ws)
+}
+
+/// The weight of a trace under a semiring chosen by name.
+pub(crate) fn weight_by_name(spec: &CompiledSpec, name: SemiringName, tau: f64, margin: f64, xs: &[f64]) -> f64 {
+    match name {
+        SemiringName::Boolean => weight_with(spec, Boolean, margin, xs),
+        SemiringName::MaxMin => weight_with(spec, MaxMin, margin, xs),
+        SemiringName::MaxPlus => weight_with(spec, MaxPlus, margin, xs),
+        SemiringName::SoftMaxPlus => weight_with(spec, SoftMaxPlus { tau }, margin, xs),
+    }
+}
+
+fn finite(v: f64) -> serde_json::Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
+    if !(args.margin >= 0.0) || !(args.tau > 0.0) {
+        eprintln!("error: --margin must be >= 0 and --tau > 0");
+        return Err(Reported);
+    }
+    let program = load_program(args.file, args.params)?;
+    let selected = select(&program, args.file, args.spec)?;
+    if selected.len() != 1 {
+        let names: Vec<&str> = selected.iter().map(|s| s.name.as_str()).collect();
+        eprintln!("error: {} has several specs ({}); name one with --spec", args.file.display(), names.join(", "));
+        return Err(Reported);
+    }
+    let checked = selected[0];
+    let spec = compile_one(&program, checked, 100_000)?;
+    let trace = read_trace(args.trace, &spec.state)?;
+    let dim = spec.state.len();
+    let n = trace.steps;
+    let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| (0..n).map(|t| p.mu.eval(&trace.values[t * dim..(t + 1) * dim])).collect()).collect();
+    let rho = robustness(&checked.nnf(), &mu, n)[0];
+    let weight = weight_by_name(&spec, args.semiring, args.tau, args.margin, &trace.values);
+    // The run, step by step: the state after reading x_t (None = rejecting sink).
+    let mut run: Vec<Option<u32>> = Vec::with_capacity(n);
+    let mut state = Some(spec.automaton.initial());
+    for t in 0..n {
+        state = state.and_then(|s| spec.automaton.step(s, &|i| mu[i][t] >= 0.0));
+        run.push(state.map(|s| s.0));
+    }
+    let accepted = state.is_some_and(|s| spec.automaton.is_accepting(s));
+    if args.json {
+        let mut out = json!({
+            "spec": spec.name,
+            "accepted": accepted,
+            "robustness": finite(rho),
+            "weight": finite(weight),
+            "semiring": args.semiring.as_str(),
+            "margin": args.margin,
+            "tau": args.tau,
+            "steps": n,
+        });
+        if args.explain {
+            out["run"] = json!(run);
+        }
+        print_stdout(&format!("{out}\n"))
+    } else {
+        let mut text = format!(
+            "spec {}: {} after {n} steps\n  robustness {rho}\n  weight ({}, margin {}) {weight}\n",
+            spec.name,
+            if accepted { "accepted" } else { "rejected" },
+            args.semiring.as_str(),
+            args.margin
+        );
+        if args.explain {
+            text.push_str("  step  state  true predicates\n");
+            let mut from = spec.automaton.initial().0.to_string();
+            for t in 0..n {
+                let on: Vec<String> = (0..spec.predicates.len()).filter(|&i| mu[i][t] >= 0.0).map(|i| format!("p{i}")).collect();
+                let to = run[t].map_or("sink".to_string(), |s| s.to_string());
+                text.push_str(&format!("  {t:>4}  {from} -> {to}  {}\n", on.join(" ")));
+                from = to;
+            }
+        }
+        print_stdout(&text)
+    }
+}

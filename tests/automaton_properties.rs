@@ -1,0 +1,133 @@
+//! Property tests of the compiler: on random formulas, the automaton's verdict equals
+//! the direct finite-trace semantics; the automaton is minimal (minimising again
+//! changes nothing) and accepts what the unminimised one accepts; guards of a state
+//! are disjoint, and each cover is an irredundant sum of primes equal to the primes'
+//! sum.
+
+mod common;
+
+use common::formulas::{formula, holds, render, trace, F};
+use proptest::prelude::*;
+use specc::automaton::{construct_unminimized, equivalent, minimal_size, CompileOptions, Cube};
+use specc::logic::CheckOptions;
+
+const NAMES: [&str; 3] = ["a", "b", "c"];
+
+fn source(f: &F) -> String {
+    format!("state va, vb, vc\npred a = va >= 0.5\npred b = vb >= 0.5\npred c = vc >= 0.5\nspec s = {}\n", render(f, &NAMES))
+}
+
+/// The spec's letters for a trace of propositions: predicate i is the i-th
+/// proposition the spec mentions, so go through the state vector.
+fn letters(spec: &specc::automaton::CompiledSpec, trace: &[Vec<bool>]) -> Vec<Vec<bool>> {
+    trace
+        .iter()
+        .map(|step| {
+            let x: Vec<f64> = step.iter().map(|&b| if b { 1.0 } else { 0.0 }).collect();
+            spec.predicates.iter().map(|p| p.mu.eval(&x) >= 0.0).collect()
+        })
+        .collect()
+}
+
+fn cube_holds(c: &Cube, letter: u32) -> bool {
+    c.iter().all(|l| ((letter >> l.var) & 1 == 1) == l.positive)
+}
+
+fn sop_holds(cubes: &[Cube], letter: u32) -> bool {
+    cubes.iter().any(|c| cube_holds(c, letter))
+}
+
+/// Every implicant of f that is prime, by brute force over all cubes.
+fn brute_primes(k: u32, f: &dyn Fn(u32) -> bool) -> Vec<Cube> {
+    let mut implicants: Vec<Cube> = Vec::new();
+    for code in 0..3u32.pow(k) {
+        let mut cube = Vec::new();
+        let mut c = code;
+        for var in 0..k {
+            match c % 3 {
+                1 => cube.push(specc::automaton::Literal { var, positive: true }),
+                2 => cube.push(specc::automaton::Literal { var, positive: false }),
+                _ => {}
+            }
+            c /= 3;
+        }
+        if (0..1 << k).all(|l| !cube_holds(&cube, l) || f(l)) {
+            implicants.push(cube);
+        }
+    }
+    let mut primes: Vec<Cube> = implicants
+        .iter()
+        .filter(|c| !implicants.iter().any(|d| d.len() < c.len() && d.iter().all(|l| c.contains(l))))
+        .cloned()
+        .collect();
+    primes.sort();
+    primes
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn automaton_verdict_equals_the_finite_trace_semantics(f in formula(3, 4), traces in prop::collection::vec(trace(3, 10), 12)) {
+        let src = source(&f);
+        let specs = specc::compile_str(&src, &CheckOptions::default(), &CompileOptions::default()).map_err(|e| TestCaseError::fail(format!("{src}: {e}")))?;
+        let spec = &specs[0];
+        for t in &traces {
+            prop_assert_eq!(spec.automaton.accepts(&letters(spec, t)), holds(&f, t, 0), "{} on {:?}", src, t);
+        }
+    }
+
+    #[test]
+    fn automata_are_minimal_and_equal_to_the_unminimised_construction(f in formula(3, 4)) {
+        let src = source(&f);
+        let program = specc::check_str(&src, &CheckOptions::default()).unwrap();
+        let spec = &program.specs[0];
+        let compiled = specc::automaton::compile_spec(&program, spec, &CompileOptions::default()).unwrap();
+        prop_assert_eq!(minimal_size(&compiled.automaton), compiled.automaton.num_states(), "{}", src);
+        let raw = construct_unminimized(spec, &CompileOptions::default()).unwrap();
+        prop_assert!(equivalent(&raw, &compiled.automaton), "{}", src);
+    }
+
+    #[test]
+    fn guards_are_disjoint_irredundant_and_prime(f in formula(3, 4)) {
+        let src = source(&f);
+        let specs = specc::compile_str(&src, &CheckOptions::default(), &CompileOptions::default()).unwrap();
+        let a = &specs[0].automaton;
+        let k = specs[0].predicates.len() as u32;
+        let transitions = a.transitions();
+        for (i, (from, _, g)) in transitions.iter().enumerate() {
+            for (from2, _, g2) in &transitions[i + 1..] {
+                if from == from2 {
+                    for l in 0..1u32 << k {
+                        prop_assert!(!(sop_holds(&g.cover, l) && sop_holds(&g2.cover, l)), "{}: overlapping guards", src);
+                    }
+                }
+            }
+            let f = |l: u32| sop_holds(&g.cover, l);
+            let primes = brute_primes(k, &f);
+            prop_assert_eq!(&g.primes, &primes, "{}: primes", src);
+            for c in &g.cover {
+                prop_assert!(primes.contains(c), "{}: cover cube {:?} is not prime", src, c);
+                let others: Vec<Cube> = g.cover.iter().filter(|d| *d != c).cloned().collect();
+                prop_assert!((0..1u32 << k).any(|l| cube_holds(c, l) && !sop_holds(&others, l)), "{}: redundant cube", src);
+            }
+        }
+    }
+}
+
+#[test]
+fn bounded_response_grows_linearly() {
+    for b in [5u32, 10, 50] {
+        let src = format!("state va, vc\npred a = va >= 0.5\npred c = vc >= 0.5\nspec s = G (a -> F[0,{b}] c)\n");
+        let specs = specc::compile_str(&src, &CheckOptions::default(), &CompileOptions::default()).unwrap();
+        assert_eq!(specs[0].automaton.num_states(), b as usize + 1, "G (a -> F[0,{b}] c)");
+    }
+}
+
+#[test]
+fn the_state_limit_stops_the_construction_with_a_message() {
+    let src = "state va\npred a = va >= 0.5\nspec s = F G![0,5000] a\n";
+    let options = CompileOptions { max_states: 1000, ..CompileOptions::default() };
+    let err = specc::compile_str(src, &CheckOptions::default(), &options).unwrap_err();
+    assert_eq!(err.to_string(), "spec `s`: the automaton exceeds the limit of 1000 states (raise it with --max-states, or shorten the windows)");
+}
