@@ -360,7 +360,7 @@ impl<'a> Checker<'a> {
     fn call(&mut self, f: Function, args: &[ast::Expr], span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
         let arity_error = |c: &mut Self, want: &str| {
             c.error(
-                Diagnostic::new("E0205", format!("`{}` takes {want}, but {} were given", f.name(), args.len()), span, "wrong number of arguments")
+                Diagnostic::new("E0205", format!("`{}` takes {want}, but {} {} given", f.name(), args.len(), if args.len() == 1 { "was" } else { "were" }), span, "wrong number of arguments")
                     .with_help(match f {
                         Function::Dist => "write `dist((x, y), (x0, y0))`".to_string(),
                         Function::Min | Function::Max => format!("write `{}(a, b)`", f.name()),

@@ -53,6 +53,7 @@ pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
         .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow")]);
     }
     let mut pairs = SpecParser::parse(Rule::file, source).map_err(|e| vec![pest_error(e, source)])?;
+    // (A failed parse is parsed again with pest's attempt tracking on; see pest_error.)
     let file_pair = pairs.next().expect("pest returns the `file` pair for a successful parse");
     let mut items = Vec::new();
     for pair in file_pair.into_inner() {
@@ -406,19 +407,54 @@ pub(crate) fn children(e: &Expr) -> Vec<&Expr> {
     }
 }
 
-/// Turns pest's "expected one of these rules" into words a user knows.
+/// Turns pest's failure into words a user knows. The file is parsed once more with
+/// pest's attempt tracking, which also records expected literal tokens (`=`, `)`),
+/// so the error points at the farthest position any alternative reached.
 fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagnostic {
     use pest::error::{ErrorVariant, InputLocation};
-    let offset = match error.location {
+    let mut offset = match error.location {
         InputLocation::Pos(p) => p,
         InputLocation::Span((s, _)) => s,
     };
-    let mut expected: Vec<&'static str> = match &error.variant {
-        ErrorVariant::ParsingError { positives, .. } => positives.iter().filter_map(|r| describe(*r)).collect(),
+    let mut expected: Vec<String> = match &error.variant {
+        ErrorVariant::ParsingError { positives, .. } => positives.iter().filter_map(|r| describe(*r)).map(str::to_string).collect(),
         ErrorVariant::CustomError { .. } => vec![],
     };
-    expected.sort_unstable();
+    pest::set_error_detail(true);
+    let detailed = SpecParser::parse(Rule::file, source).err().and_then(|e| e.parse_attempts());
+    pest::set_error_detail(false);
+    if let Some(attempts) = detailed {
+        if attempts.max_position >= offset {
+            if attempts.max_position > offset {
+                expected.clear();
+            }
+            offset = attempts.max_position;
+            // Tokens print as their text; ranges (`0..9`) and built-ins are rules'
+            // insides, which the rule descriptions cover.
+            for t in attempts.expected_tokens() {
+                let token = t.to_string();
+                let noise = token.trim().is_empty() || token.contains("..") || token == "BUILTIN_RULE" || token == "//" || token == "/*" || token == "\u{feff}";
+                if !noise {
+                    if let Some(category) = token_category(&token) {
+                        expected.push(category);
+                    }
+                }
+            }
+            for stack in attempts.call_stacks() {
+                if let Some(d) = stack.parent.and_then(describe) {
+                    expected.push(d.to_string());
+                }
+            }
+        }
+    }
+    // Specific tokens first, then kinds of thing, then the end of the file.
+    expected.sort_by_key(|e| (!e.starts_with('`'), e.contains("end of the file"), e.clone()));
     expected.dedup();
+    // After a complete operand an operator, another item or the end are always
+    // possible; naming items there only adds noise when something else is expected.
+    if expected.len() > 2 && expected.iter().any(|e| e == "an operator") {
+        expected.retain(|e| !e.starts_with("an item"));
+    }
     let found = found_at(source, offset);
     let end = (offset + found.len().max(1)).min(source.len().max(offset));
     let what = match expected.len() {
@@ -430,13 +466,51 @@ fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagnostic {
         }
     };
     let found_text = if found.is_empty() { "the end of the file".to_string() } else { format!("`{found}`") };
+    let before = source[..offset].trim_end();
+    let previous_word: &str = {
+        let start = before.rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).map(|i| i + 1).unwrap_or(0);
+        &before[start..]
+    };
+    if found == "(" && !previous_word.is_empty() && before.len() == offset - (source[..offset].len() - before.len()) {
+        let names = ["abs", "min", "max", "sqrt", "exp", "sin", "cos", "norm", "dist"];
+        let mut d = Diagnostic::new(
+            "E0106",
+            format!("`{previous_word}` is not a function"),
+            Span::new(before.len() - previous_word.len(), before.len()),
+            "called here",
+        );
+        d = match crate::syntax::closest(previous_word, names) {
+            Some(s) => d.with_help(format!("did you mean `{s}`?")),
+            None => d.with_help(format!("the functions are {}", names.join(", "))),
+        };
+        return d;
+    }
     let mut d = Diagnostic::new("E0001", format!("syntax error: {what}, found {found_text}"), Span::new(offset, end), what);
     if found == "=" || found == "==" {
-        d = d.with_help("comparisons are `>=`, `>`, `<=`, `<`; items are `pred name = ...`");
+        d = d.with_help("comparisons are `>=`, `>`, `<=`, `<`; equality is not a predicate");
     } else if found.starts_with(':') {
         d = d.with_help("write bounds as `[a,b]`");
+    } else if found.is_empty() && source.matches('(').count() > source.matches(')').count() {
+        d = d.with_help("a `(` is never closed");
+    } else if matches!(found, "state" | "param" | "def" | "pred" | "spec") && source[..offset].matches('(').count() > source[..offset].matches(')').count() {
+        d = d.with_help("a `(` before this item is never closed");
+    } else if ["state", "param", "def", "pred", "spec"].iter().any(|k| found != *k && crate::syntax::closest(found, [*k]).is_some()) {
+        let k = ["state", "param", "def", "pred", "spec"].into_iter().find(|k| crate::syntax::closest(found, [*k]).is_some()).expect("checked");
+        d = d.with_help(format!("did you mean the item keyword `{k}`?"));
     }
     d
+}
+
+/// What a literal token the parser expected stands for, in the words of the error.
+fn token_category(token: &str) -> Option<String> {
+    Some(match token {
+        "=" | ")" | "]" | "," | "[" => format!("`{token}`"),
+        ";" | "-" => return None,
+        "state" | "param" | "def" | "pred" | "spec" => "an item (`state`, `param`, `def`, `pred`, `spec`)".into(),
+        "&" | "|" | "->" | "<->" | "and" | "or" | "implies" | "iff" | "U" | "R" | "W" | "M" | "until" | "release" | "weak_until" | "strong_release" | "+"
+        | "*" | "/" | ">=" | "<=" | ">" | "<" | "==" | "!=" | "in" => "an operator".into(),
+        _ => "an expression".into(),
+    })
 }
 
 fn found_at(source: &str, offset: usize) -> &str {
@@ -466,9 +540,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::range | Rule::bounds | Rule::step_count => "`[`",
         Rule::bound => "a bound (an integer, a param or `inf`)",
         Rule::bound_sep => "`,`",
-        Rule::cmp_op => "a comparison",
-        Rule::kw_in => "`in`",
         Rule::op_iff | Rule::op_implies | Rule::op_or | Rule::op_and | Rule::binary_temporal | Rule::op_until | Rule::op_release | Rule::op_weak_until | Rule::op_strong_release => "an operator",
+        Rule::cmp_op | Rule::kw_in => "an operator",
         Rule::op_add | Rule::op_sub | Rule::op_mul | Rule::op_div => "an operator",
         Rule::minus => "`-`",
         Rule::kw_true | Rule::kw_false => "an expression",
