@@ -175,3 +175,35 @@ pub enum TemporalBinary {
     WeakUntil(Option<Bounds>),
     StrongRelease(Option<Bounds>),
 }
+
+impl Expr {
+    fn placeholder() -> Expr {
+        Expr { kind: ExprKind::Bool(false), span: Span::default() }
+    }
+}
+
+/// Drops deep trees without recursion: a prefix chain of 100 000 `!` is a legal parse
+/// (refused later for its depth) and must not overflow the stack when it is freed.
+impl Drop for Expr {
+    fn drop(&mut self) {
+        let mut stack: Vec<Expr> = Vec::new();
+        let mut take = |kind: &mut ExprKind, stack: &mut Vec<Expr>| match kind {
+            ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
+            ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => stack.push(std::mem::replace(&mut **a, Expr::placeholder())),
+            ExprKind::Arith(_, a, b) | ExprKind::Compare(_, a, b) | ExprKind::Implies(a, b) | ExprKind::Iff(a, b) | ExprKind::Binary(_, a, b) => {
+                stack.push(std::mem::replace(&mut **a, Expr::placeholder()));
+                stack.push(std::mem::replace(&mut **b, Expr::placeholder()));
+            }
+            ExprKind::In(a, b, c) => {
+                for e in [a, b, c] {
+                    stack.push(std::mem::replace(&mut **e, Expr::placeholder()));
+                }
+            }
+            ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => stack.append(v),
+        };
+        take(&mut self.kind, &mut stack);
+        while let Some(mut e) = stack.pop() {
+            take(&mut e.kind, &mut stack);
+        }
+    }
+}

@@ -29,7 +29,7 @@ pub struct Limits {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_bytes: 16 << 20, max_bracket_depth: 500, max_ast_depth: 5000 }
+        Limits { max_bytes: 16 << 20, max_bracket_depth: 256, max_ast_depth: 1000 }
     }
 }
 

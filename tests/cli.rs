@@ -1,0 +1,154 @@
+//! The binary, driven as cli.md says outside tests drive it: exit status, where
+//! diagnostics point, and the JSON that other tools read.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn specc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_specc")).args(args).output().expect("the specc binary runs")
+}
+
+fn example(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(name).display().to_string()
+}
+
+fn temp(name: &str, contents: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("specc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, contents).unwrap();
+    p
+}
+
+fn stdout_json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("stdout is one JSON object ({e}): {}", String::from_utf8_lossy(&o.stdout)))
+}
+
+#[test]
+fn check_accepts_the_examples_and_exits_zero() {
+    for f in ["phi1.spec", "phi2.spec", "acc.spec"] {
+        let o = specc(&["check", &example(f)]);
+        assert_eq!(o.status.code(), Some(0), "{f}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+#[test]
+fn bad_input_exits_one_with_file_line_column() {
+    let p = temp("bad.spec", "state x\nspec s = F[5,2] x > 0\n");
+    let o = specc(&["check", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&format!("{}:2:11", p.display())), "{err}");
+    assert!(err.contains("E0304"), "{err}");
+}
+
+#[test]
+fn malformed_command_lines_exit_two() {
+    assert_eq!(specc(&["check", "--no-such-flag", &example("phi1.spec")]).status.code(), Some(2));
+    let t = temp("t.csv", "x,y\n0,0\n");
+    let o = specc(&["monitor", &example("phi1.spec"), "--spec", "phi1", "--trace", t.to_str().unwrap(), "--semiring", "max-times"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(specc(&["compile", &example("phi1.spec"), "--emit", "svg"]).status.code(), Some(2));
+}
+
+#[test]
+fn unknown_spec_and_param_names_are_bad_input() {
+    let o = specc(&["compile", &example("phi1.spec"), "--spec", "phi3"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no spec `phi3`"));
+    let o = specc(&["compile", &example("phi1.spec"), "--param", "radius=0.3"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no param `radius`"));
+}
+
+#[test]
+fn compile_json_has_the_documented_fields_and_loads_back() {
+    let o = specc(&["compile", &example("phi2.spec"), "--emit", "json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let doc = stdout_json(&o);
+    assert_eq!(doc["format"], "specc-compiled/1");
+    let spec = &doc["specs"][0];
+    assert_eq!(spec["name"], "phi2");
+    assert_eq!(spec["predicates"].as_array().unwrap().len(), 13);
+    let a = &spec["automaton"];
+    assert_eq!(a["states"].as_array().unwrap().len(), 4);
+    assert_eq!(a["initial"], 0);
+    assert_eq!(a["accepting"], serde_json::json!([3]));
+    for t in a["transitions"].as_array().unwrap() {
+        assert!(t["from"].is_u64() && t["to"].is_u64() && t["guard"].is_array());
+    }
+    let loaded = specc::automaton::export::from_json(&String::from_utf8_lossy(&o.stdout)).unwrap();
+    assert_eq!(loaded[0].automaton.num_states(), 4);
+    assert_eq!(loaded[0].automaton.num_transitions(), a["transitions"].as_array().unwrap().len());
+}
+
+#[test]
+fn param_overrides_change_the_predicates() {
+    let o = specc(&["compile", &example("phi2.spec"), "--param", "r=0.25", "--emit", "json"]);
+    let doc = stdout_json(&o);
+    let blue = doc["specs"][0]["predicates"][12]["mu"].as_str().unwrap().to_string();
+    assert!(blue.starts_with("0.25 - norm"), "{blue}");
+}
+
+#[test]
+fn emitters_write_dot_hoa_and_text() {
+    let dot = String::from_utf8(specc(&["compile", &example("phi2.spec"), "--emit", "dot"]).stdout).unwrap();
+    assert!(dot.starts_with("digraph") && dot.contains("doublecircle"));
+    let hoa = String::from_utf8(specc(&["compile", &example("phi2.spec"), "--emit", "hoa"]).stdout).unwrap();
+    assert!(hoa.starts_with("HOA: v1") && hoa.contains("Acceptance: 1 Inf(0)") && hoa.contains("finite words"));
+    assert!(hoa.contains("States: 4") && hoa.contains("AP: 13"));
+    let out = std::env::temp_dir().join(format!("specc-cli-{}-out.json", std::process::id()));
+    let o = specc(&["compile", &example("phi1.spec"), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0));
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(written["specs"][0]["automaton"]["states"].as_array().unwrap().len(), 98, "phi1 has 98 states");
+}
+
+#[test]
+fn monitor_reports_verdict_robustness_weight_and_steps() {
+    // Straight into GOAL... but never RED or GREEN: rejected, robustness negative.
+    let t = temp("phi1.csv", "y,x\n-1,-1\n0.0,0.5\n1.0,1.0\n");
+    let o = specc(&["monitor", &example("phi1.spec"), "--spec", "phi1", "--trace", t.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = stdout_json(&o);
+    assert_eq!(j["accepted"], false);
+    assert_eq!(j["steps"], 3);
+    assert!(j["robustness"].is_null(), "G![0,5] cannot fit in 3 steps: -inf prints as null");
+    assert!(j["weight"].is_null());
+    // A trace that satisfies G !blue & F goal-like spec.
+    let spec = temp("simple.spec", "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n");
+    let o = specc(&["monitor", spec.to_str().unwrap(), "--trace", t.to_str().unwrap(), "--json"]);
+    let j = stdout_json(&o);
+    assert_eq!(j["accepted"], true);
+    assert_eq!(j["weight"], 0.0);
+    // min(rho(F goal) = 0.2 at (1, 1), rho(G !blue) = |(0.5, 0)| - 0.4 = 0.1)
+    assert!((j["robustness"].as_f64().unwrap() - 0.1).abs() < 1e-12, "{j}");
+}
+
+#[test]
+fn bad_traces_are_bad_input_with_line_numbers() {
+    let cases = [
+        ("missing.csv", "x\n1\n", ":1:1:", "no column `y`"),
+        ("nan.csv", "x,y\n0,0\n1,NaN\n", ":3:3:", "not a finite number"),
+        ("word.csv", "x,y\n0,zero\n", ":2:3:", "not a number"),
+        ("ragged.csv", "x,y\n0,0\n1\n", ":3:1:", "1 cells"),
+        ("empty.csv", "", ":1:1:", "empty"),
+        ("header.csv", "x,y\n", ":2:1:", "no rows"),
+    ];
+    for (name, body, at, says) in cases {
+        let t = temp(name, body);
+        let o = specc(&["monitor", &example("phi1.spec"), "--trace", t.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(at) && err.contains(says), "{name}: {err}");
+    }
+}
+
+#[test]
+fn binary_garbage_is_bad_input_not_a_panic() {
+    let p = std::env::temp_dir().join(format!("specc-cli-{}-garbage.spec", std::process::id()));
+    std::fs::write(&p, [0xff, 0xfe, 0x00, 0x41, 0x0a, 0x80]).unwrap();
+    let o = specc(&["check", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not UTF-8"));
+}

@@ -1,0 +1,122 @@
+//! Property tests of the front end: printing a parsed file and parsing it again gives
+//! the same tree; random bytes and random token soups never panic, overflow the stack
+//! or hang the parser and checker.
+
+mod common;
+
+use common::formulas::{formula, render};
+use proptest::prelude::*;
+use specc::logic::{check, CheckOptions};
+use specc::syntax::{parse, print_file, Limits};
+
+/// The Debug form of a tree with every `Span { .. }` blanked, for comparing trees
+/// that came from different texts.
+fn shape(file: &specc::syntax::ast::File) -> String {
+    let debug = format!("{file:?}");
+    let mut out = String::with_capacity(debug.len());
+    let mut rest = debug.as_str();
+    while let Some(i) = rest.find("Span {") {
+        out.push_str(&rest[..i]);
+        let close = rest[i..].find('}').expect("a span closes") + i + 1;
+        out.push_str("Span");
+        rest = &rest[close..];
+    }
+    out.push_str(rest);
+    out
+}
+
+fn expr() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        Just("x".to_string()),
+        Just("y".to_string()),
+        Just("k".to_string()),
+        (0u32..100).prop_map(|n| n.to_string()),
+        (0.0f64..10.0).prop_map(|v| format!("{v}")),
+    ];
+    leaf.prop_recursive(3, 12, 2, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone(), prop::sample::select(vec!["+", "-", "*", "/"])).prop_map(|(a, b, op)| format!("{a} {op} {b}")),
+            inner.clone().prop_map(|a| format!("-{a}")),
+            inner.clone().prop_map(|a| format!("({a})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("max({a}, {b})")),
+            inner.clone().prop_map(|a| format!("abs({a})")),
+            (inner.clone(), inner).prop_map(|(a, b)| format!("dist((x, {a}), (y, {b}))")),
+        ]
+    })
+}
+
+fn comparison() -> impl Strategy<Value = String> {
+    (expr(), expr(), prop::sample::select(vec![">=", ">", "<=", "<"])).prop_map(|(a, b, op)| format!("{a} {op} {b}"))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+    #[test]
+    fn print_then_parse_gives_the_same_tree(f in formula(3, 4), cmp in comparison(), lo in comparison()) {
+        // Atoms: a named pred, a spec name, and comparisons written inline.
+        let body = render(&f, &["p", &format!("({cmp})"), "q"]);
+        let src = format!("state x, y\nparam k = 2\npred p = {lo}\nspec q = F p\nspec s = {body}\n");
+        let first = parse(&src, Limits::default()).map_err(|d| TestCaseError::fail(format!("{src}: {}", d[0].message)))?;
+        let printed = print_file(&first);
+        let second = parse(&printed, Limits::default()).map_err(|d| TestCaseError::fail(format!("{printed}: {}", d[0].message)))?;
+        prop_assert_eq!(shape(&first), shape(&second), "{}\n--- printed ---\n{}", src, printed);
+        prop_assert_eq!(print_file(&second), printed.clone());
+        // And the printed text means the same: it checks to the same formulas.
+        let (a, b) = (check(&first, &src, &CheckOptions::default()), check(&second, &printed, &CheckOptions::default()));
+        prop_assert!(a.is_ok() && b.is_ok());
+        let (a, b) = (a.unwrap(), b.unwrap());
+        for (sa, sb) in a.specs.iter().zip(&b.specs) {
+            prop_assert_eq!(&sa.formula, &sb.formula);
+            prop_assert_eq!(&sa.predicates.iter().map(|p| &p.mu).collect::<Vec<_>>(), &sb.predicates.iter().map(|p| &p.mu).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
+        let text = String::from_utf8_lossy(&bytes);
+        if let Ok(file) = parse(&text, Limits::default()) {
+            let _ = check(&file, &text, &CheckOptions::default());
+        }
+    }
+
+    #[test]
+    fn token_soups_never_panic(tokens in prop::collection::vec(prop::sample::select(vec![
+        "state", "param", "def", "pred", "spec", "x", "y", "a", "=", "(", ")", "[", "]", ",", ":", ";", "F", "G", "G!", "X", "WX", "U", "R",
+        "W", "M", "!", "&", "|", "->", "<->", ">=", "<", "==", "in", "inf", "1", "2.5", "-", "+", "*", "/", "dist", "abs", "min", "true",
+        "always!", "until", "/*", "*/", "//", "\n", "1e999",
+    ]), 0..60)) {
+        let text = tokens.join(" ");
+        if let Ok(file) = parse(&text, Limits::default()) {
+            if let Ok(program) = check(&file, &text, &CheckOptions::default()) {
+                let options = specc::automaton::CompileOptions { max_states: 2000, ..Default::default() };
+                let _ = specc::automaton::compile_program(&program, &options);
+            }
+        }
+    }
+}
+
+#[test]
+fn every_conformance_formula_parses() {
+    for case in common::records("ltlf_dfa.jsonl") {
+        let src = common::ltlf_source(case["specc"].as_str().unwrap());
+        specc::check_str(&src, &CheckOptions::default()).unwrap_or_else(|e| panic!("{src}: {e}"));
+    }
+    for case in common::records("stl_robustness.jsonl") {
+        let src = format!("state x, y\nspec s = {}\n", case["formula"].as_str().unwrap());
+        specc::check_str(&src, &CheckOptions::default()).unwrap_or_else(|e| panic!("{src}: {e}"));
+    }
+}
+
+#[test]
+fn hostile_inputs_fail_cleanly() {
+    let deep = format!("state x\nspec s = {}x > 0{}\n", "(".repeat(100_000), ")".repeat(100_000));
+    assert!(parse(&deep, Limits::default()).is_err());
+    let prefix_chain = format!("state x\nspec s = {}x > 0\n", "! ".repeat(100_000));
+    assert!(parse(&prefix_chain, Limits::default()).is_err());
+    let long_line = format!("state x\nspec s = {}x > 0\n", "x > 0 & ".repeat(1_250_000));
+    let parsed = parse(&long_line, Limits::default());
+    assert!(parsed.is_ok(), "a 10 MB conjunction is legal and parses");
+    let garbage: String = (0..10_000_000u32).map(|i| char::from(b'!' + (i % 90) as u8)).collect();
+    assert!(parse(&garbage, Limits::default()).is_err());
+}
