@@ -152,3 +152,10 @@ fn binary_garbage_is_bad_input_not_a_panic() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not UTF-8"));
 }
+
+#[test]
+fn the_embedded_example_json_is_what_compile_writes_today() {
+    let o = specc(&["compile", &example("phi2.spec"), "--emit", "json"]);
+    let committed = std::fs::read_to_string(example("phi2.compiled.json")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&o.stdout), committed, "regenerate with: specc compile examples/phi2.spec -o examples/phi2.compiled.json");
+}
