@@ -301,7 +301,8 @@ mod tests {
             assert_eq!(s.mul(a, s.one()), a, "{}: 1 is the identity of x", s.name());
             assert_eq!(s.mul(a, s.zero()), s.zero(), "{}: 0 annihilates", s.name());
             for &b in samples {
-                assert!((s.add(a, b) - s.add(b, a)).abs() < 1e-12);
+                let (ab, ba) = (s.add(a, b), s.add(b, a));
+                assert!(ab == ba || (ab - ba).abs() < 1e-12, "{}: + commutes", s.name());
                 assert_eq!(s.mul(a, b), s.mul(b, a));
                 for &c in samples {
                     let l = s.mul(a, s.add(b, c));

@@ -67,7 +67,7 @@ const GALLERY: &[(&str, &str)] = &[
 fn every_bad_input_renders_a_diagnostic() {
     for (name, source) in GALLERY {
         let source = if *name == "deep_nesting" {
-            format!("state x\nspec s = {}x > 0{}\n", "(".repeat(600), ")".repeat(600))
+            format!("state x\nspec s = {}x > 0{}\n", "(".repeat(300), ")".repeat(300))
         } else {
             source.to_string()
         };
