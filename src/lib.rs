@@ -10,8 +10,10 @@ pub mod monitor;
 pub mod syntax;
 pub mod automaton;
 pub mod operator;
+pub mod planner;
 pub mod semiring;
 pub mod cli;
+pub mod dynamics;
 
 use automaton::{CompileError, CompileOptions, CompiledSpec};
 use logic::{CheckError, CheckOptions, Program};

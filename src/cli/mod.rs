@@ -4,7 +4,10 @@
 
 mod compile;
 mod monitor;
+mod picture;
+mod plan;
 mod render;
+mod scenario;
 mod trace;
 
 pub use render::{emit, render};
@@ -81,6 +84,24 @@ pub enum Command {
         #[arg(long)]
         explain: bool,
     },
+    /// Plan open loop on a scenario (paper Alg. 1).
+    Plan {
+        scenario: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// Write trajectory.csv and trajectory.svg here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run receding-horizon control on a scenario (paper Alg. 2).
+    Mpc {
+        scenario: PathBuf,
+        #[arg(long)]
+        json: bool,
+        /// Write trajectory.csv and trajectory.svg here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn parse_semiring(s: &str) -> Result<SemiringName, String> {
@@ -127,6 +148,8 @@ pub fn run(cli: Cli) -> ExitCode {
             json,
             explain,
         }),
+        Command::Plan { scenario, json, out } => plan::plan(&scenario, json, out.as_deref()),
+        Command::Mpc { scenario, json, out } => plan::closed(&scenario, json, out.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 use super::expr::Expr;
 use super::formula::{Formula, Window};
-use super::{Param, Predicate, Program, Spec};
+use super::{NamedPred, Param, Predicate, Program, Spec};
 use crate::syntax::ast::{self, ArithOp, Bound, BoundValue, Bounds, CompareOp, ExprKind, Function, Item, TemporalBinary, TemporalPrefix};
 use crate::syntax::{closest, Diagnostic, Span};
 
@@ -97,6 +97,7 @@ struct Checker<'a> {
     params: Vec<Param>,
     defs: Vec<Option<Expr>>,
     preds: Vec<Option<Formula<Atom>>>,
+    pred_names: Vec<String>,
     specs: Vec<(String, Span, Option<Formula<Atom>>)>,
     current_item: usize,
 }
@@ -133,6 +134,7 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
         params: Vec::new(),
         defs: Vec::new(),
         preds: Vec::new(),
+        pred_names: Vec::new(),
         specs: Vec::new(),
         current_item: 0,
     };
@@ -158,8 +160,7 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
         c.diags.sort_by_key(|d| d.primary.span.start);
         return Err(CheckError::Source(c.diags));
     }
-    let specs = c
-        .specs
+    let specs = std::mem::take(&mut c.specs)
         .into_iter()
         .map(|(name, span, f)| {
             let f = f.expect("no diagnostics, so every spec lowered");
@@ -176,7 +177,17 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
             Spec { name, span, predicates, formula }
         })
         .collect();
-    Ok(Program { state: c.state, params: c.params, specs })
+    let preds = c
+        .pred_names
+        .iter()
+        .zip(&c.preds)
+        .map(|(name, f)| {
+            let mut atoms = Vec::new();
+            f.clone().expect("no diagnostics, so every pred lowered").map_atoms(&mut |a: Atom| atoms.push(a.mu));
+            NamedPred { name: name.clone(), atoms }
+        })
+        .collect();
+    Ok(Program { state: c.state, params: c.params, specs, preds })
 }
 
 fn item_names(item: &Item) -> Vec<&ast::Ident> {
@@ -261,6 +272,7 @@ impl<'a> Checker<'a> {
                 let idx = self.preds.len();
                 if self.declare(name, Kind::Pred, idx) {
                     self.preds.push(lowered);
+                    self.pred_names.push(name.text.clone());
                 }
             }
             Item::Spec { name, body, span } => {
@@ -328,7 +340,12 @@ impl<'a> Checker<'a> {
                     }
                 }
             }
-            ExprKind::Neg(a) => Some(Expr::Neg(Box::new(self.real(a, later)?))),
+            // `-` of a literal is folded (exactly, in IEEE arithmetic): `-1.0` is the
+            // constant -1, as a reader expects in a printed predicate.
+            ExprKind::Neg(a) => Some(match self.real(a, later)? {
+                Expr::Const(c) => Expr::constant(-c.get()),
+                other => Expr::Neg(Box::new(other)),
+            }),
             ExprKind::Arith(op, a, b) => {
                 let (a, b) = (self.real(a, later), self.real(b, later));
                 let (a, b) = (Box::new(a?), Box::new(b?));

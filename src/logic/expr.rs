@@ -127,6 +127,7 @@ fn write_expr(f: &mut fmt::Formatter<'_>, e: &Expr, names: &[String], min: u8) -
         f.write_str(")")
     };
     match e {
+        Expr::Const(c) if c.get() < 0.0 && min > 0 => write!(f, "({})", c.get())?,
         Expr::Const(c) => write!(f, "{}", c.get())?,
         Expr::Var(i) => f.write_str(names.get(*i).map(String::as_str).unwrap_or("?"))?,
         Expr::Neg(a) => {

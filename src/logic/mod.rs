@@ -12,6 +12,7 @@ pub use check::{check, CheckError, CheckOptions};
 pub use expr::{ConstBits, Expr, Tape};
 pub use formula::{Formula, Nnf, Window};
 
+
 use crate::syntax::Span;
 
 /// A checked file.
@@ -22,6 +23,16 @@ pub struct Program {
     pub params: Vec<Param>,
     /// Every spec of the file, in order.
     pub specs: Vec<Spec>,
+    /// Every `pred` of the file with the `mu` of each comparison it makes, in order:
+    /// what pictures use to draw regions.
+    pub preds: Vec<NamedPred>,
+}
+
+/// A `pred` item and the comparisons of its body.
+#[derive(Clone, Debug)]
+pub struct NamedPred {
+    pub name: String,
+    pub atoms: Vec<Expr>,
 }
 
 /// A `param` with its value after `--param` overrides.

@@ -187,7 +187,7 @@ impl Expr {
 impl Drop for Expr {
     fn drop(&mut self) {
         let mut stack: Vec<Expr> = Vec::new();
-        let mut take = |kind: &mut ExprKind, stack: &mut Vec<Expr>| match kind {
+        let take = |kind: &mut ExprKind, stack: &mut Vec<Expr>| match kind {
             ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
             ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => stack.push(std::mem::replace(&mut **a, Expr::placeholder())),
             ExprKind::Arith(_, a, b) | ExprKind::Compare(_, a, b) | ExprKind::Implies(a, b) | ExprKind::Iff(a, b) | ExprKind::Binary(_, a, b) => {

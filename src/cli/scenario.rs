@@ -1,0 +1,208 @@
+//! Scenario files (TOML, docs/scenarios.md): what `specc plan` and `specc mpc` run.
+//! Unknown keys are errors that name the key; every error names the file, line and
+//! column.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::{read_text, Reported};
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct Scenario {
+    pub spec: SpecSection,
+    pub model: ModelSection,
+    #[serde(default)]
+    pub objective: ObjectiveSection,
+    #[serde(default)]
+    pub optimizer: OptimizerSection,
+    #[serde(default)]
+    pub plan: PlanSection,
+    #[serde(default)]
+    pub mpc: MpcSection,
+    #[serde(default)]
+    pub environment: Option<EnvironmentSection>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct SpecSection {
+    pub file: PathBuf,
+    pub name: Option<String>,
+    #[serde(default)]
+    pub params: std::collections::BTreeMap<String, f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ModelSection {
+    pub dynamics: String,
+    pub dt: Option<f64>,
+    pub x0: Vec<f64>,
+    pub u_min: Option<Vec<f64>>,
+    pub u_max: Option<Vec<f64>>,
+}
+
+fn default_semiring() -> String {
+    "max-plus".into()
+}
+fn default_tau() -> f64 {
+    0.05
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ObjectiveSection {
+    #[serde(default = "default_semiring")]
+    pub semiring: String,
+    #[serde(default = "default_tau")]
+    pub tau: f64,
+    #[serde(default)]
+    pub margin: f64,
+}
+
+impl Default for ObjectiveSection {
+    fn default() -> Self {
+        ObjectiveSection { semiring: default_semiring(), tau: default_tau(), margin: 0.0 }
+    }
+}
+
+fn default_method() -> String {
+    "adam".into()
+}
+fn default_lr() -> f64 {
+    0.05
+}
+fn default_iterations() -> usize {
+    1400
+}
+fn default_init() -> String {
+    "zero".into()
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct OptimizerSection {
+    #[serde(default = "default_method")]
+    pub method: String,
+    #[serde(default = "default_lr")]
+    pub learning_rate: f64,
+    #[serde(default = "default_iterations")]
+    pub iterations: usize,
+    #[serde(default = "default_init")]
+    pub init: String,
+    #[serde(default)]
+    pub seed: u64,
+}
+
+impl Default for OptimizerSection {
+    fn default() -> Self {
+        OptimizerSection { method: default_method(), learning_rate: default_lr(), iterations: default_iterations(), init: default_init(), seed: 0 }
+    }
+}
+
+fn default_horizon() -> usize {
+    50
+}
+fn default_after() -> String {
+    "stop".into()
+}
+fn default_after_margin() -> f64 {
+    0.05
+}
+fn default_effort() -> f64 {
+    0.01
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct PlanSection {
+    #[serde(default = "default_horizon")]
+    pub horizon: usize,
+    /// "stop", "margin" or "effort": what to do after the first accepted rollout.
+    #[serde(default = "default_after")]
+    pub after: String,
+    #[serde(default = "default_after_margin")]
+    pub after_margin: f64,
+    #[serde(default = "default_effort")]
+    pub effort_weight: f64,
+}
+
+impl Default for PlanSection {
+    fn default() -> Self {
+        PlanSection { horizon: default_horizon(), after: default_after(), after_margin: default_after_margin(), effort_weight: default_effort() }
+    }
+}
+
+fn default_steps() -> usize {
+    50
+}
+fn default_mpc_horizon() -> usize {
+    15
+}
+fn default_mpc_iterations() -> usize {
+    30
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct MpcSection {
+    #[serde(default = "default_steps")]
+    pub steps: usize,
+    #[serde(default = "default_mpc_horizon")]
+    pub horizon: usize,
+    #[serde(default = "default_mpc_iterations")]
+    pub iterations: usize,
+}
+
+impl Default for MpcSection {
+    fn default() -> Self {
+        MpcSection { steps: default_steps(), horizon: default_mpc_horizon(), iterations: default_mpc_iterations() }
+    }
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct EnvironmentSection {
+    /// (time s, speed m/s) points of the lead car's speed.
+    pub lead_speed: Vec<(f64, f64)>,
+}
+
+/// Line and column (1-based) of a byte offset.
+pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+    (line, column)
+}
+
+/// Reads and parses a scenario; `Ok((scenario, text))`.
+pub(crate) fn load(path: &Path) -> Result<(Scenario, String), Reported> {
+    let text = read_text(path)?;
+    match toml::from_str::<Scenario>(&text) {
+        Ok(s) => Ok((s, text)),
+        Err(e) => {
+            let (line, column) = e.span().map(|s| line_column(&text, s.start)).unwrap_or((1, 1));
+            eprintln!("error[E0601]: {}:{line}:{column}: {}", path.display(), e.message());
+            Err(Reported)
+        }
+    }
+}
+
+/// Reports a bad value at the line of `key` (the first line that starts with it).
+pub(crate) fn bad_value(path: &Path, text: &str, key: &str, message: String) -> Reported {
+    let offset = text
+        .lines()
+        .scan(0usize, |pos, l| {
+            let start = *pos;
+            *pos += l.len() + 1;
+            Some((start, l))
+        })
+        .find(|(_, l)| l.trim_start().starts_with(key) && l.trim_start()[key.len()..].trim_start().starts_with('='))
+        .map(|(s, l)| s + (l.len() - l.trim_start().len()))
+        .unwrap_or(0);
+    let (line, column) = line_column(text, offset);
+    eprintln!("error[E0602]: {}:{line}:{column}: `{key}`: {message}", path.display());
+    Reported
+}

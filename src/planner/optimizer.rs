@@ -1,0 +1,147 @@
+//! First-order ascent on the controls: Adam or plain gradient steps, each followed by
+//! projection onto the control bounds, and the seeded initialisations of
+//! semantics.md section 4.
+
+/// Which update rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    Adam,
+    Gradient,
+}
+
+impl Method {
+    pub fn parse(s: &str) -> Option<Method> {
+        match s {
+            "adam" => Some(Method::Adam),
+            "gradient" => Some(Method::Gradient),
+            _ => None,
+        }
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Adam => "adam",
+            Method::Gradient => "gradient",
+        }
+    }
+}
+
+/// Ascent state for one control vector.
+#[derive(Clone, Debug)]
+pub struct Optimizer {
+    method: Method,
+    learning_rate: f64,
+    m: Vec<f64>,
+    v: Vec<f64>,
+    t: i32,
+}
+
+const BETA1: f64 = 0.9;
+const BETA2: f64 = 0.999;
+const EPSILON: f64 = 1e-8;
+
+impl Optimizer {
+    pub fn new(method: Method, learning_rate: f64, len: usize) -> Optimizer {
+        Optimizer { method, learning_rate, m: vec![0.0; len], v: vec![0.0; len], t: 0 }
+    }
+
+    /// Forgets the moment estimates (a new solve).
+    pub fn reset(&mut self) {
+        self.m.fill(0.0);
+        self.v.fill(0.0);
+        self.t = 0;
+    }
+
+    /// One ascent step `u += step(grad)`.
+    pub fn ascend(&mut self, u: &mut [f64], grad: &[f64]) {
+        match self.method {
+            Method::Gradient => {
+                for (x, g) in u.iter_mut().zip(grad) {
+                    *x += self.learning_rate * g;
+                }
+            }
+            Method::Adam => {
+                self.t += 1;
+                let c1 = 1.0 - BETA1.powi(self.t);
+                let c2 = 1.0 - BETA2.powi(self.t);
+                for i in 0..u.len() {
+                    let g = grad[i];
+                    self.m[i] = BETA1 * self.m[i] + (1.0 - BETA1) * g;
+                    self.v[i] = BETA2 * self.v[i] + (1.0 - BETA2) * g * g;
+                    let (mh, vh) = (self.m[i] / c1, self.v[i] / c2);
+                    u[i] += self.learning_rate * mh / (vh.sqrt() + EPSILON);
+                }
+            }
+        }
+    }
+}
+
+/// Clamps every control (rows of `lo.len()`) into `[lo, hi]`.
+pub fn project(u: &mut [f64], lo: &[f64], hi: &[f64]) {
+    let m = lo.len();
+    if m == 0 {
+        return;
+    }
+    for (i, x) in u.iter_mut().enumerate() {
+        *x = x.clamp(lo[i % m], hi[i % m]);
+    }
+}
+
+/// A small deterministic generator (SplitMix64) for seeded initial controls, so that
+/// a seed gives the same plan on every machine.
+#[derive(Clone, Debug)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    pub fn new(seed: u64) -> SplitMix64 {
+        SplitMix64(seed)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in (0, 1].
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+
+    /// Standard normal, by Box-Muller.
+    pub fn normal(&mut self) -> f64 {
+        let (a, b) = (self.uniform(), self.uniform());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn adam_climbs_a_concave_bowl() {
+        let mut u = [3.0, -2.0];
+        let mut opt = Optimizer::new(Method::Adam, 0.1, 2);
+        for _ in 0..500 {
+            let g = [-2.0 * (u[0] - 1.0), -2.0 * (u[1] + 0.5)];
+            opt.ascend(&mut u, &g);
+        }
+        assert!((u[0] - 1.0).abs() < 1e-2 && (u[1] + 0.5).abs() < 1e-2, "{u:?}");
+    }
+
+    #[test]
+    fn seeded_noise_is_reproducible_and_standard() {
+        let draw = |seed| {
+            let mut r = SplitMix64::new(seed);
+            (0..20_000).map(|_| r.normal()).collect::<Vec<f64>>()
+        };
+        assert_eq!(draw(7), draw(7));
+        let v = draw(3);
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
+        assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
+    }
+}
