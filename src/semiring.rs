@@ -63,7 +63,31 @@ pub trait Semiring: Copy + Send + Sync {
 }
 
 fn clip(v: f64) -> f64 {
-    v.min(0.0)
+    if v < 0.0 {
+        v
+    } else {
+        0.0
+    }
+}
+
+/// `max` without `f64::max`'s NaN handling: weights are never NaN, and this compiles
+/// to one instruction in the operator's inner loop.
+#[inline]
+fn max(a: f64, b: f64) -> f64 {
+    if a >= b {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline]
+fn min(a: f64, b: f64) -> f64 {
+    if a <= b {
+        a
+    } else {
+        b
+    }
 }
 
 fn d_clip(v: f64) -> f64 {
@@ -99,10 +123,10 @@ impl Semiring for Boolean {
         1.0
     }
     fn add(&self, a: f64, b: f64) -> f64 {
-        a.max(b)
+        max(a, b)
     }
     fn mul(&self, a: f64, b: f64) -> f64 {
-        a.min(b)
+        min(a, b)
     }
     fn d_add(&self, _: f64, _: f64) -> (f64, f64) {
         (0.0, 0.0)
@@ -140,10 +164,10 @@ impl Semiring for MaxMin {
         0.0
     }
     fn add(&self, a: f64, b: f64) -> f64 {
-        a.max(b)
+        max(a, b)
     }
     fn mul(&self, a: f64, b: f64) -> f64 {
-        a.min(b)
+        min(a, b)
     }
     fn d_add(&self, a: f64, b: f64) -> (f64, f64) {
         argmax(a, b)
@@ -183,7 +207,7 @@ impl Semiring for MaxPlus {
         0.0
     }
     fn add(&self, a: f64, b: f64) -> f64 {
-        a.max(b)
+        max(a, b)
     }
     fn mul(&self, a: f64, b: f64) -> f64 {
         a + b

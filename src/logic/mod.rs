@@ -7,9 +7,11 @@
 mod check;
 mod expr;
 mod formula;
+mod tape;
 
 pub use check::{check, CheckError, CheckOptions};
-pub use expr::{ConstBits, Expr, Tape};
+pub use expr::{ConstBits, Expr};
+pub use tape::Tape;
 pub use formula::{Formula, Nnf, Window};
 
 

@@ -115,30 +115,131 @@ impl Circuit {
             };
         }
     }
+}
 
-    /// From seeds on gates (`adjoint`, overwritten) to `d/d mu_i` added into `d_mu`.
-    pub fn backward<S: Semiring>(&self, s: &S, margin: f64, mu: &[f64], values: &[f64], adjoint: &mut [f64], d_mu: &mut [f64]) {
+impl Circuit {
+    /// Sparse backward at one step `t` from one seeded gate: follows only operands
+    /// with a nonzero partial derivative. For max-plus and max-min a sum passes its
+    /// seed to the winning operand alone, so this touches one product's literals
+    /// instead of every gate of every step. Exact in any semiring (it is the chain
+    /// rule along every path); `backward_batch` is the dense alternative.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward_sparse<'m, S: Semiring>(&self, s: &S, margin: f64, mu: &dyn Fn(usize) -> &'m [f64], n: usize, t: usize, values: &[f64], gate: u32, seed: f64, d_mu: &mut [f64]) {
+        let mut g = gate;
+        let mut seed = seed;
+        // Walk the winning chain iteratively, recursing only where a gate passes its
+        // seed to both operands (products).
+        loop {
+            match self.gates[g as usize] {
+                Gate::One => return,
+                Gate::Literal { predicate, positive } => {
+                    let m = mu(predicate as usize)[t];
+                    let d = if positive { s.d_literal(m - margin) } else { -s.d_literal(-m - margin) };
+                    d_mu[predicate as usize * n + t] += seed * d;
+                    return;
+                }
+                Gate::Sum(a, b) | Gate::Product(a, b) => {
+                    let (va, vb) = (values[a as usize * n + t], values[b as usize * n + t]);
+                    let (da, db) = if matches!(self.gates[g as usize], Gate::Sum(..)) { s.d_add(va, vb) } else { s.d_mul(va, vb) };
+                    match (da != 0.0, db != 0.0) {
+                        (false, false) => return,
+                        (true, false) => {
+                            seed *= da;
+                            g = a;
+                        }
+                        (false, true) => {
+                            seed *= db;
+                            g = b;
+                        }
+                        (true, true) => {
+                            self.backward_sparse(s, margin, mu, n, t, values, a, seed * da, d_mu);
+                            seed *= db;
+                            g = b;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl Circuit {
+    /// Gate values at every step: `mu(i)` is predicate i's row of n values; `values`
+    /// (at least `gates.len() * n`) receives one row per gate.
+    pub fn eval_batch<'m, S: Semiring>(&self, s: &S, margin: f64, mu: &dyn Fn(usize) -> &'m [f64], n: usize, values: &mut [f64]) {
+        for (i, g) in self.gates.iter().enumerate() {
+            let (before, rest) = values.split_at_mut(i * n);
+            let out = &mut rest[..n];
+            let row = |j: u32| &before[j as usize * n..(j as usize + 1) * n];
+            match *g {
+                Gate::One => out.fill(s.one()),
+                Gate::Literal { predicate, positive } => {
+                    let m = mu(predicate as usize);
+                    if positive {
+                        for (o, &v) in out.iter_mut().zip(m) {
+                            *o = s.literal(v - margin);
+                        }
+                    } else {
+                        for (o, &v) in out.iter_mut().zip(m) {
+                            *o = s.literal(-v - margin);
+                        }
+                    }
+                }
+                Gate::Sum(a, b) => {
+                    for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
+                        *o = s.add(x, y);
+                    }
+                }
+                Gate::Product(a, b) => {
+                    for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
+                        *o = s.mul(x, y);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The batch form of `backward`: `adjoint` holds seeds per gate row and is
+    /// consumed; `d mu_i` at every step is added into row i of `d_mu`.
+    pub fn backward_batch<'m, S: Semiring>(&self, s: &S, margin: f64, mu: &dyn Fn(usize) -> &'m [f64], n: usize, values: &[f64], adjoint: &mut [f64], d_mu: &mut [f64]) {
         for i in (0..self.gates.len()).rev() {
-            let g = adjoint[i];
-            if g == 0.0 {
+            let (before, rest) = adjoint.split_at_mut(i * n);
+            let g = &rest[..n];
+            if g.iter().all(|&x| x == 0.0) {
                 continue;
             }
+            let val = |j: u32| &values[j as usize * n..(j as usize + 1) * n];
             match self.gates[i] {
                 Gate::One => {}
                 Gate::Literal { predicate, positive } => {
-                    let m = mu[predicate as usize];
-                    let d = s.d_literal(if positive { m - margin } else { -m - margin });
-                    d_mu[predicate as usize] += if positive { g * d } else { -g * d };
+                    let m = mu(predicate as usize);
+                    let d = &mut d_mu[predicate as usize * n..(predicate as usize + 1) * n];
+                    for t in 0..n {
+                        d[t] += if positive { g[t] * s.d_literal(m[t] - margin) } else { -g[t] * s.d_literal(-m[t] - margin) };
+                    }
                 }
-                Gate::Sum(a, b) => {
-                    let (da, db) = s.d_add(values[a as usize], values[b as usize]);
-                    adjoint[a as usize] += g * da;
-                    adjoint[b as usize] += g * db;
-                }
-                Gate::Product(a, b) => {
-                    let (da, db) = s.d_mul(values[a as usize], values[b as usize]);
-                    adjoint[a as usize] += g * da;
-                    adjoint[b as usize] += g * db;
+                Gate::Sum(a, b) | Gate::Product(a, b) => {
+                    let sum = matches!(self.gates[i], Gate::Sum(..));
+                    let (va, vb) = (val(a), val(b));
+                    // Both operands are earlier rows; split so that both can be written.
+                    let (lo_row, hi_row) = (a.min(b) as usize, a.max(b) as usize);
+                    let (first, second) = before.split_at_mut(hi_row * n);
+                    let r_lo = &mut first[lo_row * n..(lo_row + 1) * n];
+                    let r_hi = &mut second[..n];
+                    let a_is_lo = (a as usize) == lo_row;
+                    if a == b {
+                        for t in 0..n {
+                            let (da, db) = if sum { s.d_add(va[t], vb[t]) } else { s.d_mul(va[t], vb[t]) };
+                            r_hi[t] += g[t] * (da + db);
+                        }
+                    } else {
+                        for t in 0..n {
+                            let (da, db) = if sum { s.d_add(va[t], vb[t]) } else { s.d_mul(va[t], vb[t]) };
+                            let (dl, dh) = if a_is_lo { (da, db) } else { (db, da) };
+                            r_lo[t] += g[t] * dl;
+                            r_hi[t] += g[t] * dh;
+                        }
+                    }
                 }
             }
         }

@@ -39,18 +39,21 @@ pub struct MatrixOperator<S: Semiring> {
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     slots: Vec<f64>,
-    tape_adjoint: Vec<f64>,
     mu: Vec<f64>,
-    d_mu: Vec<f64>,
     gate_values: Vec<f64>,
-    gate_adjoint: Vec<f64>,
     /// Forward vectors f_0..f_n, (n + 1) x |Q|.
     forward: Vec<f64>,
-    /// Transition weights per step, n x |transitions|.
+    /// Whole-trajectory rows (one row of n values per tape slot, gate, predicate).
+    batch_slots: Vec<f64>,
+    batch_tape_adjoint: Vec<f64>,
+    batch_gates: Vec<f64>,
+    batch_gate_adjoint: Vec<f64>,
+    batch_d_mu: Vec<f64>,
+    /// Transition weights per step, n x |transitions|: the recursion reads them in
+    /// order.
     weights: Vec<f64>,
     grad_next: Vec<f64>,
     grad_here: Vec<f64>,
-    grad_weights: Vec<f64>,
     terms: Vec<f64>,
     prefix: Vec<f64>,
     term_grads: Vec<f64>,
@@ -148,16 +151,17 @@ impl<S: Semiring> MatrixOperator<S> {
             }
         };
         grow(&mut ws.slots, self.tape.slots());
-        grow(&mut ws.tape_adjoint, self.tape.slots());
         grow(&mut ws.mu, self.tape.outputs());
-        grow(&mut ws.d_mu, self.tape.outputs());
         grow(&mut ws.gate_values, self.circuit.gates.len());
-        grow(&mut ws.gate_adjoint, self.circuit.gates.len());
         grow(&mut ws.forward, (steps + 1) * self.states);
+        grow(&mut ws.batch_slots, steps * self.tape.slots());
+        grow(&mut ws.batch_tape_adjoint, steps * self.tape.slots());
+        grow(&mut ws.batch_gates, steps * self.circuit.gates.len());
+        grow(&mut ws.batch_gate_adjoint, steps * self.circuit.gates.len());
+        grow(&mut ws.batch_d_mu, steps * self.tape.outputs());
         grow(&mut ws.weights, steps * self.sources.len());
         grow(&mut ws.grad_next, self.states);
         grow(&mut ws.grad_here, self.states);
-        grow(&mut ws.grad_weights, self.sources.len());
         grow(&mut ws.terms, self.max_in_degree);
         grow(&mut ws.prefix, self.max_in_degree);
         grow(&mut ws.term_grads, self.max_in_degree);
@@ -191,28 +195,44 @@ impl<S: Semiring> MatrixOperator<S> {
     }
 
     /// Runs the forward recursion over `xs` (n states of `dim` components each, row
-    /// after row) from `q0`, keeping every f_t and every step's weights.
+    /// after row) from `q0`, keeping every f_t. Predicates and guard weights are first
+    /// computed for all n steps at once (row per slot, vectorised over time); only the
+    /// recursion itself, which is small, runs step by step.
     fn forward(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> usize {
         let n = xs.len() / self.dim.max(1);
         self.ensure(ws, n);
-        let (q, t_count) = (self.states, self.sources.len());
+        let q = self.states;
         ws.forward[..q].copy_from_slice(q0);
         let s = &self.semiring;
-        for t in 0..n {
-            let x = &xs[t * self.dim..(t + 1) * self.dim];
-            self.eval_state(x, ws);
-            for k in 0..t_count {
-                ws.weights[t * t_count + k] = ws.gate_values[self.gates[k] as usize];
+        self.tape.eval_batch(xs, n, &mut ws.batch_slots);
+        {
+            let slots = &ws.batch_slots;
+            let mu = |i: usize| self.tape.output_row(slots, n, i);
+            self.circuit.eval_batch(s, self.margin, &mu, n, &mut ws.batch_gates);
+        }
+        let t_count = self.sources.len();
+        // Transpose gate rows into per-step weight rows, eight steps at a time so
+        // that both sides stay in cache.
+        const BLOCK: usize = 8;
+        for t0 in (0..n).step_by(BLOCK) {
+            let t1 = (t0 + BLOCK).min(n);
+            for (k, &g) in self.gates.iter().enumerate() {
+                let row = &ws.batch_gates[g as usize * n..(g as usize + 1) * n];
+                for t in t0..t1 {
+                    ws.weights[t * t_count + k] = row[t];
+                }
             }
+        }
+        for t in 0..n {
             let (before, after) = ws.forward.split_at_mut((t + 1) * q);
             let f = &before[t * q..];
             let next = &mut after[..q];
+            let a = &ws.weights[t * t_count..(t + 1) * t_count];
             for (j, slot) in next.iter_mut().enumerate() {
                 let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
                 let mut acc = s.zero();
                 for k in lo..hi {
-                    let term = s.mul(f[self.sources[k] as usize], ws.weights[t * t_count + k]);
-                    acc = if k == lo { term } else { s.add(acc, term) };
+                    acc = s.add(acc, s.mul(f[self.sources[k] as usize], a[k]));
                 }
                 *slot = acc;
             }
@@ -233,7 +253,7 @@ impl<S: Semiring> MatrixOperator<S> {
     pub fn weight_gradient(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace, grad: &mut [f64]) -> f64 {
         assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0 && grad.len() == xs.len(), "weight_gradient: dimensions do not match the operator");
         let n = self.forward(q0, xs, ws);
-        let (q, t_count) = (self.states, self.sources.len());
+        let q = self.states;
         let s = &self.semiring;
         // w = fold over accepting states of f_n[j].
         let f_n = n * q;
@@ -247,11 +267,19 @@ impl<S: Semiring> MatrixOperator<S> {
         for (i, &j) in self.accepting.iter().enumerate() {
             ws.grad_next[j as usize] += ws.final_grads[i];
         }
+        let t_count = self.sources.len();
+        // Selective semirings route each seed down one winning operand: walk those
+        // paths sparsely. Others spread it everywhere: one dense pass over the rows.
+        let sparse = s.is_idempotent();
+        let outputs = self.tape.outputs();
+        ws.batch_d_mu[..outputs * n].fill(0.0);
+        if !sparse {
+            ws.batch_gate_adjoint[..self.circuit.gates.len() * n].fill(0.0);
+        }
+        let mut any = false;
         for t in (0..n).rev() {
             ws.grad_here[..q].fill(0.0);
-            ws.grad_weights[..t_count].fill(0.0);
             let f = t * q;
-            let mut any = false;
             for j in 0..q {
                 let g = ws.grad_next[j];
                 if g == 0.0 {
@@ -259,8 +287,9 @@ impl<S: Semiring> MatrixOperator<S> {
                 }
                 let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
                 let m = hi - lo;
+                let a = &ws.weights[t * t_count..(t + 1) * t_count];
                 for (i, k) in (lo..hi).enumerate() {
-                    ws.terms[i] = s.mul(ws.forward[f + self.sources[k] as usize], ws.weights[t * t_count + k]);
+                    ws.terms[i] = s.mul(ws.forward[f + self.sources[k] as usize], a[k]);
                 }
                 backprop_fold(s, &ws.terms[..m], &mut ws.prefix[..m], &mut ws.term_grads[..m], g);
                 for (i, k) in (lo..hi).enumerate() {
@@ -271,22 +300,35 @@ impl<S: Semiring> MatrixOperator<S> {
                     let src = self.sources[k] as usize;
                     let (d_f, d_a) = s.d_mul(ws.forward[f + src], ws.weights[t * t_count + k]);
                     ws.grad_here[src] += ge * d_f;
-                    ws.grad_weights[k] += ge * d_a;
-                    any |= d_a != 0.0;
+                    if d_a != 0.0 {
+                        any = true;
+                        if sparse {
+                            let slots = &ws.batch_slots;
+                            let mu = |i: usize| self.tape.output_row(slots, n, i);
+                            self.circuit.backward_sparse(s, self.margin, &mu, n, t, &ws.batch_gates, self.gates[k], ge * d_a, &mut ws.batch_d_mu);
+                        } else {
+                            ws.batch_gate_adjoint[self.gates[k] as usize * n + t] += ge * d_a;
+                        }
+                    }
                 }
-            }
-            if any {
-                let x = &xs[t * self.dim..(t + 1) * self.dim];
-                self.eval_state(x, ws);
-                ws.gate_adjoint[..self.circuit.gates.len()].fill(0.0);
-                for k in 0..t_count {
-                    ws.gate_adjoint[self.gates[k] as usize] += ws.grad_weights[k];
-                }
-                ws.d_mu[..self.tape.outputs()].fill(0.0);
-                self.circuit.backward(s, self.margin, &ws.mu, &ws.gate_values, &mut ws.gate_adjoint, &mut ws.d_mu);
-                self.tape.backward(&ws.slots, &ws.d_mu, &mut ws.tape_adjoint, &mut grad[t * self.dim..(t + 1) * self.dim]);
             }
             std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);
+        }
+        if any {
+            if !sparse {
+                let slots = &ws.batch_slots;
+                let mu = |i: usize| self.tape.output_row(slots, n, i);
+                self.circuit.backward_batch(s, self.margin, &mu, n, &ws.batch_gates, &mut ws.batch_gate_adjoint, &mut ws.batch_d_mu);
+            }
+            let tape_rows = self.tape.slots() * n;
+            ws.batch_tape_adjoint[..tape_rows].fill(0.0);
+            for k in 0..outputs {
+                let o = self.tape.output_slot(k);
+                for t in 0..n {
+                    ws.batch_tape_adjoint[o * n + t] += ws.batch_d_mu[k * n + t];
+                }
+            }
+            self.tape.backward_batch(&ws.batch_slots, n, &mut ws.batch_tape_adjoint, grad);
         }
         w
     }

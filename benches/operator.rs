@@ -1,0 +1,71 @@
+//! Weight plus gradient of the matrix operator (docs/performance.md): phi1 at H = 50,
+//! phi2 at H = 80, ACC at H = 250, phi1 as H grows to 5000, and the monitor on 10^6
+//! samples of phi1.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use specc::automaton::{CompileOptions, CompiledSpec};
+use specc::logic::CheckOptions;
+use specc::operator::MatrixOperator;
+use specc::semiring::{MaxPlus, SoftMaxPlus};
+use std::hint::black_box;
+
+fn load(name: &str) -> (specc::logic::Program, CompiledSpec) {
+    let src = std::fs::read_to_string(format!("{}/examples/{name}.spec", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let program = specc::check_str(&src, &CheckOptions::default()).unwrap();
+    let spec = specc::automaton::compile_program(&program, &CompileOptions::default()).unwrap().remove(0);
+    (program, spec)
+}
+
+/// A wandering trajectory of `n` states with `dim` components.
+fn trajectory(n: usize, dim: usize) -> Vec<f64> {
+    (0..n).flat_map(|t| (0..dim).map(move |k| -1.0 + 2.0 * ((t as f64 * 0.37 + k as f64 * 1.3).sin() * 0.5 + 0.5) * (t as f64 / n as f64))).collect()
+}
+
+fn weight_gradient(c: &mut Criterion) {
+    let mut g = c.benchmark_group("weight_gradient");
+    for (name, h) in [("phi1", 50), ("phi2", 80)] {
+        let (_, spec) = load(name);
+        let dim = spec.state.len();
+        let xs = trajectory(h + 1, dim);
+        let op = MatrixOperator::new(&spec, MaxPlus, 0.0);
+        let mut ws = op.workspace();
+        let q = op.initial_weights();
+        let mut grad = vec![0.0; xs.len()];
+        g.bench_function(format!("{name}/max-plus/H={h}"), |b| b.iter(|| op.weight_gradient(&q, black_box(&xs), &mut ws, &mut grad)));
+        let soft = MatrixOperator::new(&spec, SoftMaxPlus { tau: 0.05 }, 0.0);
+        g.bench_function(format!("{name}/soft-max-plus/H={h}"), |b| b.iter(|| soft.weight_gradient(&q, black_box(&xs), &mut ws, &mut grad)));
+    }
+    let (_, acc) = load("acc");
+    let xs: Vec<f64> = (0..251).flat_map(|t| [t as f64 * 0.15, 15.0 - 0.01 * t as f64, 40.0 - 0.05 * t as f64, 0.0]).collect();
+    let op = MatrixOperator::new(&acc, MaxPlus, 0.0);
+    let mut ws = op.workspace();
+    let mut grad = vec![0.0; xs.len()];
+    g.bench_function("acc/max-plus/H=250", |b| b.iter(|| op.weight_gradient(&op.initial_weights(), black_box(&xs), &mut ws, &mut grad)));
+    g.finish();
+
+    let mut g = c.benchmark_group("horizon");
+    let (_, phi1) = load("phi1");
+    let op = MatrixOperator::new(&phi1, MaxPlus, 0.0);
+    for h in [50usize, 200, 1000, 5000] {
+        let xs = trajectory(h + 1, 2);
+        let mut ws = op.workspace();
+        let mut grad = vec![0.0; xs.len()];
+        g.bench_with_input(BenchmarkId::new("phi1/max-plus", h), &h, |b, _| b.iter(|| op.weight_gradient(&op.initial_weights(), black_box(&xs), &mut ws, &mut grad)));
+    }
+    g.finish();
+}
+
+fn monitor(c: &mut Criterion) {
+    let (program, phi1) = load("phi1");
+    let n = 1_000_000;
+    let xs = trajectory(n, 2);
+    let nnf = program.specs[0].nnf();
+    let mu: Vec<Vec<f64>> = phi1.predicates.iter().map(|p| xs.chunks(2).map(|x| p.mu.eval(x)).collect()).collect();
+    let mut g = c.benchmark_group("monitor");
+    g.sample_size(10);
+    g.bench_function("phi1/1e6 samples", |b| b.iter(|| specc::monitor::robustness(black_box(&nnf), &mu, n)));
+    g.finish();
+}
+
+criterion_group!(benches, weight_gradient, monitor);
+criterion_main!(benches);

@@ -1,0 +1,461 @@
+//! Expressions flattened for the hot loop: a `Tape` is a straight-line program with
+//! shared sub-expressions computed once. It evaluates at one state (`eval`,
+//! `backward`) or at every step of a trajectory at once (`eval_batch`,
+//! `backward_batch`): slot-major rows of n values, so each instruction is one tight
+//! loop over time that the compiler vectorises, and dispatch costs once per
+//! instruction instead of once per instruction and step.
+
+use std::collections::HashMap;
+
+use super::expr::{ConstBits, Expr};
+
+/// One instruction of a `Tape`; operands are indices of earlier slots.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+enum Op {
+    Const(ConstBits),
+    Var(u32),
+    Neg(u32),
+    Add(u32, u32),
+    Sub(u32, u32),
+    Mul(u32, u32),
+    Div(u32, u32),
+    Abs(u32),
+    Min(u32, u32),
+    Max(u32, u32),
+    Sqrt(u32),
+    Exp(u32),
+    Sin(u32),
+    Cos(u32),
+    /// Squared, to build `norm` from sums; its square root is an `Sqrt`.
+    Square(u32),
+}
+
+/// Several expressions flattened into one straight-line program with shared
+/// sub-expressions computed once. `eval` fills one value per slot; `backward` turns
+/// seeds on the outputs into the gradient with respect to `x`.
+#[derive(Clone, Debug, Default)]
+pub struct Tape {
+    ops: Vec<Op>,
+    outputs: Vec<u32>,
+    dim: usize,
+}
+
+impl Tape {
+    /// Builds the tape of `exprs` over a state of `dim` components.
+    pub fn new(exprs: &[Expr], dim: usize) -> Tape {
+        let mut builder = TapeBuilder { ops: Vec::new(), index: HashMap::new() };
+        let outputs = exprs.iter().map(|e| builder.push_expr(e)).collect();
+        Tape { ops: builder.ops, outputs, dim }
+    }
+
+    /// Slots of scratch that `eval` and `backward` need.
+    pub fn slots(&self) -> usize {
+        self.ops.len()
+    }
+
+    pub fn outputs(&self) -> usize {
+        self.outputs.len()
+    }
+
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Evaluates every slot at `x`; output k's value is `out[k]`.
+    #[track_caller]
+    pub fn eval(&self, x: &[f64], slots: &mut [f64], out: &mut [f64]) {
+        assert!(x.len() >= self.dim && slots.len() >= self.ops.len() && out.len() >= self.outputs.len(), "tape workspace too small");
+        for (i, op) in self.ops.iter().enumerate() {
+            let v = |j: u32| slots[j as usize];
+            slots[i] = match *op {
+                Op::Const(c) => c.get(),
+                Op::Var(k) => x[k as usize],
+                Op::Neg(a) => -v(a),
+                Op::Add(a, b) => v(a) + v(b),
+                Op::Sub(a, b) => v(a) - v(b),
+                Op::Mul(a, b) => v(a) * v(b),
+                Op::Div(a, b) => v(a) / v(b),
+                Op::Abs(a) => v(a).abs(),
+                Op::Min(a, b) => v(a).min(v(b)),
+                Op::Max(a, b) => v(a).max(v(b)),
+                Op::Sqrt(a) => v(a).sqrt(),
+                Op::Exp(a) => v(a).exp(),
+                Op::Sin(a) => v(a).sin(),
+                Op::Cos(a) => v(a).cos(),
+                Op::Square(a) => v(a) * v(a),
+            };
+        }
+        for (k, &o) in self.outputs.iter().enumerate() {
+            out[k] = slots[o as usize];
+        }
+    }
+
+    /// Adds `sum_k seed[k] * d out_k / dx` to `grad`. `slots` must hold the values
+    /// from `eval` at the same `x`; `adjoint` is scratch of `slots()` length.
+    /// Kinks take one side (`abs'(0) = 0`, `min` the first operand on ties,
+    /// `sqrt'(0) = 0`), so the result is a subgradient and never NaN at them.
+    #[track_caller]
+    pub fn backward(&self, slots: &[f64], seed: &[f64], adjoint: &mut [f64], grad: &mut [f64]) {
+        assert!(adjoint.len() >= self.ops.len() && grad.len() >= self.dim, "tape workspace too small");
+        adjoint[..self.ops.len()].fill(0.0);
+        for (k, &o) in self.outputs.iter().enumerate() {
+            adjoint[o as usize] += seed[k];
+        }
+        for i in (0..self.ops.len()).rev() {
+            let g = adjoint[i];
+            if g == 0.0 {
+                continue;
+            }
+            let v = |j: u32| slots[j as usize];
+            let mut add = |j: u32, d: f64| adjoint[j as usize] += g * d;
+            match self.ops[i] {
+                Op::Const(_) => {}
+                Op::Var(k) => grad[k as usize] += g,
+                Op::Neg(a) => add(a, -1.0),
+                Op::Add(a, b) => {
+                    add(a, 1.0);
+                    add(b, 1.0);
+                }
+                Op::Sub(a, b) => {
+                    add(a, 1.0);
+                    add(b, -1.0);
+                }
+                Op::Mul(a, b) => {
+                    let (va, vb) = (v(a), v(b));
+                    add(a, vb);
+                    add(b, va);
+                }
+                Op::Div(a, b) => {
+                    let (va, vb) = (v(a), v(b));
+                    add(a, 1.0 / vb);
+                    add(b, -va / (vb * vb));
+                }
+                Op::Abs(a) => {
+                    let va = v(a);
+                    add(a, if va > 0.0 { 1.0 } else if va < 0.0 { -1.0 } else { 0.0 });
+                }
+                Op::Min(a, b) => {
+                    if v(a) <= v(b) {
+                        add(a, 1.0)
+                    } else {
+                        add(b, 1.0)
+                    }
+                }
+                Op::Max(a, b) => {
+                    if v(a) >= v(b) {
+                        add(a, 1.0)
+                    } else {
+                        add(b, 1.0)
+                    }
+                }
+                Op::Sqrt(a) => {
+                    let s = slots[i];
+                    add(a, if s > 0.0 { 0.5 / s } else { 0.0 });
+                }
+                Op::Exp(a) => {
+                    let s = slots[i];
+                    add(a, s);
+                }
+                Op::Sin(a) => add(a, v(a).cos()),
+                Op::Cos(a) => add(a, -v(a).sin()),
+                Op::Square(a) => add(a, 2.0 * v(a)),
+            }
+        }
+    }
+}
+
+impl Tape {
+    /// The row of output `k` (predicate k's value at every step) in batch slots.
+    pub fn output_row<'s>(&self, slots: &'s [f64], n: usize, k: usize) -> &'s [f64] {
+        let o = self.outputs[k] as usize;
+        &slots[o * n..(o + 1) * n]
+    }
+
+    /// Slot index of output `k`, for callers that lay out their own seeds.
+    pub fn output_slot(&self, k: usize) -> usize {
+        self.outputs[k] as usize
+    }
+
+    /// Evaluates every instruction at every step: `xs` holds n states of `dim`
+    /// components row after row; `slots` (at least `slots() * n`) receives one row of
+    /// n values per instruction.
+    #[track_caller]
+    pub fn eval_batch(&self, xs: &[f64], n: usize, slots: &mut [f64]) {
+        assert!(xs.len() >= n * self.dim && slots.len() >= self.ops.len() * n, "tape batch workspace too small");
+        for (i, op) in self.ops.iter().enumerate() {
+            let (before, rest) = slots.split_at_mut(i * n);
+            let out = &mut rest[..n];
+            let row = |j: u32| &before[j as usize * n..(j as usize + 1) * n];
+            match *op {
+                Op::Const(c) => out.fill(c.get()),
+                Op::Var(k) => {
+                    for (t, o) in out.iter_mut().enumerate() {
+                        *o = xs[t * self.dim + k as usize];
+                    }
+                }
+                Op::Neg(a) => unary(out, row(a), |x| -x),
+                Op::Abs(a) => unary(out, row(a), f64::abs),
+                Op::Sqrt(a) => unary(out, row(a), f64::sqrt),
+                Op::Exp(a) => unary(out, row(a), f64::exp),
+                Op::Sin(a) => unary(out, row(a), f64::sin),
+                Op::Cos(a) => unary(out, row(a), f64::cos),
+                Op::Square(a) => unary(out, row(a), |x| x * x),
+                Op::Add(a, b) => binary(out, row(a), row(b), |x, y| x + y),
+                Op::Sub(a, b) => binary(out, row(a), row(b), |x, y| x - y),
+                Op::Mul(a, b) => binary(out, row(a), row(b), |x, y| x * y),
+                Op::Div(a, b) => binary(out, row(a), row(b), |x, y| x / y),
+                Op::Min(a, b) => binary(out, row(a), row(b), f64::min),
+                Op::Max(a, b) => binary(out, row(a), row(b), f64::max),
+            }
+        }
+    }
+
+    /// The batch form of `backward`: `adjoint` (at least `slots() * n`) must hold the
+    /// seeds on the output slots' rows and zeros elsewhere; it is consumed. The
+    /// gradient with respect to every state is added into `grad` (n x dim).
+    #[track_caller]
+    pub fn backward_batch(&self, slots: &[f64], n: usize, adjoint: &mut [f64], grad: &mut [f64]) {
+        assert!(adjoint.len() >= self.ops.len() * n && grad.len() >= n * self.dim, "tape batch workspace too small");
+        for i in (0..self.ops.len()).rev() {
+            let (before, rest) = adjoint.split_at_mut(i * n);
+            let g = &rest[..n];
+            if g.iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            let val = |j: u32| &slots[j as usize * n..(j as usize + 1) * n];
+            let me = &slots[i * n..(i + 1) * n];
+            let _ = me;
+            // Operand rows are earlier than row i, so they live in `before`.
+            macro_rules! acc {
+                ($j:expr, |$t:ident| $d:expr) => {{
+                    let r = &mut before[$j as usize * n..($j as usize + 1) * n];
+                    for $t in 0..n {
+                        r[$t] += g[$t] * $d;
+                    }
+                }};
+            }
+            match self.ops[i] {
+                Op::Const(_) => {}
+                Op::Var(k) => {
+                    for t in 0..n {
+                        grad[t * self.dim + k as usize] += g[t];
+                    }
+                }
+                Op::Neg(a) => acc!(a, |t| -1.0),
+                Op::Add(a, b) => {
+                    acc!(a, |t| 1.0);
+                    acc!(b, |t| 1.0);
+                }
+                Op::Sub(a, b) => {
+                    acc!(a, |t| 1.0);
+                    acc!(b, |t| -1.0);
+                }
+                Op::Mul(a, b) => {
+                    let (va, vb) = (val(a), val(b));
+                    acc!(a, |t| vb[t]);
+                    acc!(b, |t| va[t]);
+                }
+                Op::Div(a, b) => {
+                    let (va, vb) = (val(a), val(b));
+                    acc!(a, |t| 1.0 / vb[t]);
+                    acc!(b, |t| -va[t] / (vb[t] * vb[t]));
+                }
+                Op::Abs(a) => {
+                    let va = val(a);
+                    acc!(a, |t| if va[t] > 0.0 { 1.0 } else if va[t] < 0.0 { -1.0 } else { 0.0 });
+                }
+                Op::Min(a, b) => {
+                    let (va, vb) = (val(a), val(b));
+                    acc!(a, |t| if va[t] <= vb[t] { 1.0 } else { 0.0 });
+                    acc!(b, |t| if va[t] <= vb[t] { 0.0 } else { 1.0 });
+                }
+                Op::Max(a, b) => {
+                    let (va, vb) = (val(a), val(b));
+                    acc!(a, |t| if va[t] >= vb[t] { 1.0 } else { 0.0 });
+                    acc!(b, |t| if va[t] >= vb[t] { 0.0 } else { 1.0 });
+                }
+                Op::Sqrt(a) => acc!(a, |t| if me[t] > 0.0 { 0.5 / me[t] } else { 0.0 }),
+                Op::Exp(a) => acc!(a, |t| me[t]),
+                Op::Sin(a) => {
+                    let va = val(a);
+                    acc!(a, |t| va[t].cos());
+                }
+                Op::Cos(a) => {
+                    let va = val(a);
+                    acc!(a, |t| -va[t].sin());
+                }
+                Op::Square(a) => {
+                    let va = val(a);
+                    acc!(a, |t| 2.0 * va[t]);
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn unary(out: &mut [f64], a: &[f64], f: impl Fn(f64) -> f64) {
+    for (o, &x) in out.iter_mut().zip(a) {
+        *o = f(x);
+    }
+}
+
+#[inline]
+fn binary(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) {
+    for ((o, &x), &y) in out.iter_mut().zip(a).zip(b) {
+        *o = f(x, y);
+    }
+}
+
+struct TapeBuilder {
+    ops: Vec<Op>,
+    index: HashMap<Op, u32>,
+}
+
+impl TapeBuilder {
+    fn push(&mut self, op: Op) -> u32 {
+        if let Some(&i) = self.index.get(&op) {
+            return i;
+        }
+        let i = self.ops.len() as u32;
+        self.ops.push(op);
+        self.index.insert(op, i);
+        i
+    }
+
+    fn fold(&mut self, args: &[Expr], combine: fn(u32, u32) -> Op) -> u32 {
+        let mut acc = self.push_expr(&args[0]);
+        for a in &args[1..] {
+            let b = self.push_expr(a);
+            acc = self.push(combine(acc, b));
+        }
+        acc
+    }
+
+    fn push_expr(&mut self, e: &Expr) -> u32 {
+        match e {
+            Expr::Const(c) => self.push(Op::Const(*c)),
+            Expr::Var(i) => self.push(Op::Var(*i as u32)),
+            Expr::Neg(a) => {
+                let a = self.push_expr(a);
+                self.push(Op::Neg(a))
+            }
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                let (ia, ib) = (self.push_expr(a), self.push_expr(b));
+                self.push(match e {
+                    Expr::Add(..) => Op::Add(ia, ib),
+                    Expr::Sub(..) => Op::Sub(ia, ib),
+                    Expr::Mul(..) => Op::Mul(ia, ib),
+                    _ => Op::Div(ia, ib),
+                })
+            }
+            Expr::Abs(a) | Expr::Sqrt(a) | Expr::Exp(a) | Expr::Sin(a) | Expr::Cos(a) => {
+                let ia = self.push_expr(a);
+                self.push(match e {
+                    Expr::Abs(_) => Op::Abs(ia),
+                    Expr::Sqrt(_) => Op::Sqrt(ia),
+                    Expr::Exp(_) => Op::Exp(ia),
+                    Expr::Sin(_) => Op::Sin(ia),
+                    _ => Op::Cos(ia),
+                })
+            }
+            Expr::Min(args) => self.fold(args, Op::Min),
+            Expr::Max(args) => self.fold(args, Op::Max),
+            Expr::Norm(args) => {
+                let mut acc = {
+                    let a = self.push_expr(&args[0]);
+                    self.push(Op::Square(a))
+                };
+                for a in &args[1..] {
+                    let ia = self.push_expr(a);
+                    let sq = self.push(Op::Square(ia));
+                    acc = self.push(Op::Add(acc, sq));
+                }
+                self.push(Op::Sqrt(acc))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(i: usize) -> Box<Expr> {
+        Box::new(Expr::Var(i))
+    }
+
+    #[test]
+    fn tape_matches_tree_and_finite_differences() {
+        // dist((x, y), (1, 2)) - sin(x) * y + max(x, y) / 3
+        let e = Expr::Add(
+            Box::new(Expr::Sub(
+                Box::new(Expr::Norm(vec![Expr::Sub(v(0), Box::new(Expr::constant(1.0))), Expr::Sub(v(1), Box::new(Expr::constant(2.0)))])),
+                Box::new(Expr::Mul(Box::new(Expr::Sin(v(0))), v(1))),
+            )),
+            Box::new(Expr::Div(Box::new(Expr::Max(vec![Expr::Var(0), Expr::Var(1)])), Box::new(Expr::constant(3.0)))),
+        );
+        let tape = Tape::new(std::slice::from_ref(&e), 2);
+        let x = [0.3, -0.7];
+        let mut slots = vec![0.0; tape.slots()];
+        let mut out = [0.0];
+        tape.eval(&x, &mut slots, &mut out);
+        assert!((out[0] - e.eval(&x)).abs() < 1e-15);
+        let mut adj = vec![0.0; tape.slots()];
+        let mut grad = [0.0; 2];
+        tape.backward(&slots, &[1.0], &mut adj, &mut grad);
+        for k in 0..2 {
+            let h = 1e-6;
+            let (mut xp, mut xm) = (x, x);
+            xp[k] += h;
+            xm[k] -= h;
+            let fd = (e.eval(&xp) - e.eval(&xm)) / (2.0 * h);
+            assert!((fd - grad[k]).abs() < 1e-6, "component {k}: {fd} vs {}", grad[k]);
+        }
+    }
+
+    #[test]
+    fn batch_evaluation_and_gradient_match_the_one_state_forms() {
+        let e = Expr::Add(
+            Box::new(Expr::Mul(Box::new(Expr::Sin(v(0))), v(1))),
+            Box::new(Expr::Div(Box::new(Expr::Norm(vec![Expr::Var(0), Expr::Var(1)])), Box::new(Expr::Abs(Box::new(Expr::Max(vec![Expr::Var(0), Expr::constant(0.5)])))))),
+        );
+        let f = Expr::Sqrt(Box::new(Expr::Exp(Box::new(Expr::Min(vec![Expr::Var(1), Expr::Neg(v(0))])))));
+        let tape = Tape::new(&[e, f], 2);
+        let xs = [0.3, -0.7, 1.1, 0.4, -0.2, 0.9];
+        let n = 3;
+        let mut slots = vec![0.0; tape.slots() * n];
+        tape.eval_batch(&xs, n, &mut slots);
+        let mut adjoint = vec![0.0; tape.slots() * n];
+        let seeds = [[1.0, 0.5, -2.0], [0.25, 1.0, 3.0]];
+        for k in 0..2 {
+            let o = tape.output_slot(k);
+            adjoint[o * n..(o + 1) * n].iter_mut().zip(seeds[k]).for_each(|(a, s)| *a += s);
+        }
+        let mut grad = vec![0.0; 6];
+        tape.backward_batch(&slots, n, &mut adjoint, &mut grad);
+        for t in 0..n {
+            let x = &xs[2 * t..2 * t + 2];
+            let mut one = vec![0.0; tape.slots()];
+            let mut out = [0.0; 2];
+            tape.eval(x, &mut one, &mut out);
+            for k in 0..2 {
+                assert_eq!(tape.output_row(&slots, n, k)[t], out[k]);
+            }
+            let mut adj = vec![0.0; tape.slots()];
+            let mut g = [0.0; 2];
+            tape.backward(&one, &[seeds[0][t], seeds[1][t]], &mut adj, &mut g);
+            for k in 0..2 {
+                assert!((g[k] - grad[2 * t + k]).abs() < 1e-12, "t {t} k {k}: {} vs {}", g[k], grad[2 * t + k]);
+            }
+        }
+    }
+
+    #[test]
+    fn shared_subexpressions_are_computed_once() {
+        let a = Expr::Sub(v(0), Box::new(Expr::constant(1.0)));
+        let tape = Tape::new(&[a.clone(), Expr::Neg(Box::new(a))], 1);
+        // x, 1, x - 1, -(x - 1)
+        assert_eq!(tape.slots(), 4);
+    }
+}

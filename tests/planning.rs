@@ -1,0 +1,92 @@
+//! Planning through the binary and the library: the paper's open-loop scenes are
+//! solved and their plans pass the independent robustness check, closed loops report
+//! what cli.md promises, and bad scenarios are bad input naming the key and line.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn specc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_specc")).args(args).output().expect("the specc binary runs")
+}
+
+fn example(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(name).display().to_string()
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+#[test]
+fn phi1_and_phi2_open_loop_plans_are_accepted_with_nonnegative_robustness() {
+    for (scene, horizon) in [("phi1.toml", 50), ("phi2.toml", 80)] {
+        let j = json(&specc(&["plan", &example(scene), "--json"]));
+        assert_eq!(j["satisfied"], true, "{scene}");
+        assert!(j["robustness"].as_f64().unwrap() >= 0.0, "{scene}: the monitor agrees: {}", j["robustness"]);
+        assert_eq!(j["weight"], 0.0, "{scene}: max-plus weight of an accepted plan");
+        assert_eq!(j["t_star"], j["iterations"], "{scene}: planning stops at t*");
+        assert_eq!(j["controls"].as_array().unwrap().len(), horizon * 2);
+        assert!(j["wall_ms"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn plans_are_deterministic_for_a_seed() {
+    let dir = std::env::temp_dir().join(format!("specc-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(example("phi2.toml")).unwrap().replace("init = \"zero\"", "init = \"noise\"\nseed = 3").replace("\"phi2.spec\"", &format!("{:?}", example("phi2.spec")));
+    let p = dir.join("noise.toml");
+    std::fs::write(&p, text).unwrap();
+    let a = json(&specc(&["plan", p.to_str().unwrap(), "--json"]));
+    let b = json(&specc(&["plan", p.to_str().unwrap(), "--json"]));
+    assert_eq!(a["controls"], b["controls"]);
+    assert_eq!(a["t_star"], b["t_star"]);
+}
+
+#[test]
+fn mpc_reports_the_closed_loop_and_writes_csv_and_svg() {
+    let out = std::env::temp_dir().join(format!("specc-mpc-{}", std::process::id()));
+    let j = json(&specc(&["mpc", &example("phi1-mpc.toml"), "--json", "--out", out.to_str().unwrap()]));
+    for key in ["satisfied", "t_star", "iterations", "weight", "robustness", "wall_ms", "step_ms"] {
+        assert!(j.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(j["step_ms"].as_array().unwrap().len(), 50);
+    assert_eq!(j["iterations"], 50 * 30);
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "x,y,ux,uy");
+    assert_eq!(lines.len(), 1 + 51, "x_0 .. x_50");
+    assert!(lines[51].ends_with(",,"), "no control on the last row: {}", lines[51]);
+    let svg = std::fs::read_to_string(out.join("trajectory.svg")).unwrap();
+    for region in ["red", "green", "goal", "blue"] {
+        assert!(svg.contains(&format!(">{region}</text>")), "the picture draws {region}");
+    }
+    // The trajectory file is a trace `specc monitor` reads, and it agrees.
+    let m = json(&specc(&["monitor", &example("phi1.spec"), "--trace", out.join("trajectory.csv").to_str().unwrap(), "--json"]));
+    assert_eq!(m["accepted"], j["satisfied"]);
+    assert_eq!(m["robustness"], j["robustness"]);
+}
+
+#[test]
+fn bad_scenarios_name_the_key_and_line() {
+    let dir = std::env::temp_dir().join(format!("specc-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = format!("{:?}", example("phi1.spec"));
+    let cases = [
+        ("unknown.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\nspeed = 3\n"), ":6:1:", "unknown field `speed`"),
+        ("model.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"boat\"\nx0 = [0, 0]\n"), ":4:1:", "unknown model `boat`"),
+        ("x0.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0, 1]\n"), ":5:1:", "has 3 components"),
+        ("semiring.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\n[objective]\nsemiring = \"tropical\"\n"), ":7:1:", "unknown semiring"),
+        ("type.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = \"origin\"\n"), ":5:", "expected a sequence"),
+        ("missing.toml", "[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\n".to_string(), ":1:1:", "missing field `spec`"),
+    ];
+    for (name, body, at, says) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, body).unwrap();
+        let o = specc(&["plan", p.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(1), "{name}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(at) && err.contains(says), "{name}: {err}");
+    }
+}
