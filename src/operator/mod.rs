@@ -33,6 +33,10 @@ pub struct MatrixOperator<S: Semiring> {
     gates: Vec<u32>,
     incoming: Vec<u32>,
     max_in_degree: usize,
+    /// The distinct gates that weigh transitions, and for each transition its index
+    /// among them: the recursion reads one small row of guard weights per step.
+    guard_gates: Vec<u32>,
+    guard_of: Vec<u32>,
 }
 
 /// Reusable scratch for one operator; see `MatrixOperator::workspace`.
@@ -49,8 +53,7 @@ pub struct Workspace {
     batch_gates: Vec<f64>,
     batch_gate_adjoint: Vec<f64>,
     batch_d_mu: Vec<f64>,
-    /// Transition weights per step, n x |transitions|: the recursion reads them in
-    /// order.
+    /// Guard weights per step, n x |guard gates|: the recursion reads one row a step.
     weights: Vec<f64>,
     grad_next: Vec<f64>,
     grad_here: Vec<f64>,
@@ -88,6 +91,10 @@ impl<S: Semiring> MatrixOperator<S> {
             incoming.push(sources.len() as u32);
         }
         let max_in_degree = by_target.iter().map(Vec::len).max().unwrap_or(0);
+        let mut guard_gates: Vec<u32> = gates.clone();
+        guard_gates.sort_unstable();
+        guard_gates.dedup();
+        let guard_of = gates.iter().map(|g| guard_gates.binary_search(g).expect("every gate is listed") as u32).collect();
         MatrixOperator {
             semiring,
             margin,
@@ -100,6 +107,8 @@ impl<S: Semiring> MatrixOperator<S> {
             gates,
             incoming,
             max_in_degree,
+            guard_gates,
+            guard_of,
         }
     }
 
@@ -159,7 +168,7 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.batch_gates, steps * self.circuit.gates.len());
         grow(&mut ws.batch_gate_adjoint, steps * self.circuit.gates.len());
         grow(&mut ws.batch_d_mu, steps * self.tape.outputs());
-        grow(&mut ws.weights, steps * self.sources.len());
+        grow(&mut ws.weights, steps * self.guard_gates.len());
         grow(&mut ws.grad_next, self.states);
         grow(&mut ws.grad_here, self.states);
         grow(&mut ws.terms, self.max_in_degree);
@@ -210,29 +219,22 @@ impl<S: Semiring> MatrixOperator<S> {
             let mu = |i: usize| self.tape.output_row(slots, n, i);
             self.circuit.eval_batch(s, self.margin, &mu, n, &mut ws.batch_gates);
         }
-        let t_count = self.sources.len();
-        // Transpose gate rows into per-step weight rows, eight steps at a time so
-        // that both sides stay in cache.
-        const BLOCK: usize = 8;
-        for t0 in (0..n).step_by(BLOCK) {
-            let t1 = (t0 + BLOCK).min(n);
-            for (k, &g) in self.gates.iter().enumerate() {
-                let row = &ws.batch_gates[g as usize * n..(g as usize + 1) * n];
-                for t in t0..t1 {
-                    ws.weights[t * t_count + k] = row[t];
-                }
+        let g_count = self.guard_gates.len();
+        for (t, row) in ws.weights.chunks_exact_mut(g_count.max(1)).take(n).enumerate() {
+            for (slot, &g) in row.iter_mut().zip(&self.guard_gates) {
+                *slot = ws.batch_gates[g as usize * n + t];
             }
         }
         for t in 0..n {
             let (before, after) = ws.forward.split_at_mut((t + 1) * q);
             let f = &before[t * q..];
             let next = &mut after[..q];
-            let a = &ws.weights[t * t_count..(t + 1) * t_count];
-            for (j, slot) in next.iter_mut().enumerate() {
-                let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
+            let a = &ws.weights[t * g_count..(t + 1) * g_count];
+            for (slot, range) in next.iter_mut().zip(self.incoming.windows(2)) {
+                let (lo, hi) = (range[0] as usize, range[1] as usize);
                 let mut acc = s.zero();
-                for k in lo..hi {
-                    acc = s.add(acc, s.mul(f[self.sources[k] as usize], a[k]));
+                for (&src, &guard) in self.sources[lo..hi].iter().zip(&self.guard_of[lo..hi]) {
+                    acc = s.add(acc, s.mul(f[src as usize], a[guard as usize]));
                 }
                 *slot = acc;
             }
@@ -267,7 +269,7 @@ impl<S: Semiring> MatrixOperator<S> {
         for (i, &j) in self.accepting.iter().enumerate() {
             ws.grad_next[j as usize] += ws.final_grads[i];
         }
-        let t_count = self.sources.len();
+        let g_count = self.guard_gates.len();
         // Selective semirings route each seed down one winning operand: walk those
         // paths sparsely. Others spread it everywhere: one dense pass over the rows.
         let sparse = s.is_idempotent();
@@ -287,9 +289,9 @@ impl<S: Semiring> MatrixOperator<S> {
                 }
                 let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
                 let m = hi - lo;
-                let a = &ws.weights[t * t_count..(t + 1) * t_count];
+                let a = &ws.weights[t * g_count..(t + 1) * g_count];
                 for (i, k) in (lo..hi).enumerate() {
-                    ws.terms[i] = s.mul(ws.forward[f + self.sources[k] as usize], a[k]);
+                    ws.terms[i] = s.mul(ws.forward[f + self.sources[k] as usize], a[self.guard_of[k] as usize]);
                 }
                 backprop_fold(s, &ws.terms[..m], &mut ws.prefix[..m], &mut ws.term_grads[..m], g);
                 for (i, k) in (lo..hi).enumerate() {
@@ -298,7 +300,7 @@ impl<S: Semiring> MatrixOperator<S> {
                         continue;
                     }
                     let src = self.sources[k] as usize;
-                    let (d_f, d_a) = s.d_mul(ws.forward[f + src], ws.weights[t * t_count + k]);
+                    let (d_f, d_a) = s.d_mul(ws.forward[f + src], ws.weights[t * g_count + self.guard_of[k] as usize]);
                     ws.grad_here[src] += ge * d_f;
                     if d_a != 0.0 {
                         any = true;
