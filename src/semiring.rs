@@ -55,6 +55,12 @@ pub trait Semiring: Copy + Send + Sync {
     fn d_literal(&self, slack: f64) -> f64;
     /// Whether a (+) a = a; merging equivalent paths is sound only then.
     fn is_idempotent(&self) -> bool;
+    /// Whether a (+) b is always a or b, the first on a tie, with derivative 1 for
+    /// the one it is (unless both are 0~): `max`. The gradient then follows one
+    /// operand of every sum, which the operator exploits.
+    fn is_selective(&self) -> bool {
+        false
+    }
     /// Whether the weight of a trace is 1~ exactly when the automaton accepts it (at
     /// margin 0, away from predicate boundaries).
     fn decides_acceptance(&self) -> bool {
@@ -154,6 +160,9 @@ impl Semiring for Boolean {
 pub struct MaxMin;
 
 impl Semiring for MaxMin {
+    fn is_selective(&self) -> bool {
+        true
+    }
     fn name(&self) -> &'static str {
         "max-min"
     }
@@ -197,6 +206,9 @@ impl Semiring for MaxMin {
 pub struct MaxPlus;
 
 impl Semiring for MaxPlus {
+    fn is_selective(&self) -> bool {
+        true
+    }
     fn name(&self) -> &'static str {
         "max-plus"
     }

@@ -213,6 +213,7 @@ impl<S: Semiring> MatrixOperator<S> {
         let q = self.states;
         ws.forward[..q].copy_from_slice(q0);
         let s = &self.semiring;
+        let selective = s.is_selective();
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
         {
             let slots = &ws.batch_slots;
@@ -232,11 +233,32 @@ impl<S: Semiring> MatrixOperator<S> {
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
             for (slot, range) in next.iter_mut().zip(self.incoming.windows(2)) {
                 let (lo, hi) = (range[0] as usize, range[1] as usize);
-                let mut acc = s.zero();
-                for (&src, &guard) in self.sources[lo..hi].iter().zip(&self.guard_of[lo..hi]) {
-                    acc = s.add(acc, s.mul(f[src as usize], a[guard as usize]));
-                }
-                *slot = acc;
+                let (sources, guards) = (&self.sources[lo..hi], &self.guard_of[lo..hi]);
+                let term = |i: usize| s.mul(f[sources[i] as usize], a[guards[i] as usize]);
+                *slot = if selective && hi - lo >= 8 {
+                    // A long maximum in four independent chains: the same value in any
+                    // order for a selective (+), and four times less waiting.
+                    let mut acc = [s.zero(); 4];
+                    let mut i = 0;
+                    while i + 4 <= hi - lo {
+                        for (lane, a) in acc.iter_mut().enumerate() {
+                            *a = s.add(*a, term(i + lane));
+                        }
+                        i += 4;
+                    }
+                    let mut total = s.add(s.add(acc[0], acc[1]), s.add(acc[2], acc[3]));
+                    while i < hi - lo {
+                        total = s.add(total, term(i));
+                        i += 1;
+                    }
+                    total
+                } else {
+                    let mut acc = s.zero();
+                    for i in 0..hi - lo {
+                        acc = s.add(acc, term(i));
+                    }
+                    acc
+                };
             }
         }
         n
@@ -273,6 +295,7 @@ impl<S: Semiring> MatrixOperator<S> {
         // Selective semirings route each seed down one winning operand: walk those
         // paths sparsely. Others spread it everywhere: one dense pass over the rows.
         let sparse = s.is_idempotent();
+        let selective = s.is_selective();
         let outputs = self.tape.outputs();
         ws.batch_d_mu[..outputs * n].fill(0.0);
         if !sparse {
@@ -290,10 +313,30 @@ impl<S: Semiring> MatrixOperator<S> {
                 let (lo, hi) = (self.incoming[j] as usize, self.incoming[j + 1] as usize);
                 let m = hi - lo;
                 let a = &ws.weights[t * g_count..(t + 1) * g_count];
-                for (i, k) in (lo..hi).enumerate() {
-                    ws.terms[i] = s.mul(ws.forward[f + self.sources[k] as usize], a[self.guard_of[k] as usize]);
+                let before = &ws.forward[f..f + q];
+                let (sources, guards) = (&self.sources[lo..hi], &self.guard_of[lo..hi]);
+                let grads = &mut ws.term_grads[..m];
+                if selective {
+                    // The fold's derivative is 1 at its first maximal term, 0 elsewhere.
+                    let (mut best, mut best_value) = (0, s.zero());
+                    for (i, (&src, &guard)) in sources.iter().zip(guards).enumerate() {
+                        let v = s.mul(before[src as usize], a[guard as usize]);
+                        if i == 0 || v > best_value {
+                            best = i;
+                            best_value = v;
+                        }
+                    }
+                    grads.fill(0.0);
+                    if best_value != s.zero() {
+                        grads[best] = g;
+                    }
+                } else {
+                    let terms = &mut ws.terms[..m];
+                    for (term, (&src, &guard)) in terms.iter_mut().zip(sources.iter().zip(guards)) {
+                        *term = s.mul(before[src as usize], a[guard as usize]);
+                    }
+                    backprop_fold(s, terms, &mut ws.prefix[..m], grads, g);
                 }
-                backprop_fold(s, &ws.terms[..m], &mut ws.prefix[..m], &mut ws.term_grads[..m], g);
                 for (i, k) in (lo..hi).enumerate() {
                     let ge = ws.term_grads[i];
                     if ge == 0.0 {
