@@ -234,28 +234,27 @@ impl<S: Semiring> MatrixOperator<S> {
             for (slot, range) in next.iter_mut().zip(self.incoming.windows(2)) {
                 let (lo, hi) = (range[0] as usize, range[1] as usize);
                 let (sources, guards) = (&self.sources[lo..hi], &self.guard_of[lo..hi]);
-                let term = |i: usize| s.mul(f[sources[i] as usize], a[guards[i] as usize]);
+                let term = |src: u32, guard: u32| s.mul(f[src as usize], a[guard as usize]);
                 *slot = if selective && hi - lo >= 8 {
                     // A long maximum in four independent chains: the same value in any
                     // order for a selective (+), and four times less waiting.
                     let mut acc = [s.zero(); 4];
-                    let mut i = 0;
-                    while i + 4 <= hi - lo {
-                        for (lane, a) in acc.iter_mut().enumerate() {
-                            *a = s.add(*a, term(i + lane));
+                    let (src4, guard4) = (sources.chunks_exact(4), guards.chunks_exact(4));
+                    let (src_rest, guard_rest) = (src4.remainder(), guard4.remainder());
+                    for (sc, gc) in src4.zip(guard4) {
+                        for lane in 0..4 {
+                            acc[lane] = s.add(acc[lane], term(sc[lane], gc[lane]));
                         }
-                        i += 4;
                     }
                     let mut total = s.add(s.add(acc[0], acc[1]), s.add(acc[2], acc[3]));
-                    while i < hi - lo {
-                        total = s.add(total, term(i));
-                        i += 1;
+                    for (&src, &guard) in src_rest.iter().zip(guard_rest) {
+                        total = s.add(total, term(src, guard));
                     }
                     total
                 } else {
                     let mut acc = s.zero();
-                    for i in 0..hi - lo {
-                        acc = s.add(acc, term(i));
+                    for (&src, &guard) in sources.iter().zip(guards) {
+                        acc = s.add(acc, term(src, guard));
                     }
                     acc
                 };
@@ -315,9 +314,9 @@ impl<S: Semiring> MatrixOperator<S> {
                 let a = &ws.weights[t * g_count..(t + 1) * g_count];
                 let before = &ws.forward[f..f + q];
                 let (sources, guards) = (&self.sources[lo..hi], &self.guard_of[lo..hi]);
-                let grads = &mut ws.term_grads[..m];
-                if selective {
-                    // The fold's derivative is 1 at its first maximal term, 0 elsewhere.
+                // Which terms receive gradient, and how much: a selective fold sends all
+                // of it to its first maximum; others spread it by backpropagation.
+                let receivers = if selective {
                     let (mut best, mut best_value) = (0, s.zero());
                     for (i, (&src, &guard)) in sources.iter().zip(guards).enumerate() {
                         let v = s.mul(before[src as usize], a[guard as usize]);
@@ -326,18 +325,22 @@ impl<S: Semiring> MatrixOperator<S> {
                             best_value = v;
                         }
                     }
-                    grads.fill(0.0);
-                    if best_value != s.zero() {
-                        grads[best] = g;
+                    if best_value == s.zero() {
+                        0..0
+                    } else {
+                        ws.term_grads[best] = g;
+                        best..best + 1
                     }
                 } else {
                     let terms = &mut ws.terms[..m];
                     for (term, (&src, &guard)) in terms.iter_mut().zip(sources.iter().zip(guards)) {
                         *term = s.mul(before[src as usize], a[guard as usize]);
                     }
-                    backprop_fold(s, terms, &mut ws.prefix[..m], grads, g);
-                }
-                for (i, k) in (lo..hi).enumerate() {
+                    backprop_fold(s, terms, &mut ws.prefix[..m], &mut ws.term_grads[..m], g);
+                    0..m
+                };
+                for i in receivers {
+                    let k = lo + i;
                     let ge = ws.term_grads[i];
                     if ge == 0.0 {
                         continue;
