@@ -53,6 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         after: After::Stop,
         u_min: vec![0.0, -0.6],
         u_max: vec![1.5, 0.6],
+        plateau_tau: None,
     };
     let plan = open_loop(&mut objective, &[-1.0, -1.0, 0.0], &q, Some(spec.automaton.initial()), &config);
     let last = &plan.states[plan.states.len() - 3..];

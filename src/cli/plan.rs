@@ -107,6 +107,9 @@ pub(crate) fn setup(path: &Path) -> Result<Setup, Reported> {
         "effort" => After::Effort(p.effort_weight),
         other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"stop\", \"margin\" or \"effort\""))),
     };
+    if !(p.plateau_tau >= 0.0) {
+        return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
+    }
     if p.horizon == 0 || scenario.mpc.horizon == 0 {
         return Err(bad_value(path, &text, "horizon", "must be at least 1".into()));
     }
@@ -146,6 +149,7 @@ pub(crate) fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, 
         after: setup.after,
         u_min: setup.u_min.clone(),
         u_max: setup.u_max.clone(),
+        plateau_tau: Some(setup.scenario.plan.plateau_tau).filter(|&t| t > 0.0),
     };
     let started = Instant::now();
     let plan = open_loop(&mut objective, &setup.scenario.model.x0, &q, Some(setup.spec.automaton.initial()), &config);
@@ -277,6 +281,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Re
             "wall_ms": outcome.wall_ms,
             "ms_per_iteration": per_iteration,
             "after": p.after.as_str(),
+            "plateau_steps": p.plateau_steps,
             "horizon": setup.scenario.plan.horizon,
             "controls": p.controls,
             "weights": p.weights.iter().map(|w| finite(*w)).collect::<Vec<_>>(),

@@ -114,6 +114,9 @@ fn default_after_margin() -> f64 {
 fn default_effort() -> f64 {
     0.01
 }
+fn default_plateau_tau() -> f64 {
+    0.05
+}
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
@@ -127,11 +130,15 @@ pub(crate) struct PlanSection {
     pub after_margin: f64,
     #[serde(default = "default_effort")]
     pub effort_weight: f64,
+    /// Leave a zero-gradient plateau with soft-max-plus steps at this temperature;
+    /// 0 turns it off (the paper's plain Alg. 1).
+    #[serde(default = "default_plateau_tau")]
+    pub plateau_tau: f64,
 }
 
 impl Default for PlanSection {
     fn default() -> Self {
-        PlanSection { horizon: default_horizon(), after: default_after(), after_margin: default_after_margin(), effort_weight: default_effort() }
+        PlanSection { horizon: default_horizon(), after: default_after(), after_margin: default_after_margin(), effort_weight: default_effort(), plateau_tau: default_plateau_tau() }
     }
 }
 

@@ -116,6 +116,10 @@ impl<S: Semiring> MatrixOperator<S> {
         &self.semiring
     }
 
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+
     pub fn num_states(&self) -> usize {
         self.states
     }

@@ -16,7 +16,7 @@ pub use optimizer::{project, Method, Optimizer, SplitMix64};
 use crate::automaton::{CompiledSpec, StateId};
 use crate::dynamics::Dynamics;
 use crate::operator::{MatrixOperator, Workspace};
-use crate::semiring::Semiring;
+use crate::semiring::{Semiring, SoftMaxPlus};
 
 /// How the controls start.
 #[derive(Clone, Debug, PartialEq)]
@@ -65,6 +65,11 @@ pub struct OpenLoopConfig {
     /// Control bounds, one entry per control component; empty for none.
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
+    /// When the gradient vanishes before any rollout is accepted (a plateau: for
+    /// max-plus, typically every violation of the best run sits at the fixed x_0),
+    /// take that step on the soft-max-plus weight at this temperature instead, which
+    /// weighs every run. `None` keeps to the chosen semiring (the paper's setting).
+    pub plateau_tau: Option<f64>,
 }
 
 /// The result of an open-loop solve.
@@ -85,6 +90,8 @@ pub struct Plan {
     pub satisfied: bool,
     /// What was done after t*.
     pub after: After,
+    /// Updates taken on the soft-max-plus weight to leave a plateau.
+    pub plateau_steps: usize,
 }
 
 /// The objective and its gradient for one spec, semiring and model, with all scratch.
@@ -226,6 +233,8 @@ pub fn open_loop<S: Semiring>(objective: &mut Objective<'_, S>, x0: &[f64], q: &
     let mut states = Vec::new();
     let mut t_star = None;
     let mut best: Option<(f64, Vec<f64>)> = None;
+    let mut escape: Option<Objective<'_, SoftMaxPlus>> = None;
+    let mut escapes = 0usize;
     let mut post: Option<Objective<'_, S>> = match config.after {
         After::Margin(margin) => Objective::new(objective.spec, *objective.operator.semiring(), margin, objective.dynamics).ok(),
         _ => None,
@@ -266,6 +275,15 @@ pub fn open_loop<S: Semiring>(objective: &mut Objective<'_, S>, x0: &[f64], q: &
         if applied >= config.iterations {
             break;
         }
+        if let (Some(tau), None) = (config.plateau_tau, t_star) {
+            if grad.iter().all(|&g| g == 0.0) {
+                let e = escape.get_or_insert_with(|| {
+                    Objective::new(objective.spec, SoftMaxPlus { tau }, objective.operator.margin(), objective.dynamics).expect("same spec and model as the objective")
+                });
+                e.weight_gradient(x0, q, &u, &mut grad);
+                escapes += 1;
+            }
+        }
         if let After::Effort(c) = config.after {
             if t_star.is_some() {
                 let scale = 2.0 * c / config.horizon.max(1) as f64;
@@ -287,7 +305,7 @@ pub fn open_loop<S: Semiring>(objective: &mut Objective<'_, S>, x0: &[f64], q: &
     objective.rollout(x0, &controls, &mut states);
     let satisfied = from.is_some() && objective.accepts_from(from, &states);
     let weight = objective.weight(x0, q, &controls);
-    Plan { controls, states, weights, t_star, iterations: applied, weight, satisfied, after: config.after }
+    Plan { controls, states, weights, t_star, iterations: applied, weight, satisfied, after: config.after, plateau_steps: escapes }
 }
 
 /// Mean squared control norm per step.
@@ -351,7 +369,7 @@ mod tests {
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
-        let config = OpenLoopConfig { horizon: 20, iterations: 500, method: Method::Adam, learning_rate: 0.05, init: Init::Zero, after: After::Stop, u_min: vec![-2.0; 2], u_max: vec![2.0; 2] };
+        let config = OpenLoopConfig { horizon: 20, iterations: 500, method: Method::Adam, learning_rate: 0.05, init: Init::Zero, after: After::Stop, u_min: vec![-2.0; 2], u_max: vec![2.0; 2], plateau_tau: None };
         let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId(0)), &config);
         assert!(plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0, "{:?} {:?}", plan.t_star, plan.weight);
         assert!(plan.controls.iter().all(|u| (-2.0..=2.0).contains(u)));

@@ -68,6 +68,7 @@ pub fn mpc<S: Semiring>(objective: &mut Objective<'_, S>, x0: &[f64], env: &mut 
             after: After::RunAll,
             u_min: config.u_min.clone(),
             u_max: config.u_max.clone(),
+            plateau_tau: None,
         };
         let plan = open_loop(objective, &x, &q, None, &solve);
         updates += plan.iterations;
