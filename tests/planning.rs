@@ -90,3 +90,21 @@ fn bad_scenarios_name_the_key_and_line() {
         assert!(err.contains(at) && err.contains(says), "{name}: {err}");
     }
 }
+
+#[test]
+fn phi2_is_satisfied_from_seeded_noise_starts() {
+    let dir = std::env::temp_dir().join(format!("specc-noise-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = std::fs::read_to_string(example("phi2.toml")).unwrap().replace("\"phi2.spec\"", &format!("{:?}", example("phi2.spec")));
+    let mut satisfied = 0;
+    for seed in 0..10 {
+        let p = dir.join(format!("seed{seed}.toml"));
+        std::fs::write(&p, base.replace("init = \"zero\"", &format!("init = \"noise\"\nseed = {seed}"))).unwrap();
+        let j = json(&specc(&["plan", p.to_str().unwrap(), "--json"]));
+        if j["satisfied"] == true {
+            assert!(j["robustness"].as_f64().unwrap() >= 0.0);
+            satisfied += 1;
+        }
+    }
+    assert!(satisfied >= 9, "{satisfied} of 10 noise starts satisfied");
+}

@@ -291,6 +291,13 @@ impl<'a> Checker<'a> {
         if let Some(sym) = self.symbols.get(name) {
             return Some(*sym);
         }
+        if RESERVED.contains(&name) {
+            self.error(
+                Diagnostic::new("E0107", format!("`{name}` is a reserved word, not a name"), span, "reserved word here")
+                    .with_help("an operator or keyword stands where an operand is expected; check what comes before it"),
+            );
+            return None;
+        }
         if let Some(&(item, def_span)) = later.get(name) {
             let d = if item == self.current_item {
                 Diagnostic::new("E0103", format!("`{name}` is used in its own definition"), span, "refers to itself")

@@ -68,34 +68,12 @@ pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
 }
 
 /// The pair's span without trailing white space: pest leaves the white space it
-/// skipped before a failed optional tail inside the pair, so rules that can end in
-/// `?` or `*` end where their last child ends.
+/// skipped before a failed optional tail inside the pair. Expression nodes take their
+/// spans from their children instead (see `expr`), which also drops trailing comments.
 fn span_of(pair: &Pair<Rule>) -> Span {
     let s = pair.as_span();
-    let ends_in_optional = matches!(
-        pair.as_rule(),
-        Rule::state_item
-            | Rule::iff_chain
-            | Rule::implies_chain
-            | Rule::or_chain
-            | Rule::and_chain
-            | Rule::until_chain
-            | Rule::unary
-            | Rule::comparison
-            | Rule::sum
-            | Rule::product
-            | Rule::prefix
-            | Rule::binary_temporal
-            | Rule::formula
-            | Rule::def_item
-            | Rule::pred_item
-            | Rule::spec_item
-    );
-    let end = match pair.clone().into_inner().last() {
-        Some(last) if ends_in_optional => span_of(&last).end as usize,
-        _ => s.end(),
-    };
-    Span::new(s.start(), end)
+    let trimmed = s.as_str().trim_end();
+    Span::new(s.start(), s.start() + trimmed.len())
 }
 
 fn ident(pair: Pair<Rule>) -> Ident {
@@ -142,6 +120,8 @@ fn boxed(e: Expr) -> Box<Expr> {
 
 /// Walks any expression-level pair; single-child chain rules collapse to their child.
 fn expr(pair: Pair<Rule>) -> Expr {
+    // Exact for the rules that end in a token (atoms, calls, groups); chain rules
+    // below take their span from their first and last operands.
     let span = span_of(&pair);
     match pair.as_rule() {
         Rule::formula => expr(pair.into_inner().next().expect("grammar: formula has a body")),
@@ -151,10 +131,9 @@ fn expr(pair: Pair<Rule>) -> Expr {
             let operands: Vec<Expr> = pair.into_inner().filter(|p| !matches!(p.as_rule(), Rule::op_and | Rule::op_or)).map(expr).collect();
             if operands.len() == 1 {
                 operands.into_iter().next().expect("length checked")
-            } else if is_and {
-                Expr { kind: ExprKind::And(operands), span }
             } else {
-                Expr { kind: ExprKind::Or(operands), span }
+                let span = operands[0].span.join(operands[operands.len() - 1].span);
+                Expr { kind: if is_and { ExprKind::And(operands) } else { ExprKind::Or(operands) }, span }
             }
         }
         Rule::until_chain => until_chain(pair),
@@ -176,6 +155,7 @@ fn expr(pair: Pair<Rule>) -> Expr {
                 None => lhs,
                 Some(op) if op.as_rule() == Rule::kw_in => {
                     let range = inner.next().expect("grammar: `in` has a range");
+                    let span = lhs.span.join(span_of(&range));
                     let mut bounds = range.into_inner();
                     let lo = expr(bounds.next().expect("grammar: range has lo"));
                     let hi = expr(bounds.next().expect("grammar: range has hi"));
@@ -191,6 +171,7 @@ fn expr(pair: Pair<Rule>) -> Expr {
                         _ => CompareOp::Lt,
                     };
                     let rhs = expr(inner.next().expect("grammar: comparison has a right side"));
+                    let span = lhs.span.join(rhs.span);
                     Expr { kind: ExprKind::Compare(cmp, boxed(lhs), boxed(rhs)), span }
                 }
             }
