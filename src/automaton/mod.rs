@@ -332,6 +332,9 @@ fn co_reachable(dd: &Dd, q: &minimize::Quotient) -> Vec<bool> {
 fn build(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool], keep: &[bool], order: &[u32], predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
     let n = order.len();
     let mut edges = Vec::new();
+    // Guards are canonical diagrams, and many transitions share one: compute each
+    // distinct guard's forms once.
+    let mut forms: HashMap<NodeId, Guard> = HashMap::default();
     for s in 0..n {
         if !keep[s] {
             continue;
@@ -341,9 +344,17 @@ fn build(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool], keep: &[bool],
         targets.sort_unstable();
         for target in targets {
             let g = dd.map_leaves(t, &mut HashMap::default(), &|x| (x == target) as u32)?;
-            let cover = dd.irredundant_cover(g)?;
-            let primes = dd.prime_implicants(g, options.max_primes)?.ok_or(Limit::Primes(options.max_primes))?;
-            edges.push((StateId(s as u32), StateId(target), Guard { cover, primes }));
+            let guard = match forms.get(&g) {
+                Some(known) => known.clone(),
+                None => {
+                    let cover = dd.irredundant_cover(g)?;
+                    let primes = dd.prime_implicants(g, options.max_primes)?.ok_or(Limit::Primes(options.max_primes))?;
+                    let guard = Guard { cover, primes };
+                    forms.insert(g, guard.clone());
+                    guard
+                }
+            };
+            edges.push((StateId(s as u32), StateId(target), guard));
         }
     }
     Ok(Automaton::from_parts(accepting.to_vec(), edges, predicates))
