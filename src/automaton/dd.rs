@@ -193,50 +193,37 @@ impl Dd {
     // Boolean operations on 0/1 diagrams.
 
     pub fn and(&mut self, a: NodeId, b: NodeId) -> Result<NodeId, NodeLimitExceeded> {
-        if a == NodeId::FALSE || b == NodeId::FALSE {
-            return Ok(NodeId::FALSE);
-        }
-        if a == NodeId::TRUE {
-            return Ok(b);
-        }
-        if b == NodeId::TRUE || a == b {
-            return Ok(a);
-        }
-        let key = (a.min(b), a.max(b));
-        if let Some(&r) = self.and_cache.get(&key) {
-            return Ok(r);
-        }
-        let v = self.var(a).min(self.var(b));
-        let (a0, a1) = self.cofactors(a, v);
-        let (b0, b1) = self.cofactors(b, v);
-        let lo = self.and(a0, b0)?;
-        let hi = self.and(a1, b1)?;
-        let r = self.node(v, lo, hi)?;
-        self.and_cache.insert(key, r);
-        Ok(r)
+        self.junction(a, b, true)
     }
 
     pub fn or(&mut self, a: NodeId, b: NodeId) -> Result<NodeId, NodeLimitExceeded> {
-        if a == NodeId::TRUE || b == NodeId::TRUE {
-            return Ok(NodeId::TRUE);
+        self.junction(a, b, false)
+    }
+
+    /// `a & b` (conj) or `a | b`, with the constant cases short-cut and a computed table.
+    fn junction(&mut self, a: NodeId, b: NodeId, conj: bool) -> Result<NodeId, NodeLimitExceeded> {
+        let (absorbing, neutral) = if conj { (NodeId::FALSE, NodeId::TRUE) } else { (NodeId::TRUE, NodeId::FALSE) };
+        if a == absorbing || b == absorbing {
+            return Ok(absorbing);
         }
-        if a == NodeId::FALSE {
+        if a == neutral {
             return Ok(b);
         }
-        if b == NodeId::FALSE || a == b {
+        if b == neutral || a == b {
             return Ok(a);
         }
         let key = (a.min(b), a.max(b));
-        if let Some(&r) = self.or_cache.get(&key) {
+        let cache = if conj { &self.and_cache } else { &self.or_cache };
+        if let Some(&r) = cache.get(&key) {
             return Ok(r);
         }
         let v = self.var(a).min(self.var(b));
         let (a0, a1) = self.cofactors(a, v);
         let (b0, b1) = self.cofactors(b, v);
-        let lo = self.or(a0, b0)?;
-        let hi = self.or(a1, b1)?;
+        let lo = self.junction(a0, b0, conj)?;
+        let hi = self.junction(a1, b1, conj)?;
         let r = self.node(v, lo, hi)?;
-        self.or_cache.insert(key, r);
+        if conj { &mut self.and_cache } else { &mut self.or_cache }.insert(key, r);
         Ok(r)
     }
 
