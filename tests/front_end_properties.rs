@@ -120,3 +120,13 @@ fn hostile_inputs_fail_cleanly() {
     let garbage: String = (0..10_000_000u32).map(|i| char::from(b'!' + (i % 90) as u8)).collect();
     assert!(parse(&garbage, Limits::default()).is_err());
 }
+
+#[test]
+fn fuzzer_findings_stay_fixed() {
+    // A word after a multi-byte character at a syntax error sliced a string inside
+    // a character (cargo fuzz, parse_check, first minutes).
+    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/fuzz-crash-1.bin")).unwrap();
+    let text = String::from_utf8_lossy(&bytes);
+    assert!(parse(&text, Limits::default()).is_err());
+    assert!(parse("state x\nspec s = é(x)\n", Limits::default()).is_err());
+}

@@ -449,7 +449,8 @@ fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagnostic {
     let found_text = if found.is_empty() { "the end of the file".to_string() } else { format!("`{found}`") };
     let before = source[..offset].trim_end();
     let previous_word: &str = {
-        let start = before.rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).map(|i| i + 1).unwrap_or(0);
+        // The character before the word may be several bytes long (found by fuzzing).
+        let start = before.char_indices().rev().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_')).map(|(i, c)| i + c.len_utf8()).unwrap_or(0);
         &before[start..]
     };
     if found == "(" && !previous_word.is_empty() && before.len() == offset - (source[..offset].len() - before.len()) {
