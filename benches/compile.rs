@@ -10,14 +10,18 @@ fn examples(c: &mut Criterion) {
     let mut g = c.benchmark_group("compile");
     for name in ["phi1", "phi2", "acc"] {
         let src = std::fs::read_to_string(format!("{}/examples/{name}.spec", env!("CARGO_MANIFEST_DIR"))).unwrap();
-        g.bench_function(name, |b| b.iter(|| specc::compile_str(black_box(&src), &CheckOptions::default(), &CompileOptions::default()).unwrap()));
+        g.bench_function(name, |b| {
+            b.iter(|| specc::compile_str(black_box(&src), &CheckOptions::default(), &CompileOptions::default()).unwrap())
+        });
     }
     g.finish();
     let mut g = c.benchmark_group("growth");
     for b_val in [5u32, 10, 50, 100, 500] {
         for (pattern, formula) in [("response", format!("G (a -> F[0,{b_val}] c)")), ("strong-visit", format!("F G![0,{b_val}] a"))] {
             let src = format!("state va, vc\npred a = va >= 0.5\npred c = vc >= 0.5\nspec s = {formula}\n");
-            g.bench_with_input(BenchmarkId::new(pattern, b_val), &src, |b, src| b.iter(|| specc::compile_str(black_box(src), &CheckOptions::default(), &CompileOptions::default()).unwrap()));
+            g.bench_with_input(BenchmarkId::new(pattern, b_val), &src, |b, src| {
+                b.iter(|| specc::compile_str(black_box(src), &CheckOptions::default(), &CompileOptions::default()).unwrap())
+            });
         }
     }
     g.finish();

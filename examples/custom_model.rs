@@ -57,6 +57,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let plan = open_loop(&mut objective, &[-1.0, -1.0, 0.0], &q, Some(spec.automaton.initial()), &config);
     let last = &plan.states[plan.states.len() - 3..];
-    println!("satisfied: {} after {:?} updates; weight {}; final pose ({:.2}, {:.2}, {:.2})", plan.satisfied, plan.t_star, plan.weight, last[0], last[1], last[2]);
+    println!(
+        "satisfied: {} after {:?} updates; weight {}; final pose ({:.2}, {:.2}, {:.2})",
+        plan.satisfied, plan.t_star, plan.weight, last[0], last[1], last[2]
+    );
     Ok(())
 }

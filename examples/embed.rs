@@ -12,7 +12,13 @@ const COMPILED: &str = include_str!("phi2.compiled.json");
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let spec = export::from_json(COMPILED)?.remove(0);
-    println!("{}: {} states over {} predicates of ({})", spec.name, spec.automaton.num_states(), spec.predicates.len(), spec.state.join(", "));
+    println!(
+        "{}: {} states over {} predicates of ({})",
+        spec.name,
+        spec.automaton.num_states(),
+        spec.predicates.len(),
+        spec.state.join(", ")
+    );
 
     // A unicycle trace (x, y, theta, v, omega): through RED, GREEN, then ORANGE,
     // around BLUE at the origin.

@@ -5,15 +5,15 @@
 //! -> `automaton` (minimal symbolic DFA) -> `semiring` and `operator` (differentiable
 //! weights) -> `monitor` (robustness). Lower layers never import higher ones.
 
+pub mod automaton;
+pub mod cli;
+pub mod dynamics;
 pub mod logic;
 pub mod monitor;
-pub mod syntax;
-pub mod automaton;
 pub mod operator;
 pub mod planner;
 pub mod semiring;
-pub mod cli;
-pub mod dynamics;
+pub mod syntax;
 
 use automaton::{CompileError, CompileOptions, CompiledSpec};
 use logic::{CheckError, CheckOptions, Program};

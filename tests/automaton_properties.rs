@@ -55,11 +55,8 @@ fn brute_primes(k: u32, f: &dyn Fn(u32) -> bool) -> Vec<Cube> {
             implicants.push(cube);
         }
     }
-    let mut primes: Vec<Cube> = implicants
-        .iter()
-        .filter(|c| !implicants.iter().any(|d| d.len() < c.len() && d.iter().all(|l| c.contains(l))))
-        .cloned()
-        .collect();
+    let mut primes: Vec<Cube> =
+        implicants.iter().filter(|c| !implicants.iter().any(|d| d.len() < c.len() && d.iter().all(|l| c.contains(l)))).cloned().collect();
     primes.sort();
     primes
 }
@@ -129,5 +126,8 @@ fn the_state_limit_stops_the_construction_with_a_message() {
     let src = "state va\npred a = va >= 0.5\nspec s = F G![0,5000] a\n";
     let options = CompileOptions { max_states: 1000, ..CompileOptions::default() };
     let err = specc::compile_str(src, &CheckOptions::default(), &options).unwrap_err();
-    assert_eq!(err.to_string(), "spec `s`: the automaton exceeds the limit of 1000 states (raise it with --max-states, or shorten the windows)");
+    assert_eq!(
+        err.to_string(),
+        "spec `s`: the automaton exceeds the limit of 1000 states (raise it with --max-states, or shorten the windows)"
+    );
 }

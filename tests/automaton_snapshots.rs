@@ -6,7 +6,8 @@ use specc::automaton::{export, CompileOptions};
 use specc::logic::CheckOptions;
 
 fn listing(source: &str) -> String {
-    let specs = specc::compile_str(source, &CheckOptions::default(), &CompileOptions::default()).unwrap_or_else(|e| panic!("{source}: {e}"));
+    let specs =
+        specc::compile_str(source, &CheckOptions::default(), &CompileOptions::default()).unwrap_or_else(|e| panic!("{source}: {e}"));
     specs.iter().map(export::to_text).collect::<Vec<_>>().join("\n")
 }
 

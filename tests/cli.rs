@@ -116,7 +116,10 @@ fn monitor_reports_verdict_robustness_weight_and_steps() {
     assert!(j["robustness"].is_null(), "G![0,5] cannot fit in 3 steps: -inf prints as null");
     assert!(j["weight"].is_null());
     // A trace that satisfies G !blue & F goal-like spec.
-    let spec = temp("simple.spec", "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n");
+    let spec = temp(
+        "simple.spec",
+        "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n",
+    );
     let o = specc(&["monitor", spec.to_str().unwrap(), "--trace", t.to_str().unwrap(), "--json"]);
     let j = stdout_json(&o);
     assert_eq!(j["accepted"], true);
@@ -157,5 +160,9 @@ fn binary_garbage_is_bad_input_not_a_panic() {
 fn the_embedded_example_json_is_what_compile_writes_today() {
     let o = specc(&["compile", &example("phi2.spec"), "--emit", "json"]);
     let committed = std::fs::read_to_string(example("phi2.compiled.json")).unwrap();
-    assert_eq!(String::from_utf8_lossy(&o.stdout), committed, "regenerate with: specc compile examples/phi2.spec -o examples/phi2.compiled.json");
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        committed,
+        "regenerate with: specc compile examples/phi2.spec -o examples/phi2.compiled.json"
+    );
 }

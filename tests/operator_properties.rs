@@ -69,7 +69,14 @@ fn check_gradient<S: Semiring>(spec: &CompiledSpec, s: S, margin: f64, xs: &[f64
             continue; // a kink of max/min/clip: no derivative to compare with
         }
         let fd = (wp - wm) / (2.0 * h);
-        prop_assert!((fd - grad[i]).abs() <= 1e-5 * (1.0 + fd.abs()), "{}: d/dx[{}]: analytic {} vs finite difference {}", s.name(), i, grad[i], fd);
+        prop_assert!(
+            (fd - grad[i]).abs() <= 1e-5 * (1.0 + fd.abs()),
+            "{}: d/dx[{}]: analytic {} vs finite difference {}",
+            s.name(),
+            i,
+            grad[i],
+            fd
+        );
         compared += usize::from(fd != 0.0);
     }
     Ok(compared)

@@ -35,7 +35,10 @@ fn phi1_and_phi2_open_loop_plans_are_accepted_with_nonnegative_robustness() {
 fn plans_are_deterministic_for_a_seed() {
     let dir = std::env::temp_dir().join(format!("specc-plan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let text = std::fs::read_to_string(example("phi2.toml")).unwrap().replace("init = \"zero\"", "init = \"noise\"\nseed = 3").replace("\"phi2.spec\"", &format!("{:?}", example("phi2.spec")));
+    let text = std::fs::read_to_string(example("phi2.toml"))
+        .unwrap()
+        .replace("init = \"zero\"", "init = \"noise\"\nseed = 3")
+        .replace("\"phi2.spec\"", &format!("{:?}", example("phi2.spec")));
     let p = dir.join("noise.toml");
     std::fs::write(&p, text).unwrap();
     let a = json(&specc(&["plan", p.to_str().unwrap(), "--json"]));
@@ -74,11 +77,33 @@ fn bad_scenarios_name_the_key_and_line() {
     std::fs::create_dir_all(&dir).unwrap();
     let spec = format!("{:?}", example("phi1.spec"));
     let cases = [
-        ("unknown.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\nspeed = 3\n"), ":6:1:", "unknown field `speed`"),
+        (
+            "unknown.toml",
+            format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\nspeed = 3\n"),
+            ":6:1:",
+            "unknown field `speed`",
+        ),
         ("model.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"boat\"\nx0 = [0, 0]\n"), ":4:1:", "unknown model `boat`"),
-        ("x0.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0, 1]\n"), ":5:1:", "has 3 components"),
-        ("semiring.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\n[objective]\nsemiring = \"tropical\"\n"), ":7:1:", "unknown semiring"),
-        ("type.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = \"origin\"\n"), ":5:", "expected a sequence"),
+        (
+            "x0.toml",
+            format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0, 1]\n"),
+            ":5:1:",
+            "has 3 components",
+        ),
+        (
+            "semiring.toml",
+            format!(
+                "[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\n[objective]\nsemiring = \"tropical\"\n"
+            ),
+            ":7:1:",
+            "unknown semiring",
+        ),
+        (
+            "type.toml",
+            format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = \"origin\"\n"),
+            ":5:",
+            "expected a sequence",
+        ),
         ("missing.toml", "[model]\ndynamics = \"single-integrator\"\nx0 = [0, 0]\n".to_string(), ":1:1:", "missing field `spec`"),
     ];
     for (name, body, at, says) in cases {

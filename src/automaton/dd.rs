@@ -153,7 +153,12 @@ impl Dd {
     }
 
     /// Replaces every leaf value through `f`, re-reducing.
-    pub fn map_leaves(&mut self, a: NodeId, memo: &mut HashMap<NodeId, NodeId>, f: &dyn Fn(u32) -> u32) -> Result<NodeId, NodeLimitExceeded> {
+    pub fn map_leaves(
+        &mut self,
+        a: NodeId,
+        memo: &mut HashMap<NodeId, NodeId>,
+        f: &dyn Fn(u32) -> u32,
+    ) -> Result<NodeId, NodeLimitExceeded> {
         if a.is_leaf() {
             return Ok(NodeId::leaf(f(a.value())));
         }
@@ -302,7 +307,12 @@ impl Dd {
         Ok(cubes)
     }
 
-    fn isop(&mut self, lower: NodeId, upper: NodeId, memo: &mut HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>) -> Result<(Vec<Cube>, NodeId), NodeLimitExceeded> {
+    fn isop(
+        &mut self,
+        lower: NodeId,
+        upper: NodeId,
+        memo: &mut HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>,
+    ) -> Result<(Vec<Cube>, NodeId), NodeLimitExceeded> {
         if lower == NodeId::FALSE {
             return Ok((Vec::new(), NodeId::FALSE));
         }
@@ -353,7 +363,12 @@ impl Dd {
         }))
     }
 
-    fn primes(&mut self, f: NodeId, limit: usize, memo: &mut HashMap<NodeId, Option<Vec<Cube>>>) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+    fn primes(
+        &mut self,
+        f: NodeId,
+        limit: usize,
+        memo: &mut HashMap<NodeId, Option<Vec<Cube>>>,
+    ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
         if f == NodeId::FALSE {
             return Ok(Some(Vec::new()));
         }

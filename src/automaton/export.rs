@@ -106,7 +106,14 @@ pub fn to_json(specs: &[CompiledSpec]) -> Value {
 pub fn to_text(spec: &CompiledSpec) -> String {
     let a = &spec.automaton;
     let mut out = String::new();
-    let _ = writeln!(out, "spec {}: {} states, {} transitions, {} predicates", spec.name, a.num_states(), a.num_transitions(), spec.predicates.len());
+    let _ = writeln!(
+        out,
+        "spec {}: {} states, {} transitions, {} predicates",
+        spec.name,
+        a.num_states(),
+        a.num_transitions(),
+        spec.predicates.len()
+    );
     for (i, p) in spec.predicates.iter().enumerate() {
         let _ = writeln!(out, "  p{i}: {} >= 0    ({})", p.mu.display(&spec.state), p.text);
     }
@@ -172,7 +179,13 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
             let label = g
                 .cover
                 .iter()
-                .map(|c| if c.is_empty() { "t".to_string() } else { c.iter().map(|l| format!("{}{}", if l.positive { "" } else { "!" }, l.var)).collect::<Vec<_>>().join("&") })
+                .map(|c| {
+                    if c.is_empty() {
+                        "t".to_string()
+                    } else {
+                        c.iter().map(|l| format!("{}{}", if l.positive { "" } else { "!" }, l.var)).collect::<Vec<_>>().join("&")
+                    }
+                })
                 .collect::<Vec<_>>()
                 .join(" | ");
             let _ = writeln!(out, "  [{label}] {}", t.0);
@@ -233,7 +246,11 @@ pub fn from_json(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
                 Some(other) => return Err(err("format", format!("unsupported format `{other}`; this specc reads `{FORMAT}`"))),
                 None => return Err(err("", format!("missing field `format` (expected `{FORMAT}`)"))),
             }
-            array(list, "specs")?.iter().enumerate().map(|(i, s)| spec_from_json(s, &format!("specs[{i}]"))).collect::<Result<Vec<_>, _>>()?
+            array(list, "specs")?
+                .iter()
+                .enumerate()
+                .map(|(i, s)| spec_from_json(s, &format!("specs[{i}]")))
+                .collect::<Result<Vec<_>, _>>()?
         }
         None => vec![spec_from_json(&doc, "")?],
     };

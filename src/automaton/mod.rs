@@ -178,7 +178,9 @@ impl fmt::Display for CompileError {
                 f,
                 "spec `{spec}`: the automaton exceeds the limit of {limit} states (raise it with --max-states, or shorten the windows)"
             ),
-            CompileErrorKind::Nodes { spec, limit } => write!(f, "spec `{spec}`: the construction exceeds the limit of {limit} decision-diagram nodes"),
+            CompileErrorKind::Nodes { spec, limit } => {
+                write!(f, "spec `{spec}`: the construction exceeds the limit of {limit} decision-diagram nodes")
+            }
             CompileErrorKind::Primes { spec, limit } => write!(f, "spec `{spec}`: a guard has more than {limit} prime implicants"),
         }
     }
@@ -203,7 +205,8 @@ pub fn compile_program(program: &Program, options: &CompileOptions) -> Result<Ve
 
 /// Compiles one spec of a checked program.
 pub fn compile_spec(program: &Program, spec: &Spec, options: &CompileOptions) -> Result<CompiledSpec, CompileError> {
-    let automaton = compile_nnf(&spec.nnf(), spec.predicates.len(), options).map_err(|kind| CompileError { kind: kind.named(&spec.name) })?;
+    let automaton =
+        compile_nnf(&spec.nnf(), spec.predicates.len(), options).map_err(|kind| CompileError { kind: kind.named(&spec.name) })?;
     Ok(CompiledSpec { name: spec.name.clone(), state: program.state.clone(), predicates: spec.predicates.clone(), automaton })
 }
 
@@ -329,7 +332,15 @@ fn co_reachable(dd: &Dd, q: &minimize::Quotient) -> Vec<bool> {
 
 /// Turns per-state diagrams (leaves: state numbers in `order`'s numbering, or any
 /// number outside it for the sink) into an `Automaton` with guards.
-fn build(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool], keep: &[bool], order: &[u32], predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+fn build(
+    dd: &mut Dd,
+    transitions: &[NodeId],
+    accepting: &[bool],
+    keep: &[bool],
+    order: &[u32],
+    predicates: usize,
+    options: &CompileOptions,
+) -> Result<Automaton, Limit> {
     let n = order.len();
     let mut edges = Vec::new();
     // Guards are canonical diagrams, and many transitions share one: compute each

@@ -31,7 +31,14 @@ pub(crate) fn compile_one(program: &Program, spec: &crate::logic::Spec, max_stat
     })
 }
 
-pub(crate) fn run(path: &Path, spec: Option<&str>, params: Vec<(String, f64)>, emit: Option<Emit>, output: Option<&Path>, max_states: usize) -> Result<(), Reported> {
+pub(crate) fn run(
+    path: &Path,
+    spec: Option<&str>,
+    params: Vec<(String, f64)>,
+    emit: Option<Emit>,
+    output: Option<&Path>,
+    max_states: usize,
+) -> Result<(), Reported> {
     let program = load_program(path, params)?;
     let selected = select(&program, path, spec)?;
     let compiled: Vec<CompiledSpec> = selected.into_iter().map(|s| compile_one(&program, s, max_states)).collect::<Result<_, _>>()?;

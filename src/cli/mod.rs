@@ -136,7 +136,9 @@ pub struct Reported;
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Check { file, params, json } => cmd_check(&file, params, json),
-        Command::Compile { file, spec, params, emit, output, max_states } => compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), max_states),
+        Command::Compile { file, spec, params, emit, output, max_states } => {
+            compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), max_states)
+        }
         Command::Monitor { file, spec, trace, params, semiring, margin, tau, json, explain } => monitor::run(monitor::MonitorArgs {
             file: &file,
             spec: spec.as_deref(),
@@ -207,11 +209,8 @@ pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<Pr
 fn cmd_check(path: &Path, params: Vec<(String, f64)>, json: bool) -> Result<(), Reported> {
     let program = load_program(path, params)?;
     if json {
-        let specs: Vec<serde_json::Value> = program
-            .specs
-            .iter()
-            .map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()}))
-            .collect();
+        let specs: Vec<serde_json::Value> =
+            program.specs.iter().map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()})).collect();
         print_stdout(&format!("{}\n", serde_json::json!({"ok": true, "state": program.state, "specs": specs})))
     } else {
         let mut text = String::new();

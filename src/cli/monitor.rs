@@ -65,7 +65,8 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     let trace = read_trace(args.trace, &spec.state)?;
     let dim = spec.state.len();
     let n = trace.steps;
-    let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| (0..n).map(|t| p.mu.eval(&trace.values[t * dim..(t + 1) * dim])).collect()).collect();
+    let mu: Vec<Vec<f64>> =
+        spec.predicates.iter().map(|p| (0..n).map(|t| p.mu.eval(&trace.values[t * dim..(t + 1) * dim])).collect()).collect();
     let rho = robustness(&checked.nnf(), &mu, n)[0];
     let weight = weight_by_name(&spec, args.semiring, args.tau, args.margin, &trace.values);
     // The run, step by step: the state after reading x_t (None = rejecting sink).

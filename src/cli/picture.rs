@@ -10,8 +10,19 @@ use crate::logic::{Expr, NamedPred, Program};
 /// A region recognised from a pred.
 enum Shape {
     /// x in [x0, x1] and y in [y0, y1].
-    Box { name: String, x0: f64, x1: f64, y0: f64, y1: f64 },
-    Disk { name: String, cx: f64, cy: f64, r: f64 },
+    Box {
+        name: String,
+        x0: f64,
+        x1: f64,
+        y0: f64,
+        y1: f64,
+    },
+    Disk {
+        name: String,
+        cx: f64,
+        cy: f64,
+        r: f64,
+    },
 }
 
 /// `x_i >= c` (true) or `x_i <= c` (false) from `x_i - c` / `c - x_i`.
@@ -103,7 +114,11 @@ pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -
     let size = 600.0;
     let sx = |x: f64| (x - x0) / span * size;
     let sy = |y: f64| size - (y - y0) / span * size;
-    let mut out = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{size}\" height=\"{}\" viewBox=\"0 0 {size} {}\" font-family=\"sans-serif\">\n", size + 30.0, size + 30.0);
+    let mut out = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{size}\" height=\"{}\" viewBox=\"0 0 {size} {}\" font-family=\"sans-serif\">\n",
+        size + 30.0,
+        size + 30.0
+    );
     let _ = writeln!(out, "<rect x=\"0\" y=\"0\" width=\"{size}\" height=\"{size}\" fill=\"white\" stroke=\"#999\"/>");
     for (k, s) in shapes.iter().enumerate() {
         match s {
@@ -177,16 +192,30 @@ pub(crate) fn series(panels: &[(&str, Vec<(&str, Vec<f64>)>)], dt: f64, title: &
         let sx = |i: usize| left + (right - left) * i as f64 / (len.max(2) - 1) as f64;
         let sy = |v: f64| y_off + h - (v - lo) / (hi - lo) * h;
         let _ = writeln!(out, "<rect x=\"{left}\" y=\"{y_off}\" width=\"{}\" height=\"{h}\" fill=\"none\" stroke=\"#999\"/>", right - left);
-        let _ = writeln!(out, "<text x=\"5\" y=\"{:.1}\" font-size=\"12\">{:.3}</text><text x=\"5\" y=\"{:.1}\" font-size=\"12\">{:.3}</text>", y_off + 12.0, hi, y_off + h, lo);
+        let _ = writeln!(
+            out,
+            "<text x=\"5\" y=\"{:.1}\" font-size=\"12\">{:.3}</text><text x=\"5\" y=\"{:.1}\" font-size=\"12\">{:.3}</text>",
+            y_off + 12.0,
+            hi,
+            y_off + h,
+            lo
+        );
         let mut legend = String::from(*label);
         for (j, (name, v)) in lines.iter().enumerate() {
             let c = colours[j % colours.len()];
-            let pts: Vec<String> = v.iter().enumerate().filter(|(_, x)| x.is_finite()).map(|(i, &x)| format!("{:.1},{:.1}", sx(i), sy(x))).collect();
+            let pts: Vec<String> =
+                v.iter().enumerate().filter(|(_, x)| x.is_finite()).map(|(i, &x)| format!("{:.1},{:.1}", sx(i), sy(x))).collect();
             let _ = writeln!(out, "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>", pts.join(" "));
             legend.push_str(&format!("  [{c}] {name}"));
         }
         let _ = writeln!(out, "<text x=\"{left}\" y=\"{:.1}\" font-size=\"13\">{}</text>", y_off + h + 18.0, escape(&legend));
-        let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">t = {:.2} s</text>", right - 80.0, y_off + h + 18.0, (len.max(1) - 1) as f64 * dt);
+        let _ = writeln!(
+            out,
+            "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">t = {:.2} s</text>",
+            right - 80.0,
+            y_off + h + 18.0,
+            (len.max(1) - 1) as f64 * dt
+        );
     }
     let _ = writeln!(out, "<text x=\"5\" y=\"{:.1}\" font-size=\"14\">{}</text>", total - 8.0, escape(title));
     out.push_str("</svg>\n");

@@ -54,16 +54,28 @@ pub(crate) fn setup(path: &Path) -> Result<Setup, Reported> {
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(bad_value(path, &text, "dt", format!("{dt} is not a positive time step")));
     }
-    let dynamics = builtin(&m.dynamics, dt).ok_or_else(|| bad_value(path, &text, "dynamics", format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", "))))?;
+    let dynamics = builtin(&m.dynamics, dt).ok_or_else(|| {
+        bad_value(path, &text, "dynamics", format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", ")))
+    })?;
     if m.x0.len() != dynamics.state_dim() {
-        return Err(bad_value(path, &text, "x0", format!("has {} components; the {} model's state is ({})", m.x0.len(), dynamics.name(), dynamics.state_names().join(", "))));
+        return Err(bad_value(
+            path,
+            &text,
+            "x0",
+            format!("has {} components; the {} model's state is ({})", m.x0.len(), dynamics.name(), dynamics.state_names().join(", ")),
+        ));
     }
     if spec.state.len() != dynamics.state_dim() {
         return Err(bad_value(
             path,
             &text,
             "dynamics",
-            format!("the spec's state ({}) and the {} model's state ({}) differ in length", spec.state.join(", "), dynamics.name(), dynamics.state_names().join(", ")),
+            format!(
+                "the spec's state ({}) and the {} model's state ({}) differ in length",
+                spec.state.join(", "),
+                dynamics.name(),
+                dynamics.state_names().join(", ")
+            ),
         ));
     }
     let cdim = dynamics.control_dim();
@@ -71,7 +83,17 @@ pub(crate) fn setup(path: &Path) -> Result<Setup, Reported> {
         match v {
             None => Ok(vec![default; cdim]),
             Some(b) if b.len() == cdim => Ok(b.clone()),
-            Some(b) => Err(bad_value(path, &text, key, format!("has {} entries; the {} model has {cdim} controls ({})", b.len(), dynamics.name(), dynamics.control_names().join(", ")))),
+            Some(b) => Err(bad_value(
+                path,
+                &text,
+                key,
+                format!(
+                    "has {} entries; the {} model has {cdim} controls ({})",
+                    b.len(),
+                    dynamics.name(),
+                    dynamics.control_names().join(", ")
+                ),
+            )),
         }
     };
     let u_min = bound("u_min", &m.u_min, f64::NEG_INFINITY)?;
@@ -91,7 +113,8 @@ pub(crate) fn setup(path: &Path) -> Result<Setup, Reported> {
         return Err(bad_value(path, &text, "margin", "must be >= 0".into()));
     }
     let opt = &scenario.optimizer;
-    let method = Method::parse(&opt.method).ok_or_else(|| bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\" or \"gradient\"", opt.method)))?;
+    let method = Method::parse(&opt.method)
+        .ok_or_else(|| bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\" or \"gradient\"", opt.method)))?;
     if !(opt.learning_rate > 0.0) {
         return Err(bad_value(path, &text, "learning_rate", "must be > 0".into()));
     }
@@ -266,7 +289,12 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Re
     let r = rho(&setup.checked, &setup.spec, &p.states, n);
     let per_iteration = outcome.wall_ms / (p.weights.len().max(1)) as f64;
     if let Some(dir) = out {
-        let title = format!("{} open loop, {}: t* = {}, rho = {r:.3}", setup.spec.name, setup.semiring.as_str(), p.t_star.map_or("none".into(), |t| t.to_string()));
+        let title = format!(
+            "{} open loop, {}: t* = {}, rho = {r:.3}",
+            setup.spec.name,
+            setup.semiring.as_str(),
+            p.t_star.map_or("none".into(), |t| t.to_string())
+        );
         write_out(dir, &setup, &p.states, &p.controls, &title)?;
     }
     if json {
@@ -323,7 +351,8 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>) -> Result<(), 
     let max = run.step_ms.iter().cloned().fold(0.0, f64::max);
     let real_time = setup.scenario.mpc.steps as f64 * setup.dt * 1e3;
     if let Some(dir) = out {
-        let title = format!("{} closed loop, {}: {} steps, rho = {r:.3}", setup.spec.name, setup.semiring.as_str(), setup.scenario.mpc.steps);
+        let title =
+            format!("{} closed loop, {}: {} steps, rho = {r:.3}", setup.spec.name, setup.semiring.as_str(), setup.scenario.mpc.steps);
         write_out(dir, &setup, &run.states, &run.controls, &title)?;
     }
     if json {

@@ -16,7 +16,8 @@ pub fn render(file_name: &str, source: &str, diagnostics: &[Diagnostic]) -> Stri
 
 /// Writes diagnostics to stderr, in colour when stderr is a terminal.
 pub fn emit(file_name: &str, source: &str, diagnostics: &[Diagnostic]) {
-    let choice = if std::io::IsTerminal::is_terminal(&std::io::stderr()) { termcolor::ColorChoice::Auto } else { termcolor::ColorChoice::Never };
+    let choice =
+        if std::io::IsTerminal::is_terminal(&std::io::stderr()) { termcolor::ColorChoice::Auto } else { termcolor::ColorChoice::Never };
     let stream = termcolor::StandardStream::stderr(choice);
     let mut lock = stream.lock();
     write(&mut lock, file_name, source, diagnostics);

@@ -98,7 +98,13 @@ pub(crate) struct OptimizerSection {
 
 impl Default for OptimizerSection {
     fn default() -> Self {
-        OptimizerSection { method: default_method(), learning_rate: default_lr(), iterations: default_iterations(), init: default_init(), seed: 0 }
+        OptimizerSection {
+            method: default_method(),
+            learning_rate: default_lr(),
+            iterations: default_iterations(),
+            init: default_init(),
+            seed: 0,
+        }
     }
 }
 
@@ -138,7 +144,13 @@ pub(crate) struct PlanSection {
 
 impl Default for PlanSection {
     fn default() -> Self {
-        PlanSection { horizon: default_horizon(), after: default_after(), after_margin: default_after_margin(), effort_weight: default_effort(), plateau_tau: default_plateau_tau() }
+        PlanSection {
+            horizon: default_horizon(),
+            after: default_after(),
+            after_margin: default_after_margin(),
+            effort_weight: default_effort(),
+            plateau_tau: default_plateau_tau(),
+        }
     }
 }
 

@@ -34,7 +34,11 @@ pub(crate) fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reporte
                     path,
                     header_line + 1,
                     1,
-                    format!("the header has no column `{s}`; the spec's state is {} and the header names {}", state.join(", "), names.join(", ")),
+                    format!(
+                        "the header has no column `{s}`; the spec's state is {} and the header names {}",
+                        state.join(", "),
+                        names.join(", ")
+                    ),
                 ))
             }
         }

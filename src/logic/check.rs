@@ -44,9 +44,45 @@ impl std::fmt::Display for CheckError {
 impl std::error::Error for CheckError {}
 
 const RESERVED: &[&str] = &[
-    "state", "param", "def", "pred", "spec", "true", "false", "inf", "in", "X", "WX", "F", "G", "U", "R", "W", "M", "not", "and", "or",
-    "implies", "iff", "next", "weak_next", "eventually", "always", "until", "release", "weak_until", "strong_release", "abs", "min", "max",
-    "sqrt", "exp", "sin", "cos", "norm", "dist",
+    "state",
+    "param",
+    "def",
+    "pred",
+    "spec",
+    "true",
+    "false",
+    "inf",
+    "in",
+    "X",
+    "WX",
+    "F",
+    "G",
+    "U",
+    "R",
+    "W",
+    "M",
+    "not",
+    "and",
+    "or",
+    "implies",
+    "iff",
+    "next",
+    "weak_next",
+    "eventually",
+    "always",
+    "until",
+    "release",
+    "weak_until",
+    "strong_release",
+    "abs",
+    "min",
+    "max",
+    "sqrt",
+    "exp",
+    "sin",
+    "cos",
+    "norm",
+    "dist",
 ];
 
 /// Largest step count a bound may name; larger windows could never be compiled.
@@ -210,8 +246,13 @@ impl<'a> Checker<'a> {
     fn declare(&mut self, name: &ast::Ident, kind: Kind, index: usize) -> bool {
         if RESERVED.contains(&name.text.as_str()) {
             self.error(
-                Diagnostic::new("E0101", format!("`{}` is a reserved word and cannot name {}", name.text, kind.describe()), name.span, "reserved word")
-                    .with_help(format!("choose another name, such as `{}_`", name.text)),
+                Diagnostic::new(
+                    "E0101",
+                    format!("`{}` is a reserved word and cannot name {}", name.text, kind.describe()),
+                    name.span,
+                    "reserved word",
+                )
+                .with_help(format!("choose another name, such as `{}_`", name.text)),
             );
             return false;
         }
@@ -322,7 +363,6 @@ impl<'a> Checker<'a> {
 
     /// Lowers a real-valued expression.
     fn real(&mut self, e: &ast::Expr, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
-        
         match &e.kind {
             ExprKind::Number(v) => {
                 if v.is_finite() {
@@ -340,8 +380,13 @@ impl<'a> Checker<'a> {
                     Kind::Def => self.defs[sym.index].clone(),
                     Kind::Pred | Kind::Spec => {
                         self.error(
-                            Diagnostic::new("E0202", format!("`{n}` is {}, a formula, where a number is needed", sym.kind.describe()), e.span, "a formula, not a number")
-                                .with_secondary(sym.span, "defined here"),
+                            Diagnostic::new(
+                                "E0202",
+                                format!("`{n}` is {}, a formula, where a number is needed", sym.kind.describe()),
+                                e.span,
+                                "a formula, not a number",
+                            )
+                            .with_secondary(sym.span, "defined here"),
                         );
                         None
                     }
@@ -384,12 +429,17 @@ impl<'a> Checker<'a> {
     fn call(&mut self, f: Function, args: &[ast::Expr], span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
         let arity_error = |c: &mut Self, want: &str| {
             c.error(
-                Diagnostic::new("E0205", format!("`{}` takes {want}, but {} {} given", f.name(), args.len(), if args.len() == 1 { "was" } else { "were" }), span, "wrong number of arguments")
-                    .with_help(match f {
-                        Function::Dist => "write `dist((x, y), (x0, y0))`".to_string(),
-                        Function::Min | Function::Max => format!("write `{}(a, b)`", f.name()),
-                        _ => format!("write `{}(e)`", f.name()),
-                    }),
+                Diagnostic::new(
+                    "E0205",
+                    format!("`{}` takes {want}, but {} {} given", f.name(), args.len(), if args.len() == 1 { "was" } else { "were" }),
+                    span,
+                    "wrong number of arguments",
+                )
+                .with_help(match f {
+                    Function::Dist => "write `dist((x, y), (x0, y0))`".to_string(),
+                    Function::Min | Function::Max => format!("write `{}(a, b)`", f.name()),
+                    _ => format!("write `{}(e)`", f.name()),
+                }),
             );
             None
         };
@@ -438,9 +488,14 @@ impl<'a> Checker<'a> {
                 let (p, q) = (p?, q?);
                 if p.len() != q.len() {
                     self.error(
-                        Diagnostic::new("E0206", format!("`dist` of a {}-point and a {}-point", p.len(), q.len()), span, "points of different dimension")
-                            .with_secondary(args[0].span, format!("{} components", p.len()))
-                            .with_secondary(args[1].span, format!("{} components", q.len())),
+                        Diagnostic::new(
+                            "E0206",
+                            format!("`dist` of a {}-point and a {}-point", p.len(), q.len()),
+                            span,
+                            "points of different dimension",
+                        )
+                        .with_secondary(args[0].span, format!("{} components", p.len()))
+                        .with_secondary(args[1].span, format!("{} components", q.len())),
                     );
                     return None;
                 }
@@ -451,7 +506,6 @@ impl<'a> Checker<'a> {
 
     /// Lowers a formula; `temporal` is false inside `pred` items.
     fn formula(&mut self, e: &ast::Expr, temporal: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Formula<Atom>> {
-        
         match &e.kind {
             ExprKind::Bool(true) => Some(Formula::True),
             ExprKind::Bool(false) => Some(Formula::False),
@@ -470,8 +524,13 @@ impl<'a> Checker<'a> {
                     }
                     _ => {
                         self.error(
-                            Diagnostic::new("E0208", format!("expected a formula, found `{n}`, {}", sym.kind.describe()), e.span, "a number, not a formula")
-                                .with_help(format!("compare it, for example `{n} >= 0`")),
+                            Diagnostic::new(
+                                "E0208",
+                                format!("expected a formula, found `{n}`, {}", sym.kind.describe()),
+                                e.span,
+                                "a number, not a formula",
+                            )
+                            .with_help(format!("compare it, for example `{n} >= 0`")),
                         );
                         None
                     }
@@ -501,8 +560,13 @@ impl<'a> Checker<'a> {
                 if let (Some(a), Some(b)) = (llo.const_value(), lhi.const_value()) {
                     if a > b {
                         self.error(
-                            Diagnostic::new("E0301", format!("the interval [{a}, {b}] is empty"), lo.span.join(hi.span), "lower end above upper end")
-                                .with_help("write the lower end first"),
+                            Diagnostic::new(
+                                "E0301",
+                                format!("the interval [{a}, {b}] is empty"),
+                                lo.span.join(hi.span),
+                                "lower end above upper end",
+                            )
+                            .with_help("write the lower end first"),
                         );
                         return None;
                     }
@@ -624,7 +688,10 @@ impl<'a> Checker<'a> {
             return None;
         }
         if matches!(b.lo.value, BoundValue::Inf) && !b.lo.negative {
-            self.error(Diagnostic::new("E0303", "a window cannot start at `inf`", b.lo.span, "`inf` here").with_help("the lower bound is a step count"));
+            self.error(
+                Diagnostic::new("E0303", "a window cannot start at `inf`", b.lo.span, "`inf` here")
+                    .with_help("the lower bound is a step count"),
+            );
             return None;
         }
         let lo = self.bound(&b.lo, false, later);
@@ -633,8 +700,13 @@ impl<'a> Checker<'a> {
         if let Some(h) = hi {
             if lo > h {
                 self.error(
-                    Diagnostic::new("E0304", format!("the window [{lo},{h}] is empty: its start is after its end"), b.span, "start after end")
-                        .with_help(format!("write `[{h},{lo}]`")),
+                    Diagnostic::new(
+                        "E0304",
+                        format!("the window [{lo},{h}] is empty: its start is after its end"),
+                        b.span,
+                        "start after end",
+                    )
+                    .with_help(format!("write `[{h},{lo}]`")),
                 );
                 return None;
             }
@@ -647,7 +719,9 @@ impl<'a> Checker<'a> {
         let value = match &b.value {
             BoundValue::Inf => {
                 if b.negative || !allow_inf {
-                    self.error(Diagnostic::new("E0305", "`inf` is not allowed here", b.span, "`inf` here").with_help("use a finite step count"));
+                    self.error(
+                        Diagnostic::new("E0305", "`inf` is not allowed here", b.span, "`inf` here").with_help("use a finite step count"),
+                    );
                     return None;
                 }
                 return Some(None);
@@ -666,8 +740,13 @@ impl<'a> Checker<'a> {
                 let sym = self.lookup(n, b.span, later)?;
                 if sym.kind != Kind::Param {
                     self.error(
-                        Diagnostic::new("E0308", format!("a bound may name a param, but `{n}` is {}", sym.kind.describe()), b.span, "not a param")
-                            .with_secondary(sym.span, "defined here"),
+                        Diagnostic::new(
+                            "E0308",
+                            format!("a bound may name a param, but `{n}` is {}", sym.kind.describe()),
+                            b.span,
+                            "not a param",
+                        )
+                        .with_secondary(sym.span, "defined here"),
                     );
                     return None;
                 }

@@ -156,18 +156,38 @@ fn nnf(f: &Formula<usize>, positive: bool) -> Nnf {
     use Formula as F;
     let pos = positive;
     match f {
-        F::True => if pos { Nnf::True } else { Nnf::False },
-        F::False => if pos { Nnf::False } else { Nnf::True },
+        F::True => {
+            if pos {
+                Nnf::True
+            } else {
+                Nnf::False
+            }
+        }
+        F::False => {
+            if pos {
+                Nnf::False
+            } else {
+                Nnf::True
+            }
+        }
         F::Atom(i) => Nnf::Lit(*i, pos),
         F::Not(a) => nnf(a, !pos),
         F::And(v) | F::Or(v) => {
             let parts = v.iter().map(|g| nnf(g, pos)).collect();
-            if matches!(f, F::And(_)) == pos { Nnf::And(parts) } else { Nnf::Or(parts) }
+            if matches!(f, F::And(_)) == pos {
+                Nnf::And(parts)
+            } else {
+                Nnf::Or(parts)
+            }
         }
         F::Implies(a, c) => {
             // a -> c = !a | c
             let parts = vec![nnf(a, !pos), nnf(c, pos)];
-            if pos { Nnf::Or(parts) } else { Nnf::And(parts) }
+            if pos {
+                Nnf::Or(parts)
+            } else {
+                Nnf::And(parts)
+            }
         }
         F::Iff(a, c) => {
             // (a -> c) & (c -> a)
@@ -175,8 +195,20 @@ fn nnf(f: &Formula<usize>, positive: bool) -> Nnf {
             let back = F::Implies(c.clone(), a.clone());
             nnf(&F::And(vec![fwd, back]), pos)
         }
-        F::Next(a) => if pos { Nnf::Next(b(nnf(a, true))) } else { Nnf::WeakNext(b(nnf(a, false))) },
-        F::WeakNext(a) => if pos { Nnf::WeakNext(b(nnf(a, true))) } else { Nnf::Next(b(nnf(a, false))) },
+        F::Next(a) => {
+            if pos {
+                Nnf::Next(b(nnf(a, true)))
+            } else {
+                Nnf::WeakNext(b(nnf(a, false)))
+            }
+        }
+        F::WeakNext(a) => {
+            if pos {
+                Nnf::WeakNext(b(nnf(a, true)))
+            } else {
+                Nnf::Next(b(nnf(a, false)))
+            }
+        }
         F::Eventually(w, a) => temporal(*w, true, &F::True, a, pos),
         F::Always(w, a) => temporal(*w, false, &F::False, a, pos),
         F::StrongAlways(lo, hi, a) => {

@@ -11,9 +11,8 @@ mod tape;
 
 pub use check::{check, CheckError, CheckOptions};
 pub use expr::{ConstBits, Expr};
-pub use tape::Tape;
 pub use formula::{Formula, Nnf, Window};
-
+pub use tape::Tape;
 
 use crate::syntax::Span;
 

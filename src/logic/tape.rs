@@ -132,7 +132,16 @@ impl Tape {
                 }
                 Op::Abs(a) => {
                     let va = v(a);
-                    add(a, if va > 0.0 { 1.0 } else if va < 0.0 { -1.0 } else { 0.0 });
+                    add(
+                        a,
+                        if va > 0.0 {
+                            1.0
+                        } else if va < 0.0 {
+                            -1.0
+                        } else {
+                            0.0
+                        },
+                    );
                 }
                 Op::Min(a, b) => {
                     if v(a) <= v(b) {
@@ -262,7 +271,13 @@ impl Tape {
                 }
                 Op::Abs(a) => {
                     let va = val(a);
-                    acc!(a, |t| if va[t] > 0.0 { 1.0 } else if va[t] < 0.0 { -1.0 } else { 0.0 });
+                    acc!(a, |t| if va[t] > 0.0 {
+                        1.0
+                    } else if va[t] < 0.0 {
+                        -1.0
+                    } else {
+                        0.0
+                    });
                 }
                 Op::Min(a, b) => {
                     let (va, vb) = (val(a), val(b));
@@ -418,7 +433,10 @@ mod tests {
     fn batch_evaluation_and_gradient_match_the_one_state_forms() {
         let e = Expr::Add(
             Box::new(Expr::Mul(Box::new(Expr::Sin(v(0))), v(1))),
-            Box::new(Expr::Div(Box::new(Expr::Norm(vec![Expr::Var(0), Expr::Var(1)])), Box::new(Expr::Abs(Box::new(Expr::Max(vec![Expr::Var(0), Expr::constant(0.5)])))))),
+            Box::new(Expr::Div(
+                Box::new(Expr::Norm(vec![Expr::Var(0), Expr::Var(1)])),
+                Box::new(Expr::Abs(Box::new(Expr::Max(vec![Expr::Var(0), Expr::constant(0.5)])))),
+            )),
         );
         let f = Expr::Sqrt(Box::new(Expr::Exp(Box::new(Expr::Min(vec![Expr::Var(1), Expr::Neg(v(0))])))));
         let tape = Tape::new(&[e, f], 2);

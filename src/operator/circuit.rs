@@ -124,7 +124,18 @@ impl Circuit {
     /// instead of every gate of every step. Exact in any semiring (it is the chain
     /// rule along every path); `backward_batch` is the dense alternative.
     #[allow(clippy::too_many_arguments)]
-    pub fn backward_sparse<'m, S: Semiring>(&self, s: &S, margin: f64, mu: &dyn Fn(usize) -> &'m [f64], n: usize, t: usize, values: &[f64], gate: u32, seed: f64, d_mu: &mut [f64]) {
+    pub fn backward_sparse<'m, S: Semiring>(
+        &self,
+        s: &S,
+        margin: f64,
+        mu: &dyn Fn(usize) -> &'m [f64],
+        n: usize,
+        t: usize,
+        values: &[f64],
+        gate: u32,
+        seed: f64,
+        d_mu: &mut [f64],
+    ) {
         let mut g = gate;
         let mut seed = seed;
         // Walk the winning chain iteratively, recursing only where a gate passes its
@@ -201,7 +212,16 @@ impl Circuit {
 
     /// The batch form of `backward`: `adjoint` holds seeds per gate row and is
     /// consumed; `d mu_i` at every step is added into row i of `d_mu`.
-    pub fn backward_batch<'m, S: Semiring>(&self, s: &S, margin: f64, mu: &dyn Fn(usize) -> &'m [f64], n: usize, values: &[f64], adjoint: &mut [f64], d_mu: &mut [f64]) {
+    pub fn backward_batch<'m, S: Semiring>(
+        &self,
+        s: &S,
+        margin: f64,
+        mu: &dyn Fn(usize) -> &'m [f64],
+        n: usize,
+        values: &[f64],
+        adjoint: &mut [f64],
+        d_mu: &mut [f64],
+    ) {
         for i in (0..self.gates.len()).rev() {
             let (before, rest) = adjoint.split_at_mut(i * n);
             let g = &rest[..n];
@@ -258,7 +278,9 @@ mod tests {
     fn direct<S: Semiring>(s: &S, cubes: &[Cube], mu: &[f64]) -> f64 {
         cubes
             .iter()
-            .map(|c| c.iter().fold(s.one(), |acc, l| s.mul(acc, s.literal(if l.positive { mu[l.var as usize] } else { -mu[l.var as usize] }))))
+            .map(|c| {
+                c.iter().fold(s.one(), |acc, l| s.mul(acc, s.literal(if l.positive { mu[l.var as usize] } else { -mu[l.var as usize] })))
+            })
             .fold(s.zero(), |acc, v| s.add(acc, v))
     }
 

@@ -278,7 +278,10 @@ impl<S: Semiring> MatrixOperator<S> {
     /// The weight, with dw/dx_t added into `grad` (same layout as `xs`).
     #[track_caller]
     pub fn weight_gradient(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace, grad: &mut [f64]) -> f64 {
-        assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0 && grad.len() == xs.len(), "weight_gradient: dimensions do not match the operator");
+        assert!(
+            q0.len() == self.states && xs.len() % self.dim.max(1) == 0 && grad.len() == xs.len(),
+            "weight_gradient: dimensions do not match the operator"
+        );
         let n = self.forward(q0, xs, ws);
         let q = self.states;
         let s = &self.semiring;
@@ -357,7 +360,17 @@ impl<S: Semiring> MatrixOperator<S> {
                         if sparse {
                             let slots = &ws.batch_slots;
                             let mu = |i: usize| self.tape.output_row(slots, n, i);
-                            self.circuit.backward_sparse(s, self.margin, &mu, n, t, &ws.batch_gates, self.gates[k], ge * d_a, &mut ws.batch_d_mu);
+                            self.circuit.backward_sparse(
+                                s,
+                                self.margin,
+                                &mu,
+                                n,
+                                t,
+                                &ws.batch_gates,
+                                self.gates[k],
+                                ge * d_a,
+                                &mut ws.batch_d_mu,
+                            );
                         } else {
                             ws.batch_gate_adjoint[self.gates[k] as usize * n + t] += ge * d_a;
                         }

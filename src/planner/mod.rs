@@ -136,7 +136,18 @@ impl<'a, S: Semiring> Objective<'a, S> {
         let n = dynamics.state_dim();
         let operator = MatrixOperator::new(spec, semiring, margin);
         let ws = operator.workspace();
-        Ok(Objective { spec, operator, dynamics, ws, xs: Vec::new(), gx: Vec::new(), fx: vec![0.0; n * n], fu: vec![0.0; n * dynamics.control_dim()], lambda: vec![0.0; n], lambda_next: vec![0.0; n] })
+        Ok(Objective {
+            spec,
+            operator,
+            dynamics,
+            ws,
+            xs: Vec::new(),
+            gx: Vec::new(),
+            fx: vec![0.0; n * n],
+            fu: vec![0.0; n * dynamics.control_dim()],
+            lambda: vec![0.0; n],
+            lambda_next: vec![0.0; n],
+        })
     }
 
     /// Rolls `controls` out from `x0` into `states` ((H + 1) x n).
@@ -220,7 +231,13 @@ pub fn initial_controls(init: &Init, horizon: usize, m: usize) -> Vec<f64> {
 
 /// Paper Alg. 1: gradient ascent on the weight from `x0` and the memoised `q`
 /// (with `from`, the automaton state `q` stands for, for acceptance).
-pub fn open_loop<S: Semiring>(objective: &mut Objective<'_, S>, x0: &[f64], q: &[f64], from: Option<StateId>, config: &OpenLoopConfig) -> Plan {
+pub fn open_loop<S: Semiring>(
+    objective: &mut Objective<'_, S>,
+    x0: &[f64],
+    q: &[f64],
+    from: Option<StateId>,
+    config: &OpenLoopConfig,
+) -> Plan {
     let m = objective.dynamics.control_dim();
     let len = config.horizon * m;
     let mut u = initial_controls(&config.init, config.horizon, m);
@@ -278,7 +295,8 @@ pub fn open_loop<S: Semiring>(objective: &mut Objective<'_, S>, x0: &[f64], q: &
         if let (Some(tau), None) = (config.plateau_tau, t_star) {
             if grad.iter().all(|&g| g == 0.0) {
                 let e = escape.get_or_insert_with(|| {
-                    Objective::new(objective.spec, SoftMaxPlus { tau }, objective.operator.margin(), objective.dynamics).expect("same spec and model as the objective")
+                    Objective::new(objective.spec, SoftMaxPlus { tau }, objective.operator.margin(), objective.dynamics)
+                        .expect("same spec and model as the objective")
                 });
                 e.weight_gradient(x0, q, &u, &mut grad);
                 escapes += 1;
@@ -369,7 +387,17 @@ mod tests {
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
-        let config = OpenLoopConfig { horizon: 20, iterations: 500, method: Method::Adam, learning_rate: 0.05, init: Init::Zero, after: After::Stop, u_min: vec![-2.0; 2], u_max: vec![2.0; 2], plateau_tau: None };
+        let config = OpenLoopConfig {
+            horizon: 20,
+            iterations: 500,
+            method: Method::Adam,
+            learning_rate: 0.05,
+            init: Init::Zero,
+            after: After::Stop,
+            u_min: vec![-2.0; 2],
+            u_max: vec![2.0; 2],
+            plateau_tau: None,
+        };
         let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId(0)), &config);
         assert!(plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0, "{:?} {:?}", plan.t_star, plan.weight);
         assert!(plan.controls.iter().all(|u| (-2.0..=2.0).contains(u)));

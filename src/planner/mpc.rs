@@ -43,7 +43,13 @@ pub struct ClosedLoop {
 }
 
 /// Runs the closed loop from `x0`; `progress` is told of each finished step.
-pub fn mpc<S: Semiring>(objective: &mut Objective<'_, S>, x0: &[f64], env: &mut dyn Environment, config: &MpcConfig, progress: &mut dyn FnMut(usize)) -> ClosedLoop {
+pub fn mpc<S: Semiring>(
+    objective: &mut Objective<'_, S>,
+    x0: &[f64],
+    env: &mut dyn Environment,
+    config: &MpcConfig,
+    progress: &mut dyn FnMut(usize),
+) -> ClosedLoop {
     let (n, m) = (objective.dynamics.state_dim(), objective.dynamics.control_dim());
     let mut q = objective.operator.initial_weights();
     let mut q_next = q.clone();
@@ -114,7 +120,16 @@ mod tests {
         .remove(0);
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&spec, MaxPlus, 0.0, &d).unwrap();
-        let config = MpcConfig { steps: 30, horizon: 10, iterations: 20, method: Method::Adam, learning_rate: 0.05, init: Init::Zero, u_min: vec![-2.0; 2], u_max: vec![2.0; 2] };
+        let config = MpcConfig {
+            steps: 30,
+            horizon: 10,
+            iterations: 20,
+            method: Method::Adam,
+            learning_rate: 0.05,
+            init: Init::Zero,
+            u_min: vec![-2.0; 2],
+            u_max: vec![2.0; 2],
+        };
         let mut env = ModelEnvironment { dynamics: &d };
         let run = mpc(&mut obj, &[-1.0, -1.0], &mut env, &config, &mut |_| {});
         assert_eq!(run.states.len(), 31 * 2);

@@ -143,7 +143,10 @@ pub struct Bound {
 #[derive(Clone, Debug, PartialEq)]
 pub enum BoundValue {
     /// The literal and whether it was written as an integer (no `.` or exponent).
-    Number { value: f64, integer: bool },
+    Number {
+        value: f64,
+        integer: bool,
+    },
     Inf,
     Name(String),
 }
@@ -190,7 +193,11 @@ impl Drop for Expr {
         let take = |kind: &mut ExprKind, stack: &mut Vec<Expr>| match kind {
             ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
             ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => stack.push(std::mem::replace(&mut **a, Expr::placeholder())),
-            ExprKind::Arith(_, a, b) | ExprKind::Compare(_, a, b) | ExprKind::Implies(a, b) | ExprKind::Iff(a, b) | ExprKind::Binary(_, a, b) => {
+            ExprKind::Arith(_, a, b)
+            | ExprKind::Compare(_, a, b)
+            | ExprKind::Implies(a, b)
+            | ExprKind::Iff(a, b)
+            | ExprKind::Binary(_, a, b) => {
                 stack.push(std::mem::replace(&mut **a, Expr::placeholder()));
                 stack.push(std::mem::replace(&mut **b, Expr::placeholder()));
             }

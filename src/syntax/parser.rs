@@ -209,7 +209,8 @@ fn expr(pair: Pair<Rule>) -> Expr {
         Rule::name => Expr { kind: ExprKind::Name(pair.as_str().to_string()), span },
         Rule::call => {
             let mut inner = pair.into_inner();
-            let f = Function::from_name(inner.next().expect("grammar: call has a function").as_str()).expect("grammar: function names match Function");
+            let f = Function::from_name(inner.next().expect("grammar: call has a function").as_str())
+                .expect("grammar: function names match Function");
             Expr { kind: ExprKind::Call(f, inner.map(expr).collect()), span }
         }
         Rule::group => {
@@ -232,10 +233,7 @@ fn right_chain(pair: Pair<Rule>) -> Expr {
     let mut e = iter.next().expect("grammar: chain has an operand");
     for lhs in iter {
         let span = lhs.span.join(e.span);
-        e = Expr {
-            kind: if is_iff { ExprKind::Iff(boxed(lhs), boxed(e)) } else { ExprKind::Implies(boxed(lhs), boxed(e)) },
-            span,
-        };
+        e = Expr { kind: if is_iff { ExprKind::Iff(boxed(lhs), boxed(e)) } else { ExprKind::Implies(boxed(lhs), boxed(e)) }, span };
     }
     e
 }
@@ -414,7 +412,12 @@ fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagnostic {
             // insides, which the rule descriptions cover.
             for t in attempts.expected_tokens() {
                 let token = t.to_string();
-                let noise = token.trim().is_empty() || token.contains("..") || token == "BUILTIN_RULE" || token == "//" || token == "/*" || token == "\u{feff}";
+                let noise = token.trim().is_empty()
+                    || token.contains("..")
+                    || token == "BUILTIN_RULE"
+                    || token == "//"
+                    || token == "/*"
+                    || token == "\u{feff}";
                 if !noise {
                     if let Some(category) = token_category(&token) {
                         expected.push(category);
@@ -450,7 +453,12 @@ fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagnostic {
     let before = source[..offset].trim_end();
     let previous_word: &str = {
         // The character before the word may be several bytes long (found by fuzzing).
-        let start = before.char_indices().rev().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_')).map(|(i, c)| i + c.len_utf8()).unwrap_or(0);
+        let start = before
+            .char_indices()
+            .rev()
+            .find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_'))
+            .map(|(i, c)| i + c.len_utf8())
+            .unwrap_or(0);
         &before[start..]
     };
     if found == "(" && !previous_word.is_empty() && before.len() == offset - (source[..offset].len() - before.len()) {
@@ -474,10 +482,13 @@ fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagnostic {
         d = d.with_help("write bounds as `[a,b]`");
     } else if found.is_empty() && source.matches('(').count() > source.matches(')').count() {
         d = d.with_help("a `(` is never closed");
-    } else if matches!(found, "state" | "param" | "def" | "pred" | "spec") && source[..offset].matches('(').count() > source[..offset].matches(')').count() {
+    } else if matches!(found, "state" | "param" | "def" | "pred" | "spec")
+        && source[..offset].matches('(').count() > source[..offset].matches(')').count()
+    {
         d = d.with_help("a `(` before this item is never closed");
     } else if ["state", "param", "def", "pred", "spec"].iter().any(|k| found != *k && crate::syntax::closest(found, [*k]).is_some()) {
-        let k = ["state", "param", "def", "pred", "spec"].into_iter().find(|k| crate::syntax::closest(found, [*k]).is_some()).expect("checked");
+        let k =
+            ["state", "param", "def", "pred", "spec"].into_iter().find(|k| crate::syntax::closest(found, [*k]).is_some()).expect("checked");
         d = d.with_help(format!("did you mean the item keyword `{k}`?"));
     }
     d
@@ -489,8 +500,8 @@ fn token_category(token: &str) -> Option<String> {
         "=" | ")" | "]" | "," | "[" => format!("`{token}`"),
         ";" | "-" => return None,
         "state" | "param" | "def" | "pred" | "spec" => "an item (`state`, `param`, `def`, `pred`, `spec`)".into(),
-        "&" | "|" | "->" | "<->" | "and" | "or" | "implies" | "iff" | "U" | "R" | "W" | "M" | "until" | "release" | "weak_until" | "strong_release" | "+"
-        | "*" | "/" | ">=" | "<=" | ">" | "<" | "==" | "!=" | "in" => "an operator".into(),
+        "&" | "|" | "->" | "<->" | "and" | "or" | "implies" | "iff" | "U" | "R" | "W" | "M" | "until" | "release" | "weak_until"
+        | "strong_release" | "+" | "*" | "/" | ">=" | "<=" | ">" | "<" | "==" | "!=" | "in" => "an operator".into(),
         _ => "an expression".into(),
     })
 }
@@ -500,7 +511,9 @@ fn found_at(source: &str, offset: usize) -> &str {
     let first = rest.chars().next();
     let len = match first {
         None => 0,
-        Some(c) if c.is_ascii_alphanumeric() || c == '_' => rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(rest.len()),
+        Some(c) if c.is_ascii_alphanumeric() || c == '_' => {
+            rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(rest.len())
+        }
         Some(c) if "<>=!-&|".contains(c) => rest.find(|c: char| !"<>=!-&|".contains(c)).unwrap_or(rest.len()).min(3),
         Some(c) => c.len_utf8(),
     };
@@ -510,19 +523,31 @@ fn found_at(source: &str, offset: usize) -> &str {
 fn describe(rule: Rule) -> Option<&'static str> {
     Some(match rule {
         Rule::EOI => "the end of the file",
-        Rule::kw_state | Rule::kw_param | Rule::kw_def | Rule::kw_pred | Rule::kw_spec => "an item (`state`, `param`, `def`, `pred`, `spec`)",
+        Rule::kw_state | Rule::kw_param | Rule::kw_def | Rule::kw_pred | Rule::kw_spec => {
+            "an item (`state`, `param`, `def`, `pred`, `spec`)"
+        }
         Rule::item_name | Rule::name | Rule::ident => "a name",
         Rule::param_value => "a number",
         Rule::number => "a number",
         Rule::formula | Rule::iff_chain | Rule::implies_chain | Rule::or_chain | Rule::and_chain | Rule::until_chain => "a formula",
         Rule::unary | Rule::comparison | Rule::sum | Rule::product | Rule::negation | Rule::primary => "an expression",
-        Rule::prefix | Rule::op_not | Rule::op_next | Rule::op_weak_next | Rule::op_eventually | Rule::op_always | Rule::strong_always => "an expression",
+        Rule::prefix | Rule::op_not | Rule::op_next | Rule::op_weak_next | Rule::op_eventually | Rule::op_always | Rule::strong_always => {
+            "an expression"
+        }
         Rule::call | Rule::function => "an expression",
         Rule::group => "`(`",
         Rule::range | Rule::bounds | Rule::step_count => "`[`",
         Rule::bound => "a bound (an integer, a param or `inf`)",
         Rule::bound_sep => "`,`",
-        Rule::op_iff | Rule::op_implies | Rule::op_or | Rule::op_and | Rule::binary_temporal | Rule::op_until | Rule::op_release | Rule::op_weak_until | Rule::op_strong_release => "an operator",
+        Rule::op_iff
+        | Rule::op_implies
+        | Rule::op_or
+        | Rule::op_and
+        | Rule::binary_temporal
+        | Rule::op_until
+        | Rule::op_release
+        | Rule::op_weak_until
+        | Rule::op_strong_release => "an operator",
         Rule::cmp_op | Rule::kw_in => "an operator",
         Rule::op_add | Rule::op_sub | Rule::op_mul | Rule::op_div => "an operator",
         Rule::minus => "`-`",

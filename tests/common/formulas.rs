@@ -27,11 +27,7 @@ pub enum F {
 }
 
 fn window() -> impl Strategy<Value = (u32, Option<u32>)> {
-    prop_oneof![
-        Just((0, None)),
-        (0u32..3).prop_map(|a| (a, None)),
-        (0u32..3, 0u32..4).prop_map(|(a, d)| (a, Some(a + d))),
-    ]
+    prop_oneof![Just((0, None)), (0u32..3).prop_map(|a| (a, None)), (0u32..3, 0u32..4).prop_map(|(a, d)| (a, Some(a + d))),]
 }
 
 /// Formulas over `props` propositions, at most about `depth` operators deep.
