@@ -7,8 +7,12 @@ use std::collections::HashMap;
 use super::expr::Expr;
 use super::formula::{Formula, Window};
 use super::{NamedPred, Param, Predicate, Program, Spec};
-use crate::syntax::ast::{self, ArithOp, Bound, BoundValue, Bounds, CompareOp, ExprKind, Function, Item, TemporalBinary, TemporalPrefix};
+use crate::syntax::ast::{self, ArithOp, BoundValue, CompareOp, ExprKind, Item, TemporalBinary, TemporalPrefix};
 use crate::syntax::{closest, Diagnostic, Span};
+
+mod bounds;
+mod calls;
+mod names;
 
 /// What `check` takes besides the file.
 #[derive(Clone, Debug, Default)]
@@ -326,41 +330,6 @@ impl<'a> Checker<'a> {
         }
     }
 
-    /// Looks a name up for use at `span`; reports unknown names and uses before the
-    /// definition.
-    fn lookup(&mut self, name: &str, span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Symbol> {
-        if let Some(sym) = self.symbols.get(name) {
-            return Some(*sym);
-        }
-        if RESERVED.contains(&name) {
-            self.error(
-                Diagnostic::new("E0107", format!("`{name}` is a reserved word, not a name"), span, "reserved word here")
-                    .with_help("an operator or keyword stands where an operand is expected; check what comes before it"),
-            );
-            return None;
-        }
-        if let Some(&(item, def_span)) = later.get(name) {
-            let d = if item == self.current_item {
-                Diagnostic::new("E0103", format!("`{name}` is used in its own definition"), span, "refers to itself")
-                    .with_help("a definition may use only names defined before it")
-            } else {
-                let line = self.line_of(def_span);
-                Diagnostic::new("E0104", format!("`{name}` is used before its definition"), span, "used here")
-                    .with_secondary(def_span, format!("defined later, on line {line}"))
-                    .with_help("move the definition above its first use")
-            };
-            self.error(d);
-            return None;
-        }
-        let mut d = Diagnostic::new("E0105", format!("unknown name `{name}`"), span, "not defined in this file");
-        let names: Vec<&str> = self.symbols.keys().map(String::as_str).collect();
-        if let Some(s) = closest(name, names) {
-            d = d.with_help(format!("did you mean `{s}`?"));
-        }
-        self.error(d);
-        None
-    }
-
     /// Lowers a real-valued expression.
     fn real(&mut self, e: &ast::Expr, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
         match &e.kind {
@@ -422,84 +391,6 @@ impl<'a> Checker<'a> {
                         .with_help("arithmetic and functions take numbers: state components, params, defs and literals"),
                 );
                 None
-            }
-        }
-    }
-
-    fn call(&mut self, f: Function, args: &[ast::Expr], span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
-        let arity_error = |c: &mut Self, want: &str| {
-            c.error(
-                Diagnostic::new(
-                    "E0205",
-                    format!("`{}` takes {want}, but {} {} given", f.name(), args.len(), if args.len() == 1 { "was" } else { "were" }),
-                    span,
-                    "wrong number of arguments",
-                )
-                .with_help(match f {
-                    Function::Dist => "write `dist((x, y), (x0, y0))`".to_string(),
-                    Function::Min | Function::Max => format!("write `{}(a, b)`", f.name()),
-                    _ => format!("write `{}(e)`", f.name()),
-                }),
-            );
-            None
-        };
-        match f {
-            Function::Abs | Function::Sqrt | Function::Exp | Function::Sin | Function::Cos => {
-                if args.len() != 1 {
-                    return arity_error(self, "1 argument");
-                }
-                let a = Box::new(self.real(&args[0], later)?);
-                Some(match f {
-                    Function::Abs => Expr::Abs(a),
-                    Function::Sqrt => Expr::Sqrt(a),
-                    Function::Exp => Expr::Exp(a),
-                    Function::Sin => Expr::Sin(a),
-                    _ => Expr::Cos(a),
-                })
-            }
-            Function::Min | Function::Max | Function::Norm => {
-                let min_args = if f == Function::Norm { 1 } else { 2 };
-                if args.len() < min_args {
-                    return arity_error(self, if min_args == 1 { "at least 1 argument" } else { "at least 2 arguments" });
-                }
-                let lowered: Vec<Option<Expr>> = args.iter().map(|a| self.real(a, later)).collect();
-                let lowered: Option<Vec<Expr>> = lowered.into_iter().collect();
-                let lowered = lowered?;
-                Some(match f {
-                    Function::Min => Expr::Min(lowered),
-                    Function::Max => Expr::Max(lowered),
-                    _ => Expr::Norm(lowered),
-                })
-            }
-            Function::Dist => {
-                if args.len() != 2 {
-                    return arity_error(self, "2 points");
-                }
-                let point = |c: &mut Self, a: &ast::Expr| -> Option<Vec<Expr>> {
-                    match &a.kind {
-                        ExprKind::Tuple(items) => {
-                            let v: Vec<Option<Expr>> = items.iter().map(|i| c.real(i, later)).collect();
-                            v.into_iter().collect()
-                        }
-                        _ => c.real(a, later).map(|e| vec![e]),
-                    }
-                };
-                let (p, q) = (point(self, &args[0]), point(self, &args[1]));
-                let (p, q) = (p?, q?);
-                if p.len() != q.len() {
-                    self.error(
-                        Diagnostic::new(
-                            "E0206",
-                            format!("`dist` of a {}-point and a {}-point", p.len(), q.len()),
-                            span,
-                            "points of different dimension",
-                        )
-                        .with_secondary(args[0].span, format!("{} components", p.len()))
-                        .with_secondary(args[1].span, format!("{} components", q.len())),
-                    );
-                    return None;
-                }
-                Some(Expr::Norm(p.into_iter().zip(q).map(|(a, b)| Expr::Sub(Box::new(a), Box::new(b))).collect()))
             }
         }
     }
@@ -675,104 +566,5 @@ impl<'a> Checker<'a> {
                 .with_help("preds are about one state; put temporal operators in a `spec`"),
         );
         None
-    }
-
-    fn window(&mut self, b: Option<&Bounds>, allow_inf: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Window> {
-        let Some(b) = b else { return Some(Window::ALL) };
-        if b.colon {
-            let sep = Span { start: b.lo.span.end, end: b.hi.span.start };
-            self.error(
-                Diagnostic::new("E0302", "bounds are written `[a,b]`, not `[a:b]`", sep, "`:` here")
-                    .with_help("write `[a,b]` (rtamt's `[a:b]` is in time units; specc counts steps)"),
-            );
-            return None;
-        }
-        if matches!(b.lo.value, BoundValue::Inf) && !b.lo.negative {
-            self.error(
-                Diagnostic::new("E0303", "a window cannot start at `inf`", b.lo.span, "`inf` here")
-                    .with_help("the lower bound is a step count"),
-            );
-            return None;
-        }
-        let lo = self.bound(&b.lo, false, later);
-        let hi = self.bound(&b.hi, allow_inf, later);
-        let (lo, hi) = (lo?.expect("lower bound is finite"), hi?);
-        if let Some(h) = hi {
-            if lo > h {
-                self.error(
-                    Diagnostic::new(
-                        "E0304",
-                        format!("the window [{lo},{h}] is empty: its start is after its end"),
-                        b.span,
-                        "start after end",
-                    )
-                    .with_help(format!("write `[{h},{lo}]`")),
-                );
-                return None;
-            }
-        }
-        Some(Window::new(lo, hi))
-    }
-
-    /// Resolves one bound to a step count (`None` for `inf`).
-    fn bound(&mut self, b: &Bound, allow_inf: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Option<u32>> {
-        let value = match &b.value {
-            BoundValue::Inf => {
-                if b.negative || !allow_inf {
-                    self.error(
-                        Diagnostic::new("E0305", "`inf` is not allowed here", b.span, "`inf` here").with_help("use a finite step count"),
-                    );
-                    return None;
-                }
-                return Some(None);
-            }
-            BoundValue::Number { value, integer } => {
-                if !integer {
-                    self.error(
-                        Diagnostic::new("E0307", "bounds are whole numbers of time steps", b.span, "not an integer literal")
-                            .with_help(format!("write an integer such as `{}`", value.round().max(0.0))),
-                    );
-                    return None;
-                }
-                *value
-            }
-            BoundValue::Name(n) => {
-                let sym = self.lookup(n, b.span, later)?;
-                if sym.kind != Kind::Param {
-                    self.error(
-                        Diagnostic::new(
-                            "E0308",
-                            format!("a bound may name a param, but `{n}` is {}", sym.kind.describe()),
-                            b.span,
-                            "not a param",
-                        )
-                        .with_secondary(sym.span, "defined here"),
-                    );
-                    return None;
-                }
-                let v = self.params[sym.index].value;
-                if v.fract() != 0.0 || !v.is_finite() {
-                    self.error(
-                        Diagnostic::new("E0307", format!("the bound `{n}` is {v}, not a whole number of steps"), b.span, "not an integer")
-                            .with_secondary(sym.span, "set here"),
-                    );
-                    return None;
-                }
-                v
-            }
-        };
-        let value = if b.negative { -value } else { value };
-        if value < 0.0 {
-            self.error(
-                Diagnostic::new("E0309", format!("the bound {value} is negative"), b.span, "negative bound")
-                    .with_help("windows look forward: bounds are step counts >= 0"),
-            );
-            return None;
-        }
-        if value > MAX_BOUND as f64 {
-            self.error(Diagnostic::new("E0310", format!("the bound {value} exceeds the limit of {MAX_BOUND} steps"), b.span, "too large"));
-            return None;
-        }
-        Some(Some(value as u32))
     }
 }
