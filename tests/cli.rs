@@ -166,3 +166,9 @@ fn the_embedded_example_json_is_what_compile_writes_today() {
         "regenerate with: specc compile examples/phi2.spec -o examples/phi2.compiled.json"
     );
 }
+
+#[test]
+fn compile_takes_json_like_every_command() {
+    let o = specc(&["compile", &example("phi2.spec"), "--json"]);
+    assert_eq!(stdout_json(&o)["format"], "specc-compiled/1");
+}

@@ -49,9 +49,12 @@ pub enum Command {
         /// Override a `param` of the file: NAME=VALUE.
         #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
         params: Vec<(String, f64)>,
-        /// Output format (default: json when -o ends in .json, else text).
+        /// Output format (default: json when -o ends in .json or with --json, else text).
         #[arg(long, value_enum)]
         emit: Option<Emit>,
+        /// The same as `--emit json`.
+        #[arg(long)]
+        json: bool,
         /// Write here instead of stdout.
         #[arg(short = 'o', long = "output", value_name = "OUT")]
         output: Option<PathBuf>,
