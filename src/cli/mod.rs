@@ -139,7 +139,8 @@ pub struct Reported;
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Check { file, params, json } => cmd_check(&file, params, json),
-        Command::Compile { file, spec, params, emit, output, max_states } => {
+        Command::Compile { file, spec, params, emit, json, output, max_states } => {
+            let emit = if json && emit.is_none() { Some(Emit::Json) } else { emit };
             compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), max_states)
         }
         Command::Monitor { file, spec, trace, params, semiring, margin, tau, json, explain } => monitor::run(monitor::MonitorArgs {
