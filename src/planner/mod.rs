@@ -189,6 +189,11 @@ impl<'a, S: Semiring> Objective<'a, S> {
         w
     }
 
+    /// The states of the last rollout `weight_gradient` or `weight` made.
+    pub fn last_rollout(&self) -> &[f64] {
+        &self.xs
+    }
+
     /// The weight alone.
     pub fn weight(&mut self, x0: &[f64], q: &[f64], controls: &[f64]) -> f64 {
         let mut xs = std::mem::take(&mut self.xs);
@@ -268,8 +273,12 @@ pub fn open_loop<S: Semiring>(
         };
         // MPC runs every iteration and never asks; skipping the check saves a rollout.
         let accepted = config.after != After::RunAll && {
-            objective.rollout(x0, &u, &mut states);
-            objective.accepts_from(from, &states)
+            // The rollout the gradient was taken on: the same controls, the same model.
+            let xs = match (&post, in_post) {
+                (Some(p), true) => p.last_rollout(),
+                _ => objective.last_rollout(),
+            };
+            objective.accepts_from(from, xs)
         };
         let w0 = if in_post && post.is_some() { objective.weight(x0, q, &u) } else { w };
         weights.push(w0);
