@@ -63,19 +63,21 @@ pub fn mpc<S: Semiring>(
     let mut warm = super::initial_controls(&config.init, config.horizon, m);
     let mut updates = 0;
     let mut discrete = Some(objective.spec.automaton.initial());
+    // One solver setting for every step; only the warm start changes.
+    let mut solve = OpenLoopConfig {
+        horizon: config.horizon,
+        iterations: config.iterations,
+        method: config.method,
+        learning_rate: config.learning_rate,
+        init: Init::Zero,
+        after: After::RunAll,
+        u_min: config.u_min.clone(),
+        u_max: config.u_max.clone(),
+        plateau_tau: None,
+    };
     for t in 0..config.steps {
         let started = Instant::now();
-        let solve = OpenLoopConfig {
-            horizon: config.horizon,
-            iterations: config.iterations,
-            method: config.method,
-            learning_rate: config.learning_rate,
-            init: Init::Warm(std::mem::take(&mut warm)),
-            after: After::RunAll,
-            u_min: config.u_min.clone(),
-            u_max: config.u_max.clone(),
-            plateau_tau: None,
-        };
+        solve.init = Init::Warm(std::mem::take(&mut warm));
         let plan = open_loop(objective, &x, &q, None, &solve);
         updates += plan.iterations;
         let u0 = &plan.controls[..m];
