@@ -7,7 +7,9 @@
 use std::time::Instant;
 
 use super::environment::Environment;
-use super::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
+use super::{open_loop, After, Init, Method, Objective, OpenLoopConfig, Plan};
+use crate::dynamics::Dynamics;
+use crate::operator::Workspace;
 use crate::semiring::Semiring;
 
 /// Settings of a closed loop.
@@ -42,7 +44,37 @@ pub struct ClosedLoop {
     pub updates: usize,
 }
 
-/// Runs the closed loop from `x0`; `progress` is told of each finished step.
+/// What a receding-horizon loop asks of a planner at each control step.
+pub trait Replanner {
+    fn dynamics(&self) -> &dyn Dynamics;
+    /// Plans from the observed `x` (the warm start is `solve.init`).
+    fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan;
+    /// `x` has been reached and is now history: remember what later solves need.
+    fn observe(&mut self, x: &[f64]);
+}
+
+/// The automaton planner of Alg. 2: all it keeps of the past is q_t.
+struct MemoisedReplanner<'o, 'a, S: Semiring> {
+    objective: &'o mut Objective<'a, S>,
+    q: Vec<f64>,
+    q_next: Vec<f64>,
+    ws: Workspace,
+}
+
+impl<S: Semiring> Replanner for MemoisedReplanner<'_, '_, S> {
+    fn dynamics(&self) -> &dyn Dynamics {
+        self.objective.dynamics
+    }
+    fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan {
+        open_loop(self.objective, x, &self.q, None, solve)
+    }
+    fn observe(&mut self, x: &[f64]) {
+        self.objective.operator.step(&self.q, x, &mut self.ws, &mut self.q_next);
+        std::mem::swap(&mut self.q, &mut self.q_next);
+    }
+}
+
+/// Runs the automaton closed loop from `x0`; `progress` is told of each finished step.
 pub fn mpc<S: Semiring>(
     objective: &mut Objective<'_, S>,
     x0: &[f64],
@@ -50,10 +82,27 @@ pub fn mpc<S: Semiring>(
     config: &MpcConfig,
     progress: &mut dyn FnMut(usize),
 ) -> ClosedLoop {
-    let (n, m) = (objective.dynamics.state_dim(), objective.dynamics.control_dim());
-    let mut q = objective.operator.initial_weights();
-    let mut q_next = q.clone();
-    let mut ws = objective.operator.workspace();
+    let q = objective.operator.initial_weights();
+    let ws = objective.operator.workspace();
+    let mut planner = MemoisedReplanner { q_next: q.clone(), q, ws, objective };
+    let mut run = receding_horizon(&mut planner, x0, env, config, progress);
+    // q_T has read every state, x_T included.
+    run.weight = planner.objective.operator.final_weight(&planner.q);
+    run.satisfied = planner.objective.accepts_from(Some(planner.objective.spec.automaton.initial()), &run.states);
+    run
+}
+
+/// Alg. 2's loop around any planner: solve, apply the first control, let the
+/// environment move, warm-start the next solve from the plan shifted by one step.
+/// `weight` and `satisfied` of the result are left for the caller to judge.
+pub fn receding_horizon(
+    planner: &mut dyn Replanner,
+    x0: &[f64],
+    env: &mut dyn Environment,
+    config: &MpcConfig,
+    progress: &mut dyn FnMut(usize),
+) -> ClosedLoop {
+    let (n, m) = (planner.dynamics().state_dim(), planner.dynamics().control_dim());
     let mut x = x0.to_vec();
     let mut x_next = vec![0.0; n];
     let mut states = Vec::with_capacity((config.steps + 1) * n);
@@ -62,7 +111,6 @@ pub fn mpc<S: Semiring>(
     let mut step_ms = Vec::with_capacity(config.steps);
     let mut warm = super::initial_controls(&config.init, config.horizon, m);
     let mut updates = 0;
-    let mut discrete = Some(objective.spec.automaton.initial());
     // One solver setting for every step; only the warm start changes.
     let mut solve = OpenLoopConfig {
         horizon: config.horizon,
@@ -78,12 +126,10 @@ pub fn mpc<S: Semiring>(
     for t in 0..config.steps {
         let started = Instant::now();
         solve.init = Init::Warm(std::mem::take(&mut warm));
-        let plan = open_loop(objective, &x, &q, None, &solve);
+        let plan = planner.solve(&x, &solve);
         updates += plan.iterations;
         let u0 = &plan.controls[..m];
-        objective.operator.step(&q, &x, &mut ws, &mut q_next);
-        std::mem::swap(&mut q, &mut q_next);
-        discrete = discrete.and_then(|s| objective.spec.automaton.step(s, &|i| objective.spec.predicates[i].mu.eval(&x) >= 0.0));
+        planner.observe(&x);
         env.step(t, &x, u0, &mut x_next);
         controls.extend_from_slice(u0);
         // Warm start: the plan shifted by one step, its last control repeated.
@@ -94,12 +140,8 @@ pub fn mpc<S: Semiring>(
         step_ms.push(started.elapsed().as_secs_f64() * 1e3);
         progress(t + 1);
     }
-    // The last state is read too: the trajectory has steps + 1 states.
-    objective.operator.step(&q, &x, &mut ws, &mut q_next);
-    let weight = objective.operator.final_weight(&q_next);
-    discrete = discrete.and_then(|s| objective.spec.automaton.step(s, &|i| objective.spec.predicates[i].mu.eval(&x) >= 0.0));
-    let satisfied = discrete.is_some_and(|s| objective.spec.automaton.is_accepting(s));
-    ClosedLoop { states, controls, step_ms, weight, satisfied, updates }
+    planner.observe(&x);
+    ClosedLoop { states, controls, step_ms, weight: f64::NAN, satisfied: false, updates }
 }
 
 #[cfg(test)]

@@ -1,0 +1,347 @@
+//! The open-loop planner (paper Alg. 1): gradient ascent on a `ControlObjective`
+//! from fixed initial controls, with acceptance (and so t*) always decided by the
+//! Boolean run of the automaton, whatever the objective is.
+
+use super::objective::{ControlObjective, Objective};
+use super::optimizer::{project, Method, Optimizer, SplitMix64};
+use crate::automaton::StateId;
+use crate::semiring::{Semiring, SoftMaxPlus};
+
+/// How the controls start.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Init {
+    Zero,
+    /// Independent normal, standard deviation 0.01, from the seed.
+    Noise(u64),
+    /// Given controls (H x m, row after row).
+    Warm(Vec<f64>),
+}
+
+/// What to do once a rollout is accepted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum After {
+    /// Stop at t* (the paper's Alg. 1 run to its first success).
+    Stop,
+    /// Keep optimising the weight at this margin, keeping the best accepted plan.
+    Margin(f64),
+    /// Keep optimising w - c * mean ||u_t||^2 (the paper's Problem 1 minimises
+    /// ||u||), keeping the accepted plan of least effort.
+    Effort(f64),
+    /// Run every iteration and return the last plan (what MPC does each step).
+    RunAll,
+}
+
+impl After {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            After::Stop => "stop",
+            After::Margin(_) => "margin",
+            After::Effort(_) => "effort",
+            After::RunAll => "run-all",
+        }
+    }
+}
+
+/// Settings of one open-loop solve.
+#[derive(Clone, Debug)]
+pub struct OpenLoopConfig {
+    pub horizon: usize,
+    pub iterations: usize,
+    pub method: Method,
+    pub learning_rate: f64,
+    pub init: Init,
+    pub after: After,
+    /// Control bounds, one entry per control component; empty for none.
+    pub u_min: Vec<f64>,
+    pub u_max: Vec<f64>,
+    /// When the gradient vanishes before any rollout is accepted (a plateau: for
+    /// max-plus, typically every violation of the best run sits at the fixed x_0),
+    /// take that step on the soft-max-plus weight at this temperature instead, which
+    /// weighs every run. `None` keeps to the chosen semiring (the paper's setting).
+    pub plateau_tau: Option<f64>,
+}
+
+/// The result of an open-loop solve.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// H x m, row after row.
+    pub controls: Vec<f64>,
+    /// (H + 1) x n: x_0 .. x_H.
+    pub states: Vec<f64>,
+    /// The weight of each iteration's rollout, before its update.
+    pub weights: Vec<f64>,
+    /// Updates applied before the first accepted rollout.
+    pub t_star: Option<usize>,
+    /// Updates applied in all.
+    pub iterations: usize,
+    /// Weight of the returned plan (at margin 0 for `After::Margin`/`Effort`).
+    pub weight: f64,
+    pub satisfied: bool,
+    /// What was done after t*.
+    pub after: After,
+    /// Updates taken on the soft-max-plus weight to leave a plateau.
+    pub plateau_steps: usize,
+}
+
+/// The initial controls of a solve.
+pub fn initial_controls(init: &Init, horizon: usize, m: usize) -> Vec<f64> {
+    match init {
+        Init::Zero => vec![0.0; horizon * m],
+        Init::Noise(seed) => {
+            let mut rng = SplitMix64::new(*seed);
+            (0..horizon * m).map(|_| 0.01 * rng.normal()).collect()
+        }
+        Init::Warm(u) => {
+            let mut u = u.clone();
+            u.resize(horizon * m, 0.0);
+            u
+        }
+    }
+}
+
+/// Paper Alg. 1: gradient ascent on the weight from `x0` and the memoised `q`
+/// (with `from`, the automaton state `q` stands for, for acceptance).
+pub fn open_loop<S: Semiring>(
+    objective: &mut Objective<'_, S>,
+    x0: &[f64],
+    q: &[f64],
+    from: Option<StateId>,
+    config: &OpenLoopConfig,
+) -> Plan {
+    let (spec, dynamics) = (objective.spec, objective.dynamics);
+    let (semiring, margin) = (*objective.operator.semiring(), objective.operator.margin());
+    let mut post = match config.after {
+        After::Margin(m) => Some(Objective::new(spec, semiring, m, dynamics).expect("same spec and model as the objective")),
+        _ => None,
+    };
+    // Built on the first plateau only: most solves never meet one.
+    let mut escape = config.plateau_tau.map(|tau| LazyEscape { spec, dynamics, tau, margin, q, built: None });
+    let n = dynamics.state_dim();
+    let accepts = |xs: &[f64]| super::objective::accepts(spec, from, n, xs);
+    let mut main = objective.from_memory(q);
+    let mut post = post.as_mut().map(|p| p.from_memory(q));
+    climb(
+        Climb {
+            objective: &mut main,
+            post: post.as_mut().map(|p| p as &mut dyn ControlObjective),
+            escape: escape.as_mut().map(|e| e as &mut dyn ControlObjective),
+            accepts: &accepts,
+        },
+        x0,
+        config,
+    )
+}
+
+/// The soft-max-plus objective of a plateau escape, made when first asked.
+struct LazyEscape<'a> {
+    spec: &'a crate::automaton::CompiledSpec,
+    dynamics: &'a dyn crate::dynamics::Dynamics,
+    tau: f64,
+    margin: f64,
+    q: &'a [f64],
+    built: Option<Objective<'a, SoftMaxPlus>>,
+}
+
+impl<'a> LazyEscape<'a> {
+    fn get(&mut self) -> &mut Objective<'a, SoftMaxPlus> {
+        let (spec, tau, margin, dynamics) = (self.spec, self.tau, self.margin, self.dynamics);
+        self.built.get_or_insert_with(|| {
+            Objective::new(spec, SoftMaxPlus { tau }, margin, dynamics).expect("same spec and model as the objective")
+        })
+    }
+}
+
+impl ControlObjective for LazyEscape<'_> {
+    fn dynamics(&self) -> &dyn crate::dynamics::Dynamics {
+        self.dynamics
+    }
+    fn value_gradient(&mut self, x0: &[f64], controls: &[f64], grad: &mut [f64]) -> f64 {
+        let q = self.q;
+        self.get().weight_gradient(x0, q, controls, grad)
+    }
+    fn value(&mut self, x0: &[f64], controls: &[f64]) -> f64 {
+        let q = self.q;
+        self.get().weight(x0, q, controls)
+    }
+    fn last_rollout(&self) -> &[f64] {
+        self.built.as_ref().map_or(&[], |b| b.last_rollout())
+    }
+}
+
+/// What one gradient ascent climbs and how it judges its rollouts.
+pub struct Climb<'c> {
+    pub objective: &'c mut dyn ControlObjective,
+    /// Climbed instead once a rollout is accepted (`After::Margin`).
+    pub post: Option<&'c mut dyn ControlObjective>,
+    /// Its gradient replaces a vanishing one before t* (`plateau_tau`).
+    pub escape: Option<&'c mut dyn ControlObjective>,
+    /// The automaton's verdict on a rollout (rows of n).
+    pub accepts: &'c dyn Fn(&[f64]) -> bool,
+}
+
+/// Gradient ascent on any objective: the loop behind `open_loop` and the baselines.
+/// `config.plateau_tau` is ignored here; an `escape` objective stands for it.
+pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
+    let Climb { objective, mut post, mut escape, accepts } = c;
+    let m = objective.dynamics().control_dim();
+    let len = config.horizon * m;
+    let mut u = initial_controls(&config.init, config.horizon, m);
+    if !config.u_min.is_empty() {
+        project(&mut u, &config.u_min, &config.u_max);
+    }
+    let mut grad = vec![0.0; len];
+    let mut optimizer = Optimizer::new(config.method, config.learning_rate, len);
+    let mut weights = Vec::with_capacity(config.iterations + 1);
+    let mut states = Vec::new();
+    let mut t_star = None;
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    let mut escapes = 0usize;
+    let mut applied = 0;
+    loop {
+        if config.after == After::RunAll && applied >= config.iterations {
+            break;
+        }
+        let in_post = t_star.is_some() && post.is_some();
+        let w = match (&mut post, in_post) {
+            (Some(p), true) => p.value_gradient(x0, &u, &mut grad),
+            _ => objective.value_gradient(x0, &u, &mut grad),
+        };
+        // MPC runs every iteration and never asks; skipping the check saves a rollout.
+        let accepted = config.after != After::RunAll && {
+            // The rollout the gradient was taken on: the same controls, the same model.
+            let xs = match (&post, in_post) {
+                (Some(p), true) => p.last_rollout(),
+                _ => objective.last_rollout(),
+            };
+            accepts(xs)
+        };
+        let w0 = if in_post { objective.value(x0, &u) } else { w };
+        weights.push(w0);
+        if accepted && t_star.is_none() {
+            t_star = Some(applied);
+        }
+        if accepted {
+            let score = match config.after {
+                After::Margin(_) => w,
+                After::Effort(_) => -effort(&u, m),
+                _ => w0,
+            };
+            if best.as_ref().is_none_or(|(b, _)| score >= *b) {
+                best = Some((score, u.clone()));
+            }
+            if config.after == After::Stop {
+                break;
+            }
+        }
+        if applied >= config.iterations {
+            break;
+        }
+        if let (Some(e), None) = (&mut escape, t_star) {
+            if grad.iter().all(|&g| g == 0.0) {
+                e.value_gradient(x0, &u, &mut grad);
+                escapes += 1;
+            }
+        }
+        if let After::Effort(c) = config.after {
+            if t_star.is_some() {
+                let scale = 2.0 * c / config.horizon.max(1) as f64;
+                for (g, x) in grad.iter_mut().zip(&u) {
+                    *g -= scale * x;
+                }
+            }
+        }
+        optimizer.ascend(&mut u, &grad);
+        if !config.u_min.is_empty() {
+            project(&mut u, &config.u_min, &config.u_max);
+        }
+        applied += 1;
+    }
+    let controls = match (config.after, best) {
+        (After::RunAll, _) | (_, None) => u,
+        (_, Some((_, b))) => b,
+    };
+    let weight = objective.value(x0, &controls);
+    states.extend_from_slice(objective.last_rollout());
+    let satisfied = accepts(&states);
+    Plan { controls, states, weights, t_star, iterations: applied, weight, satisfied, after: config.after, plateau_steps: escapes }
+}
+
+/// Mean squared control norm per step.
+pub fn effort(u: &[f64], m: usize) -> f64 {
+    let steps = (u.len() / m.max(1)).max(1);
+    u.iter().map(|x| x * x).sum::<f64>() / steps as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::automaton::CompileOptions;
+    use crate::automaton::CompiledSpec;
+    use crate::dynamics::Dynamics;
+    use crate::dynamics::{SingleIntegrator, Unicycle};
+    use crate::logic::CheckOptions;
+    use crate::semiring::{MaxPlus, SoftMaxPlus};
+
+    fn spec(src: &str) -> CompiledSpec {
+        crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default()).unwrap().remove(0)
+    }
+
+    fn check_control_gradient<S: Semiring>(spec: &CompiledSpec, s: S, d: &dyn Dynamics, x0: &[f64], u: &[f64]) {
+        let mut obj = Objective::new(spec, s, 0.0, d).unwrap();
+        let q = obj.operator.initial_weights();
+        let mut g = vec![0.0; u.len()];
+        let w = obj.weight_gradient(x0, &q, u, &mut g);
+        assert!(w.is_finite());
+        let h = 1e-6;
+        let mut compared = 0;
+        for i in 0..u.len() {
+            let mut p = u.to_vec();
+            p[i] += h;
+            let wp = obj.weight(x0, &q, &p);
+            p[i] -= 2.0 * h;
+            let wm = obj.weight(x0, &q, &p);
+            if ((wp - w) / h - (w - wm) / h).abs() > 1e-4 {
+                continue; // a kink
+            }
+            let fd = (wp - wm) / (2.0 * h);
+            assert!((fd - g[i]).abs() < 1e-5 * (1.0 + fd.abs()), "du[{i}]: {} vs {fd}", g[i]);
+            compared += usize::from(fd != 0.0);
+        }
+        assert!(compared > 0, "some control has a slope");
+    }
+
+    #[test]
+    fn control_gradient_equals_finite_differences_for_each_model() {
+        let planar = spec("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n");
+        let u: Vec<f64> = (0..20).map(|i| 0.3 + 0.05 * (i as f64).sin()).collect();
+        check_control_gradient(&planar, SoftMaxPlus { tau: 0.1 }, &SingleIntegrator { dt: 0.1 }, &[-1.0, -1.0], &u);
+        check_control_gradient(&planar, MaxPlus, &SingleIntegrator { dt: 0.1 }, &[-1.0, -1.0], &u);
+        let uni = spec("state x, y, theta, v, omega\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
+        check_control_gradient(&uni, SoftMaxPlus { tau: 0.1 }, &Unicycle { dt: 0.1 }, &[-1.0, -1.0, 0.6, 0.5, 0.0], &u);
+        let acc = spec("state p, v, d, vr\npred ok = abs(v - 15) < 1\nspec s = F[0,30] ok\n");
+        let ua: Vec<f64> = (0..40).map(|i| -1.0 + 0.1 * (i as f64).cos()).collect();
+        check_control_gradient(&acc, SoftMaxPlus { tau: 0.1 }, &crate::dynamics::CarFollowing { dt: 0.01 }, &[0.0, 12.0, 40.0, 0.0], &ua);
+    }
+
+    #[test]
+    fn open_loop_reaches_a_goal_and_reports_t_star() {
+        let s = spec("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
+        let d = SingleIntegrator { dt: 0.1 };
+        let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
+        let q = obj.operator.initial_weights();
+        let config = OpenLoopConfig {
+            horizon: 20,
+            iterations: 500,
+            method: Method::Adam,
+            learning_rate: 0.05,
+            init: Init::Zero,
+            after: After::Stop,
+            u_min: vec![-2.0; 2],
+            u_max: vec![2.0; 2],
+            plateau_tau: None,
+        };
+        let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId(0)), &config);
+        assert!(plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0, "{:?} {:?}", plan.t_star, plan.weight);
+        assert!(plan.controls.iter().all(|u| (-2.0..=2.0).contains(u)));
+    }
+}
