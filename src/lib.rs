@@ -3,9 +3,11 @@
 //!
 //! The modules follow the data: `syntax` (text to AST) -> `logic` (checked formulas)
 //! -> `automaton` (minimal symbolic DFA) -> `semiring` and `operator` (differentiable
-//! weights) -> `monitor` (robustness). Lower layers never import higher ones.
+//! weights) -> `monitor` (robustness) -> `dynamics`, `planner` (open loop, MPC) ->
+//! `baselines` (STL gradient, MILP) -> `cli`. Lower layers never import higher ones.
 
 pub mod automaton;
+pub mod baselines;
 pub mod cli;
 pub mod dynamics;
 pub mod logic;

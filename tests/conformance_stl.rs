@@ -1,5 +1,6 @@
 //! Every case of ../shared/conformance/stl_robustness.jsonl (rtamt): the monitor's
-//! robustness at every step equals rtamt's to 1e-9 (infinities as flagged), the
+//! robustness at every step (and the STL-gradient baseline's circuit at t = 0) equals
+//! rtamt's to 1e-9 (infinities as flagged), the
 //! automaton's verdict equals `accepted`, and the automaton has the corpus's minimal
 //! state count. None is skipped.
 
@@ -59,6 +60,13 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
                 failures.push(format!("{id}: `{formula}` at t = {t}: rho = {}, rtamt {}", rho[t], number(w)));
                 break;
             }
+        }
+        // The STL-gradient baseline's circuit computes the same rho(0).
+        let circuit = specc::baselines::RobustnessCircuit::new(&nnf, mu.len(), n, 1 << 22).unwrap();
+        let flat: Vec<f64> = mu.iter().flatten().copied().collect();
+        let c0 = circuit.eval(specc::baselines::Smoothing::Exact, &flat, &mut Default::default());
+        if !same(c0, want0) {
+            failures.push(format!("{id}: `{formula}`: robustness circuit {c0}, rtamt {want0}"));
         }
         let letters: Vec<Vec<bool>> = (0..n).map(|t| mu.iter().map(|m| m[t] >= 0.0).collect()).collect();
         let accepted = case["accepted"].as_bool().unwrap();

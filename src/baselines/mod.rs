@@ -1,0 +1,10 @@
+//! The planners the paper compares against (its Table I): gradient ascent on STL
+//! robustness (`stl_gradient`, what STLCG does) and a mixed-integer encoding of STL
+//! robustness (`milp`). They use the same specs, models and optimiser loops as the
+//! automaton planner, and their rollouts are judged by the same automaton.
+
+pub mod robustness;
+pub mod stl_gradient;
+
+pub use robustness::{CircuitScratch, RobustnessCircuit, Smoothing};
+pub use stl_gradient::{closed_loop_objective, stl_open_loop, StlObjective, StlReplanner};

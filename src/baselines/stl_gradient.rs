@@ -1,0 +1,279 @@
+//! The STL-gradient baseline (STLCG's approach): maximise the spec's robustness at
+//! t = 0, read as STL, by the same optimiser over the same rollout as the automaton
+//! planner. The gradient is exact reverse mode through the robustness circuit, the
+//! predicates' tape and the dynamics' adjoint.
+//!
+//! Closed loop, robustness needs the whole executed history: `StlReplanner` keeps it
+//! and recomputes rho over history + prediction at every step, so a step costs time
+//! linear in the history (the paper calls this infeasible; it is what one can do).
+
+use crate::automaton::CompiledSpec;
+use crate::dynamics::Dynamics;
+use crate::logic::{Nnf, Tape};
+use crate::planner::mpc::Replanner;
+use crate::planner::{check_state, climb, rollout, Adjoint, Climb, ControlObjective, OpenLoopConfig, Plan, PlanError};
+
+use super::robustness::{CircuitScratch, RobustnessCircuit, Smoothing};
+
+/// A circuit of more nodes than this is refused (about 100 MB of scratch).
+pub const MAX_CIRCUIT_NODES: usize = 4_000_000;
+
+/// rho(0) of the executed history followed by the rollout, as a control objective.
+pub struct StlObjective<'a> {
+    formula: Nnf,
+    tape: Tape,
+    preds: usize,
+    dynamics: &'a dyn Dynamics,
+    pub smoothing: Smoothing,
+    /// States before the rollout's x_0, rows of n (empty open loop).
+    history: Vec<f64>,
+    circuit: RobustnessCircuit,
+    horizon: usize,
+    rollout: Vec<f64>,
+    trace: Vec<f64>,
+    slots: Vec<f64>,
+    mu: Vec<f64>,
+    d_mu: Vec<f64>,
+    tape_adjoint: Vec<f64>,
+    gx: Vec<f64>,
+    scratch: CircuitScratch,
+    adjoint: Adjoint,
+}
+
+impl<'a> StlObjective<'a> {
+    /// The objective over rollouts of `horizon` controls; `formula` is the spec's
+    /// normal form (`logic::Spec::nnf`), its predicates those of `spec`.
+    pub fn new(
+        spec: &CompiledSpec,
+        formula: Nnf,
+        dynamics: &'a dyn Dynamics,
+        smoothing: Smoothing,
+        horizon: usize,
+    ) -> Result<StlObjective<'a>, PlanError> {
+        check_state(spec, dynamics)?;
+        let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
+        let tape = Tape::new(&mus, spec.state.len());
+        let circuit = RobustnessCircuit::new(&formula, mus.len(), horizon + 1, MAX_CIRCUIT_NODES).map_err(|e| PlanError(e.to_string()))?;
+        Ok(StlObjective {
+            formula,
+            tape,
+            preds: mus.len(),
+            dynamics,
+            smoothing,
+            history: Vec::new(),
+            circuit,
+            horizon,
+            rollout: Vec::new(),
+            trace: Vec::new(),
+            slots: Vec::new(),
+            mu: Vec::new(),
+            d_mu: Vec::new(),
+            tape_adjoint: Vec::new(),
+            gx: Vec::new(),
+            scratch: CircuitScratch::default(),
+            adjoint: Adjoint::new(dynamics),
+        })
+    }
+
+    /// The robustness circuit in use (its size is the cost of one evaluation).
+    pub fn circuit(&self) -> &RobustnessCircuit {
+        &self.circuit
+    }
+
+    /// Appends an executed state; the next rollouts are judged after it.
+    pub fn push_history(&mut self, x: &[f64]) -> Result<(), PlanError> {
+        self.history.extend_from_slice(x);
+        self.rebuild()
+    }
+
+    fn rebuild(&mut self) -> Result<(), PlanError> {
+        let steps = self.history.len() / self.dynamics.state_dim() + self.horizon + 1;
+        self.circuit = RobustnessCircuit::new(&self.formula, self.preds, steps, MAX_CIRCUIT_NODES).map_err(|e| PlanError(e.to_string()))?;
+        Ok(())
+    }
+
+    /// rho(0) of history + rollout, and (if `grad`) its control gradient.
+    fn evaluate(&mut self, x0: &[f64], controls: &[f64], grad: Option<&mut [f64]>) -> f64 {
+        let n = self.dynamics.state_dim();
+        let h = controls.len() / self.dynamics.control_dim().max(1);
+        if h != self.horizon {
+            self.horizon = h;
+            self.rebuild().expect("a shorter or equal trace than the circuit already built");
+        }
+        let mut xs = std::mem::take(&mut self.rollout);
+        rollout(self.dynamics, x0, controls, &mut xs);
+        self.trace.clear();
+        self.trace.extend_from_slice(&self.history);
+        self.trace.extend_from_slice(&xs);
+        let steps = self.trace.len() / n;
+        self.slots.resize(self.tape.slots() * steps, 0.0);
+        self.tape.eval_batch(&self.trace, steps, &mut self.slots);
+        self.mu.resize(self.preds * steps, 0.0);
+        for k in 0..self.preds {
+            self.mu[k * steps..(k + 1) * steps].copy_from_slice(self.tape.output_row(&self.slots, steps, k));
+        }
+        let rho = match grad {
+            None => self.circuit.eval(self.smoothing, &self.mu, &mut self.scratch),
+            Some(grad) => {
+                self.d_mu.clear();
+                self.d_mu.resize(self.mu.len(), 0.0);
+                let rho = self.circuit.eval_gradient(self.smoothing, &self.mu, &mut self.scratch, &mut self.d_mu);
+                self.tape_adjoint.clear();
+                self.tape_adjoint.resize(self.tape.slots() * steps, 0.0);
+                for k in 0..self.preds {
+                    let o = self.tape.output_slot(k);
+                    for t in 0..steps {
+                        self.tape_adjoint[o * steps + t] += self.d_mu[k * steps + t];
+                    }
+                }
+                self.gx.clear();
+                self.gx.resize(self.trace.len(), 0.0);
+                self.tape.backward_batch(&self.slots, steps, &mut self.tape_adjoint, &mut self.gx);
+                // Only the rollout depends on the controls.
+                let past = self.history.len();
+                self.adjoint.pull_back(self.dynamics, &xs, controls, &self.gx[past..], grad);
+                rho
+            }
+        };
+        self.rollout = xs;
+        rho
+    }
+}
+
+impl ControlObjective for StlObjective<'_> {
+    fn dynamics(&self) -> &dyn Dynamics {
+        self.dynamics
+    }
+    fn value_gradient(&mut self, x0: &[f64], controls: &[f64], grad: &mut [f64]) -> f64 {
+        self.evaluate(x0, controls, Some(grad))
+    }
+    fn value(&mut self, x0: &[f64], controls: &[f64]) -> f64 {
+        self.evaluate(x0, controls, None)
+    }
+    fn last_rollout(&self) -> &[f64] {
+        &self.rollout
+    }
+}
+
+/// Open-loop gradient ascent on rho(0); t* is still the automaton's first acceptance
+/// of a rollout (`accepts`), so both planners are judged alike.
+pub fn stl_open_loop(objective: &mut StlObjective<'_>, x0: &[f64], accepts: &dyn Fn(&[f64]) -> bool, config: &OpenLoopConfig) -> Plan {
+    climb(Climb { objective, post: None, escape: None, accepts }, x0, config)
+}
+
+/// The STL closed loop: each solve climbs rho(0) of the whole history + prediction.
+pub struct StlReplanner<'o, 'a> {
+    pub objective: &'o mut StlObjective<'a>,
+}
+
+impl Replanner for StlReplanner<'_, '_> {
+    fn dynamics(&self) -> &dyn Dynamics {
+        self.objective.dynamics
+    }
+    fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan {
+        let never = |_: &[f64]| false;
+        climb(Climb { objective: self.objective, post: None, escape: None, accepts: &never }, x, solve)
+    }
+    fn observe(&mut self, x: &[f64]) {
+        // The setup built the circuit of the longest trace, so a shorter one fits.
+        self.objective.push_history(x).expect("the circuit of the longest trace was built at setup");
+    }
+}
+
+/// Builds the objective for a closed loop of `steps` control steps, checking up front
+/// that the circuit of the longest trace (all steps and a full prediction) fits.
+pub fn closed_loop_objective<'a>(
+    spec: &CompiledSpec,
+    formula: Nnf,
+    dynamics: &'a dyn Dynamics,
+    smoothing: Smoothing,
+    horizon: usize,
+    steps: usize,
+) -> Result<StlObjective<'a>, PlanError> {
+    RobustnessCircuit::new(&formula, spec.predicates.len(), steps + horizon + 2, MAX_CIRCUIT_NODES)
+        .map_err(|e| PlanError(e.to_string()))?;
+    StlObjective::new(spec, formula, dynamics, smoothing, horizon)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::automaton::CompileOptions;
+    use crate::dynamics::{SingleIntegrator, Unicycle};
+    use crate::logic::CheckOptions;
+
+    fn setup(src: &str) -> (CompiledSpec, Nnf) {
+        let program = crate::check_str(src, &CheckOptions::default()).unwrap();
+        let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
+        (spec, program.specs[0].nnf())
+    }
+
+    fn check_gradient(src: &str, d: &dyn Dynamics, x0: &[f64], u: &[f64], smoothing: Smoothing, history: &[f64]) {
+        let (spec, nnf) = setup(src);
+        let h = u.len() / d.control_dim();
+        let mut obj = StlObjective::new(&spec, nnf, d, smoothing, h).unwrap();
+        for x in history.chunks(d.state_dim()) {
+            obj.push_history(x).unwrap();
+        }
+        let mut g = vec![0.0; u.len()];
+        let rho = obj.value_gradient(x0, u, &mut g);
+        assert!(rho.is_finite());
+        assert_eq!(rho, obj.value(x0, u));
+        let eps = 1e-6;
+        let mut compared = 0;
+        for i in 0..u.len() {
+            let mut p = u.to_vec();
+            p[i] += eps;
+            let up = obj.value(x0, &p);
+            p[i] -= 2.0 * eps;
+            let down = obj.value(x0, &p);
+            if ((up - rho) - (rho - down)).abs() > 1e-4 * eps {
+                continue; // a kink of the exact max/min
+            }
+            let fd = (up - down) / (2.0 * eps);
+            assert!((fd - g[i]).abs() < 1e-5 * (1.0 + fd.abs()), "du[{i}]: {} vs {fd}", g[i]);
+            compared += usize::from(fd != 0.0);
+        }
+        assert!(compared > 0, "some control has a slope");
+    }
+
+    const PLANAR: &str = "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue & F G![0,3] x > 0.1\n";
+
+    #[test]
+    fn control_gradient_equals_finite_differences() {
+        let u: Vec<f64> = (0..30).map(|i| 0.4 + 0.3 * (i as f64 * 0.7).sin()).collect();
+        let si = SingleIntegrator { dt: 0.1 };
+        check_gradient(PLANAR, &si, &[-1.0, -1.0], &u, Smoothing::Exact, &[]);
+        check_gradient(PLANAR, &si, &[-1.0, -1.0], &u, Smoothing::LogSumExp(0.05), &[]);
+        check_gradient(PLANAR, &si, &[-0.5, -0.9], &u, Smoothing::LogSumExp(0.05), &[-1.0, -1.0, -0.8, -0.95]);
+        let uni = "state x, y, theta, v, omega\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal & G v < 2\n";
+        check_gradient(uni, &Unicycle { dt: 0.1 }, &[-1.0, -1.0, 0.6, 0.5, 0.0], &u, Smoothing::LogSumExp(0.1), &[]);
+    }
+
+    #[test]
+    fn climbing_robustness_reaches_a_goal() {
+        let (spec, nnf) = setup("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
+        let d = SingleIntegrator { dt: 0.1 };
+        // At zero controls every sample ties, the exact subgradient picks x_0 (fixed),
+        // and nothing moves: the stall seen outside the project. Smoothing spreads it.
+        let mut exact = StlObjective::new(&spec, nnf.clone(), &d, Smoothing::Exact, 20).unwrap();
+        let mut g = vec![1.0; 40];
+        exact.value_gradient(&[-1.0, -1.0], &[0.0; 40], &mut g);
+        assert!(g.iter().all(|&x| x == 0.0));
+        let mut obj = StlObjective::new(&spec, nnf, &d, Smoothing::LogSumExp(0.05), 20).unwrap();
+        let accepts = |xs: &[f64]| crate::planner::accepts(&spec, Some(spec.automaton.initial()), 2, xs);
+        let config = OpenLoopConfig {
+            horizon: 20,
+            iterations: 500,
+            method: crate::planner::Method::Adam,
+            learning_rate: 0.05,
+            init: crate::planner::Init::Zero,
+            after: crate::planner::After::Stop,
+            u_min: vec![-2.0; 2],
+            u_max: vec![2.0; 2],
+            plateau_tau: None,
+        };
+        let plan = stl_open_loop(&mut obj, &[-1.0, -1.0], &accepts, &config);
+        assert!(plan.satisfied && plan.t_star.is_some(), "{:?}", plan.t_star);
+    }
+}
