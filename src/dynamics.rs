@@ -20,6 +20,11 @@ pub trait Dynamics: Send + Sync {
     fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]);
     /// `fx = df/dx` (n x n) and `fu = df/du` (n x m), row-major.
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]);
+    /// Whether f is affine in (x, u), so its Jacobians are the same everywhere (what
+    /// the MILP baseline needs). Say true only when it is.
+    fn is_affine(&self) -> bool {
+        false
+    }
 }
 
 fn names(list: &[&str]) -> Vec<String> {
@@ -55,6 +60,9 @@ impl Dynamics for SingleIntegrator {
     fn jacobians(&self, _: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
         fx.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[self.dt, 0.0, 0.0, self.dt]);
+    }
+    fn is_affine(&self) -> bool {
+        true
     }
 }
 
@@ -142,6 +150,9 @@ impl Dynamics for CarFollowing {
         let dt = self.dt;
         fx.copy_from_slice(&[1.0, dt, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, dt, 0.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[0.5 * dt * dt, dt, -0.5 * dt * dt, -dt]);
+    }
+    fn is_affine(&self) -> bool {
+        true
     }
 }
 

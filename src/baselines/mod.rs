@@ -3,8 +3,11 @@
 //! robustness (`milp`). They use the same specs, models and optimiser loops as the
 //! automaton planner, and their rollouts are judged by the same automaton.
 
+pub mod linear;
+pub mod milp;
 pub mod robustness;
 pub mod stl_gradient;
 
-pub use robustness::{CircuitScratch, RobustnessCircuit, Smoothing};
+pub use milp::{plan_milp, MilpConfig, MilpError, MilpPlan, MilpSolver};
+pub use robustness::{CircuitNode, CircuitScratch, RobustnessCircuit, Smoothing};
 pub use stl_gradient::{closed_loop_objective, stl_open_loop, StlObjective, StlReplanner};

@@ -54,6 +54,21 @@ impl std::fmt::Display for CircuitTooLarge {
 
 impl std::error::Error for CircuitTooLarge {}
 
+/// One node of a circuit, for encoders that read its structure (the MILP).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CircuitNode<'c> {
+    /// +-mu_pred(t).
+    Leaf {
+        pred: usize,
+        t: usize,
+        positive: bool,
+    },
+    Const(f64),
+    /// Max or min of the listed earlier nodes.
+    Max(&'c [u32]),
+    Min(&'c [u32]),
+}
+
 /// rho(formula, trace, 0) over traces of `steps` samples of `preds` predicates.
 #[derive(Clone, Debug)]
 pub struct RobustnessCircuit {
@@ -94,6 +109,21 @@ impl RobustnessCircuit {
     /// Edges from nodes to their operands: the cost of one pass.
     pub fn edges(&self) -> usize {
         self.children.len()
+    }
+
+    /// Node `i`; operands come before the nodes that use them.
+    pub fn node(&self, i: usize) -> CircuitNode<'_> {
+        match self.nodes[i] {
+            Node::Leaf { pred, t, positive } => CircuitNode::Leaf { pred: pred as usize, t: t as usize, positive },
+            Node::Const(c) => CircuitNode::Const(c),
+            Node::Max { start, len } => CircuitNode::Max(self.operands(start, len)),
+            Node::Min { start, len } => CircuitNode::Min(self.operands(start, len)),
+        }
+    }
+
+    /// The node of rho(0).
+    pub fn root(&self) -> usize {
+        self.root as usize
     }
 
     /// rho(0) given `mu[pred * steps + t]`.

@@ -1,0 +1,224 @@
+//! Predicates as piecewise-linear functions of the state, for the MILP encoding: a
+//! tree of affine leaves under min, max and sums. `abs` is a max of two pieces; a
+//! 2-D Euclidean norm (`dist`, `norm`) is the max of its projections on `sides`
+//! directions, which turns a disk `dist(p, c) <= r` into its circumscribed polygon
+//! (exact on the polygon's faces, conservative outside it). Anything else that reads
+//! the state nonlinearly (products of state terms, sqrt, exp, sin, cos, 3-D norms)
+//! is refused with the reason.
+
+use crate::logic::Expr;
+
+/// c + sum_i coeffs[i] x_i.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Affine {
+    pub coeffs: Vec<f64>,
+    pub constant: f64,
+}
+
+impl Affine {
+    fn constant(dim: usize, c: f64) -> Affine {
+        Affine { coeffs: vec![0.0; dim], constant: c }
+    }
+
+    fn is_constant(&self) -> bool {
+        self.coeffs.iter().all(|&c| c == 0.0)
+    }
+
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        self.constant + self.coeffs.iter().zip(x).map(|(a, b)| a * b).sum::<f64>()
+    }
+
+    fn scale(&self, k: f64) -> Affine {
+        Affine { coeffs: self.coeffs.iter().map(|c| c * k).collect(), constant: self.constant * k }
+    }
+
+    fn plus(&self, other: &Affine) -> Affine {
+        Affine { coeffs: self.coeffs.iter().zip(&other.coeffs).map(|(a, b)| a + b).collect(), constant: self.constant + other.constant }
+    }
+}
+
+/// A piecewise-linear function of the state.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Piecewise {
+    Affine(Affine),
+    Min(Vec<Piecewise>),
+    Max(Vec<Piecewise>),
+    Sum(Vec<Piecewise>),
+}
+
+impl Piecewise {
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        match self {
+            Piecewise::Affine(a) => a.eval(x),
+            Piecewise::Min(v) => v.iter().map(|p| p.eval(x)).fold(f64::INFINITY, f64::min),
+            Piecewise::Max(v) => v.iter().map(|p| p.eval(x)).fold(f64::NEG_INFINITY, f64::max),
+            Piecewise::Sum(v) => v.iter().map(|p| p.eval(x)).sum(),
+        }
+    }
+
+    pub fn negate(&self) -> Piecewise {
+        match self {
+            Piecewise::Affine(a) => Piecewise::Affine(a.scale(-1.0)),
+            Piecewise::Min(v) => Piecewise::Max(v.iter().map(Piecewise::negate).collect()),
+            Piecewise::Max(v) => Piecewise::Min(v.iter().map(Piecewise::negate).collect()),
+            Piecewise::Sum(v) => Piecewise::Sum(v.iter().map(Piecewise::negate).collect()),
+        }
+    }
+
+    fn scale(&self, k: f64) -> Piecewise {
+        if k < 0.0 {
+            return self.scale(-k).negate();
+        }
+        match self {
+            Piecewise::Affine(a) => Piecewise::Affine(a.scale(k)),
+            Piecewise::Min(v) => Piecewise::Min(v.iter().map(|p| p.scale(k)).collect()),
+            Piecewise::Max(v) => Piecewise::Max(v.iter().map(|p| p.scale(k)).collect()),
+            Piecewise::Sum(v) => Piecewise::Sum(v.iter().map(|p| p.scale(k)).collect()),
+        }
+    }
+
+    fn add(self, other: Piecewise) -> Piecewise {
+        match (self, other) {
+            (Piecewise::Affine(a), Piecewise::Affine(b)) => Piecewise::Affine(a.plus(&b)),
+            // An affine term moves inside a min or max: min(a_i) + b = min(a_i + b).
+            (Piecewise::Affine(a), Piecewise::Min(v)) | (Piecewise::Min(v), Piecewise::Affine(a)) => {
+                Piecewise::Min(v.into_iter().map(|p| p.add(Piecewise::Affine(a.clone()))).collect())
+            }
+            (Piecewise::Affine(a), Piecewise::Max(v)) | (Piecewise::Max(v), Piecewise::Affine(a)) => {
+                Piecewise::Max(v.into_iter().map(|p| p.add(Piecewise::Affine(a.clone()))).collect())
+            }
+            (Piecewise::Sum(mut v), other) | (other, Piecewise::Sum(mut v)) => {
+                v.push(other);
+                Piecewise::Sum(v)
+            }
+            (a, b) => Piecewise::Sum(vec![a, b]),
+        }
+    }
+
+    fn as_constant(&self) -> Option<f64> {
+        match self {
+            Piecewise::Affine(a) if a.is_constant() => Some(a.constant),
+            _ => None,
+        }
+    }
+
+    /// Pieces that need a choice (a binary variable each) when maximised over.
+    pub fn max_pieces(&self) -> usize {
+        match self {
+            Piecewise::Affine(_) => 0,
+            Piecewise::Min(v) | Piecewise::Sum(v) => v.iter().map(Piecewise::max_pieces).sum(),
+            Piecewise::Max(v) => v.len() + v.iter().map(Piecewise::max_pieces).sum::<usize>(),
+        }
+    }
+}
+
+/// How a predicate was made linear, for the report.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Approximations {
+    /// Euclidean norms replaced by polygons.
+    pub polygons: usize,
+}
+
+/// `e` over a state of `dim` components as a piecewise-linear function, norms as
+/// `sides`-gons; `Err` says why it cannot be.
+pub fn piecewise(e: &Expr, dim: usize, sides: usize, notes: &mut Approximations) -> Result<Piecewise, String> {
+    if let Some(c) = e.const_value() {
+        return Ok(Piecewise::Affine(Affine::constant(dim, c)));
+    }
+    let pl = |a: &Expr, notes: &mut Approximations| piecewise(a, dim, sides, notes);
+    Ok(match e {
+        Expr::Const(c) => Piecewise::Affine(Affine::constant(dim, c.get())),
+        Expr::Var(i) => {
+            let mut a = Affine::constant(dim, 0.0);
+            a.coeffs[*i] = 1.0;
+            Piecewise::Affine(a)
+        }
+        Expr::Neg(a) => pl(a, notes)?.negate(),
+        Expr::Add(a, b) => pl(a, notes)?.add(pl(b, notes)?),
+        Expr::Sub(a, b) => pl(a, notes)?.add(pl(b, notes)?.negate()),
+        Expr::Mul(a, b) => {
+            let (pa, pb) = (pl(a, notes)?, pl(b, notes)?);
+            match (pa.as_constant(), pb.as_constant()) {
+                (Some(k), _) => pb.scale(k),
+                (_, Some(k)) => pa.scale(k),
+                _ => return Err("it multiplies two terms that depend on the state".into()),
+            }
+        }
+        Expr::Div(a, b) => match pl(b, notes)?.as_constant() {
+            Some(k) if k != 0.0 => pl(a, notes)?.scale(1.0 / k),
+            _ => return Err("it divides by a term that depends on the state".into()),
+        },
+        Expr::Abs(a) => {
+            let p = pl(a, notes)?;
+            Piecewise::Max(vec![p.negate(), p])
+        }
+        Expr::Min(v) => Piecewise::Min(v.iter().map(|a| pl(a, notes)).collect::<Result<_, _>>()?),
+        Expr::Max(v) => Piecewise::Max(v.iter().map(|a| pl(a, notes)).collect::<Result<_, _>>()?),
+        Expr::Norm(v) => {
+            let parts: Vec<Piecewise> = v.iter().map(|a| pl(a, notes)).collect::<Result<_, _>>()?;
+            let affine: Option<Vec<Affine>> = parts
+                .iter()
+                .map(|p| match p {
+                    Piecewise::Affine(a) => Some(a.clone()),
+                    _ => None,
+                })
+                .collect();
+            match (affine, parts.len()) {
+                (Some(_), 1) => Piecewise::Max(vec![parts[0].negate(), parts[0].clone()]),
+                (Some(a), 2) => {
+                    notes.polygons += 1;
+                    // ||d|| >= max_k <n_k, d>, equal on the sides directions n_k.
+                    let faces = (0..sides)
+                        .map(|k| {
+                            let theta = 2.0 * std::f64::consts::PI * k as f64 / sides as f64;
+                            Piecewise::Affine(a[0].scale(theta.cos()).plus(&a[1].scale(theta.sin())))
+                        })
+                        .collect();
+                    Piecewise::Max(faces)
+                }
+                (Some(_), n) => return Err(format!("it takes a Euclidean norm in {n} dimensions (only 1 and 2 have a polygon form here)")),
+                (None, _) => return Err("it takes the norm of a nonlinear term".into()),
+            }
+        }
+        Expr::Sqrt(_) => return Err("it takes a square root of the state".into()),
+        Expr::Exp(_) => return Err("it takes exp of the state".into()),
+        Expr::Sin(_) | Expr::Cos(_) => return Err("it takes sin or cos of the state".into()),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logic::CheckOptions;
+
+    fn mu(src: &str) -> Vec<Expr> {
+        let p = crate::check_str(&format!("state x, y\n{src}"), &CheckOptions::default()).unwrap();
+        p.specs[0].predicates.iter().map(|p| p.mu.clone()).collect()
+    }
+
+    #[test]
+    fn linear_predicates_are_exact_and_disks_become_circumscribed_polygons() {
+        let exprs = mu("spec s = F (2 * x - y / 4 > 1 & abs(x - 0.5) < 0.2 & max(x, -y) >= min(y, 3)) & G dist((x, y), (0.1, 0)) > 0.4\n");
+        let mut notes = Approximations::default();
+        let pw: Vec<Piecewise> = exprs.iter().map(|e| piecewise(e, 2, 16, &mut notes).unwrap()).collect();
+        assert_eq!(notes.polygons, 1);
+        for i in 0..40 {
+            let x = [(i as f64 * 0.37).sin(), (i as f64 * 0.91).cos()];
+            for (e, p) in exprs.iter().zip(&pw).take(exprs.len() - 1) {
+                assert!((e.eval(&x) - p.eval(&x)).abs() < 1e-12);
+            }
+            // dist - 0.4 >= polygon form: outside the polygon implies outside the disk.
+            let (e, p) = (&exprs[exprs.len() - 1], &pw[pw.len() - 1]);
+            let norm = e.eval(&x) + 0.4;
+            let lowest = norm * (std::f64::consts::PI / 16.0).cos() - 0.4;
+            assert!(p.eval(&x) <= e.eval(&x) + 1e-12 && p.eval(&x) >= lowest - 1e-12, "{x:?}");
+        }
+    }
+
+    #[test]
+    fn nonlinear_predicates_are_refused_with_the_reason() {
+        let exprs = mu("spec s = F x * y > 1 & F sin(x) > 0 & F norm(x, y, x) < 1\n");
+        let reasons: Vec<String> = exprs.iter().map(|e| piecewise(e, 2, 16, &mut Approximations::default()).unwrap_err()).collect();
+        assert!(reasons[0].contains("multiplies") && reasons[1].contains("sin") && reasons[2].contains("3 dimensions"), "{reasons:?}");
+    }
+}

@@ -1,0 +1,589 @@
+//! The MILP baseline: STL robustness maximised exactly by mixed-integer programming,
+//! the big-M encoding of Raman et al. (2014) and Belta et al. (2019), for affine
+//! dynamics and piecewise-linear predicates (`linear`), under control bounds.
+//!
+//! The encoding walks the robustness circuit. Because every node of the normal form
+//! is monotone in its operands and the objective maximises the root, a min needs only
+//! z <= a_i (no binary), and a max needs z <= a_i + M_i (1 - b_i) with one binary per
+//! operand and sum b_i = 1 (z may not exceed the chosen operand). So the root is at
+//! most rho of the trajectory, and equal to it at the optimum. Each M_i is the node's
+//! own interval width, from interval arithmetic over the states reachable under the
+//! bounds, and operands that can never be the max (or min) are dropped. States of an
+//! executed history are constants, so a closed-loop solve folds the past into numbers.
+//!
+//! Models are built with good_lp. The default solver is microlp (pure Rust), solved
+//! through its own interface to read nodes, simplex iterations, the bound and the
+//! gap; `--features highs` adds HiGHS.
+
+use std::time::{Duration, Instant};
+
+use good_lp::{variable, Constraint, Expression, ProblemVariables, Variable};
+
+use super::linear::{piecewise, Approximations, Piecewise};
+use super::robustness::{CircuitNode, RobustnessCircuit};
+use super::stl_gradient::MAX_CIRCUIT_NODES;
+use crate::automaton::CompiledSpec;
+use crate::dynamics::Dynamics;
+use crate::logic::Nnf;
+
+/// Which MILP solver runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MilpSolver {
+    /// microlp: pure Rust, always built.
+    MicroLp,
+    /// HiGHS (C++), with `--features highs`.
+    #[cfg(feature = "highs")]
+    Highs,
+}
+
+impl MilpSolver {
+    pub fn name(self) -> &'static str {
+        match self {
+            MilpSolver::MicroLp => "microlp",
+            #[cfg(feature = "highs")]
+            MilpSolver::Highs => "highs",
+        }
+    }
+}
+
+/// Settings of one MILP solve.
+#[derive(Clone, Debug)]
+pub struct MilpConfig {
+    pub horizon: usize,
+    /// Finite control bounds, one per control component (big-M needs them).
+    pub u_min: Vec<f64>,
+    pub u_max: Vec<f64>,
+    /// Wall-clock budget of the solver.
+    pub time_limit: Option<Duration>,
+    /// Relative gap at which the solver may stop (0: prove optimality).
+    pub mip_gap: f64,
+    /// Sides of the polygon that stands for a 2-D norm.
+    pub polygon_sides: usize,
+    pub solver: MilpSolver,
+}
+
+/// Why there is no MILP plan.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MilpError {
+    /// The model is not affine.
+    Dynamics(String),
+    /// A predicate is not piecewise linear: its text and why.
+    Predicate {
+        text: String,
+        why: String,
+    },
+    /// Control bounds missing or infinite.
+    Bounds(String),
+    Circuit(String),
+    /// The solver failed, or stopped before it found any feasible plan.
+    Solver(String),
+}
+
+impl std::fmt::Display for MilpError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MilpError::Dynamics(m) => write!(f, "the {m} model is not affine, so it has no MILP encoding"),
+            MilpError::Predicate { text, why } => write!(f, "predicate `{text}` has no MILP encoding: {why}"),
+            MilpError::Bounds(s) | MilpError::Circuit(s) | MilpError::Solver(s) => f.write_str(s),
+        }
+    }
+}
+
+impl std::error::Error for MilpError {}
+
+/// A solved MILP and what the solver said about it.
+#[derive(Clone, Debug)]
+pub struct MilpPlan {
+    /// H x m.
+    pub controls: Vec<f64>,
+    /// x_0..x_H by the model (not the solver's state variables).
+    pub states: Vec<f64>,
+    /// The encoding's rho(0) at the returned plan (polygons for disks).
+    pub objective: f64,
+    /// Best proven bound on it, and the relative gap, where the solver tells them.
+    pub bound: Option<f64>,
+    pub gap: Option<f64>,
+    pub optimal: bool,
+    /// Why the solver stopped.
+    pub status: String,
+    pub nodes: Option<u64>,
+    pub simplex_iterations: Option<u64>,
+    pub solve_ms: f64,
+    /// Time to build the model.
+    pub build_ms: f64,
+    pub binaries: usize,
+    pub continuous: usize,
+    pub constraints: usize,
+    pub approximations: Approximations,
+}
+
+/// A node's value in the model: an affine expression with interval bounds.
+#[derive(Clone)]
+struct Value {
+    expr: Expression,
+    lo: f64,
+    hi: f64,
+}
+
+impl Value {
+    fn constant(c: f64) -> Value {
+        Value { expr: Expression::from(c), lo: c, hi: c }
+    }
+    fn is_constant(&self) -> bool {
+        self.lo == self.hi
+    }
+}
+
+/// The model under construction: variables in creation order (microlp reports values
+/// in that order), constraints, counts.
+struct Model {
+    vars: ProblemVariables,
+    count: usize,
+    constraints: Vec<Constraint>,
+    binaries: usize,
+}
+
+impl Model {
+    fn continuous(&mut self, lo: f64, hi: f64) -> (Variable, usize) {
+        self.count += 1;
+        (self.vars.add(variable().min(lo).max(hi)), self.count - 1)
+    }
+    fn binary(&mut self) -> Variable {
+        self.count += 1;
+        self.binaries += 1;
+        self.vars.add(variable().binary())
+    }
+
+    /// min (`is_max` false) or max of the operands as a new value.
+    fn extremum(&mut self, is_max: bool, ops: Vec<Value>) -> Value {
+        // Operands that can never be the extremum go; constants fold into one.
+        let sign = if is_max { 1.0 } else { -1.0 };
+        let (mut kept, mut best_const): (Vec<Value>, Option<f64>) = (Vec::new(), None);
+        for v in ops {
+            if v.is_constant() {
+                let c = v.lo;
+                best_const = Some(best_const.map_or(c, |b| if sign * c > sign * b { c } else { b }));
+            } else {
+                kept.push(v);
+            }
+        }
+        if let Some(c) = best_const {
+            kept.push(Value::constant(c));
+        }
+        // For a max, an operand whose upper end is below another's lower end never wins.
+        let floor = kept.iter().map(|v| if is_max { v.lo } else { -v.hi }).fold(f64::NEG_INFINITY, f64::max);
+        let mut i = 0;
+        while kept.len() > 1 && i < kept.len() {
+            let top = if is_max { kept[i].hi } else { -kept[i].lo };
+            let own = if is_max { kept[i].lo } else { -kept[i].hi };
+            if top < floor || (top == floor && own < floor) {
+                kept.swap_remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        if kept.len() == 1 {
+            return kept.pop().expect("one operand is left");
+        }
+        let lo = kept.iter().map(|v| v.lo).fold(if is_max { f64::NEG_INFINITY } else { f64::INFINITY }, |a, b| {
+            if is_max {
+                a.max(b)
+            } else {
+                a.min(b)
+            }
+        });
+        let hi = kept.iter().map(|v| v.hi).fold(if is_max { f64::NEG_INFINITY } else { f64::INFINITY }, |a, b| {
+            if is_max {
+                a.max(b)
+            } else {
+                a.min(b)
+            }
+        });
+        let (z, _) = self.continuous(lo, hi);
+        if is_max {
+            let mut choice = Expression::from(0.0);
+            for v in &kept {
+                let b = self.binary();
+                choice += b;
+                // z <= v + (hi - v.lo) (1 - b)
+                let m = hi - v.lo;
+                self.constraints.push((Expression::from(z) - v.expr.clone() + m * b).leq(m));
+            }
+            self.constraints.push(choice.eq(1.0));
+        } else {
+            for v in &kept {
+                self.constraints.push((Expression::from(z) - v.expr.clone()).leq(0.0));
+            }
+        }
+        Value { expr: Expression::from(z), lo, hi }
+    }
+}
+
+/// A state in the model: a known vector (x_0, the history) or variables, with bounds.
+struct StateBox {
+    vars: Option<Vec<Variable>>,
+    value: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+/// Plans `config.horizon` controls from `x0`, after the executed `history` (states
+/// before x_0, rows of n; empty open loop), maximising rho(0) of history + plan.
+pub fn plan_milp(
+    spec: &CompiledSpec,
+    formula: &Nnf,
+    dynamics: &dyn Dynamics,
+    history: &[f64],
+    x0: &[f64],
+    config: &MilpConfig,
+) -> Result<MilpPlan, MilpError> {
+    let started = Instant::now();
+    let (n, m, h) = (dynamics.state_dim(), dynamics.control_dim(), config.horizon);
+    if !dynamics.is_affine() {
+        return Err(MilpError::Dynamics(dynamics.name().to_string()));
+    }
+    if config.u_min.len() != m || config.u_max.len() != m || config.u_min.iter().chain(&config.u_max).any(|b| !b.is_finite()) {
+        return Err(MilpError::Bounds(format!("the MILP needs finite bounds on all {m} controls (big-M comes from them)")));
+    }
+    let mut notes = Approximations::default();
+    let pieces: Vec<Piecewise> = spec
+        .predicates
+        .iter()
+        .map(|p| piecewise(&p.mu, n, config.polygon_sides, &mut notes).map_err(|why| MilpError::Predicate { text: p.text.clone(), why }))
+        .collect::<Result<_, _>>()?;
+    let past = history.len() / n.max(1);
+    let steps = past + h + 1;
+    let circuit = RobustnessCircuit::new(formula, pieces.len(), steps, MAX_CIRCUIT_NODES).map_err(|e| MilpError::Circuit(e.to_string()))?;
+    // x_{t+1} = A x_t + B u_t + c, read off the affine model.
+    let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * m]);
+    dynamics.jacobians(x0, &vec![0.0; m], &mut a, &mut b);
+    let mut c = vec![0.0; n];
+    dynamics.step(&vec![0.0; n], &vec![0.0; m], &mut c);
+
+    let mut model = Model { vars: ProblemVariables::new(), count: 0, constraints: Vec::new(), binaries: 0 };
+    let mut u_index = Vec::with_capacity(h * m);
+    let mut u_vars = Vec::with_capacity(h * m);
+    for _ in 0..h {
+        for k in 0..m {
+            let (v, i) = model.continuous(config.u_min[k], config.u_max[k]);
+            u_vars.push(v);
+            u_index.push(i);
+        }
+    }
+    let mut states: Vec<StateBox> = history
+        .chunks(n)
+        .chain(std::iter::once(x0))
+        .map(|x| StateBox { vars: None, value: x.to_vec(), lo: x.to_vec(), hi: x.to_vec() })
+        .collect();
+    for t in 0..h {
+        let prev = &states[past + t];
+        let (mut lo, mut hi) = (c.clone(), c.clone());
+        for i in 0..n {
+            for j in 0..n {
+                let (p, q) = (a[i * n + j] * prev.lo[j], a[i * n + j] * prev.hi[j]);
+                lo[i] += p.min(q);
+                hi[i] += p.max(q);
+            }
+            for k in 0..m {
+                let (p, q) = (b[i * m + k] * config.u_min[k], b[i * m + k] * config.u_max[k]);
+                lo[i] += p.min(q);
+                hi[i] += p.max(q);
+            }
+        }
+        let vars: Vec<Variable> = (0..n).map(|i| model.continuous(lo[i], hi[i]).0).collect();
+        for i in 0..n {
+            let mut e = Expression::from(vars[i]) - c[i];
+            for j in 0..n {
+                let coef = a[i * n + j];
+                if coef != 0.0 {
+                    match &prev.vars {
+                        Some(pv) => e -= coef * pv[j],
+                        None => e -= coef * prev.value[j],
+                    }
+                }
+            }
+            for k in 0..m {
+                let coef = b[i * m + k];
+                if coef != 0.0 {
+                    e -= coef * u_vars[t * m + k];
+                }
+            }
+            model.constraints.push(e.eq(0.0));
+        }
+        states.push(StateBox { vars: Some(vars), value: vec![0.0; n], lo, hi });
+    }
+
+    let mut values: Vec<Option<Value>> = vec![None; circuit.len()];
+    for i in 0..circuit.len() {
+        let v = match circuit.node(i) {
+            CircuitNode::Const(c) => Value::constant(c),
+            CircuitNode::Leaf { pred, t, positive } => {
+                let p = if positive { pieces[pred].clone() } else { pieces[pred].negate() };
+                encode_piecewise(&mut model, &p, &states[t])
+            }
+            CircuitNode::Max(ops) | CircuitNode::Min(ops) => {
+                let is_max = matches!(circuit.node(i), CircuitNode::Max(_));
+                let operands = ops.iter().map(|&o| values[o as usize].clone().expect("operands come first")).collect();
+                model.extremum(is_max, operands)
+            }
+        };
+        values[i] = Some(v);
+    }
+    let root = values[circuit.root()].take().expect("the root was encoded");
+    if !root.lo.is_finite() && root.is_constant() {
+        // rho is +-inf whatever the controls do: any plan is optimal.
+        let controls = vec![0.0; h * m];
+        let mut xs = Vec::new();
+        crate::planner::rollout(dynamics, x0, &controls, &mut xs);
+        return Ok(trivial(controls, xs, root.lo, notes, started));
+    }
+    // Maximise a variable r <= root: solvers drop an objective's constant term.
+    let (r, _) = model.continuous(root.lo, root.hi);
+    model.constraints.push((Expression::from(r) - root.expr).leq(0.0));
+    let build_ms = started.elapsed().as_secs_f64() * 1e3;
+    let (binaries, continuous, constraints) = (model.binaries, model.count - model.binaries, model.constraints.len());
+    let solved = solve(model, Expression::from(r), &u_index, &u_vars, config)?;
+    let mut xs = Vec::new();
+    crate::planner::rollout(dynamics, x0, &solved.controls, &mut xs);
+    Ok(MilpPlan {
+        controls: solved.controls,
+        states: xs,
+        objective: solved.objective,
+        bound: solved.bound,
+        gap: solved.gap,
+        optimal: solved.optimal,
+        status: solved.status,
+        nodes: solved.nodes,
+        simplex_iterations: solved.iterations,
+        solve_ms: solved.ms,
+        build_ms,
+        binaries,
+        continuous,
+        constraints,
+        approximations: notes,
+    })
+}
+
+fn trivial(controls: Vec<f64>, states: Vec<f64>, rho: f64, notes: Approximations, started: Instant) -> MilpPlan {
+    MilpPlan {
+        controls,
+        states,
+        objective: rho,
+        bound: Some(rho),
+        gap: Some(0.0),
+        optimal: true,
+        status: "trivial: rho does not depend on the controls".into(),
+        nodes: Some(0),
+        simplex_iterations: Some(0),
+        solve_ms: 0.0,
+        build_ms: started.elapsed().as_secs_f64() * 1e3,
+        binaries: 0,
+        continuous: 0,
+        constraints: 0,
+        approximations: notes,
+    }
+}
+
+/// A piecewise-linear predicate at one state.
+fn encode_piecewise(model: &mut Model, p: &Piecewise, x: &StateBox) -> Value {
+    match p {
+        Piecewise::Affine(a) => {
+            let Some(vars) = &x.vars else {
+                return Value::constant(a.eval(&x.value));
+            };
+            let (mut lo, mut hi, mut expr) = (a.constant, a.constant, Expression::from(a.constant));
+            for (j, &coef) in a.coeffs.iter().enumerate() {
+                if coef != 0.0 {
+                    expr += coef * vars[j];
+                    lo += (coef * x.lo[j]).min(coef * x.hi[j]);
+                    hi += (coef * x.lo[j]).max(coef * x.hi[j]);
+                }
+            }
+            Value { expr, lo, hi }
+        }
+        Piecewise::Sum(parts) => {
+            let vals: Vec<Value> = parts.iter().map(|q| encode_piecewise(model, q, x)).collect();
+            let mut out = Value::constant(0.0);
+            for v in vals {
+                out.expr += v.expr;
+                out.lo += v.lo;
+                out.hi += v.hi;
+            }
+            out
+        }
+        Piecewise::Min(parts) | Piecewise::Max(parts) => {
+            let vals = parts.iter().map(|q| encode_piecewise(model, q, x)).collect();
+            model.extremum(matches!(p, Piecewise::Max(_)), vals)
+        }
+    }
+}
+
+struct Solved {
+    controls: Vec<f64>,
+    objective: f64,
+    bound: Option<f64>,
+    gap: Option<f64>,
+    optimal: bool,
+    status: String,
+    nodes: Option<u64>,
+    iterations: Option<u64>,
+    ms: f64,
+}
+
+// microlp reports values by creation index, HiGHS by variable.
+#[cfg_attr(not(feature = "highs"), allow(unused_variables))]
+fn solve(model: Model, objective: Expression, u_index: &[usize], u_vars: &[Variable], config: &MilpConfig) -> Result<Solved, MilpError> {
+    let Model { vars, constraints, .. } = model;
+    match config.solver {
+        MilpSolver::MicroLp => solve_microlp(vars, constraints, objective, u_index, config),
+        #[cfg(feature = "highs")]
+        MilpSolver::Highs => solve_highs(vars, constraints, objective, u_vars, config),
+    }
+}
+
+fn solve_microlp(
+    vars: ProblemVariables,
+    constraints: Vec<Constraint>,
+    objective: Expression,
+    u_index: &[usize],
+    config: &MilpConfig,
+) -> Result<Solved, MilpError> {
+    use good_lp::SolverModel as _;
+    let mut problem = vars.maximise(objective).using(good_lp::microlp);
+    for c in constraints {
+        problem.add_constraint(c);
+    }
+    let mut options = microlp::SolveOptions::default();
+    options.time_limit = config.time_limit;
+    options.mip_gap = config.mip_gap;
+    let started = Instant::now();
+    let outcome = problem.as_inner().solve_with(options).map_err(|e| MilpError::Solver(format!("microlp: {e}")))?;
+    let ms = started.elapsed().as_secs_f64() * 1e3;
+    let stats = outcome.stats();
+    let reason = format!("{:?}", outcome.termination_reason());
+    let optimal = outcome.is_optimal();
+    let solution = outcome
+        .into_solution()
+        .map_err(|_| MilpError::Solver(format!("microlp stopped ({reason}) after {ms:.0} ms before it found any feasible plan")))?;
+    let values: Vec<f64> = solution.iter().map(|(_, v)| v).collect();
+    Ok(Solved {
+        controls: u_index.iter().map(|&i| values[i]).collect(),
+        objective: solution.objective(),
+        bound: stats.best_bound,
+        gap: stats.gap,
+        optimal,
+        status: reason,
+        nodes: Some(stats.nodes_solved),
+        iterations: Some(stats.lp_iterations),
+        ms,
+    })
+}
+
+#[cfg(feature = "highs")]
+fn solve_highs(
+    vars: ProblemVariables,
+    constraints: Vec<Constraint>,
+    objective: Expression,
+    u_vars: &[Variable],
+    config: &MilpConfig,
+) -> Result<Solved, MilpError> {
+    use good_lp::{Solution as _, SolutionStatus, SolverModel as _};
+    let mut problem = vars.maximise(objective.clone()).using(good_lp::highs);
+    for c in constraints {
+        problem.add_constraint(c);
+    }
+    if let Some(t) = config.time_limit {
+        problem = problem.set_time_limit(t.as_secs_f64());
+    }
+    problem = problem.set_mip_rel_gap(config.mip_gap as f32).map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
+    problem = problem.set_threads(1);
+    let started = Instant::now();
+    let solution = problem.solve().map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
+    let ms = started.elapsed().as_secs_f64() * 1e3;
+    let status = solution.status();
+    Ok(Solved {
+        controls: u_vars.iter().map(|&v| solution.value(v)).collect(),
+        objective: objective.eval_with(&solution),
+        bound: None,
+        gap: None,
+        optimal: status == SolutionStatus::Optimal,
+        status: format!("{status:?}"),
+        nodes: None,
+        iterations: None,
+        ms,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::automaton::CompileOptions;
+    use crate::dynamics::{SingleIntegrator, Unicycle};
+    use crate::logic::CheckOptions;
+
+    fn setup(src: &str) -> (CompiledSpec, Nnf) {
+        let program = crate::check_str(src, &CheckOptions::default()).unwrap();
+        let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
+        (spec, program.specs[0].nnf())
+    }
+
+    fn config(h: usize) -> MilpConfig {
+        MilpConfig {
+            horizon: h,
+            u_min: vec![-2.0; 2],
+            u_max: vec![2.0; 2],
+            time_limit: Some(Duration::from_secs(60)),
+            mip_gap: 0.0,
+            polygon_sides: 16,
+            solver: MilpSolver::MicroLp,
+        }
+    }
+
+    fn rho(spec: &CompiledSpec, nnf: &Nnf, xs: &[f64], n: usize) -> f64 {
+        let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| xs.chunks(n).map(|x| p.mu.eval(x)).collect()).collect();
+        crate::monitor::robustness(nnf, &mu, xs.len() / n)[0]
+    }
+
+    #[test]
+    fn the_optimum_is_the_monitors_robustness_of_its_own_trajectory() {
+        let (spec, nnf) = setup(
+            "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred left = x in [-1.2, -0.6]\nspec s = F goal & G x > -1.5 & (left U goal)\n",
+        );
+        let d = SingleIntegrator { dt: 0.1 };
+        let plan = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &config(12)).unwrap();
+        assert!(plan.optimal, "{}", plan.status);
+        let r = rho(&spec, &nnf, &plan.states, 2);
+        assert!((plan.objective - r).abs() < 1e-6, "MILP {} vs monitor {r}", plan.objective);
+        assert!(plan.binaries > 0 && plan.controls.iter().all(|u| u.abs() <= 2.0 + 1e-9));
+    }
+
+    #[test]
+    fn a_disk_becomes_a_polygon_whose_robustness_is_conservative() {
+        let (spec, nnf) = setup(
+            "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n",
+        );
+        let d = SingleIntegrator { dt: 0.1 };
+        let plan = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &config(15)).unwrap();
+        assert_eq!(plan.approximations.polygons, 1);
+        let r = rho(&spec, &nnf, &plan.states, 2);
+        assert!(plan.objective > 0.0 && plan.objective <= r + 1e-6, "MILP {} vs monitor {r}", plan.objective);
+    }
+
+    #[test]
+    fn history_is_constant_and_what_cannot_be_encoded_is_refused() {
+        let (spec, nnf) = setup("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
+        let d = SingleIntegrator { dt: 0.1 };
+        // The goal was already visited: any plan keeps rho at that visit's margin.
+        let history = [1.0, 1.0, 0.5, 0.5];
+        let plan = plan_milp(&spec, &nnf, &d, &history, &[0.0, 0.0], &config(5)).unwrap();
+        assert!((plan.objective - 0.2).abs() < 1e-9, "{}", plan.objective);
+        let uni = Unicycle { dt: 0.1 };
+        let (s5, n5) = setup("state x, y, theta, v, omega\nspec s = F x > 1\n");
+        assert_eq!(plan_milp(&s5, &n5, &uni, &[], &[0.0; 5], &config(5)).unwrap_err(), MilpError::Dynamics("unicycle".into()));
+        let (sq, nq) = setup("state x, y\nspec s = F x * y > 1\n");
+        assert!(matches!(plan_milp(&sq, &nq, &d, &[], &[0.0; 2], &config(5)), Err(MilpError::Predicate { .. })));
+        let mut unbounded = config(5);
+        unbounded.u_max = vec![f64::INFINITY; 2];
+        assert!(matches!(plan_milp(&spec, &nnf, &d, &[], &[0.0; 2], &unbounded), Err(MilpError::Bounds(_))));
+    }
+}
