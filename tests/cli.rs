@@ -172,3 +172,43 @@ fn compile_takes_json_like_every_command() {
     let o = specc(&["compile", &example("phi2.spec"), "--json"]);
     assert_eq!(stdout_json(&o)["format"], "specc-compiled/1");
 }
+
+#[test]
+fn bench_quick_json_holds_every_cell_of_both_tables() {
+    let o = specc(&["bench", "--quick", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j = stdout_json(&o);
+    let methods: Vec<&str> = j["methods"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+    assert_eq!(methods, ["max-min", "max-plus", "soft-max-plus", "stl-gradient", "stl-gradient-lse", "milp"]);
+    let cells = j["cells"].as_array().unwrap();
+    let rows = [("phi1", "open"), ("phi1", "closed"), ("phi2", "open"), ("phi2", "closed"), ("acc", "closed")];
+    for settings in ["paper", "specc"] {
+        for (scene, lp) in rows {
+            for m in &methods {
+                let cell = cells
+                    .iter()
+                    .find(|c| c["settings"] == settings && c["scene"] == scene && c["loop"] == lp && c["method"] == *m)
+                    .unwrap_or_else(|| panic!("no cell {settings} {scene} {lp} {m}"));
+                // The MILP needs affine dynamics; the unicycle is not.
+                let applies = !(scene == "phi2" && *m == "milp");
+                assert_eq!(cell["applies"], applies, "{cell}");
+                if applies {
+                    assert_eq!(cell["ran"], true, "{cell}");
+                    let time = if lp == "open" { &cell["ms_per_iteration"] } else { &cell["ms_per_step"] };
+                    assert!(time.as_f64().is_some_and(|t| t > 0.0), "{cell}");
+                    assert!(cell["robustness"].is_number() || cell["robustness"].is_null(), "{cell}");
+                } else {
+                    assert!(cell["note"].as_str().unwrap().contains("nonlinear"), "{cell}");
+                }
+            }
+        }
+    }
+    // The automaton planners reach phi1 and phi2 open loop at the paper's settings.
+    for scene in ["phi1", "phi2"] {
+        let c = cells
+            .iter()
+            .find(|c| c["settings"] == "paper" && c["scene"] == scene && c["loop"] == "open" && c["method"] == "max-plus")
+            .unwrap();
+        assert!(c["t_star"].as_u64().is_some() && c["satisfied"] == true, "{c}");
+    }
+}

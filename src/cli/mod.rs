@@ -2,6 +2,8 @@
 //! one function per subcommand, diagnostics on stderr, exit status 0 (job done),
 //! 1 (bad input) or 2 (bad command line).
 
+mod bench;
+mod bench_table;
 mod compile;
 mod monitor;
 mod picture;
@@ -105,6 +107,14 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Reproduce the paper's Table I: every method on every benchmark scene.
+    Bench {
+        #[arg(long)]
+        json: bool,
+        /// Shorter closed loops and solver budgets (under a minute).
+        #[arg(long)]
+        quick: bool,
+    },
 }
 
 fn parse_semiring(s: &str) -> Result<SemiringName, String> {
@@ -156,6 +166,7 @@ pub fn run(cli: Cli) -> ExitCode {
         }),
         Command::Plan { scenario, json, out } => plan::plan(&scenario, json, out.as_deref()),
         Command::Mpc { scenario, json, out } => plan::closed(&scenario, json, out.as_deref()),
+        Command::Bench { json, quick } => bench::run(json, quick),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -196,7 +207,12 @@ pub(crate) fn read_text(path: &Path) -> Result<String, Reported> {
 /// Parses and checks a spec file, reporting every diagnostic.
 pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<Program, Reported> {
     let source = read_text(path)?;
-    let name = path.display().to_string();
+    program_from_source(&path.display().to_string(), &source, params)
+}
+
+/// Parses and checks `source`, reporting diagnostics against the file `name`.
+pub(crate) fn program_from_source(name: &str, source: &str, params: Vec<(String, f64)>) -> Result<Program, Reported> {
+    let (name, source) = (name.to_string(), source.to_string());
     let file = parse(&source, Limits::default()).map_err(|d| {
         emit(&name, &source, &d);
         Reported

@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::compile::{compile_one, select};
 use super::scenario::{bad_value, load, Scenario};
-use super::{load_program, print_stdout, Reported};
+use super::{print_stdout, program_from_source, Reported};
 use crate::automaton::CompiledSpec;
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{Program, Spec};
@@ -38,10 +38,23 @@ pub(crate) struct Setup {
 /// Reads a scenario and everything it names, validating each value.
 pub(crate) fn setup(path: &Path) -> Result<Setup, Reported> {
     let (scenario, text) = load(path)?;
+    setup_from(path, scenario, &text, &|spec_path| super::read_text(spec_path))
+}
+
+/// `setup` of a scenario already read from `path` (its `text`), with the spec file
+/// read by `read_spec` (the bench reads the examples built into the binary).
+pub(crate) fn setup_from(
+    path: &Path,
+    scenario: Scenario,
+    text: &str,
+    read_spec: &dyn Fn(&Path) -> Result<String, Reported>,
+) -> Result<Setup, Reported> {
+    let text = text.to_string();
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
     let spec_path = dir.join(&scenario.spec.file);
     let params: Vec<(String, f64)> = scenario.spec.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
-    let program = load_program(&spec_path, params)?;
+    let source = read_spec(&spec_path)?;
+    let program = program_from_source(&spec_path.display().to_string(), &source, params)?;
     let selected = select(&program, &spec_path, scenario.spec.name.as_deref())?;
     if selected.len() != 1 {
         return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));
@@ -160,10 +173,9 @@ pub(crate) struct OpenOutcome {
     pub wall_ms: f64,
 }
 
-pub(crate) fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, String> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
-    let q = objective.operator.initial_weights();
-    let config = OpenLoopConfig {
+/// The open-loop solver settings a scenario asks for.
+pub(crate) fn open_config(setup: &Setup) -> OpenLoopConfig {
+    OpenLoopConfig {
         horizon: setup.scenario.plan.horizon,
         iterations: setup.scenario.optimizer.iterations,
         method: setup.method,
@@ -173,22 +185,32 @@ pub(crate) fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, 
         u_min: setup.u_min.clone(),
         u_max: setup.u_max.clone(),
         plateau_tau: Some(setup.scenario.plan.plateau_tau).filter(|&t| t > 0.0),
-    };
+    }
+}
+
+pub(crate) fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, String> {
+    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
+    let q = objective.operator.initial_weights();
+    let config = open_config(setup);
     let started = Instant::now();
     let plan = open_loop(&mut objective, &setup.scenario.model.x0, &q, Some(setup.spec.automaton.initial()), &config);
     Ok(OpenOutcome { plan, wall_ms: started.elapsed().as_secs_f64() * 1e3 })
 }
 
-pub(crate) fn run_closed<S: Semiring>(setup: &Setup, s: S, show_progress: bool) -> Result<(crate::planner::mpc::ClosedLoop, f64), String> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
+/// What really moves the robot in a closed loop: the lead car for ACC, else the model.
+pub(crate) fn environment<'s>(setup: &'s Setup) -> Result<Box<dyn Environment + 's>, String> {
     let x0 = &setup.scenario.model.x0;
-    let mut env: Box<dyn Environment + '_> = match (&setup.scenario.environment, setup.scenario.model.dynamics.as_str()) {
+    Ok(match (&setup.scenario.environment, setup.scenario.model.dynamics.as_str()) {
         (Some(e), "acc") => Box::new(LeadCar::new(e.lead_speed.clone(), setup.dt, x0)?),
         (Some(_), other) => return Err(format!("[environment] applies to the acc model only, not {other}")),
         (None, _) => Box::new(ModelEnvironment { dynamics: setup.dynamics.as_ref() }),
-    };
+    })
+}
+
+/// The closed-loop settings a scenario asks for.
+pub(crate) fn mpc_config(setup: &Setup) -> MpcConfig {
     let mc = &setup.scenario.mpc;
-    let config = MpcConfig {
+    MpcConfig {
         steps: mc.steps,
         horizon: mc.horizon,
         iterations: mc.iterations,
@@ -197,18 +219,28 @@ pub(crate) fn run_closed<S: Semiring>(setup: &Setup, s: S, show_progress: bool) 
         init: setup.init.clone(),
         u_min: setup.u_min.clone(),
         u_max: setup.u_max.clone(),
-    };
-    let started = Instant::now();
-    let total = mc.steps;
-    let mut progress = |done: usize| {
-        if show_progress && (done % 10 == 0 || done == total) {
+    }
+}
+
+/// Prints "step k/N" on stderr every 10 steps when asked to.
+pub(crate) fn progress_printer(show: bool, total: usize) -> impl FnMut(usize) {
+    move |done: usize| {
+        if show && (done % 10 == 0 || done == total) {
             eprint!("\r  step {done}/{total}");
             if done == total {
                 eprintln!();
             }
         }
-    };
-    let run = mpc(&mut objective, x0, env.as_mut(), &config, &mut progress);
+    }
+}
+
+pub(crate) fn run_closed<S: Semiring>(setup: &Setup, s: S, show_progress: bool) -> Result<(crate::planner::mpc::ClosedLoop, f64), String> {
+    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
+    let mut env = environment(setup)?;
+    let config = mpc_config(setup);
+    let started = Instant::now();
+    let mut progress = progress_printer(show_progress, config.steps);
+    let run = mpc(&mut objective, &setup.scenario.model.x0, env.as_mut(), &config, &mut progress);
     Ok((run, started.elapsed().as_secs_f64() * 1e3))
 }
 

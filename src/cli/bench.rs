@@ -1,0 +1,566 @@
+//! `specc bench`: the paper's Table I, every method on every scene of
+//! ../shared/benchmarks/README.md where it applies, measured in one run, twice: at
+//! the paper's settings (margin 0, no plateau escape) and at specc's own (the
+//! examples as shipped). The scenes are the example scenarios built into the binary,
+//! so the command runs from anywhere.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+
+use super::plan::{environment, mpc_config, open_config, rho, run_closed, run_open, setup_from, Setup};
+use super::scenario::Scenario;
+use super::{print_stdout, Reported};
+use crate::baselines::milp::{plan_milp, MilpConfig, MilpPlan, MilpSolver};
+use crate::baselines::{closed_loop_objective, stl_open_loop, Smoothing, StlObjective, StlReplanner};
+use crate::planner::mpc::{receding_horizon, ClosedLoop, Replanner};
+use crate::planner::{accepts, After, Init, OpenLoopConfig, Plan};
+use crate::semiring::{MaxMin, MaxPlus, SoftMaxPlus};
+
+const EXAMPLES: &[(&str, &str)] = &[
+    ("phi1.spec", include_str!("../../examples/phi1.spec")),
+    ("phi2.spec", include_str!("../../examples/phi2.spec")),
+    ("acc.spec", include_str!("../../examples/acc.spec")),
+    ("phi1.toml", include_str!("../../examples/phi1.toml")),
+    ("phi1-mpc.toml", include_str!("../../examples/phi1-mpc.toml")),
+    ("phi2.toml", include_str!("../../examples/phi2.toml")),
+    ("phi2-mpc.toml", include_str!("../../examples/phi2-mpc.toml")),
+    ("acc-mpc.toml", include_str!("../../examples/acc-mpc.toml")),
+];
+
+/// The rows of the table: a scene, open or closed loop, and its scenario.
+const TASKS: &[(&str, bool, &str)] = &[
+    ("phi1", false, "phi1.toml"),
+    ("phi1", true, "phi1-mpc.toml"),
+    ("phi2", false, "phi2.toml"),
+    ("phi2", true, "phi2-mpc.toml"),
+    ("acc", true, "acc-mpc.toml"),
+];
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Method {
+    MaxMin,
+    MaxPlus,
+    SoftMaxPlus,
+    StlExact,
+    StlSmooth,
+    Milp,
+}
+
+const METHODS: [Method; 6] = [Method::MaxMin, Method::MaxPlus, Method::SoftMaxPlus, Method::StlExact, Method::StlSmooth, Method::Milp];
+
+impl Method {
+    fn name(self) -> &'static str {
+        match self {
+            Method::MaxMin => "max-min",
+            Method::MaxPlus => "max-plus",
+            Method::SoftMaxPlus => "soft-max-plus",
+            Method::StlExact => "stl-gradient",
+            Method::StlSmooth => "stl-gradient-lse",
+            Method::Milp => "milp",
+        }
+    }
+    /// Whether the two settings differ for it (margin and plateau escape are the
+    /// automaton planner's); the others run once and are reported under both.
+    fn uses_settings(self) -> bool {
+        matches!(self, Method::MaxMin | Method::MaxPlus | Method::SoftMaxPlus)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Settings {
+    Paper,
+    Specc,
+}
+
+impl Settings {
+    fn name(self) -> &'static str {
+        match self {
+            Settings::Paper => "paper",
+            Settings::Specc => "specc",
+        }
+    }
+}
+
+/// Budgets that `--quick` shrinks.
+struct Budget {
+    quick: bool,
+    /// Closed loops are cut to this many steps.
+    max_steps: usize,
+    milp_open: Duration,
+    milp_step: Duration,
+    /// Wall time one MILP closed loop may take before it stops re-solving.
+    milp_closed_total: Duration,
+}
+
+/// One cell of the table.
+#[derive(Clone, Debug)]
+struct Cell {
+    scene: &'static str,
+    closed: bool,
+    method: Method,
+    /// `None`: the method does not apply; the reason is in `note`.
+    ran: Option<Ran>,
+    note: Option<String>,
+}
+
+#[derive(Clone, Debug)]
+struct Ran {
+    t_star: Option<usize>,
+    iterations: usize,
+    satisfied: bool,
+    robustness: f64,
+    /// Per iteration (open loop) or per control step (closed loop), or per solve.
+    ms_each: f64,
+    wall_ms: f64,
+    extra: Value,
+}
+
+fn finite(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
+}
+
+fn read_embedded(path: &Path) -> Result<String, Reported> {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+    match EXAMPLES.iter().find(|(f, _)| *f == name) {
+        Some((_, text)) => Ok(text.to_string()),
+        None => {
+            eprintln!("error: the bench has no built-in file {name}");
+            Err(Reported)
+        }
+    }
+}
+
+/// The scenario of a task at the given settings.
+fn scene_setup(file: &str, settings: Settings, budget: &Budget) -> Result<(Setup, Option<String>), Reported> {
+    let text = read_embedded(Path::new(file))?;
+    let mut scenario: Scenario = toml::from_str(&text).map_err(|e| {
+        eprintln!("error: built-in examples/{file}: {}", e.message());
+        Reported
+    })?;
+    if settings == Settings::Paper {
+        scenario.objective.margin = 0.0;
+        scenario.plan.plateau_tau = 0.0;
+        scenario.plan.after = "stop".into();
+    }
+    let mut note = None;
+    if scenario.mpc.steps > budget.max_steps {
+        note = Some(format!("--quick: {} of {} closed-loop steps", budget.max_steps, scenario.mpc.steps));
+        scenario.mpc.steps = budget.max_steps;
+    }
+    let path = Path::new("examples").join(file);
+    Ok((setup_from(&path, scenario, &text, &read_embedded)?, note))
+}
+
+fn run_cell(setup: &Setup, closed: bool, method: Method, budget: &Budget) -> Result<Ran, String> {
+    let n = setup.dynamics.state_dim();
+    let tau = setup.scenario.objective.tau;
+    if closed {
+        let (run, wall_ms, extra) = match method {
+            Method::MaxMin => with_empty(run_closed(setup, MaxMin, false)?),
+            Method::MaxPlus => with_empty(run_closed(setup, MaxPlus, false)?),
+            Method::SoftMaxPlus => with_empty(run_closed(setup, SoftMaxPlus { tau }, false)?),
+            Method::StlExact => stl_closed(setup, Smoothing::Exact)?,
+            Method::StlSmooth => stl_closed(setup, Smoothing::LogSumExp(tau))?,
+            Method::Milp => milp_closed(setup, budget)?,
+        };
+        let r = rho(&setup.checked, &setup.spec, &run.states, n);
+        let ms_each = run.step_ms.iter().sum::<f64>() / run.step_ms.len().max(1) as f64;
+        let satisfied = accepts(&setup.spec, Some(setup.spec.automaton.initial()), n, &run.states);
+        return Ok(Ran { t_star: None, iterations: run.updates, satisfied, robustness: r, ms_each, wall_ms, extra });
+    }
+    let started = Instant::now();
+    let plan = match method {
+        Method::MaxMin => run_open(setup, MaxMin)?.plan,
+        Method::MaxPlus => run_open(setup, MaxPlus)?.plan,
+        Method::SoftMaxPlus => run_open(setup, SoftMaxPlus { tau })?.plan,
+        Method::StlExact | Method::StlSmooth => {
+            let smoothing = if method == Method::StlExact { Smoothing::Exact } else { Smoothing::LogSumExp(tau) };
+            stl_open(setup, smoothing)?
+        }
+        Method::Milp => return milp_open(setup, budget),
+    };
+    let wall_ms = started.elapsed().as_secs_f64() * 1e3;
+    Ok(Ran {
+        t_star: plan.t_star,
+        iterations: plan.iterations,
+        satisfied: plan.satisfied,
+        robustness: rho(&setup.checked, &setup.spec, &plan.states, n),
+        ms_each: wall_ms / plan.weights.len().max(1) as f64,
+        wall_ms,
+        extra: json!({ "plateau_steps": plan.plateau_steps }),
+    })
+}
+
+fn with_empty((run, ms): (ClosedLoop, f64)) -> (ClosedLoop, f64, Value) {
+    (run, ms, json!({}))
+}
+
+fn stl_open(setup: &Setup, smoothing: Smoothing) -> Result<Plan, String> {
+    let config = OpenLoopConfig { after: After::Stop, ..open_config(setup) };
+    let mut objective =
+        StlObjective::new(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon).map_err(|e| e.0)?;
+    let n = setup.dynamics.state_dim();
+    let judge = |xs: &[f64]| accepts(&setup.spec, Some(setup.spec.automaton.initial()), n, xs);
+    Ok(stl_open_loop(&mut objective, &setup.scenario.model.x0, &judge, &config))
+}
+
+fn stl_closed(setup: &Setup, smoothing: Smoothing) -> Result<(ClosedLoop, f64, Value), String> {
+    let config = mpc_config(setup);
+    let mut objective =
+        closed_loop_objective(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon, config.steps)
+            .map_err(|e| e.0)?;
+    let first_nodes = objective.circuit().edges();
+    let mut env = environment(setup)?;
+    let started = Instant::now();
+    let mut planner = StlReplanner { objective: &mut objective };
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {});
+    let wall = started.elapsed().as_secs_f64() * 1e3;
+    // The cost grows with the history: compare the first and last tenth of the steps.
+    let tenth = (run.step_ms.len() / 10).max(1);
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len().max(1) as f64;
+    let extra = json!({
+        "first_circuit_edges": first_nodes,
+        "last_circuit_edges": objective.circuit().edges(),
+        "ms_per_step_first_tenth": mean(&run.step_ms[..tenth.min(run.step_ms.len())]),
+        "ms_per_step_last_tenth": mean(&run.step_ms[run.step_ms.len().saturating_sub(tenth)..]),
+    });
+    Ok((run, wall, extra))
+}
+
+/// The MILP's control bounds: the scenario's, or +-2 where it has none (big-M needs
+/// a bound; the gradient planners' plans on these scenes stay well inside it).
+fn milp_bounds(setup: &Setup) -> (Vec<f64>, Vec<f64>, bool) {
+    let defaulted = setup.u_min.iter().chain(&setup.u_max).any(|b| !b.is_finite());
+    let lo = setup.u_min.iter().map(|&b| if b.is_finite() { b } else { -2.0 }).collect();
+    let hi = setup.u_max.iter().map(|&b| if b.is_finite() { b } else { 2.0 }).collect();
+    (lo, hi, defaulted)
+}
+
+fn milp_config(setup: &Setup, horizon: usize, limit: Duration) -> MilpConfig {
+    let (u_min, u_max, _) = milp_bounds(setup);
+    MilpConfig { horizon, u_min, u_max, time_limit: Some(limit), mip_gap: 0.0, polygon_sides: 16, solver: MilpSolver::MicroLp }
+}
+
+fn milp_note(setup: &Setup, plan: &MilpPlan) -> String {
+    let (.., defaulted) = milp_bounds(setup);
+    let mut parts = vec![format!("{} binaries, {} continuous, {} constraints", plan.binaries, plan.continuous, plan.constraints)];
+    if plan.approximations.polygons > 0 {
+        parts.push("disk as its circumscribed 16-gon".into());
+    }
+    if defaulted {
+        parts.push("controls bounded at +-2 (big-M needs a bound)".into());
+    }
+    parts.join("; ")
+}
+
+fn milp_open(setup: &Setup, budget: &Budget) -> Result<Ran, String> {
+    let n = setup.dynamics.state_dim();
+    let config = milp_config(setup, setup.scenario.plan.horizon, budget.milp_open);
+    let plan = plan_milp(&setup.spec, &setup.checked.nnf(), setup.dynamics.as_ref(), &[], &setup.scenario.model.x0, &config)
+        .map_err(|e| e.to_string())?;
+    let satisfied = accepts(&setup.spec, Some(setup.spec.automaton.initial()), n, &plan.states);
+    Ok(Ran {
+        t_star: None,
+        iterations: 0,
+        satisfied,
+        robustness: rho(&setup.checked, &setup.spec, &plan.states, n),
+        ms_each: plan.build_ms + plan.solve_ms,
+        wall_ms: plan.build_ms + plan.solve_ms,
+        extra: json!({
+            "solver": config.solver.name(),
+            "objective": finite(plan.objective),
+            "bound": plan.bound,
+            "gap": plan.gap,
+            "optimal": plan.optimal,
+            "status": plan.status,
+            "nodes": plan.nodes,
+            "simplex_iterations": plan.simplex_iterations,
+            "build_ms": plan.build_ms,
+            "solve_ms": plan.solve_ms,
+            "time_limit_s": budget.milp_open.as_secs_f64(),
+            "model": milp_note(setup, &plan),
+        }),
+    })
+}
+
+/// The MILP closed loop: every step solves over the executed history (constants) and
+/// the prediction; a solve that finds nothing in time keeps the previous plan.
+struct MilpReplanner<'s> {
+    setup: &'s Setup,
+    config: MilpConfig,
+    history: Vec<f64>,
+    deadline: Instant,
+    solves: usize,
+    failures: usize,
+    skipped: usize,
+    nodes: u64,
+    iterations: u64,
+    last_note: Option<String>,
+}
+
+impl Replanner for MilpReplanner<'_> {
+    fn dynamics(&self) -> &dyn crate::dynamics::Dynamics {
+        self.setup.dynamics.as_ref()
+    }
+    fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan {
+        let warm = match &solve.init {
+            Init::Warm(u) => u.clone(),
+            _ => vec![0.0; solve.horizon * self.setup.dynamics.control_dim()],
+        };
+        let mut controls = warm;
+        if Instant::now() < self.deadline {
+            let spec = &self.setup.spec;
+            match plan_milp(spec, &self.setup.checked.nnf(), self.setup.dynamics.as_ref(), &self.history, x, &self.config) {
+                Ok(p) => {
+                    self.solves += 1;
+                    self.nodes += p.nodes.unwrap_or(0);
+                    self.iterations += p.simplex_iterations.unwrap_or(0);
+                    self.last_note = Some(milp_note(self.setup, &p));
+                    controls = p.controls;
+                }
+                Err(_) => self.failures += 1,
+            }
+        } else {
+            self.skipped += 1;
+        }
+        Plan {
+            controls,
+            states: Vec::new(),
+            weights: Vec::new(),
+            t_star: None,
+            iterations: 0,
+            weight: f64::NAN,
+            satisfied: false,
+            after: After::RunAll,
+            plateau_steps: 0,
+        }
+    }
+    fn observe(&mut self, x: &[f64]) {
+        self.history.extend_from_slice(x);
+    }
+}
+
+fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop, f64, Value), String> {
+    if !setup.dynamics.is_affine() {
+        return Err(format!("the {} model is not affine, so it has no MILP encoding", setup.dynamics.name()));
+    }
+    let config = mpc_config(setup);
+    let mut env = environment(setup)?;
+    let started = Instant::now();
+    let mut planner = MilpReplanner {
+        setup,
+        config: milp_config(setup, config.horizon, budget.milp_step),
+        history: Vec::new(),
+        deadline: started + budget.milp_closed_total,
+        solves: 0,
+        failures: 0,
+        skipped: 0,
+        nodes: 0,
+        iterations: 0,
+        last_note: None,
+    };
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {});
+    let wall = started.elapsed().as_secs_f64() * 1e3;
+    let solved_ms: f64 = run.step_ms.iter().take(planner.solves + planner.failures).sum();
+    let extra = json!({
+        "solver": planner.config.solver.name(),
+        "solves": planner.solves,
+        "failed_solves": planner.failures,
+        "steps_without_solve": planner.skipped,
+        "nodes": planner.nodes,
+        "simplex_iterations": planner.iterations,
+        "ms_per_solve": solved_ms / (planner.solves + planner.failures).max(1) as f64,
+        "time_limit_per_solve_s": budget.milp_step.as_secs_f64(),
+        "budget_s": budget.milp_closed_total.as_secs_f64(),
+        "model": planner.last_note,
+    });
+    Ok((run, wall, extra))
+}
+
+fn not_applicable(setup: &Setup, closed: bool, method: Method) -> Option<String> {
+    if method == Method::Milp && !setup.dynamics.is_affine() {
+        return Some(format!("the {} model is nonlinear: no MILP encoding", setup.dynamics.name()));
+    }
+    let _ = closed;
+    None
+}
+
+fn cell_note(cell: &Ran, method: Method, closed: bool) -> Option<String> {
+    let e = &cell.extra;
+    match (method, closed) {
+        (Method::Milp, false) => Some(format!(
+            "{}: {} in {:.0} ms ({} nodes, {} simplex iterations, gap {}), objective {}; {}",
+            e["solver"].as_str().unwrap_or_default(),
+            e["status"].as_str().unwrap_or_default(),
+            e["solve_ms"].as_f64().unwrap_or(f64::NAN),
+            e["nodes"],
+            e["simplex_iterations"],
+            e["gap"],
+            e["objective"],
+            e["model"].as_str().unwrap_or_default()
+        )),
+        (Method::Milp, true) => Some(format!(
+            "{}: {} solves ({} found nothing in {} s and kept the previous plan), {:.0} ms per solve; {} steps after the {} s budget kept the last plan; {}",
+            e["solver"].as_str().unwrap_or_default(),
+            e["solves"],
+            e["failed_solves"],
+            e["time_limit_per_solve_s"],
+            e["ms_per_solve"].as_f64().unwrap_or(f64::NAN),
+            e["steps_without_solve"],
+            e["budget_s"],
+            e["model"].as_str().unwrap_or("no model solved")
+        )),
+        (Method::StlExact | Method::StlSmooth, true) => Some(format!(
+            "robustness over history + prediction: {:.3} ms per step over the first tenth of the steps, {:.3} over the last (circuit {} -> {} edges)",
+            e["ms_per_step_first_tenth"].as_f64().unwrap_or(f64::NAN),
+            e["ms_per_step_last_tenth"].as_f64().unwrap_or(f64::NAN),
+            e["first_circuit_edges"],
+            e["last_circuit_edges"]
+        )),
+        _ => None,
+    }
+}
+
+pub(crate) fn run(json_out: bool, quick: bool) -> Result<(), Reported> {
+    let budget = if quick {
+        Budget {
+            quick,
+            max_steps: 100,
+            milp_open: Duration::from_secs(3),
+            milp_step: Duration::from_millis(500),
+            milp_closed_total: Duration::from_secs(3),
+        }
+    } else {
+        Budget {
+            quick,
+            max_steps: usize::MAX,
+            milp_open: Duration::from_secs(120),
+            milp_step: Duration::from_secs(5),
+            milp_closed_total: Duration::from_secs(120),
+        }
+    };
+    let started = Instant::now();
+    let mut tables: Vec<(Settings, Vec<Cell>)> = Vec::new();
+    for settings in [Settings::Paper, Settings::Specc] {
+        let mut cells = Vec::new();
+        for &(scene, closed, file) in TASKS {
+            let (setup, quick_note) = scene_setup(file, settings, &budget)?;
+            for method in METHODS {
+                // Methods the settings do not touch ran already: report the same run.
+                if settings == Settings::Specc && !method.uses_settings() {
+                    let earlier = tables[0].1.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
+                    if let Some(c) = earlier {
+                        cells.push(c.clone());
+                        continue;
+                    }
+                }
+                let label = format!("{} {} {} ({})", scene, if closed { "closed" } else { "open" }, method.name(), settings.name());
+                if !json_out {
+                    eprintln!("  {label}");
+                }
+                let cell = match not_applicable(&setup, closed, method) {
+                    Some(why) => Cell { scene, closed, method, ran: None, note: Some(why) },
+                    None => match run_cell(&setup, closed, method, &budget) {
+                        Ok(r) => {
+                            let mut note = cell_note(&r, method, closed);
+                            if let Some(q) = &quick_note {
+                                note = Some(match note {
+                                    Some(n) => format!("{q}; {n}"),
+                                    None => q.clone(),
+                                });
+                            }
+                            Cell { scene, closed, method, ran: Some(r), note }
+                        }
+                        Err(e) => Cell { scene, closed, method, ran: None, note: Some(format!("failed: {e}")) },
+                    },
+                };
+                cells.push(cell);
+            }
+        }
+        tables.push((settings, cells));
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    if json_out {
+        print_stdout(&format!("{}\n", to_json(&tables, &budget, wall_s)))
+    } else {
+        print_stdout(&super::bench_table::render(&tables_view(&tables), &machine(), wall_s, budget.quick))
+    }
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    format!("{cpu}, {cores} cores")
+}
+
+fn cell_json(settings: Settings, c: &Cell) -> Value {
+    let mut v = json!({
+        "settings": settings.name(),
+        "scene": c.scene,
+        "loop": if c.closed { "closed" } else { "open" },
+        "method": c.method.name(),
+        "applies": c.ran.is_some() || c.note.as_deref().is_some_and(|n| n.starts_with("failed")),
+        "ran": c.ran.is_some(),
+        "note": c.note,
+    });
+    if let Some(r) = &c.ran {
+        let m = v.as_object_mut().expect("built as an object");
+        m.insert("t_star".into(), json!(r.t_star));
+        m.insert("iterations".into(), json!(r.iterations));
+        m.insert("satisfied".into(), json!(r.satisfied));
+        m.insert("robustness".into(), finite(r.robustness));
+        m.insert(if c.closed { "ms_per_step" } else { "ms_per_iteration" }.into(), json!(r.ms_each));
+        m.insert("wall_ms".into(), json!(r.wall_ms));
+        m.insert("detail".into(), r.extra.clone());
+    }
+    v
+}
+
+fn to_json(tables: &[(Settings, Vec<Cell>)], budget: &Budget, wall_s: f64) -> Value {
+    let cells: Vec<Value> = tables.iter().flat_map(|(s, cells)| cells.iter().map(move |c| cell_json(*s, c))).collect();
+    json!({
+        "machine": machine(),
+        "quick": budget.quick,
+        "wall_s": wall_s,
+        "methods": METHODS.iter().map(|m| m.name()).collect::<Vec<_>>(),
+        "cells": cells,
+    })
+}
+
+/// What the text renderer needs of the cells.
+fn tables_view(tables: &[(Settings, Vec<Cell>)]) -> Vec<super::bench_table::Table> {
+    use super::bench_table::{Entry, Table};
+    tables
+        .iter()
+        .map(|(s, cells)| Table {
+            title: match s {
+                Settings::Paper => "at the paper's settings (margin 0, no plateau escape)".into(),
+                Settings::Specc => "at specc's settings (the examples as shipped: margins, plateau escape)".into(),
+            },
+            methods: METHODS.iter().map(|m| m.name()).collect(),
+            entries: cells
+                .iter()
+                .map(|c| Entry {
+                    scene: c.scene,
+                    closed: c.closed,
+                    method: c.method.name(),
+                    t_star: c.ran.as_ref().map(|r| r.t_star),
+                    satisfied: c.ran.as_ref().map(|r| r.satisfied),
+                    robustness: c.ran.as_ref().map(|r| r.robustness),
+                    ms_each: c.ran.as_ref().map(|r| r.ms_each),
+                    once: c.method == Method::Milp && !c.closed,
+                    note: c.note.clone(),
+                })
+                .collect(),
+        })
+        .collect()
+}
