@@ -37,6 +37,14 @@ pub enum MilpSolver {
 }
 
 impl MilpSolver {
+    /// HiGHS when it is built in, else microlp.
+    pub fn best_available() -> MilpSolver {
+        #[cfg(feature = "highs")]
+        return MilpSolver::Highs;
+        #[cfg(not(feature = "highs"))]
+        MilpSolver::MicroLp
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             MilpSolver::MicroLp => "microlp",
@@ -313,7 +321,26 @@ pub fn plan_milp(
         states.push(StateBox { vars: Some(vars), value: vec![0.0; n], lo, hi });
     }
 
+    // A max whose only user is a max merges into it (likewise min): a suffix chain
+    // max(r_t, max(r_t+1, ...)) becomes one max of n operands, n binaries instead of 2n.
+    let kind = |i: usize| match circuit.node(i) {
+        CircuitNode::Max(_) => Some(true),
+        CircuitNode::Min(_) => Some(false),
+        _ => None,
+    };
+    let mut users = vec![0u32; circuit.len()];
+    let mut same_kind_user = vec![false; circuit.len()];
+    for i in 0..circuit.len() {
+        if let CircuitNode::Max(ops) | CircuitNode::Min(ops) = circuit.node(i) {
+            for &o in ops {
+                users[o as usize] += 1;
+                same_kind_user[o as usize] = kind(o as usize) == kind(i);
+            }
+        }
+    }
+    let merged = |i: usize| users[i] == 1 && same_kind_user[i];
     let mut values: Vec<Option<Value>> = vec![None; circuit.len()];
+    let mut pending: Vec<Vec<Value>> = vec![Vec::new(); circuit.len()];
     for i in 0..circuit.len() {
         let v = match circuit.node(i) {
             CircuitNode::Const(c) => Value::constant(c),
@@ -322,9 +349,20 @@ pub fn plan_milp(
                 encode_piecewise(&mut model, &p, &states[t])
             }
             CircuitNode::Max(ops) | CircuitNode::Min(ops) => {
-                let is_max = matches!(circuit.node(i), CircuitNode::Max(_));
-                let operands = ops.iter().map(|&o| values[o as usize].clone().expect("operands come first")).collect();
-                model.extremum(is_max, operands)
+                let mut operands = Vec::with_capacity(ops.len());
+                for &o in ops {
+                    let o = o as usize;
+                    if merged(o) {
+                        operands.append(&mut pending[o]);
+                    } else {
+                        operands.push(values[o].clone().expect("operands come first"));
+                    }
+                }
+                if merged(i) {
+                    pending[i] = operands;
+                    continue;
+                }
+                model.extremum(kind(i) == Some(true), operands)
             }
         };
         values[i] = Some(v);
@@ -342,7 +380,7 @@ pub fn plan_milp(
     model.constraints.push((Expression::from(r) - root.expr).leq(0.0));
     let build_ms = started.elapsed().as_secs_f64() * 1e3;
     let (binaries, continuous, constraints) = (model.binaries, model.count - model.binaries, model.constraints.len());
-    let solved = solve(model, Expression::from(r), &u_index, &u_vars, config)?;
+    let solved = solve(model, Expression::from(r), &u_index, config)?;
     let mut xs = Vec::new();
     crate::planner::rollout(dynamics, x0, &solved.controls, &mut xs);
     Ok(MilpPlan {
@@ -430,14 +468,13 @@ struct Solved {
     ms: f64,
 }
 
-// microlp reports values by creation index, HiGHS by variable.
-#[cfg_attr(not(feature = "highs"), allow(unused_variables))]
-fn solve(model: Model, objective: Expression, u_index: &[usize], u_vars: &[Variable], config: &MilpConfig) -> Result<Solved, MilpError> {
+/// Both solvers report values by the variables' creation index (`u_index`).
+fn solve(model: Model, objective: Expression, u_index: &[usize], config: &MilpConfig) -> Result<Solved, MilpError> {
     let Model { vars, constraints, .. } = model;
     match config.solver {
         MilpSolver::MicroLp => solve_microlp(vars, constraints, objective, u_index, config),
         #[cfg(feature = "highs")]
-        MilpSolver::Highs => solve_highs(vars, constraints, objective, u_vars, config),
+        MilpSolver::Highs => solve_highs(vars, constraints, objective, u_index, config),
     }
 }
 
@@ -484,32 +521,43 @@ fn solve_highs(
     vars: ProblemVariables,
     constraints: Vec<Constraint>,
     objective: Expression,
-    u_vars: &[Variable],
+    u_index: &[usize],
     config: &MilpConfig,
 ) -> Result<Solved, MilpError> {
-    use good_lp::{Solution as _, SolutionStatus, SolverModel as _};
-    let mut problem = vars.maximise(objective.clone()).using(good_lp::highs);
+    use good_lp::SolverModel as _;
+    use highs::HighsModelStatus as Status;
+    let mut problem = vars.maximise(objective).using(good_lp::highs);
     for c in constraints {
         problem.add_constraint(c);
     }
+    // Solved through HiGHS's own model so that its counters can be read.
+    let mut model = problem.try_into_inner().map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
+    model.make_quiet();
     if let Some(t) = config.time_limit {
-        problem = problem.set_time_limit(t.as_secs_f64());
+        model.set_option("time_limit", t.as_secs_f64());
     }
-    problem = problem.set_mip_rel_gap(config.mip_gap as f32).map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
-    problem = problem.set_threads(1);
+    model.set_option("mip_rel_gap", config.mip_gap);
+    model.set_option("threads", 1);
     let started = Instant::now();
-    let solution = problem.solve().map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
+    let solved = model.try_solve().map_err(|e| MilpError::Solver(format!("highs: {e:?}")))?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
-    let status = solution.status();
+    let status = solved.status();
+    let found = matches!(status, Status::Optimal | Status::ReachedTimeLimit | Status::ObjectiveBound | Status::ObjectiveTarget)
+        && solved.int_info_value(c"primal_solution_status").is_ok_and(|s| s == 2);
+    if !found {
+        return Err(MilpError::Solver(format!("highs stopped ({status:?}) after {ms:.0} ms without a feasible plan")));
+    }
+    let values = solved.get_solution();
+    let columns = values.columns();
     Ok(Solved {
-        controls: u_vars.iter().map(|&v| solution.value(v)).collect(),
-        objective: objective.eval_with(&solution),
-        bound: None,
-        gap: None,
-        optimal: status == SolutionStatus::Optimal,
+        controls: u_index.iter().map(|&i| columns[i]).collect(),
+        objective: solved.objective_value(),
+        bound: solved.double_info_value(c"mip_dual_bound").ok(),
+        gap: Some(solved.mip_gap()),
+        optimal: matches!(status, Status::Optimal),
         status: format!("{status:?}"),
         nodes: None,
-        iterations: None,
+        iterations: Some(solved.simplex_iteration_count().max(0) as u64),
         ms,
     })
 }
@@ -555,6 +603,17 @@ mod tests {
         let r = rho(&spec, &nnf, &plan.states, 2);
         assert!((plan.objective - r).abs() < 1e-6, "MILP {} vs monitor {r}", plan.objective);
         assert!(plan.binaries > 0 && plan.controls.iter().all(|u| u.abs() <= 2.0 + 1e-9));
+    }
+
+    #[cfg(feature = "highs")]
+    #[test]
+    fn highs_reaches_the_same_optimum_as_microlp() {
+        let (spec, nnf) = setup("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n");
+        let d = SingleIntegrator { dt: 0.1 };
+        let micro = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &config(12)).unwrap();
+        let highs = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &MilpConfig { solver: MilpSolver::Highs, ..config(12) }).unwrap();
+        assert!(micro.optimal && highs.optimal, "{} / {}", micro.status, highs.status);
+        assert!((micro.objective - highs.objective).abs() < 1e-6, "{} vs {}", micro.objective, highs.objective);
     }
 
     #[test]

@@ -244,7 +244,7 @@ fn milp_bounds(setup: &Setup) -> (Vec<f64>, Vec<f64>, bool) {
 
 fn milp_config(setup: &Setup, horizon: usize, limit: Duration) -> MilpConfig {
     let (u_min, u_max, _) = milp_bounds(setup);
-    MilpConfig { horizon, u_min, u_max, time_limit: Some(limit), mip_gap: 0.0, polygon_sides: 16, solver: MilpSolver::MicroLp }
+    MilpConfig { horizon, u_min, u_max, time_limit: Some(limit), mip_gap: 0.0, polygon_sides: 16, solver: MilpSolver::best_available() }
 }
 
 fn milp_note(setup: &Setup, plan: &MilpPlan) -> String {
