@@ -169,9 +169,17 @@ fn run_cell(setup: &Setup, closed: bool, method: Method, budget: &Budget) -> Res
             Method::StlSmooth => stl_closed(setup, Smoothing::LogSumExp(tau))?,
             Method::Milp => milp_closed(setup, budget)?,
         };
-        let r = rho(&setup.checked, &setup.spec, &run.states, n);
-        let ms_each = run.step_ms.iter().sum::<f64>() / run.step_ms.len().max(1) as f64;
+        // A MILP loop cut short by its budget ran its tail on stale plans: its rho would
+        // be no method's result, so none is reported.
+        let cut_short = extra["steps_without_solve"].as_u64().is_some_and(|k| k > 0);
+        let r = if cut_short { f64::NAN } else { rho(&setup.checked, &setup.spec, &run.states, n) };
+        // A MILP step that kept a stale plan took no time worth reporting: per solve.
+        let ms_each = match extra["ms_per_solve"].as_f64() {
+            Some(per_solve) => per_solve,
+            None => run.step_ms.iter().sum::<f64>() / run.step_ms.len().max(1) as f64,
+        };
         let satisfied = accepts(&setup.spec, Some(setup.spec.automaton.initial()), n, &run.states);
+        let satisfied = satisfied && !cut_short;
         return Ok(Ran { t_star: None, iterations: run.updates, satisfied, robustness: r, ms_each, wall_ms, extra });
     }
     let started = Instant::now();
@@ -394,17 +402,21 @@ fn not_applicable(setup: &Setup, closed: bool, method: Method) -> Option<String>
 fn cell_note(cell: &Ran, method: Method, closed: bool) -> Option<String> {
     let e = &cell.extra;
     match (method, closed) {
-        (Method::Milp, false) => Some(format!(
-            "{}: {} in {:.0} ms ({} nodes, {} simplex iterations, gap {}), objective {}; {}",
-            e["solver"].as_str().unwrap_or_default(),
-            e["status"].as_str().unwrap_or_default(),
-            e["solve_ms"].as_f64().unwrap_or(f64::NAN),
-            e["nodes"],
-            e["simplex_iterations"],
-            e["gap"],
-            e["objective"],
-            e["model"].as_str().unwrap_or_default()
-        )),
+        (Method::Milp, false) => {
+            let count = |v: &Value, what: &str| v.as_u64().map_or(format!("{what} not reported"), |c| format!("{c} {what}"));
+            let num = |v: &Value| v.as_f64().map_or("not reported".to_string(), |x| format!("{x:.4}"));
+            Some(format!(
+                "{}: {} in {:.0} ms ({}, {}, gap {}), objective {}; {}",
+                e["solver"].as_str().unwrap_or_default(),
+                e["status"].as_str().unwrap_or_default(),
+                e["solve_ms"].as_f64().unwrap_or(f64::NAN),
+                count(&e["nodes"], "nodes"),
+                count(&e["simplex_iterations"], "simplex iterations"),
+                num(&e["gap"]),
+                num(&e["objective"]),
+                e["model"].as_str().unwrap_or_default()
+            ))
+        }
         (Method::Milp, true) => Some(format!(
             "{}: {} solves ({} found nothing in {} s and kept the previous plan), {:.0} ms per solve; {} steps after the {} s budget kept the last plan; {}",
             e["solver"].as_str().unwrap_or_default(),
@@ -427,7 +439,8 @@ fn cell_note(cell: &Ran, method: Method, closed: bool) -> Option<String> {
     }
 }
 
-pub(crate) fn run(json_out: bool, quick: bool) -> Result<(), Reported> {
+/// `filter`: run only the cells whose `scene/loop/method` contains it.
+pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(), Reported> {
     let budget = if quick {
         Budget {
             quick,
@@ -452,6 +465,10 @@ pub(crate) fn run(json_out: bool, quick: bool) -> Result<(), Reported> {
         for &(scene, closed, file) in TASKS {
             let (setup, quick_note) = scene_setup(file, settings, &budget)?;
             for method in METHODS {
+                let key = format!("{scene}/{}/{}", if closed { "closed" } else { "open" }, method.name());
+                if filter.is_some_and(|f| !key.contains(f)) {
+                    continue;
+                }
                 // Methods the settings do not touch ran already: report the same run.
                 if settings == Settings::Specc && !method.uses_settings() {
                     let earlier = tables[0].1.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
@@ -487,7 +504,7 @@ pub(crate) fn run(json_out: bool, quick: bool) -> Result<(), Reported> {
     }
     let wall_s = started.elapsed().as_secs_f64();
     if json_out {
-        print_stdout(&format!("{}\n", to_json(&tables, &budget, wall_s)))
+        print_stdout(&format!("{}\n", to_json(&tables, &budget, wall_s, filter)))
     } else {
         print_stdout(&super::bench_table::render(&tables_view(&tables), &machine(), wall_s, budget.quick))
     }
@@ -525,11 +542,12 @@ fn cell_json(settings: Settings, c: &Cell) -> Value {
     v
 }
 
-fn to_json(tables: &[(Settings, Vec<Cell>)], budget: &Budget, wall_s: f64) -> Value {
+fn to_json(tables: &[(Settings, Vec<Cell>)], budget: &Budget, wall_s: f64, filter: Option<&str>) -> Value {
     let cells: Vec<Value> = tables.iter().flat_map(|(s, cells)| cells.iter().map(move |c| cell_json(*s, c))).collect();
     json!({
         "machine": machine(),
         "quick": budget.quick,
+        "filter": filter,
         "wall_s": wall_s,
         "methods": METHODS.iter().map(|m| m.name()).collect::<Vec<_>>(),
         "cells": cells,

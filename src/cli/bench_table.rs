@@ -22,7 +22,9 @@ pub(crate) struct Table {
 }
 
 fn number(v: f64) -> String {
-    if v.is_infinite() {
+    if v.is_nan() {
+        "cut short".into()
+    } else if v.is_infinite() {
         if v > 0.0 { "inf" } else { "-inf" }.into()
     } else if v.abs() >= 100.0 {
         format!("{v:.0}")

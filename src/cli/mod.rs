@@ -114,6 +114,9 @@ pub enum Command {
         /// Shorter closed loops and solver budgets (under a minute).
         #[arg(long)]
         quick: bool,
+        /// Run only the cells whose SCENE/LOOP/METHOD contains this, e.g. `phi1/open/milp`.
+        #[arg(long)]
+        filter: Option<String>,
     },
 }
 
@@ -166,7 +169,7 @@ pub fn run(cli: Cli) -> ExitCode {
         }),
         Command::Plan { scenario, json, out } => plan::plan(&scenario, json, out.as_deref()),
         Command::Mpc { scenario, json, out } => plan::closed(&scenario, json, out.as_deref()),
-        Command::Bench { json, quick } => bench::run(json, quick),
+        Command::Bench { json, quick, filter } => bench::run(json, quick, filter.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
