@@ -478,6 +478,13 @@ fn solve(model: Model, objective: Expression, u_index: &[usize], config: &MilpCo
     }
 }
 
+fn with_constraints<M: good_lp::SolverModel>(mut model: M, constraints: Vec<Constraint>) -> M {
+    for c in constraints {
+        model.add_constraint(c);
+    }
+    model
+}
+
 fn solve_microlp(
     vars: ProblemVariables,
     constraints: Vec<Constraint>,
@@ -485,11 +492,7 @@ fn solve_microlp(
     u_index: &[usize],
     config: &MilpConfig,
 ) -> Result<Solved, MilpError> {
-    use good_lp::SolverModel as _;
-    let mut problem = vars.maximise(objective).using(good_lp::microlp);
-    for c in constraints {
-        problem.add_constraint(c);
-    }
+    let problem = with_constraints(vars.maximise(objective).using(good_lp::microlp), constraints);
     let mut options = microlp::SolveOptions::default();
     options.time_limit = config.time_limit;
     options.mip_gap = config.mip_gap;
@@ -524,12 +527,8 @@ fn solve_highs(
     u_index: &[usize],
     config: &MilpConfig,
 ) -> Result<Solved, MilpError> {
-    use good_lp::SolverModel as _;
     use highs::HighsModelStatus as Status;
-    let mut problem = vars.maximise(objective).using(good_lp::highs);
-    for c in constraints {
-        problem.add_constraint(c);
-    }
+    let problem = with_constraints(vars.maximise(objective).using(good_lp::highs), constraints);
     // Solved through HiGHS's own model so that its counters can be read.
     let mut model = problem.try_into_inner().map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
     model.make_quiet();
@@ -565,15 +564,8 @@ fn solve_highs(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::automaton::CompileOptions;
+    use crate::baselines::tests::setup;
     use crate::dynamics::{SingleIntegrator, Unicycle};
-    use crate::logic::CheckOptions;
-
-    fn setup(src: &str) -> (CompiledSpec, Nnf) {
-        let program = crate::check_str(src, &CheckOptions::default()).unwrap();
-        let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
-        (spec, program.specs[0].nnf())
-    }
 
     fn config(h: usize) -> MilpConfig {
         MilpConfig {

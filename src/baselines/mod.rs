@@ -11,3 +11,16 @@ pub mod stl_gradient;
 pub use milp::{plan_milp, MilpConfig, MilpError, MilpPlan, MilpSolver};
 pub use robustness::{CircuitNode, CircuitScratch, RobustnessCircuit, Smoothing};
 pub use stl_gradient::{closed_loop_objective, stl_open_loop, StlObjective, StlReplanner};
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use crate::automaton::{CompileOptions, CompiledSpec};
+    use crate::logic::{CheckOptions, Nnf};
+
+    /// The first spec of `src`, compiled, with its normal form.
+    pub(crate) fn setup(src: &str) -> (CompiledSpec, Nnf) {
+        let program = crate::check_str(src, &CheckOptions::default()).unwrap();
+        let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
+        (spec, program.specs[0].nnf())
+    }
+}

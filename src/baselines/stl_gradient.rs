@@ -198,15 +198,8 @@ pub fn closed_loop_objective<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::automaton::CompileOptions;
+    use crate::baselines::tests::setup;
     use crate::dynamics::{SingleIntegrator, Unicycle};
-    use crate::logic::CheckOptions;
-
-    fn setup(src: &str) -> (CompiledSpec, Nnf) {
-        let program = crate::check_str(src, &CheckOptions::default()).unwrap();
-        let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
-        (spec, program.specs[0].nnf())
-    }
 
     fn check_gradient(src: &str, d: &dyn Dynamics, x0: &[f64], u: &[f64], smoothing: Smoothing, history: &[f64]) {
         let (spec, nnf) = setup(src);
