@@ -54,6 +54,8 @@ const GALLERY: &[(&str, &str)] = &[
     ("missing_operand", "state x\nspec s = F (x >= 1 &\n"),
     ("unclosed_parenthesis", "state x\nspec s = F (x >= 1\nspec t = G x < 2\n"),
     ("stray_character", "state x\nspec s = F x >= 1 $ 2\n"),
+    ("chained_comparison", "state x\nspec s = G 0 < x < 1\n"),
+    ("prefix_inside_arithmetic", "state x\nspec s = x > F x\n"),
     ("single_equals", "state x\nspec s = F x = 1\n"),
     ("missing_item_equals", "state x\npred a x > 0\n"),
     ("misspelled_item_keyword", "state x\npreed a = x > 0\n"),

@@ -60,7 +60,7 @@ pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
         if pair.as_rule() == Rule::EOI {
             break;
         }
-        items.push(item(pair));
+        items.push(item(pair).map_err(|d| vec![d])?);
     }
     let file = File { items };
     check_depth(&file, limits.max_ast_depth)?;
@@ -80,29 +80,29 @@ fn ident(pair: Pair<Rule>) -> Ident {
     Ident { text: pair.as_str().to_string(), span: span_of(&pair) }
 }
 
-fn item(pair: Pair<Rule>) -> Item {
+fn item(pair: Pair<Rule>) -> Result<Item, Diagnostic> {
     let span = span_of(&pair);
     let rule = pair.as_rule();
     let mut inner = pair.into_inner();
     let _keyword = inner.next();
     match rule {
-        Rule::state_item => Item::State { names: inner.map(ident).collect(), span },
+        Rule::state_item => Ok(Item::State { names: inner.map(ident).collect(), span }),
         Rule::param_item => {
             let name = ident(inner.next().expect("grammar: param has a name"));
             let value_pair = inner.next().expect("grammar: param has a value");
             let negative = value_pair.as_str().trim_start().starts_with('-');
             let number = value_pair.into_inner().find(|p| p.as_rule() == Rule::number).expect("grammar: param value has a number");
             let magnitude = parse_number(number.as_str());
-            Item::Param { name, value: if negative { -magnitude } else { magnitude }, span }
+            Ok(Item::Param { name, value: if negative { -magnitude } else { magnitude }, span })
         }
         Rule::def_item | Rule::pred_item | Rule::spec_item => {
             let name = ident(inner.next().expect("grammar: item has a name"));
-            let body = expr(inner.next().expect("grammar: item has a body"));
-            match rule {
+            let body = expr(inner.next().expect("grammar: item has a body"))?;
+            Ok(match rule {
                 Rule::def_item => Item::Def { name, body, span },
                 Rule::pred_item => Item::Pred { name, body, span },
                 _ => Item::Spec { name, body, span },
-            }
+            })
         }
         _ => unreachable!("grammar: `item` has five alternatives"),
     }
@@ -118,91 +118,70 @@ fn boxed(e: Expr) -> Box<Expr> {
     Box::new(e)
 }
 
-/// Walks any expression-level pair; single-child chain rules collapse to their child.
-fn expr(pair: Pair<Rule>) -> Expr {
-    // Exact for the rules that end in a token (atoms, calls, groups); chain rules
-    // below take their span from their first and last operands.
+/// One operand of a formula's flat run: its prefix operators, its minus signs and
+/// its primary, in source order.
+struct Term<'i> {
+    prefixes: Vec<Pair<'i, Rule>>,
+    minuses: Vec<Pair<'i, Rule>>,
+    primary: Pair<'i, Rule>,
+}
+
+/// A formula's run: operands, and what stands between them.
+enum Token<'i> {
+    Term(Term<'i>),
+    Op(Pair<'i, Rule>),
+    In(Pair<'i, Rule>),
+}
+
+/// Binding power of an infix operator, loosest first; prefix operators sit at
+/// `PREFIX`, between the temporal binaries and the comparisons.
+fn level(rule: Rule) -> u8 {
+    match rule {
+        Rule::op_iff => 1,
+        Rule::op_implies => 2,
+        Rule::op_or => 3,
+        Rule::op_and => 4,
+        Rule::binary_temporal => 5,
+        Rule::cmp_op => 7,
+        Rule::op_add | Rule::op_sub => 8,
+        _ => 9, // op_mul, op_div
+    }
+}
+
+const PREFIX: u8 = 6;
+const COMPARISON: u8 = 7;
+
+/// Walks an expression pair: a `formula` by precedence climbing over its flat run,
+/// anything else as the primary it is.
+fn expr(pair: Pair<Rule>) -> Result<Expr, Diagnostic> {
     let span = span_of(&pair);
-    match pair.as_rule() {
-        Rule::formula => expr(pair.into_inner().next().expect("grammar: formula has a body")),
-        Rule::iff_chain | Rule::implies_chain => right_chain(pair),
-        Rule::or_chain | Rule::and_chain => {
-            let is_and = pair.as_rule() == Rule::and_chain;
-            let operands: Vec<Expr> = pair.into_inner().filter(|p| !matches!(p.as_rule(), Rule::op_and | Rule::op_or)).map(expr).collect();
-            if operands.len() == 1 {
-                operands.into_iter().next().expect("length checked")
-            } else {
-                let span = operands[0].span.join(operands[operands.len() - 1].span);
-                Expr { kind: if is_and { ExprKind::And(operands) } else { ExprKind::Or(operands) }, span }
-            }
-        }
-        Rule::until_chain => until_chain(pair),
-        Rule::unary => {
-            let parts: Vec<Pair<Rule>> = pair.into_inner().collect();
-            let (operand, prefixes) = parts.split_last().expect("grammar: unary ends in a comparison");
-            let mut e = expr(operand.clone());
-            for p in prefixes.iter().rev() {
-                let pspan = span_of(p);
-                let full = Span { start: pspan.start, end: e.span.end };
-                e = prefix(p.clone(), e, full);
-            }
-            e
-        }
-        Rule::comparison => {
-            let mut inner = pair.into_inner();
-            let lhs = expr(inner.next().expect("grammar: comparison has a left side"));
-            match inner.next() {
-                None => lhs,
-                Some(op) if op.as_rule() == Rule::kw_in => {
-                    let range = inner.next().expect("grammar: `in` has a range");
-                    let span = lhs.span.join(span_of(&range));
-                    let mut bounds = range.into_inner();
-                    let lo = expr(bounds.next().expect("grammar: range has lo"));
-                    let hi = expr(bounds.next().expect("grammar: range has hi"));
-                    Expr { kind: ExprKind::In(boxed(lhs), boxed(lo), boxed(hi)), span }
+    Ok(match pair.as_rule() {
+        Rule::formula => {
+            let mut tokens = Vec::new();
+            let mut pending: Option<Term> = None;
+            let (mut prefixes, mut minuses) = (Vec::new(), Vec::new());
+            // An operand's minus signs and primary are one level down.
+            let flat = pair.into_inner().flat_map(|p| {
+                let inner: Vec<Pair<Rule>> = if p.as_rule() == Rule::operand { p.into_inner().collect() } else { vec![p] };
+                inner
+            });
+            for p in flat {
+                match p.as_rule() {
+                    Rule::prefix => prefixes.push(p),
+                    Rule::minus => minuses.push(p),
+                    Rule::in_range => tokens.push(Token::In(p)),
+                    r if is_infix(r) => tokens.push(Token::Op(p)),
+                    _ => {
+                        pending = Some(Term { prefixes: std::mem::take(&mut prefixes), minuses: std::mem::take(&mut minuses), primary: p });
+                    }
                 }
-                Some(op) => {
-                    let cmp = match op.as_str() {
-                        ">=" => CompareOp::Ge,
-                        ">" => CompareOp::Gt,
-                        "<=" => CompareOp::Le,
-                        "==" => CompareOp::Eq,
-                        "!=" => CompareOp::Ne,
-                        _ => CompareOp::Lt,
-                    };
-                    let rhs = expr(inner.next().expect("grammar: comparison has a right side"));
-                    let span = lhs.span.join(rhs.span);
-                    Expr { kind: ExprKind::Compare(cmp, boxed(lhs), boxed(rhs)), span }
+                if let Some(t) = pending.take() {
+                    tokens.push(Token::Term(t));
                 }
             }
+            let mut climb = Climb { tokens: tokens.into_iter().peekable() };
+            climb.level(1)?
         }
-        Rule::sum | Rule::product => {
-            let mut inner = pair.into_inner();
-            let mut e = expr(inner.next().expect("grammar: chain has a first operand"));
-            while let Some(op) = inner.next() {
-                let op = match op.as_rule() {
-                    Rule::op_add => ArithOp::Add,
-                    Rule::op_sub => ArithOp::Sub,
-                    Rule::op_mul => ArithOp::Mul,
-                    _ => ArithOp::Div,
-                };
-                let rhs = expr(inner.next().expect("grammar: operator has a right operand"));
-                let s = e.span.join(rhs.span);
-                e = Expr { kind: ExprKind::Arith(op, boxed(e), boxed(rhs)), span: s };
-            }
-            e
-        }
-        Rule::negation => {
-            let parts: Vec<Pair<Rule>> = pair.into_inner().collect();
-            let (operand, minuses) = parts.split_last().expect("grammar: negation ends in a primary");
-            let mut e = expr(operand.clone());
-            for m in minuses.iter().rev() {
-                let s = Span { start: span_of(m).start, end: e.span.end };
-                e = Expr { kind: ExprKind::Neg(boxed(e)), span: s };
-            }
-            e
-        }
-        Rule::primary => expr(pair.into_inner().next().expect("grammar: primary has one child")),
         Rule::number => Expr { kind: ExprKind::Number(parse_number(pair.as_str())), span },
         Rule::kw_true => Expr { kind: ExprKind::Bool(true), span },
         Rule::kw_false => Expr { kind: ExprKind::Bool(false), span },
@@ -211,10 +190,10 @@ fn expr(pair: Pair<Rule>) -> Expr {
             let mut inner = pair.into_inner();
             let f = Function::from_name(inner.next().expect("grammar: call has a function").as_str())
                 .expect("grammar: function names match Function");
-            Expr { kind: ExprKind::Call(f, inner.map(expr).collect()), span }
+            Expr { kind: ExprKind::Call(f, inner.map(expr).collect::<Result<_, _>>()?), span }
         }
         Rule::group => {
-            let mut elements: Vec<Expr> = pair.into_inner().map(expr).collect();
+            let mut elements: Vec<Expr> = pair.into_inner().map(expr).collect::<Result<_, _>>()?;
             if elements.len() == 1 {
                 elements.pop().expect("length checked")
             } else {
@@ -222,46 +201,168 @@ fn expr(pair: Pair<Rule>) -> Expr {
             }
         }
         r => unreachable!("grammar: {r:?} is not an expression rule"),
-    }
+    })
 }
 
-/// `a -> b -> c` is `a -> (b -> c)`; likewise `<->`. Folded from the right, without recursion.
-fn right_chain(pair: Pair<Rule>) -> Expr {
-    let is_iff = pair.as_rule() == Rule::iff_chain;
-    let operands: Vec<Expr> = pair.into_inner().filter(|p| !matches!(p.as_rule(), Rule::op_iff | Rule::op_implies)).map(expr).collect();
-    let mut iter = operands.into_iter().rev();
-    let mut e = iter.next().expect("grammar: chain has an operand");
-    for lhs in iter {
-        let span = lhs.span.join(e.span);
-        e = Expr { kind: if is_iff { ExprKind::Iff(boxed(lhs), boxed(e)) } else { ExprKind::Implies(boxed(lhs), boxed(e)) }, span };
-    }
-    e
+fn is_infix(rule: Rule) -> bool {
+    matches!(
+        rule,
+        Rule::op_iff
+            | Rule::op_implies
+            | Rule::op_or
+            | Rule::op_and
+            | Rule::binary_temporal
+            | Rule::cmp_op
+            | Rule::op_add
+            | Rule::op_sub
+            | Rule::op_mul
+            | Rule::op_div
+    )
 }
 
-fn until_chain(pair: Pair<Rule>) -> Expr {
-    let mut operands = Vec::new();
-    let mut ops = Vec::new();
-    for p in pair.into_inner() {
-        if p.as_rule() == Rule::binary_temporal {
-            ops.push(p);
-        } else {
-            operands.push(expr(p));
+/// Precedence climbing over a formula's run. It recurses once per precedence level
+/// (ten), never once per operator or prefix, so long chains cost no stack.
+struct Climb<'i> {
+    tokens: std::iter::Peekable<std::vec::IntoIter<Token<'i>>>,
+}
+
+impl<'i> Climb<'i> {
+    /// The rule of the next operator if it binds at exactly `at`.
+    fn op_at(&mut self, at: u8) -> bool {
+        match self.tokens.peek() {
+            Some(Token::Op(p)) => level(p.as_rule()) == at,
+            Some(Token::In(_)) => at == COMPARISON,
+            _ => false,
         }
     }
-    let mut e = operands.pop().expect("grammar: until chain has an operand");
+
+    fn level(&mut self, at: u8) -> Result<Expr, Diagnostic> {
+        match at {
+            1..=5 => {
+                let mut operands = vec![self.level(at + 1)?];
+                let mut ops = Vec::new();
+                while self.op_at(at) {
+                    let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("op_at saw an operator") };
+                    ops.push(op);
+                    operands.push(self.level(at + 1)?);
+                }
+                Ok(fold(at, operands, ops))
+            }
+            PREFIX => {
+                let prefixes = match self.tokens.peek_mut() {
+                    Some(Token::Term(t)) => std::mem::take(&mut t.prefixes),
+                    _ => Vec::new(),
+                };
+                let mut e = self.level(COMPARISON)?;
+                for p in prefixes.into_iter().rev() {
+                    let full = Span { start: span_of(&p).start, end: e.span.end };
+                    e = prefix(p, e, full);
+                }
+                Ok(e)
+            }
+            COMPARISON => {
+                let lhs = self.level(COMPARISON + 1)?;
+                let e = match self.tokens.peek() {
+                    Some(Token::In(_)) => {
+                        let Some(Token::In(range)) = self.tokens.next() else { unreachable!("peeked `in`") };
+                        let range = range.into_inner().nth(1).expect("grammar: `in` has a range");
+                        let span = lhs.span.join(span_of(&range));
+                        let mut bounds = range.into_inner();
+                        let lo = expr(bounds.next().expect("grammar: range has lo"))?;
+                        let hi = expr(bounds.next().expect("grammar: range has hi"))?;
+                        Expr { kind: ExprKind::In(boxed(lhs), boxed(lo), boxed(hi)), span }
+                    }
+                    Some(Token::Op(op)) if op.as_rule() == Rule::cmp_op => {
+                        let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("peeked a comparison") };
+                        let cmp = match op.as_str() {
+                            ">=" => CompareOp::Ge,
+                            ">" => CompareOp::Gt,
+                            "<=" => CompareOp::Le,
+                            "==" => CompareOp::Eq,
+                            "!=" => CompareOp::Ne,
+                            _ => CompareOp::Lt,
+                        };
+                        let rhs = self.level(COMPARISON + 1)?;
+                        let span = lhs.span.join(rhs.span);
+                        Expr { kind: ExprKind::Compare(cmp, boxed(lhs), boxed(rhs)), span }
+                    }
+                    _ => return Ok(lhs),
+                };
+                if self.op_at(COMPARISON) {
+                    let at = match self.tokens.peek() {
+                        Some(Token::Op(p)) | Some(Token::In(p)) => span_of(p),
+                        _ => unreachable!("op_at saw an operator"),
+                    };
+                    return Err(Diagnostic::new("E0001", "comparisons do not chain", at, "a second comparison")
+                        .with_secondary(e.span, "this is already a comparison")
+                        .with_help("join two comparisons with `&`: `a < b & b < c`"));
+                }
+                Ok(e)
+            }
+            8 | 9 => {
+                let mut e = self.level(at + 1)?;
+                while self.op_at(at) {
+                    let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("op_at saw an operator") };
+                    let op = match op.as_rule() {
+                        Rule::op_add => ArithOp::Add,
+                        Rule::op_sub => ArithOp::Sub,
+                        Rule::op_mul => ArithOp::Mul,
+                        _ => ArithOp::Div,
+                    };
+                    let rhs = self.level(at + 1)?;
+                    let s = e.span.join(rhs.span);
+                    e = Expr { kind: ExprKind::Arith(op, boxed(e), boxed(rhs)), span: s };
+                }
+                Ok(e)
+            }
+            _ => {
+                let Some(Token::Term(term)) = self.tokens.next() else { unreachable!("grammar: operators stand between operands") };
+                debug_assert!(term.prefixes.is_empty(), "prefixes are taken at their level");
+                let mut e = expr(term.primary)?;
+                for m in term.minuses.into_iter().rev() {
+                    let s = Span { start: span_of(&m).start, end: e.span.end };
+                    e = Expr { kind: ExprKind::Neg(boxed(e)), span: s };
+                }
+                Ok(e)
+            }
+        }
+    }
+}
+
+/// The operands of one loose level joined by its operators: `&` and `|` into one
+/// n-ary node, `->`, `<->` and the temporal binaries folded from the right
+/// (`a -> b -> c` is `a -> (b -> c)`, `a U b U c` is `a U (b U c)`).
+fn fold(at: u8, operands: Vec<Expr>, ops: Vec<Pair<Rule>>) -> Expr {
+    if operands.len() == 1 {
+        return operands.into_iter().next().expect("length checked");
+    }
+    if at == 3 || at == 4 {
+        let span = operands[0].span.join(operands[operands.len() - 1].span);
+        return Expr { kind: if at == 4 { ExprKind::And(operands) } else { ExprKind::Or(operands) }, span };
+    }
+    let mut operands = operands;
+    let mut ops = ops;
+    let mut e = operands.pop().expect("length checked");
     while let Some(lhs) = operands.pop() {
-        let op = ops.pop().expect("grammar: one operator between operands");
-        let mut inner = op.into_inner();
-        let word = inner.next().expect("grammar: binary temporal has its word");
-        let bounds = inner.next().map(bounds);
-        let kind = match word.as_rule() {
-            Rule::op_until => TemporalBinary::Until(bounds),
-            Rule::op_release => TemporalBinary::Release(bounds),
-            Rule::op_weak_until => TemporalBinary::WeakUntil(bounds),
-            _ => TemporalBinary::StrongRelease(bounds),
-        };
+        let op = ops.pop().expect("one operator between operands");
         let span = lhs.span.join(e.span);
-        e = Expr { kind: ExprKind::Binary(kind, boxed(lhs), boxed(e)), span };
+        let kind = match at {
+            1 => ExprKind::Iff(boxed(lhs), boxed(e)),
+            2 => ExprKind::Implies(boxed(lhs), boxed(e)),
+            _ => {
+                let mut inner = op.into_inner();
+                let word = inner.next().expect("grammar: binary temporal has its word");
+                let bounds = inner.next().map(bounds);
+                let kind = match word.as_rule() {
+                    Rule::op_until => TemporalBinary::Until(bounds),
+                    Rule::op_release => TemporalBinary::Release(bounds),
+                    Rule::op_weak_until => TemporalBinary::WeakUntil(bounds),
+                    _ => TemporalBinary::StrongRelease(bounds),
+                };
+                ExprKind::Binary(kind, boxed(lhs), boxed(e))
+            }
+        };
+        e = Expr { kind, span };
     }
     e
 }
@@ -529,8 +630,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::item_name | Rule::name | Rule::ident => "a name",
         Rule::param_value => "a number",
         Rule::number => "a number",
-        Rule::formula | Rule::iff_chain | Rule::implies_chain | Rule::or_chain | Rule::and_chain | Rule::until_chain => "a formula",
-        Rule::unary | Rule::comparison | Rule::sum | Rule::product | Rule::negation | Rule::primary => "an expression",
+        Rule::formula => "a formula",
+        Rule::operand => "an expression",
         Rule::prefix | Rule::op_not | Rule::op_next | Rule::op_weak_next | Rule::op_eventually | Rule::op_always | Rule::strong_always => {
             "an expression"
         }
@@ -548,7 +649,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         | Rule::op_release
         | Rule::op_weak_until
         | Rule::op_strong_release => "an operator",
-        Rule::cmp_op | Rule::kw_in => "an operator",
+        Rule::cmp_op | Rule::kw_in | Rule::in_range => "an operator",
         Rule::op_add | Rule::op_sub | Rule::op_mul | Rule::op_div => "an operator",
         Rule::minus => "`-`",
         Rule::kw_true | Rule::kw_false => "an expression",
