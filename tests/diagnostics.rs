@@ -56,6 +56,7 @@ const GALLERY: &[(&str, &str)] = &[
     ("stray_character", "state x\nspec s = F x >= 1 $ 2\n"),
     ("chained_comparison", "state x\nspec s = G 0 < x < 1\n"),
     ("prefix_inside_arithmetic", "state x\nspec s = x > F x\n"),
+    ("arithmetic_after_in", "state x\nspec s = G x in [0, 1] + 1\n"),
     ("single_equals", "state x\nspec s = F x = 1\n"),
     ("missing_item_equals", "state x\npred a x > 0\n"),
     ("misspelled_item_keyword", "state x\npreed a = x > 0\n"),

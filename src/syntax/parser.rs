@@ -180,7 +180,20 @@ fn expr(pair: Pair<Rule>) -> Result<Expr, Diagnostic> {
                 }
             }
             let mut climb = Climb { tokens: tokens.into_iter().peekable() };
-            climb.level(1)?
+            let e = climb.level(1)?;
+            // The grammar lets arithmetic follow `in [a, b]`, which no level takes.
+            if let Some(Token::Op(op) | Token::In(op)) = climb.tokens.next() {
+                let op_span = span_of(&op);
+                return Err(Diagnostic::new(
+                    "E0001",
+                    format!("syntax error: `{}` cannot follow a comparison", op.as_str().trim()),
+                    op_span,
+                    "after a comparison",
+                )
+                .with_secondary(e.span, "this ends in a comparison")
+                .with_help("a comparison is true or false; to compare a sum, write it first: `x + 1 in [0, 2]`"));
+            }
+            e
         }
         Rule::number => Expr { kind: ExprKind::Number(parse_number(pair.as_str())), span },
         Rule::kw_true => Expr { kind: ExprKind::Bool(true), span },
@@ -655,4 +668,46 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::kw_true | Rule::kw_false => "an expression",
         _ => return None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The body of the first spec as an s-expression, to read precedence off.
+    fn tree(src: &str) -> String {
+        fn sx(e: &Expr) -> String {
+            match &e.kind {
+                ExprKind::Name(n) => n.clone(),
+                ExprKind::Number(v) => format!("{v}"),
+                ExprKind::Neg(a) => format!("(neg {})", sx(a)),
+                ExprKind::Not(a) => format!("(! {})", sx(a)),
+                ExprKind::Prefix(_, a) => format!("(pre {})", sx(a)),
+                ExprKind::Arith(op, a, b) => format!("({op:?} {} {})", sx(a), sx(b)),
+                ExprKind::Compare(op, a, b) => format!("({op:?} {} {})", sx(a), sx(b)),
+                ExprKind::In(a, _, _) => format!("(in {})", sx(a)),
+                ExprKind::And(v) => format!("(& {})", v.iter().map(sx).collect::<Vec<_>>().join(" ")),
+                ExprKind::Or(v) => format!("(| {})", v.iter().map(sx).collect::<Vec<_>>().join(" ")),
+                ExprKind::Implies(a, b) => format!("(-> {} {})", sx(a), sx(b)),
+                ExprKind::Iff(a, b) => format!("(<-> {} {})", sx(a), sx(b)),
+                ExprKind::Binary(_, a, b) => format!("(U {} {})", sx(a), sx(b)),
+                other => format!("{other:?}"),
+            }
+        }
+        let file = parse(&format!("state x\nspec s = {src}\n"), Limits::default()).unwrap();
+        match &file.items[1] {
+            Item::Spec { body, .. } => sx(body),
+            _ => unreachable!(),
+        }
+    }
+
+    #[test]
+    fn precedence_and_associativity() {
+        assert_eq!(tree("F x > 0 & y"), "(& (pre (Gt x 0)) y)");
+        assert_eq!(tree("-x * y + 1 < 2"), "(Lt (Add (Mul (neg x) y) 1) 2)");
+        assert_eq!(tree("a -> b -> c <-> d"), "(<-> (-> a (-> b c)) d)");
+        assert_eq!(tree("!a U b U c | d & e"), "(| (U (! a) (U b c)) (& d e))");
+        assert_eq!(tree("G !x + 1 in [0, 2]"), "(pre (! (in (Add x 1))))");
+        assert_eq!(tree("a & (b & c) & d"), "(& a (& b c) d)");
+    }
 }
