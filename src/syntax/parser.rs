@@ -135,16 +135,16 @@ enum Token<'i> {
 
 /// Binding power of an infix operator, loosest first; prefix operators sit at
 /// `PREFIX`, between the temporal binaries and the comparisons.
-fn level(rule: Rule) -> u8 {
-    match rule {
-        Rule::op_iff => 1,
-        Rule::op_implies => 2,
-        Rule::op_or => 3,
-        Rule::op_and => 4,
-        Rule::binary_temporal => 5,
-        Rule::cmp_op => 7,
-        Rule::op_add | Rule::op_sub => 8,
-        _ => 9, // op_mul, op_div
+fn level(op: &Pair<Rule>) -> u8 {
+    match (op.as_rule(), op.as_str()) {
+        (Rule::binary_temporal, _) => 5,
+        (Rule::logic_op, "<->" | "iff") => 1,
+        (Rule::logic_op, "->" | "implies") => 2,
+        (Rule::logic_op, "|" | "or") => 3,
+        (Rule::logic_op, _) => 4, // `&`, `and`
+        (_, "+" | "-") => 8,
+        (_, "*" | "/") => 9,
+        _ => 7, // the comparisons
     }
 }
 
@@ -218,19 +218,7 @@ fn expr(pair: Pair<Rule>) -> Result<Expr, Diagnostic> {
 }
 
 fn is_infix(rule: Rule) -> bool {
-    matches!(
-        rule,
-        Rule::op_iff
-            | Rule::op_implies
-            | Rule::op_or
-            | Rule::op_and
-            | Rule::binary_temporal
-            | Rule::cmp_op
-            | Rule::op_add
-            | Rule::op_sub
-            | Rule::op_mul
-            | Rule::op_div
-    )
+    matches!(rule, Rule::logic_op | Rule::binary_temporal | Rule::arith_op)
 }
 
 /// Precedence climbing over a formula's run. It recurses once per precedence level
@@ -243,7 +231,7 @@ impl<'i> Climb<'i> {
     /// The rule of the next operator if it binds at exactly `at`.
     fn op_at(&mut self, at: u8) -> bool {
         match self.tokens.peek() {
-            Some(Token::Op(p)) => level(p.as_rule()) == at,
+            Some(Token::Op(p)) => level(p) == at,
             Some(Token::In(_)) => at == COMPARISON,
             _ => false,
         }
@@ -285,7 +273,7 @@ impl<'i> Climb<'i> {
                         let hi = expr(bounds.next().expect("grammar: range has hi"))?;
                         Expr { kind: ExprKind::In(boxed(lhs), boxed(lo), boxed(hi)), span }
                     }
-                    Some(Token::Op(op)) if op.as_rule() == Rule::cmp_op => {
+                    Some(Token::Op(op)) if level(op) == COMPARISON => {
                         let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("peeked a comparison") };
                         let cmp = match op.as_str() {
                             ">=" => CompareOp::Ge,
@@ -316,10 +304,10 @@ impl<'i> Climb<'i> {
                 let mut e = self.level(at + 1)?;
                 while self.op_at(at) {
                     let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("op_at saw an operator") };
-                    let op = match op.as_rule() {
-                        Rule::op_add => ArithOp::Add,
-                        Rule::op_sub => ArithOp::Sub,
-                        Rule::op_mul => ArithOp::Mul,
+                    let op = match op.as_str() {
+                        "+" => ArithOp::Add,
+                        "-" => ArithOp::Sub,
+                        "*" => ArithOp::Mul,
                         _ => ArithOp::Div,
                     };
                     let rhs = self.level(at + 1)?;
@@ -366,10 +354,10 @@ fn fold(at: u8, operands: Vec<Expr>, ops: Vec<Pair<Rule>>) -> Expr {
                 let mut inner = op.into_inner();
                 let word = inner.next().expect("grammar: binary temporal has its word");
                 let bounds = inner.next().map(bounds);
-                let kind = match word.as_rule() {
-                    Rule::op_until => TemporalBinary::Until(bounds),
-                    Rule::op_release => TemporalBinary::Release(bounds),
-                    Rule::op_weak_until => TemporalBinary::WeakUntil(bounds),
+                let kind = match word.as_str() {
+                    "U" | "until" => TemporalBinary::Until(bounds),
+                    "R" | "release" => TemporalBinary::Release(bounds),
+                    "W" | "weak_until" => TemporalBinary::WeakUntil(bounds),
                     _ => TemporalBinary::StrongRelease(bounds),
                 };
                 ExprKind::Binary(kind, boxed(lhs), boxed(e))
@@ -653,17 +641,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::range | Rule::bounds | Rule::step_count => "`[`",
         Rule::bound => "a bound (an integer, a param or `inf`)",
         Rule::bound_sep => "`,`",
-        Rule::op_iff
-        | Rule::op_implies
-        | Rule::op_or
-        | Rule::op_and
-        | Rule::binary_temporal
-        | Rule::op_until
-        | Rule::op_release
-        | Rule::op_weak_until
-        | Rule::op_strong_release => "an operator",
-        Rule::cmp_op | Rule::kw_in | Rule::in_range => "an operator",
-        Rule::op_add | Rule::op_sub | Rule::op_mul | Rule::op_div => "an operator",
+        Rule::logic_op | Rule::binary_temporal | Rule::temporal_op | Rule::arith_op | Rule::kw_in | Rule::in_range => "an operator",
         Rule::minus => "`-`",
         Rule::kw_true | Rule::kw_false => "an expression",
         _ => return None,
