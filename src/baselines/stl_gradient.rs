@@ -92,14 +92,13 @@ impl<'a> StlObjective<'a> {
         Ok(())
     }
 
-    /// rho(0) of history + rollout, and (if `grad`) its control gradient.
+    /// rho(0) of history + rollout, and (if `grad`) its control gradient. The controls
+    /// must be `horizon` steps long, the length the circuit was built for.
+    #[track_caller]
     fn evaluate(&mut self, x0: &[f64], controls: &[f64], grad: Option<&mut [f64]>) -> f64 {
         let n = self.dynamics.state_dim();
         let h = controls.len() / self.dynamics.control_dim().max(1);
-        if h != self.horizon {
-            self.horizon = h;
-            self.rebuild().expect("a shorter or equal trace than the circuit already built");
-        }
+        assert_eq!(h, self.horizon, "StlObjective: built for {} controls a rollout, given {h}", self.horizon);
         let mut xs = std::mem::take(&mut self.rollout);
         rollout(self.dynamics, x0, controls, &mut xs);
         self.trace.clear();
@@ -174,14 +173,14 @@ impl Replanner for StlReplanner<'_, '_> {
         let never = |_: &[f64]| false;
         climb(Climb { objective: self.objective, post: None, escape: None, accepts: &never }, x, solve)
     }
-    fn observe(&mut self, x: &[f64]) {
-        // The setup built the circuit of the longest trace, so a shorter one fits.
-        self.objective.push_history(x).expect("the circuit of the longest trace was built at setup");
+    fn observe(&mut self, x: &[f64]) -> Result<(), PlanError> {
+        self.objective.push_history(x)
     }
 }
 
 /// Builds the objective for a closed loop of `steps` control steps, checking up front
-/// that the circuit of the longest trace (all steps and a full prediction) fits.
+/// that the circuit of the longest trace (all steps and a full prediction) fits, so
+/// that the loop does not stop half-way on the node limit.
 pub fn closed_loop_objective<'a>(
     spec: &CompiledSpec,
     formula: Nnf,

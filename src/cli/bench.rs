@@ -227,7 +227,7 @@ fn stl_closed(setup: &Setup, smoothing: Smoothing) -> Result<(ClosedLoop, f64, V
     let mut env = environment(setup)?;
     let started = Instant::now();
     let mut planner = StlReplanner { objective: &mut objective };
-    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {});
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.0)?;
     let wall = started.elapsed().as_secs_f64() * 1e3;
     // The cost grows with the history: compare the first and last tenth of the steps.
     let tenth = (run.step_ms.len() / 10).max(1);
@@ -349,8 +349,9 @@ impl Replanner for MilpReplanner<'_> {
             plateau_steps: 0,
         }
     }
-    fn observe(&mut self, x: &[f64]) {
+    fn observe(&mut self, x: &[f64]) -> Result<(), crate::planner::PlanError> {
         self.history.extend_from_slice(x);
+        Ok(())
     }
 }
 
@@ -373,7 +374,7 @@ fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop, f64, Value
         iterations: 0,
         last_note: None,
     };
-    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {});
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.0)?;
     let wall = started.elapsed().as_secs_f64() * 1e3;
     let solved_ms: f64 = run.step_ms.iter().take(planner.solves + planner.failures).sum();
     let extra = json!({

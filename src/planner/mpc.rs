@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use super::environment::Environment;
-use super::{open_loop, After, Init, Method, Objective, OpenLoopConfig, Plan};
+use super::{open_loop, After, Init, Method, Objective, OpenLoopConfig, Plan, PlanError};
 use crate::dynamics::Dynamics;
 use crate::operator::Workspace;
 use crate::semiring::Semiring;
@@ -49,8 +49,9 @@ pub trait Replanner {
     fn dynamics(&self) -> &dyn Dynamics;
     /// Plans from the observed `x` (the warm start is `solve.init`).
     fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan;
-    /// `x` has been reached and is now history: remember what later solves need.
-    fn observe(&mut self, x: &[f64]);
+    /// `x` has been reached and is now history: remember what later solves need, or
+    /// say why the planner cannot go on.
+    fn observe(&mut self, x: &[f64]) -> Result<(), PlanError>;
 }
 
 /// The automaton planner of Alg. 2: all it keeps of the past is q_t.
@@ -68,9 +69,10 @@ impl<S: Semiring> Replanner for MemoisedReplanner<'_, '_, S> {
     fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan {
         open_loop(self.objective, x, &self.q, None, solve)
     }
-    fn observe(&mut self, x: &[f64]) {
+    fn observe(&mut self, x: &[f64]) -> Result<(), PlanError> {
         self.objective.operator.step(&self.q, x, &mut self.ws, &mut self.q_next);
         std::mem::swap(&mut self.q, &mut self.q_next);
+        Ok(())
     }
 }
 
@@ -85,7 +87,7 @@ pub fn mpc<S: Semiring>(
     let q = objective.operator.initial_weights();
     let ws = objective.operator.workspace();
     let mut planner = MemoisedReplanner { q_next: q.clone(), q, ws, objective };
-    let mut run = receding_horizon(&mut planner, x0, env, config, progress);
+    let mut run = receding_horizon(&mut planner, x0, env, config, progress).expect("memoising q never fails");
     // q_T has read every state, x_T included.
     run.weight = planner.objective.operator.final_weight(&planner.q);
     run.satisfied = planner.objective.accepts_from(Some(planner.objective.spec.automaton.initial()), &run.states);
@@ -101,7 +103,7 @@ pub fn receding_horizon(
     env: &mut dyn Environment,
     config: &MpcConfig,
     progress: &mut dyn FnMut(usize),
-) -> ClosedLoop {
+) -> Result<ClosedLoop, PlanError> {
     let (n, m) = (planner.dynamics().state_dim(), planner.dynamics().control_dim());
     let mut x = x0.to_vec();
     let mut x_next = vec![0.0; n];
@@ -129,7 +131,7 @@ pub fn receding_horizon(
         let plan = planner.solve(&x, &solve);
         updates += plan.iterations;
         let u0 = &plan.controls[..m];
-        planner.observe(&x);
+        planner.observe(&x)?;
         env.step(t, &x, u0, &mut x_next);
         controls.extend_from_slice(u0);
         // Warm start: the plan shifted by one step, its last control repeated.
@@ -140,8 +142,8 @@ pub fn receding_horizon(
         step_ms.push(started.elapsed().as_secs_f64() * 1e3);
         progress(t + 1);
     }
-    planner.observe(&x);
-    ClosedLoop { states, controls, step_ms, weight: f64::NAN, satisfied: false, updates }
+    planner.observe(&x)?;
+    Ok(ClosedLoop { states, controls, step_ms, weight: f64::NAN, satisfied: false, updates })
 }
 
 #[cfg(test)]
