@@ -461,10 +461,16 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(
     };
     let started = Instant::now();
     let mut tables: Vec<(Settings, Vec<Cell>)> = Vec::new();
+    let mut block_settings = Vec::new();
     for settings in [Settings::Paper, Settings::Specc] {
         let mut cells = Vec::new();
         for &(scene, closed, file) in TASKS {
             let (setup, quick_note) = scene_setup(file, settings, &budget)?;
+            if settings == Settings::Paper {
+                let sc = &setup.scenario;
+                let (h, k) = if closed { (sc.mpc.horizon, sc.mpc.iterations) } else { (sc.plan.horizon, sc.optimizer.iterations) };
+                block_settings.push((scene, closed, h, k, sc.optimizer.learning_rate));
+            }
             for method in METHODS {
                 let key = format!("{scene}/{}/{}", if closed { "closed" } else { "open" }, method.name());
                 if filter.is_some_and(|f| !key.contains(f)) {
@@ -505,9 +511,17 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(
     }
     let wall_s = started.elapsed().as_secs_f64();
     if json_out {
-        print_stdout(&format!("{}\n", to_json(&tables, &budget, wall_s, filter)))
+        let mut j = to_json(&tables, &budget, wall_s, filter);
+        let blocks: Vec<Value> = block_settings
+            .iter()
+            .map(|&(scene, closed, h, k, gamma)| {
+                json!({"scene": scene, "loop": if closed { "closed" } else { "open" }, "horizon": h, "iterations": k, "learning_rate": gamma})
+            })
+            .collect();
+        j["blocks"] = json!(blocks);
+        print_stdout(&format!("{j}\n"))
     } else {
-        print_stdout(&super::bench_table::render(&tables_view(&tables), &machine(), wall_s, budget.quick))
+        print_stdout(&super::bench_table::render(&tables_view(&tables, &block_settings), &machine(), wall_s, budget.quick))
     }
 }
 
@@ -556,7 +570,7 @@ fn to_json(tables: &[(Settings, Vec<Cell>)], budget: &Budget, wall_s: f64, filte
 }
 
 /// What the text renderer needs of the cells.
-fn tables_view(tables: &[(Settings, Vec<Cell>)]) -> Vec<super::bench_table::Table> {
+fn tables_view(tables: &[(Settings, Vec<Cell>)], settings: &[(&'static str, bool, usize, usize, f64)]) -> Vec<super::bench_table::Table> {
     use super::bench_table::{Entry, Table};
     tables
         .iter()
@@ -566,6 +580,7 @@ fn tables_view(tables: &[(Settings, Vec<Cell>)]) -> Vec<super::bench_table::Tabl
                 Settings::Specc => "at specc's settings (the examples as shipped: margins, plateau escape)".into(),
             },
             methods: METHODS.iter().map(|m| m.name()).collect(),
+            settings: settings.to_vec(),
             entries: cells
                 .iter()
                 .map(|c| Entry {

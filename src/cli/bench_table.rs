@@ -19,6 +19,8 @@ pub(crate) struct Table {
     pub title: String,
     pub methods: Vec<&'static str>,
     pub entries: Vec<Entry>,
+    /// The paper's last columns for each block: (scene, closed loop, H, k, gamma).
+    pub settings: Vec<(&'static str, bool, usize, usize, f64)>,
 }
 
 fn number(v: f64) -> String {
@@ -43,11 +45,20 @@ fn row(label: &str, methods: &[&str], value: &dyn Fn(&str) -> String) -> String 
     line
 }
 
+/// A row with the H, k, gamma columns appended.
+fn with_settings(mut line: String, settings: String) -> String {
+    line.pop();
+    line.push_str("   ");
+    line.push_str(&settings);
+    line.push('\n');
+    line
+}
+
 pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) -> String {
     let mut out = String::new();
     for table in tables {
         out.push_str(&format!("Table I {}\n", table.title));
-        out.push_str(&row("", &table.methods, &|m| m.to_string()));
+        out.push_str(&with_settings(row("", &table.methods, &|m| m.to_string()), "H      k  gamma".into()));
         let mut blocks: Vec<(&str, bool)> = Vec::new();
         for e in &table.entries {
             if !blocks.contains(&(e.scene, e.closed)) {
@@ -59,11 +70,19 @@ pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) 
             let find = |m: &str| table.entries.iter().find(|e| e.scene == scene && e.closed == closed && e.method == m);
             let missing = |e: &Entry| if e.note.as_deref().is_some_and(|n| n.starts_with("failed")) { "failed" } else { "n/a" }.to_string();
             let head = format!("{scene} {}", if closed { "closed loop" } else { "open loop" });
+            let hkg = table
+                .settings
+                .iter()
+                .find(|s| s.0 == scene && s.1 == closed)
+                .map_or(String::new(), |&(_, _, h, k, gamma)| format!("{h:<5} {k:>5}  {gamma}"));
             if closed {
-                out.push_str(&row(&format!("{head}: rho"), &table.methods, &|m| match find(m) {
-                    Some(e) => e.robustness.map_or_else(|| missing(e), number),
-                    None => "-".into(),
-                }));
+                out.push_str(&with_settings(
+                    row(&format!("{head}: rho"), &table.methods, &|m| match find(m) {
+                        Some(e) => e.robustness.map_or_else(|| missing(e), number),
+                        None => "-".into(),
+                    }),
+                    hkg,
+                ));
                 out.push_str(&row("  satisfied", &table.methods, &|m| match find(m) {
                     Some(e) => e.satisfied.map_or_else(|| missing(e), |s| if s { "yes" } else { "no" }.into()),
                     None => "-".into(),
@@ -73,11 +92,14 @@ pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) 
                     None => "-".into(),
                 }));
             } else {
-                out.push_str(&row(&format!("{head}: t*"), &table.methods, &|m| match find(m) {
-                    Some(e) if e.once => e.satisfied.map_or_else(|| missing(e), |s| if s { "1 solve" } else { "not met" }.into()),
-                    Some(e) => e.t_star.map_or_else(|| missing(e), |t| t.map_or("never".into(), |t| t.to_string())),
-                    None => "-".into(),
-                }));
+                out.push_str(&with_settings(
+                    row(&format!("{head}: t*"), &table.methods, &|m| match find(m) {
+                        Some(e) if e.once => e.satisfied.map_or_else(|| missing(e), |s| if s { "1 solve" } else { "not met" }.into()),
+                        Some(e) => e.t_star.map_or_else(|| missing(e), |t| t.map_or("never".into(), |t| t.to_string())),
+                        None => "-".into(),
+                    }),
+                    hkg,
+                ));
                 out.push_str(&row("  ms per iteration (solve)", &table.methods, &|m| match find(m) {
                     Some(e) => e.ms_each.map_or_else(|| missing(e), number),
                     None => "-".into(),
