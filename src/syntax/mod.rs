@@ -7,6 +7,7 @@ pub mod ast;
 mod diagnostic;
 mod parser;
 mod print;
+mod syntax_error;
 
 pub use diagnostic::{closest, Diagnostic, Diagnostics, Label};
 pub use parser::{parse, Limits};

@@ -15,9 +15,12 @@
 //! through its own interface to read nodes, simplex iterations, the bound and the
 //! gap; `--features highs` adds HiGHS.
 
+mod model;
+mod solve;
+
 use std::time::{Duration, Instant};
 
-use good_lp::{variable, Constraint, Expression, ProblemVariables, Variable};
+use good_lp::{Expression, ProblemVariables, Variable};
 
 use super::linear::{piecewise, Approximations, Piecewise};
 use super::robustness::{CircuitNode, RobustnessCircuit};
@@ -25,6 +28,8 @@ use super::stl_gradient::MAX_CIRCUIT_NODES;
 use crate::automaton::CompiledSpec;
 use crate::dynamics::Dynamics;
 use crate::logic::Nnf;
+use model::{encode_piecewise, Model, StateBox, Value};
+use solve::solve;
 
 /// Which MILP solver runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -123,116 +128,6 @@ pub struct MilpPlan {
     pub continuous: usize,
     pub constraints: usize,
     pub approximations: Approximations,
-}
-
-/// A node's value in the model: an affine expression with interval bounds.
-#[derive(Clone)]
-struct Value {
-    expr: Expression,
-    lo: f64,
-    hi: f64,
-}
-
-impl Value {
-    fn constant(c: f64) -> Value {
-        Value { expr: Expression::from(c), lo: c, hi: c }
-    }
-    fn is_constant(&self) -> bool {
-        self.lo == self.hi
-    }
-}
-
-/// The model under construction: variables in creation order (microlp reports values
-/// in that order), constraints, counts.
-struct Model {
-    vars: ProblemVariables,
-    count: usize,
-    constraints: Vec<Constraint>,
-    binaries: usize,
-}
-
-impl Model {
-    fn continuous(&mut self, lo: f64, hi: f64) -> (Variable, usize) {
-        self.count += 1;
-        (self.vars.add(variable().min(lo).max(hi)), self.count - 1)
-    }
-    fn binary(&mut self) -> Variable {
-        self.count += 1;
-        self.binaries += 1;
-        self.vars.add(variable().binary())
-    }
-
-    /// min (`is_max` false) or max of the operands as a new value.
-    fn extremum(&mut self, is_max: bool, ops: Vec<Value>) -> Value {
-        // Operands that can never be the extremum go; constants fold into one.
-        let sign = if is_max { 1.0 } else { -1.0 };
-        let (mut kept, mut best_const): (Vec<Value>, Option<f64>) = (Vec::new(), None);
-        for v in ops {
-            if v.is_constant() {
-                let c = v.lo;
-                best_const = Some(best_const.map_or(c, |b| if sign * c > sign * b { c } else { b }));
-            } else {
-                kept.push(v);
-            }
-        }
-        if let Some(c) = best_const {
-            kept.push(Value::constant(c));
-        }
-        // For a max, an operand whose upper end is below another's lower end never wins.
-        let floor = kept.iter().map(|v| if is_max { v.lo } else { -v.hi }).fold(f64::NEG_INFINITY, f64::max);
-        let mut i = 0;
-        while kept.len() > 1 && i < kept.len() {
-            let top = if is_max { kept[i].hi } else { -kept[i].lo };
-            let own = if is_max { kept[i].lo } else { -kept[i].hi };
-            if top < floor || (top == floor && own < floor) {
-                kept.swap_remove(i);
-            } else {
-                i += 1;
-            }
-        }
-        if kept.len() == 1 {
-            return kept.pop().expect("one operand is left");
-        }
-        let lo = kept.iter().map(|v| v.lo).fold(if is_max { f64::NEG_INFINITY } else { f64::INFINITY }, |a, b| {
-            if is_max {
-                a.max(b)
-            } else {
-                a.min(b)
-            }
-        });
-        let hi = kept.iter().map(|v| v.hi).fold(if is_max { f64::NEG_INFINITY } else { f64::INFINITY }, |a, b| {
-            if is_max {
-                a.max(b)
-            } else {
-                a.min(b)
-            }
-        });
-        let (z, _) = self.continuous(lo, hi);
-        if is_max {
-            let mut choice = Expression::from(0.0);
-            for v in &kept {
-                let b = self.binary();
-                choice += b;
-                // z <= v + (hi - v.lo) (1 - b)
-                let m = hi - v.lo;
-                self.constraints.push((Expression::from(z) - v.expr.clone() + m * b).leq(m));
-            }
-            self.constraints.push(choice.eq(1.0));
-        } else {
-            for v in &kept {
-                self.constraints.push((Expression::from(z) - v.expr.clone()).leq(0.0));
-            }
-        }
-        Value { expr: Expression::from(z), lo, hi }
-    }
-}
-
-/// A state in the model: a known vector (x_0, the history) or variables, with bounds.
-struct StateBox {
-    vars: Option<Vec<Variable>>,
-    value: Vec<f64>,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
 }
 
 /// Plans `config.horizon` controls from `x0`, after the executed `history` (states
@@ -420,145 +315,6 @@ fn trivial(controls: Vec<f64>, states: Vec<f64>, rho: f64, notes: Approximations
         constraints: 0,
         approximations: notes,
     }
-}
-
-/// A piecewise-linear predicate at one state.
-fn encode_piecewise(model: &mut Model, p: &Piecewise, x: &StateBox) -> Value {
-    match p {
-        Piecewise::Affine(a) => {
-            let Some(vars) = &x.vars else {
-                return Value::constant(a.eval(&x.value));
-            };
-            let (mut lo, mut hi, mut expr) = (a.constant, a.constant, Expression::from(a.constant));
-            for (j, &coef) in a.coeffs.iter().enumerate() {
-                if coef != 0.0 {
-                    expr += coef * vars[j];
-                    lo += (coef * x.lo[j]).min(coef * x.hi[j]);
-                    hi += (coef * x.lo[j]).max(coef * x.hi[j]);
-                }
-            }
-            Value { expr, lo, hi }
-        }
-        Piecewise::Sum(parts) => {
-            let vals: Vec<Value> = parts.iter().map(|q| encode_piecewise(model, q, x)).collect();
-            let mut out = Value::constant(0.0);
-            for v in vals {
-                out.expr += v.expr;
-                out.lo += v.lo;
-                out.hi += v.hi;
-            }
-            out
-        }
-        Piecewise::Min(parts) | Piecewise::Max(parts) => {
-            let vals = parts.iter().map(|q| encode_piecewise(model, q, x)).collect();
-            model.extremum(matches!(p, Piecewise::Max(_)), vals)
-        }
-    }
-}
-
-struct Solved {
-    controls: Vec<f64>,
-    objective: f64,
-    bound: Option<f64>,
-    gap: Option<f64>,
-    optimal: bool,
-    status: String,
-    nodes: Option<u64>,
-    iterations: Option<u64>,
-    ms: f64,
-}
-
-/// Both solvers report values by the variables' creation index (`u_index`).
-fn solve(model: Model, objective: Expression, u_index: &[usize], config: &MilpConfig) -> Result<Solved, MilpError> {
-    let Model { vars, constraints, .. } = model;
-    match config.solver {
-        MilpSolver::MicroLp => solve_microlp(vars, constraints, objective, u_index, config),
-        #[cfg(feature = "highs")]
-        MilpSolver::Highs => solve_highs(vars, constraints, objective, u_index, config),
-    }
-}
-
-fn with_constraints<M: good_lp::SolverModel>(mut model: M, constraints: Vec<Constraint>) -> M {
-    for c in constraints {
-        model.add_constraint(c);
-    }
-    model
-}
-
-fn solve_microlp(
-    vars: ProblemVariables,
-    constraints: Vec<Constraint>,
-    objective: Expression,
-    u_index: &[usize],
-    config: &MilpConfig,
-) -> Result<Solved, MilpError> {
-    let problem = with_constraints(vars.maximise(objective).using(good_lp::microlp), constraints);
-    let mut options = microlp::SolveOptions::default();
-    options.time_limit = config.time_limit;
-    options.mip_gap = config.mip_gap;
-    let started = Instant::now();
-    let outcome = problem.as_inner().solve_with(options).map_err(|e| MilpError::Solver(format!("microlp: {e}")))?;
-    let ms = started.elapsed().as_secs_f64() * 1e3;
-    let stats = outcome.stats();
-    let reason = format!("{:?}", outcome.termination_reason());
-    let optimal = outcome.is_optimal();
-    let solution = outcome
-        .into_solution()
-        .map_err(|_| MilpError::Solver(format!("microlp stopped ({reason}) after {ms:.0} ms before it found any feasible plan")))?;
-    let values: Vec<f64> = solution.iter().map(|(_, v)| v).collect();
-    Ok(Solved {
-        controls: u_index.iter().map(|&i| values[i]).collect(),
-        objective: solution.objective(),
-        bound: stats.best_bound,
-        gap: stats.gap,
-        optimal,
-        status: reason,
-        nodes: Some(stats.nodes_solved),
-        iterations: Some(stats.lp_iterations),
-        ms,
-    })
-}
-
-#[cfg(feature = "highs")]
-fn solve_highs(
-    vars: ProblemVariables,
-    constraints: Vec<Constraint>,
-    objective: Expression,
-    u_index: &[usize],
-    config: &MilpConfig,
-) -> Result<Solved, MilpError> {
-    use highs::HighsModelStatus as Status;
-    let problem = with_constraints(vars.maximise(objective).using(good_lp::highs), constraints);
-    // Solved through HiGHS's own model so that its counters can be read.
-    let mut model = problem.try_into_inner().map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
-    model.make_quiet();
-    if let Some(t) = config.time_limit {
-        model.set_option("time_limit", t.as_secs_f64());
-    }
-    model.set_option("mip_rel_gap", config.mip_gap);
-    model.set_option("threads", 1);
-    let started = Instant::now();
-    let solved = model.try_solve().map_err(|e| MilpError::Solver(format!("highs: {e:?}")))?;
-    let ms = started.elapsed().as_secs_f64() * 1e3;
-    let status = solved.status();
-    let found = matches!(status, Status::Optimal | Status::ReachedTimeLimit | Status::ObjectiveBound | Status::ObjectiveTarget)
-        && solved.int_info_value(c"primal_solution_status").is_ok_and(|s| s == 2);
-    if !found {
-        return Err(MilpError::Solver(format!("highs stopped ({status:?}) after {ms:.0} ms without a feasible plan")));
-    }
-    let values = solved.get_solution();
-    let columns = values.columns();
-    Ok(Solved {
-        controls: u_index.iter().map(|&i| columns[i]).collect(),
-        objective: solved.objective_value(),
-        bound: solved.double_info_value(c"mip_dual_bound").ok(),
-        gap: Some(solved.mip_gap()),
-        optimal: matches!(status, Status::Optimal),
-        status: format!("{status:?}"),
-        nodes: None,
-        iterations: Some(solved.simplex_iteration_count().max(0) as u64),
-        ms,
-    })
 }
 
 #[cfg(test)]
