@@ -159,25 +159,27 @@ fn expr(pair: Pair<Rule>) -> Result<Expr, Diagnostic> {
     Ok(match pair.as_rule() {
         Rule::formula => {
             let mut tokens = Vec::new();
-            let mut pending: Option<Term> = None;
-            let (mut prefixes, mut minuses) = (Vec::new(), Vec::new());
-            // An operand's minus signs and primary are one level down.
-            let flat = pair.into_inner().flat_map(|p| {
-                let inner: Vec<Pair<Rule>> = if p.as_rule() == Rule::operand { p.into_inner().collect() } else { vec![p] };
-                inner
-            });
-            for p in flat {
+            let mut prefixes = Vec::new();
+            for p in pair.into_inner() {
                 match p.as_rule() {
                     Rule::prefix => prefixes.push(p),
-                    Rule::minus => minuses.push(p),
                     Rule::in_range => tokens.push(Token::In(p)),
-                    r if is_infix(r) => tokens.push(Token::Op(p)),
-                    _ => {
-                        pending = Some(Term { prefixes: std::mem::take(&mut prefixes), minuses: std::mem::take(&mut minuses), primary: p });
+                    Rule::operand => {
+                        // Its minus signs, then its primary.
+                        let mut minuses = Vec::new();
+                        let mut primary = None;
+                        for q in p.into_inner() {
+                            if q.as_rule() == Rule::minus {
+                                minuses.push(q);
+                            } else {
+                                primary = Some(q);
+                            }
+                        }
+                        let primary = primary.expect("grammar: an operand ends in a primary");
+                        tokens.push(Token::Term(Term { prefixes: std::mem::take(&mut prefixes), minuses, primary }));
                     }
-                }
-                if let Some(t) = pending.take() {
-                    tokens.push(Token::Term(t));
+                    r if is_infix(r) => tokens.push(Token::Op(p)),
+                    r => unreachable!("grammar: {r:?} in a formula's run"),
                 }
             }
             let mut climb = Climb { tokens: tokens.into_iter().peekable() };
