@@ -109,6 +109,7 @@ pub enum Command {
     },
     /// Reproduce the paper's Table I: every method on every benchmark scene.
     Bench {
+        /// Print every cell as one JSON object on stdout.
         #[arg(long)]
         json: bool,
         /// Shorter closed loops and solver budgets (under a minute).
