@@ -301,6 +301,7 @@ fn milp_open(setup: &Setup, budget: &Budget) -> Result<Ran, String> {
 /// the prediction; a solve that finds nothing in time keeps the previous plan.
 struct MilpReplanner<'s> {
     setup: &'s Setup,
+    formula: crate::logic::Nnf,
     config: MilpConfig,
     history: Vec<f64>,
     deadline: Instant,
@@ -310,6 +311,7 @@ struct MilpReplanner<'s> {
     nodes: u64,
     iterations: u64,
     last_note: Option<String>,
+    last_error: Option<String>,
 }
 
 impl Replanner for MilpReplanner<'_> {
@@ -324,7 +326,7 @@ impl Replanner for MilpReplanner<'_> {
         let mut controls = warm;
         if Instant::now() < self.deadline {
             let spec = &self.setup.spec;
-            match plan_milp(spec, &self.setup.checked.nnf(), self.setup.dynamics.as_ref(), &self.history, x, &self.config) {
+            match plan_milp(spec, &self.formula, self.setup.dynamics.as_ref(), &self.history, x, &self.config) {
                 Ok(p) => {
                     self.solves += 1;
                     self.nodes += p.nodes.unwrap_or(0);
@@ -332,7 +334,10 @@ impl Replanner for MilpReplanner<'_> {
                     self.last_note = Some(milp_note(self.setup, &p));
                     controls = p.controls;
                 }
-                Err(_) => self.failures += 1,
+                Err(e) => {
+                    self.failures += 1;
+                    self.last_error = Some(e.to_string());
+                }
             }
         } else {
             self.skipped += 1;
@@ -364,6 +369,7 @@ fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop, f64, Value
     let started = Instant::now();
     let mut planner = MilpReplanner {
         setup,
+        formula: setup.checked.nnf(),
         config: milp_config(setup, config.horizon, budget.milp_step),
         history: Vec::new(),
         deadline: started + budget.milp_closed_total,
@@ -373,6 +379,7 @@ fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop, f64, Value
         nodes: 0,
         iterations: 0,
         last_note: None,
+        last_error: None,
     };
     let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.0)?;
     let wall = started.elapsed().as_secs_f64() * 1e3;
@@ -388,16 +395,15 @@ fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop, f64, Value
         "time_limit_per_solve_s": budget.milp_step.as_secs_f64(),
         "budget_s": budget.milp_closed_total.as_secs_f64(),
         "model": planner.last_note,
+        "last_error": planner.last_error,
     });
     Ok((run, wall, extra))
 }
 
-fn not_applicable(setup: &Setup, closed: bool, method: Method) -> Option<String> {
-    if method == Method::Milp && !setup.dynamics.is_affine() {
-        return Some(format!("the {} model is nonlinear: no MILP encoding", setup.dynamics.name()));
-    }
-    let _ = closed;
-    None
+/// Why `method` does not apply to the scene, if it does not.
+fn not_applicable(setup: &Setup, method: Method) -> Option<String> {
+    (method == Method::Milp && !setup.dynamics.is_affine())
+        .then(|| format!("the {} model is nonlinear: no MILP encoding", setup.dynamics.name()))
 }
 
 fn cell_note(cell: &Ran, method: Method, closed: bool) -> Option<String> {
@@ -419,11 +425,12 @@ fn cell_note(cell: &Ran, method: Method, closed: bool) -> Option<String> {
             ))
         }
         (Method::Milp, true) => Some(format!(
-            "{}: {} solves ({} found nothing in {} s and kept the previous plan), {:.0} ms per solve; {} steps after the {} s budget kept the last plan; {}",
+            "{}: {} solves ({} found nothing in {} s and kept the previous plan{}), {:.0} ms per solve; {} steps after the {} s budget kept the last plan; {}",
             e["solver"].as_str().unwrap_or_default(),
             e["solves"],
             e["failed_solves"],
             e["time_limit_per_solve_s"],
+            e["last_error"].as_str().map_or(String::new(), |err| format!(": {err}")),
             e["ms_per_solve"].as_f64().unwrap_or(f64::NAN),
             e["steps_without_solve"],
             e["budget_s"],
@@ -488,7 +495,7 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(
                 if !json_out {
                     eprintln!("  {label}");
                 }
-                let cell = match not_applicable(&setup, closed, method) {
+                let cell = match not_applicable(&setup, method) {
                     Some(why) => Cell { scene, closed, method, ran: None, note: Some(why) },
                     None => match run_cell(&setup, closed, method, &budget) {
                         Ok(r) => {
