@@ -130,3 +130,47 @@ pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) 
     ));
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(scene: &'static str, closed: bool, method: &'static str, ran: bool) -> Entry {
+        Entry {
+            scene,
+            closed,
+            method,
+            t_star: ran.then_some(if method == "b" { None } else { Some(45) }),
+            satisfied: ran.then_some(true),
+            robustness: ran.then_some(if closed && method == "b" { f64::NAN } else { 0.125 }),
+            ms_each: ran.then_some(0.5),
+            once: false,
+            note: (!ran).then(|| "the unicycle model is nonlinear: no MILP encoding".to_string()),
+        }
+    }
+
+    #[test]
+    fn the_table_has_a_block_per_scene_a_column_per_method_and_the_notes() {
+        let table = Table {
+            title: "at test settings".into(),
+            methods: vec!["a", "b", "c"],
+            entries: vec![
+                entry("phi1", false, "a", true),
+                entry("phi1", false, "b", true),
+                entry("phi1", false, "c", false),
+                entry("acc", true, "a", true),
+                entry("acc", true, "b", true),
+                entry("acc", true, "c", false),
+            ],
+            settings: vec![("phi1", false, 50, 1400, 0.05), ("acc", true, 250, 30, 0.05)],
+        };
+        let text = render(&[table], "test machine", 1.0, true);
+        let line =
+            |start: &str| text.lines().find(|l| l.trim_start().starts_with(start)).unwrap_or_else(|| panic!("no `{start}` in\n{text}"));
+        let t_star: Vec<&str> = line("phi1 open loop: t*").split_whitespace().collect();
+        assert_eq!(&t_star[4..], ["45", "never", "n/a", "50", "1400", "0.05"], "{text}");
+        let rho: Vec<&str> = line("acc closed loop: rho").split_whitespace().collect();
+        assert_eq!(&rho[4..], ["0.125", "cut", "short", "n/a", "250", "30", "0.05"], "{text}");
+        assert!(text.contains("[phi1 open loop, c] the unicycle model is nonlinear") && text.contains("--quick"), "{text}");
+    }
+}
