@@ -3,6 +3,7 @@
 //! 1 (bad input) or 2 (bad command line).
 
 mod bench;
+mod bench_milp;
 mod bench_table;
 mod compile;
 mod monitor;
