@@ -25,13 +25,15 @@ pub struct StlObjective<'a> {
     preds: usize,
     dynamics: &'a dyn Dynamics,
     pub smoothing: Smoothing,
-    /// States before the rollout's x_0, rows of n (empty open loop).
-    history: Vec<f64>,
+    /// Predicate values of the states before the rollout's x_0, a row per predicate
+    /// (empty open loop): fixed, so computed once when each state is pushed.
+    history_mu: Vec<Vec<f64>>,
+    past: usize,
     circuit: RobustnessCircuit,
     horizon: usize,
     rollout: Vec<f64>,
-    trace: Vec<f64>,
     slots: Vec<f64>,
+    outputs: Vec<f64>,
     mu: Vec<f64>,
     d_mu: Vec<f64>,
     tape_adjoint: Vec<f64>,
@@ -60,12 +62,13 @@ impl<'a> StlObjective<'a> {
             preds: mus.len(),
             dynamics,
             smoothing,
-            history: Vec::new(),
+            history_mu: vec![Vec::new(); mus.len()],
+            past: 0,
             circuit,
             horizon,
             rollout: Vec::new(),
-            trace: Vec::new(),
             slots: Vec::new(),
+            outputs: Vec::new(),
             mu: Vec::new(),
             d_mu: Vec::new(),
             tape_adjoint: Vec::new(),
@@ -82,12 +85,14 @@ impl<'a> StlObjective<'a> {
 
     /// Appends an executed state; the next rollouts are judged after it.
     pub fn push_history(&mut self, x: &[f64]) -> Result<(), PlanError> {
-        self.history.extend_from_slice(x);
-        self.rebuild()
-    }
-
-    fn rebuild(&mut self) -> Result<(), PlanError> {
-        let steps = self.history.len() / self.dynamics.state_dim() + self.horizon + 1;
+        self.slots.resize(self.tape.slots(), 0.0);
+        self.outputs.resize(self.preds, 0.0);
+        self.tape.eval(x, &mut self.slots, &mut self.outputs);
+        for (row, &m) in self.history_mu.iter_mut().zip(&self.outputs) {
+            row.push(m);
+        }
+        self.past += 1;
+        let steps = self.past + self.horizon + 1;
         self.circuit = RobustnessCircuit::new(&self.formula, self.preds, steps, MAX_CIRCUIT_NODES).map_err(|e| PlanError(e.to_string()))?;
         Ok(())
     }
@@ -101,15 +106,16 @@ impl<'a> StlObjective<'a> {
         assert_eq!(h, self.horizon, "StlObjective: built for {} controls a rollout, given {h}", self.horizon);
         let mut xs = std::mem::take(&mut self.rollout);
         rollout(self.dynamics, x0, controls, &mut xs);
-        self.trace.clear();
-        self.trace.extend_from_slice(&self.history);
-        self.trace.extend_from_slice(&xs);
-        let steps = self.trace.len() / n;
-        self.slots.resize(self.tape.slots() * steps, 0.0);
-        self.tape.eval_batch(&self.trace, steps, &mut self.slots);
+        // Only the rollout's predicates are computed; the history's are kept.
+        let (m, past) = (xs.len() / n, self.past);
+        let steps = past + m;
+        self.slots.resize(self.tape.slots() * m, 0.0);
+        self.tape.eval_batch(&xs, m, &mut self.slots);
         self.mu.resize(self.preds * steps, 0.0);
         for k in 0..self.preds {
-            self.mu[k * steps..(k + 1) * steps].copy_from_slice(self.tape.output_row(&self.slots, steps, k));
+            let row = &mut self.mu[k * steps..(k + 1) * steps];
+            row[..past].copy_from_slice(&self.history_mu[k]);
+            row[past..].copy_from_slice(self.tape.output_row(&self.slots, m, k));
         }
         let rho = match grad {
             None => self.circuit.eval(self.smoothing, &self.mu, &mut self.scratch),
@@ -118,19 +124,18 @@ impl<'a> StlObjective<'a> {
                 self.d_mu.resize(self.mu.len(), 0.0);
                 let rho = self.circuit.eval_gradient(self.smoothing, &self.mu, &mut self.scratch, &mut self.d_mu);
                 self.tape_adjoint.clear();
-                self.tape_adjoint.resize(self.tape.slots() * steps, 0.0);
+                self.tape_adjoint.resize(self.tape.slots() * m, 0.0);
                 for k in 0..self.preds {
                     let o = self.tape.output_slot(k);
-                    for t in 0..steps {
-                        self.tape_adjoint[o * steps + t] += self.d_mu[k * steps + t];
+                    let seeds = &self.d_mu[k * steps + past..(k + 1) * steps];
+                    for (a, &d) in self.tape_adjoint[o * m..(o + 1) * m].iter_mut().zip(seeds) {
+                        *a += d;
                     }
                 }
                 self.gx.clear();
-                self.gx.resize(self.trace.len(), 0.0);
-                self.tape.backward_batch(&self.slots, steps, &mut self.tape_adjoint, &mut self.gx);
-                // Only the rollout depends on the controls.
-                let past = self.history.len();
-                self.adjoint.pull_back(self.dynamics, &xs, controls, &self.gx[past..], grad);
+                self.gx.resize(xs.len(), 0.0);
+                self.tape.backward_batch(&self.slots, m, &mut self.tape_adjoint, &mut self.gx);
+                self.adjoint.pull_back(self.dynamics, &xs, controls, &self.gx, grad);
                 rho
             }
         };
