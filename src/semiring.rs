@@ -76,20 +76,23 @@ fn clip(v: f64) -> f64 {
     }
 }
 
-/// `max` without `f64::max`'s NaN handling: weights are never NaN, and this compiles
-/// to one instruction in the operator's inner loop.
+/// `max` without `f64::max`'s NaN handling: weights are never NaN. Written as
+/// `a > b ? a : b` because that is exactly x86's `maxsd` (ties and NaN give `b`), one
+/// instruction; `a >= b` differs from it on signed zeros and costs a compare-and-blend.
+/// On a tie both operands are the same number, so the value is "the first" either way.
 #[inline]
 fn max(a: f64, b: f64) -> f64 {
-    if a >= b {
+    if a > b {
         a
     } else {
         b
     }
 }
 
+/// `min` likewise: `a < b ? a : b` is `minsd`.
 #[inline]
 fn min(a: f64, b: f64) -> f64 {
-    if a <= b {
+    if a < b {
         a
     } else {
         b
