@@ -20,9 +20,10 @@ pub(crate) struct Recursion {
     states: usize,
     /// `width() - 1`: every index into a row u is below it.
     u_mask: usize,
-    /// Source sets of two or more states, largest first, members flat; set i spans
-    /// `set_start[i]..set_start[i + 1]` and its sum is u[states + i].
-    set_members: Vec<u32>,
+    /// Source sets of two or more states; set i is the sum of the row entries
+    /// `set_operands[set_start[i]..set_start[i + 1]]` (states, or smaller sets that
+    /// partition part of it) and is stored at u[states + i].
+    set_operands: Vec<u32>,
     set_start: Vec<u32>,
     /// Groups by target: the groups into state j are `incoming[j]..incoming[j + 1]`;
     /// group k multiplies u[operands[k]] by the guard weight a[guards[k]], and that
@@ -37,7 +38,9 @@ pub(crate) struct Recursion {
     /// operand of every set or group that has one. A fold then runs as a few long
     /// loops of equal trip count rather than one short loop per target whose length
     /// the branch predictor cannot guess (that cost more than the arithmetic).
-    set_columns: Columns,
+    /// Sets are computed level by level (a level uses only states and lower levels);
+    /// level l covers the sets from `set_levels[l].0`.
+    set_levels: Vec<(u32, Columns)>,
     group_columns: Columns,
     group_guards: Vec<u32>,
     /// Targets in the order the group columns list them (most groups first), and the
@@ -103,18 +106,11 @@ impl Recursion {
                 groups
             })
             .collect();
-        let mut sets: Vec<&Vec<u32>> = grouped.iter().flatten().map(|g| &g.2).filter(|s| s.len() > 1).collect();
-        sets.sort_by_key(|s| std::cmp::Reverse(s.len()));
-        sets.dedup_by(|a, b| a == b);
-        let mut set_ids: FxHashMap<&[u32], u32> = FxHashMap::default();
-        let (mut set_members, mut set_start) = (Vec::new(), vec![0u32]);
-        for set in &sets {
-            if !set_ids.contains_key(set.as_slice()) {
-                set_ids.insert(set.as_slice(), set_ids.len() as u32);
-                set_members.extend_from_slice(set);
-                set_start.push(set_members.len() as u32);
-            }
-        }
+        let mut sets: Vec<&[u32]> = grouped.iter().flatten().map(|g| g.2.as_slice()).filter(|s| s.len() > 1).collect();
+        sets.sort_unstable();
+        sets.dedup();
+        let plan = SetPlan::new(states, &sets);
+        let set_ids = &plan.ids;
         let (mut operands, mut guards, mut gates, mut incoming) = (Vec::new(), Vec::new(), Vec::new(), vec![0u32]);
         for groups in &grouped {
             for (gate, guard, sources) in groups {
@@ -127,9 +123,7 @@ impl Recursion {
             }
             incoming.push(operands.len() as u32);
         }
-        let width = (states + set_start.len() - 1).next_power_of_two();
-        let sets_of = |i: usize| &set_members[set_start[i] as usize..set_start[i + 1] as usize];
-        let set_columns = Columns::new((0..set_start.len() - 1).map(sets_of));
+        let width = (states + plan.start.len() - 1).next_power_of_two();
         let mut target_order: Vec<u32> = (0..states as u32).collect();
         let groups_of = |j: u32| incoming[j as usize] as usize..incoming[j as usize + 1] as usize;
         target_order.sort_by_key(|&j| std::cmp::Reverse(groups_of(j).len()));
@@ -140,15 +134,15 @@ impl Recursion {
         Recursion {
             states,
             u_mask: width - 1,
-            max_set: (0..set_start.len() - 1).map(|i| sets_of(i).len()).max().unwrap_or(0),
+            max_set: plan.start.windows(2).map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0),
             max_groups: target_order.first().map_or(0, |&j| groups_of(j).len()),
-            set_columns,
+            set_levels: plan.levels,
             group_columns,
             group_guards,
             target_order,
             unreachable,
-            set_members,
-            set_start,
+            set_operands: plan.operands,
+            set_start: plan.start,
             operands,
             guards,
             gates,
@@ -182,8 +176,8 @@ impl Recursion {
         }
     }
 
-    fn sets(&self) -> impl Iterator<Item = &[u32]> {
-        self.set_start.windows(2).map(|w| &self.set_members[w[0] as usize..w[1] as usize])
+    fn set(&self, i: usize) -> &[u32] {
+        &self.set_operands[self.set_start[i] as usize..self.set_start[i + 1] as usize]
     }
 
     fn groups(&self, j: usize) -> std::ops::Range<usize> {
@@ -197,13 +191,14 @@ impl Recursion {
         let mask = self.u_mask;
         let row = &mut row[..=mask];
         let (a, a_mask) = masked(a);
-        let sums_at = self.states;
-        for c in 0..self.set_columns.count() {
-            let column = self.set_columns.column(c);
-            for (i, &m) in column.iter().enumerate() {
-                let v = row[m as usize & mask];
-                let slot = &mut row[(sums_at + i) & mask];
-                *slot = if c == 0 { v } else { s.add(*slot, v) };
+        for (first, columns) in &self.set_levels {
+            let sums_at = self.states + *first as usize;
+            for c in 0..columns.count() {
+                for (i, &m) in columns.column(c).iter().enumerate() {
+                    let v = row[m as usize & mask];
+                    let slot = &mut row[(sums_at + i) & mask];
+                    *slot = if c == 0 { v } else { s.add(*slot, v) };
+                }
             }
         }
         let u = &*row;
@@ -276,28 +271,99 @@ impl Recursion {
                 }
             }
         }
-        let (grad_f, grad_sums) = grad_u.split_at_mut(self.states);
-        for (g_sum, members) in grad_sums.iter_mut().zip(self.sets()) {
-            let g = std::mem::take(g_sum);
+        // A set's operands come before it, so in reverse every set has its whole
+        // adjoint when it is reached.
+        for i in (0..self.set_start.len() - 1).rev() {
+            let g = std::mem::take(&mut grad_u[self.states + i]);
             if g == 0.0 {
                 continue;
             }
-            let value = |i: usize| row[members[i] as usize];
+            let operands = self.set(i);
+            let value = |k: usize| row[operands[k] as usize];
             if selective {
-                if let Some(best) = first_maximum(s, members.len(), value) {
-                    grad_f[members[best] as usize] += g;
+                if let Some(best) = first_maximum(s, operands.len(), value) {
+                    grad_u[operands[best] as usize] += g;
                 }
             } else {
-                let m = members.len();
-                for i in 0..m {
-                    scratch.terms[i] = value(i);
+                let m = operands.len();
+                for k in 0..m {
+                    scratch.terms[k] = value(k);
                 }
                 backprop_fold(s, &scratch.terms[..m], &mut scratch.prefix[..m], &mut scratch.grads[..m], g);
-                for (i, &member) in members.iter().enumerate() {
-                    grad_f[member as usize] += scratch.grads[i];
+                for (k, &o) in operands.iter().enumerate() {
+                    grad_u[o as usize] += scratch.grads[k];
                 }
             }
         }
+    }
+}
+
+/// How the source sets are summed. A set that contains smaller sets is the sum of a
+/// partition into them (largest first, greedily) and the states left over: phi1's two
+/// 36-state sets are each six of its 6-state sets, six operands instead of 36. The
+/// parts are disjoint, so the value is the same in every commutative semiring, not
+/// only idempotent ones.
+struct SetPlan<'a> {
+    ids: FxHashMap<&'a [u32], u32>,
+    operands: Vec<u32>,
+    start: Vec<u32>,
+    levels: Vec<(u32, Columns)>,
+}
+
+impl<'a> SetPlan<'a> {
+    /// `sets`: distinct, each sorted, of two or more states.
+    fn new(states: usize, sets: &[&'a [u32]]) -> SetPlan<'a> {
+        let mut by_size: Vec<usize> = (0..sets.len()).collect();
+        by_size.sort_by_key(|&i| sets[i].len());
+        // parts[i]: operands of set i, as ("is a set", index); level[i]: its depth.
+        let mut parts: Vec<Vec<(bool, u32)>> = vec![Vec::new(); sets.len()];
+        let mut level = vec![0usize; sets.len()];
+        let mut done: Vec<usize> = Vec::new();
+        let mut left = vec![false; states];
+        for &i in &by_size {
+            for &m in sets[i] {
+                left[m as usize] = true;
+            }
+            for &d in done.iter().rev() {
+                if sets[d].len() < sets[i].len() && sets[d].iter().all(|&m| left[m as usize]) {
+                    for &m in sets[d] {
+                        left[m as usize] = false;
+                    }
+                    parts[i].push((true, d as u32));
+                    level[i] = level[i].max(level[d] + 1);
+                }
+            }
+            for &m in sets[i] {
+                if std::mem::take(&mut left[m as usize]) {
+                    parts[i].push((false, m));
+                }
+            }
+            done.push(i);
+        }
+        // Ids by level, and within a level by operand count (longest first) so that
+        // each column covers a prefix.
+        let mut order: Vec<usize> = (0..sets.len()).collect();
+        order.sort_by_key(|&i| (level[i], std::cmp::Reverse(parts[i].len())));
+        let mut id = vec![0u32; sets.len()];
+        for (k, &i) in order.iter().enumerate() {
+            id[i] = k as u32;
+        }
+        let (mut operands, mut start) = (Vec::new(), vec![0u32]);
+        for &i in &order {
+            operands.extend(parts[i].iter().map(|&(is_set, x)| if is_set { states as u32 + id[x as usize] } else { x }));
+            start.push(operands.len() as u32);
+        }
+        let mut levels = Vec::new();
+        let mut k = 0;
+        while k < order.len() {
+            let l = level[order[k]];
+            let end = order[k..].iter().position(|&i| level[i] != l).map_or(order.len(), |p| k + p);
+            let items = (k..end).map(|x| &operands[start[x] as usize..start[x + 1] as usize]);
+            levels.push((k as u32, Columns::new(items)));
+            k = end;
+        }
+        let ids = (0..sets.len()).map(|i| (sets[i], id[i])).collect();
+        SetPlan { ids, operands, start, levels }
     }
 }
 
@@ -343,4 +409,89 @@ pub(crate) fn backprop_fold<S: Semiring>(s: &S, terms: &[f64], prefix: &mut [f64
         acc *= d_prev;
     }
     grads[0] = acc;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::semiring::{MaxPlus, SoftMaxPlus};
+
+    /// Six states; sets {0,1}, {2,3}, {0,1,2,3}, {0,1,2,3,4} (nested, so two levels of
+    /// partition), shared by groups of different targets, and an unreachable state.
+    fn transitions() -> Vec<Vec<(u32, u32, u32)>> {
+        let t = |sources: &[u32], gate: u32| sources.iter().map(move |&s| (s, gate, gate)).collect::<Vec<_>>();
+        vec![
+            [t(&[0, 1], 0), t(&[5], 1)].concat(),
+            [t(&[0, 1, 2, 3], 2), t(&[4], 0)].concat(),
+            [t(&[2, 3], 1), t(&[0, 1, 2, 3, 4], 3), t(&[5], 2)].concat(),
+            t(&[0, 1, 2, 3, 4], 1),
+            Vec::new(),
+            [t(&[2, 3], 0), t(&[0, 1], 3)].concat(),
+        ]
+    }
+
+    fn direct<S: Semiring>(s: &S, by_target: &[Vec<(u32, u32, u32)>], f: &[f64], a: &[f64]) -> Vec<f64> {
+        by_target
+            .iter()
+            .map(|list| list.iter().fold(s.zero(), |acc, &(src, _, g)| s.add(acc, s.mul(f[src as usize], a[g as usize]))))
+            .collect()
+    }
+
+    fn step<S: Semiring>(r: &Recursion, s: &S, f: &[f64], a: &[f64]) -> Vec<f64> {
+        let mut row = vec![0.0; r.width()];
+        row[..6].copy_from_slice(f);
+        let mut next = vec![0.0; 6];
+        r.advance(s, &mut row, a, &mut next);
+        next
+    }
+
+    #[test]
+    fn factored_step_equals_the_sum_over_transitions() {
+        let by_target = transitions();
+        let r = Recursion::new(6, &by_target);
+        assert!(r.set_levels.len() >= 2, "nested sets are partitioned into smaller ones");
+        let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
+        let a = [-0.5, -0.05, -0.9, -0.2];
+        assert_eq!(step(&r, &MaxPlus, &f, &a), direct(&MaxPlus, &by_target, &f, &a));
+        let soft = SoftMaxPlus { tau: 0.3 };
+        for (x, y) in step(&r, &soft, &f, &a).iter().zip(direct(&soft, &by_target, &f, &a)) {
+            assert!((x - y).abs() < 1e-12 || (x.is_infinite() && y.is_infinite()), "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn backward_equals_finite_differences() {
+        let by_target = transitions();
+        let r = Recursion::new(6, &by_target);
+        let s = SoftMaxPlus { tau: 0.3 };
+        let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
+        let a = [-0.5, -0.05, -0.9, -0.2];
+        let seed = [0.7, -0.2, 1.1, 0.4, 0.0, 0.9];
+        let objective =
+            |f: &[f64], a: &[f64]| step(&r, &s, f, a).iter().zip(&seed).filter(|(v, _)| v.is_finite()).map(|(v, w)| v * w).sum::<f64>();
+        let mut row = vec![0.0; r.width()];
+        row[..6].copy_from_slice(&f);
+        let mut next = vec![0.0; 6];
+        r.advance(&s, &mut row, &a, &mut next);
+        let mut grad_u = vec![0.0; r.width()];
+        let mut grad_a = [0.0; 4];
+        let mut scratch = StepScratch::default();
+        r.scratch(&mut scratch);
+        r.backward(&s, &row, &a, &seed, &mut grad_u, &mut scratch, |gate, v| grad_a[gate as usize] += v);
+        let h = 1e-6;
+        for i in 0..6 {
+            let (mut up, mut down) = (f, f);
+            up[i] += h;
+            down[i] -= h;
+            let fd = (objective(&up, &a) - objective(&down, &a)) / (2.0 * h);
+            assert!((fd - grad_u[i]).abs() < 1e-6, "df[{i}]: {fd} vs {}", grad_u[i]);
+        }
+        for k in 0..4 {
+            let (mut up, mut down) = (a, a);
+            up[k] += h;
+            down[k] -= h;
+            let fd = (objective(&f, &up) - objective(&f, &down)) / (2.0 * h);
+            assert!((fd - grad_a[k]).abs() < 1e-6, "da[{k}]: {fd} vs {}", grad_a[k]);
+        }
+    }
 }
