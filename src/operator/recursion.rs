@@ -51,27 +51,44 @@ pub(crate) struct Recursion {
 
 /// Operands column by column: column c is `entries[start[c]..start[c + 1]]` and its
 /// i-th entry belongs to the i-th item (items are sorted by length, longest first, so
-/// every column covers a prefix of them).
+/// every column covers a prefix of them). Columns stop where they would hold fewer
+/// than `MIN_COLUMN` entries: a column costs a loop, and a long tail of nearly empty
+/// ones (ACC has one 51-state set) costs more than it saves. What is left of the
+/// longer items is in `tails`: (item, range of `entries`), folded item by item.
 #[derive(Clone, Debug, Default)]
 struct Columns {
     entries: Vec<u32>,
     start: Vec<u32>,
+    tails: Vec<(u32, u32, u32)>,
 }
+
+const MIN_COLUMN: usize = 4;
 
 impl Columns {
     /// `items` sorted by length, longest first.
     fn new<'a>(items: impl Iterator<Item = &'a [u32]> + Clone) -> Columns {
         let longest = items.clone().map(<[u32]>::len).max().unwrap_or(0);
-        let mut columns = Columns { entries: Vec::new(), start: vec![0] };
-        for c in 0..longest {
+        let mut columns = Columns { entries: Vec::new(), start: vec![0], tails: Vec::new() };
+        let mut c = 0;
+        while c < longest {
+            let height = items.clone().take_while(|item| item.len() > c).count();
+            if c > 0 && height < MIN_COLUMN {
+                break;
+            }
             columns.entries.extend(items.clone().map_while(|item| item.get(c).copied()));
             columns.start.push(columns.entries.len() as u32);
+            c += 1;
+        }
+        for (i, item) in items.enumerate().take_while(|(_, item)| item.len() > c) {
+            let from = columns.entries.len() as u32;
+            columns.entries.extend_from_slice(&item[c..]);
+            columns.tails.push((i as u32, from, columns.entries.len() as u32));
         }
         columns
     }
 
-    fn column(&self, c: usize) -> &[u32] {
-        &self.entries[self.start[c] as usize..self.start[c + 1] as usize]
+    fn range(&self, c: usize) -> std::ops::Range<usize> {
+        self.start[c] as usize..self.start[c + 1] as usize
     }
 
     fn count(&self) -> usize {
@@ -194,23 +211,36 @@ impl Recursion {
         for (first, columns) in &self.set_levels {
             let sums_at = self.states + *first as usize;
             for c in 0..columns.count() {
-                for (i, &m) in columns.column(c).iter().enumerate() {
+                for (i, &m) in columns.entries[columns.range(c)].iter().enumerate() {
                     let v = row[m as usize & mask];
                     let slot = &mut row[(sums_at + i) & mask];
                     *slot = if c == 0 { v } else { s.add(*slot, v) };
                 }
             }
+            for &(i, from, to) in &columns.tails {
+                let slot = (sums_at + i as usize) & mask;
+                let tail = &columns.entries[from as usize..to as usize];
+                row[slot] = tail.iter().fold(row[slot], |acc, &m| s.add(acc, row[m as usize & mask]));
+            }
         }
         let u = &*row;
         let next = &mut next[..self.states];
-        for c in 0..self.group_columns.count() {
-            let range = self.group_columns.start[c] as usize..self.group_columns.start[c + 1] as usize;
-            let (operands, guards) = (&self.group_columns.entries[range.clone()], &self.group_guards[range]);
+        let columns = &self.group_columns;
+        for c in 0..columns.count() {
+            let range = columns.range(c);
+            let (operands, guards) = (&columns.entries[range.clone()], &self.group_guards[range]);
             let targets = &self.target_order[..operands.len()];
             for ((&o, &g), &j) in operands.iter().zip(guards).zip(targets) {
                 let term = s.mul(u[o as usize & mask], a[g as usize & a_mask]);
                 let slot = &mut next[j as usize];
                 *slot = if c == 0 { term } else { s.add(*slot, term) };
+            }
+        }
+        for &(i, from, to) in &columns.tails {
+            let range = from as usize..to as usize;
+            let slot = &mut next[self.target_order[i as usize] as usize];
+            for (&o, &g) in columns.entries[range.clone()].iter().zip(&self.group_guards[range]) {
+                *slot = s.add(*slot, s.mul(u[o as usize & mask], a[g as usize & a_mask]));
             }
         }
         for &j in &self.unreachable {
@@ -450,6 +480,7 @@ mod tests {
         let by_target = transitions();
         let r = Recursion::new(6, &by_target);
         assert!(r.set_levels.len() >= 2, "nested sets are partitioned into smaller ones");
+        assert!(!r.group_columns.tails.is_empty(), "short columns are folded as tails");
         let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
         let a = [-0.5, -0.05, -0.9, -0.2];
         assert_eq!(step(&r, &MaxPlus, &f, &a), direct(&MaxPlus, &by_target, &f, &a));
