@@ -165,7 +165,7 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.batch_gate_adjoint, steps * self.circuit.gates.len());
         grow(&mut ws.batch_d_mu, steps * self.tape.outputs());
         grow(&mut ws.weights, steps.max(1) * Recursion::guard_width(self.guard_gates.len()));
-        grow(&mut ws.grad_next, self.states);
+        grow(&mut ws.grad_next, self.recursion.width());
         grow(&mut ws.grad_here, self.recursion.width());
         self.recursion.scratch(&mut ws.step_scratch);
         grow(&mut ws.final_terms, self.accepting.len());
@@ -251,7 +251,7 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         let w = self.final_weight(&ws.forward[f_n..f_n + q]);
         backprop_fold(s, &ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads[..acc], 1.0);
-        ws.grad_next[..q].fill(0.0);
+        ws.grad_next[..width].fill(0.0);
         for (i, &j) in self.accepting.iter().enumerate() {
             ws.grad_next[j as usize] += ws.final_grads[i];
         }
@@ -271,7 +271,7 @@ impl<S: Semiring> MatrixOperator<S> {
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
             let (slots, gate_rows) = (&ws.batch_slots, &ws.batch_gates);
             let (d_mu, gate_adjoint) = (&mut ws.batch_d_mu, &mut ws.batch_gate_adjoint);
-            self.recursion.backward(s, row, a, &ws.grad_next[..q], &mut ws.grad_here[..width], &mut ws.step_scratch, |gate, seed| {
+            self.recursion.backward(s, row, a, &mut ws.grad_next[..q], &mut ws.grad_here[..width], &mut ws.step_scratch, |gate, seed| {
                 any = true;
                 if sparse {
                     let mu = |i: usize| self.tape.output_row(slots, n, i);
@@ -280,10 +280,9 @@ impl<S: Semiring> MatrixOperator<S> {
                     gate_adjoint[gate as usize * n + t] += seed;
                 }
             });
-            // grad_here now holds df_t; it becomes the next seed, and the old seed
-            // (all read) is cleared to collect the step before.
-            ws.grad_next[..q].copy_from_slice(&ws.grad_here[..q]);
-            ws.grad_here[..q].fill(0.0);
+            // grad_here now holds df_t (and zeros after it): the next seed. The seed
+            // was zeroed as it was read, ready to collect the step before.
+            std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);
         }
         if any {
             if !sparse {

@@ -248,23 +248,25 @@ impl Recursion {
         }
     }
 
-    /// Reverse mode of `advance`: from the adjoint of `next` (`seed`), adds the adjoint
-    /// of f into `grad_u[..states]` (`grad_u` has `width` entries and must be zero on
-    /// the set part) and reports each guard's adjoint as (gate, value) to `guard`.
-    /// A selective (+) passes each seed to its first maximum only.
+    /// Reverse mode of `advance`: from the adjoint of `next` (`seed`, zeroed as it is
+    /// read, so that the caller can reuse it without clearing), adds the adjoint of f
+    /// into `grad_u[..states]` (`grad_u` has `width` entries and must be zero on the
+    /// set part) and reports each guard's adjoint as (gate, value) to `guard`. A
+    /// selective (+) passes each seed to its first maximum only.
     #[allow(clippy::too_many_arguments)]
     pub fn backward<S: Semiring>(
         &self,
         s: &S,
         row: &[f64],
         a: &[f64],
-        seed: &[f64],
+        seed: &mut [f64],
         grad_u: &mut [f64],
         scratch: &mut StepScratch,
         mut guard: impl FnMut(u32, f64),
     ) {
         let selective = s.is_selective();
-        for (j, &g) in seed.iter().enumerate() {
+        for (j, g) in seed.iter_mut().enumerate() {
+            let g = std::mem::take(g);
             if g == 0.0 {
                 continue;
             }
@@ -508,7 +510,7 @@ mod tests {
         let mut grad_a = [0.0; 4];
         let mut scratch = StepScratch::default();
         r.scratch(&mut scratch);
-        r.backward(&s, &row, &a, &seed, &mut grad_u, &mut scratch, |gate, v| grad_a[gate as usize] += v);
+        r.backward(&s, &row, &a, &mut seed.clone(), &mut grad_u, &mut scratch, |gate, v| grad_a[gate as usize] += v);
         let h = 1e-6;
         for i in 0..6 {
             let (mut up, mut down) = (f, f);
