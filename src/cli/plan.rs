@@ -222,13 +222,22 @@ pub(crate) fn mpc_config(setup: &Setup) -> MpcConfig {
     }
 }
 
-/// Prints "step k/N" on stderr every 10 steps when asked to.
+/// A progress bar on stderr (indicatif) when asked to; the caller asks only when
+/// stderr is a terminal, so pipes and `--json` output stay clean. indicatif limits how
+/// often it redraws, so updating it at every control step costs next to nothing.
 pub(crate) fn progress_printer(show: bool, total: usize) -> impl FnMut(usize) {
+    let bar = show.then(|| {
+        let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
+        let style = indicatif::ProgressStyle::with_template("  {bar:40} {pos}/{len} steps, {elapsed} ({eta} left)")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+        bar.set_style(style);
+        bar
+    });
     move |done: usize| {
-        if show && (done % 10 == 0 || done == total) {
-            eprint!("\r  step {done}/{total}");
+        if let Some(bar) = &bar {
+            bar.set_position(done as u64);
             if done == total {
-                eprintln!();
+                bar.finish_and_clear();
             }
         }
     }
