@@ -37,7 +37,7 @@ pub(crate) struct Recursion {
     /// The same sums column by column, for the forward pass: column c holds the c-th
     /// operand of every set or group that has one. A fold then runs as a few long
     /// loops of equal trip count rather than one short loop per target whose length
-    /// the branch predictor cannot guess (that cost more than the arithmetic).
+    /// the branch predictor cannot guess.
     /// Sets are computed level by level (a level uses only states and lower levels);
     /// level l covers the sets from `set_levels[l].0`.
     set_levels: Vec<(u32, Columns)>,
@@ -114,10 +114,14 @@ impl Recursion {
             .iter()
             .map(|list| {
                 let mut groups: Vec<(u32, u32, Vec<u32>)> = Vec::new();
+                let mut index: FxHashMap<u32, usize> = FxHashMap::default();
                 for &(source, gate, guard) in list {
-                    match groups.iter_mut().find(|g| g.0 == gate) {
-                        Some(g) => g.2.push(source),
-                        None => groups.push((gate, guard, vec![source])),
+                    match index.get(&gate) {
+                        Some(&k) => groups[k].2.push(source),
+                        None => {
+                            index.insert(gate, groups.len());
+                            groups.push((gate, guard, vec![source]));
+                        }
                     }
                 }
                 groups
@@ -350,14 +354,24 @@ impl<'a> SetPlan<'a> {
         // parts[i]: operands of set i, as ("is a set", index); level[i]: its depth.
         let mut parts: Vec<Vec<(bool, u32)>> = vec![Vec::new(); sets.len()];
         let mut level = vec![0usize; sets.len()];
-        let mut done: Vec<usize> = Vec::new();
+        // Candidate parts of a set are the smaller sets whose first member it holds
+        // (sets are sorted): found through `by_first`, not by trying every earlier set,
+        // so that large automata do not make this quadratic.
+        let mut by_first: Vec<Vec<usize>> = vec![Vec::new(); states];
         let mut left = vec![false; states];
+        let mut candidates: Vec<usize> = Vec::new();
         for &i in &by_size {
             for &m in sets[i] {
                 left[m as usize] = true;
             }
-            for &d in done.iter().rev() {
-                if sets[d].len() < sets[i].len() && sets[d].iter().all(|&m| left[m as usize]) {
+            candidates.clear();
+            for &m in sets[i] {
+                candidates.extend(by_first[m as usize].iter().copied().filter(|&d| sets[d].len() < sets[i].len()));
+            }
+            // Largest first; among equals, the one built first.
+            candidates.sort_by_key(|&d| (std::cmp::Reverse(sets[d].len()), d));
+            for &d in &candidates {
+                if sets[d].iter().all(|&m| left[m as usize]) {
                     for &m in sets[d] {
                         left[m as usize] = false;
                     }
@@ -370,7 +384,7 @@ impl<'a> SetPlan<'a> {
                     parts[i].push((false, m));
                 }
             }
-            done.push(i);
+            by_first[sets[i][0] as usize].push(i);
         }
         // Ids by level, and within a level by operand count (longest first) so that
         // each column covers a prefix.
