@@ -1,7 +1,9 @@
 //! Pictures of plans as SVG, written directly: a planar scene (the workspace, every
 //! region recognised from the spec's own preds, start and path), or time series for
-//! other models (the ACC scene: v_ego, d_lead against d_follow, and u). SVG of boxes,
-//! circles and polylines needs no plotting library.
+//! other models (the ACC scene: v_ego, d_lead against d_follow, and u), on axes with
+//! ticks at nice steps and legends of colour swatches. Boxes, circles, polylines and
+//! text need no plotting library; plotters would also need a font implementation to
+//! lay out its labels (font-kit with C libraries, or a font file to embed).
 
 use std::fmt::Write as _;
 
@@ -85,7 +87,66 @@ fn colour(name: &str, k: usize) -> &'static str {
     ["#8e44ad", "#16a085", "#d35400", "#2c3e50", "#c0392b"][k % 5]
 }
 
-/// The planar picture: regions, the path x_0..x_n (columns 0 and 1 of `states`).
+/// Tick positions at a "nice" step (1, 2 or 5 times a power of ten) covering
+/// [lo, hi] with at most `most` ticks.
+fn ticks(lo: f64, hi: f64, most: usize) -> Vec<f64> {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) || !lo.is_finite() || !hi.is_finite() {
+        return vec![lo];
+    }
+    let raw = (hi - lo) / most.max(1) as f64;
+    let power = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * power).find(|&st| (hi - lo) / st <= most as f64).unwrap_or(10.0 * power);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A tick label: no trailing zeros, no "-0".
+fn label(v: f64) -> String {
+    let t = format!("{:.3}", v);
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    if t == "-0" {
+        "0".to_string()
+    } else {
+        t.to_string()
+    }
+}
+
+/// Light grid lines and tick labels for a plot area: `sx`/`sy` map data to pixels.
+#[allow(clippy::too_many_arguments)]
+fn axes(
+    out: &mut String,
+    area: (f64, f64, f64, f64),
+    x: (f64, f64),
+    y: (f64, f64),
+    sx: &dyn Fn(f64) -> f64,
+    sy: &dyn Fn(f64) -> f64,
+    names: (&str, &str),
+) {
+    let (left, top, right, bottom) = area;
+    for t in ticks(x.0, x.1, 8) {
+        let px = sx(t);
+        let _ = writeln!(out, "<line x1=\"{px:.1}\" y1=\"{top:.1}\" x2=\"{px:.1}\" y2=\"{bottom:.1}\" stroke=\"#eee\"/><text x=\"{px:.1}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"middle\">{}</text>", bottom + 13.0, label(t));
+    }
+    for t in ticks(y.0, y.1, 6) {
+        let py = sy(t);
+        let _ = writeln!(out, "<line x1=\"{left:.1}\" y1=\"{py:.1}\" x2=\"{right:.1}\" y2=\"{py:.1}\" stroke=\"#eee\"/><text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" text-anchor=\"end\">{}</text>", left - 4.0, py + 4.0, label(t));
+    }
+    let _ = writeln!(
+        out,
+        "<rect x=\"{left:.1}\" y=\"{top:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"none\" stroke=\"#999\"/>",
+        right - left,
+        bottom - top
+    );
+    let _ =
+        writeln!(out, "<text x=\"{right:.1}\" y=\"{:.1}\" font-size=\"12\" text-anchor=\"end\">{}</text>", bottom + 26.0, escape(names.0));
+    if !names.1.is_empty() {
+        let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">{}</text>", left + 4.0, top + 13.0, escape(names.1));
+    }
+}
+
+/// The planar picture: regions, the path x_0..x_n (columns 0 and 1 of `states`), on
+/// axes named after the first two state components.
 pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -> String {
     let shapes: Vec<Shape> = program.preds.iter().filter_map(shape).collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -111,15 +172,15 @@ pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -
     let pad = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
     let (x0, y0) = (lo[0] - pad, lo[1] - pad);
     let span = (hi[0] - lo[0]).max(hi[1] - lo[1]) + 2.0 * pad;
-    let size = 600.0;
-    let sx = |x: f64| (x - x0) / span * size;
-    let sy = |y: f64| size - (y - y0) / span * size;
+    let (size, left, top) = (600.0, 45.0, 10.0);
+    let sx = |x: f64| left + (x - x0) / span * size;
+    let sy = |y: f64| top + size - (y - y0) / span * size;
+    let (width, height) = (left + size + 10.0, top + size + 60.0);
     let mut out = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{size}\" height=\"{}\" viewBox=\"0 0 {size} {}\" font-family=\"sans-serif\">\n",
-        size + 30.0,
-        size + 30.0
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" font-family=\"sans-serif\">\n<rect width=\"{width}\" height=\"{height}\" fill=\"white\"/>\n"
     );
-    let _ = writeln!(out, "<rect x=\"0\" y=\"0\" width=\"{size}\" height=\"{size}\" fill=\"white\" stroke=\"#999\"/>");
+    let name = |k: usize| program.state.get(k).map_or("", String::as_str);
+    axes(&mut out, (left, top, left + size, top + size), (x0, x0 + span), (y0, y0 + span), &sx, &sy, (name(0), name(1)));
     for (k, s) in shapes.iter().enumerate() {
         match s {
             Shape::Box { name, x0, x1, y0, y1 } => {
@@ -157,7 +218,7 @@ pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -
     if let Some(p) = states.chunks(n).next() {
         let _ = writeln!(out, "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"6\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">start</text>", sx(p[0]), sy(p[1]), sx(p[0]) + 8.0, sy(p[1]) - 8.0);
     }
-    let _ = writeln!(out, "<text x=\"5\" y=\"{}\" font-size=\"14\">{}</text>", size + 20.0, escape(title));
+    let _ = writeln!(out, "<text x=\"5\" y=\"{}\" font-size=\"14\">{}</text>", height - 8.0, escape(title));
     out.push_str("</svg>\n");
     out
 }
@@ -166,14 +227,15 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// Stacked time series: each panel draws named series over time.
+/// Stacked time series: each panel draws named series over time, on a time axis in
+/// seconds, with a legend of colour swatches.
 pub(crate) fn series(panels: &[(&str, Vec<(&str, Vec<f64>)>)], dt: f64, title: &str) -> String {
-    let (w, h, top) = (800.0, 200.0, 10.0);
-    let total = top + panels.len() as f64 * (h + 30.0) + 30.0;
+    let (w, h, top, gap) = (800.0, 200.0, 10.0, 48.0);
+    let total = top + panels.len() as f64 * (h + gap) + 24.0;
     let mut out = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{total}\" font-family=\"sans-serif\">\n<rect width=\"{w}\" height=\"{total}\" fill=\"white\"/>\n");
     let colours = ["black", "#c0392b", "#2980b9", "#27ae60"];
     for (k, (label, lines)) in panels.iter().enumerate() {
-        let y_off = top + k as f64 * (h + 30.0);
+        let y_off = top + k as f64 * (h + gap);
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         let mut len = 0;
         for (_, v) in lines {
@@ -189,35 +251,52 @@ pub(crate) fn series(panels: &[(&str, Vec<(&str, Vec<f64>)>)], dt: f64, title: &
         let pad = 0.05 * (hi - lo).max(1e-9);
         let (lo, hi) = (lo - pad, hi + pad);
         let (left, right) = (60.0, w - 10.0);
-        let sx = |i: usize| left + (right - left) * i as f64 / (len.max(2) - 1) as f64;
+        let t_end = (len.max(2) - 1) as f64 * dt;
+        let st = |t: f64| left + (right - left) * t / t_end;
         let sy = |v: f64| y_off + h - (v - lo) / (hi - lo) * h;
-        let _ = writeln!(out, "<rect x=\"{left}\" y=\"{y_off}\" width=\"{}\" height=\"{h}\" fill=\"none\" stroke=\"#999\"/>", right - left);
-        let _ = writeln!(
-            out,
-            "<text x=\"5\" y=\"{:.1}\" font-size=\"12\">{:.3}</text><text x=\"5\" y=\"{:.1}\" font-size=\"12\">{:.3}</text>",
-            y_off + 12.0,
-            hi,
-            y_off + h,
-            lo
-        );
-        let mut legend = String::from(*label);
+        axes(&mut out, (left, y_off, right, y_off + h), (0.0, t_end), (lo, hi), &st, &sy, ("t (s)", ""));
+        let mut x = left;
+        let legend_y = y_off + h + 26.0;
+        let _ = writeln!(out, "<text x=\"{x:.1}\" y=\"{legend_y:.1}\" font-size=\"13\">{}</text>", escape(label));
+        x += 8.0 * label.len() as f64 + 16.0;
         for (j, (name, v)) in lines.iter().enumerate() {
             let c = colours[j % colours.len()];
-            let pts: Vec<String> =
-                v.iter().enumerate().filter(|(_, x)| x.is_finite()).map(|(i, &x)| format!("{:.1},{:.1}", sx(i), sy(x))).collect();
+            let pts: Vec<String> = v
+                .iter()
+                .enumerate()
+                .filter(|(_, x)| x.is_finite())
+                .map(|(i, &x)| format!("{:.1},{:.1}", st(i as f64 * dt), sy(x)))
+                .collect();
             let _ = writeln!(out, "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>", pts.join(" "));
-            legend.push_str(&format!("  [{c}] {name}"));
+            let _ = writeln!(
+                out,
+                "<line x1=\"{x:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{c}\" stroke-width=\"2.5\"/><text x=\"{:.1}\" y=\"{legend_y:.1}\" font-size=\"13\">{}</text>",
+                legend_y - 4.0,
+                x + 18.0,
+                legend_y - 4.0,
+                x + 22.0,
+                escape(name)
+            );
+            x += 22.0 + 8.0 * name.len() as f64 + 14.0;
         }
-        let _ = writeln!(out, "<text x=\"{left}\" y=\"{:.1}\" font-size=\"13\">{}</text>", y_off + h + 18.0, escape(&legend));
-        let _ = writeln!(
-            out,
-            "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">t = {:.2} s</text>",
-            right - 80.0,
-            y_off + h + 18.0,
-            (len.max(1) - 1) as f64 * dt
-        );
     }
     let _ = writeln!(out, "<text x=\"5\" y=\"{:.1}\" font-size=\"14\">{}</text>", total - 8.0, escape(title));
     out.push_str("</svg>\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_use_nice_steps_inside_the_range() {
+        assert_eq!(ticks(0.0, 30.0, 8), vec![0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0]);
+        assert_eq!(ticks(-1.2, 1.3, 6), vec![-1.0, -0.5, 0.0, 0.5, 1.0]);
+        let t = ticks(3.25, 41.75, 6);
+        assert!(t.len() <= 6 && t.first() >= Some(&3.25) && t.last() <= Some(&41.75), "{t:?}");
+        assert_eq!(ticks(2.0, 2.0, 6), vec![2.0]);
+        assert_eq!(label(-0.0), "0");
+        assert_eq!(label(2.50), "2.5");
+    }
 }
