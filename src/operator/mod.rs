@@ -55,6 +55,9 @@ pub struct Workspace {
     grad_next: Vec<f64>,
     grad_here: Vec<f64>,
     step_scratch: StepScratch,
+    /// States holding a seed in the selective backward pass, this step and the next.
+    active: Vec<u32>,
+    reached: Vec<u32>,
     final_terms: Vec<f64>,
     final_prefix: Vec<f64>,
     final_grads: Vec<f64>,
@@ -168,6 +171,9 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.grad_next, self.recursion.width());
         grow(&mut ws.grad_here, self.recursion.width());
         self.recursion.scratch(&mut ws.step_scratch);
+        for v in [&mut ws.active, &mut ws.reached] {
+            v.reserve(self.states.saturating_sub(v.len()));
+        }
         grow(&mut ws.final_terms, self.accepting.len());
         grow(&mut ws.final_prefix, self.accepting.len());
         grow(&mut ws.final_grads, self.accepting.len());
@@ -265,13 +271,16 @@ impl<S: Semiring> MatrixOperator<S> {
             ws.batch_gate_adjoint[..self.circuit.gates.len() * n].fill(0.0);
         }
         ws.grad_here[..width].fill(0.0);
+        let selective = s.is_selective();
+        ws.active.clear();
+        ws.active.extend(self.accepting.iter().copied().filter(|&j| ws.grad_next[j as usize] != 0.0));
         let mut any = false;
         for t in (0..n).rev() {
             let row = &ws.forward[t * width..(t + 1) * width];
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
             let (slots, gate_rows) = (&ws.batch_slots, &ws.batch_gates);
             let (d_mu, gate_adjoint) = (&mut ws.batch_d_mu, &mut ws.batch_gate_adjoint);
-            self.recursion.backward(s, row, a, &mut ws.grad_next[..q], &mut ws.grad_here[..width], &mut ws.step_scratch, |gate, seed| {
+            let on_guard = |gate: u32, seed: f64| {
                 any = true;
                 if sparse {
                     let mu = |i: usize| self.tape.output_row(slots, n, i);
@@ -279,7 +288,15 @@ impl<S: Semiring> MatrixOperator<S> {
                 } else {
                     gate_adjoint[gate as usize * n + t] += seed;
                 }
-            });
+            };
+            let (seed, grad_u) = (&mut ws.grad_next[..q], &mut ws.grad_here[..width]);
+            if selective {
+                ws.reached.clear();
+                self.recursion.backward_selective(s, row, a, seed, &ws.active, grad_u, &mut ws.reached, on_guard);
+                std::mem::swap(&mut ws.active, &mut ws.reached);
+            } else {
+                self.recursion.backward(s, row, a, seed, grad_u, &mut ws.step_scratch, on_guard);
+            }
             // grad_here now holds df_t (and zeros after it): the next seed. The seed
             // was zeroed as it was read, ready to collect the step before.
             std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);

@@ -334,6 +334,62 @@ impl Recursion {
     }
 }
 
+impl Recursion {
+    /// `backward` for a selective (+), where each seed follows one winning operand:
+    /// only the targets listed in `active` can hold a seed, and the states that
+    /// receive one are appended to `reached` (each once, unless its adjoint cancels
+    /// to zero and is reached again). A selective fold passes its whole adjoint to
+    /// its first maximum with derivative 1, so a seed goes down through nested sets
+    /// to one state without visiting the others: the step costs the seeds' paths,
+    /// not the automaton's size.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward_selective<S: Semiring>(
+        &self,
+        s: &S,
+        row: &[f64],
+        a: &[f64],
+        seed: &mut [f64],
+        active: &[u32],
+        grad_u: &mut [f64],
+        reached: &mut Vec<u32>,
+        mut guard: impl FnMut(u32, f64),
+    ) {
+        debug_assert!(s.is_selective(), "backward_selective needs a selective (+)");
+        for &j in active {
+            let g = std::mem::take(&mut seed[j as usize]);
+            if g == 0.0 {
+                continue;
+            }
+            let range = self.groups(j as usize);
+            let (operands, guards) = (&self.operands[range.clone()], &self.guards[range.clone()]);
+            let term = |i: usize| s.mul(row[operands[i] as usize], a[guards[i] as usize]);
+            let Some(best) = first_maximum(s, operands.len(), term) else { continue };
+            let mut o = operands[best] as usize;
+            let (d_u, d_a) = s.d_mul(row[o], a[guards[best] as usize]);
+            if d_a != 0.0 {
+                guard(self.gates[range.start + best], g * d_a);
+            }
+            let ge = g * d_u;
+            if ge == 0.0 {
+                continue;
+            }
+            while o >= self.states {
+                let members = self.set(o - self.states);
+                match first_maximum(s, members.len(), |k| row[members[k] as usize]) {
+                    Some(k) => o = members[k] as usize,
+                    None => break,
+                }
+            }
+            if o < self.states {
+                if grad_u[o] == 0.0 {
+                    reached.push(o as u32);
+                }
+                grad_u[o] += ge;
+            }
+        }
+    }
+}
+
 /// How the source sets are summed. A set that contains smaller sets is the sum of a
 /// partition into them (largest first, greedily) and the states left over: phi1's two
 /// 36-state sets are each six of its 6-state sets, six operands instead of 36. The
@@ -504,6 +560,36 @@ mod tests {
         for (x, y) in step(&r, &soft, &f, &a).iter().zip(direct(&soft, &by_target, &f, &a)) {
             assert!((x - y).abs() < 1e-12 || (x.is_infinite() && y.is_infinite()), "{x} vs {y}");
         }
+    }
+
+    #[test]
+    fn selective_backward_follows_the_same_winners_as_the_general_one() {
+        let by_target = transitions();
+        let r = Recursion::new(6, &by_target);
+        let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
+        let a = [-0.5, -0.05, -0.9, -0.2];
+        let seed = [0.7, -0.2, 1.1, 0.4, 0.0, 0.9];
+        let mut row = vec![0.0; r.width()];
+        row[..6].copy_from_slice(&f);
+        let mut next = vec![0.0; 6];
+        r.advance(&MaxPlus, &mut row, &a, &mut next);
+        let mut scratch = StepScratch::default();
+        r.scratch(&mut scratch);
+        let (mut general, mut general_a) = (vec![0.0; r.width()], [0.0; 4]);
+        r.backward(&MaxPlus, &row, &a, &mut seed.clone(), &mut general, &mut scratch, |g, v| general_a[g as usize] += v);
+        let (mut sparse, mut sparse_a, mut reached) = (vec![0.0; r.width()], [0.0; 4], Vec::new());
+        let active: Vec<u32> = (0..6).collect();
+        let mut seed_left = seed;
+        r.backward_selective(&MaxPlus, &row, &a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| sparse_a[g as usize] += v);
+        // The same contributions, summed in another order.
+        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-12);
+        assert!(close(&general, &sparse), "{general:?} vs {sparse:?}");
+        assert!(close(&general_a, &sparse_a), "{general_a:?} vs {sparse_a:?}");
+        assert_eq!(seed_left, [0.0; 6], "every seed is consumed");
+        let mut nonzero: Vec<u32> = (0..6).filter(|&i| sparse[i as usize] != 0.0).collect();
+        reached.sort_unstable();
+        nonzero.sort_unstable();
+        assert_eq!(reached, nonzero, "reached lists exactly the states that hold an adjoint");
     }
 
     #[test]
