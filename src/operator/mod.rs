@@ -29,6 +29,8 @@ pub struct MatrixOperator<S: Semiring> {
     dim: usize,
     states: usize,
     accepting: Vec<u32>,
+    /// The accepting states' places in the recursion's rows (see `Recursion::position`).
+    accepting_rows: Vec<u32>,
     transitions: usize,
     recursion: Recursion,
     /// The distinct gates that weigh transitions: the recursion reads one small row of
@@ -87,6 +89,8 @@ impl<S: Semiring> MatrixOperator<S> {
         let by_target: Vec<Vec<(u32, u32, u32)>> =
             by_target.iter().map(|list| list.iter().map(|&(from, g)| (from, g, guard_index(g))).collect()).collect();
         let recursion = Recursion::new(a.num_states(), &by_target);
+        let accepting: Vec<u32> = a.accepting().map(|s: StateId| s.0).collect();
+        let accepting_rows = accepting.iter().map(|&j| recursion.position(j as usize) as u32).collect();
         MatrixOperator {
             semiring,
             margin,
@@ -94,7 +98,8 @@ impl<S: Semiring> MatrixOperator<S> {
             circuit,
             dim: spec.state.len(),
             states: a.num_states(),
-            accepting: a.accepting().map(|s: StateId| s.0).collect(),
+            accepting,
+            accepting_rows,
             transitions,
             recursion,
             guard_gates,
@@ -162,6 +167,8 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.mu, self.tape.outputs());
         grow(&mut ws.gate_values, self.circuit.gates.len());
         grow(&mut ws.forward, (steps + 1) * self.recursion.width());
+        // `step` uses two rows of it.
+        grow(&mut ws.forward, 2 * self.recursion.width());
         grow(&mut ws.batch_slots, steps * self.tape.slots());
         grow(&mut ws.batch_tape_adjoint, steps * self.tape.slots());
         grow(&mut ws.batch_gates, steps * self.circuit.gates.len());
@@ -195,9 +202,10 @@ impl<S: Semiring> MatrixOperator<S> {
         for (slot, &g) in a.iter_mut().zip(&self.guard_gates) {
             *slot = ws.gate_values[g as usize];
         }
-        let row = &mut ws.forward[..self.recursion.width()];
-        row[..self.states].copy_from_slice(q);
-        self.recursion.advance(&self.semiring, row, a, out);
+        let (row, next) = ws.forward.split_at_mut(self.recursion.width());
+        self.recursion.load(q, row);
+        self.recursion.advance(&self.semiring, row, a, &mut next[..self.states]);
+        self.recursion.unload(&next[..self.states], out);
     }
 
     /// Runs the forward recursion over `xs` (n states of `dim` components each, row
@@ -208,7 +216,7 @@ impl<S: Semiring> MatrixOperator<S> {
         let n = xs.len() / self.dim.max(1);
         self.ensure(ws, n);
         let (q, width) = (self.states, self.recursion.width());
-        ws.forward[..q].copy_from_slice(q0);
+        self.recursion.load(q0, &mut ws.forward[..width]);
         let s = &self.semiring;
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
         {
@@ -235,8 +243,9 @@ impl<S: Semiring> MatrixOperator<S> {
     pub fn weight(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> f64 {
         assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0, "weight: dimensions do not match the operator");
         let n = self.forward(q0, xs, ws);
-        let f_n = n * self.recursion.width();
-        self.final_weight(&ws.forward[f_n..f_n + self.states])
+        let f_n = &ws.forward[n * self.recursion.width()..];
+        let s = &self.semiring;
+        self.accepting_rows.iter().fold(s.zero(), |acc, &i| s.add(acc, f_n[i as usize]))
     }
 
     /// The weight, with dw/dx_t added into `grad` (same layout as `xs`).
@@ -252,13 +261,13 @@ impl<S: Semiring> MatrixOperator<S> {
         // w = fold over accepting states of f_n[j].
         let f_n = n * width;
         let acc = self.accepting.len();
-        for (i, &j) in self.accepting.iter().enumerate() {
+        for (i, &j) in self.accepting_rows.iter().enumerate() {
             ws.final_terms[i] = ws.forward[f_n + j as usize];
         }
-        let w = self.final_weight(&ws.forward[f_n..f_n + q]);
+        let w = ws.final_terms[..acc].iter().fold(s.zero(), |total, &v| s.add(total, v));
         backprop_fold(s, &ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads[..acc], 1.0);
         ws.grad_next[..width].fill(0.0);
-        for (i, &j) in self.accepting.iter().enumerate() {
+        for (i, &j) in self.accepting_rows.iter().enumerate() {
             ws.grad_next[j as usize] += ws.final_grads[i];
         }
         let g_count = Recursion::guard_width(self.guard_gates.len());
@@ -273,7 +282,7 @@ impl<S: Semiring> MatrixOperator<S> {
         ws.grad_here[..width].fill(0.0);
         let selective = s.is_selective();
         ws.active.clear();
-        ws.active.extend(self.accepting.iter().copied().filter(|&j| ws.grad_next[j as usize] != 0.0));
+        ws.active.extend(self.accepting_rows.iter().copied().filter(|&j| ws.grad_next[j as usize] != 0.0));
         let mut any = false;
         for t in (0..n).rev() {
             let row = &ws.forward[t * width..(t + 1) * width];

@@ -43,10 +43,12 @@ pub(crate) struct Recursion {
     set_levels: Vec<(u32, Columns)>,
     group_columns: Columns,
     group_guards: Vec<u32>,
-    /// Targets in the order the group columns list them (most groups first), and the
-    /// targets that nothing enters (they stay 0~).
-    target_order: Vec<u32>,
-    unreachable: Vec<u32>,
+    /// Rows hold the states in their own order, most groups first: the group columns
+    /// then cover a prefix of the row, the c-th column writes f'[i] for its i-th
+    /// entry, and no index of a target is read. `position[j]` is where automaton
+    /// state j sits; the states from `reachable` on have no transition in (0~).
+    position: Vec<u32>,
+    reachable: usize,
 }
 
 /// Operands column by column: column c is `entries[start[c]..start[c + 1]]` and its
@@ -127,6 +129,34 @@ impl Recursion {
                 groups
             })
             .collect();
+        // Renumber: states with more groups first (stable, so ties keep their order).
+        let mut order: Vec<usize> = (0..states).collect();
+        order.sort_by_key(|&j| std::cmp::Reverse(grouped[j].len()));
+        let mut position = vec![0u32; states];
+        for (i, &j) in order.iter().enumerate() {
+            position[j] = i as u32;
+        }
+        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = order
+            .iter()
+            .map(|&j| {
+                let relabel = |sources: &[u32]| sources.iter().map(|&src| position[src as usize]).collect::<Vec<u32>>();
+                grouped[j].iter().map(|(gate, guard, sources)| (*gate, *guard, relabel(sources))).collect()
+            })
+            .collect();
+        let reachable = grouped.iter().position(Vec::is_empty).unwrap_or(states);
+        // Set members in row order, so that sets can be compared and partitioned.
+        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = grouped
+            .into_iter()
+            .map(|groups| {
+                groups
+                    .into_iter()
+                    .map(|(gate, guard, mut sources)| {
+                        sources.sort_unstable();
+                        (gate, guard, sources)
+                    })
+                    .collect()
+            })
+            .collect();
         let mut sets: Vec<&[u32]> = grouped.iter().flatten().map(|g| g.2.as_slice()).filter(|s| s.len() > 1).collect();
         sets.sort_unstable();
         sets.dedup();
@@ -145,23 +175,19 @@ impl Recursion {
             incoming.push(operands.len() as u32);
         }
         let width = (states + plan.start.len() - 1).next_power_of_two();
-        let mut target_order: Vec<u32> = (0..states as u32).collect();
-        let groups_of = |j: u32| incoming[j as usize] as usize..incoming[j as usize + 1] as usize;
-        target_order.sort_by_key(|&j| std::cmp::Reverse(groups_of(j).len()));
-        let split = target_order.iter().position(|&j| groups_of(j).is_empty()).unwrap_or(states);
-        let unreachable = target_order.split_off(split);
-        let group_columns = Columns::new(target_order.iter().map(|&j| &operands[groups_of(j)]));
-        let group_guards = Columns::new(target_order.iter().map(|&j| &guards[groups_of(j)])).entries;
+        let groups_of = |i: usize| incoming[i] as usize..incoming[i + 1] as usize;
+        let group_columns = Columns::new((0..reachable).map(|i| &operands[groups_of(i)]));
+        let group_guards = Columns::new((0..reachable).map(|i| &guards[groups_of(i)])).entries;
         Recursion {
             states,
             u_mask: width - 1,
             max_set: plan.start.windows(2).map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0),
-            max_groups: target_order.first().map_or(0, |&j| groups_of(j).len()),
+            max_groups: if states > 0 { groups_of(0).len() } else { 0 },
             set_levels: plan.levels,
             group_columns,
             group_guards,
-            target_order,
-            unreachable,
+            position,
+            reachable,
             set_operands: plan.operands,
             set_start: plan.start,
             operands,
@@ -186,6 +212,25 @@ impl Recursion {
 
     pub fn num_groups(&self) -> usize {
         self.operands.len()
+    }
+
+    /// Where automaton state j sits in a row.
+    pub fn position(&self, j: usize) -> usize {
+        self.position[j] as usize
+    }
+
+    /// `row[position(j)] = q[j]` for every state.
+    pub fn load(&self, q: &[f64], row: &mut [f64]) {
+        for (&p, &v) in self.position.iter().zip(q) {
+            row[p as usize] = v;
+        }
+    }
+
+    /// `q[j] = row[position(j)]` for every state.
+    pub fn unload(&self, row: &[f64], q: &mut [f64]) {
+        for (&p, v) in self.position.iter().zip(q) {
+            *v = row[p as usize];
+        }
     }
 
     pub fn scratch(&self, scratch: &mut StepScratch) {
@@ -233,23 +278,19 @@ impl Recursion {
         for c in 0..columns.count() {
             let range = columns.range(c);
             let (operands, guards) = (&columns.entries[range.clone()], &self.group_guards[range]);
-            let targets = &self.target_order[..operands.len()];
-            for ((&o, &g), &j) in operands.iter().zip(guards).zip(targets) {
+            for ((slot, &o), &g) in next.iter_mut().zip(operands).zip(guards) {
                 let term = s.mul(u[o as usize & mask], a[g as usize & a_mask]);
-                let slot = &mut next[j as usize];
                 *slot = if c == 0 { term } else { s.add(*slot, term) };
             }
         }
         for &(i, from, to) in &columns.tails {
             let range = from as usize..to as usize;
-            let slot = &mut next[self.target_order[i as usize] as usize];
+            let slot = &mut next[i as usize];
             for (&o, &g) in columns.entries[range.clone()].iter().zip(&self.group_guards[range]) {
                 *slot = s.add(*slot, s.mul(u[o as usize & mask], a[g as usize & a_mask]));
             }
         }
-        for &j in &self.unreachable {
-            next[j as usize] = s.zero();
-        }
+        next[self.reachable..].fill(s.zero());
     }
 
     /// Reverse mode of `advance`: from the adjoint of `next` (`seed`, zeroed as it is
@@ -541,10 +582,19 @@ mod tests {
 
     fn step<S: Semiring>(r: &Recursion, s: &S, f: &[f64], a: &[f64]) -> Vec<f64> {
         let mut row = vec![0.0; r.width()];
-        row[..6].copy_from_slice(f);
+        r.load(f, &mut row);
         let mut next = vec![0.0; 6];
         r.advance(s, &mut row, a, &mut next);
-        next
+        let mut out = vec![0.0; 6];
+        r.unload(&next, &mut out);
+        out
+    }
+
+    /// `v` (one value per automaton state) in row order.
+    fn in_rows(r: &Recursion, v: &[f64]) -> Vec<f64> {
+        let mut row = vec![0.0; 6];
+        r.load(v, &mut row);
+        row
     }
 
     #[test]
@@ -568,9 +618,9 @@ mod tests {
         let r = Recursion::new(6, &by_target);
         let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
         let a = [-0.5, -0.05, -0.9, -0.2];
-        let seed = [0.7, -0.2, 1.1, 0.4, 0.0, 0.9];
+        let seed = in_rows(&r, &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9]);
         let mut row = vec![0.0; r.width()];
-        row[..6].copy_from_slice(&f);
+        r.load(&f, &mut row);
         let mut next = vec![0.0; 6];
         r.advance(&MaxPlus, &mut row, &a, &mut next);
         let mut scratch = StepScratch::default();
@@ -603,21 +653,22 @@ mod tests {
         let objective =
             |f: &[f64], a: &[f64]| step(&r, &s, f, a).iter().zip(&seed).filter(|(v, _)| v.is_finite()).map(|(v, w)| v * w).sum::<f64>();
         let mut row = vec![0.0; r.width()];
-        row[..6].copy_from_slice(&f);
+        r.load(&f, &mut row);
         let mut next = vec![0.0; 6];
         r.advance(&s, &mut row, &a, &mut next);
         let mut grad_u = vec![0.0; r.width()];
         let mut grad_a = [0.0; 4];
         let mut scratch = StepScratch::default();
         r.scratch(&mut scratch);
-        r.backward(&s, &row, &a, &mut seed.clone(), &mut grad_u, &mut scratch, |gate, v| grad_a[gate as usize] += v);
+        r.backward(&s, &row, &a, &mut in_rows(&r, &seed), &mut grad_u, &mut scratch, |gate, v| grad_a[gate as usize] += v);
         let h = 1e-6;
         for i in 0..6 {
             let (mut up, mut down) = (f, f);
             up[i] += h;
             down[i] -= h;
             let fd = (objective(&up, &a) - objective(&down, &a)) / (2.0 * h);
-            assert!((fd - grad_u[i]).abs() < 1e-6, "df[{i}]: {fd} vs {}", grad_u[i]);
+            let g = grad_u[r.position(i)];
+            assert!((fd - g).abs() < 1e-6, "df[{i}]: {fd} vs {g}");
         }
         for k in 0..4 {
             let (mut up, mut down) = (a, a);
