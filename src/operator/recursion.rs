@@ -34,13 +34,11 @@ pub(crate) struct Recursion {
     incoming: Vec<u32>,
     max_groups: usize,
     max_set: usize,
-    /// The same sums column by column, for the forward pass: column c holds the c-th
-    /// operand of every set or group that has one. A fold then runs as a few long
+    /// The groups column by column, for the forward pass: column c holds the c-th
+    /// group of every target that has one. A target's fold then runs as a few long
     /// loops of equal trip count rather than one short loop per target whose length
-    /// the branch predictor cannot guess.
-    /// Sets are computed level by level (a level uses only states and lower levels);
-    /// level l covers the sets from `set_levels[l].0`.
-    set_levels: Vec<(u32, Columns)>,
+    /// (1, 2, 4 or 8 for phi1) the branch predictor cannot guess. Sets need no such
+    /// layout: they are sorted by size, so their loop lengths repeat.
     group_columns: Columns,
     group_guards: Vec<u32>,
     /// Rows hold the states in their own order, most groups first: the group columns
@@ -55,7 +53,7 @@ pub(crate) struct Recursion {
 /// i-th entry belongs to the i-th item (items are sorted by length, longest first, so
 /// every column covers a prefix of them). Columns stop where they would hold fewer
 /// than `MIN_COLUMN` entries: a column costs a loop, and a long tail of nearly empty
-/// ones (ACC has one 51-state set) costs more than it saves. What is left of the
+/// ones (phi1 has one target with eight groups) costs more than it saves. What is left of the
 /// longer items is in `tails`: (item, range of `entries`), folded item by item.
 #[derive(Clone, Debug, Default)]
 struct Columns {
@@ -183,7 +181,6 @@ impl Recursion {
             u_mask: width - 1,
             max_set: plan.start.windows(2).map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0),
             max_groups: if states > 0 { groups_of(0).len() } else { 0 },
-            set_levels: plan.levels,
             group_columns,
             group_guards,
             position,
@@ -257,20 +254,10 @@ impl Recursion {
         let mask = self.u_mask;
         let row = &mut row[..=mask];
         let (a, a_mask) = masked(a);
-        for (first, columns) in &self.set_levels {
-            let sums_at = self.states + *first as usize;
-            for c in 0..columns.count() {
-                for (i, &m) in columns.entries[columns.range(c)].iter().enumerate() {
-                    let v = row[m as usize & mask];
-                    let slot = &mut row[(sums_at + i) & mask];
-                    *slot = if c == 0 { v } else { s.add(*slot, v) };
-                }
-            }
-            for &(i, from, to) in &columns.tails {
-                let slot = (sums_at + i as usize) & mask;
-                let tail = &columns.entries[from as usize..to as usize];
-                row[slot] = tail.iter().fold(row[slot], |acc, &m| s.add(acc, row[m as usize & mask]));
-            }
+        for i in 0..self.set_start.len() - 1 {
+            let (first, rest) = self.set(i).split_first().expect("a source set has two or more operands");
+            let sum = rest.iter().fold(row[*first as usize & mask], |acc, &m| s.add(acc, row[m as usize & mask]));
+            row[(self.states + i) & mask] = sum;
         }
         let u = &*row;
         let next = &mut next[..self.states];
@@ -440,7 +427,6 @@ struct SetPlan<'a> {
     ids: FxHashMap<&'a [u32], u32>,
     operands: Vec<u32>,
     start: Vec<u32>,
-    levels: Vec<(u32, Columns)>,
 }
 
 impl<'a> SetPlan<'a> {
@@ -484,7 +470,7 @@ impl<'a> SetPlan<'a> {
             by_first[sets[i][0] as usize].push(i);
         }
         // Ids by level, and within a level by operand count (longest first) so that
-        // each column covers a prefix.
+        // loop lengths repeat.
         let mut order: Vec<usize> = (0..sets.len()).collect();
         order.sort_by_key(|&i| (level[i], std::cmp::Reverse(parts[i].len())));
         let mut id = vec![0u32; sets.len()];
@@ -496,17 +482,8 @@ impl<'a> SetPlan<'a> {
             operands.extend(parts[i].iter().map(|&(is_set, x)| if is_set { states as u32 + id[x as usize] } else { x }));
             start.push(operands.len() as u32);
         }
-        let mut levels = Vec::new();
-        let mut k = 0;
-        while k < order.len() {
-            let l = level[order[k]];
-            let end = order[k..].iter().position(|&i| level[i] != l).map_or(order.len(), |p| k + p);
-            let items = (k..end).map(|x| &operands[start[x] as usize..start[x + 1] as usize]);
-            levels.push((k as u32, Columns::new(items)));
-            k = end;
-        }
         let ids = (0..sets.len()).map(|i| (sets[i], id[i])).collect();
-        SetPlan { ids, operands, start, levels }
+        SetPlan { ids, operands, start }
     }
 }
 
@@ -601,7 +578,7 @@ mod tests {
     fn factored_step_equals_the_sum_over_transitions() {
         let by_target = transitions();
         let r = Recursion::new(6, &by_target);
-        assert!(r.set_levels.len() >= 2, "nested sets are partitioned into smaller ones");
+        assert!(r.set_operands.iter().any(|&o| o >= 6), "nested sets are partitioned into smaller ones");
         assert!(!r.group_columns.tails.is_empty(), "short columns are folded as tails");
         let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
         let a = [-0.5, -0.05, -0.9, -0.2];
