@@ -239,6 +239,7 @@ impl Recursion {
         }
     }
 
+    #[inline]
     fn set(&self, i: usize) -> &[u32] {
         &self.set_operands[self.set_start[i] as usize..self.set_start[i + 1] as usize]
     }
@@ -254,8 +255,9 @@ impl Recursion {
         let mask = self.u_mask;
         let row = &mut row[..=mask];
         let (a, a_mask) = masked(a);
-        for i in 0..self.set_start.len() - 1 {
-            let (first, rest) = self.set(i).split_first().expect("a source set has two or more operands");
+        for (i, span) in self.set_start.windows(2).enumerate() {
+            let operands = &self.set_operands[span[0] as usize..span[1] as usize];
+            let (first, rest) = operands.split_first().expect("a source set has two or more operands");
             let sum = rest.iter().fold(row[*first as usize & mask], |acc, &m| s.add(acc, row[m as usize & mask]));
             row[(self.states + i) & mask] = sum;
         }
