@@ -175,6 +175,7 @@ impl Tape {
 
 impl Tape {
     /// The row of output `k` (predicate k's value at every step) in batch slots.
+    #[inline]
     pub fn output_row<'s>(&self, slots: &'s [f64], n: usize, k: usize) -> &'s [f64] {
         let o = self.outputs[k] as usize;
         &slots[o * n..(o + 1) * n]

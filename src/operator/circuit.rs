@@ -124,11 +124,11 @@ impl Circuit {
     /// instead of every gate of every step. Exact in any semiring (it is the chain
     /// rule along every path); `backward_batch` is the dense alternative.
     #[allow(clippy::too_many_arguments)]
-    pub fn backward_sparse<'m, S: Semiring>(
+    pub fn backward_sparse<'m, S: Semiring, M: Fn(usize) -> &'m [f64]>(
         &self,
         s: &S,
         margin: f64,
-        mu: &dyn Fn(usize) -> &'m [f64],
+        mu: &M,
         n: usize,
         t: usize,
         values: &[f64],
@@ -177,7 +177,7 @@ impl Circuit {
 impl Circuit {
     /// Gate values at every step: `mu(i)` is predicate i's row of n values; `values`
     /// (at least `gates.len() * n`) receives one row per gate.
-    pub fn eval_batch<'m, S: Semiring>(&self, s: &S, margin: f64, mu: &dyn Fn(usize) -> &'m [f64], n: usize, values: &mut [f64]) {
+    pub fn eval_batch<'m, S: Semiring, M: Fn(usize) -> &'m [f64]>(&self, s: &S, margin: f64, mu: &M, n: usize, values: &mut [f64]) {
         for (i, g) in self.gates.iter().enumerate() {
             let (before, rest) = values.split_at_mut(i * n);
             let out = &mut rest[..n];
@@ -212,11 +212,11 @@ impl Circuit {
 
     /// The batch form of `backward`: `adjoint` holds seeds per gate row and is
     /// consumed; `d mu_i` at every step is added into row i of `d_mu`.
-    pub fn backward_batch<'m, S: Semiring>(
+    pub fn backward_batch<'m, S: Semiring, M: Fn(usize) -> &'m [f64]>(
         &self,
         s: &S,
         margin: f64,
-        mu: &dyn Fn(usize) -> &'m [f64],
+        mu: &M,
         n: usize,
         values: &[f64],
         adjoint: &mut [f64],
