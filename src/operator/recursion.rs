@@ -25,7 +25,8 @@ pub(crate) struct Recursion {
     /// partition part of it) and is stored at u[states + i].
     set_operands: Vec<u32>,
     set_start: Vec<u32>,
-    /// Groups by target: the groups into state j are `incoming[j]..incoming[j + 1]`;
+    /// Groups by target (states by row position, like every index here): the groups
+    /// into the state at position i are `incoming[i]..incoming[i + 1]`;
     /// group k multiplies u[operands[k]] by the guard weight a[guards[k]], and that
     /// weight is circuit gate `gates[k]`. The backward pass reads this layout.
     operands: Vec<u32>,
@@ -248,9 +249,10 @@ impl Recursion {
         self.incoming[j] as usize..self.incoming[j + 1] as usize
     }
 
-    /// `row` holds f in its first `states` entries; fills the set sums after them and
-    /// writes f^T A into `next`, with `a` the guard weights of this step. Each sum is
-    /// the left fold of its operands in their listed order, as `backward` assumes.
+    /// `row` holds f in its first `states` entries (in row order, see `load`); fills
+    /// the set sums after them and writes f^T A into `next` (row order too), with `a`
+    /// the guard weights of this step. Each sum is the left fold of its operands in
+    /// their listed order, as `backward` assumes.
     pub fn advance<S: Semiring>(&self, s: &S, row: &mut [f64], a: &[f64], next: &mut [f64]) {
         let mask = self.u_mask;
         let row = &mut row[..=mask];
