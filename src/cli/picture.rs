@@ -227,9 +227,12 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
+/// One panel of a time-series picture: its label and its named series.
+pub(crate) type Panel<'a> = (&'a str, Vec<(&'a str, Vec<f64>)>);
+
 /// Stacked time series: each panel draws named series over time, on a time axis in
 /// seconds, with a legend of colour swatches.
-pub(crate) fn series(panels: &[(&str, Vec<(&str, Vec<f64>)>)], dt: f64, title: &str) -> String {
+pub(crate) fn series(panels: &[Panel<'_>], dt: f64, title: &str) -> String {
     let (w, h, top, gap) = (800.0, 200.0, 10.0, 48.0);
     let total = top + panels.len() as f64 * (h + gap) + 24.0;
     let mut out = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{total}\" font-family=\"sans-serif\">\n<rect width=\"{w}\" height=\"{total}\" fill=\"white\"/>\n");

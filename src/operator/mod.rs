@@ -166,9 +166,8 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.slots, self.tape.slots());
         grow(&mut ws.mu, self.tape.outputs());
         grow(&mut ws.gate_values, self.circuit.gates.len());
+        // `step` asks for one step: two rows, its input and its output.
         grow(&mut ws.forward, (steps + 1) * self.recursion.width());
-        // `step` uses two rows of it.
-        grow(&mut ws.forward, 2 * self.recursion.width());
         grow(&mut ws.batch_slots, steps * self.tape.slots());
         grow(&mut ws.batch_tape_adjoint, steps * self.tape.slots());
         grow(&mut ws.batch_gates, steps * self.circuit.gates.len());
@@ -243,9 +242,13 @@ impl<S: Semiring> MatrixOperator<S> {
     pub fn weight(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> f64 {
         assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0, "weight: dimensions do not match the operator");
         let n = self.forward(q0, xs, ws);
-        let f_n = &ws.forward[n * self.recursion.width()..];
+        self.row_final_weight(&ws.forward[n * self.recursion.width()..])
+    }
+
+    /// `final_weight` of a recursion row (states in row order).
+    fn row_final_weight(&self, row: &[f64]) -> f64 {
         let s = &self.semiring;
-        self.accepting_rows.iter().fold(s.zero(), |acc, &i| s.add(acc, f_n[i as usize]))
+        self.accepting_rows.iter().fold(s.zero(), |acc, &i| s.add(acc, row[i as usize]))
     }
 
     /// The weight, with dw/dx_t added into `grad` (same layout as `xs`).
@@ -264,7 +267,7 @@ impl<S: Semiring> MatrixOperator<S> {
         for (i, &j) in self.accepting_rows.iter().enumerate() {
             ws.final_terms[i] = ws.forward[f_n + j as usize];
         }
-        let w = ws.final_terms[..acc].iter().fold(s.zero(), |total, &v| s.add(total, v));
+        let w = self.row_final_weight(&ws.forward[f_n..]);
         backprop_fold(s, &ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads[..acc], 1.0);
         ws.grad_next[..width].fill(0.0);
         for (i, &j) in self.accepting_rows.iter().enumerate() {

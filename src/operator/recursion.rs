@@ -65,8 +65,8 @@ impl Recursion {
     /// `by_target[j]` lists the transitions into j as (source, gate, guard index),
     /// sources ascending.
     pub fn new(states: usize, by_target: &[Vec<(u32, u32, u32)>]) -> Recursion {
-        // Groups in the order of their first transition, so that ties between equal
-        // terms go where they went before factoring whenever they can.
+        // A target's groups in the order of their first transition: the fold order,
+        // which decides where a selective (+) sends the gradient on a tie.
         let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = by_target
             .iter()
             .map(|list| {
@@ -91,27 +91,16 @@ impl Recursion {
         for (i, &j) in order.iter().enumerate() {
             position[j] = i as u32;
         }
-        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = order
-            .iter()
-            .map(|&j| {
-                let relabel = |sources: &[u32]| sources.iter().map(|&src| position[src as usize]).collect::<Vec<u32>>();
-                grouped[j].iter().map(|(gate, guard, sources)| (*gate, *guard, relabel(sources))).collect()
-            })
-            .collect();
+        // Sources relabelled to row positions and sorted, so that equal sets compare
+        // equal and can be partitioned.
+        let relabel = |sources: &[u32]| {
+            let mut rows: Vec<u32> = sources.iter().map(|&src| position[src as usize]).collect();
+            rows.sort_unstable();
+            rows
+        };
+        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> =
+            order.iter().map(|&j| grouped[j].iter().map(|(gate, guard, sources)| (*gate, *guard, relabel(sources))).collect()).collect();
         let reachable = grouped.iter().position(Vec::is_empty).unwrap_or(states);
-        // Set members in row order, so that sets can be compared and partitioned.
-        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = grouped
-            .into_iter()
-            .map(|groups| {
-                groups
-                    .into_iter()
-                    .map(|(gate, guard, mut sources)| {
-                        sources.sort_unstable();
-                        (gate, guard, sources)
-                    })
-                    .collect()
-            })
-            .collect();
         let mut sets: Vec<&[u32]> = grouped.iter().flatten().map(|g| g.2.as_slice()).filter(|s| s.len() > 1).collect();
         sets.sort_unstable();
         sets.dedup();
@@ -243,8 +232,10 @@ impl Recursion {
     /// Reverse mode of `advance`: from the adjoint of `next` (`seed`, zeroed as it is
     /// read, so that the caller can reuse it without clearing), adds the adjoint of f
     /// into `grad_u[..states]` (`grad_u` has `width` entries and must be zero on the
-    /// set part) and reports each guard's adjoint as (gate, value) to `guard`. A
-    /// selective (+) passes each seed to its first maximum only.
+    /// set part) and reports each guard's adjoint as (gate, value) to `guard`. Every
+    /// fold is backpropagated through the semiring's partial derivatives, which is
+    /// right for any semiring; `backward_selective` gets the same result for `max`
+    /// while visiting only the states that hold a seed.
     #[allow(clippy::too_many_arguments)]
     pub fn backward<S: Semiring>(
         &self,
@@ -256,7 +247,6 @@ impl Recursion {
         scratch: &mut StepScratch,
         mut guard: impl FnMut(u32, f64),
     ) {
-        let selective = s.is_selective();
         for (j, g) in seed.iter_mut().enumerate() {
             let g = std::mem::take(g);
             if g == 0.0 {
@@ -266,23 +256,11 @@ impl Recursion {
             let lo = range.start;
             let m = range.len();
             let (operands, guards) = (&self.operands[range.clone()], &self.guards[range]);
-            let term = |i: usize| s.mul(row[operands[i] as usize], a[guards[i] as usize]);
-            let receivers = if selective {
-                match first_maximum(s, m, term) {
-                    Some(best) => {
-                        scratch.grads[best] = g;
-                        best..best + 1
-                    }
-                    None => 0..0,
-                }
-            } else {
-                for i in 0..m {
-                    scratch.terms[i] = term(i);
-                }
-                backprop_fold(s, &scratch.terms[..m], &mut scratch.prefix[..m], &mut scratch.grads[..m], g);
-                0..m
-            };
-            for i in receivers {
+            for i in 0..m {
+                scratch.terms[i] = s.mul(row[operands[i] as usize], a[guards[i] as usize]);
+            }
+            backprop_fold(s, &scratch.terms[..m], &mut scratch.prefix[..m], &mut scratch.grads[..m], g);
+            for i in 0..m {
                 let ge = scratch.grads[i];
                 if ge == 0.0 {
                     continue;
@@ -303,20 +281,13 @@ impl Recursion {
                 continue;
             }
             let operands = self.set(i);
-            let value = |k: usize| row[operands[k] as usize];
-            if selective {
-                if let Some(best) = first_maximum(s, operands.len(), value) {
-                    grad_u[operands[best] as usize] += g;
-                }
-            } else {
-                let m = operands.len();
-                for k in 0..m {
-                    scratch.terms[k] = value(k);
-                }
-                backprop_fold(s, &scratch.terms[..m], &mut scratch.prefix[..m], &mut scratch.grads[..m], g);
-                for (k, &o) in operands.iter().enumerate() {
-                    grad_u[o as usize] += scratch.grads[k];
-                }
+            let m = operands.len();
+            for k in 0..m {
+                scratch.terms[k] = row[operands[k] as usize];
+            }
+            backprop_fold(s, &scratch.terms[..m], &mut scratch.prefix[..m], &mut scratch.grads[..m], g);
+            for (k, &o) in operands.iter().enumerate() {
+                grad_u[o as usize] += scratch.grads[k];
             }
         }
     }
