@@ -9,7 +9,7 @@
 
 use crate::automaton::CompiledSpec;
 use crate::dynamics::Dynamics;
-use crate::logic::{Nnf, Tape};
+use crate::logic::{BatchAdjoint, Nnf, Tape};
 use crate::planner::mpc::Replanner;
 use crate::planner::{check_state, climb, rollout, Adjoint, Climb, ControlObjective, OpenLoopConfig, Plan, PlanError};
 
@@ -36,7 +36,7 @@ pub struct StlObjective<'a> {
     outputs: Vec<f64>,
     mu: Vec<f64>,
     d_mu: Vec<f64>,
-    tape_adjoint: Vec<f64>,
+    tape_adjoint: BatchAdjoint,
     gx: Vec<f64>,
     scratch: CircuitScratch,
     adjoint: Adjoint,
@@ -71,7 +71,7 @@ impl<'a> StlObjective<'a> {
             outputs: Vec::new(),
             mu: Vec::new(),
             d_mu: Vec::new(),
-            tape_adjoint: Vec::new(),
+            tape_adjoint: BatchAdjoint::default(),
             gx: Vec::new(),
             scratch: CircuitScratch::default(),
             adjoint: Adjoint::new(dynamics),
@@ -123,12 +123,11 @@ impl<'a> StlObjective<'a> {
                 self.d_mu.clear();
                 self.d_mu.resize(self.mu.len(), 0.0);
                 let rho = self.circuit.eval_gradient(self.smoothing, &self.mu, &mut self.scratch, &mut self.d_mu);
-                self.tape_adjoint.clear();
-                self.tape_adjoint.resize(self.tape.slots() * m, 0.0);
+                self.tape_adjoint.prepare(&self.tape, m);
                 for k in 0..self.preds {
                     let o = self.tape.output_slot(k);
                     let seeds = &self.d_mu[k * steps + past..(k + 1) * steps];
-                    for (a, &d) in self.tape_adjoint[o * m..(o + 1) * m].iter_mut().zip(seeds) {
+                    for (a, &d) in self.tape_adjoint.row_mut(o).iter_mut().zip(seeds) {
                         *a += d;
                     }
                 }

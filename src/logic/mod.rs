@@ -12,7 +12,7 @@ mod tape;
 pub use check::{check, CheckError, CheckOptions};
 pub use expr::{ConstBits, Expr};
 pub use formula::{Formula, Nnf, Window};
-pub use tape::Tape;
+pub use tape::{BatchAdjoint, Tape};
 
 use crate::syntax::Span;
 

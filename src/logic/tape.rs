@@ -15,6 +15,13 @@ enum Op {
     Const(ConstBits),
     Var(u32),
     Neg(u32),
+    /// `a + c`: a constant operand is folded into the instruction (no row of copies
+    /// of it in the batch forms); `a - c` is `a + (-c)`, the same number in IEEE 754.
+    AddConst(u32, ConstBits),
+    /// `c - a`.
+    ConstSub(ConstBits, u32),
+    /// `a * c`.
+    MulConst(u32, ConstBits),
     Add(u32, u32),
     Sub(u32, u32),
     Mul(u32, u32),
@@ -71,6 +78,9 @@ impl Tape {
                 Op::Const(c) => c.get(),
                 Op::Var(k) => x[k as usize],
                 Op::Neg(a) => -v(a),
+                Op::AddConst(a, c) => v(a) + c.get(),
+                Op::ConstSub(c, a) => c.get() - v(a),
+                Op::MulConst(a, c) => v(a) * c.get(),
                 Op::Add(a, b) => v(a) + v(b),
                 Op::Sub(a, b) => v(a) - v(b),
                 Op::Mul(a, b) => v(a) * v(b),
@@ -112,6 +122,9 @@ impl Tape {
                 Op::Const(_) => {}
                 Op::Var(k) => grad[k as usize] += g,
                 Op::Neg(a) => add(a, -1.0),
+                Op::AddConst(a, _) => add(a, 1.0),
+                Op::ConstSub(_, a) => add(a, -1.0),
+                Op::MulConst(a, c) => add(a, c.get()),
                 Op::Add(a, b) => {
                     add(a, 1.0);
                     add(b, 1.0);
@@ -204,6 +217,18 @@ impl Tape {
                     }
                 }
                 Op::Neg(a) => unary(out, row(a), |x| -x),
+                Op::AddConst(a, c) => {
+                    let c = c.get();
+                    unary(out, row(a), |x| x + c)
+                }
+                Op::ConstSub(c, a) => {
+                    let c = c.get();
+                    unary(out, row(a), |x| c - x)
+                }
+                Op::MulConst(a, c) => {
+                    let c = c.get();
+                    unary(out, row(a), |x| x * c)
+                }
                 Op::Abs(a) => unary(out, row(a), f64::abs),
                 Op::Sqrt(a) => unary(out, row(a), f64::sqrt),
                 Op::Exp(a) => unary(out, row(a), f64::exp),
@@ -220,24 +245,25 @@ impl Tape {
         }
     }
 
-    /// The batch form of `backward`: `adjoint` (at least `slots() * n`) must hold the
-    /// seeds on the output slots' rows and zeros elsewhere; it is consumed. The
-    /// gradient with respect to every state is added into `grad` (n x dim).
+    /// The batch form of `backward`: seeds are in `adjoint` (see `BatchAdjoint`),
+    /// which this consumes, leaving it zero. The gradient with respect to every state
+    /// is added into `grad` (n x dim). Rows that no seed reaches are skipped.
     #[track_caller]
-    pub fn backward_batch(&self, slots: &[f64], n: usize, adjoint: &mut [f64], grad: &mut [f64]) {
-        assert!(adjoint.len() >= self.ops.len() * n && grad.len() >= n * self.dim, "tape batch workspace too small");
+    pub fn backward_batch(&self, slots: &[f64], n: usize, adjoint: &mut BatchAdjoint, grad: &mut [f64]) {
+        assert!(adjoint.n == n && adjoint.live.len() >= self.ops.len() && grad.len() >= n * self.dim, "tape batch workspace too small");
+        let BatchAdjoint { rows, live, .. } = adjoint;
         for i in (0..self.ops.len()).rev() {
-            let (before, rest) = adjoint.split_at_mut(i * n);
-            let g = &rest[..n];
-            if g.iter().all(|&x| x == 0.0) {
+            if !std::mem::take(&mut live[i]) {
                 continue;
             }
+            let (before, rest) = rows.split_at_mut(i * n);
+            let g = &mut rest[..n];
             let val = |j: u32| &slots[j as usize * n..(j as usize + 1) * n];
             let me = &slots[i * n..(i + 1) * n];
-            let _ = me;
             // Operand rows are earlier than row i, so they live in `before`.
             macro_rules! acc {
                 ($j:expr, |$t:ident| $d:expr) => {{
+                    live[$j as usize] = true;
                     let r = &mut before[$j as usize * n..($j as usize + 1) * n];
                     for $t in 0..n {
                         r[$t] += g[$t] * $d;
@@ -252,6 +278,12 @@ impl Tape {
                     }
                 }
                 Op::Neg(a) => acc!(a, |t| -1.0),
+                Op::AddConst(a, _) => acc!(a, |t| 1.0),
+                Op::ConstSub(_, a) => acc!(a, |t| -1.0),
+                Op::MulConst(a, c) => {
+                    let c = c.get();
+                    acc!(a, |t| c)
+                }
                 Op::Add(a, b) => {
                     acc!(a, |t| 1.0);
                     acc!(b, |t| 1.0);
@@ -305,7 +337,47 @@ impl Tape {
                     acc!(a, |t| 2.0 * va[t]);
                 }
             }
+            g.fill(0.0);
         }
+    }
+}
+
+/// Seeds for `Tape::backward_batch`: one row of n values per slot, and which rows may
+/// be nonzero. It is all zero between uses (the backward pass zeroes what it reads),
+/// so a caller never clears the whole of it, and rows that no seed reaches cost
+/// nothing: with a selective semiring most predicates get no seed at most steps.
+#[derive(Clone, Debug, Default)]
+pub struct BatchAdjoint {
+    rows: Vec<f64>,
+    live: Vec<bool>,
+    n: usize,
+}
+
+impl BatchAdjoint {
+    /// Ready for a trace of n steps of `tape`: grows if needed; zero by construction.
+    pub fn prepare(&mut self, tape: &Tape, n: usize) {
+        debug_assert!(!self.live.iter().any(|&l| l), "a BatchAdjoint is consumed before it is prepared again");
+        let len = tape.slots() * n;
+        if self.rows.len() < len {
+            self.rows.resize(len, 0.0);
+        }
+        if self.live.len() < tape.slots() {
+            self.live.resize(tape.slots(), false);
+        }
+        self.n = n;
+    }
+
+    /// Adds `seed` to slot `slot` at step t.
+    #[inline]
+    pub fn add(&mut self, slot: usize, t: usize, seed: f64) {
+        self.live[slot] = true;
+        self.rows[slot * self.n + t] += seed;
+    }
+
+    /// Slot `slot`'s row, to add seeds into.
+    pub fn row_mut(&mut self, slot: usize) -> &mut [f64] {
+        self.live[slot] = true;
+        &mut self.rows[slot * self.n..(slot + 1) * self.n]
     }
 }
 
@@ -339,6 +411,32 @@ impl TapeBuilder {
         i
     }
 
+    /// `a + c`, `c + a`, `a - c`, `c - a`, `a * c` and `c * a` as one instruction with
+    /// the constant inside; `None` for the other forms. Each rewrite gives the same
+    /// number in IEEE 754 (`+` and `*` commute, `a - c` is `a + (-c)`), and adding
+    /// -0 is dropped (`a + (-0) = a` for every a, signed zeros included).
+    fn push_with_constant(&mut self, e: &Expr, a: &Expr, b: &Expr) -> Option<u32> {
+        let constant = |x: &Expr| if let Expr::Const(c) = x { Some(c.get()) } else { None };
+        let (other, c, constant_first) = match (constant(a), constant(b)) {
+            _ if matches!(e, Expr::Div(..)) => return None,
+            (Some(c), None) => (b, c, true),
+            (None, Some(c)) => (a, c, false),
+            _ => return None,
+        };
+        let i = self.push_expr(other);
+        let op = match e {
+            Expr::Add(..) => Op::AddConst(i, ConstBits::new(c)),
+            Expr::Sub(..) if constant_first => Op::ConstSub(ConstBits::new(c), i),
+            Expr::Sub(..) => Op::AddConst(i, ConstBits::new(-c)),
+            Expr::Mul(..) => Op::MulConst(i, ConstBits::new(c)),
+            _ => return None,
+        };
+        match op {
+            Op::AddConst(i, c) if c.get().to_bits() == (-0.0f64).to_bits() => Some(i),
+            _ => Some(self.push(op)),
+        }
+    }
+
     fn fold(&mut self, args: &[Expr], combine: fn(u32, u32) -> Op) -> u32 {
         let mut acc = self.push_expr(&args[0]);
         for a in &args[1..] {
@@ -357,6 +455,9 @@ impl TapeBuilder {
                 self.push(Op::Neg(a))
             }
             Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                if let Some(i) = self.push_with_constant(e, a, b) {
+                    return i;
+                }
                 let (ia, ib) = (self.push_expr(a), self.push_expr(b));
                 self.push(match e {
                     Expr::Add(..) => Op::Add(ia, ib),
@@ -445,14 +546,16 @@ mod tests {
         let n = 3;
         let mut slots = vec![0.0; tape.slots() * n];
         tape.eval_batch(&xs, n, &mut slots);
-        let mut adjoint = vec![0.0; tape.slots() * n];
+        let mut adjoint = BatchAdjoint::default();
+        adjoint.prepare(&tape, n);
         let seeds = [[1.0, 0.5, -2.0], [0.25, 1.0, 3.0]];
         for k in 0..2 {
             let o = tape.output_slot(k);
-            adjoint[o * n..(o + 1) * n].iter_mut().zip(seeds[k]).for_each(|(a, s)| *a += s);
+            adjoint.row_mut(o).iter_mut().zip(seeds[k]).for_each(|(a, s)| *a += s);
         }
         let mut grad = vec![0.0; 6];
         tape.backward_batch(&slots, n, &mut adjoint, &mut grad);
+        assert!(adjoint.rows.iter().all(|&a| a == 0.0) && !adjoint.live.iter().any(|&l| l), "the adjoint is consumed");
         for t in 0..n {
             let x = &xs[2 * t..2 * t + 2];
             let mut one = vec![0.0; tape.slots()];
@@ -474,7 +577,32 @@ mod tests {
     fn shared_subexpressions_are_computed_once() {
         let a = Expr::Sub(v(0), Box::new(Expr::constant(1.0)));
         let tape = Tape::new(&[a.clone(), Expr::Neg(Box::new(a))], 1);
-        // x, 1, x - 1, -(x - 1)
-        assert_eq!(tape.slots(), 4);
+        // x, x + (-1), -(x + (-1)): the constant lives in its instruction.
+        assert_eq!(tape.slots(), 3);
+    }
+
+    #[test]
+    fn constants_folded_into_instructions_give_the_same_numbers() {
+        let c = |v: f64| Box::new(Expr::constant(v));
+        let exprs = [
+            Expr::Sub(v(0), c(0.0)),
+            Expr::Sub(v(0), c(0.3)),
+            Expr::Sub(c(0.7), v(1)),
+            Expr::Add(c(-0.1), v(1)),
+            Expr::Mul(v(0), c(3.0)),
+            Expr::Mul(c(-2.5), v(1)),
+            Expr::Add(v(0), c(0.0)),
+        ];
+        let tape = Tape::new(&exprs, 2);
+        // x - 0 is x itself; x + 0 is not (-0 + 0 = +0), so it keeps its instruction.
+        assert_eq!(tape.output_slot(0), 0);
+        let mut slots = vec![0.0; tape.slots()];
+        let mut out = vec![0.0; exprs.len()];
+        for x in [[0.1, -0.2], [-0.0, 0.0], [1e300, -3.7e-310], [-1.25, 7.5]] {
+            tape.eval(&x, &mut slots, &mut out);
+            for (e, &o) in exprs.iter().zip(&out) {
+                assert_eq!(o.to_bits(), e.eval(&x).to_bits(), "{e:?} at {x:?}");
+            }
+        }
     }
 }

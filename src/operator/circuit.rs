@@ -3,18 +3,24 @@
 //! by distributivity, pulling out the literal most products share, and every gate is
 //! hash-consed, so a sub-formula shared by several guards is computed once per state
 //! `x`. Factoring changes the order of evaluation only, never the value (up to
-//! rounding), in any commutative semiring.
+//! rounding), in any commutative semiring. Literals read the predicate values where
+//! the operator's `Tape` leaves them, and their adjoints go straight back there.
 
 use rustc_hash::FxHashMap;
 
 use crate::automaton::{Cube, Literal};
+use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
 
 /// A gate; operands are indices of earlier gates.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
 pub(crate) enum Gate {
     One,
-    Literal { predicate: u32, positive: bool },
+    /// The predicate whose value is in tape slot `slot`, or its negation.
+    Literal {
+        slot: u32,
+        positive: bool,
+    },
     Sum(u32, u32),
     Product(u32, u32),
 }
@@ -43,11 +49,11 @@ impl Circuit {
     }
 
     fn literal(&mut self, l: Literal) -> u32 {
-        self.push(Gate::Literal { predicate: l.var, positive: l.positive })
+        self.push(Gate::Literal { slot: l.var, positive: l.positive })
     }
 
     /// Adds the weight of a sum of products (non-empty, no product inside another)
-    /// and returns its gate.
+    /// and returns its gate. A literal's `var` is the tape slot of its predicate.
     pub fn add_sum_of_products(&mut self, cubes: &[Cube]) -> u32 {
         let mut owned: Vec<Cube> = cubes.to_vec();
         for c in owned.iter_mut() {
@@ -101,13 +107,13 @@ impl Circuit {
         }
     }
 
-    /// Gate values at one state: `mu[i]` is predicate i's value.
-    pub fn eval<S: Semiring>(&self, s: &S, margin: f64, mu: &[f64], values: &mut [f64]) {
+    /// Gate values at one state: `slots` are the tape's values there.
+    pub fn eval<S: Semiring>(&self, s: &S, margin: f64, slots: &[f64], values: &mut [f64]) {
         for (i, g) in self.gates.iter().enumerate() {
             values[i] = match *g {
                 Gate::One => s.one(),
-                Gate::Literal { predicate, positive } => {
-                    let m = mu[predicate as usize];
+                Gate::Literal { slot, positive } => {
+                    let m = slots[slot as usize];
                     s.literal(if positive { m - margin } else { -m - margin })
                 }
                 Gate::Sum(a, b) => s.add(values[a as usize], values[b as usize]),
@@ -122,19 +128,20 @@ impl Circuit {
     /// with a nonzero partial derivative. For max-plus and max-min a sum passes its
     /// seed to the winning operand alone, so this touches one product's literals
     /// instead of every gate of every step. Exact in any semiring (it is the chain
-    /// rule along every path); `backward_batch` is the dense alternative.
+    /// rule along every path); `backward_batch` is the dense alternative. `rows` are
+    /// the tape's batch rows (n values per slot), `values` the gates' (`eval_batch`).
     #[allow(clippy::too_many_arguments)]
-    pub fn backward_sparse<'m, S: Semiring, M: Fn(usize) -> &'m [f64]>(
+    pub fn backward_sparse<S: Semiring>(
         &self,
         s: &S,
         margin: f64,
-        mu: &M,
+        rows: &[f64],
         n: usize,
         t: usize,
         values: &[f64],
         gate: u32,
         seed: f64,
-        d_mu: &mut [f64],
+        adjoint: &mut BatchAdjoint,
     ) {
         let mut g = gate;
         let mut seed = seed;
@@ -143,10 +150,12 @@ impl Circuit {
         loop {
             match self.gates[g as usize] {
                 Gate::One => return,
-                Gate::Literal { predicate, positive } => {
-                    let m = mu(predicate as usize)[t];
+                Gate::Literal { slot, positive } => {
+                    let m = rows[slot as usize * n + t];
                     let d = if positive { s.d_literal(m - margin) } else { -s.d_literal(-m - margin) };
-                    d_mu[predicate as usize * n + t] += seed * d;
+                    if d != 0.0 {
+                        adjoint.add(slot as usize, t, seed * d);
+                    }
                     return;
                 }
                 Gate::Sum(a, b) | Gate::Product(a, b) => {
@@ -163,7 +172,7 @@ impl Circuit {
                             g = b;
                         }
                         (true, true) => {
-                            self.backward_sparse(s, margin, mu, n, t, values, a, seed * da, d_mu);
+                            self.backward_sparse(s, margin, rows, n, t, values, a, seed * da, adjoint);
                             seed *= db;
                             g = b;
                         }
@@ -175,17 +184,17 @@ impl Circuit {
 }
 
 impl Circuit {
-    /// Gate values at every step: `mu(i)` is predicate i's row of n values; `values`
-    /// (at least `gates.len() * n`) receives one row per gate.
-    pub fn eval_batch<'m, S: Semiring, M: Fn(usize) -> &'m [f64]>(&self, s: &S, margin: f64, mu: &M, n: usize, values: &mut [f64]) {
+    /// Gate values at every step: `rows` are the tape's batch rows (n values per
+    /// slot); `values` (at least `gates.len() * n`) receives one row per gate.
+    pub fn eval_batch<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
         for (i, g) in self.gates.iter().enumerate() {
             let (before, rest) = values.split_at_mut(i * n);
             let out = &mut rest[..n];
             let row = |j: u32| &before[j as usize * n..(j as usize + 1) * n];
             match *g {
                 Gate::One => out.fill(s.one()),
-                Gate::Literal { predicate, positive } => {
-                    let m = mu(predicate as usize);
+                Gate::Literal { slot, positive } => {
+                    let m = &rows[slot as usize * n..(slot as usize + 1) * n];
                     if positive {
                         for (o, &v) in out.iter_mut().zip(m) {
                             *o = s.literal(v - margin);
@@ -210,20 +219,21 @@ impl Circuit {
         }
     }
 
-    /// The batch form of `backward`: `adjoint` holds seeds per gate row and is
-    /// consumed; `d mu_i` at every step is added into row i of `d_mu`.
-    pub fn backward_batch<'m, S: Semiring, M: Fn(usize) -> &'m [f64]>(
+    /// The batch form of `backward`: `gate_adjoint` holds seeds per gate row and is
+    /// consumed; each literal's adjoint at every step is added into its tape row.
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward_batch<S: Semiring>(
         &self,
         s: &S,
         margin: f64,
-        mu: &M,
+        rows: &[f64],
         n: usize,
         values: &[f64],
-        adjoint: &mut [f64],
-        d_mu: &mut [f64],
+        gate_adjoint: &mut [f64],
+        adjoint: &mut BatchAdjoint,
     ) {
         for i in (0..self.gates.len()).rev() {
-            let (before, rest) = adjoint.split_at_mut(i * n);
+            let (before, rest) = gate_adjoint.split_at_mut(i * n);
             let g = &rest[..n];
             if g.iter().all(|&x| x == 0.0) {
                 continue;
@@ -231,9 +241,9 @@ impl Circuit {
             let val = |j: u32| &values[j as usize * n..(j as usize + 1) * n];
             match self.gates[i] {
                 Gate::One => {}
-                Gate::Literal { predicate, positive } => {
-                    let m = mu(predicate as usize);
-                    let d = &mut d_mu[predicate as usize * n..(predicate as usize + 1) * n];
+                Gate::Literal { slot, positive } => {
+                    let m = &rows[slot as usize * n..(slot as usize + 1) * n];
+                    let d = adjoint.row_mut(slot as usize);
                     for t in 0..n {
                         d[t] += if positive { g[t] * s.d_literal(m[t] - margin) } else { -g[t] * s.d_literal(-m[t] - margin) };
                     }

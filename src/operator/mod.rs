@@ -13,8 +13,8 @@
 mod circuit;
 mod recursion;
 
-use crate::automaton::{CompiledSpec, StateId};
-use crate::logic::Tape;
+use crate::automaton::{CompiledSpec, Cube, Literal, StateId};
+use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
 use circuit::Circuit;
 use recursion::{backprop_fold, Recursion, StepScratch};
@@ -48,10 +48,9 @@ pub struct Workspace {
     forward: Vec<f64>,
     /// Whole-trajectory rows (one row of n values per tape slot, gate, predicate).
     batch_slots: Vec<f64>,
-    batch_tape_adjoint: Vec<f64>,
+    tape_adjoint: BatchAdjoint,
     batch_gates: Vec<f64>,
     batch_gate_adjoint: Vec<f64>,
-    batch_d_mu: Vec<f64>,
     /// Guard weights per step, n x |guard gates|: the recursion reads one row a step.
     weights: Vec<f64>,
     grad_next: Vec<f64>,
@@ -74,11 +73,14 @@ impl<S: Semiring> MatrixOperator<S> {
         let mut circuit = Circuit::default();
         let mut by_target: Vec<Vec<(u32, u32)>> = vec![Vec::new(); a.num_states()];
         let mut transitions = 0;
+        // The circuit's literals name the tape slots that hold their predicates.
+        let on_slots = |cube: &Cube| cube.iter().map(|l| Literal { var: tape.output_slot(l.var as usize) as u32, ..*l }).collect();
         for (from, to, guard) in a.transitions() {
             if guard.primes.is_empty() {
                 continue;
             }
-            let gate = circuit.add_sum_of_products(&guard.primes);
+            let primes: Vec<Cube> = guard.primes.iter().map(on_slots).collect();
+            let gate = circuit.add_sum_of_products(&primes);
             by_target[to.index()].push((from.0, gate));
             transitions += 1;
         }
@@ -169,10 +171,8 @@ impl<S: Semiring> MatrixOperator<S> {
         // `step` asks for one step: two rows, its input and its output.
         grow(&mut ws.forward, (steps + 1) * self.recursion.width());
         grow(&mut ws.batch_slots, steps * self.tape.slots());
-        grow(&mut ws.batch_tape_adjoint, steps * self.tape.slots());
         grow(&mut ws.batch_gates, steps * self.circuit.gates.len());
         grow(&mut ws.batch_gate_adjoint, steps * self.circuit.gates.len());
-        grow(&mut ws.batch_d_mu, steps * self.tape.outputs());
         grow(&mut ws.weights, steps.max(1) * Recursion::guard_width(self.guard_gates.len()));
         grow(&mut ws.grad_next, self.recursion.width());
         grow(&mut ws.grad_here, self.recursion.width());
@@ -188,7 +188,7 @@ impl<S: Semiring> MatrixOperator<S> {
     /// Predicate values and gate values at x, into the workspace.
     fn eval_state(&self, x: &[f64], ws: &mut Workspace) {
         self.tape.eval(x, &mut ws.slots, &mut ws.mu);
-        self.circuit.eval(&self.semiring, self.margin, &ws.mu, &mut ws.gate_values);
+        self.circuit.eval(&self.semiring, self.margin, &ws.slots, &mut ws.gate_values);
     }
 
     /// `out = q^T A(x)`.
@@ -218,11 +218,7 @@ impl<S: Semiring> MatrixOperator<S> {
         self.recursion.load(q0, &mut ws.forward[..width]);
         let s = &self.semiring;
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
-        {
-            let slots = &ws.batch_slots;
-            let mu = |i: usize| self.tape.output_row(slots, n, i);
-            self.circuit.eval_batch(s, self.margin, &mu, n, &mut ws.batch_gates);
-        }
+        self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates);
         let g_count = Recursion::guard_width(self.guard_gates.len());
         for (t, row) in ws.weights.chunks_exact_mut(g_count).take(n).enumerate() {
             for (slot, &g) in row.iter_mut().zip(&self.guard_gates) {
@@ -277,8 +273,7 @@ impl<S: Semiring> MatrixOperator<S> {
         // Idempotent semirings route each seed down few operands: walk those paths
         // sparsely. Others spread it everywhere: one dense pass over the rows.
         let sparse = s.is_idempotent();
-        let outputs = self.tape.outputs();
-        ws.batch_d_mu[..outputs * n].fill(0.0);
+        ws.tape_adjoint.prepare(&self.tape, n);
         if !sparse {
             ws.batch_gate_adjoint[..self.circuit.gates.len() * n].fill(0.0);
         }
@@ -286,17 +281,14 @@ impl<S: Semiring> MatrixOperator<S> {
         let selective = s.is_selective();
         ws.active.clear();
         ws.active.extend(self.accepting_rows.iter().copied().filter(|&j| ws.grad_next[j as usize] != 0.0));
-        let mut any = false;
         for t in (0..n).rev() {
             let row = &ws.forward[t * width..(t + 1) * width];
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
-            let (slots, gate_rows) = (&ws.batch_slots, &ws.batch_gates);
-            let (d_mu, gate_adjoint) = (&mut ws.batch_d_mu, &mut ws.batch_gate_adjoint);
+            let (rows, gate_rows) = (&ws.batch_slots, &ws.batch_gates);
+            let (tape_adjoint, gate_adjoint) = (&mut ws.tape_adjoint, &mut ws.batch_gate_adjoint);
             let on_guard = |gate: u32, seed: f64| {
-                any = true;
                 if sparse {
-                    let mu = |i: usize| self.tape.output_row(slots, n, i);
-                    self.circuit.backward_sparse(s, self.margin, &mu, n, t, gate_rows, gate, seed, d_mu);
+                    self.circuit.backward_sparse(s, self.margin, rows, n, t, gate_rows, gate, seed, tape_adjoint);
                 } else {
                     gate_adjoint[gate as usize * n + t] += seed;
                 }
@@ -313,22 +305,13 @@ impl<S: Semiring> MatrixOperator<S> {
             // was zeroed as it was read, ready to collect the step before.
             std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);
         }
-        if any {
-            if !sparse {
-                let slots = &ws.batch_slots;
-                let mu = |i: usize| self.tape.output_row(slots, n, i);
-                self.circuit.backward_batch(s, self.margin, &mu, n, &ws.batch_gates, &mut ws.batch_gate_adjoint, &mut ws.batch_d_mu);
-            }
-            let tape_rows = self.tape.slots() * n;
-            ws.batch_tape_adjoint[..tape_rows].fill(0.0);
-            for k in 0..outputs {
-                let o = self.tape.output_slot(k);
-                for t in 0..n {
-                    ws.batch_tape_adjoint[o * n + t] += ws.batch_d_mu[k * n + t];
-                }
-            }
-            self.tape.backward_batch(&ws.batch_slots, n, &mut ws.batch_tape_adjoint, grad);
+        if !sparse {
+            let gates = &ws.batch_gates;
+            self.circuit.backward_batch(s, self.margin, &ws.batch_slots, n, gates, &mut ws.batch_gate_adjoint, &mut ws.tape_adjoint);
         }
+        // Consumes the adjoint (leaving it zero for the next call); free when no seed
+        // reached a predicate.
+        self.tape.backward_batch(&ws.batch_slots, n, &mut ws.tape_adjoint, grad);
         w
     }
 }
