@@ -63,14 +63,18 @@ impl Circuit {
         self.factor(owned)
     }
 
+    /// A product nested from the right, l_0 (x) (l_1 (x) (... (x) l_k)), as `factor`
+    /// nests the literals it pulls out: products that end alike (phi2's "in GREEN,
+    /// in ORANGE, not BLUE" inside "in RED, in GREEN, ...") then share their inner
+    /// gates with each other and with factored guards.
     fn product(&mut self, cube: &[Literal]) -> u32 {
-        match cube.split_first() {
+        match cube.split_last() {
             None => self.push(Gate::One),
-            Some((first, rest)) => {
-                let mut acc = self.literal(*first);
-                for l in rest {
+            Some((last, rest)) => {
+                let mut acc = self.literal(*last);
+                for l in rest.iter().rev() {
                     let g = self.literal(*l);
-                    acc = self.push(Gate::Product(acc, g));
+                    acc = self.push(Gate::Product(g, acc));
                 }
                 acc
             }

@@ -198,6 +198,7 @@ impl Recursion {
     /// the set sums after them and writes f^T A into `next` (row order too), with `a`
     /// the guard weights of this step. Each sum is the left fold of its operands in
     /// their listed order, as `backward` assumes.
+    #[inline]
     pub fn advance<S: Semiring>(&self, s: &S, row: &mut [f64], a: &[f64], next: &mut [f64]) {
         let mask = self.u_mask;
         let row = &mut row[..=mask];
@@ -302,6 +303,7 @@ impl Recursion {
     /// to one state without visiting the others: the step costs the seeds' paths,
     /// not the automaton's size.
     #[allow(clippy::too_many_arguments)]
+    #[inline]
     pub fn backward_selective<S: Semiring>(
         &self,
         s: &S,
