@@ -149,40 +149,69 @@ impl Circuit {
     ) {
         let mut g = gate;
         let mut seed = seed;
-        // Walk the winning chain iteratively, recursing only where a gate passes its
-        // seed to both operands (products).
+        // Walk the winning chain iteratively. A product passes its seed to both
+        // operands: a literal operand is finished on the spot, so the walk recurses
+        // only where both operands are inner gates (rare: guards are products of
+        // literals and sums).
         loop {
             match self.gates[g as usize] {
                 Gate::One => return,
-                Gate::Literal { slot, positive } => {
-                    let m = rows[slot as usize * n + t];
-                    let d = if positive { s.d_literal(m - margin) } else { -s.d_literal(-m - margin) };
-                    if d != 0.0 {
-                        adjoint.add(slot as usize, t, seed * d);
-                    }
-                    return;
-                }
-                Gate::Sum(a, b) | Gate::Product(a, b) => {
-                    let (va, vb) = (values[a as usize * n + t], values[b as usize * n + t]);
-                    let (da, db) = if matches!(self.gates[g as usize], Gate::Sum(..)) { s.d_add(va, vb) } else { s.d_mul(va, vb) };
+                Gate::Literal { slot, positive } => return Self::seed_literal(s, margin, rows, n, t, slot, positive, seed, adjoint),
+                Gate::Sum(a, b) => {
+                    let (da, db) = s.d_add(values[a as usize * n + t], values[b as usize * n + t]);
                     match (da != 0.0, db != 0.0) {
                         (false, false) => return,
-                        (true, false) => {
-                            seed *= da;
-                            g = a;
-                        }
-                        (false, true) => {
-                            seed *= db;
-                            g = b;
-                        }
+                        (true, false) => (seed, g) = (seed * da, a),
+                        (false, true) => (seed, g) = (seed * db, b),
                         (true, true) => {
                             self.backward_sparse(s, margin, rows, n, t, values, a, seed * da, adjoint);
-                            seed *= db;
-                            g = b;
+                            (seed, g) = (seed * db, b);
                         }
                     }
                 }
+                Gate::Product(a, b) => {
+                    let (da, db) = s.d_mul(values[a as usize * n + t], values[b as usize * n + t]);
+                    if da == 0.0 && db == 0.0 {
+                        return;
+                    }
+                    let (first, second) = match (self.gates[a as usize], self.gates[b as usize]) {
+                        (_, Gate::Literal { .. }) => ((b, db), (a, da)),
+                        _ => ((a, da), (b, db)),
+                    };
+                    match (self.gates[first.0 as usize], first.1 != 0.0) {
+                        (_, false) => {}
+                        (Gate::Literal { slot, positive }, true) => {
+                            Self::seed_literal(s, margin, rows, n, t, slot, positive, seed * first.1, adjoint)
+                        }
+                        (_, true) => self.backward_sparse(s, margin, rows, n, t, values, first.0, seed * first.1, adjoint),
+                    }
+                    if second.1 == 0.0 {
+                        return;
+                    }
+                    (seed, g) = (seed * second.1, second.0);
+                }
             }
+        }
+    }
+
+    /// Adds a literal's adjoint into its predicate's tape row.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn seed_literal<S: Semiring>(
+        s: &S,
+        margin: f64,
+        rows: &[f64],
+        n: usize,
+        t: usize,
+        slot: u32,
+        positive: bool,
+        seed: f64,
+        adjoint: &mut BatchAdjoint,
+    ) {
+        let m = rows[slot as usize * n + t];
+        let d = if positive { s.d_literal(m - margin) } else { -s.d_literal(-m - margin) };
+        if d != 0.0 {
+            adjoint.add(slot as usize, t, seed * d);
         }
     }
 }
