@@ -220,9 +220,12 @@ impl<S: Semiring> MatrixOperator<S> {
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
         self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates);
         let g_count = Recursion::guard_width(self.guard_gates.len());
-        for (t, row) in ws.weights.chunks_exact_mut(g_count).take(n).enumerate() {
-            for (slot, &g) in row.iter_mut().zip(&self.guard_gates) {
-                *slot = ws.batch_gates[g as usize * n + t];
+        // Transposed gate by gate: each source row is read once, in order.
+        let weights = &mut ws.weights[..n * g_count];
+        for (k, &g) in self.guard_gates.iter().enumerate() {
+            let source = &ws.batch_gates[g as usize * n..(g as usize + 1) * n];
+            for (t, &v) in source.iter().enumerate() {
+                weights[t * g_count + k] = v;
             }
         }
         for t in 0..n {
