@@ -15,7 +15,7 @@ mod layout;
 use rustc_hash::FxHashMap;
 
 use crate::semiring::Semiring;
-use layout::{Columns, SetPlan};
+use layout::{FoldOrder, SetPlan};
 
 /// The factored layout of one step.
 #[derive(Clone, Debug)]
@@ -38,17 +38,13 @@ pub(crate) struct Recursion {
     incoming: Vec<u32>,
     max_groups: usize,
     max_set: usize,
-    /// The groups column by column, for the forward pass: column c holds the c-th
-    /// group of every target that has one. A target's fold then runs as a few long
-    /// loops of equal trip count rather than one short loop per target whose length
-    /// (1, 2, 4 or 8 for phi1) the branch predictor cannot guess. Sets need no such
-    /// layout: they are sorted by size, so their loop lengths repeat.
-    group_columns: Columns,
-    group_guards: Vec<u32>,
-    /// Rows hold the states in their own order, most groups first: the group columns
-    /// then cover a prefix of the row, the c-th column writes f'[i] for its i-th
-    /// entry, and no index of a target is read. `position[j]` is where automaton
-    /// state j sits; the states from `reachable` on have no transition in (0~).
+    /// The groups in the order the forward pass folds them (see `FoldOrder`). Sets
+    /// need no such layout: they are sorted by size, so their loop lengths repeat.
+    folds: FoldOrder,
+    /// Rows hold the states in their own order, most groups first: the reachable
+    /// states are a prefix of the row, and the c-th groups of all targets that have
+    /// one are a prefix of it too. `position[j]` is where automaton state j sits;
+    /// the states from `reachable` on have no transition in (0~).
     position: Vec<u32>,
     reachable: usize,
 }
@@ -120,15 +116,14 @@ impl Recursion {
         }
         let width = (states + plan.start.len() - 1).next_power_of_two();
         let groups_of = |i: usize| incoming[i] as usize..incoming[i + 1] as usize;
-        let group_columns = Columns::new((0..reachable).map(|i| &operands[groups_of(i)]));
-        let group_guards = Columns::new((0..reachable).map(|i| &guards[groups_of(i)])).entries;
+        let folds =
+            FoldOrder::new(&(0..reachable).map(|i| groups_of(i).map(|k| (operands[k], guards[k])).collect::<Vec<_>>()).collect::<Vec<_>>());
         Recursion {
             states,
             u_mask: width - 1,
             max_set: plan.start.windows(2).map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0),
             max_groups: if states > 0 { groups_of(0).len() } else { 0 },
-            group_columns,
-            group_guards,
+            folds,
             position,
             reachable,
             set_operands: plan.operands,
@@ -211,21 +206,12 @@ impl Recursion {
         }
         let u = &*row;
         let next = &mut next[..self.states];
-        let columns = &self.group_columns;
-        for c in 0..columns.count() {
-            let range = columns.range(c);
-            let (operands, guards) = (&columns.entries[range.clone()], &self.group_guards[range]);
-            for ((slot, &o), &g) in next.iter_mut().zip(operands).zip(guards) {
-                let term = s.mul(u[o as usize & mask], a[g as usize & a_mask]);
-                *slot = if c == 0 { term } else { s.add(*slot, term) };
-            }
+        for (slot, &(o, g)) in next.iter_mut().zip(&self.folds.first) {
+            *slot = s.mul(u[o as usize & mask], a[g as usize & a_mask]);
         }
-        for &(i, from, to) in &columns.tails {
-            let range = from as usize..to as usize;
+        for &(i, o, g) in &self.folds.more {
             let slot = &mut next[i as usize];
-            for (&o, &g) in columns.entries[range.clone()].iter().zip(&self.group_guards[range]) {
-                *slot = s.add(*slot, s.mul(u[o as usize & mask], a[g as usize & a_mask]));
-            }
+            *slot = s.add(*slot, s.mul(u[o as usize & mask], a[g as usize & a_mask]));
         }
         next[self.reachable..].fill(s.zero());
     }
@@ -443,7 +429,7 @@ mod tests {
         let by_target = transitions();
         let r = Recursion::new(6, &by_target);
         assert!(r.set_operands.iter().any(|&o| o >= 6), "nested sets are partitioned into smaller ones");
-        assert!(!r.group_columns.tails.is_empty(), "short columns are folded as tails");
+        assert!(!r.folds.more.is_empty(), "some target folds several groups");
         let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
         let a = [-0.5, -0.05, -0.9, -0.2];
         assert_eq!(step(&r, &MaxPlus, &f, &a), direct(&MaxPlus, &by_target, &f, &a));

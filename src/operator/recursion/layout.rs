@@ -72,50 +72,34 @@ impl<'a> SetPlan<'a> {
     }
 }
 
-/// Operands column by column: column c is `entries[start[c]..start[c + 1]]` and its
-/// i-th entry belongs to the i-th item (items are sorted by length, longest first, so
-/// every column covers a prefix of them). Columns stop where they would hold fewer
-/// than `MIN_COLUMN` entries: a column costs a loop, and a long tail of nearly empty
-/// ones (phi1 has one target with eight groups) costs more than it saves. What is
-/// left of the longer items is in `tails`: (item, range of `entries`), folded item by
-/// item.
+/// The order in which a step folds the groups into their targets, as two flat
+/// lists: `first[i]` is the (operand, guard) of the first group of the target at row
+/// position i, and `more` holds every other group as (target, operand, guard), the
+/// second groups of all targets that have one, then the third groups, and so on.
+/// A target's fold keeps its order (the order `backward` assumes), the whole step
+/// is two loops whatever the in-degrees (per-target loops of 1, 2, 4 or 8 trips
+/// defeat the branch predictor), and successive entries of `more` mostly write
+/// different targets, so their read-modify-writes do not wait on each other.
 #[derive(Clone, Debug, Default)]
-pub(super) struct Columns {
-    pub entries: Vec<u32>,
-    pub start: Vec<u32>,
-    pub tails: Vec<(u32, u32, u32)>,
+pub(super) struct FoldOrder {
+    pub first: Vec<(u32, u32)>,
+    pub more: Vec<(u32, u32, u32)>,
 }
 
-const MIN_COLUMN: usize = 4;
-
-impl Columns {
-    /// `items` sorted by length, longest first.
-    pub fn new<'a>(items: impl Iterator<Item = &'a [u32]> + Clone) -> Columns {
-        let longest = items.clone().map(<[u32]>::len).max().unwrap_or(0);
-        let mut columns = Columns { entries: Vec::new(), start: vec![0], tails: Vec::new() };
-        let mut c = 0;
-        while c < longest {
-            let height = items.clone().take_while(|item| item.len() > c).count();
-            if c > 0 && height < MIN_COLUMN {
-                break;
+impl FoldOrder {
+    /// `targets[i]`: the (operand, guard) of the groups into the target at row
+    /// position i, in fold order, every target with at least one.
+    pub fn new(targets: &[Vec<(u32, u32)>]) -> FoldOrder {
+        let first = targets.iter().map(|groups| groups[0]).collect();
+        let longest = targets.iter().map(Vec::len).max().unwrap_or(0);
+        let mut more = Vec::new();
+        for c in 1..longest {
+            for (i, groups) in targets.iter().enumerate() {
+                if let Some(&(operand, guard)) = groups.get(c) {
+                    more.push((i as u32, operand, guard));
+                }
             }
-            columns.entries.extend(items.clone().map_while(|item| item.get(c).copied()));
-            columns.start.push(columns.entries.len() as u32);
-            c += 1;
         }
-        for (i, item) in items.enumerate().take_while(|(_, item)| item.len() > c) {
-            let from = columns.entries.len() as u32;
-            columns.entries.extend_from_slice(&item[c..]);
-            columns.tails.push((i as u32, from, columns.entries.len() as u32));
-        }
-        columns
-    }
-
-    pub fn range(&self, c: usize) -> std::ops::Range<usize> {
-        self.start[c] as usize..self.start[c + 1] as usize
-    }
-
-    pub fn count(&self) -> usize {
-        self.start.len() - 1
+        FoldOrder { first, more }
     }
 }
