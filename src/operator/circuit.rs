@@ -54,59 +54,103 @@ impl Circuit {
 
     /// Adds the weight of a sum of products (non-empty, no product inside another)
     /// and returns its gate. A literal's `var` is the tape slot of its predicate.
+    #[cfg(test)]
     pub fn add_sum_of_products(&mut self, cubes: &[Cube]) -> u32 {
-        let mut owned: Vec<Cube> = cubes.to_vec();
-        for c in owned.iter_mut() {
-            c.sort();
-        }
-        owned.sort();
-        self.factor(owned)
+        self.add_guards(&[cubes])[0]
     }
 
-    /// A product nested from the right, l_0 (x) (l_1 (x) (... (x) l_k)), as `factor`
-    /// nests the literals it pulls out: products that end alike (phi2's "in GREEN,
+    /// Adds the weights of several guards, each a sum of products as above, and
+    /// returns their gates. Literals that occur in exactly the same products of all
+    /// the guards (phi2: the four sides of a box) form a block, multiplied out once
+    /// and then used like a single literal; so "in RED" is one gate wherever RED's
+    /// sides appear, which per-guard factoring could not share.
+    pub fn add_guards(&mut self, guards: &[&[Cube]]) -> Vec<u32> {
+        let mut occurrences: FxHashMap<Literal, Vec<(u32, u32)>> = FxHashMap::default();
+        for (g, cubes) in guards.iter().enumerate() {
+            for (c, cube) in cubes.iter().enumerate() {
+                for l in cube {
+                    occurrences.entry(*l).or_default().push((g as u32, c as u32));
+                }
+            }
+        }
+        let mut by_occurrence: FxHashMap<&[(u32, u32)], Vec<Literal>> = FxHashMap::default();
+        for (l, places) in &occurrences {
+            by_occurrence.entry(places.as_slice()).or_default().push(*l);
+        }
+        let mut blocks: Vec<Vec<Literal>> = by_occurrence.into_values().collect();
+        for b in blocks.iter_mut() {
+            b.sort();
+        }
+        blocks.sort();
+        let mut block_of: FxHashMap<Literal, u32> = FxHashMap::default();
+        for (i, b) in blocks.iter().enumerate() {
+            block_of.extend(b.iter().map(|&l| (l, i as u32)));
+        }
+        let block_gates: Vec<u32> = blocks
+            .iter()
+            .map(|b| {
+                let literals = b.iter().map(|&l| self.literal(l)).collect();
+                self.product(literals)
+            })
+            .collect();
+        guards
+            .iter()
+            .map(|cubes| {
+                let mut products: Vec<Vec<u32>> = cubes
+                    .iter()
+                    .map(|cube| {
+                        let mut items: Vec<u32> = cube.iter().map(|l| block_of[l]).collect();
+                        items.sort_unstable();
+                        items.dedup();
+                        items
+                    })
+                    .collect();
+                products.sort();
+                self.factor(products, &block_gates)
+            })
+            .collect()
+    }
+
+    /// A product nested from the right, g_0 (x) (g_1 (x) (... (x) g_k)), as `factor`
+    /// nests the operands it pulls out: products that end alike (phi2's "in GREEN,
     /// in ORANGE, not BLUE" inside "in RED, in GREEN, ...") then share their inner
     /// gates with each other and with factored guards.
-    fn product(&mut self, cube: &[Literal]) -> u32 {
-        match cube.split_last() {
+    fn product(&mut self, gates: Vec<u32>) -> u32 {
+        match gates.split_last() {
             None => self.push(Gate::One),
-            Some((last, rest)) => {
-                let mut acc = self.literal(*last);
-                for l in rest.iter().rev() {
-                    let g = self.literal(*l);
-                    acc = self.push(Gate::Product(g, acc));
-                }
-                acc
-            }
+            Some((&last, rest)) => rest.iter().rev().fold(last, |acc, &g| self.push(Gate::Product(g, acc))),
         }
     }
 
-    fn factor(&mut self, cubes: Vec<Cube>) -> u32 {
-        if cubes.len() == 1 {
-            return self.product(&cubes[0]);
+    /// The sum of `products`, each a sorted list of blocks (`block_gates[i]` is block
+    /// i's gate), factored by pulling out the block that most products share.
+    fn factor(&mut self, products: Vec<Vec<u32>>, block_gates: &[u32]) -> u32 {
+        let gates_of = |items: &[u32]| items.iter().map(|&i| block_gates[i as usize]).collect::<Vec<u32>>();
+        if products.len() == 1 {
+            return self.product(gates_of(&products[0]));
         }
-        let mut counts: FxHashMap<Literal, usize> = FxHashMap::default();
-        for c in &cubes {
-            for l in c {
-                *counts.entry(*l).or_default() += 1;
+        let mut counts: FxHashMap<u32, usize> = FxHashMap::default();
+        for p in &products {
+            for &i in p {
+                *counts.entry(i).or_default() += 1;
             }
         }
-        let best = counts.iter().filter(|(_, &n)| n >= 2).max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))).map(|(l, _)| *l);
-        let Some(l) = best else {
-            let mut gates = cubes.iter().map(|c| self.product(c));
-            let first = gates.next().expect("at least two cubes");
+        let best = counts.iter().filter(|(_, &n)| n >= 2).max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))).map(|(&i, _)| i);
+        let Some(item) = best else {
+            let mut gates = products.iter().map(|p| self.product(gates_of(p)));
+            let first = gates.next().expect("at least two products");
             let rest: Vec<u32> = gates.collect();
             return rest.into_iter().fold(first, |acc, g| self.push(Gate::Sum(acc, g)));
         };
-        let (with, without): (Vec<Cube>, Vec<Cube>) = cubes.into_iter().partition(|c| c.contains(&l));
-        let quotient: Vec<Cube> = with.into_iter().map(|c| c.into_iter().filter(|x| *x != l).collect()).collect();
-        let lit = self.literal(l);
-        let inner = self.factor(quotient);
-        let factored = if matches!(self.gates[inner as usize], Gate::One) { lit } else { self.push(Gate::Product(lit, inner)) };
+        let (with, without): (Vec<Vec<u32>>, Vec<Vec<u32>>) = products.into_iter().partition(|p| p.contains(&item));
+        let quotient: Vec<Vec<u32>> = with.into_iter().map(|p| p.into_iter().filter(|&x| x != item).collect()).collect();
+        let pulled = block_gates[item as usize];
+        let inner = self.factor(quotient, block_gates);
+        let factored = if matches!(self.gates[inner as usize], Gate::One) { pulled } else { self.push(Gate::Product(pulled, inner)) };
         if without.is_empty() {
             factored
         } else {
-            let rest = self.factor(without);
+            let rest = self.factor(without, block_gates);
             self.push(Gate::Sum(factored, rest))
         }
     }
@@ -348,5 +392,25 @@ mod tests {
         let mut v = vec![0.0; c.gates.len()];
         c.eval(&MaxPlus, 0.0, &mu, &mut v);
         assert_eq!(v[out as usize], direct(&MaxPlus, &cubes, &mu));
+    }
+
+    #[test]
+    fn literals_that_always_occur_together_are_multiplied_once_for_all_guards() {
+        // a b c always together: G1 = a b c x, G2 = a b c !d + a b c !e, G3 = !a x.
+        let (a, b, c, x) = (lit(0, true), lit(1, true), lit(2, true), lit(3, true));
+        let g1 = vec![vec![a, b, c, x]];
+        let g2 = vec![vec![a, b, c, lit(4, false)], vec![a, b, c, lit(5, false)]];
+        let g3 = vec![vec![lit(0, false), x]];
+        let mut circuit = Circuit::default();
+        let outs = circuit.add_guards(&[&g1, &g2, &g3]);
+        // 7 literals, a (b c) once, then one product each for G1 and G3 and
+        // (a b c) (!d + !e) for G2; per-guard chains would repeat a b c: 15 gates.
+        assert_eq!(circuit.gates.len(), 13);
+        let mu = [0.3, -0.2, 0.5, 0.1, 0.7, -0.4];
+        let mut v = vec![0.0; circuit.gates.len()];
+        circuit.eval(&MaxPlus, 0.0, &mu, &mut v);
+        for (cubes, out) in [&g1, &g2, &g3].into_iter().zip(outs) {
+            assert_eq!(v[out as usize], direct(&MaxPlus, cubes, &mu));
+        }
     }
 }

@@ -75,13 +75,15 @@ impl<S: Semiring> MatrixOperator<S> {
         let mut transitions = 0;
         // The circuit's literals name the tape slots that hold their predicates.
         let on_slots = |cube: &Cube| cube.iter().map(|l| Literal { var: tape.output_slot(l.var as usize) as u32, ..*l }).collect();
-        for (from, to, guard) in a.transitions() {
-            if guard.primes.is_empty() {
-                continue;
-            }
-            let primes: Vec<Cube> = guard.primes.iter().map(on_slots).collect();
-            let gate = circuit.add_sum_of_products(&primes);
-            by_target[to.index()].push((from.0, gate));
+        let edges: Vec<(u32, usize, Vec<Cube>)> = a
+            .transitions()
+            .into_iter()
+            .filter(|(_, _, guard)| !guard.primes.is_empty())
+            .map(|(from, to, guard)| (from.0, to.index(), guard.primes.iter().map(on_slots).collect()))
+            .collect();
+        let guards: Vec<&[Cube]> = edges.iter().map(|(_, _, primes)| primes.as_slice()).collect();
+        for ((from, to, _), gate) in edges.iter().zip(circuit.add_guards(&guards)) {
+            by_target[*to].push((*from, gate));
             transitions += 1;
         }
         let mut guard_gates: Vec<u32> = by_target.iter().flatten().map(|&(_, g)| g).collect();
