@@ -16,6 +16,7 @@ pub mod operator;
 pub mod planner;
 pub mod semiring;
 pub mod syntax;
+mod wide;
 
 use automaton::{CompileError, CompileOptions, CompiledSpec};
 use logic::{CheckError, CheckOptions, Program};

@@ -8,6 +8,7 @@
 use std::collections::HashMap;
 
 use super::expr::{ConstBits, Expr};
+use crate::wide::has_avx2;
 
 /// One instruction of a `Tape`; operands are indices of earlier slots.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -205,6 +206,23 @@ impl Tape {
     #[track_caller]
     pub fn eval_batch(&self, xs: &[f64], n: usize, slots: &mut [f64]) {
         assert!(xs.len() >= n * self.dim && slots.len() >= self.ops.len() * n, "tape batch workspace too small");
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2 (checked), all that `eval_rows_avx2` requires.
+            return unsafe { self.eval_rows_avx2(xs, n, slots) };
+        }
+        self.eval_rows(xs, n, slots)
+    }
+
+    /// `eval_rows` compiled for AVX2 (see `crate::wide`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_rows_avx2(&self, xs: &[f64], n: usize, slots: &mut [f64]) {
+        self.eval_rows(xs, n, slots)
+    }
+
+    #[inline(always)]
+    fn eval_rows(&self, xs: &[f64], n: usize, slots: &mut [f64]) {
         for (i, op) in self.ops.iter().enumerate() {
             let (before, rest) = slots.split_at_mut(i * n);
             let out = &mut rest[..n];
@@ -251,6 +269,23 @@ impl Tape {
     #[track_caller]
     pub fn backward_batch(&self, slots: &[f64], n: usize, adjoint: &mut BatchAdjoint, grad: &mut [f64]) {
         assert!(adjoint.n == n && adjoint.live.len() >= self.ops.len() && grad.len() >= n * self.dim, "tape batch workspace too small");
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2 (checked), all that `backward_rows_avx2` requires.
+            return unsafe { self.backward_rows_avx2(slots, n, adjoint, grad) };
+        }
+        self.backward_rows(slots, n, adjoint, grad)
+    }
+
+    /// `backward_rows` compiled for AVX2 (see `crate::wide`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn backward_rows_avx2(&self, slots: &[f64], n: usize, adjoint: &mut BatchAdjoint, grad: &mut [f64]) {
+        self.backward_rows(slots, n, adjoint, grad)
+    }
+
+    #[inline(always)]
+    fn backward_rows(&self, slots: &[f64], n: usize, adjoint: &mut BatchAdjoint, grad: &mut [f64]) {
         let BatchAdjoint { rows, live, .. } = adjoint;
         for i in (0..self.ops.len()).rev() {
             if !std::mem::take(&mut live[i]) {
@@ -381,14 +416,14 @@ impl BatchAdjoint {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn unary(out: &mut [f64], a: &[f64], f: impl Fn(f64) -> f64) {
     for (o, &x) in out.iter_mut().zip(a) {
         *o = f(x);
     }
 }
 
-#[inline]
+#[inline(always)]
 fn binary(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) {
     for ((o, &x), &y) in out.iter_mut().zip(a).zip(b) {
         *o = f(x, y);
@@ -546,6 +581,11 @@ mod tests {
         let n = 3;
         let mut slots = vec![0.0; tape.slots() * n];
         tape.eval_batch(&xs, n, &mut slots);
+        // The copy chosen at run time (AVX2 here, if the CPU has it) and the plain
+        // loops give the same numbers.
+        let mut plain = vec![0.0; tape.slots() * n];
+        tape.eval_rows(&xs, n, &mut plain);
+        assert_eq!(slots.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), plain.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
         let mut adjoint = BatchAdjoint::default();
         adjoint.prepare(&tape, n);
         let seeds = [[1.0, 0.5, -2.0], [0.25, 1.0, 3.0]];

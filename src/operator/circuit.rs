@@ -11,6 +11,7 @@ use rustc_hash::FxHashMap;
 use crate::automaton::{Cube, Literal};
 use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
+use crate::wide::has_avx2;
 
 /// A gate; operands are indices of earlier gates.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -264,6 +265,23 @@ impl Circuit {
     /// Gate values at every step: `rows` are the tape's batch rows (n values per
     /// slot); `values` (at least `gates.len() * n`) receives one row per gate.
     pub fn eval_batch<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2 (checked), all that `eval_rows_avx2` requires.
+            return unsafe { self.eval_rows_avx2(s, margin, rows, n, values) };
+        }
+        self.eval_rows(s, margin, rows, n, values)
+    }
+
+    /// `eval_rows` compiled for AVX2 (see `crate::wide`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_rows_avx2<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
+        self.eval_rows(s, margin, rows, n, values)
+    }
+
+    #[inline(always)]
+    fn eval_rows<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
         for (i, g) in self.gates.iter().enumerate() {
             let (before, rest) = values.split_at_mut(i * n);
             let out = &mut rest[..n];
