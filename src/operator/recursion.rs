@@ -192,7 +192,8 @@ impl Recursion {
     /// `row` holds f in its first `states` entries (in row order, see `load`); fills
     /// the set sums after them and writes f^T A into `next` (row order too), with `a`
     /// the guard weights of this step. Each sum is the left fold of its operands in
-    /// their listed order, as `backward` assumes.
+    /// their listed order, as `backward` assumes; for a selective (+) the targets'
+    /// folds take their groups two at a time (`FoldOrder`), the same value to the bit.
     #[inline]
     pub fn advance<S: Semiring>(&self, s: &S, row: &mut [f64], a: &[f64], next: &mut [f64]) {
         let mask = self.u_mask;
@@ -206,12 +207,24 @@ impl Recursion {
         }
         let u = &*row;
         let next = &mut next[..self.states];
+        let term = |o: u32, g: u32| s.mul(u[o as usize & mask], a[g as usize & a_mask]);
         for (slot, &(o, g)) in next.iter_mut().zip(&self.folds.first) {
-            *slot = s.mul(u[o as usize & mask], a[g as usize & a_mask]);
+            *slot = term(o, g);
         }
-        for &(i, o, g) in &self.folds.more {
-            let slot = &mut next[i as usize];
-            *slot = s.add(*slot, s.mul(u[o as usize & mask], a[g as usize & a_mask]));
+        if s.is_selective() {
+            for &(i, [(o1, g1), (o2, g2)]) in &self.folds.pairs {
+                let slot = &mut next[i as usize];
+                *slot = s.add(*slot, s.add(term(o1, g1), term(o2, g2)));
+            }
+            for &(i, o, g) in &self.folds.singles {
+                let slot = &mut next[i as usize];
+                *slot = s.add(*slot, term(o, g));
+            }
+        } else {
+            for &(i, o, g) in &self.folds.more {
+                let slot = &mut next[i as usize];
+                *slot = s.add(*slot, term(o, g));
+            }
         }
         next[self.reachable..].fill(s.zero());
     }
@@ -430,6 +443,7 @@ mod tests {
         let r = Recursion::new(6, &by_target);
         assert!(r.set_operands.iter().any(|&o| o >= 6), "nested sets are partitioned into smaller ones");
         assert!(!r.folds.more.is_empty(), "some target folds several groups");
+        assert!(!r.folds.pairs.is_empty(), "some target takes two groups at once");
         let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
         let a = [-0.5, -0.05, -0.9, -0.2];
         assert_eq!(step(&r, &MaxPlus, &f, &a), direct(&MaxPlus, &by_target, &f, &a));

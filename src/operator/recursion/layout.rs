@@ -72,18 +72,26 @@ impl<'a> SetPlan<'a> {
     }
 }
 
-/// The order in which a step folds the groups into their targets, as two flat
-/// lists: `first[i]` is the (operand, guard) of the first group of the target at row
+/// The order in which a step folds the groups into their targets, as flat lists:
+/// `first[i]` is the (operand, guard) of the first group of the target at row
 /// position i, and `more` holds every other group as (target, operand, guard), the
 /// second groups of all targets that have one, then the third groups, and so on.
 /// A target's fold keeps its order (the order `backward` assumes), the whole step
 /// is two loops whatever the in-degrees (per-target loops of 1, 2, 4 or 8 trips
 /// defeat the branch predictor), and successive entries of `more` mostly write
 /// different targets, so their read-modify-writes do not wait on each other.
+///
+/// A selective (+) (max) may be reassociated without changing a bit, so for it the
+/// groups after the first are also listed two at a time: `pairs` holds (target, two
+/// groups), whose maximum is formed in registers and meets the target once, and
+/// `singles` the odd ones left. That halves the chain of read-modify-writes through
+/// a target with many groups (phi1 has one with eight), which the next step waits on.
 #[derive(Clone, Debug, Default)]
 pub(super) struct FoldOrder {
     pub first: Vec<(u32, u32)>,
     pub more: Vec<(u32, u32, u32)>,
+    pub pairs: Vec<(u32, [(u32, u32); 2])>,
+    pub singles: Vec<(u32, u32, u32)>,
 }
 
 impl FoldOrder {
@@ -92,7 +100,7 @@ impl FoldOrder {
     pub fn new(targets: &[Vec<(u32, u32)>]) -> FoldOrder {
         let first = targets.iter().map(|groups| groups[0]).collect();
         let longest = targets.iter().map(Vec::len).max().unwrap_or(0);
-        let mut more = Vec::new();
+        let (mut more, mut pairs, mut singles) = (Vec::new(), Vec::new(), Vec::new());
         for c in 1..longest {
             for (i, groups) in targets.iter().enumerate() {
                 if let Some(&(operand, guard)) = groups.get(c) {
@@ -100,6 +108,15 @@ impl FoldOrder {
                 }
             }
         }
-        FoldOrder { first, more }
+        for c in (1..longest).step_by(2) {
+            for (i, groups) in targets.iter().enumerate() {
+                match (groups.get(c), groups.get(c + 1)) {
+                    (Some(&one), Some(&two)) => pairs.push((i as u32, [one, two])),
+                    (Some(&(operand, guard)), None) => singles.push((i as u32, operand, guard)),
+                    _ => {}
+                }
+            }
+        }
+        FoldOrder { first, more, pairs, singles }
     }
 }
