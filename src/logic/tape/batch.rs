@@ -208,9 +208,16 @@ pub struct BatchAdjoint {
 }
 
 impl BatchAdjoint {
-    /// Ready for a trace of n steps of `tape`: grows if needed; zero by construction.
+    /// Ready for a trace of n steps of `tape`: grows if needed, and is then all zero.
     pub fn prepare(&mut self, tape: &Tape, n: usize) {
-        debug_assert!(!self.live.iter().any(|&l| l), "a BatchAdjoint is consumed before it is prepared again");
+        // Seeds that no backward pass consumed (a caller that stopped half-way) are
+        // cleared here, so that they cannot leak into this use.
+        let old = self.n;
+        for (slot, live) in self.live.iter_mut().enumerate() {
+            if std::mem::take(live) {
+                self.rows[slot * old..(slot + 1) * old].fill(0.0);
+            }
+        }
         let len = tape.slots() * n;
         if self.rows.len() < len {
             self.rows.resize(len, 0.0);
@@ -303,5 +310,16 @@ mod tests {
                 assert!((g[k] - grad[2 * t + k]).abs() < 1e-12, "t {t} k {k}: {} vs {}", g[k], grad[2 * t + k]);
             }
         }
+    }
+
+    #[test]
+    fn seeds_left_unconsumed_are_cleared_by_the_next_prepare() {
+        let tape = Tape::new(&[Expr::Sub(v(0), Box::new(Expr::constant(1.0)))], 1);
+        let mut adjoint = BatchAdjoint::default();
+        adjoint.prepare(&tape, 4);
+        adjoint.add(tape.output_slot(0), 2, 5.0);
+        // Not consumed: a shorter trace next.
+        adjoint.prepare(&tape, 3);
+        assert!(adjoint.rows.iter().all(|&a| a == 0.0) && !adjoint.live.iter().any(|&l| l));
     }
 }
