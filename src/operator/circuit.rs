@@ -1,10 +1,12 @@
-//! Guard weights as one shared arithmetic circuit over the semiring. Each guard's
-//! Blake canonical form (semantics.md section 2 defines the weight on it) is factored
-//! by distributivity, pulling out the literal most products share, and every gate is
-//! hash-consed, so a sub-formula shared by several guards is computed once per state
-//! `x`. Factoring changes the order of evaluation only, never the value (up to
-//! rounding), in any commutative semiring. Literals read the predicate values where
-//! the operator's `Tape` leaves them, and their adjoints go straight back there.
+//! Guard weights as one shared arithmetic circuit over the semiring. Literals that
+//! always occur together, across all guards, are multiplied out once as a block;
+//! each guard's Blake canonical form (semantics.md section 2 defines the weight on
+//! it) is then factored by distributivity, pulling out the block most products
+//! share, and every gate is hash-consed, so a sub-formula shared by several guards
+//! is computed once per state `x`. This changes the order of evaluation only, never
+//! the value (up to rounding), in any commutative semiring. Literals read the
+//! predicate values where the operator's `Tape` leaves them, and their adjoints go
+//! straight back there.
 
 use rustc_hash::FxHashMap;
 
