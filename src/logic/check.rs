@@ -2,7 +2,7 @@
 //! the file in one run. Error codes: E01xx names, E02xx types, E03xx bounds and
 //! windows, E04xx items.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::expr::Expr;
 use super::formula::{Formula, Window};
@@ -144,7 +144,7 @@ struct Checker<'a> {
 
 /// Checks a parsed file and lowers its specs; see the module documentation.
 pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<Program, CheckError> {
-    let mut overrides: HashMap<&str, f64> = HashMap::new();
+    let mut overrides: HashMap<&str, f64> = HashMap::default();
     for (name, value) in &options.params {
         overrides.insert(name.as_str(), *value);
     }
@@ -168,7 +168,7 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
     let mut c = Checker {
         source,
         diags: Vec::new(),
-        symbols: HashMap::new(),
+        symbols: HashMap::default(),
         state: Vec::new(),
         state_span: None,
         params: Vec::new(),
@@ -180,7 +180,7 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
     };
     // Every name with its defining item first, so that a use before the definition
     // can say where the definition is.
-    let mut later: HashMap<&str, (usize, Span)> = HashMap::new();
+    let mut later: HashMap<&str, (usize, Span)> = HashMap::default();
     for (i, item) in file.items.iter().enumerate() {
         for n in item_names(item) {
             later.entry(n.text.as_str()).or_insert((i, n.span));
@@ -217,14 +217,14 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
             Spec { name, span, predicates, formula }
         })
         .collect();
-    let preds = c
-        .pred_names
-        .iter()
-        .zip(&c.preds)
+    let lowered_preds = std::mem::take(&mut c.preds);
+    let preds = std::mem::take(&mut c.pred_names)
+        .into_iter()
+        .zip(lowered_preds)
         .map(|(name, f)| {
             let mut atoms = Vec::new();
-            f.clone().expect("no diagnostics, so every pred lowered").map_atoms(&mut |a: Atom| atoms.push(a.mu));
-            NamedPred { name: name.clone(), atoms }
+            f.expect("no diagnostics, so every pred lowered").map_atoms(&mut |a: Atom| atoms.push(a.mu));
+            NamedPred { name, atoms }
         })
         .collect();
     Ok(Program { state: c.state, params: c.params, specs, preds })

@@ -1,7 +1,7 @@
 //! Resolving `[a,b]` and `X[n]` bounds to step counts: literals, params and `inf`,
 //! with the errors the language defines (E03xx).
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::{Checker, Kind, MAX_BOUND};
 use crate::logic::formula::Window;

@@ -1,6 +1,6 @@
 //! Lowering function calls: arity, and `dist` of two points of one dimension.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::Checker;
 use crate::logic::expr::Expr;

@@ -1,7 +1,7 @@
 //! Name lookup at a use: unknown names (with a "did you mean"), uses before the
 //! definition, self-reference, reserved words where a name should be.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use super::{Checker, Symbol, RESERVED};
 use crate::syntax::{closest, Diagnostic, Span};
