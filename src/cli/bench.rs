@@ -15,7 +15,7 @@ use super::scenario::Scenario;
 use super::{print_stdout, Reported};
 use crate::baselines::{closed_loop_objective, stl_open_loop, Smoothing, StlObjective, StlReplanner};
 use crate::planner::mpc::{receding_horizon, ClosedLoop};
-use crate::planner::{accepts, After, OpenLoopConfig, Plan};
+use crate::planner::{accepts, Acceptance, After, OpenLoopConfig, Plan};
 use crate::semiring::{MaxMin, MaxPlus, SoftMaxPlus};
 
 const EXAMPLES: &[(&str, &str)] = &[
@@ -214,7 +214,8 @@ fn stl_open(setup: &Setup, smoothing: Smoothing) -> Result<Plan, String> {
     let mut objective =
         StlObjective::new(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon).map_err(|e| e.0)?;
     let n = setup.dynamics.state_dim();
-    let judge = |xs: &[f64]| accepts(&setup.spec, Some(setup.spec.automaton.initial()), n, xs);
+    let acceptance = Acceptance::new(&setup.spec, Some(setup.spec.automaton.initial()), n);
+    let judge = |xs: &[f64]| acceptance.accepts(xs);
     Ok(stl_open_loop(&mut objective, &setup.scenario.model.x0, &judge, &config))
 }
 

@@ -13,6 +13,6 @@ mod objective;
 mod open_loop;
 mod optimizer;
 
-pub use objective::{accepts, check_state, rollout, Adjoint, ControlObjective, Memoised, Objective, PlanError};
+pub use objective::{accepts, check_state, rollout, Acceptance, Adjoint, ControlObjective, Memoised, Objective, PlanError};
 pub use open_loop::{climb, effort, initial_controls, open_loop, After, Climb, Init, OpenLoopConfig, Plan};
 pub use optimizer::{project, Method, Optimizer, SplitMix64};

@@ -3,8 +3,11 @@
 //! vector q (semantics.md section 4); other objectives (the STL baselines) implement
 //! `ControlObjective` too and reuse the same adjoint pass and the same optimiser loop.
 
+use std::cell::RefCell;
+
 use crate::automaton::{CompiledSpec, StateId};
 use crate::dynamics::Dynamics;
+use crate::logic::{Expr, Tape};
 use crate::operator::{MatrixOperator, Workspace};
 use crate::semiring::Semiring;
 
@@ -43,6 +46,42 @@ pub fn accepts(spec: &CompiledSpec, from: Option<StateId>, n: usize, states: &[f
         }
     }
     s.is_some_and(|q| a.is_accepting(q))
+}
+
+/// `accepts` for a loop that asks after every iteration (the planners' t*): the
+/// predicates are one `Tape`, evaluated over the whole rollout at once, instead of one
+/// expression tree per predicate and state (which was 40% of an open-loop iteration on
+/// phi1). The tape computes the same numbers as the trees.
+pub struct Acceptance<'a> {
+    spec: &'a CompiledSpec,
+    from: Option<StateId>,
+    n: usize,
+    tape: Tape,
+    rows: RefCell<Vec<f64>>,
+}
+
+impl<'a> Acceptance<'a> {
+    /// For rollouts of rows of n components (the spec's state comes first in each).
+    pub fn new(spec: &'a CompiledSpec, from: Option<StateId>, n: usize) -> Acceptance<'a> {
+        let mus: Vec<Expr> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
+        Acceptance { spec, from, n, tape: Tape::new(&mus, n), rows: RefCell::new(Vec::new()) }
+    }
+
+    pub fn accepts(&self, states: &[f64]) -> bool {
+        let steps = states.len() / self.n.max(1);
+        let mut rows = self.rows.borrow_mut();
+        rows.resize(self.tape.slots() * steps, 0.0);
+        self.tape.eval_batch(states, steps, &mut rows);
+        let a = &self.spec.automaton;
+        let mut s = self.from;
+        for t in 0..steps {
+            s = s.and_then(|q| a.step(q, &|i| self.tape.output_row(&rows, steps, i)[t] >= 0.0));
+            if s.is_none() {
+                return false;
+            }
+        }
+        s.is_some_and(|q| a.is_accepting(q))
+    }
 }
 
 /// The discrete adjoint of a rollout, with its scratch: it pulls dJ/dx_t back to
@@ -189,5 +228,43 @@ impl<S: Semiring> ControlObjective for Memoised<'_, '_, S> {
     }
     fn last_rollout(&self) -> &[f64] {
         &self.objective.xs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::automaton::CompileOptions;
+    use crate::dynamics::Unicycle;
+    use crate::logic::CheckOptions;
+    use crate::planner::SplitMix64;
+
+    #[test]
+    fn acceptance_on_a_tape_agrees_with_the_expression_trees() {
+        let phi2 = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi2.spec")).expect("the example exists");
+        // phi2 itself, and easier specs over its regions that random rollouts meet.
+        let sources = [phi2.clone(), format!("{phi2}\nspec near_red = F red & G !blue\n"), format!("{phi2}\nspec keep_off = G !blue\n")];
+        let d = Unicycle { dt: 0.1 };
+        let mut rng = SplitMix64::new(7);
+        let (mut accepted, mut rejected, mut states) = (0, 0, Vec::new());
+        for src in &sources {
+            for spec in crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default()).expect("the specs compile") {
+                let start = Some(spec.automaton.initial());
+                let acceptance = Acceptance::new(&spec, start, 5);
+                for _ in 0..100 {
+                    // Wandering rollouts of 80 steps from (-1, -1).
+                    let u: Vec<f64> = (0..160).map(|_| 3.0 * rng.normal()).collect();
+                    rollout(&d, &[-1.0, -1.0, 0.7, 1.0, 0.0], &u, &mut states);
+                    let verdict = accepts(&spec, start, 5, &states);
+                    assert_eq!(acceptance.accepts(&states), verdict, "{}", spec.name);
+                    if verdict {
+                        accepted += 1;
+                    } else {
+                        rejected += 1;
+                    }
+                }
+            }
+        }
+        assert!(accepted > 0 && rejected > 0, "both verdicts are compared: {accepted} accepted, {rejected} rejected");
     }
 }
