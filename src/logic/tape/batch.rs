@@ -107,19 +107,24 @@ impl Tape {
     fn backward_rows(&self, slots: &[f64], n: usize, adjoint: &mut BatchAdjoint, grad: &mut [f64]) {
         let BatchAdjoint { rows, live, .. } = adjoint;
         for i in (0..self.ops.len()).rev() {
-            if !std::mem::take(&mut live[i]) {
+            let steps = std::mem::take(&mut live[i]);
+            if steps.is_empty() {
                 continue;
             }
+            // Only the steps that may hold a seed: with a selective semiring a
+            // predicate's seeds sit at the few steps where its literal decided the
+            // weight, so most rows are a short run, not n values.
+            let (lo, hi) = (steps.lo as usize, steps.hi as usize);
             let (before, rest) = rows.split_at_mut(i * n);
-            let g = &mut rest[..n];
-            let val = |j: u32| &slots[j as usize * n..(j as usize + 1) * n];
-            let me = &slots[i * n..(i + 1) * n];
+            let g = &mut rest[lo..hi];
+            let val = |j: u32| &slots[j as usize * n + lo..j as usize * n + hi];
+            let me = &slots[i * n + lo..i * n + hi];
             // Operand rows are earlier than row i, so they live in `before`.
             macro_rules! acc {
                 ($j:expr, |$t:ident| $d:expr) => {{
-                    live[$j as usize] = true;
-                    let r = &mut before[$j as usize * n..($j as usize + 1) * n];
-                    for $t in 0..n {
+                    live[$j as usize].join(steps);
+                    let r = &mut before[$j as usize * n + lo..$j as usize * n + hi];
+                    for $t in 0..hi - lo {
                         r[$t] += g[$t] * $d;
                     }
                 }};
@@ -127,8 +132,8 @@ impl Tape {
             match self.ops[i] {
                 Op::Const(_) => {}
                 Op::Var(k) => {
-                    for t in 0..n {
-                        grad[t * self.dim + k as usize] += g[t];
+                    for (t, &v) in (lo..hi).zip(g.iter()) {
+                        grad[t * self.dim + k as usize] += v;
                     }
                 }
                 Op::Neg(a) => acc!(a, |t| -1.0),
@@ -196,15 +201,40 @@ impl Tape {
     }
 }
 
-/// Seeds for `Tape::backward_batch`: one row of n values per slot, and which rows may
-/// be nonzero. It is all zero between uses (the backward pass zeroes what it reads),
-/// so a caller never clears the whole of it, and rows that no seed reaches cost
-/// nothing: with a selective semiring most predicates get no seed at most steps.
+/// Seeds for `Tape::backward_batch`: one row of n values per slot, and for each row
+/// the steps that may be nonzero. It is all zero between uses (the backward pass
+/// zeroes what it reads), so a caller never clears the whole of it, and rows that no
+/// seed reaches cost nothing: with a selective semiring most predicates get no seed at
+/// most steps.
 #[derive(Clone, Debug, Default)]
 pub struct BatchAdjoint {
     rows: Vec<f64>,
-    live: Vec<bool>,
+    live: Vec<Steps>,
     n: usize,
+}
+
+/// Steps lo..hi of a row; empty when lo >= hi.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Steps {
+    lo: u32,
+    hi: u32,
+}
+
+impl Default for Steps {
+    fn default() -> Steps {
+        Steps { lo: u32::MAX, hi: 0 }
+    }
+}
+
+impl Steps {
+    fn is_empty(self) -> bool {
+        self.lo >= self.hi
+    }
+
+    fn join(&mut self, other: Steps) {
+        self.lo = self.lo.min(other.lo);
+        self.hi = self.hi.max(other.hi);
+    }
 }
 
 impl BatchAdjoint {
@@ -214,8 +244,9 @@ impl BatchAdjoint {
         // cleared here, so that they cannot leak into this use.
         let old = self.n;
         for (slot, live) in self.live.iter_mut().enumerate() {
-            if std::mem::take(live) {
-                self.rows[slot * old..(slot + 1) * old].fill(0.0);
+            let steps = std::mem::take(live);
+            if !steps.is_empty() {
+                self.rows[slot * old + steps.lo as usize..slot * old + steps.hi as usize].fill(0.0);
             }
         }
         let len = tape.slots() * n;
@@ -223,7 +254,7 @@ impl BatchAdjoint {
             self.rows.resize(len, 0.0);
         }
         if self.live.len() < tape.slots() {
-            self.live.resize(tape.slots(), false);
+            self.live.resize(tape.slots(), Steps::default());
         }
         self.n = n;
     }
@@ -231,13 +262,13 @@ impl BatchAdjoint {
     /// Adds `seed` to slot `slot` at step t.
     #[inline]
     pub fn add(&mut self, slot: usize, t: usize, seed: f64) {
-        self.live[slot] = true;
+        self.live[slot].join(Steps { lo: t as u32, hi: t as u32 + 1 });
         self.rows[slot * self.n + t] += seed;
     }
 
     /// Slot `slot`'s row, to add seeds into.
     pub fn row_mut(&mut self, slot: usize) -> &mut [f64] {
-        self.live[slot] = true;
+        self.live[slot].join(Steps { lo: 0, hi: self.n as u32 });
         &mut self.rows[slot * self.n..(slot + 1) * self.n]
     }
 }
@@ -294,7 +325,7 @@ mod tests {
         }
         let mut grad = vec![0.0; 6];
         tape.backward_batch(&slots, n, &mut adjoint, &mut grad);
-        assert!(adjoint.rows.iter().all(|&a| a == 0.0) && !adjoint.live.iter().any(|&l| l), "the adjoint is consumed");
+        assert!(adjoint.rows.iter().all(|&a| a == 0.0) && adjoint.live.iter().all(|s| s.is_empty()), "the adjoint is consumed");
         for t in 0..n {
             let x = &xs[2 * t..2 * t + 2];
             let mut one = vec![0.0; tape.slots()];
@@ -320,6 +351,6 @@ mod tests {
         adjoint.add(tape.output_slot(0), 2, 5.0);
         // Not consumed: a shorter trace next.
         adjoint.prepare(&tape, 3);
-        assert!(adjoint.rows.iter().all(|&a| a == 0.0) && !adjoint.live.iter().any(|&l| l));
+        assert!(adjoint.rows.iter().all(|&a| a == 0.0) && adjoint.live.iter().all(|s| s.is_empty()));
     }
 }
