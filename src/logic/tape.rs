@@ -292,7 +292,8 @@ impl TapeBuilder {
 mod tests {
     use super::*;
 
-    fn v(i: usize) -> Box<Expr> {
+    /// `x[i]`, boxed: the operand the tests build expressions from.
+    pub(super) fn v(i: usize) -> Box<Expr> {
         Box::new(Expr::Var(i))
     }
 

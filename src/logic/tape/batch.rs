@@ -289,12 +289,9 @@ fn binary(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::v;
     use super::*;
     use crate::logic::Expr;
-
-    fn v(i: usize) -> Box<Expr> {
-        Box::new(Expr::Var(i))
-    }
 
     #[test]
     fn batch_evaluation_and_gradient_match_the_one_state_forms() {
