@@ -5,17 +5,11 @@
 //! `#[inline(always)]` function with two callers: a copy compiled with
 //! `#[target_feature(enable = "avx2")]`, chosen when `has_avx2` says the CPU has
 //! it, and the plain one. The same operations in the same order run either way,
-//! so the numbers are the same.
+//! so the numbers are the same. Other architectures run the plain copy only.
 
 /// Whether the AVX2 copies may run (the check is cached by the standard library).
+#[cfg(target_arch = "x86_64")]
 #[inline]
 pub(crate) fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    std::arch::is_x86_feature_detected!("avx2")
 }

@@ -13,6 +13,7 @@ use rustc_hash::FxHashMap;
 use crate::automaton::{Cube, Literal};
 use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
+#[cfg(target_arch = "x86_64")]
 use crate::wide::has_avx2;
 
 /// A gate; operands are indices of earlier gates.

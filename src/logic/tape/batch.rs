@@ -4,6 +4,7 @@
 //! mostly empty (`BatchAdjoint`).
 
 use super::{Op, Tape};
+#[cfg(target_arch = "x86_64")]
 use crate::wide::has_avx2;
 
 impl Tape {
