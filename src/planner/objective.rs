@@ -37,10 +37,17 @@ pub fn rollout(dynamics: &dyn Dynamics, x0: &[f64], controls: &[f64], states: &m
 
 /// Whether the automaton, started in `from`, accepts `states` (rows of n).
 pub fn accepts(spec: &CompiledSpec, from: Option<StateId>, n: usize, states: &[f64]) -> bool {
+    let n = n.max(1);
+    run(spec, from, states.len() / n, |t, i| spec.predicates[i].mu.eval(&states[t * n..(t + 1) * n]))
+}
+
+/// The Boolean run over `steps` states from `from`; `mu(t, i)` is predicate i's value
+/// at step t (the automaton asks only for the predicates its guards need).
+fn run(spec: &CompiledSpec, from: Option<StateId>, steps: usize, mu: impl Fn(usize, usize) -> f64) -> bool {
     let a = &spec.automaton;
     let mut s = from;
-    for x in states.chunks(n) {
-        s = s.and_then(|q| a.step(q, &|i| spec.predicates[i].mu.eval(x) >= 0.0));
+    for t in 0..steps {
+        s = s.and_then(|q| a.step(q, &|i| mu(t, i) >= 0.0));
         if s.is_none() {
             return false;
         }
@@ -72,15 +79,7 @@ impl<'a> Acceptance<'a> {
         let mut rows = self.rows.borrow_mut();
         rows.resize(self.tape.slots() * steps, 0.0);
         self.tape.eval_batch(states, steps, &mut rows);
-        let a = &self.spec.automaton;
-        let mut s = self.from;
-        for t in 0..steps {
-            s = s.and_then(|q| a.step(q, &|i| self.tape.output_row(&rows, steps, i)[t] >= 0.0));
-            if s.is_none() {
-                return false;
-            }
-        }
-        s.is_some_and(|q| a.is_accepting(q))
+        run(self.spec, self.from, steps, |t, i| self.tape.output_row(&rows, steps, i)[t])
     }
 }
 

@@ -117,8 +117,13 @@ pub fn open_loop<S: Semiring>(
     // Built on the first plateau only: most solves never meet one.
     let mut escape = config.plateau_tau.map(|tau| LazyEscape { spec, dynamics, tau, margin, q, built: None });
     let n = dynamics.state_dim();
-    let acceptance = super::objective::Acceptance::new(spec, from, n);
-    let accepts = |xs: &[f64]| acceptance.accepts(xs);
+    // A tape for the verdicts pays off when every iteration asks; MPC's solves
+    // (`RunAll`) ask once, at the end.
+    let acceptance = (config.after != After::RunAll).then(|| super::objective::Acceptance::new(spec, from, n));
+    let accepts = |xs: &[f64]| match &acceptance {
+        Some(a) => a.accepts(xs),
+        None => super::objective::accepts(spec, from, n, xs),
+    };
     let mut main = objective.from_memory(q);
     let mut post = post.as_mut().map(|p| p.from_memory(q));
     climb(
