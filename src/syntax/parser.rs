@@ -130,7 +130,8 @@ struct Term<'i> {
 /// A formula's run: operands, and what stands between them.
 enum Token<'i> {
     Term(Term<'i>),
-    Op(Pair<'i, Rule>),
+    /// An infix operator and its binding power (`level`).
+    Op(Pair<'i, Rule>, u8),
     In(Pair<'i, Rule>),
 }
 
@@ -178,14 +179,17 @@ fn expr(pair: Pair<Rule>) -> Result<Expr, Diagnostic> {
                         let primary = primary.expect("grammar: an operand ends in a primary");
                         tokens.push(Token::Term(Term { prefixes: std::mem::take(&mut prefixes), minuses, primary }));
                     }
-                    r if is_infix(r) => tokens.push(Token::Op(p)),
+                    r if is_infix(r) => {
+                        let at = level(&p);
+                        tokens.push(Token::Op(p, at));
+                    }
                     r => unreachable!("grammar: {r:?} in a formula's run"),
                 }
             }
             let mut climb = Climb { tokens: tokens.into_iter().peekable() };
             let e = climb.level(1)?;
             // The grammar lets arithmetic follow `in [a, b]`, which no level takes.
-            if let Some(Token::Op(op) | Token::In(op)) = climb.tokens.next() {
+            if let Some(Token::Op(op, _) | Token::In(op)) = climb.tokens.next() {
                 let op_span = span_of(&op);
                 return Err(Diagnostic::new(
                     "E0001",
@@ -234,7 +238,7 @@ impl<'i> Climb<'i> {
     /// The rule of the next operator if it binds at exactly `at`.
     fn op_at(&mut self, at: u8) -> bool {
         match self.tokens.peek() {
-            Some(Token::Op(p)) => level(p) == at,
+            Some(Token::Op(_, level)) => *level == at,
             Some(Token::In(_)) => at == COMPARISON,
             _ => false,
         }
@@ -243,10 +247,15 @@ impl<'i> Climb<'i> {
     fn level(&mut self, at: u8) -> Result<Expr, Diagnostic> {
         match at {
             1..=5 => {
-                let mut operands = vec![self.level(at + 1)?];
+                let first = self.level(at + 1)?;
+                // Most operands stand alone at most levels: no lists for them.
+                if !self.op_at(at) {
+                    return Ok(first);
+                }
+                let mut operands = vec![first];
                 let mut ops = Vec::new();
                 while self.op_at(at) {
-                    let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("op_at saw an operator") };
+                    let Some(Token::Op(op, _)) = self.tokens.next() else { unreachable!("op_at saw an operator") };
                     ops.push(op);
                     operands.push(self.level(at + 1)?);
                 }
@@ -276,8 +285,8 @@ impl<'i> Climb<'i> {
                         let hi = expr(bounds.next().expect("grammar: range has hi"))?;
                         Expr { kind: ExprKind::In(boxed(lhs), boxed(lo), boxed(hi)), span }
                     }
-                    Some(Token::Op(op)) if level(op) == COMPARISON => {
-                        let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("peeked a comparison") };
+                    Some(Token::Op(_, COMPARISON)) => {
+                        let Some(Token::Op(op, _)) = self.tokens.next() else { unreachable!("peeked a comparison") };
                         let cmp = match op.as_str() {
                             ">=" => CompareOp::Ge,
                             ">" => CompareOp::Gt,
@@ -294,7 +303,7 @@ impl<'i> Climb<'i> {
                 };
                 if self.op_at(COMPARISON) {
                     let at = match self.tokens.peek() {
-                        Some(Token::Op(p)) | Some(Token::In(p)) => span_of(p),
+                        Some(Token::Op(p, _)) | Some(Token::In(p)) => span_of(p),
                         _ => unreachable!("op_at saw an operator"),
                     };
                     return Err(Diagnostic::new("E0001", "comparisons do not chain", at, "a second comparison")
@@ -306,7 +315,7 @@ impl<'i> Climb<'i> {
             8 | 9 => {
                 let mut e = self.level(at + 1)?;
                 while self.op_at(at) {
-                    let Some(Token::Op(op)) = self.tokens.next() else { unreachable!("op_at saw an operator") };
+                    let Some(Token::Op(op, _)) = self.tokens.next() else { unreachable!("op_at saw an operator") };
                     let op = match op.as_str() {
                         "+" => ArithOp::Add,
                         "-" => ArithOp::Sub,
