@@ -209,8 +209,7 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
                 if let Some(i) = predicates.iter().position(|p| p.mu == a.mu) {
                     i
                 } else {
-                    let text = source.get(a.span.range()).unwrap_or("").split_whitespace().collect::<Vec<_>>().join(" ");
-                    predicates.push(Predicate { mu: a.mu, text });
+                    predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
                     predicates.len() - 1
                 }
             });
@@ -223,11 +222,23 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
         .zip(lowered_preds)
         .map(|(name, f)| {
             let mut atoms = Vec::new();
-            f.expect("no diagnostics, so every pred lowered").map_atoms(&mut |a: Atom| atoms.push(a.mu));
-            NamedPred { name, atoms }
+            f.expect("no diagnostics, so every pred lowered").into_atoms(&mut atoms);
+            NamedPred { name, atoms: atoms.into_iter().map(|a| a.mu).collect() }
         })
         .collect();
     Ok(Program { state: c.state, params: c.params, specs, preds })
+}
+
+/// `text` with each run of white space as one space, and none at either end.
+fn one_line(text: &str) -> String {
+    let mut line = String::with_capacity(text.len());
+    for word in text.split_whitespace() {
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    line
 }
 
 fn item_names(item: &Item) -> Vec<&ast::Ident> {

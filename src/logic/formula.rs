@@ -81,6 +81,21 @@ pub enum Formula<A> {
 }
 
 impl<A> Formula<A> {
+    /// Moves the atoms out, left to right, into `out`, dropping the structure.
+    pub fn into_atoms(self, out: &mut Vec<A>) {
+        use Formula::*;
+        match self {
+            True | False => {}
+            Atom(a) => out.push(a),
+            Not(a) | Next(a) | WeakNext(a) | Eventually(_, a) | Always(_, a) | StrongAlways(_, _, a) => a.into_atoms(out),
+            And(v) | Or(v) => v.into_iter().for_each(|g| g.into_atoms(out)),
+            Implies(a, b) | Iff(a, b) | Until(_, a, b) | Release(_, a, b) | WeakUntil(a, b) | StrongRelease(a, b) => {
+                a.into_atoms(out);
+                b.into_atoms(out);
+            }
+        }
+    }
+
     /// Rewrites every atom, keeping the structure; `f` sees atoms left to right.
     pub fn map_atoms<B>(self, f: &mut dyn FnMut(A) -> B) -> Formula<B> {
         use Formula::*;

@@ -6,6 +6,7 @@
 pub mod ast;
 mod diagnostic;
 mod parser;
+mod pieces;
 mod print;
 mod syntax_error;
 

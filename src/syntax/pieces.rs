@@ -1,0 +1,147 @@
+//! Large files parsed in pieces, one per core. pest spends some 75 000 instructions on
+//! a typical line, so a 10 000-line file is most of a second's tenth on one core;
+//! its items, though, can be parsed independently once the file is cut between them.
+//!
+//! A cut is the start of a line that begins with an item keyword (`state`, `param`,
+//! `def`, `pred`, `spec`) and a space or tab. If every piece parses, the whole file
+//! parses to the same items in the same order. In the piece before the cut, every
+//! attempt pest makes at the cut meets the end of the input and fails; in the whole
+//! file the same attempts meet the keyword, and they still fail, because no operator
+//! and no continuation of an item (`,` after a state name, the formula run's
+//! operators and `in`) begins with an item keyword, and no lookahead of the grammar
+//! follows a newline. The one attempt that succeeds there is the next `item` of the
+//! file's loop, which is where the next piece starts. A piece that ends inside an
+//! item (after an operator, inside brackets or a block comment) fails to parse.
+//!
+//! Whenever any piece fails, the caller parses the whole file on one thread, so every
+//! diagnostic is exactly the one-piece parse's (tests check both directions).
+
+use super::ast::{Bound, Bounds, Expr, ExprKind, Item, TemporalBinary, TemporalPrefix};
+use super::Span;
+
+/// Files shorter than this are parsed in one piece: a thread costs tens of
+/// microseconds, which is what a few hundred lines take to parse.
+pub(super) const MIN_BYTES_TO_CUT: usize = 64 << 10;
+
+const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
+
+/// Up to `pieces - 1` cut offsets, increasing, each the first cut (see the module
+/// documentation) at or after an equal share of the file.
+pub(super) fn cuts(source: &str, pieces: usize) -> Vec<usize> {
+    let mut cuts = Vec::new();
+    let mut from = 0;
+    for k in 1..pieces {
+        let target = (source.len() / pieces * k).max(from);
+        match next_cut(source, target) {
+            Some(c) => {
+                cuts.push(c);
+                from = c + 1;
+            }
+            None => break,
+        }
+    }
+    cuts
+}
+
+/// The first cut at or after `from`.
+pub(super) fn next_cut(source: &str, from: usize) -> Option<usize> {
+    let bytes = source.as_bytes();
+    let mut i = from;
+    while i < bytes.len() {
+        let newline = i + bytes[i..].iter().position(|&b| b == b'\n')?;
+        let line = newline + 1;
+        if starts_item(&bytes[line..]) {
+            return Some(line);
+        }
+        i = line;
+    }
+    None
+}
+
+fn starts_item(line: &[u8]) -> bool {
+    ITEM_KEYWORDS.iter().any(|k| line.starts_with(k.as_bytes()) && matches!(line.get(k.len()), Some(b' ' | b'\t')))
+}
+
+/// Moves every span of `item` (parsed from a piece) by `by` bytes, to the piece's
+/// place in the file. Iterative: formulas may nest deeply.
+pub(super) fn shift(item: &mut Item, by: u32) {
+    let move_span = |s: &mut Span| {
+        s.start += by;
+        s.end += by;
+    };
+    let body = match item {
+        Item::State { names, span } => {
+            move_span(span);
+            names.iter_mut().for_each(|n| move_span(&mut n.span));
+            return;
+        }
+        Item::Param { name, span, .. } => {
+            move_span(span);
+            move_span(&mut name.span);
+            return;
+        }
+        Item::Def { name, body, span } | Item::Pred { name, body, span } | Item::Spec { name, body, span } => {
+            move_span(span);
+            move_span(&mut name.span);
+            body
+        }
+    };
+    let move_bound = |b: &mut Bound| move_span(&mut b.span);
+    let move_bounds = |b: &mut Bounds| {
+        move_span(&mut b.span);
+        move_bound(&mut b.lo);
+        move_bound(&mut b.hi);
+    };
+    let mut stack: Vec<&mut Expr> = vec![body];
+    while let Some(e) = stack.pop() {
+        move_span(&mut e.span);
+        match &mut e.kind {
+            ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
+            ExprKind::Neg(a) | ExprKind::Not(a) => stack.push(a),
+            ExprKind::Prefix(p, a) => {
+                match p {
+                    TemporalPrefix::Next | TemporalPrefix::WeakNext => {}
+                    TemporalPrefix::NextN(b) => move_bound(b),
+                    TemporalPrefix::Eventually(b) | TemporalPrefix::Always(b) => b.iter_mut().for_each(move_bounds),
+                    TemporalPrefix::StrongAlways(b) => move_bounds(b),
+                }
+                stack.push(a);
+            }
+            ExprKind::Binary(op, a, b) => {
+                let (TemporalBinary::Until(w)
+                | TemporalBinary::Release(w)
+                | TemporalBinary::WeakUntil(w)
+                | TemporalBinary::StrongRelease(w)) = op;
+                w.iter_mut().for_each(move_bounds);
+                stack.push(a);
+                stack.push(b);
+            }
+            ExprKind::Arith(_, a, b) | ExprKind::Compare(_, a, b) | ExprKind::Implies(a, b) | ExprKind::Iff(a, b) => {
+                stack.push(a);
+                stack.push(b);
+            }
+            ExprKind::In(a, b, c) => {
+                stack.push(a);
+                stack.push(b);
+                stack.push(c);
+            }
+            ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => stack.extend(v.iter_mut()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cuts_fall_on_lines_that_start_items() {
+        let src = "state x\npred a = x > 0 &\n  spec_b\nspec s = F a\n// spec t = x\nspec\tt = G a\n";
+        let at = |c: usize| &src[c..c + 6];
+        let all: Vec<usize> = std::iter::successors(next_cut(src, 0), |&c| next_cut(src, c)).collect();
+        assert_eq!(all.iter().map(|&c| at(c)).collect::<Vec<_>>(), ["pred a", "spec s", "spec\tt"]);
+        let half = all.iter().copied().find(|&c| c >= src.len() / 2);
+        assert_eq!(cuts(src, 2), half.into_iter().collect::<Vec<_>>());
+        assert!(cuts("state x", 4).is_empty());
+    }
+}
