@@ -114,6 +114,12 @@ fn hostile_inputs_fail_cleanly() {
     assert!(parse(&deep, Limits::default()).is_err());
     let prefix_chain = format!("state x\nspec s = {}x > 0\n", "! ".repeat(100_000));
     assert!(parse(&prefix_chain, Limits::default()).is_err());
+    // Chains of binary operators build deep spines too (to the right for `->`, to the
+    // left for `+`); refused for their depth, they must still be freed without recursion.
+    let implications = format!("state x\nspec s = {}x > 0\n", "x > 0 -> ".repeat(200_000));
+    assert!(parse(&implications, Limits::default()).is_err());
+    let sum = format!("state x\nspec s = x{} > 0\n", " + x".repeat(200_000));
+    assert!(parse(&sum, Limits::default()).is_err());
     let long_line = format!("state x\nspec s = {}x > 0\n", "x > 0 & ".repeat(1_250_000));
     let parsed = parse(&long_line, Limits::default());
     assert!(parsed.is_ok(), "a 10 MB conjunction is legal and parses");

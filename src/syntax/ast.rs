@@ -187,27 +187,39 @@ impl Expr {
 
 /// Drops deep trees without recursion: a prefix chain of 100 000 `!` is a legal parse
 /// (refused later for its depth) and must not overflow the stack when it is freed.
+/// Children that are leaves are left to the compiler's drop glue (one level of
+/// recursion); only subtrees move to the explicit stack, which spares most nodes of
+/// a bushy tree the move.
 impl Drop for Expr {
     fn drop(&mut self) {
-        let mut stack: Vec<Expr> = Vec::new();
-        let take = |kind: &mut ExprKind, stack: &mut Vec<Expr>| match kind {
-            ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
-            ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => stack.push(std::mem::replace(&mut **a, Expr::placeholder())),
-            ExprKind::Arith(_, a, b)
-            | ExprKind::Compare(_, a, b)
-            | ExprKind::Implies(a, b)
-            | ExprKind::Iff(a, b)
-            | ExprKind::Binary(_, a, b) => {
-                stack.push(std::mem::replace(&mut **a, Expr::placeholder()));
-                stack.push(std::mem::replace(&mut **b, Expr::placeholder()));
+        fn subtree(e: &mut Expr, stack: &mut Vec<Expr>) {
+            if !matches!(e.kind, ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_)) {
+                stack.push(std::mem::replace(e, Expr::placeholder()));
             }
-            ExprKind::In(a, b, c) => {
-                for e in [a, b, c] {
-                    stack.push(std::mem::replace(&mut **e, Expr::placeholder()));
+        }
+        fn take(kind: &mut ExprKind, stack: &mut Vec<Expr>) {
+            match kind {
+                ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
+                ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => subtree(a, stack),
+                ExprKind::Arith(_, a, b)
+                | ExprKind::Compare(_, a, b)
+                | ExprKind::Implies(a, b)
+                | ExprKind::Iff(a, b)
+                | ExprKind::Binary(_, a, b) => {
+                    subtree(a, stack);
+                    subtree(b, stack);
+                }
+                ExprKind::In(a, b, c) => {
+                    for e in [a, b, c] {
+                        subtree(e, stack);
+                    }
+                }
+                ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => {
+                    v.iter_mut().for_each(|e| subtree(e, stack))
                 }
             }
-            ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => stack.append(v),
-        };
+        }
+        let mut stack: Vec<Expr> = Vec::new();
         take(&mut self.kind, &mut stack);
         while let Some(mut e) = stack.pop() {
             take(&mut e.kind, &mut stack);
