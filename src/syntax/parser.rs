@@ -80,7 +80,7 @@ fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, ItemsError> {
         if pair.as_rule() == Rule::EOI {
             break;
         }
-        items.push(item(pair).map_err(ItemsError::Walk)?);
+        items.push(item(pair).map_err(|d| ItemsError::Walk(*d))?);
     }
     check_depth(&items, max_ast_depth).map_err(ItemsError::Walk)?;
     Ok(items)
@@ -138,7 +138,7 @@ fn ident(pair: Pair<Rule>) -> Ident {
     Ident { text: pair.as_str().to_string(), span: span_of(&pair) }
 }
 
-fn item(pair: Pair<Rule>) -> Result<Item, Diagnostic> {
+fn item(pair: Pair<Rule>) -> Result<Item, Box<Diagnostic>> {
     let span = span_of(&pair);
     let rule = pair.as_rule();
     let mut inner = pair.into_inner();
@@ -212,7 +212,8 @@ const COMPARISON: u8 = 7;
 
 /// Walks an expression pair: a `formula` by precedence climbing over its flat run,
 /// anything else as the primary it is.
-fn expr(pair: Pair<Rule>) -> Result<Expr, Diagnostic> {
+/// (Errors are boxed: the result moves through every precedence level.)
+fn expr(pair: Pair<Rule>) -> Result<Expr, Box<Diagnostic>> {
     let span = span_of(&pair);
     Ok(match pair.as_rule() {
         Rule::formula => {
@@ -248,14 +249,16 @@ fn expr(pair: Pair<Rule>) -> Result<Expr, Diagnostic> {
             // The grammar lets arithmetic follow `in [a, b]`, which no level takes.
             if let Some(Token::Op(op, _) | Token::In(op)) = climb.tokens.next() {
                 let op_span = span_of(&op);
-                return Err(Diagnostic::new(
-                    "E0001",
-                    format!("syntax error: `{}` cannot follow a comparison", op.as_str().trim()),
-                    op_span,
-                    "after a comparison",
-                )
-                .with_secondary(e.span, "this ends in a comparison")
-                .with_help("a comparison is true or false; to compare a sum, write it first: `x + 1 in [0, 2]`"));
+                return Err(Box::new(
+                    Diagnostic::new(
+                        "E0001",
+                        format!("syntax error: `{}` cannot follow a comparison", op.as_str().trim()),
+                        op_span,
+                        "after a comparison",
+                    )
+                    .with_secondary(e.span, "this ends in a comparison")
+                    .with_help("a comparison is true or false; to compare a sum, write it first: `x + 1 in [0, 2]`"),
+                ));
             }
             e
         }
@@ -301,7 +304,7 @@ impl<'i> Climb<'i> {
         }
     }
 
-    fn level(&mut self, at: u8) -> Result<Expr, Diagnostic> {
+    fn level(&mut self, at: u8) -> Result<Expr, Box<Diagnostic>> {
         match at {
             1..=5 => {
                 let first = self.level(at + 1)?;
@@ -363,9 +366,11 @@ impl<'i> Climb<'i> {
                         Some(Token::Op(p, _)) | Some(Token::In(p)) => span_of(p),
                         _ => unreachable!("op_at saw an operator"),
                     };
-                    return Err(Diagnostic::new("E0001", "comparisons do not chain", at, "a second comparison")
-                        .with_secondary(e.span, "this is already a comparison")
-                        .with_help("join two comparisons with `&`: `a < b & b < c`"));
+                    return Err(Box::new(
+                        Diagnostic::new("E0001", "comparisons do not chain", at, "a second comparison")
+                            .with_secondary(e.span, "this is already a comparison")
+                            .with_help("join two comparisons with `&`: `a < b & b < c`"),
+                    ));
                 }
                 Ok(e)
             }
