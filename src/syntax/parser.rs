@@ -599,7 +599,7 @@ mod tests {
     }
 
     /// Lines that end items, lines that leave them open, and comments across lines.
-    const LINES: [&str; 16] = [
+    const LINES: [&str; 22] = [
         "state x, y",
         "pred a = x > 0 &",
         "spec s = F a",
@@ -616,13 +616,19 @@ mod tests {
         "state z,",
         "spec\tq = X[2] a",
         "pred c = abs(x - r) < 0.1 -> y >= 0",
+        "spec y = (a &",
+        "spec k = b)",
+        "pred m = x in [0,",
+        "1]",
+        "  & x > 1",
+        "spec spec = a",
     ];
 
     proptest::proptest! {
         /// Whenever every piece parses, the pieces' items are the whole file's, spans
         /// included; and a file cut at every place it can be still parses the same.
         #[test]
-        fn pieces_parse_as_the_whole_file(picks in proptest::collection::vec(0..LINES.len(), 1..12)) {
+        fn pieces_parse_as_the_whole_file(picks in proptest::collection::vec(0..LINES.len(), 1..16)) {
             let source: String = picks.iter().map(|&i| format!("{}\n", LINES[i])).collect();
             let whole = items_of(&source, Limits::default().max_ast_depth).ok();
             let every: Vec<usize> = std::iter::successors(pieces::next_cut(&source, 0), |&c| pieces::next_cut(&source, c)).collect();
