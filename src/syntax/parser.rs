@@ -36,6 +36,8 @@ impl Default for Limits {
 }
 
 /// Parses a whole file. On failure the diagnostics say where and what was expected.
+/// Files of 64 KiB and more are parsed in pieces on scoped threads, one per core (at
+/// most 8), all joined before this returns; the result is the same as on one thread.
 pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
     if source.len() > limits.max_bytes {
         return Err(vec![Diagnostic::new(
@@ -94,7 +96,7 @@ fn parse_in_pieces(source: &str, max_ast_depth: usize) -> Option<Vec<Item>> {
     if source.len() < pieces::MIN_BYTES_TO_CUT || threads < 2 {
         return None;
     }
-    let cuts = pieces::cuts(source, threads.min(8));
+    let cuts = pieces::cuts(source, threads.min(pieces::MAX_PIECES));
     parse_at_cuts(source, &cuts, max_ast_depth)
 }
 

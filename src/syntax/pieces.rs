@@ -23,6 +23,9 @@ use super::Span;
 /// microseconds, which is what a few hundred lines take to parse.
 pub(super) const MIN_BYTES_TO_CUT: usize = 64 << 10;
 
+/// More pieces than this would each be too small to repay its thread.
+pub(super) const MAX_PIECES: usize = 8;
+
 const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
 
 /// Up to `pieces - 1` cut offsets, increasing, each the first cut (see the module
