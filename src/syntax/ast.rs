@@ -183,6 +183,54 @@ impl Expr {
     fn placeholder() -> Expr {
         Expr { kind: ExprKind::Bool(false), span: Span::default() }
     }
+
+    fn is_leaf(&self) -> bool {
+        matches!(self.kind, ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_))
+    }
+
+    /// Calls `f` on the direct sub-expressions, in source order.
+    pub fn for_each_child<'e>(&'e self, mut f: impl FnMut(&'e Expr)) {
+        match &self.kind {
+            ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
+            ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => f(a),
+            ExprKind::Arith(_, a, b)
+            | ExprKind::Compare(_, a, b)
+            | ExprKind::Implies(a, b)
+            | ExprKind::Iff(a, b)
+            | ExprKind::Binary(_, a, b) => {
+                f(a);
+                f(b);
+            }
+            ExprKind::In(a, b, c) => {
+                f(a);
+                f(b);
+                f(c);
+            }
+            ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => v.iter().for_each(f),
+        }
+    }
+
+    /// `for_each_child` for changing them.
+    pub fn for_each_child_mut<'e>(&'e mut self, mut f: impl FnMut(&'e mut Expr)) {
+        match &mut self.kind {
+            ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
+            ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => f(a),
+            ExprKind::Arith(_, a, b)
+            | ExprKind::Compare(_, a, b)
+            | ExprKind::Implies(a, b)
+            | ExprKind::Iff(a, b)
+            | ExprKind::Binary(_, a, b) => {
+                f(a);
+                f(b);
+            }
+            ExprKind::In(a, b, c) => {
+                f(a);
+                f(b);
+                f(c);
+            }
+            ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => v.iter_mut().for_each(f),
+        }
+    }
 }
 
 /// Drops deep trees without recursion: a prefix chain of 100 000 `!` is a legal parse
@@ -192,37 +240,17 @@ impl Expr {
 /// a bushy tree the move.
 impl Drop for Expr {
     fn drop(&mut self) {
-        fn subtree(e: &mut Expr, stack: &mut Vec<Expr>) {
-            if !matches!(e.kind, ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_)) {
-                stack.push(std::mem::replace(e, Expr::placeholder()));
-            }
-        }
-        fn take(kind: &mut ExprKind, stack: &mut Vec<Expr>) {
-            match kind {
-                ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
-                ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => subtree(a, stack),
-                ExprKind::Arith(_, a, b)
-                | ExprKind::Compare(_, a, b)
-                | ExprKind::Implies(a, b)
-                | ExprKind::Iff(a, b)
-                | ExprKind::Binary(_, a, b) => {
-                    subtree(a, stack);
-                    subtree(b, stack);
-                }
-                ExprKind::In(a, b, c) => {
-                    for e in [a, b, c] {
-                        subtree(e, stack);
-                    }
-                }
-                ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => {
-                    v.iter_mut().for_each(|e| subtree(e, stack))
-                }
-            }
-        }
         let mut stack: Vec<Expr> = Vec::new();
-        take(&mut self.kind, &mut stack);
+        let take = |e: &mut Expr, stack: &mut Vec<Expr>| {
+            e.for_each_child_mut(|child| {
+                if !child.is_leaf() {
+                    stack.push(std::mem::replace(child, Expr::placeholder()));
+                }
+            })
+        };
+        take(self, &mut stack);
         while let Some(mut e) = stack.pop() {
-            take(&mut e.kind, &mut stack);
+            take(&mut e, &mut stack);
         }
     }
 }

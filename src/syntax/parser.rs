@@ -541,32 +541,10 @@ fn check_depth(items: &[Item], limit: usize) -> Result<(), Diagnostic> {
                 )
                 .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow"));
             }
-            for_each_child(e, |child| stack.push((child, depth + 1)));
+            e.for_each_child(|child| stack.push((child, depth + 1)));
         }
     }
     Ok(())
-}
-
-/// Calls `f` on the direct sub-expressions of a node, in source order.
-fn for_each_child<'e>(e: &'e Expr, mut f: impl FnMut(&'e Expr)) {
-    match &e.kind {
-        ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
-        ExprKind::Neg(a) | ExprKind::Not(a) | ExprKind::Prefix(_, a) => f(a),
-        ExprKind::Arith(_, a, b)
-        | ExprKind::Compare(_, a, b)
-        | ExprKind::Implies(a, b)
-        | ExprKind::Iff(a, b)
-        | ExprKind::Binary(_, a, b) => {
-            f(a);
-            f(b);
-        }
-        ExprKind::In(a, b, c) => {
-            f(a);
-            f(b);
-            f(c);
-        }
-        ExprKind::Call(_, args) | ExprKind::Tuple(args) | ExprKind::And(args) | ExprKind::Or(args) => args.iter().for_each(f),
-    }
 }
 
 #[cfg(test)]

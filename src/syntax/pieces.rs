@@ -99,37 +99,16 @@ pub(super) fn shift(item: &mut Item, by: u32) {
     while let Some(e) = stack.pop() {
         move_span(&mut e.span);
         match &mut e.kind {
-            ExprKind::Number(_) | ExprKind::Bool(_) | ExprKind::Name(_) => {}
-            ExprKind::Neg(a) | ExprKind::Not(a) => stack.push(a),
-            ExprKind::Prefix(p, a) => {
-                match p {
-                    TemporalPrefix::Next | TemporalPrefix::WeakNext => {}
-                    TemporalPrefix::NextN(b) => move_bound(b),
-                    TemporalPrefix::Eventually(b) | TemporalPrefix::Always(b) => b.iter_mut().for_each(move_bounds),
-                    TemporalPrefix::StrongAlways(b) => move_bounds(b),
-                }
-                stack.push(a);
-            }
-            ExprKind::Binary(op, a, b) => {
-                let (TemporalBinary::Until(w)
-                | TemporalBinary::Release(w)
-                | TemporalBinary::WeakUntil(w)
-                | TemporalBinary::StrongRelease(w)) = op;
-                w.iter_mut().for_each(move_bounds);
-                stack.push(a);
-                stack.push(b);
-            }
-            ExprKind::Arith(_, a, b) | ExprKind::Compare(_, a, b) | ExprKind::Implies(a, b) | ExprKind::Iff(a, b) => {
-                stack.push(a);
-                stack.push(b);
-            }
-            ExprKind::In(a, b, c) => {
-                stack.push(a);
-                stack.push(b);
-                stack.push(c);
-            }
-            ExprKind::Call(_, v) | ExprKind::Tuple(v) | ExprKind::And(v) | ExprKind::Or(v) => stack.extend(v.iter_mut()),
+            ExprKind::Prefix(TemporalPrefix::NextN(b), _) => move_bound(b),
+            ExprKind::Prefix(TemporalPrefix::Eventually(b) | TemporalPrefix::Always(b), _) => b.iter_mut().for_each(move_bounds),
+            ExprKind::Prefix(TemporalPrefix::StrongAlways(b), _) => move_bounds(b),
+            ExprKind::Binary(
+                TemporalBinary::Until(b) | TemporalBinary::Release(b) | TemporalBinary::WeakUntil(b) | TemporalBinary::StrongRelease(b),
+                ..,
+            ) => b.iter_mut().for_each(move_bounds),
+            _ => {}
         }
+        e.for_each_child_mut(|child| stack.push(child));
     }
 }
 
