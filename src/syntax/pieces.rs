@@ -1,5 +1,5 @@
 //! Large files parsed in pieces, one per core. pest spends some 75 000 instructions on
-//! a typical line, so a 10 000-line file is most of a second's tenth on one core;
+//! a typical line, so a 10 000-line file takes about a tenth of a second on one core;
 //! its items, though, can be parsed independently once the file is cut between them.
 //!
 //! A cut is the start of a line that begins with an item keyword (`state`, `param`,
@@ -14,7 +14,8 @@
 //! item (after an operator, inside brackets or a block comment) fails to parse.
 //!
 //! Whenever any piece fails, the caller parses the whole file on one thread, so every
-//! diagnostic is exactly the one-piece parse's (tests check both directions).
+//! diagnostic is exactly the one-piece parse's. A property test in `parser` checks
+//! the claim above at every cut of random files.
 
 use super::ast::{Bound, Bounds, Expr, ExprKind, Item, TemporalBinary, TemporalPrefix};
 use super::Span;
@@ -29,7 +30,7 @@ pub(super) const MAX_PIECES: usize = 8;
 const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
 
 /// Up to `pieces - 1` cut offsets, increasing, each the first cut (see the module
-/// documentation) at or after an equal share of the file.
+/// documentation) after an equal share of the file.
 pub(super) fn cuts(source: &str, pieces: usize) -> Vec<usize> {
     let mut cuts = Vec::new();
     let mut from = 0;
@@ -46,7 +47,7 @@ pub(super) fn cuts(source: &str, pieces: usize) -> Vec<usize> {
     cuts
 }
 
-/// The first cut at or after `from`.
+/// The first cut after `from` (`from` itself is never returned, even when it is one).
 pub(super) fn next_cut(source: &str, from: usize) -> Option<usize> {
     let bytes = source.as_bytes();
     let mut i = from;
