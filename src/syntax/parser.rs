@@ -56,7 +56,7 @@ pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
         )
         .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow")]);
     }
-    let items = match parse_in_pieces(source, limits.max_ast_depth) {
+    let items = match pieces::parse(source, limits.max_ast_depth) {
         Some(items) => items,
         None => items_of(source, limits.max_ast_depth).map_err(|e| match e {
             // Parsed again with pest's attempt tracking on; see pest_error.
@@ -69,12 +69,12 @@ pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
 
 /// Why a text has no items: pest refused it, or the walk over its pairs did (or
 /// found an item nested too deeply).
-enum ItemsError {
+pub(super) enum ItemsError {
     Syntax(Box<pest::error::Error<Rule>>),
     Walk(Diagnostic),
 }
 
-fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, ItemsError> {
+pub(super) fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, ItemsError> {
     let mut pairs = SpecParser::parse(Rule::file, text).map_err(|e| ItemsError::Syntax(Box::new(e)))?;
     let file_pair = pairs.next().expect("pest returns the `file` pair for a successful parse");
     let mut items = Vec::new();
@@ -86,45 +86,6 @@ fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, ItemsError> {
     }
     check_depth(&items, max_ast_depth).map_err(ItemsError::Walk)?;
     Ok(items)
-}
-
-/// A large file's items parsed in pieces on parallel threads (see `pieces`), or None
-/// when the file is small, the machine has one core, or any piece fails; the caller
-/// then parses the file in one piece, so errors are reported as always.
-fn parse_in_pieces(source: &str, max_ast_depth: usize) -> Option<Vec<Item>> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if source.len() < pieces::MIN_BYTES_TO_CUT || threads < 2 {
-        return None;
-    }
-    let cuts = pieces::cuts(source, threads.min(pieces::MAX_PIECES));
-    parse_at_cuts(source, &cuts, max_ast_depth)
-}
-
-fn parse_at_cuts(source: &str, cuts: &[usize], max_ast_depth: usize) -> Option<Vec<Item>> {
-    let bounds: Vec<(usize, usize)> =
-        std::iter::once(0).chain(cuts.iter().copied()).zip(cuts.iter().copied().chain(std::iter::once(source.len()))).collect();
-    let results: Vec<Option<Vec<Item>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = bounds[1..]
-            .iter()
-            .map(|&(a, b)| std::thread::Builder::new().spawn_scoped(scope, move || items_of(&source[a..b], max_ast_depth).ok()))
-            .collect();
-        let (a, b) = bounds[0];
-        let mut results = vec![items_of(&source[a..b], max_ast_depth).ok()];
-        // A piece without its thread (none could be started, or it panicked) counts as
-        // failed: the caller parses the file again in one piece.
-        results.extend(handles.into_iter().map(|h| h.ok().and_then(|h| h.join().unwrap_or(None))));
-        results
-    });
-    let mut items = Vec::new();
-    for (piece, &(start, _)) in results.into_iter().zip(&bounds) {
-        let mut piece = piece?;
-        let by = u32::try_from(start).ok()?;
-        if by > 0 {
-            piece.iter_mut().for_each(|item| pieces::shift(item, by));
-        }
-        items.append(&mut piece);
-    }
-    Some(items)
 }
 
 /// The pair's span without trailing white space: pest leaves the white space it
@@ -576,61 +537,6 @@ mod tests {
             Item::Spec { body, .. } => sx(body),
             _ => unreachable!(),
         }
-    }
-
-    /// Lines that end items, lines that leave them open, and comments across lines.
-    const LINES: [&str; 22] = [
-        "state x, y",
-        "pred a = x > 0 &",
-        "spec s = F a",
-        "spec t = G[0, 5] !a U",
-        "spec u = (a |",
-        "def d = dist((x, y), (0, 1)) - 2 * x",
-        "/* spec v = a",
-        "*/ spec w = a",
-        "param r = -0.5",
-        "def",
-        "spec = 1",
-        "pred b = x in [0, 1] // spec z = a",
-        "spec v = F[0,r] b R a",
-        "state z,",
-        "spec\tq = X[2] a",
-        "pred c = abs(x - r) < 0.1 -> y >= 0",
-        "spec y = (a &",
-        "spec k = b)",
-        "pred m = x in [0,",
-        "1]",
-        "  & x > 1",
-        "spec spec = a",
-    ];
-
-    proptest::proptest! {
-        /// Whenever every piece parses, the pieces' items are the whole file's, spans
-        /// included; and a file cut at every place it can be still parses the same.
-        #[test]
-        fn pieces_parse_as_the_whole_file(picks in proptest::collection::vec(0..LINES.len(), 1..16)) {
-            let source: String = picks.iter().map(|&i| format!("{}\n", LINES[i])).collect();
-            let whole = items_of(&source, Limits::default().max_ast_depth).ok();
-            let every: Vec<usize> = std::iter::successors(pieces::next_cut(&source, 0), |&c| pieces::next_cut(&source, c)).collect();
-            for c in &every {
-                if let Some(items) = parse_at_cuts(&source, &[*c], Limits::default().max_ast_depth) {
-                    proptest::prop_assert_eq!(Some(&items), whole.as_ref(), "cut at {}", c);
-                }
-            }
-            if let Some(items) = parse_at_cuts(&source, &every, Limits::default().max_ast_depth) {
-                proptest::prop_assert_eq!(Some(&items), whole.as_ref());
-            }
-        }
-    }
-
-    #[test]
-    fn a_large_file_parses_in_pieces() {
-        let line = "pred p = x in [0, 1] & y < 2 // a comment\nspec s = F[0, 5] (p U !p)\n";
-        let source = format!("state x, y\n{}", line.repeat(pieces::MIN_BYTES_TO_CUT / line.len() + 1));
-        let cuts = pieces::cuts(&source, 3);
-        assert_eq!(cuts.len(), 2);
-        let items = parse_at_cuts(&source, &cuts, Limits::default().max_ast_depth).expect("every piece parses");
-        assert_eq!(Some(items), items_of(&source, Limits::default().max_ast_depth).ok());
     }
 
     #[test]

@@ -14,10 +14,11 @@
 //! item (after an operator, inside brackets or a block comment) fails to parse.
 //!
 //! Whenever any piece fails, the caller parses the whole file on one thread, so every
-//! diagnostic is exactly the one-piece parse's. A property test in `parser` checks
-//! the claim above at every cut of random files.
+//! diagnostic is exactly the one-piece parse's. A property test below checks the
+//! claim above at every cut of random files.
 
 use super::ast::{Bound, Bounds, Expr, ExprKind, Item, TemporalBinary, TemporalPrefix};
+use super::parser::items_of;
 use super::Span;
 
 /// Files shorter than this are parsed in one piece: a thread costs tens of
@@ -28,6 +29,45 @@ pub(super) const MIN_BYTES_TO_CUT: usize = 64 << 10;
 pub(super) const MAX_PIECES: usize = 8;
 
 const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
+
+/// A large file's items parsed in pieces on parallel threads, or None
+/// when the file is small, the machine has one core, or any piece fails; the caller
+/// then parses the file in one piece, so errors are reported as always.
+pub(super) fn parse(source: &str, max_ast_depth: usize) -> Option<Vec<Item>> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if source.len() < MIN_BYTES_TO_CUT || threads < 2 {
+        return None;
+    }
+    let cuts = cuts(source, threads.min(MAX_PIECES));
+    parse_at_cuts(source, &cuts, max_ast_depth)
+}
+
+fn parse_at_cuts(source: &str, cuts: &[usize], max_ast_depth: usize) -> Option<Vec<Item>> {
+    let bounds: Vec<(usize, usize)> =
+        std::iter::once(0).chain(cuts.iter().copied()).zip(cuts.iter().copied().chain(std::iter::once(source.len()))).collect();
+    let results: Vec<Option<Vec<Item>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = bounds[1..]
+            .iter()
+            .map(|&(a, b)| std::thread::Builder::new().spawn_scoped(scope, move || items_of(&source[a..b], max_ast_depth).ok()))
+            .collect();
+        let (a, b) = bounds[0];
+        let mut results = vec![items_of(&source[a..b], max_ast_depth).ok()];
+        // A piece without its thread (none could be started, or it panicked) counts as
+        // failed: the caller parses the file again in one piece.
+        results.extend(handles.into_iter().map(|h| h.ok().and_then(|h| h.join().unwrap_or(None))));
+        results
+    });
+    let mut items = Vec::new();
+    for (piece, &(start, _)) in results.into_iter().zip(&bounds) {
+        let mut piece = piece?;
+        let by = u32::try_from(start).ok()?;
+        if by > 0 {
+            piece.iter_mut().for_each(|item| shift(item, by));
+        }
+        items.append(&mut piece);
+    }
+    Some(items)
+}
 
 /// Up to `pieces - 1` cut offsets, increasing, each the first cut (see the module
 /// documentation) after an equal share of the file.
@@ -48,7 +88,7 @@ pub(super) fn cuts(source: &str, pieces: usize) -> Vec<usize> {
 }
 
 /// The first cut after `from` (`from` itself is never returned, even when it is one).
-pub(super) fn next_cut(source: &str, from: usize) -> Option<usize> {
+fn next_cut(source: &str, from: usize) -> Option<usize> {
     let bytes = source.as_bytes();
     let mut i = from;
     while i < bytes.len() {
@@ -68,7 +108,7 @@ fn starts_item(line: &[u8]) -> bool {
 
 /// Moves every span of `item` (parsed from a piece) by `by` bytes, to the piece's
 /// place in the file. Iterative: formulas may nest deeply.
-pub(super) fn shift(item: &mut Item, by: u32) {
+fn shift(item: &mut Item, by: u32) {
     let move_span = |s: &mut Span| {
         s.start += by;
         s.end += by;
@@ -116,6 +156,61 @@ pub(super) fn shift(item: &mut Item, by: u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Lines that end items, lines that leave them open, and comments across lines.
+    const LINES: [&str; 22] = [
+        "state x, y",
+        "pred a = x > 0 &",
+        "spec s = F a",
+        "spec t = G[0, 5] !a U",
+        "spec u = (a |",
+        "def d = dist((x, y), (0, 1)) - 2 * x",
+        "/* spec v = a",
+        "*/ spec w = a",
+        "param r = -0.5",
+        "def",
+        "spec = 1",
+        "pred b = x in [0, 1] // spec z = a",
+        "spec v = F[0,r] b R a",
+        "state z,",
+        "spec\tq = X[2] a",
+        "pred c = abs(x - r) < 0.1 -> y >= 0",
+        "spec y = (a &",
+        "spec k = b)",
+        "pred m = x in [0,",
+        "1]",
+        "  & x > 1",
+        "spec spec = a",
+    ];
+
+    proptest::proptest! {
+        /// Whenever every piece parses, the pieces' items are the whole file's, spans
+        /// included; and a file cut at every place it can be still parses the same.
+        #[test]
+        fn pieces_parse_as_the_whole_file(picks in proptest::collection::vec(0..LINES.len(), 1..16)) {
+            let source: String = picks.iter().map(|&i| format!("{}\n", LINES[i])).collect();
+            let whole = items_of(&source, crate::syntax::Limits::default().max_ast_depth).ok();
+            let every: Vec<usize> = std::iter::successors(next_cut(&source, 0), |&c| next_cut(&source, c)).collect();
+            for c in &every {
+                if let Some(items) = parse_at_cuts(&source, &[*c], crate::syntax::Limits::default().max_ast_depth) {
+                    proptest::prop_assert_eq!(Some(&items), whole.as_ref(), "cut at {}", c);
+                }
+            }
+            if let Some(items) = parse_at_cuts(&source, &every, crate::syntax::Limits::default().max_ast_depth) {
+                proptest::prop_assert_eq!(Some(&items), whole.as_ref());
+            }
+        }
+    }
+
+    #[test]
+    fn a_large_file_parses_in_pieces() {
+        let line = "pred p = x in [0, 1] & y < 2 // a comment\nspec s = F[0, 5] (p U !p)\n";
+        let source = format!("state x, y\n{}", line.repeat(MIN_BYTES_TO_CUT / line.len() + 1));
+        let cuts = cuts(&source, 3);
+        assert_eq!(cuts.len(), 2);
+        let items = parse_at_cuts(&source, &cuts, crate::syntax::Limits::default().max_ast_depth).expect("every piece parses");
+        assert_eq!(Some(items), items_of(&source, crate::syntax::Limits::default().max_ast_depth).ok());
+    }
 
     #[test]
     fn cuts_fall_on_lines_that_start_items() {
