@@ -1,6 +1,7 @@
 //! Property tests of the front end: printing a parsed file and parsing it again gives
 //! the same tree; random bytes and random token soups never panic, overflow the stack
-//! or hang the parser and checker.
+//! or hang the parser and checker; files large enough to be parsed in pieces keep
+//! their spans and report errors where they are.
 
 mod common;
 
@@ -135,4 +136,53 @@ fn fuzzer_findings_stay_fixed() {
     let text = String::from_utf8_lossy(&bytes);
     assert!(parse(&text, Limits::default()).is_err());
     assert!(parse("state x\nspec s = é(x)\n", Limits::default()).is_err());
+}
+
+/// A file large enough to be parsed in pieces (64 KiB and more), lines of it, and the
+/// byte offset of a line.
+fn large_file() -> Vec<String> {
+    let mut lines = vec!["state x, y".to_string(), "param r = 0.4".to_string()];
+    for i in 0..3000 {
+        lines.push(format!("pred p{i} = x in [0, {i}] & y < r // item {i}"));
+        lines.push(format!("spec s{i} = F[0, 5] (p{i} U !p{i})"));
+    }
+    lines
+}
+
+fn offset_of_line(lines: &[String], k: usize) -> usize {
+    lines[..k].iter().map(|l| l.len() + 1).sum()
+}
+
+#[test]
+fn large_files_keep_every_span() {
+    let lines = large_file();
+    let source = lines.join("\n") + "\n";
+    assert!(source.len() > 128 << 10, "large enough to be cut");
+    let file = parse(&source, Limits::default()).expect("the large file parses");
+    assert_eq!(file.items.len(), lines.len(), "one item a line");
+    for item in &file.items {
+        let text = &source[item.span().range()];
+        assert!(["state", "param", "pred", "spec"].iter().any(|k| text.starts_with(k)), "an item's span starts at its keyword: {text:?}");
+        if let specc::syntax::ast::Item::Pred { name, .. } | specc::syntax::ast::Item::Spec { name, .. } = item {
+            assert_eq!(&source[name.span.range()], name.text, "a name's span holds the name");
+        }
+    }
+}
+
+#[test]
+fn large_files_report_errors_where_they_are() {
+    let lines = large_file();
+    // Early, around the middle (where the file is cut), and late.
+    for k in [5, lines.len() / 2 - 1, lines.len() / 2, lines.len() / 2 + 1, lines.len() - 2] {
+        let mut broken = lines.clone();
+        broken[k] = broken[k].replacen(" & ", " & & ", 1).replacen(" U ", " U U ", 1);
+        let source = broken.join("\n") + "\n";
+        let small = format!("{}\n{}\n", lines[0], broken[k]);
+        let big_error = parse(&source, Limits::default()).expect_err("a broken line");
+        let small_error = parse(&small, Limits::default()).expect_err("the same line alone");
+        let (big, small_d) = (&big_error[0], &small_error[0]);
+        assert_eq!((big.code, &big.message), (small_d.code, &small_d.message), "line {k}");
+        let shift = offset_of_line(&broken, k) - (lines[0].len() + 1);
+        assert_eq!(big.primary.span.start as usize, small_d.primary.span.start as usize + shift, "line {k}");
+    }
 }
