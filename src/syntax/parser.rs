@@ -74,6 +74,7 @@ pub(super) enum ItemsError {
     Walk(Diagnostic),
 }
 
+/// The items of a whole file, or of a piece of one (`pieces`).
 pub(super) fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, ItemsError> {
     let mut pairs = SpecParser::parse(Rule::file, text).map_err(|e| ItemsError::Syntax(Box::new(e)))?;
     let file_pair = pairs.next().expect("pest returns the `file` pair for a successful parse");

@@ -23,10 +23,10 @@ use super::Span;
 
 /// Files shorter than this are parsed in one piece: a thread costs tens of
 /// microseconds, which is what a few hundred lines take to parse.
-pub(super) const MIN_BYTES_TO_CUT: usize = 64 << 10;
+const MIN_BYTES_TO_CUT: usize = 64 << 10;
 
 /// More pieces than this would each be too small to repay its thread.
-pub(super) const MAX_PIECES: usize = 8;
+const MAX_PIECES: usize = 8;
 
 const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
 
@@ -71,7 +71,7 @@ fn parse_at_cuts(source: &str, cuts: &[usize], max_ast_depth: usize) -> Option<V
 
 /// Up to `pieces - 1` cut offsets, increasing, each the first cut (see the module
 /// documentation) after an equal share of the file.
-pub(super) fn cuts(source: &str, pieces: usize) -> Vec<usize> {
+fn cuts(source: &str, pieces: usize) -> Vec<usize> {
     let mut cuts = Vec::new();
     let mut from = 0;
     for k in 1..pieces {
@@ -157,6 +157,10 @@ fn shift(item: &mut Item, by: u32) {
 mod tests {
     use super::*;
 
+    fn depth() -> usize {
+        crate::syntax::Limits::default().max_ast_depth
+    }
+
     /// Lines that end items, lines that leave them open, and comments across lines.
     const LINES: [&str; 22] = [
         "state x, y",
@@ -189,14 +193,14 @@ mod tests {
         #[test]
         fn pieces_parse_as_the_whole_file(picks in proptest::collection::vec(0..LINES.len(), 1..16)) {
             let source: String = picks.iter().map(|&i| format!("{}\n", LINES[i])).collect();
-            let whole = items_of(&source, crate::syntax::Limits::default().max_ast_depth).ok();
+            let whole = items_of(&source, depth()).ok();
             let every: Vec<usize> = std::iter::successors(next_cut(&source, 0), |&c| next_cut(&source, c)).collect();
             for c in &every {
-                if let Some(items) = parse_at_cuts(&source, &[*c], crate::syntax::Limits::default().max_ast_depth) {
+                if let Some(items) = parse_at_cuts(&source, &[*c], depth()) {
                     proptest::prop_assert_eq!(Some(&items), whole.as_ref(), "cut at {}", c);
                 }
             }
-            if let Some(items) = parse_at_cuts(&source, &every, crate::syntax::Limits::default().max_ast_depth) {
+            if let Some(items) = parse_at_cuts(&source, &every, depth()) {
                 proptest::prop_assert_eq!(Some(&items), whole.as_ref());
             }
         }
@@ -208,8 +212,8 @@ mod tests {
         let source = format!("state x, y\n{}", line.repeat(MIN_BYTES_TO_CUT / line.len() + 1));
         let cuts = cuts(&source, 3);
         assert_eq!(cuts.len(), 2);
-        let items = parse_at_cuts(&source, &cuts, crate::syntax::Limits::default().max_ast_depth).expect("every piece parses");
-        assert_eq!(Some(items), items_of(&source, crate::syntax::Limits::default().max_ast_depth).ok());
+        let items = parse_at_cuts(&source, &cuts, depth()).expect("every piece parses");
+        assert_eq!(Some(items), items_of(&source, depth()).ok());
     }
 
     #[test]
