@@ -138,8 +138,7 @@ fn fuzzer_findings_stay_fixed() {
     assert!(parse("state x\nspec s = é(x)\n", Limits::default()).is_err());
 }
 
-/// A file large enough to be parsed in pieces (64 KiB and more), lines of it, and the
-/// byte offset of a line.
+/// The lines of a file large enough to be parsed in pieces (64 KiB and more).
 fn large_file() -> Vec<String> {
     let mut lines = vec!["state x, y".to_string(), "param r = 0.4".to_string()];
     for i in 0..3000 {
@@ -149,6 +148,7 @@ fn large_file() -> Vec<String> {
     lines
 }
 
+/// Where line k starts in the lines joined by newlines.
 fn offset_of_line(lines: &[String], k: usize) -> usize {
     lines[..k].iter().map(|l| l.len() + 1).sum()
 }
