@@ -3,6 +3,7 @@
 //! and a readable listing for people and snapshot tests. Loading validates everything
 //! and reports the first problem as a typed error.
 
+use std::sync::Arc;
 use std::fmt::{self, Write as _};
 
 use serde_json::{json, Value};
@@ -341,9 +342,9 @@ fn expr_from_json(v: &Value, path: &str, dim: usize) -> Result<Expr, LoadError> 
     let items = array(v, path)?;
     let tag = items.first().and_then(Value::as_str).ok_or_else(|| err(path, "expected [\"tag\", ...]"))?;
     let args = &items[1..];
-    let sub = |i: usize| -> Result<Box<Expr>, LoadError> {
+    let sub = |i: usize| -> Result<Arc<Expr>, LoadError> {
         let a = args.get(i).ok_or_else(|| err(path, format!("`{tag}` needs {} operand(s)", i + 1)))?;
-        Ok(Box::new(expr_from_json(a, &format!("{path}[{}]", i + 1), dim)?))
+        Ok(Arc::new(expr_from_json(a, &format!("{path}[{}]", i + 1), dim)?))
     };
     let list = || -> Result<Vec<Expr>, LoadError> {
         if args.is_empty() {

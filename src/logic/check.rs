@@ -2,6 +2,7 @@
 //! the file in one run. Error codes: E01xx names, E02xx types, E03xx bounds and
 //! windows, E04xx items.
 
+use std::sync::Arc;
 use rustc_hash::FxHashMap as HashMap;
 
 use super::expr::Expr;
@@ -376,11 +377,11 @@ impl<'a> Checker<'a> {
             // constant -1, as a reader expects in a printed predicate.
             ExprKind::Neg(a) => Some(match self.real(a, later)? {
                 Expr::Const(c) => Expr::constant(-c.get()),
-                other => Expr::Neg(Box::new(other)),
+                other => Expr::Neg(Arc::new(other)),
             }),
             ExprKind::Arith(op, a, b) => {
                 let (a, b) = (self.real(a, later), self.real(b, later));
-                let (a, b) = (Box::new(a?), Box::new(b?));
+                let (a, b) = (Arc::new(a?), Arc::new(b?));
                 Some(match op {
                     ArithOp::Add => Expr::Add(a, b),
                     ArithOp::Sub => Expr::Sub(a, b),
@@ -453,7 +454,7 @@ impl<'a> Checker<'a> {
                     return None;
                 }
                 let (la, lb) = (la?, lb?);
-                let mu = if ge { Expr::Sub(Box::new(la), Box::new(lb)) } else { Expr::Sub(Box::new(lb), Box::new(la)) };
+                let mu = if ge { Expr::Sub(Arc::new(la), Arc::new(lb)) } else { Expr::Sub(Arc::new(lb), Arc::new(la)) };
                 Some(Formula::Atom(Atom { mu, span: e.span }))
             }
             ExprKind::In(x, lo, hi) => {
@@ -474,8 +475,8 @@ impl<'a> Checker<'a> {
                     }
                 }
                 Some(Formula::And(vec![
-                    Formula::Atom(Atom { mu: Expr::Sub(Box::new(lx.clone()), Box::new(llo)), span: e.span }),
-                    Formula::Atom(Atom { mu: Expr::Sub(Box::new(lhi), Box::new(lx)), span: e.span }),
+                    Formula::Atom(Atom { mu: Expr::Sub(Arc::new(lx.clone()), Arc::new(llo)), span: e.span }),
+                    Formula::Atom(Atom { mu: Expr::Sub(Arc::new(lhi), Arc::new(lx)), span: e.span }),
                 ]))
             }
             ExprKind::Not(a) => Some(Formula::Not(Box::new(self.formula(a, temporal, later)?))),

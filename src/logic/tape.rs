@@ -291,21 +291,22 @@ impl TapeBuilder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::Arc;
 
-    /// `x[i]`, boxed: the operand the tests build expressions from.
-    pub(super) fn v(i: usize) -> Box<Expr> {
-        Box::new(Expr::Var(i))
+    /// `x[i]`, shared: the operand the tests build expressions from.
+    pub(super) fn v(i: usize) -> Arc<Expr> {
+        Arc::new(Expr::Var(i))
     }
 
     #[test]
     fn tape_matches_tree_and_finite_differences() {
         // dist((x, y), (1, 2)) - sin(x) * y + max(x, y) / 3
         let e = Expr::Add(
-            Box::new(Expr::Sub(
-                Box::new(Expr::Norm(vec![Expr::Sub(v(0), Box::new(Expr::constant(1.0))), Expr::Sub(v(1), Box::new(Expr::constant(2.0)))])),
-                Box::new(Expr::Mul(Box::new(Expr::Sin(v(0))), v(1))),
+            Arc::new(Expr::Sub(
+                Arc::new(Expr::Norm(vec![Expr::Sub(v(0), Arc::new(Expr::constant(1.0))), Expr::Sub(v(1), Arc::new(Expr::constant(2.0)))])),
+                Arc::new(Expr::Mul(Arc::new(Expr::Sin(v(0))), v(1))),
             )),
-            Box::new(Expr::Div(Box::new(Expr::Max(vec![Expr::Var(0), Expr::Var(1)])), Box::new(Expr::constant(3.0)))),
+            Arc::new(Expr::Div(Arc::new(Expr::Max(vec![Expr::Var(0), Expr::Var(1)])), Arc::new(Expr::constant(3.0)))),
         );
         let tape = Tape::new(std::slice::from_ref(&e), 2);
         let x = [0.3, -0.7];
@@ -328,15 +329,15 @@ mod tests {
 
     #[test]
     fn shared_subexpressions_are_computed_once() {
-        let a = Expr::Sub(v(0), Box::new(Expr::constant(1.0)));
-        let tape = Tape::new(&[a.clone(), Expr::Neg(Box::new(a))], 1);
+        let a = Expr::Sub(v(0), Arc::new(Expr::constant(1.0)));
+        let tape = Tape::new(&[a.clone(), Expr::Neg(Arc::new(a))], 1);
         // x, x + (-1), -(x + (-1)): the constant lives in its instruction.
         assert_eq!(tape.slots(), 3);
     }
 
     #[test]
     fn constants_folded_into_instructions_give_the_same_numbers() {
-        let c = |v: f64| Box::new(Expr::constant(v));
+        let c = |v: f64| Arc::new(Expr::constant(v));
         let exprs = [
             Expr::Sub(v(0), c(0.0)),
             Expr::Sub(v(0), c(0.3)),

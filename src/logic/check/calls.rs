@@ -1,5 +1,6 @@
 //! Lowering function calls: arity, and `dist` of two points of one dimension.
 
+use std::sync::Arc;
 use rustc_hash::FxHashMap as HashMap;
 
 use super::Checker;
@@ -30,7 +31,7 @@ impl Checker<'_> {
                 if args.len() != 1 {
                     return arity_error(self, "1 argument");
                 }
-                let a = Box::new(self.real(&args[0], later)?);
+                let a = Arc::new(self.real(&args[0], later)?);
                 Some(match f {
                     Function::Abs => Expr::Abs(a),
                     Function::Sqrt => Expr::Sqrt(a),
@@ -81,7 +82,7 @@ impl Checker<'_> {
                     );
                     return None;
                 }
-                Some(Expr::Norm(p.into_iter().zip(q).map(|(a, b)| Expr::Sub(Box::new(a), Box::new(b))).collect()))
+                Some(Expr::Norm(p.into_iter().zip(q).map(|(a, b)| Expr::Sub(Arc::new(a), Arc::new(b))).collect()))
             }
         }
     }

@@ -292,18 +292,19 @@ fn binary(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) {
 mod tests {
     use super::super::tests::v;
     use super::*;
+    use std::sync::Arc;
     use crate::logic::Expr;
 
     #[test]
     fn batch_evaluation_and_gradient_match_the_one_state_forms() {
         let e = Expr::Add(
-            Box::new(Expr::Mul(Box::new(Expr::Sin(v(0))), v(1))),
-            Box::new(Expr::Div(
-                Box::new(Expr::Norm(vec![Expr::Var(0), Expr::Var(1)])),
-                Box::new(Expr::Abs(Box::new(Expr::Max(vec![Expr::Var(0), Expr::constant(0.5)])))),
+            Arc::new(Expr::Mul(Arc::new(Expr::Sin(v(0))), v(1))),
+            Arc::new(Expr::Div(
+                Arc::new(Expr::Norm(vec![Expr::Var(0), Expr::Var(1)])),
+                Arc::new(Expr::Abs(Arc::new(Expr::Max(vec![Expr::Var(0), Expr::constant(0.5)])))),
             )),
         );
-        let f = Expr::Sqrt(Box::new(Expr::Exp(Box::new(Expr::Min(vec![Expr::Var(1), Expr::Neg(v(0))])))));
+        let f = Expr::Sqrt(Arc::new(Expr::Exp(Arc::new(Expr::Min(vec![Expr::Var(1), Expr::Neg(v(0))])))));
         let tape = Tape::new(&[e, f], 2);
         let xs = [0.3, -0.7, 1.1, 0.4, -0.2, 0.9];
         let n = 3;
@@ -343,7 +344,7 @@ mod tests {
 
     #[test]
     fn seeds_left_unconsumed_are_cleared_by_the_next_prepare() {
-        let tape = Tape::new(&[Expr::Sub(v(0), Box::new(Expr::constant(1.0)))], 1);
+        let tape = Tape::new(&[Expr::Sub(v(0), Arc::new(Expr::constant(1.0)))], 1);
         let mut adjoint = BatchAdjoint::default();
         adjoint.prepare(&tape, 4);
         adjoint.add(tape.output_slot(0), 2, 5.0);
