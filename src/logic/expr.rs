@@ -6,7 +6,7 @@
 //! Operands are shared (`Arc`), not owned: a `def` used in many places is inlined by
 //! counting a reference instead of copying its tree, equal operands that are one
 //! allocation compare by address first, and freeing a program frees each tree once.
-//! In a generated 10 000-line file this halves what the checker and the program's
+//! In a generated 10 000-line file this cuts a third of what the checker and the program's
 //! drop cost. `Arc`, not `Rc`, so a checked program can move between threads.
 
 use std::fmt;
