@@ -97,6 +97,12 @@ fn emitters_write_dot_hoa_and_text() {
     let hoa = String::from_utf8(specc(&["compile", &example("phi2.spec"), "--emit", "hoa"]).stdout).unwrap();
     assert!(hoa.starts_with("HOA: v1") && hoa.contains("Acceptance: 1 Inf(0)") && hoa.contains("finite words"));
     assert!(hoa.contains("States: 4") && hoa.contains("AP: 13"));
+    // Each proposition named once, by what it means: `x in [0.0, 0.9]` is two of them.
+    let aps = hoa.lines().find_map(|l| l.strip_prefix("AP: 13 ")).expect("an AP header");
+    let names: Vec<&str> = aps.split("\" \"").map(|n| n.trim_matches('"')).collect();
+    assert_eq!(names.len(), 13, "{aps}");
+    assert_eq!(names.iter().collect::<std::collections::HashSet<_>>().len(), 13, "{aps}");
+    assert!(names.contains(&"x - 0 >= 0") && names.contains(&"0.9 - x >= 0"), "{aps}");
     let out = std::env::temp_dir().join(format!("specc-cli-{}-out.json", std::process::id()));
     let o = specc(&["compile", &example("phi1.spec"), "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0));

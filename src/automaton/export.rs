@@ -156,6 +156,26 @@ fn escape(s: &str) -> String {
     s.replace('\\', "\\\\").replace('"', "\\\"")
 }
 
+/// HOA's atomic proposition names: each predicate as `mu >= 0`, which is what it means
+/// and, unlike its source text, tells apart the two predicates of `x in [a, b]` (tools
+/// such as Spot refuse an automaton that names one proposition twice). Two predicates
+/// whose `mu` print alike (`-(1)` and the constant `-1`, say) get their index added.
+fn ap_names(spec: &CompiledSpec) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    spec.predicates
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let name = format!("{} >= 0", p.mu.display(&spec.state));
+            if seen.insert(name.clone()) {
+                name
+            } else {
+                format!("{name} (p{i})")
+            }
+        })
+        .collect()
+}
+
 /// HOA v1. HOA has no finite-word acceptance, so accepting states carry set 0 under
 /// `Inf(0)` and a header comment says that acceptance is on finite words.
 pub fn to_hoa(spec: &CompiledSpec) -> String {
@@ -166,7 +186,7 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
     let _ = writeln!(out, "/* specc: acceptance is on finite words: a finite trace is accepted iff its run ends in a state of set 0. Missing transitions go to a rejecting sink. */");
     let _ = writeln!(out, "States: {}", a.num_states());
     let _ = writeln!(out, "Start: {}", a.initial().0);
-    let aps: Vec<String> = spec.predicates.iter().map(|p| format!("\"{}\"", escape(&p.text))).collect();
+    let aps: Vec<String> = ap_names(spec).iter().map(|name| format!("\"{}\"", escape(name))).collect();
     let _ = writeln!(out, "AP: {k}{}{}", if k > 0 { " " } else { "" }, aps.join(" "));
     let _ = writeln!(out, "Acceptance: 1 Inf(0)");
     let _ = writeln!(out, "acc-name: Buchi");
@@ -373,4 +393,22 @@ fn expr_from_json(v: &Value, path: &str, dim: usize) -> Result<Expr, LoadError> 
         "norm" => Expr::Norm(list()?),
         other => return Err(err(path, format!("unknown expression tag `{other}`"))),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logic::{Expr, Predicate};
+    use std::sync::Arc;
+
+    #[test]
+    fn hoa_names_each_proposition_once() {
+        let mut spec = crate::compile_str("state x\nspec s = F (x in [0, 1])\n", &Default::default(), &Default::default())
+            .expect("a valid spec")
+            .remove(0);
+        // Two more that print alike: a negated 1 and the constant -1.
+        spec.predicates.push(Predicate { mu: Expr::Neg(Arc::new(Expr::constant(1.0))), text: "-(1)".into() });
+        spec.predicates.push(Predicate { mu: Expr::constant(-1.0), text: "-1".into() });
+        assert_eq!(ap_names(&spec), ["x - 0 >= 0", "1 - x >= 0", "-1 >= 0", "-1 >= 0 (p3)"]);
+    }
 }
