@@ -3,8 +3,8 @@
 //! and a readable listing for people and snapshot tests. Loading validates everything
 //! and reports the first problem as a typed error.
 
-use std::sync::Arc;
 use std::fmt::{self, Write as _};
+use std::sync::Arc;
 
 use serde_json::{json, Value};
 

@@ -2,8 +2,8 @@
 //! the file in one run. Error codes: E01xx names, E02xx types, E03xx bounds and
 //! windows, E04xx items.
 
-use std::sync::Arc;
 use rustc_hash::FxHashMap as HashMap;
+use std::sync::Arc;
 
 use super::expr::Expr;
 use super::formula::{Formula, Window};

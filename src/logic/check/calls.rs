@@ -1,7 +1,7 @@
 //! Lowering function calls: arity, and `dist` of two points of one dimension.
 
-use std::sync::Arc;
 use rustc_hash::FxHashMap as HashMap;
+use std::sync::Arc;
 
 use super::Checker;
 use crate::logic::expr::Expr;

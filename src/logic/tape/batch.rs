@@ -292,8 +292,8 @@ fn binary(out: &mut [f64], a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) {
 mod tests {
     use super::super::tests::v;
     use super::*;
-    use std::sync::Arc;
     use crate::logic::Expr;
+    use std::sync::Arc;
 
     #[test]
     fn batch_evaluation_and_gradient_match_the_one_state_forms() {
