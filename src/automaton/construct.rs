@@ -154,7 +154,7 @@ pub fn construct(dd: &mut Dd, formula: &Nnf, max_states: usize, max_nodes: usize
         and_memo: HashMap::default(),
         or_memo: HashMap::default(),
     };
-    let root = b.terms.from_nnf(formula);
+    let root = b.terms.add_nnf(formula);
     // State 0 is the fresh initial state; the others are leaves, by leaf value.
     let mut obligations: Vec<Option<u32>> = vec![None];
     let mut state_of_leaf: HashMap<u32, u32> = HashMap::default();

@@ -79,33 +79,33 @@ impl Terms {
     }
 
     /// Interns a normal-form formula.
-    pub fn from_nnf(&mut self, f: &Nnf) -> TermId {
+    pub fn add_nnf(&mut self, f: &Nnf) -> TermId {
         match f {
             Nnf::True => TRUE,
             Nnf::False => FALSE,
             Nnf::Lit(i, pos) => self.lit(*i as u32, *pos),
             Nnf::And(v) => {
-                let parts = v.iter().map(|g| self.from_nnf(g)).collect();
+                let parts = v.iter().map(|g| self.add_nnf(g)).collect();
                 self.and(parts)
             }
             Nnf::Or(v) => {
-                let parts = v.iter().map(|g| self.from_nnf(g)).collect();
+                let parts = v.iter().map(|g| self.add_nnf(g)).collect();
                 self.or(parts)
             }
             Nnf::Next(a) => {
-                let a = self.from_nnf(a);
+                let a = self.add_nnf(a);
                 self.next(a)
             }
             Nnf::WeakNext(a) => {
-                let a = self.from_nnf(a);
+                let a = self.add_nnf(a);
                 self.weak_next(a)
             }
             Nnf::Until(w, l, r) => {
-                let (l, r) = (self.from_nnf(l), self.from_nnf(r));
+                let (l, r) = (self.add_nnf(l), self.add_nnf(r));
                 self.until(*w, l, r)
             }
             Nnf::Release(w, l, r) => {
-                let (l, r) = (self.from_nnf(l), self.from_nnf(r));
+                let (l, r) = (self.add_nnf(l), self.add_nnf(r));
                 self.release(*w, l, r)
             }
         }

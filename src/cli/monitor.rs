@@ -49,7 +49,7 @@ fn finite(v: f64) -> serde_json::Value {
 }
 
 pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
-    if !(args.margin >= 0.0) || !(args.tau > 0.0) {
+    if args.margin.is_nan() || args.margin < 0.0 || args.tau.is_nan() || args.tau <= 0.0 {
         eprintln!("error: --margin must be >= 0 and --tau > 0");
         return Err(Reported);
     }
@@ -72,6 +72,7 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     // The run, step by step: the state after reading x_t (None = rejecting sink).
     let mut run: Vec<Option<u32>> = Vec::with_capacity(n);
     let mut state = Some(spec.automaton.initial());
+    #[allow(clippy::needless_range_loop)] // t picks a column of every predicate's row
     for t in 0..n {
         state = state.and_then(|s| spec.automaton.step(s, &|i| mu[i][t] >= 0.0));
         run.push(state.map(|s| s.0));

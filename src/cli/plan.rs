@@ -119,16 +119,16 @@ pub(crate) fn setup_from(
         let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
         bad_value(path, &text, "semiring", format!("unknown semiring `{}`; the semirings are {}", o.semiring, names.join(", ")))
     })?;
-    if !(o.tau > 0.0) {
+    if o.tau.is_nan() || o.tau <= 0.0 {
         return Err(bad_value(path, &text, "tau", "must be > 0".into()));
     }
-    if !(o.margin >= 0.0) {
+    if o.margin.is_nan() || o.margin < 0.0 {
         return Err(bad_value(path, &text, "margin", "must be >= 0".into()));
     }
     let opt = &scenario.optimizer;
     let method = Method::parse(&opt.method)
         .ok_or_else(|| bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\" or \"gradient\"", opt.method)))?;
-    if !(opt.learning_rate > 0.0) {
+    if opt.learning_rate.is_nan() || opt.learning_rate <= 0.0 {
         return Err(bad_value(path, &text, "learning_rate", "must be > 0".into()));
     }
     let init = match opt.init.as_str() {
@@ -143,7 +143,7 @@ pub(crate) fn setup_from(
         "effort" => After::Effort(p.effort_weight),
         other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"stop\", \"margin\" or \"effort\""))),
     };
-    if !(p.plateau_tau >= 0.0) {
+    if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
         return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
     }
     if p.horizon == 0 || scenario.mpc.horizon == 0 {

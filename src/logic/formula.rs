@@ -35,13 +35,7 @@ impl Window {
         let (first, second) = if self.lo <= other.lo { (self, other) } else { (other, self) };
         match first.hi {
             None => Some(first),
-            Some(h) if (second.lo as u64) <= h as u64 + 1 => Some(Window {
-                lo: first.lo,
-                hi: match second.hi {
-                    None => None,
-                    Some(h2) => Some(h.max(h2)),
-                },
-            }),
+            Some(h) if (second.lo as u64) <= h as u64 + 1 => Some(Window { lo: first.lo, hi: second.hi.map(|h2| h.max(h2)) }),
             Some(_) => None,
         }
     }

@@ -405,11 +405,10 @@ mod tests {
         let out = c.add_sum_of_products(&cubes);
         assert!(c.gates.len() < 8 * 3, "factoring shares gates: {}", c.gates.len());
         let mu = [0.3, -0.2, 0.5, 0.1, 0.7, -0.4];
-        for s in [SoftMaxPlus { tau: 0.2 }] {
-            let mut v = vec![0.0; c.gates.len()];
-            c.eval(&s, 0.0, &mu, &mut v);
-            assert!((v[out as usize] - direct(&s, &cubes, &mu)).abs() < 1e-12);
-        }
+        let soft = SoftMaxPlus { tau: 0.2 };
+        let mut v = vec![0.0; c.gates.len()];
+        c.eval(&soft, 0.0, &mu, &mut v);
+        assert!((v[out as usize] - direct(&soft, &cubes, &mu)).abs() < 1e-12);
         let mut v = vec![0.0; c.gates.len()];
         c.eval(&MaxPlus, 0.0, &mu, &mut v);
         assert_eq!(v[out as usize], direct(&MaxPlus, &cubes, &mu));

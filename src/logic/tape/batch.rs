@@ -105,6 +105,8 @@ impl Tape {
     }
 
     #[inline(always)]
+    // Each op states its local derivative; `-1.0` reads as one and compiles to a negation.
+    #[allow(clippy::neg_multiply)]
     fn backward_rows(&self, slots: &[f64], n: usize, adjoint: &mut BatchAdjoint, grad: &mut [f64]) {
         let BatchAdjoint { rows, live, .. } = adjoint;
         for i in (0..self.ops.len()).rev() {
@@ -318,9 +320,9 @@ mod tests {
         let mut adjoint = BatchAdjoint::default();
         adjoint.prepare(&tape, n);
         let seeds = [[1.0, 0.5, -2.0], [0.25, 1.0, 3.0]];
-        for k in 0..2 {
+        for (k, seed) in seeds.iter().enumerate() {
             let o = tape.output_slot(k);
-            adjoint.row_mut(o).iter_mut().zip(seeds[k]).for_each(|(a, s)| *a += s);
+            adjoint.row_mut(o).iter_mut().zip(seed).for_each(|(a, s)| *a += s);
         }
         let mut grad = vec![0.0; 6];
         tape.backward_batch(&slots, n, &mut adjoint, &mut grad);
@@ -330,8 +332,8 @@ mod tests {
             let mut one = vec![0.0; tape.slots()];
             let mut out = [0.0; 2];
             tape.eval(x, &mut one, &mut out);
-            for k in 0..2 {
-                assert_eq!(tape.output_row(&slots, n, k)[t], out[k]);
+            for (k, want) in out.iter().enumerate() {
+                assert_eq!(tape.output_row(&slots, n, k)[t], *want);
             }
             let mut adj = vec![0.0; tape.slots()];
             let mut g = [0.0; 2];
