@@ -398,8 +398,7 @@ fn expr_from_json(v: &Value, path: &str, dim: usize) -> Result<Expr, LoadError> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::logic::{Expr, Predicate};
-    use std::sync::Arc;
+    use crate::logic::Predicate;
 
     #[test]
     fn hoa_names_each_proposition_once() {
