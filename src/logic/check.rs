@@ -141,93 +141,127 @@ struct Checker<'a> {
     pred_names: Vec<String>,
     specs: Vec<(String, Span, Option<Formula<Atom>>)>,
     current_item: usize,
+    undefined: Vec<names::Undefined>,
 }
 
 /// Checks a parsed file and lowers its specs; see the module documentation.
 pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<Program, CheckError> {
-    let mut overrides: HashMap<&str, f64> = HashMap::default();
-    for (name, value) in &options.params {
-        overrides.insert(name.as_str(), *value);
+    let mut checker = FileChecker::new(source, options);
+    checker.items(&file.items);
+    checker.finish()
+}
+
+/// `check` for a file that arrives piece by piece, items in source order: a large
+/// file's first piece is checked while the rest still parses (`crate::check_str`).
+/// What needs the whole file waits for `finish`: whether an unknown name is defined
+/// further down, and whether every `--param` names a param.
+pub struct FileChecker<'a> {
+    c: Checker<'a>,
+    options: &'a CheckOptions,
+    overrides: HashMap<&'a str, f64>,
+    param_names: Vec<String>,
+    /// Every name with its first defining item, so that a use before the definition
+    /// can say where the definition is.
+    first_definitions: HashMap<String, (usize, Span)>,
+    next_item: usize,
+}
+
+impl<'a> FileChecker<'a> {
+    pub fn new(source: &'a str, options: &'a CheckOptions) -> FileChecker<'a> {
+        let overrides = options.params.iter().map(|(name, value)| (name.as_str(), *value)).collect();
+        let c = Checker {
+            source,
+            diags: Vec::new(),
+            symbols: HashMap::default(),
+            state: Vec::new(),
+            state_span: None,
+            params: Vec::new(),
+            defs: Vec::new(),
+            preds: Vec::new(),
+            pred_names: Vec::new(),
+            specs: Vec::new(),
+            current_item: 0,
+            undefined: Vec::new(),
+        };
+        FileChecker { c, options, overrides, param_names: Vec::new(), first_definitions: HashMap::default(), next_item: 0 }
     }
-    let param_names: Vec<&str> = file
-        .items
-        .iter()
-        .filter_map(|i| match i {
-            Item::Param { name, .. } => Some(name.text.as_str()),
-            _ => None,
-        })
-        .collect();
-    for (name, _) in &options.params {
-        if !param_names.contains(&name.as_str()) {
-            return Err(CheckError::UnknownParam {
-                name: name.clone(),
-                suggestion: closest(name, param_names.iter().copied()).map(str::to_string),
-            });
+
+    /// Checks the next items of the file.
+    pub fn items(&mut self, items: &[Item]) {
+        for item in items {
+            for n in item_names(item) {
+                if !self.first_definitions.contains_key(&n.text) {
+                    self.first_definitions.insert(n.text.clone(), (self.next_item, n.span));
+                }
+            }
+            if let Item::Param { name, .. } = item {
+                self.param_names.push(name.text.clone());
+            }
+            self.c.current_item = self.next_item;
+            self.c.item(item, &self.overrides);
+            self.next_item += 1;
         }
     }
 
-    let mut c = Checker {
-        source,
-        diags: Vec::new(),
-        symbols: HashMap::default(),
-        state: Vec::new(),
-        state_span: None,
-        params: Vec::new(),
-        defs: Vec::new(),
-        preds: Vec::new(),
-        pred_names: Vec::new(),
-        specs: Vec::new(),
-        current_item: 0,
-    };
-    // Every name with its defining item first, so that a use before the definition
-    // can say where the definition is.
-    let mut later: HashMap<&str, (usize, Span)> = HashMap::default();
-    for (i, item) in file.items.iter().enumerate() {
-        for n in item_names(item) {
-            later.entry(n.text.as_str()).or_insert((i, n.span));
+    /// The lowered program, or every error of the file in source order.
+    pub fn finish(self) -> Result<Program, CheckError> {
+        let FileChecker { c, options, param_names, first_definitions, .. } = self;
+        for (name, _) in &options.params {
+            if !param_names.contains(name) {
+                return Err(CheckError::UnknownParam {
+                    name: name.clone(),
+                    suggestion: closest(name, param_names.iter().map(String::as_str)).map(str::to_string),
+                });
+            }
         }
+        let mut c = c;
+        c.defined_later(&first_definitions);
+        c.lower()
     }
-    for (i, item) in file.items.iter().enumerate() {
-        c.current_item = i;
-        c.item(item, &overrides, &later);
+}
+
+impl Checker<'_> {
+    /// The program, once every item is checked: the specs' atoms numbered.
+    fn lower(mut self) -> Result<Program, CheckError> {
+        if self.state_span.is_none() {
+            self.diags.push(
+                Diagnostic::new("E0401", "the file has no `state` item", Span::new(0, 0), "expected `state` here")
+                    .with_help("name the state components first, for example `state x, y`"),
+            );
+        }
+        if !self.diags.is_empty() {
+            self.diags.sort_by_key(|d| d.primary.span.start);
+            return Err(CheckError::Source(self.diags));
+        }
+        let source = self.source;
+        let specs = std::mem::take(&mut self.specs)
+            .into_iter()
+            .map(|(name, span, f)| {
+                let f = f.expect("no diagnostics, so every spec lowered");
+                let mut predicates: Vec<Predicate> = Vec::new();
+                let formula = f.map_atoms(&mut |a: Atom| {
+                    if let Some(i) = predicates.iter().position(|p| p.mu == a.mu) {
+                        i
+                    } else {
+                        predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
+                        predicates.len() - 1
+                    }
+                });
+                Spec { name, span, predicates, formula }
+            })
+            .collect();
+        let lowered_preds = std::mem::take(&mut self.preds);
+        let preds = std::mem::take(&mut self.pred_names)
+            .into_iter()
+            .zip(lowered_preds)
+            .map(|(name, f)| {
+                let mut atoms = Vec::new();
+                f.expect("no diagnostics, so every pred lowered").into_atoms(&mut atoms);
+                NamedPred { name, atoms: atoms.into_iter().map(|a| a.mu).collect() }
+            })
+            .collect();
+        Ok(Program { state: self.state, params: self.params, specs, preds })
     }
-    if c.state_span.is_none() {
-        c.diags.push(
-            Diagnostic::new("E0401", "the file has no `state` item", Span::new(0, 0), "expected `state` here")
-                .with_help("name the state components first, for example `state x, y`"),
-        );
-    }
-    if !c.diags.is_empty() {
-        c.diags.sort_by_key(|d| d.primary.span.start);
-        return Err(CheckError::Source(c.diags));
-    }
-    let specs = std::mem::take(&mut c.specs)
-        .into_iter()
-        .map(|(name, span, f)| {
-            let f = f.expect("no diagnostics, so every spec lowered");
-            let mut predicates: Vec<Predicate> = Vec::new();
-            let formula = f.map_atoms(&mut |a: Atom| {
-                if let Some(i) = predicates.iter().position(|p| p.mu == a.mu) {
-                    i
-                } else {
-                    predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
-                    predicates.len() - 1
-                }
-            });
-            Spec { name, span, predicates, formula }
-        })
-        .collect();
-    let lowered_preds = std::mem::take(&mut c.preds);
-    let preds = std::mem::take(&mut c.pred_names)
-        .into_iter()
-        .zip(lowered_preds)
-        .map(|(name, f)| {
-            let mut atoms = Vec::new();
-            f.expect("no diagnostics, so every pred lowered").into_atoms(&mut atoms);
-            NamedPred { name, atoms: atoms.into_iter().map(|a| a.mu).collect() }
-        })
-        .collect();
-    Ok(Program { state: c.state, params: c.params, specs, preds })
 }
 
 /// `text` with each run of white space as one space, and none at either end.
@@ -285,7 +319,7 @@ impl<'a> Checker<'a> {
         true
     }
 
-    fn item(&mut self, item: &Item, overrides: &HashMap<&str, f64>, later: &HashMap<&str, (usize, Span)>) {
+    fn item(&mut self, item: &Item, overrides: &HashMap<&str, f64>) {
         match item {
             Item::State { names, span } => {
                 if let Some(first) = self.state_span {
@@ -318,14 +352,14 @@ impl<'a> Checker<'a> {
                 }
             }
             Item::Def { name, body, .. } => {
-                let lowered = self.real(body, later);
+                let lowered = self.real(body);
                 let idx = self.defs.len();
                 if self.declare(name, Kind::Def, idx) {
                     self.defs.push(lowered);
                 }
             }
             Item::Pred { name, body, .. } => {
-                let lowered = self.formula(body, false, later);
+                let lowered = self.formula(body, false);
                 let idx = self.preds.len();
                 if self.declare(name, Kind::Pred, idx) {
                     self.preds.push(lowered);
@@ -333,7 +367,7 @@ impl<'a> Checker<'a> {
                 }
             }
             Item::Spec { name, body, span } => {
-                let lowered = self.formula(body, true, later);
+                let lowered = self.formula(body, true);
                 let idx = self.specs.len();
                 if self.declare(name, Kind::Spec, idx) {
                     self.specs.push((name.text.clone(), *span, lowered));
@@ -343,7 +377,7 @@ impl<'a> Checker<'a> {
     }
 
     /// Lowers a real-valued expression.
-    fn real(&mut self, e: &ast::Expr, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
+    fn real(&mut self, e: &ast::Expr) -> Option<Expr> {
         match &e.kind {
             ExprKind::Number(v) => {
                 if v.is_finite() {
@@ -354,7 +388,7 @@ impl<'a> Checker<'a> {
                 }
             }
             ExprKind::Name(n) => {
-                let sym = self.lookup(n, e.span, later)?;
+                let sym = self.lookup(n, e.span)?;
                 match sym.kind {
                     Kind::State => Some(Expr::Var(sym.index)),
                     Kind::Param => Some(Expr::constant(self.params[sym.index].value)),
@@ -375,12 +409,12 @@ impl<'a> Checker<'a> {
             }
             // `-` of a literal is folded (exactly, in IEEE arithmetic): `-1.0` is the
             // constant -1, as a reader expects in a printed predicate.
-            ExprKind::Neg(a) => Some(match self.real(a, later)? {
+            ExprKind::Neg(a) => Some(match self.real(a)? {
                 Expr::Const(c) => Expr::constant(-c.get()),
                 other => Expr::Neg(Arc::new(other)),
             }),
             ExprKind::Arith(op, a, b) => {
-                let (a, b) = (self.real(a, later), self.real(b, later));
+                let (a, b) = (self.real(a), self.real(b));
                 let (a, b) = (Arc::new(a?), Arc::new(b?));
                 Some(match op {
                     ArithOp::Add => Expr::Add(a, b),
@@ -389,7 +423,7 @@ impl<'a> Checker<'a> {
                     ArithOp::Div => Expr::Div(a, b),
                 })
             }
-            ExprKind::Call(f, args) => self.call(*f, args, e.span, later),
+            ExprKind::Call(f, args) => self.call(*f, args, e.span),
             ExprKind::Tuple(_) => {
                 self.error(
                     Diagnostic::new("E0203", "a tuple is not a number", e.span, "tuple")
@@ -408,12 +442,12 @@ impl<'a> Checker<'a> {
     }
 
     /// Lowers a formula; `temporal` is false inside `pred` items.
-    fn formula(&mut self, e: &ast::Expr, temporal: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Formula<Atom>> {
+    fn formula(&mut self, e: &ast::Expr, temporal: bool) -> Option<Formula<Atom>> {
         match &e.kind {
             ExprKind::Bool(true) => Some(Formula::True),
             ExprKind::Bool(false) => Some(Formula::False),
             ExprKind::Name(n) => {
-                let sym = self.lookup(n, e.span, later)?;
+                let sym = self.lookup(n, e.span)?;
                 match sym.kind {
                     Kind::Pred => self.preds[sym.index].clone(),
                     Kind::Spec if temporal => self.specs[sym.index].2.clone(),
@@ -440,7 +474,7 @@ impl<'a> Checker<'a> {
                 }
             }
             ExprKind::Compare(op, a, b) => {
-                let (la, lb) = (self.real(a, later), self.real(b, later));
+                let (la, lb) = (self.real(a), self.real(b));
                 let (ge, strict_name) = match op {
                     CompareOp::Ge | CompareOp::Gt => (true, ""),
                     CompareOp::Le | CompareOp::Lt => (false, ""),
@@ -458,7 +492,7 @@ impl<'a> Checker<'a> {
                 Some(Formula::Atom(Atom { mu, span: e.span }))
             }
             ExprKind::In(x, lo, hi) => {
-                let (lx, llo, lhi) = (self.real(x, later), self.real(lo, later), self.real(hi, later));
+                let (lx, llo, lhi) = (self.real(x), self.real(lo), self.real(hi));
                 let (lx, llo, lhi) = (lx?, llo?, lhi?);
                 if let (Some(a), Some(b)) = (llo.const_value(), lhi.const_value()) {
                     if a > b {
@@ -479,14 +513,14 @@ impl<'a> Checker<'a> {
                     Formula::Atom(Atom { mu: Expr::Sub(Arc::new(lhi), Arc::new(lx)), span: e.span }),
                 ]))
             }
-            ExprKind::Not(a) => Some(Formula::Not(Box::new(self.formula(a, temporal, later)?))),
+            ExprKind::Not(a) => Some(Formula::Not(Box::new(self.formula(a, temporal)?))),
             ExprKind::And(v) | ExprKind::Or(v) => {
-                let parts: Vec<Option<Formula<Atom>>> = v.iter().map(|p| self.formula(p, temporal, later)).collect();
+                let parts: Vec<Option<Formula<Atom>>> = v.iter().map(|p| self.formula(p, temporal)).collect();
                 let parts: Vec<Formula<Atom>> = parts.into_iter().collect::<Option<_>>()?;
                 Some(if matches!(e.kind, ExprKind::And(_)) { Formula::And(parts) } else { Formula::Or(parts) })
             }
             ExprKind::Implies(a, b) | ExprKind::Iff(a, b) => {
-                let (fa, fb) = (self.formula(a, temporal, later), self.formula(b, temporal, later));
+                let (fa, fb) = (self.formula(a, temporal), self.formula(b, temporal));
                 let (fa, fb) = (Box::new(fa?), Box::new(fb?));
                 Some(if matches!(e.kind, ExprKind::Implies(..)) { Formula::Implies(fa, fb) } else { Formula::Iff(fa, fb) })
             }
@@ -494,13 +528,13 @@ impl<'a> Checker<'a> {
                 if !temporal {
                     return self.no_temporal(e.span);
                 }
-                let inner = self.formula(a, temporal, later);
+                let inner = self.formula(a, temporal);
                 let op_span = Span { start: e.span.start, end: a.span.start.max(e.span.start) };
                 let f = match p {
                     TemporalPrefix::Next => return Some(Formula::Next(Box::new(inner?))),
                     TemporalPrefix::WeakNext => return Some(Formula::WeakNext(Box::new(inner?))),
                     TemporalPrefix::NextN(n) => {
-                        let n = self.bound(n, false, later);
+                        let n = self.bound(n, false);
                         let (n, inner) = (n?, inner?);
                         let n = n.expect("bound() refuses inf here");
                         return Some(match n {
@@ -510,11 +544,11 @@ impl<'a> Checker<'a> {
                         });
                     }
                     TemporalPrefix::Eventually(b) => {
-                        let w = self.window(b.as_ref(), true, later);
+                        let w = self.window(b.as_ref(), true);
                         Formula::Eventually(w?, Box::new(inner?))
                     }
                     TemporalPrefix::Always(b) => {
-                        let w = self.window(b.as_ref(), true, later);
+                        let w = self.window(b.as_ref(), true);
                         Formula::Always(w?, Box::new(inner?))
                     }
                     TemporalPrefix::StrongAlways(b) => {
@@ -525,7 +559,7 @@ impl<'a> Checker<'a> {
                             );
                             return None;
                         }
-                        let w = self.window(Some(b), false, later);
+                        let w = self.window(Some(b), false);
                         let (w, inner) = (w?, inner?);
                         Formula::StrongAlways(w.lo, w.hi.expect("inf refused above"), Box::new(inner))
                     }
@@ -537,7 +571,7 @@ impl<'a> Checker<'a> {
                 if !temporal {
                     return self.no_temporal(e.span);
                 }
-                let (fa, fb) = (self.formula(a, temporal, later), self.formula(b, temporal, later));
+                let (fa, fb) = (self.formula(a, temporal), self.formula(b, temporal));
                 let (bounds, word, boundable) = match op {
                     TemporalBinary::Until(bd) => (bd, "U", true),
                     TemporalBinary::Release(bd) => (bd, "R", true),
@@ -553,7 +587,7 @@ impl<'a> Checker<'a> {
                         return None;
                     }
                 }
-                let w = self.window(bounds.as_ref(), true, later);
+                let w = self.window(bounds.as_ref(), true);
                 let (w, fa, fb) = (w?, Box::new(fa?), Box::new(fb?));
                 Some(match op {
                     TemporalBinary::Until(_) => Formula::Until(w, fa, fb),

@@ -1,15 +1,13 @@
 //! Resolving `[a,b]` and `X[n]` bounds to step counts: literals, params and `inf`,
 //! with the errors the language defines (E03xx).
 
-use rustc_hash::FxHashMap as HashMap;
-
 use super::{Checker, Kind, MAX_BOUND};
 use crate::logic::formula::Window;
 use crate::syntax::ast::{Bound, BoundValue, Bounds};
 use crate::syntax::{Diagnostic, Span};
 
 impl Checker<'_> {
-    pub(super) fn window(&mut self, b: Option<&Bounds>, allow_inf: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Window> {
+    pub(super) fn window(&mut self, b: Option<&Bounds>, allow_inf: bool) -> Option<Window> {
         let Some(b) = b else { return Some(Window::ALL) };
         if b.colon {
             let sep = Span { start: b.lo.span.end, end: b.hi.span.start };
@@ -26,8 +24,8 @@ impl Checker<'_> {
             );
             return None;
         }
-        let lo = self.bound(&b.lo, false, later);
-        let hi = self.bound(&b.hi, allow_inf, later);
+        let lo = self.bound(&b.lo, false);
+        let hi = self.bound(&b.hi, allow_inf);
         let (lo, hi) = (lo?.expect("lower bound is finite"), hi?);
         if let Some(h) = hi {
             if lo > h {
@@ -47,7 +45,7 @@ impl Checker<'_> {
     }
 
     /// Resolves one bound to a step count (`None` for `inf`).
-    pub(super) fn bound(&mut self, b: &Bound, allow_inf: bool, later: &HashMap<&str, (usize, Span)>) -> Option<Option<u32>> {
+    pub(super) fn bound(&mut self, b: &Bound, allow_inf: bool) -> Option<Option<u32>> {
         let value = match &b.value {
             BoundValue::Inf => {
                 if b.negative || !allow_inf {
@@ -69,7 +67,7 @@ impl Checker<'_> {
                 *value
             }
             BoundValue::Name(n) => {
-                let sym = self.lookup(n, b.span, later)?;
+                let sym = self.lookup(n, b.span)?;
                 if sym.kind != Kind::Param {
                     self.error(
                         Diagnostic::new(

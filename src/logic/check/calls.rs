@@ -1,6 +1,5 @@
 //! Lowering function calls: arity, and `dist` of two points of one dimension.
 
-use rustc_hash::FxHashMap as HashMap;
 use std::sync::Arc;
 
 use super::Checker;
@@ -9,7 +8,7 @@ use crate::syntax::ast::{self, ExprKind, Function};
 use crate::syntax::{Diagnostic, Span};
 
 impl Checker<'_> {
-    pub(super) fn call(&mut self, f: Function, args: &[ast::Expr], span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Expr> {
+    pub(super) fn call(&mut self, f: Function, args: &[ast::Expr], span: Span) -> Option<Expr> {
         let arity_error = |c: &mut Self, want: &str| {
             c.error(
                 Diagnostic::new(
@@ -31,7 +30,7 @@ impl Checker<'_> {
                 if args.len() != 1 {
                     return arity_error(self, "1 argument");
                 }
-                let a = Arc::new(self.real(&args[0], later)?);
+                let a = Arc::new(self.real(&args[0])?);
                 Some(match f {
                     Function::Abs => Expr::Abs(a),
                     Function::Sqrt => Expr::Sqrt(a),
@@ -45,7 +44,7 @@ impl Checker<'_> {
                 if args.len() < min_args {
                     return arity_error(self, if min_args == 1 { "at least 1 argument" } else { "at least 2 arguments" });
                 }
-                let lowered: Vec<Option<Expr>> = args.iter().map(|a| self.real(a, later)).collect();
+                let lowered: Vec<Option<Expr>> = args.iter().map(|a| self.real(a)).collect();
                 let lowered: Option<Vec<Expr>> = lowered.into_iter().collect();
                 let lowered = lowered?;
                 Some(match f {
@@ -61,10 +60,10 @@ impl Checker<'_> {
                 let point = |c: &mut Self, a: &ast::Expr| -> Option<Vec<Expr>> {
                     match &a.kind {
                         ExprKind::Tuple(items) => {
-                            let v: Vec<Option<Expr>> = items.iter().map(|i| c.real(i, later)).collect();
+                            let v: Vec<Option<Expr>> = items.iter().map(|i| c.real(i)).collect();
                             v.into_iter().collect()
                         }
-                        _ => c.real(a, later).map(|e| vec![e]),
+                        _ => c.real(a).map(|e| vec![e]),
                     }
                 };
                 let (p, q) = (point(self, &args[0]), point(self, &args[1]));

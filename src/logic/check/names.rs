@@ -9,7 +9,7 @@ use crate::syntax::{closest, Diagnostic, Span};
 impl Checker<'_> {
     /// Looks a name up for use at `span`; reports unknown names and uses before the
     /// definition.
-    pub(super) fn lookup(&mut self, name: &str, span: Span, later: &HashMap<&str, (usize, Span)>) -> Option<Symbol> {
+    pub(super) fn lookup(&mut self, name: &str, span: Span) -> Option<Symbol> {
         if let Some(sym) = self.symbols.get(name) {
             return Some(*sym);
         }
@@ -20,8 +20,26 @@ impl Checker<'_> {
             );
             return None;
         }
-        if let Some(&(item, def_span)) = later.get(name) {
-            let d = if item == self.current_item {
+        let mut d = Diagnostic::new("E0105", format!("unknown name `{name}`"), span, "not defined in this file");
+        let names: Vec<&str> = self.symbols.keys().map(String::as_str).collect();
+        if let Some(s) = closest(name, names) {
+            d = d.with_help(format!("did you mean `{s}`?"));
+        }
+        // Whether a later item defines it is known only once the whole file is read
+        // (a large file arrives piece by piece): `defined_later` may replace this.
+        self.undefined.push(Undefined { name: name.to_string(), diagnostic: self.diags.len(), item: self.current_item });
+        self.error(d);
+        None
+    }
+
+    /// Turns each "unknown name" whose name the file defines after all into the
+    /// diagnostic that says so: used in its own definition, or before it.
+    /// `first_definitions` holds, for every name, its first defining item and span.
+    pub(super) fn defined_later(&mut self, first_definitions: &HashMap<String, (usize, Span)>) {
+        for u in std::mem::take(&mut self.undefined) {
+            let Some(&(item, def_span)) = first_definitions.get(&u.name) else { continue };
+            let (name, span) = (&u.name, self.diags[u.diagnostic].primary.span);
+            self.diags[u.diagnostic] = if item == u.item {
                 Diagnostic::new("E0103", format!("`{name}` is used in its own definition"), span, "refers to itself")
                     .with_help("a definition may use only names defined before it")
             } else {
@@ -30,15 +48,16 @@ impl Checker<'_> {
                     .with_secondary(def_span, format!("defined later, on line {line}"))
                     .with_help("move the definition above its first use")
             };
-            self.error(d);
-            return None;
         }
-        let mut d = Diagnostic::new("E0105", format!("unknown name `{name}`"), span, "not defined in this file");
-        let names: Vec<&str> = self.symbols.keys().map(String::as_str).collect();
-        if let Some(s) = closest(name, names) {
-            d = d.with_help(format!("did you mean `{s}`?"));
-        }
-        self.error(d);
-        None
     }
+}
+
+/// A use of a name that was not defined when the use was checked.
+#[derive(Clone, Debug)]
+pub(super) struct Undefined {
+    pub(super) name: String,
+    /// Index of its "unknown name" diagnostic.
+    pub(super) diagnostic: usize,
+    /// The item that uses it.
+    pub(super) item: usize,
 }
