@@ -50,10 +50,18 @@ impl std::fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// Parses and checks spec source text.
+/// What checking an item costs, as a fraction of parsing it: callgrind on the generated
+/// 10 000-line file of `benches/front_end.rs`, 79M instructions for the checker against
+/// 820M for the parse. It sizes the first piece of a large file (`syntax::parse_into`).
+const CHECK_LEAD: f64 = 0.1;
+
+/// Parses and checks spec source text. A large file's first piece is checked while the
+/// rest still parses; the result is `logic::check` of `syntax::parse`'s file.
 pub fn check_str(source: &str, options: &CheckOptions) -> Result<Program, Error> {
-    let file = syntax::parse(source, Limits::default()).map_err(Error::Parse)?;
-    logic::check(&file, source, options).map_err(Error::Check)
+    let mut start = || logic::FileChecker::new(source, options);
+    let mut visit = |checker: &mut logic::FileChecker<'_>, items: Vec<syntax::ast::Item>| checker.items(&items);
+    let checker = syntax::parse_into(source, Limits::default(), CHECK_LEAD, &mut start, &mut visit).map_err(Error::Parse)?;
+    checker.finish().map_err(Error::Check)
 }
 
 /// Parses, checks and compiles every spec of a source text: the planner's entry point.

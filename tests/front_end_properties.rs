@@ -7,7 +7,7 @@ mod common;
 
 use common::formulas::{formula, render};
 use proptest::prelude::*;
-use specc::logic::{check, CheckOptions};
+use specc::logic::{check, CheckError, CheckOptions};
 use specc::syntax::{parse, print_file, Limits};
 
 /// The Debug form of a tree with every `Span { .. }` blanked, for comparing trees
@@ -185,4 +185,44 @@ fn large_files_report_errors_where_they_are() {
         let shift = offset_of_line(&broken, k) - (lines[0].len() + 1);
         assert_eq!(big.primary.span.start as usize, small_d.primary.span.start as usize + shift, "line {k}");
     }
+}
+
+/// `check_str` of a large file, which checks the first piece while the rest parses,
+/// against `check` of the whole parsed file: programs alike, or the same errors.
+fn checked_both_ways(source: &str, options: &CheckOptions) -> (Result<String, CheckError>, Result<String, CheckError>) {
+    let whole = check(&parse(source, Limits::default()).expect("the file parses"), source, options).map(|p| format!("{p:?}"));
+    let pieces = match specc::check_str(source, options) {
+        Ok(p) => Ok(format!("{p:?}")),
+        Err(specc::Error::Check(e)) => Err(e),
+        Err(other) => panic!("not a check error: {other}"),
+    };
+    (pieces, whole)
+}
+
+#[test]
+fn large_files_check_in_pieces_as_in_one() {
+    let lines = large_file();
+    let source = lines.join("\n") + "\n";
+    let (pieces, whole) = checked_both_ways(&source, &CheckOptions::default());
+    assert!(pieces.is_ok());
+    assert_eq!(pieces, whole);
+
+    // Names used before a definition that lies in the other piece, in their own
+    // definition, unknown with a suggestion, in both pieces; then an unknown --param.
+    let mut broken = lines.clone();
+    let last = lines.len() - 1;
+    broken[5] = "spec early = F p2999 & G nowhere".to_string();
+    broken[last - 4] = "pred late = x > 0 & late".to_string();
+    broken[last - 2] = "spec later = F p2998 & F q2999 & F tail".to_string();
+    broken.push("pred tail = y > 0".to_string());
+    let source = broken.join("\n") + "\n";
+    let (pieces, whole) = checked_both_ways(&source, &CheckOptions::default());
+    let Err(CheckError::Source(diagnostics)) = &pieces else { panic!("errors expected: {pieces:?}") };
+    let codes: Vec<&str> = diagnostics.iter().map(|d| d.code).collect();
+    assert_eq!(codes, ["E0104", "E0105", "E0103", "E0105", "E0104"], "{diagnostics:#?}");
+    assert_eq!(pieces, whole);
+    let options = CheckOptions { params: vec![("R".to_string(), 1.0)] };
+    let (pieces, whole) = checked_both_ways(&source, &options);
+    assert!(matches!(&pieces, Err(CheckError::UnknownParam { suggestion: Some(s), .. }) if s == "r"), "{pieces:?}");
+    assert_eq!(pieces, whole);
 }

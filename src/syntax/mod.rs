@@ -11,7 +11,7 @@ mod print;
 mod syntax_error;
 
 pub use diagnostic::{closest, Diagnostic, Diagnostics, Label};
-pub use parser::{parse, Limits};
+pub use parser::{parse, parse_into, Limits};
 pub use print::{print_expr, print_file};
 
 /// A byte range `start..end` in the source text.

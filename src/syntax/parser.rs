@@ -39,6 +39,23 @@ impl Default for Limits {
 /// Files of 64 KiB and more are parsed in pieces on scoped threads, one per core (at
 /// most 8), all joined before this returns; the result is the same as on one thread.
 pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
+    let mut collect = |all: &mut Vec<Item>, mut items: Vec<Item>| all.append(&mut items);
+    parse_into(source, limits, 0.0, &mut Vec::new, &mut collect).map(|items| File { items })
+}
+
+/// `parse`, handing the file's items to `visit` in source order instead of keeping
+/// them: a large file's first piece is visited (and, unless `visit` keeps its items,
+/// freed) while the others still parse. `lead` is what `visit` costs per item as a
+/// fraction of the parse (see `pieces::parse_into`). When a piece fails, what `start`
+/// made is dropped and the file is parsed again in one piece into a new one, so a
+/// caller sees every item exactly once, or an error.
+pub fn parse_into<T>(
+    source: &str,
+    limits: Limits,
+    lead: f64,
+    start: &mut dyn FnMut() -> T,
+    visit: &mut dyn FnMut(&mut T, Vec<Item>),
+) -> Result<T, Vec<Diagnostic>> {
     if source.len() > limits.max_bytes {
         return Err(vec![Diagnostic::new(
             "E0003",
@@ -56,15 +73,17 @@ pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
         )
         .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow")]);
     }
-    let items = match pieces::parse(source, limits.max_ast_depth) {
-        Some(items) => items,
-        None => items_of(source, limits.max_ast_depth).map_err(|e| match e {
-            // Parsed again with pest's attempt tracking on; see pest_error.
-            ItemsError::Syntax(e) => vec![pest_error(*e, source)],
-            ItemsError::Walk(d) => vec![d],
-        })?,
-    };
-    Ok(File { items })
+    if let Some(value) = pieces::parse_into(source, limits.max_ast_depth, lead, start, visit) {
+        return Ok(value);
+    }
+    let items = items_of(source, limits.max_ast_depth).map_err(|e| match e {
+        // Parsed again with pest's attempt tracking on; see pest_error.
+        ItemsError::Syntax(e) => vec![pest_error(*e, source)],
+        ItemsError::Walk(d) => vec![d],
+    })?;
+    let mut value = start();
+    visit(&mut value, items);
+    Ok(value)
 }
 
 /// Why a text has no items: pest refused it, or the walk over its pairs did (or

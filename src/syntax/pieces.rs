@@ -30,52 +30,73 @@ const MAX_PIECES: usize = 8;
 
 const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
 
-/// A large file's items parsed in pieces on parallel threads, or None
-/// when the file is small, the machine has one core, or any piece fails; the caller
-/// then parses the file in one piece, so errors are reported as always.
-pub(super) fn parse(source: &str, max_ast_depth: usize) -> Option<Vec<Item>> {
+/// A large file's items parsed in pieces on parallel threads and handed to `visit`
+/// in source order, or None when the file is small, the machine has one core, or any
+/// piece fails; the caller then parses the file in one piece, so errors are reported
+/// as always. `visit` runs on this thread.
+///
+/// `lead` is what `visit` costs per item, as a fraction of what parsing it costs: this
+/// thread parses the first piece and visits it while the others are still parsing, so
+/// its piece is made that much shorter for all to finish together (0 for equal pieces).
+/// Freeing the visited items on another thread was measured too: a quarter slower, as
+/// the allocator's arenas then fight over the checker's allocations.
+pub(super) fn parse_into<T>(
+    source: &str,
+    max_ast_depth: usize,
+    lead: f64,
+    start: &mut dyn FnMut() -> T,
+    visit: &mut dyn FnMut(&mut T, Vec<Item>),
+) -> Option<T> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     if source.len() < MIN_BYTES_TO_CUT || threads < 2 {
         return None;
     }
-    let cuts = cuts(source, threads.min(MAX_PIECES));
-    parse_at_cuts(source, &cuts, max_ast_depth)
+    let cuts = cuts(source, threads.min(MAX_PIECES), lead);
+    visit_at_cuts(source, &cuts, max_ast_depth, start, visit)
 }
 
-fn parse_at_cuts(source: &str, cuts: &[usize], max_ast_depth: usize) -> Option<Vec<Item>> {
+fn visit_at_cuts<T>(
+    source: &str,
+    cuts: &[usize],
+    max_ast_depth: usize,
+    start: &mut dyn FnMut() -> T,
+    visit: &mut dyn FnMut(&mut T, Vec<Item>),
+) -> Option<T> {
     let bounds: Vec<(usize, usize)> =
         std::iter::once(0).chain(cuts.iter().copied()).zip(cuts.iter().copied().chain(std::iter::once(source.len()))).collect();
-    let results: Vec<Option<Vec<Item>>> = std::thread::scope(|scope| {
-        let handles: Vec<_> = bounds[1..]
-            .iter()
-            .map(|&(a, b)| std::thread::Builder::new().spawn_scoped(scope, move || items_of(&source[a..b], max_ast_depth).ok()))
-            .collect();
-        let (a, b) = bounds[0];
-        let mut results = vec![items_of(&source[a..b], max_ast_depth).ok()];
-        // A piece without its thread (none could be started, or it panicked) counts as
-        // failed: the caller parses the file again in one piece.
-        results.extend(handles.into_iter().map(|h| h.ok().and_then(|h| h.join().unwrap_or(None))));
-        results
-    });
-    let mut items = Vec::new();
-    for (piece, &(start, _)) in results.into_iter().zip(&bounds) {
-        let mut piece = piece?;
-        let by = u32::try_from(start).ok()?;
+    // Each thread also moves its piece's spans to the piece's place in the file.
+    let parse_piece = move |(a, b): (usize, usize)| -> Option<Vec<Item>> {
+        let mut items = items_of(&source[a..b], max_ast_depth).ok()?;
+        let by = u32::try_from(a).ok()?;
         if by > 0 {
-            piece.iter_mut().for_each(|item| shift(item, by));
+            items.iter_mut().for_each(|item| shift(item, by));
         }
-        items.append(&mut piece);
-    }
-    Some(items)
+        Some(items)
+    };
+    std::thread::scope(|scope| {
+        let handles: Vec<_> =
+            bounds[1..].iter().map(|&piece| std::thread::Builder::new().spawn_scoped(scope, move || parse_piece(piece))).collect();
+        let mut value = start();
+        visit(&mut value, parse_piece(bounds[0])?);
+        for handle in handles {
+            // A piece without its thread (none could be started, or it panicked) counts
+            // as failed: the caller parses the file again in one piece.
+            visit(&mut value, handle.ok().and_then(|h| h.join().unwrap_or(None))?);
+        }
+        Some(value)
+    })
 }
 
 /// Up to `pieces - 1` cut offsets, increasing, each the first cut (see the module
-/// documentation) after an equal share of the file.
-fn cuts(source: &str, pieces: usize) -> Vec<usize> {
+/// documentation) after its share of the file: equal shares, but the first shorter by
+/// `lead` (see `parse_into`).
+fn cuts(source: &str, pieces: usize, lead: f64) -> Vec<usize> {
+    let first = 1.0 / (1.0 + (1.0 + lead.max(0.0)) * (pieces as f64 - 1.0));
     let mut cuts = Vec::new();
     let mut from = 0;
     for k in 1..pieces {
-        let target = (source.len() / pieces * k).max(from);
+        let share = first + (1.0 - first) * (k - 1) as f64 / (pieces - 1) as f64;
+        let target = ((source.len() as f64 * share) as usize).max(from);
         match next_cut(source, target) {
             Some(c) => {
                 cuts.push(c);
@@ -157,6 +178,12 @@ fn shift(item: &mut Item, by: u32) {
 mod tests {
     use super::*;
 
+    /// The pieces' items, all collected, as `parser::parse` takes them.
+    fn parse_at_cuts(source: &str, cuts: &[usize], max_ast_depth: usize) -> Option<Vec<Item>> {
+        let mut visit = |all: &mut Vec<Item>, mut items: Vec<Item>| all.append(&mut items);
+        visit_at_cuts(source, cuts, max_ast_depth, &mut Vec::new, &mut visit)
+    }
+
     fn depth() -> usize {
         crate::syntax::Limits::default().max_ast_depth
     }
@@ -210,10 +237,23 @@ mod tests {
     fn a_large_file_parses_in_pieces() {
         let line = "pred p = x in [0, 1] & y < 2 // a comment\nspec s = F[0, 5] (p U !p)\n";
         let source = format!("state x, y\n{}", line.repeat(MIN_BYTES_TO_CUT / line.len() + 1));
-        let cuts = cuts(&source, 3);
+        let cuts = cuts(&source, 3, 0.0);
         assert_eq!(cuts.len(), 2);
         let items = parse_at_cuts(&source, &cuts, depth()).expect("every piece parses");
         assert_eq!(Some(items), items_of(&source, depth()).ok());
+    }
+
+    #[test]
+    fn a_lead_shortens_the_first_piece() {
+        let source = "spec s = a\n".repeat(10_000);
+        // Cuts fall on the first item line after the share (lines are 11 bytes).
+        assert_eq!(cuts(&source, 2, 0.0), [source.len() / 2 + 11]);
+        // The first piece and its visit (a tenth of its parse) take as long as the second.
+        let first = cuts(&source, 2, 0.1)[0] as f64 / source.len() as f64;
+        assert!((first - 1.0 / 2.1).abs() < 1e-3, "{first}");
+        let three = cuts(&source, 3, 0.1);
+        let (a, b) = (three[0] as f64, (three[1] - three[0]) as f64);
+        assert!((a * 1.1 - b).abs() <= 2.0 * 11.0, "{three:?}");
     }
 
     #[test]
@@ -223,7 +263,7 @@ mod tests {
         let all: Vec<usize> = std::iter::successors(next_cut(src, 0), |&c| next_cut(src, c)).collect();
         assert_eq!(all.iter().map(|&c| at(c)).collect::<Vec<_>>(), ["pred a", "spec s", "spec\tt"]);
         let half = all.iter().copied().find(|&c| c >= src.len() / 2);
-        assert_eq!(cuts(src, 2), half.into_iter().collect::<Vec<_>>());
-        assert!(cuts("state x", 4).is_empty());
+        assert_eq!(cuts(src, 2, 0.0), half.into_iter().collect::<Vec<_>>());
+        assert!(cuts("state x", 4, 0.0).is_empty());
     }
 }
