@@ -140,6 +140,7 @@ struct Checker<'a> {
     preds: Vec<Option<Formula<Atom>>>,
     pred_names: Vec<String>,
     specs: Vec<(String, Span, Option<Formula<Atom>>)>,
+    /// The item being checked (between items, the next one): its index in the file.
     current_item: usize,
     undefined: Vec<names::Undefined>,
 }
@@ -163,7 +164,6 @@ pub struct FileChecker<'a> {
     /// Every name with its first defining item, so that a use before the definition
     /// can say where the definition is.
     first_definitions: HashMap<String, (usize, Span)>,
-    next_item: usize,
 }
 
 impl<'a> FileChecker<'a> {
@@ -183,7 +183,7 @@ impl<'a> FileChecker<'a> {
             current_item: 0,
             undefined: Vec::new(),
         };
-        FileChecker { c, options, overrides, param_names: Vec::new(), first_definitions: HashMap::default(), next_item: 0 }
+        FileChecker { c, options, overrides, param_names: Vec::new(), first_definitions: HashMap::default() }
     }
 
     /// Checks the next items of the file.
@@ -191,21 +191,20 @@ impl<'a> FileChecker<'a> {
         for item in items {
             for n in item_names(item) {
                 if !self.first_definitions.contains_key(&n.text) {
-                    self.first_definitions.insert(n.text.clone(), (self.next_item, n.span));
+                    self.first_definitions.insert(n.text.clone(), (self.c.current_item, n.span));
                 }
             }
             if let Item::Param { name, .. } = item {
                 self.param_names.push(name.text.clone());
             }
-            self.c.current_item = self.next_item;
             self.c.item(item, &self.overrides);
-            self.next_item += 1;
+            self.c.current_item += 1;
         }
     }
 
     /// The lowered program, or every error of the file in source order.
     pub fn finish(self) -> Result<Program, CheckError> {
-        let FileChecker { c, options, param_names, first_definitions, .. } = self;
+        let FileChecker { mut c, options, param_names, first_definitions, .. } = self;
         for (name, _) in &options.params {
             if !param_names.contains(name) {
                 return Err(CheckError::UnknownParam {
@@ -214,7 +213,6 @@ impl<'a> FileChecker<'a> {
                 });
             }
         }
-        let mut c = c;
         c.defined_later(&first_definitions);
         c.lower()
     }
