@@ -7,13 +7,16 @@ use std::sync::Arc;
 
 use super::expr::Expr;
 use super::formula::{Formula, Window};
-use super::{NamedPred, Param, Predicate, Program, Spec};
+use super::{Param, Program};
 use crate::syntax::ast::{self, ArithOp, BoundValue, CompareOp, ExprKind, Item, TemporalBinary, TemporalPrefix};
-use crate::syntax::{closest, Diagnostic, Span};
+use crate::syntax::{Diagnostic, Span};
 
 mod bounds;
 mod calls;
+mod file;
 mod names;
+
+pub use file::FileChecker;
 
 /// What `check` takes besides the file.
 #[derive(Clone, Debug, Default)]
@@ -150,135 +153,6 @@ pub fn check(file: &ast::File, source: &str, options: &CheckOptions) -> Result<P
     let mut checker = FileChecker::new(source, options);
     checker.items(&file.items);
     checker.finish()
-}
-
-/// `check` for a file that arrives piece by piece, items in source order: a large
-/// file's first piece is checked while the rest still parses (`crate::check_str`).
-/// What needs the whole file waits for `finish`: whether an unknown name is defined
-/// further down, and whether every `--param` names a param.
-pub struct FileChecker<'a> {
-    c: Checker<'a>,
-    options: &'a CheckOptions,
-    overrides: HashMap<&'a str, f64>,
-    param_names: Vec<String>,
-    /// Every name with its first defining item, so that a use before the definition
-    /// can say where the definition is.
-    first_definitions: HashMap<String, (usize, Span)>,
-}
-
-impl<'a> FileChecker<'a> {
-    pub fn new(source: &'a str, options: &'a CheckOptions) -> FileChecker<'a> {
-        let overrides = options.params.iter().map(|(name, value)| (name.as_str(), *value)).collect();
-        let c = Checker {
-            source,
-            diags: Vec::new(),
-            symbols: HashMap::default(),
-            state: Vec::new(),
-            state_span: None,
-            params: Vec::new(),
-            defs: Vec::new(),
-            preds: Vec::new(),
-            pred_names: Vec::new(),
-            specs: Vec::new(),
-            current_item: 0,
-            undefined: Vec::new(),
-        };
-        FileChecker { c, options, overrides, param_names: Vec::new(), first_definitions: HashMap::default() }
-    }
-
-    /// Checks the next items of the file.
-    pub fn items(&mut self, items: &[Item]) {
-        for item in items {
-            for n in item_names(item) {
-                if !self.first_definitions.contains_key(&n.text) {
-                    self.first_definitions.insert(n.text.clone(), (self.c.current_item, n.span));
-                }
-            }
-            if let Item::Param { name, .. } = item {
-                self.param_names.push(name.text.clone());
-            }
-            self.c.item(item, &self.overrides);
-            self.c.current_item += 1;
-        }
-    }
-
-    /// The lowered program, or every error of the file in source order.
-    pub fn finish(self) -> Result<Program, CheckError> {
-        let FileChecker { mut c, options, param_names, first_definitions, .. } = self;
-        for (name, _) in &options.params {
-            if !param_names.contains(name) {
-                return Err(CheckError::UnknownParam {
-                    name: name.clone(),
-                    suggestion: closest(name, param_names.iter().map(String::as_str)).map(str::to_string),
-                });
-            }
-        }
-        c.defined_later(&first_definitions);
-        c.lower()
-    }
-}
-
-impl Checker<'_> {
-    /// The program, once every item is checked: the specs' atoms numbered.
-    fn lower(mut self) -> Result<Program, CheckError> {
-        if self.state_span.is_none() {
-            self.diags.push(
-                Diagnostic::new("E0401", "the file has no `state` item", Span::new(0, 0), "expected `state` here")
-                    .with_help("name the state components first, for example `state x, y`"),
-            );
-        }
-        if !self.diags.is_empty() {
-            self.diags.sort_by_key(|d| d.primary.span.start);
-            return Err(CheckError::Source(self.diags));
-        }
-        let source = self.source;
-        let specs = std::mem::take(&mut self.specs)
-            .into_iter()
-            .map(|(name, span, f)| {
-                let f = f.expect("no diagnostics, so every spec lowered");
-                let mut predicates: Vec<Predicate> = Vec::new();
-                let formula = f.map_atoms(&mut |a: Atom| {
-                    if let Some(i) = predicates.iter().position(|p| p.mu == a.mu) {
-                        i
-                    } else {
-                        predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
-                        predicates.len() - 1
-                    }
-                });
-                Spec { name, span, predicates, formula }
-            })
-            .collect();
-        let lowered_preds = std::mem::take(&mut self.preds);
-        let preds = std::mem::take(&mut self.pred_names)
-            .into_iter()
-            .zip(lowered_preds)
-            .map(|(name, f)| {
-                let mut atoms = Vec::new();
-                f.expect("no diagnostics, so every pred lowered").into_atoms(&mut atoms);
-                NamedPred { name, atoms: atoms.into_iter().map(|a| a.mu).collect() }
-            })
-            .collect();
-        Ok(Program { state: self.state, params: self.params, specs, preds })
-    }
-}
-
-/// `text` with each run of white space as one space, and none at either end.
-fn one_line(text: &str) -> String {
-    let mut line = String::with_capacity(text.len());
-    for word in text.split_whitespace() {
-        if !line.is_empty() {
-            line.push(' ');
-        }
-        line.push_str(word);
-    }
-    line
-}
-
-fn item_names(item: &Item) -> Vec<&ast::Ident> {
-    match item {
-        Item::State { names, .. } => names.iter().collect(),
-        Item::Param { name, .. } | Item::Def { name, .. } | Item::Pred { name, .. } | Item::Spec { name, .. } => vec![name],
-    }
 }
 
 impl<'a> Checker<'a> {
