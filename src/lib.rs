@@ -50,10 +50,12 @@ impl std::fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// What checking an item costs, as a fraction of parsing it: callgrind on the generated
-/// 10 000-line file of `benches/front_end.rs`, 79M instructions for the checker against
-/// 820M for the parse. It sizes the first piece of a large file (`syntax::parse_into`).
-const CHECK_LEAD: f64 = 0.1;
+/// What checking an item and freeing its syntax tree cost, as a fraction of parsing it:
+/// callgrind on the generated 10 000-line file of `benches/front_end.rs`, 93M
+/// instructions for `FileChecker::items` and 33M for the drops against 820M for the
+/// parse. It sizes the first piece of a large file (`syntax::parse_into`); wall-clock
+/// times barely change between 0.1 and 0.25.
+const CHECK_LEAD: f64 = 0.15;
 
 /// Parses and checks spec source text. A large file's first piece is checked while the
 /// rest still parses; the result is `logic::check` of `syntax::parse`'s file.

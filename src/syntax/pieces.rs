@@ -1,6 +1,7 @@
-//! Large files parsed in pieces, one per core. pest spends some 75 000 instructions on
-//! a typical line, so a 10 000-line file takes about a tenth of a second on one core;
-//! its items, though, can be parsed independently once the file is cut between them.
+//! Large files parsed in pieces on one thread per core. pest spends some 75 000
+//! instructions on a typical line, so a 10 000-line file takes about a tenth of a
+//! second on one core; its items, though, can be parsed independently once the file
+//! is cut between them.
 //!
 //! A cut is the start of a line that begins with an item keyword (`state`, `param`,
 //! `def`, `pred`, `spec`) and a space or tab. If every piece parses, the whole file
@@ -25,8 +26,8 @@ use super::Span;
 /// microseconds, which is what a few hundred lines take to parse.
 const MIN_BYTES_TO_CUT: usize = 64 << 10;
 
-/// More pieces than this would each be too small to repay its thread.
-const MAX_PIECES: usize = 8;
+/// More threads than this would each get too small a share to repay its start.
+const MAX_THREADS: usize = 8;
 
 const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
 
@@ -36,9 +37,9 @@ const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
 /// as always. `visit` runs on this thread.
 ///
 /// `lead` is what `visit` costs per item, as a fraction of what parsing it costs: this
-/// thread parses the first piece and visits it while the others are still parsing, so
-/// its piece is made that much shorter for all to finish together (0 for equal pieces).
-/// Freeing the visited items on another thread was measured too: a quarter slower, as
+/// thread parses the first piece, then visits every piece as it arrives while the
+/// workers still parse, so its own piece is made shorter by all that visiting for all
+/// threads to finish together (0 for equal shares). Freeing the visited items on another thread was measured too: a quarter slower, as
 /// the allocator's arenas then fight over the checker's allocations.
 pub(super) fn parse_into<T>(
     source: &str,
@@ -51,13 +52,24 @@ pub(super) fn parse_into<T>(
     if source.len() < MIN_BYTES_TO_CUT || threads < 2 {
         return None;
     }
-    let cuts = cuts(source, threads.min(MAX_PIECES), lead);
-    visit_at_cuts(source, &cuts, max_ast_depth, start, visit)
+    let workers = threads.min(MAX_THREADS) - 1;
+    let cuts = cuts(source, workers, SUBPIECES, lead);
+    visit_at_cuts(source, &cuts, workers, max_ast_depth, start, visit)
 }
 
+/// Each worker's share is parsed in this many pieces, handed over one by one, so that
+/// `visit` works through one while the worker parses the next and only the last
+/// piece's visit is left when the parsing ends. Against one piece per worker: a median
+/// of 0.95 the time for the generated 10 000-line file, 20 alternating runs on 2 cores.
+const SUBPIECES: usize = 4;
+
+/// Visits the pieces between `cuts`: the first parsed on this thread, the rest split
+/// in order among `workers` threads (contiguous runs), each sending its pieces as it
+/// finishes them.
 fn visit_at_cuts<T>(
     source: &str,
     cuts: &[usize],
+    workers: usize,
     max_ast_depth: usize,
     start: &mut dyn FnMut() -> T,
     visit: &mut dyn FnMut(&mut T, Vec<Item>),
@@ -73,29 +85,56 @@ fn visit_at_cuts<T>(
         }
         Some(items)
     };
+    let rest = &bounds[1..];
+    let per_worker = rest.len().div_ceil(workers.max(1)).max(1);
     std::thread::scope(|scope| {
-        let handles: Vec<_> =
-            bounds[1..].iter().map(|&piece| std::thread::Builder::new().spawn_scoped(scope, move || parse_piece(piece))).collect();
+        let receivers: Vec<_> = rest
+            .chunks(per_worker)
+            .map(|run| {
+                let (sender, receiver) = std::sync::mpsc::channel();
+                let spawned = std::thread::Builder::new().spawn_scoped(scope, move || {
+                    for &piece in run {
+                        let items = parse_piece(piece);
+                        let failed = items.is_none();
+                        // The receiver is gone only when this thread's visit failed first.
+                        if sender.send(items).is_err() || failed {
+                            break;
+                        }
+                    }
+                });
+                (run.len(), spawned.ok().map(|_| receiver))
+            })
+            .collect();
         let mut value = start();
         visit(&mut value, parse_piece(bounds[0])?);
-        for handle in handles {
-            // A piece without its thread (none could be started, or it panicked) counts
-            // as failed: the caller parses the file again in one piece.
-            visit(&mut value, handle.ok().and_then(|h| h.join().unwrap_or(None))?);
+        for (count, receiver) in receivers {
+            // A piece without its thread (none could be started, or it panicked before
+            // sending) counts as failed: the caller parses the file again in one piece.
+            let receiver = receiver?;
+            for _ in 0..count {
+                visit(&mut value, receiver.recv().ok()??);
+            }
         }
         Some(value)
     })
 }
 
-/// Up to `pieces - 1` cut offsets, increasing, each the first cut (see the module
-/// documentation) after its share of the file: equal shares, but the first shorter by
-/// `lead` (see `parse_into`).
-fn cuts(source: &str, pieces: usize, lead: f64) -> Vec<usize> {
-    let first = 1.0 / (1.0 + (1.0 + lead.max(0.0)) * (pieces as f64 - 1.0));
+/// Cut offsets, increasing, each the first cut (see the module documentation) after
+/// its share of the file: the first piece for this thread, then `workers * subpieces`
+/// equal ones. Fewer when the file has fewer cuts.
+///
+/// This thread parses its share s and visits everything, `lead` per unit parsed; each
+/// worker parses (1 - s) / workers. They finish together when s + lead = (1 - s) /
+/// workers; a share of at least a quarter of an equal one keeps this thread busy
+/// while the first worker's piece is parsed, however costly the visits.
+fn cuts(source: &str, workers: usize, subpieces: usize, lead: f64) -> Vec<usize> {
+    let threads = (workers + 1) as f64;
+    let first = ((1.0 - lead.max(0.0) * workers as f64) / threads).max(0.25 / threads);
+    let rest = workers * subpieces.max(1);
     let mut cuts = Vec::new();
     let mut from = 0;
-    for k in 1..pieces {
-        let share = first + (1.0 - first) * (k - 1) as f64 / (pieces - 1) as f64;
+    for k in 0..rest {
+        let share = first + (1.0 - first) * k as f64 / rest as f64;
         let target = ((source.len() as f64 * share) as usize).max(from);
         match next_cut(source, target) {
             Some(c) => {
@@ -181,7 +220,8 @@ mod tests {
     /// The pieces' items, all collected, as `parser::parse` takes them.
     fn parse_at_cuts(source: &str, cuts: &[usize], max_ast_depth: usize) -> Option<Vec<Item>> {
         let mut visit = |all: &mut Vec<Item>, mut items: Vec<Item>| all.append(&mut items);
-        visit_at_cuts(source, cuts, max_ast_depth, &mut Vec::new, &mut visit)
+        // Two workers, so that runs of pieces meet both threads and channels.
+        visit_at_cuts(source, cuts, 2, max_ast_depth, &mut Vec::new, &mut visit)
     }
 
     fn depth() -> usize {
@@ -234,11 +274,24 @@ mod tests {
     }
 
     #[test]
+    fn a_failing_piece_anywhere_fails_the_visit() {
+        let good = "state x\n".to_string() + &"spec s = F x > 0\n".repeat(9);
+        let every = |src: &str| std::iter::successors(next_cut(src, 0), |&c| next_cut(src, c)).collect::<Vec<usize>>();
+        assert_eq!(parse_at_cuts(&good, &every(&good), depth()).map(|items| items.len()), Some(10));
+        for broken in 1..10 {
+            let mut lines: Vec<&str> = good.lines().collect();
+            lines[broken] = "spec s = F x >";
+            let source = lines.join("\n") + "\n";
+            assert_eq!(parse_at_cuts(&source, &every(&source), depth()), None, "line {broken}");
+        }
+    }
+
+    #[test]
     fn a_large_file_parses_in_pieces() {
         let line = "pred p = x in [0, 1] & y < 2 // a comment\nspec s = F[0, 5] (p U !p)\n";
         let source = format!("state x, y\n{}", line.repeat(MIN_BYTES_TO_CUT / line.len() + 1));
-        let cuts = cuts(&source, 3, 0.0);
-        assert_eq!(cuts.len(), 2);
+        let cuts = cuts(&source, 2, 3, 0.0);
+        assert_eq!(cuts.len(), 6);
         let items = parse_at_cuts(&source, &cuts, depth()).expect("every piece parses");
         assert_eq!(Some(items), items_of(&source, depth()).ok());
     }
@@ -247,13 +300,22 @@ mod tests {
     fn a_lead_shortens_the_first_piece() {
         let source = "spec s = a\n".repeat(10_000);
         // Cuts fall on the first item line after the share (lines are 11 bytes).
-        assert_eq!(cuts(&source, 2, 0.0), [source.len() / 2 + 11]);
-        // The first piece and its visit (a tenth of its parse) take as long as the second.
-        let first = cuts(&source, 2, 0.1)[0] as f64 / source.len() as f64;
-        assert!((first - 1.0 / 2.1).abs() < 1e-3, "{first}");
-        let three = cuts(&source, 3, 0.1);
-        let (a, b) = (three[0] as f64, (three[1] - three[0]) as f64);
-        assert!((a * 1.1 - b).abs() <= 2.0 * 11.0, "{three:?}");
+        assert_eq!(cuts(&source, 1, 1, 0.0), [source.len() / 2 + 11]);
+        // The first piece plus every visit (a tenth of the whole parse) takes as long as
+        // the rest: s + 0.1 = 1 - s.
+        let share = |c: usize| c as f64 / source.len() as f64;
+        let first = share(cuts(&source, 1, 1, 0.1)[0]);
+        assert!((first - 0.45).abs() < 1e-3, "{first}");
+        // With two workers, s + 0.1 = (1 - s) / 2.
+        let three = cuts(&source, 2, 1, 0.1);
+        assert!((share(three[0]) - 0.8 / 3.0).abs() < 1e-3, "{three:?}");
+        assert!((share(three[1]) - (1.0 + 0.8 / 3.0) / 2.0).abs() < 1e-3, "{three:?}");
+        // Visits that cost more than all parsing leave this thread a quarter share.
+        assert!((share(cuts(&source, 1, 1, 2.0)[0]) - 0.125).abs() < 1e-3);
+        // A worker's share is split evenly into its pieces.
+        let split = cuts(&source, 1, 4, 0.1);
+        let sizes: Vec<usize> = split.windows(2).map(|w| w[1] - w[0]).chain([source.len() - split[3]]).collect();
+        assert!(sizes.iter().all(|&n| n.abs_diff(sizes[0]) <= 22), "{split:?}");
     }
 
     #[test]
@@ -263,7 +325,7 @@ mod tests {
         let all: Vec<usize> = std::iter::successors(next_cut(src, 0), |&c| next_cut(src, c)).collect();
         assert_eq!(all.iter().map(|&c| at(c)).collect::<Vec<_>>(), ["pred a", "spec s", "spec\tt"]);
         let half = all.iter().copied().find(|&c| c >= src.len() / 2);
-        assert_eq!(cuts(src, 2, 0.0), half.into_iter().collect::<Vec<_>>());
-        assert!(cuts("state x", 4, 0.0).is_empty());
+        assert_eq!(cuts(src, 1, 1, 0.0), half.into_iter().collect::<Vec<_>>());
+        assert!(cuts("state x", 3, 1, 0.0).is_empty());
     }
 }
