@@ -5,7 +5,7 @@
 use rustc_hash::FxHashMap as HashMap;
 
 use super::{Atom, CheckError, CheckOptions, Checker};
-use crate::logic::{NamedPred, Predicate, Program, Spec};
+use crate::logic::{Expr, NamedPred, Predicate, Program, Spec};
 use crate::syntax::ast::{self, Item};
 use crate::syntax::{closest, Diagnostic, Span};
 
@@ -94,13 +94,14 @@ impl Checker<'_> {
             .map(|(name, span, f)| {
                 let f = f.expect("no diagnostics, so every spec lowered");
                 let mut predicates: Vec<Predicate> = Vec::new();
+                // Hashed, not searched: a spec may have a million distinct atoms. The key
+                // is a shallow copy (the operands are shared).
+                let mut index: HashMap<Expr, usize> = HashMap::default();
                 let formula = f.map_atoms(&mut |a: Atom| {
-                    if let Some(i) = predicates.iter().position(|p| p.mu == a.mu) {
-                        i
-                    } else {
+                    *index.entry(a.mu.clone()).or_insert_with(|| {
                         predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
                         predicates.len() - 1
-                    }
+                    })
                 });
                 Spec { name, span, predicates, formula }
             })
