@@ -131,3 +131,33 @@ fn the_state_limit_stops_the_construction_with_a_message() {
         "spec `s`: the automaton exceeds the limit of 1000 states (raise it with --max-states, or shorten the windows)"
     );
 }
+
+/// Wide junctions stay cheap: a conjunction is folded as a balanced tree (left to
+/// right, each new literal below the growing diagram rebuilt it, n^2 / 2 nodes), and
+/// the cover of a wide disjunction is made irredundant with O(n) disjunctions (it
+/// was O(n^2) of them: over 20M nodes for these 1000 literals, now 1M to 2M).
+#[test]
+fn wide_junctions_compile_in_few_nodes() {
+    let n = 1000;
+    for (op, max_nodes) in [(" & ", 20_000), (" | ", 2_000_000)] {
+        let atoms: Vec<String> = (0..n).map(|i| format!("x > {i}")).collect();
+        let src = format!("state x\nspec s = G ({})\n", atoms.join(op));
+        let options = CompileOptions { max_nodes, ..CompileOptions::default() };
+        let specs = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_or_else(|e| panic!("{op}: {e}"));
+        assert_eq!(specs[0].predicates.len(), n);
+        assert_eq!(specs[0].automaton.num_states(), 1, "{op}");
+    }
+}
+
+#[test]
+fn too_many_predicates_stop_before_the_construction() {
+    let src = "state x\nspec s = F (x > 0 & x > 1 & x > 2 & x > 1) & G x < 9\n";
+    let options = CompileOptions { max_predicates: 3, ..CompileOptions::default() };
+    let err = specc::compile_str(src, &CheckOptions::default(), &options).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "spec `s` has 4 distinct atomic predicates, more than the 3 specc compiles in one spec; split the task into smaller specs"
+    );
+    let options = CompileOptions { max_predicates: 4, ..CompileOptions::default() };
+    assert!(specc::compile_str(src, &CheckOptions::default(), &options).is_ok());
+}

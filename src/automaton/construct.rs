@@ -7,7 +7,7 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
-use super::dd::{Dd, NodeId, NodeLimitExceeded};
+use super::dd::{fold_balanced, Dd, NodeId, NodeLimitExceeded};
 use super::terms::{Term, TermId, Terms, FALSE, TRUE};
 use crate::logic::{Nnf, Window};
 
@@ -77,12 +77,8 @@ impl Builder<'_> {
             Term::WeakNext(a) => self.leaf(true, a),
             Term::And(parts) | Term::Or(parts) => {
                 let conj = matches!(self.terms.get(t), Term::And(_));
-                let mut acc = self.expand(parts[0])?;
-                for &p in parts[1..].iter() {
-                    let e = self.expand(p)?;
-                    acc = self.combine(acc, e, conj)?;
-                }
-                acc
+                let expanded = parts.iter().map(|&p| self.expand(p)).collect::<Result<Vec<NodeId>, _>>()?;
+                fold_balanced(&expanded, &mut |a, b| self.combine(a, b, conj))?.expect("a junction has two or more parts")
             }
             Term::Until(w, l, r) => {
                 let u = self.unfold_until(w, l, r);

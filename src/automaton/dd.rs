@@ -8,6 +8,27 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
+/// Folds `items` with `combine` as a balanced tree: neighbours first, then their
+/// results, and so on. Folding a junction of n literals from left to right rebuilds
+/// the growing diagram at every step whenever each new variable sits below the last,
+/// which is O(n^2) nodes; the balanced order makes it O(n log n). The diagrams are
+/// canonical, so the result is the same function either way. None for no items.
+pub fn fold_balanced<T: Copy, E>(items: &[T], combine: &mut dyn FnMut(T, T) -> Result<T, E>) -> Result<Option<T>, E> {
+    let mut layer: Vec<T> = items.to_vec();
+    while layer.len() > 1 {
+        let mut next = Vec::with_capacity(layer.len().div_ceil(2));
+        for pair in layer.chunks(2) {
+            next.push(match *pair {
+                [a, b] => combine(a, b)?,
+                [a] => a,
+                _ => unreachable!("chunks(2) yields one or two items"),
+            });
+        }
+        layer = next;
+    }
+    Ok(layer.pop())
+}
+
 /// A node or leaf id in a `Dd` manager. Leaves carry the top bit.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct NodeId(u32);
@@ -289,22 +310,25 @@ impl Dd {
         }
         cubes.sort();
         cubes.dedup();
-        let mut i = 0;
-        while i < cubes.len() {
-            let mut rest = NodeId::FALSE;
-            for (j, c) in cubes.iter().enumerate() {
-                if j != i {
-                    let b = self.cube(c)?;
-                    rest = self.or(rest, b)?;
-                }
-            }
-            if self.cube_implies(&cubes[i], rest) {
-                cubes.remove(i);
-            } else {
-                i += 1;
+        // Greedy, in order: a cube goes if the cubes kept before it and all those after
+        // it cover it. Those after are one suffix disjunction each, built once from the
+        // end, and those kept grow by one; so n cubes cost O(n) disjunctions, not n^2.
+        let mut after = vec![NodeId::FALSE; cubes.len() + 1];
+        for i in (0..cubes.len()).rev() {
+            let c = self.cube(&cubes[i])?;
+            after[i] = self.or(c, after[i + 1])?;
+        }
+        let mut kept_before = NodeId::FALSE;
+        let mut kept = Vec::with_capacity(cubes.len());
+        for (i, cube) in cubes.into_iter().enumerate() {
+            let rest = self.or(kept_before, after[i + 1])?;
+            if !self.cube_implies(&cube, rest) {
+                let c = self.cube(&cube)?;
+                kept_before = self.or(kept_before, c)?;
+                kept.push(cube);
             }
         }
-        Ok(cubes)
+        Ok(kept)
     }
 
     fn isop(

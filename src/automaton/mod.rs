@@ -150,11 +150,15 @@ pub struct CompileOptions {
     pub max_nodes: usize,
     /// Prime implicants per guard.
     pub max_primes: usize,
+    /// Atomic predicates per spec. A guard's products are lists of literals built
+    /// and memoised per diagram node, so a product over n predicates costs O(n^2)
+    /// memory (3.5 GB for 30 000); this bounds that before the construction starts.
+    pub max_predicates: usize,
 }
 
 impl Default for CompileOptions {
     fn default() -> Self {
-        CompileOptions { max_states: 100_000, max_nodes: 20_000_000, max_primes: 100_000 }
+        CompileOptions { max_states: 100_000, max_nodes: 20_000_000, max_primes: 100_000, max_predicates: 10_000 }
     }
 }
 
@@ -169,6 +173,7 @@ enum CompileErrorKind {
     States { spec: String, limit: usize },
     Nodes { spec: String, limit: usize },
     Primes { spec: String, limit: usize },
+    Predicates { spec: String, count: usize, limit: usize },
 }
 
 impl fmt::Display for CompileError {
@@ -182,6 +187,10 @@ impl fmt::Display for CompileError {
                 write!(f, "spec `{spec}`: the construction exceeds the limit of {limit} decision-diagram nodes")
             }
             CompileErrorKind::Primes { spec, limit } => write!(f, "spec `{spec}`: a guard has more than {limit} prime implicants"),
+            CompileErrorKind::Predicates { spec, count, limit } => write!(
+                f,
+                "spec `{spec}` has {count} distinct atomic predicates, more than the {limit} specc compiles in one spec; split the task into smaller specs"
+            ),
         }
     }
 }
@@ -216,6 +225,7 @@ pub(crate) enum Limit {
     States(usize),
     Nodes(usize),
     Primes(usize),
+    Predicates { count: usize, limit: usize },
 }
 
 impl Limit {
@@ -225,6 +235,7 @@ impl Limit {
             Limit::States(limit) => CompileErrorKind::States { spec, limit },
             Limit::Nodes(limit) => CompileErrorKind::Nodes { spec, limit },
             Limit::Primes(limit) => CompileErrorKind::Primes { spec, limit },
+            Limit::Predicates { count, limit } => CompileErrorKind::Predicates { spec, count, limit },
         }
     }
 }
@@ -261,6 +272,9 @@ fn construct_unminimized_nnf(formula: &Nnf, predicates: usize, options: &Compile
 
 /// Compiles a normal-form formula over `predicates` predicates.
 pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+    if predicates > options.max_predicates {
+        return Err(Limit::Predicates { count: predicates, limit: options.max_predicates });
+    }
     let mut dd = Dd::new(options.max_nodes);
     let dfa = construct(&mut dd, formula, options.max_states, options.max_nodes)?;
     let mut best: Option<(usize, minimize::Quotient, Vec<bool>)> = None;

@@ -11,7 +11,7 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
-use super::dd::{Dd, NodeId, NodeLimitExceeded};
+use super::dd::{fold_balanced, Dd, NodeId, NodeLimitExceeded};
 use crate::logic::{Nnf, Window};
 
 /// An obligation id; ids are only meaningful within their `Terms`.
@@ -45,6 +45,11 @@ pub struct Terms {
 
 /// Decision-diagram nodes one obligation's canonical form may add.
 const CANONICAL_BUDGET: usize = 200_000;
+
+/// Junctions with more children than this are not searched for absorption, which
+/// compares every pair: a conjunction of a million atoms would take hours. Absorption
+/// only keeps the construction small; minimisation reaches the same automaton.
+const ABSORB_MAX_CHILDREN: usize = 2_000;
 
 pub const TRUE: TermId = 0;
 pub const FALSE: TermId = 1;
@@ -163,12 +168,10 @@ impl Terms {
             Term::False => NodeId::FALSE,
             Term::And(parts) | Term::Or(parts) => {
                 let conj = matches!(self.get(t), Term::And(_));
-                let mut acc = if conj { NodeId::TRUE } else { NodeId::FALSE };
-                for &p in parts.iter() {
-                    let g = self.bdd(p)?;
-                    acc = if conj { self.atoms.and(acc, g)? } else { self.atoms.or(acc, g)? };
-                }
-                acc
+                let functions = parts.iter().map(|&p| self.bdd(p)).collect::<Result<Vec<NodeId>, _>>()?;
+                let atoms = &mut self.atoms;
+                let folded = fold_balanced(&functions, &mut |a, b| if conj { atoms.and(a, b) } else { atoms.or(a, b) })?;
+                folded.unwrap_or(if conj { NodeId::TRUE } else { NodeId::FALSE })
             }
             _ => self.atoms.node(t, NodeId::FALSE, NodeId::TRUE)?,
         };
@@ -307,7 +310,7 @@ impl Terms {
     /// dropped (`x | (x & y) = x`, `F G![0,3] a | F G![0,4] a`-style candidates), in a
     /// conjunction a child implied by another.
     fn absorb(&mut self, children: Vec<TermId>, conj: bool) -> Vec<TermId> {
-        if children.len() < 2 {
+        if children.len() < 2 || children.len() > ABSORB_MAX_CHILDREN {
             return children;
         }
         let parts: Vec<Vec<TermId>> = children.iter().map(|&c| self.parts(c, conj)).collect();
