@@ -18,9 +18,13 @@ pub fn render(file_name: &str, source: &str, diagnostics: &[Diagnostic]) -> Stri
 pub fn emit(file_name: &str, source: &str, diagnostics: &[Diagnostic]) {
     let choice =
         if std::io::IsTerminal::is_terminal(&std::io::stderr()) { termcolor::ColorChoice::Auto } else { termcolor::ColorChoice::Never };
-    let stream = termcolor::StandardStream::stderr(choice);
-    let mut lock = stream.lock();
-    write(&mut lock, file_name, source, diagnostics);
+    // Into one buffer, then one write: stderr is unbuffered, and codespan writes a
+    // character at a time, so a diagnostic on a 7 MB line took 15 s of system calls.
+    let writer = termcolor::BufferWriter::stderr(choice);
+    let mut buffer = writer.buffer();
+    write(&mut buffer, file_name, source, diagnostics);
+    // As in `write`: stderr gone is nothing to report.
+    let _ = writer.print(&buffer);
 }
 
 fn write(out: &mut dyn termcolor::WriteColor, file_name: &str, source: &str, diagnostics: &[Diagnostic]) {
