@@ -39,8 +39,9 @@ const ITEM_KEYWORDS: [&str; 5] = ["state", "param", "def", "pred", "spec"];
 /// `lead` is what `visit` costs per item, as a fraction of what parsing it costs: this
 /// thread parses the first piece, then visits every piece as it arrives while the
 /// workers still parse, so its own piece is made shorter by all that visiting for all
-/// threads to finish together (0 for equal shares). Freeing the visited items on another thread was measured too: a quarter slower, as
-/// the allocator's arenas then fight over the checker's allocations.
+/// threads to finish together (0 for equal shares). Freeing the visited items on
+/// another thread was measured too: a quarter slower, as the allocator's arenas then
+/// fight over the checker's allocations.
 pub(super) fn parse_into<T>(
     source: &str,
     max_ast_depth: usize,
@@ -88,7 +89,7 @@ fn visit_at_cuts<T>(
     let rest = &bounds[1..];
     let per_worker = rest.len().div_ceil(workers.max(1)).max(1);
     std::thread::scope(|scope| {
-        let receivers: Vec<_> = rest
+        let workers: Vec<_> = rest
             .chunks(per_worker)
             .map(|run| {
                 let (sender, receiver) = std::sync::mpsc::channel();
@@ -102,20 +103,26 @@ fn visit_at_cuts<T>(
                         }
                     }
                 });
-                (run.len(), spawned.ok().map(|_| receiver))
+                (run.len(), receiver, spawned.ok())
             })
             .collect();
-        let mut value = start();
-        visit(&mut value, parse_piece(bounds[0])?);
-        for (count, receiver) in receivers {
-            // A piece without its thread (none could be started, or it panicked before
-            // sending) counts as failed: the caller parses the file again in one piece.
-            let receiver = receiver?;
-            for _ in 0..count {
-                visit(&mut value, receiver.recv().ok()??);
+        let mut visit_all = || -> Option<T> {
+            let mut value = start();
+            visit(&mut value, parse_piece(bounds[0])?);
+            for (count, receiver, spawned) in &workers {
+                // A piece without its thread (none could be started, or it panicked
+                // before sending) counts as failed: the caller parses the file again.
+                spawned.as_ref()?;
+                for _ in 0..*count {
+                    visit(&mut value, receiver.recv().ok()??);
+                }
             }
-        }
-        Some(value)
+            Some(value)
+        };
+        let value = visit_all();
+        // Joined here, so that a worker's panic is a failed piece, not the scope's panic.
+        let panicked = workers.into_iter().any(|(_, _, spawned)| spawned.is_some_and(|h| h.join().is_err()));
+        value.filter(|_| !panicked)
     })
 }
 
