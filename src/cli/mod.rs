@@ -20,9 +20,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::logic::{check, CheckError, CheckOptions, Program};
+use crate::logic::{CheckError, CheckOptions, Program};
 use crate::semiring::SemiringName;
-use crate::syntax::{parse, Limits};
 
 #[derive(Parser, Debug)]
 #[command(name = "specc", version, about = "Compile temporal-logic specs into automata and plan with them")]
@@ -217,14 +216,11 @@ pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<Pr
 
 /// Parses and checks `source`, reporting diagnostics against the file `name`.
 pub(crate) fn program_from_source(name: &str, source: &str, params: Vec<(String, f64)>) -> Result<Program, Reported> {
-    let (name, source) = (name.to_string(), source.to_string());
-    let file = parse(&source, Limits::default()).map_err(|d| {
-        emit(&name, &source, &d);
-        Reported
-    })?;
-    check(&file, &source, &CheckOptions { params }).map_err(|e| {
+    // `check_str`, not parse then check: a large file's first piece is checked while
+    // the rest still parses, and the diagnostics are the same.
+    crate::check_str(source, &CheckOptions { params }).map_err(|e| {
         match e {
-            CheckError::Source(d) => emit(&name, &source, &d),
+            crate::Error::Parse(d) | crate::Error::Check(CheckError::Source(d)) => emit(name, source, &d),
             other => eprintln!("error: {other}"),
         }
         Reported
