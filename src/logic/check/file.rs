@@ -94,14 +94,17 @@ impl Checker<'_> {
             .map(|(name, span, f)| {
                 let f = f.expect("no diagnostics, so every spec lowered");
                 let mut predicates: Vec<Predicate> = Vec::new();
-                // Hashed, not searched: a spec may have a million distinct atoms. The key
-                // is a shallow copy (the operands are shared).
+                // Hashed, not searched: a spec may have a million distinct atoms. A new
+                // atom's key is a shallow copy (the operands are shared); a repeated one
+                // is only looked up.
                 let mut index: HashMap<Expr, usize> = HashMap::default();
                 let formula = f.map_atoms(&mut |a: Atom| {
-                    *index.entry(a.mu.clone()).or_insert_with(|| {
-                        predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
-                        predicates.len() - 1
-                    })
+                    if let Some(&i) = index.get(&a.mu) {
+                        return i;
+                    }
+                    index.insert(a.mu.clone(), predicates.len());
+                    predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
+                    predicates.len() - 1
                 });
                 Spec { name, span, predicates, formula }
             })
