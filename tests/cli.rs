@@ -43,6 +43,18 @@ fn bad_input_exits_one_with_file_line_column() {
 }
 
 #[test]
+fn a_compile_limit_is_bad_input_at_the_spec_it_stops() {
+    // Both the planner's and the monitor's path compile too; all three must point at
+    // the spec, as every other diagnostic does.
+    let p = temp("limit.spec", "state x\nspec a = x > 0\nspec b = G (F[0,300] x > 1 & F[0,200] x < 0)\n");
+    let o = specc(&["compile", p.to_str().unwrap(), "--max-states", "50"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&format!("{}:3:1", p.display())), "{err}");
+    assert!(err.contains("E0601") && err.contains("limit of 50 states"), "{err}");
+}
+
+#[test]
 fn malformed_command_lines_exit_two() {
     assert_eq!(specc(&["check", "--no-such-flag", &example("phi1.spec")]).status.code(), Some(2));
     let t = temp("t.csv", "x,y\n0,0\n");

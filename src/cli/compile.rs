@@ -2,9 +2,10 @@
 
 use std::path::Path;
 
-use super::{load_program, Emit, Reported};
+use super::{emit as emit_diagnostics, load_program, Emit, Reported, SpecSource};
 use crate::automaton::{compile_spec, export, CompileOptions, CompiledSpec};
 use crate::logic::Program;
+use crate::syntax::Diagnostic;
 
 /// Picks the specs named on the command line, or all of them.
 pub(crate) fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) -> Result<Vec<&'a crate::logic::Spec>, Reported> {
@@ -22,11 +23,18 @@ pub(crate) fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) 
     }
 }
 
-/// Compiles one checked spec, reporting a limit as bad input.
-pub(crate) fn compile_one(program: &Program, spec: &crate::logic::Spec, max_states: usize) -> Result<CompiledSpec, Reported> {
+/// Compiles one checked spec, reporting a limit as bad input at the spec's item in
+/// `source`, so the message reads `FILE:LINE:COLUMN` like every other.
+pub(crate) fn compile_one(
+    source: &SpecSource<'_>,
+    program: &Program,
+    spec: &crate::logic::Spec,
+    max_states: usize,
+) -> Result<CompiledSpec, Reported> {
     let options = CompileOptions { max_states, ..CompileOptions::default() };
     compile_spec(program, spec, &options).map_err(|e| {
-        eprintln!("error: {e}");
+        let diagnostic = Diagnostic::new("E0601", e.to_string(), spec.span, "the spec compiled here");
+        emit_diagnostics(source.name, source.text, &[diagnostic]);
         Reported
     })
 }
@@ -39,9 +47,11 @@ pub(crate) fn run(
     output: Option<&Path>,
     max_states: usize,
 ) -> Result<(), Reported> {
-    let program = load_program(path, params)?;
-    let selected = select(&program, path, spec)?;
-    let compiled: Vec<CompiledSpec> = selected.into_iter().map(|s| compile_one(&program, s, max_states)).collect::<Result<_, _>>()?;
+    let file = load_program(path, params)?;
+    let program = &file.program;
+    let selected = select(program, path, spec)?;
+    let compiled: Vec<CompiledSpec> =
+        selected.into_iter().map(|s| compile_one(&file.source(), program, s, max_states)).collect::<Result<_, _>>()?;
     let emit = emit.unwrap_or(match output {
         Some(p) if p.extension().is_some_and(|e| e == "json") => Emit::Json,
         _ => Emit::Text,

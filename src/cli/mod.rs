@@ -208,10 +208,31 @@ pub(crate) fn read_text(path: &Path) -> Result<String, Reported> {
     })
 }
 
+/// A spec file's name and text, kept so that later stages can point into it.
+pub(crate) struct SpecSource<'a> {
+    pub name: &'a str,
+    pub text: &'a str,
+}
+
+/// A checked spec file with the text it was checked from.
+pub(crate) struct LoadedFile {
+    pub name: String,
+    pub text: String,
+    pub program: Program,
+}
+
+impl LoadedFile {
+    pub fn source(&self) -> SpecSource<'_> {
+        SpecSource { name: &self.name, text: &self.text }
+    }
+}
+
 /// Parses and checks a spec file, reporting every diagnostic.
-pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<Program, Reported> {
-    let source = read_text(path)?;
-    program_from_source(&path.display().to_string(), &source, params)
+pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<LoadedFile, Reported> {
+    let text = read_text(path)?;
+    let name = path.display().to_string();
+    let program = program_from_source(&name, &text, params)?;
+    Ok(LoadedFile { name, text, program })
 }
 
 /// Parses and checks `source`, reporting diagnostics against the file `name`.
@@ -228,7 +249,7 @@ pub(crate) fn program_from_source(name: &str, source: &str, params: Vec<(String,
 }
 
 fn cmd_check(path: &Path, params: Vec<(String, f64)>, json: bool) -> Result<(), Reported> {
-    let program = load_program(path, params)?;
+    let program = load_program(path, params)?.program;
     if json {
         let specs: Vec<serde_json::Value> =
             program.specs.iter().map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()})).collect();

@@ -53,15 +53,16 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
         eprintln!("error: --margin must be >= 0 and --tau > 0");
         return Err(Reported);
     }
-    let program = load_program(args.file, args.params)?;
-    let selected = select(&program, args.file, args.spec)?;
+    let file = load_program(args.file, args.params)?;
+    let program = &file.program;
+    let selected = select(program, args.file, args.spec)?;
     if selected.len() != 1 {
         let names: Vec<&str> = selected.iter().map(|s| s.name.as_str()).collect();
         eprintln!("error: {} has several specs ({}); name one with --spec", args.file.display(), names.join(", "));
         return Err(Reported);
     }
     let checked = selected[0];
-    let spec = compile_one(&program, checked, 100_000)?;
+    let spec = compile_one(&file.source(), program, checked, 100_000)?;
     let trace = read_trace(args.trace, &spec.state)?;
     let dim = spec.state.len();
     let n = trace.steps;

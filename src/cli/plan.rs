@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::compile::{compile_one, select};
 use super::scenario::{bad_value, load, Scenario};
-use super::{print_stdout, program_from_source, Reported};
+use super::{print_stdout, program_from_source, Reported, SpecSource};
 use crate::automaton::CompiledSpec;
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{Program, Spec};
@@ -54,13 +54,14 @@ pub(crate) fn setup_from(
     let spec_path = dir.join(&scenario.spec.file);
     let params: Vec<(String, f64)> = scenario.spec.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
     let source = read_spec(&spec_path)?;
-    let program = program_from_source(&spec_path.display().to_string(), &source, params)?;
+    let spec_name = spec_path.display().to_string();
+    let program = program_from_source(&spec_name, &source, params)?;
     let selected = select(&program, &spec_path, scenario.spec.name.as_deref())?;
     if selected.len() != 1 {
         return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));
     }
     let checked = selected[0].clone();
-    let spec = compile_one(&program, &checked, 100_000)?;
+    let spec = compile_one(&SpecSource { name: &spec_name, text: &source }, &program, &checked, 100_000)?;
     let m = &scenario.model;
     let default_dt = if m.dynamics == "acc" { 0.01 } else { 0.1 };
     let dt = m.dt.unwrap_or(default_dt);
