@@ -161,3 +161,20 @@ fn too_many_predicates_stop_before_the_construction() {
     let options = CompileOptions { max_predicates: 4, ..CompileOptions::default() };
     assert!(specc::compile_str(src, &CheckOptions::default(), &options).is_ok());
 }
+
+/// A guard past the prime-implicant limit stops before its irredundant cover is
+/// made: the cover of a parity guard builds many more diagram nodes than its primes
+/// (the parity of 20 atoms spent 18 s and 0.9 GB on it before the message).
+#[test]
+fn a_guard_past_the_prime_limit_stops_before_its_cover() {
+    let mut parity = String::from("x > 0");
+    for i in 1..14 {
+        parity = format!("({parity} <-> x > {i})");
+    }
+    let src = format!("state x\nspec s = G ({parity} | x > 99)\n");
+    // The construction and the primes fit in 2 000 nodes; making the cover first ran
+    // past 20 000.
+    let options = CompileOptions { max_primes: 1000, max_nodes: 20_000, ..CompileOptions::default() };
+    let err = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_err();
+    assert_eq!(err.to_string(), "spec `s`: a guard has more than 1000 prime implicants");
+}

@@ -372,8 +372,12 @@ fn build(
             let guard = match forms.get(&g) {
                 Some(known) => known.clone(),
                 None => {
-                    let cover = dd.irredundant_cover(g)?;
+                    // Primes first: their count is what the limit bounds, and an
+                    // irredundant cover of primes has no more cubes than there are
+                    // primes, so a guard past the limit stops before its cover is made
+                    // (parity of 20 atoms: 18 s and 0.9 GB of cover-making before).
                     let primes = dd.prime_implicants(g, options.max_primes)?.ok_or(Limit::Primes(options.max_primes))?;
+                    let cover = dd.irredundant_cover(g)?;
                     let guard = Guard { cover, primes };
                     forms.insert(g, guard.clone());
                     guard
