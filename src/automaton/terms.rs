@@ -51,6 +51,47 @@ const CANONICAL_BUDGET: usize = 200_000;
 /// only keeps the construction small; minimisation reaches the same automaton.
 const ABSORB_MAX_CHILDREN: usize = 2_000;
 
+/// Junctions with at least this many children filter `absorb`'s pairs by family.
+const ABSORB_FILTER_MIN_CHILDREN: usize = 16;
+
+type Family = (u8, TermId, TermId);
+
+/// The families of a junction child's parts, for `absorb`'s filter: sorted, with a
+/// 64-bit signature for a quick first test. A constant part (which `implies` relates
+/// to everything) turns the filter off for the child.
+struct Families {
+    sorted: Vec<Family>,
+    signature: u64,
+    constant: bool,
+}
+
+impl Families {
+    fn of(terms: &Terms, parts: &[TermId]) -> Families {
+        let mut sorted: Vec<Family> = parts.iter().map(|&t| terms.family(t)).collect();
+        sorted.sort_unstable();
+        sorted.dedup();
+        let bit = |&(kind, l, r): &Family| {
+            let h = (u64::from(kind) << 58) ^ (u64::from(l) << 29) ^ u64::from(r);
+            1u64 << (h.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 58)
+        };
+        let signature = sorted.iter().fold(0, |s, f| s | bit(f));
+        Families { sorted, signature, constant: parts.iter().any(|&t| t == TRUE || t == FALSE) }
+    }
+
+    /// Whether every family of `self` is one of `other`'s (or a constant forbids
+    /// the conclusion that a pair cannot relate).
+    fn within(&self, other: &Families) -> bool {
+        if self.constant || other.constant {
+            return true;
+        }
+        if self.signature & !other.signature != 0 {
+            return false;
+        }
+        let mut rest = other.sorted.iter();
+        self.sorted.iter().all(|f| rest.any(|g| g == f))
+    }
+}
+
 pub const TRUE: TermId = 0;
 pub const FALSE: TermId = 1;
 
@@ -270,6 +311,17 @@ impl Terms {
         }
     }
 
+    /// What `implies` looks at to tell two different terms apart: a window operator's
+    /// kind and operands, or else the term itself. For a != b, `implies(a, b)` holds
+    /// only if both have one family or one of them is a constant.
+    fn family(&self, t: TermId) -> Family {
+        match *self.get(t) {
+            Term::Until(_, l, r) => (1, l, r),
+            Term::Release(_, l, r) => (2, l, r),
+            _ => (0, t, t),
+        }
+    }
+
     /// Whether obligation `a` implies obligation `b`, by rules that are cheap and
     /// sound (never complete): equal terms, constants, and windows of one operator
     /// over the same operands.
@@ -314,8 +366,20 @@ impl Terms {
             return children;
         }
         let parts: Vec<Vec<TermId>> = children.iter().map(|&c| self.parts(c, conj)).collect();
+        // `implies` only holds within a family, so in a wide junction the family sets
+        // filter out almost every pair before the part-by-part test (a disjunction of
+        // 2 187 conjunctions spent three quarters of its compile time on that test).
+        // Narrow ones, the usual kind, are faster without the filter's allocations.
+        let families: Option<Vec<Families>> =
+            (children.len() >= ABSORB_FILTER_MIN_CHILDREN).then(|| parts.iter().map(|p| Families::of(self, p)).collect());
         // stronger(i, j): child i implies child j.
         let stronger = |i: usize, j: usize| -> bool {
+            if let Some(f) = &families {
+                let possible = if conj { f[i].within(&f[j]) } else { f[j].within(&f[i]) };
+                if !possible {
+                    return false;
+                }
+            }
             if conj {
                 // disjunction sets: every disjunct of i implies some disjunct of j
                 parts[i].iter().all(|&a| parts[j].iter().any(|&b| self.implies(a, b)))
@@ -416,6 +480,38 @@ mod tests {
         let g2 = t.release(w(2, 6), FALSE, b);
         let g = t.release(w(0, 6), FALSE, b);
         assert_eq!(t.and(vec![g1, g2]), g);
+    }
+
+    #[test]
+    fn wide_absorption_still_finds_implications_within_families() {
+        let mut t = Terms::new(1000);
+        let (a, c) = (t.lit(0, true), t.lit(1, true));
+        let f3 = t.until(w(0, 3), TRUE, c);
+        let f5 = t.until(w(0, 5), TRUE, c);
+        let others: Vec<TermId> = (2..2 + ABSORB_FILTER_MIN_CHILDREN as u32).map(|i| t.lit(i, true)).collect();
+        // Each a & b_i & F[0,3] c implies a & F[0,5] c: the windows differ, the
+        // families agree, so the filter lets every pair through to `implies`.
+        let weak = t.and(vec![a, f5]);
+        let mut children: Vec<TermId> = others.iter().map(|&b| t.and(vec![a, b, f3])).collect();
+        children.push(weak);
+        assert_eq!(t.or(children), weak);
+        // a & b_i share a family with each other, and none implies another.
+        let pairs: Vec<TermId> = others.iter().map(|&b| t.and(vec![a, b])).collect();
+        let either = t.or(pairs);
+        assert!(matches!(t.get(either), Term::Or(children) if children.len() == ABSORB_FILTER_MIN_CHILDREN));
+    }
+
+    #[test]
+    fn families_filter_only_pairs_that_cannot_relate() {
+        let mut t = Terms::new(1000);
+        let (a, b, c) = (t.lit(0, true), t.lit(1, true), t.lit(2, true));
+        let f3 = t.until(w(0, 3), TRUE, c);
+        let f5 = t.until(w(0, 5), TRUE, c);
+        let small = Families::of(&t, &[a, f3]);
+        let large = Families::of(&t, &[a, b, f5]);
+        assert!(small.within(&large));
+        assert!(!large.within(&small));
+        assert!(Families::of(&t, &[b, TRUE]).within(&small), "a constant turns the filter off");
     }
 
     #[test]
