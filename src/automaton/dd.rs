@@ -6,7 +6,7 @@
 //!
 //! Variables are predicate numbers; smaller numbers sit nearer the root.
 
-use rustc_hash::FxHashMap as HashMap;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Folds `items` with `combine` as a balanced tree: neighbours first, then their
 /// results, and so on. Folding a junction of n literals from left to right rebuilds
@@ -277,16 +277,70 @@ impl Dd {
         Ok(r)
     }
 
-    /// Whether the cube implies the 0/1 diagram `f`.
+    /// Whether the cube (literals in increasing variable order) implies the 0/1
+    /// diagram `f`.
     pub fn cube_implies(&self, cube: &[Literal], f: NodeId) -> bool {
-        if f.is_leaf() {
-            return f == NodeId::TRUE;
-        }
-        let n = self.nodes[f.0 as usize];
-        let rest = cube.iter().position(|l| l.var >= n.var).map(|i| &cube[i..]).unwrap_or(&[]);
-        match rest.first() {
-            Some(l) if l.var == n.var => self.cube_implies(&rest[1..], if l.positive { n.hi } else { n.lo }),
-            _ => self.cube_implies(rest, n.lo) && self.cube_implies(rest, n.hi),
+        self.cube_implies_either(cube, f, NodeId::FALSE)
+    }
+
+    /// Whether the cube implies `a | b`, without building the disjunction.
+    ///
+    /// A depth-first search for an assignment within the cube that falsifies both:
+    /// it stops at the first one, so every subproblem it finished before then held.
+    /// Remembering those bounds the search by the (node, node, cube position) triples
+    /// it meets, not by the paths through them, which grow exponentially in a
+    /// product of clauses (`G !(box1 | ... | box6)` spent 80% of its compile time
+    /// walking the same sub-diagrams again).
+    pub fn cube_implies_either(&self, cube: &[Literal], a: NodeId, b: NodeId) -> bool {
+        self.implies_either(cube, 0, a, b, &mut HashSet::default())
+    }
+
+    fn implies_either(
+        &self,
+        cube: &[Literal],
+        mut at: usize,
+        mut a: NodeId,
+        mut b: NodeId,
+        held: &mut HashSet<(NodeId, NodeId, usize)>,
+    ) -> bool {
+        // Down the literals the cube fixes without recursion: one path, nothing to
+        // remember (remembering every step cost more than walking: parity guards +44%).
+        loop {
+            if a == NodeId::TRUE || b == NodeId::TRUE {
+                return true;
+            }
+            if a == NodeId::FALSE && b == NodeId::FALSE {
+                return false;
+            }
+            // Leaves sort after nodes, so `a` is a node and `b` a node or FALSE.
+            if a > b {
+                std::mem::swap(&mut a, &mut b);
+            }
+            let node_a = self.nodes[a.0 as usize];
+            let v = if b.is_leaf() { node_a.var } else { node_a.var.min(self.nodes[b.0 as usize].var) };
+            // Literals over variables above `v` constrain nothing either diagram reads.
+            while at < cube.len() && cube[at].var < v {
+                at += 1;
+            }
+            let (a0, a1) = if node_a.var == v { (node_a.lo, node_a.hi) } else { (a, a) };
+            let (b0, b1) = self.cofactors(b, v);
+            match cube.get(at) {
+                Some(l) if l.var == v => {
+                    (a, b) = if l.positive { (a1, b1) } else { (a0, b0) };
+                    at += 1;
+                }
+                _ => {
+                    let key = (a, b, at);
+                    if !held.is_empty() && held.contains(&key) {
+                        return true;
+                    }
+                    let holds = self.implies_either(cube, at, a0, b0, held) && self.implies_either(cube, at, a1, b1, held);
+                    if holds {
+                        held.insert(key);
+                    }
+                    return holds;
+                }
+            }
         }
     }
 
@@ -312,7 +366,9 @@ impl Dd {
         cubes.dedup();
         // Greedy, in order: a cube goes if the cubes kept before it and all those after
         // it cover it. Those after are one suffix disjunction each, built once from the
-        // end, and those kept grow by one; so n cubes cost O(n) disjunctions, not n^2.
+        // end, and those kept grow by one; so n cubes cost O(n) disjunctions, not n^2,
+        // and the two are tested without building their union (for n single literals
+        // that union is a new chain of i nodes at every step i).
         let mut after = vec![NodeId::FALSE; cubes.len() + 1];
         for i in (0..cubes.len()).rev() {
             let c = self.cube(&cubes[i])?;
@@ -321,8 +377,7 @@ impl Dd {
         let mut kept_before = NodeId::FALSE;
         let mut kept = Vec::with_capacity(cubes.len());
         for (i, cube) in cubes.into_iter().enumerate() {
-            let rest = self.or(kept_before, after[i + 1])?;
-            if !self.cube_implies(&cube, rest) {
+            if !self.cube_implies_either(&cube, kept_before, after[i + 1]) {
                 let c = self.cube(&cube)?;
                 kept_before = self.or(kept_before, c)?;
                 kept.push(cube);
@@ -465,6 +520,53 @@ mod tests {
         assert!(primes.contains(&vec![lit(1, true), lit(2, true)]));
         let cover = dd.irredundant_cover(f).unwrap();
         assert_eq!(cover.len(), 2);
+    }
+
+    /// f at one assignment (bit v of `x` is variable v), by walking the diagram.
+    fn eval(dd: &Dd, mut f: NodeId, x: u32) -> bool {
+        while !f.is_leaf() {
+            let n = dd.nodes[f.0 as usize];
+            f = if x >> n.var & 1 == 1 { n.hi } else { n.lo };
+        }
+        f == NodeId::TRUE
+    }
+
+    #[test]
+    fn cube_implies_either_agrees_with_every_assignment() {
+        const VARS: u32 = 5;
+        let mut dd = Dd::new(100_000);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as u32
+        };
+        let function = |dd: &mut Dd, table: u32| -> NodeId {
+            let mut f = NodeId::FALSE;
+            for x in (0..1u32 << VARS).filter(|x| table >> x & 1 == 1) {
+                let minterm: Vec<Literal> = (0..VARS).map(|v| lit(v, x >> v & 1 == 1)).collect();
+                let c = dd.cube(&minterm).unwrap();
+                f = dd.or(f, c).unwrap();
+            }
+            f
+        };
+        let (mut held, mut failed) = (0, 0);
+        for _ in 0..300 {
+            // One dense table and one sparse, so that both answers occur often.
+            let (ta, tb) = (next() | next(), next() & next());
+            let (a, b) = (function(&mut dd, ta), function(&mut dd, tb));
+            let (fixed, signs) = (next(), next());
+            let cube: Vec<Literal> = (0..VARS).filter(|v| fixed >> v & 1 == 0).map(|v| lit(v, signs >> v & 1 == 1)).collect();
+            let within = |x: u32| cube.iter().all(|l| (x >> l.var & 1 == 1) == l.positive);
+            let expected = (0..1u32 << VARS).filter(|&x| within(x)).all(|x| eval(&dd, a, x) || eval(&dd, b, x));
+            assert_eq!(dd.cube_implies_either(&cube, a, b), expected, "cube {cube:?}, tables {ta:#x} {tb:#x}");
+            assert_eq!(dd.cube_implies_either(&cube, b, a), expected);
+            if expected {
+                held += 1
+            } else {
+                failed += 1
+            }
+        }
+        assert!(held > 30 && failed > 30, "both answers occur: {held} held, {failed} failed");
     }
 
     #[test]
