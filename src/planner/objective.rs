@@ -8,7 +8,7 @@ use std::cell::RefCell;
 use crate::automaton::{CompiledSpec, StateId};
 use crate::dynamics::Dynamics;
 use crate::logic::{Expr, Tape};
-use crate::operator::{MatrixOperator, Workspace};
+use crate::operator::{FactoredRun, MatrixOperator, Workspace};
 use crate::semiring::Semiring;
 
 /// A differentiable score of the controls, through a rollout from x_0.
@@ -58,20 +58,29 @@ fn run(spec: &CompiledSpec, from: Option<StateId>, steps: usize, mu: impl Fn(usi
 /// `accepts` for a loop that asks after every iteration (the planners' t*): the
 /// predicates are one `Tape`, evaluated over the whole rollout at once, instead of one
 /// expression tree per predicate and state (which was 40% of an open-loop iteration on
-/// phi1). The tape computes the same numbers as the trees.
-pub struct Acceptance<'a> {
-    spec: &'a CompiledSpec,
+/// phi1), and the guards are factored (`FactoredRun`), not scanned product by product
+/// (avoiding six boxes: 85% of an iteration). Both compute what `accepts` does.
+pub struct Acceptance {
     from: Option<StateId>,
     n: usize,
     tape: Tape,
+    guards: FactoredRun,
     rows: RefCell<Vec<f64>>,
+    values: RefCell<Vec<bool>>,
 }
 
-impl<'a> Acceptance<'a> {
+impl Acceptance {
     /// For rollouts of rows of n components (the spec's state comes first in each).
-    pub fn new(spec: &'a CompiledSpec, from: Option<StateId>, n: usize) -> Acceptance<'a> {
+    pub fn new(spec: &CompiledSpec, from: Option<StateId>, n: usize) -> Acceptance {
         let mus: Vec<Expr> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
-        Acceptance { spec, from, n, tape: Tape::new(&mus, n), rows: RefCell::new(Vec::new()) }
+        Acceptance {
+            from,
+            n,
+            tape: Tape::new(&mus, n),
+            guards: FactoredRun::new(&spec.automaton),
+            rows: RefCell::new(Vec::new()),
+            values: RefCell::new(Vec::new()),
+        }
     }
 
     pub fn accepts(&self, states: &[f64]) -> bool {
@@ -79,7 +88,15 @@ impl<'a> Acceptance<'a> {
         let mut rows = self.rows.borrow_mut();
         rows.resize(self.tape.slots() * steps, 0.0);
         self.tape.eval_batch(states, steps, &mut rows);
-        run(self.spec, self.from, steps, |t, i| self.tape.output_row(&rows, steps, i)[t])
+        let values = &mut *self.values.borrow_mut();
+        let mut s = self.from;
+        for t in 0..steps {
+            s = s.and_then(|q| self.guards.step(q, |i| self.tape.output_row(&rows, steps, i)[t] >= 0.0, values));
+            if s.is_none() {
+                return false;
+            }
+        }
+        s.is_some_and(|q| self.guards.is_accepting(q))
     }
 }
 
