@@ -79,6 +79,10 @@ pub struct Dd {
     and_cache: HashMap<(NodeId, NodeId), NodeId>,
     or_cache: HashMap<(NodeId, NodeId), NodeId>,
     not_cache: HashMap<NodeId, NodeId>,
+    /// `cube_implies_either`'s memory of the subproblems that held, kept between
+    /// queries for its capacity: a fresh set per query spent 15% of a compile
+    /// (avoiding 7 boxes) growing itself.
+    held: HashSet<(NodeId, NodeId, usize)>,
 }
 
 /// The store grew past its node limit.
@@ -94,6 +98,7 @@ impl Dd {
             and_cache: HashMap::default(),
             or_cache: HashMap::default(),
             not_cache: HashMap::default(),
+            held: HashSet::default(),
         }
     }
 
@@ -279,7 +284,7 @@ impl Dd {
 
     /// Whether the cube (literals in increasing variable order) implies the 0/1
     /// diagram `f`.
-    pub fn cube_implies(&self, cube: &[Literal], f: NodeId) -> bool {
+    pub fn cube_implies(&mut self, cube: &[Literal], f: NodeId) -> bool {
         self.cube_implies_either(cube, f, NodeId::FALSE)
     }
 
@@ -291,8 +296,15 @@ impl Dd {
     /// it meets, not by the paths through them, which grow exponentially in a
     /// product of clauses (`G !(box1 | ... | box6)` spent 80% of its compile time
     /// walking the same sub-diagrams again).
-    pub fn cube_implies_either(&self, cube: &[Literal], a: NodeId, b: NodeId) -> bool {
-        self.implies_either(cube, 0, a, b, &mut HashSet::default())
+    pub fn cube_implies_either(&mut self, cube: &[Literal], a: NodeId, b: NodeId) -> bool {
+        let mut held = std::mem::take(&mut self.held);
+        // Most queries end before remembering anything; clearing costs the capacity.
+        if !held.is_empty() {
+            held.clear();
+        }
+        let holds = self.implies_either(cube, 0, a, b, &mut held);
+        self.held = held;
+        holds
     }
 
     fn implies_either(
