@@ -398,6 +398,52 @@ impl Dd {
         Ok(kept)
     }
 
+    /// `isop(lower & !other, upper)`: the part of one cofactor's lower bound that the
+    /// other cofactor's upper bound does not cover. When `upper` is true that call
+    /// only asks whether the part is empty, which needs no diagram: a disjunction of n
+    /// atoms built the negation of every suffix, n^2 / 2 nodes, to learn that.
+    fn isop_branch(
+        &mut self,
+        lower: NodeId,
+        other: NodeId,
+        upper: NodeId,
+        memo: &mut HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>,
+    ) -> Result<(Vec<Cube>, NodeId), NodeLimitExceeded> {
+        if upper == NodeId::TRUE {
+            return Ok(if self.implies(lower, other) { (Vec::new(), NodeId::FALSE) } else { (vec![Vec::new()], NodeId::TRUE) });
+        }
+        let not_other = self.not(other)?;
+        let part = self.and(lower, not_other)?;
+        self.isop(part, upper, memo)
+    }
+
+    /// Whether `a` implies `b`, without building `a & !b`: as in `implies_either`,
+    /// the search ends at the first counterexample, so the pairs it finished held.
+    pub fn implies(&self, a: NodeId, b: NodeId) -> bool {
+        self.implies_pair(a, b, &mut HashSet::default())
+    }
+
+    fn implies_pair(&self, a: NodeId, b: NodeId, held: &mut HashSet<(NodeId, NodeId)>) -> bool {
+        if a == NodeId::FALSE || b == NodeId::TRUE || a == b {
+            return true;
+        }
+        // Canonical diagrams: only the TRUE leaf is a tautology, only FALSE is empty.
+        if a == NodeId::TRUE || b == NodeId::FALSE {
+            return false;
+        }
+        if held.contains(&(a, b)) {
+            return true;
+        }
+        let v = self.var(a).min(self.var(b));
+        let (a0, a1) = self.cofactors(a, v);
+        let (b0, b1) = self.cofactors(b, v);
+        let holds = self.implies_pair(a0, b0, held) && self.implies_pair(a1, b1, held);
+        if holds {
+            held.insert((a, b));
+        }
+        holds
+    }
+
     fn isop(
         &mut self,
         lower: NodeId,
@@ -416,12 +462,8 @@ impl Dd {
         let v = self.var(lower).min(self.var(upper));
         let (l0, l1) = self.cofactors(lower, v);
         let (u0, u1) = self.cofactors(upper, v);
-        let nu1 = self.not(u1)?;
-        let nu0 = self.not(u0)?;
-        let a0 = self.and(l0, nu1)?;
-        let (c0, r0) = self.isop(a0, u0, memo)?;
-        let a1 = self.and(l1, nu0)?;
-        let (c1, r1) = self.isop(a1, u1, memo)?;
+        let (c0, r0) = self.isop_branch(l0, u1, u0, memo)?;
+        let (c1, r1) = self.isop_branch(l1, u0, u1, memo)?;
         let nr0 = self.not(r0)?;
         let nr1 = self.not(r1)?;
         let rest0 = self.and(l0, nr0)?;
@@ -561,7 +603,7 @@ mod tests {
             }
             f
         };
-        let (mut held, mut failed) = (0, 0);
+        let (mut held, mut failed, mut implications) = (0, 0, 0);
         for _ in 0..300 {
             // One dense table and one sparse, so that both answers occur often.
             let (ta, tb) = (next() | next(), next() & next());
@@ -572,6 +614,11 @@ mod tests {
             let expected = (0..1u32 << VARS).filter(|&x| within(x)).all(|x| eval(&dd, a, x) || eval(&dd, b, x));
             assert_eq!(dd.cube_implies_either(&cube, a, b), expected, "cube {cube:?}, tables {ta:#x} {tb:#x}");
             assert_eq!(dd.cube_implies_either(&cube, b, a), expected);
+            for (p, q) in [(a, b), (b, a)] {
+                let implied = (0..1u32 << VARS).all(|x| !eval(&dd, p, x) || eval(&dd, q, x));
+                assert_eq!(dd.implies(p, q), implied, "tables {ta:#x} {tb:#x}");
+                implications += implied as usize;
+            }
             if expected {
                 held += 1
             } else {
@@ -579,6 +626,21 @@ mod tests {
             }
         }
         assert!(held > 30 && failed > 30, "both answers occur: {held} held, {failed} failed");
+        assert!(implications > 10 && implications < 590, "both answers occur: {implications} of 600 implications");
+    }
+
+    /// The ISOP of x_0 | ... | x_1999 adds one node per atom (its cube, then shared
+    /// with the chain); negating every suffix, as it once did, took n^2 / 2.
+    #[test]
+    fn a_wide_disjunction_has_its_isop_in_linearly_many_nodes() {
+        let n = 2000;
+        let mut dd = Dd::new(2 * n);
+        let f = (0..n as u32).rev().fold(NodeId::FALSE, |rest, v| dd.node(v, rest, NodeId::TRUE).unwrap());
+        let (cubes, r) = dd.isop(f, f, &mut HashMap::default()).expect("the ISOP fits in 2n nodes");
+        assert_eq!(r, f);
+        assert_eq!(cubes.len(), n);
+        assert!(cubes.iter().enumerate().all(|(i, c)| c == &vec![lit(i as u32, true)]));
+        assert!(dd.implies(f, f) && !dd.implies(f, NodeId::FALSE) && dd.implies(NodeId::FALSE, f));
     }
 
     #[test]
