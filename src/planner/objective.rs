@@ -38,21 +38,27 @@ pub fn rollout(dynamics: &dyn Dynamics, x0: &[f64], controls: &[f64], states: &m
 /// Whether the automaton, started in `from`, accepts `states` (rows of n).
 pub fn accepts(spec: &CompiledSpec, from: Option<StateId>, n: usize, states: &[f64]) -> bool {
     let n = n.max(1);
-    run(spec, from, states.len() / n, |t, i| spec.predicates[i].mu.eval(&states[t * n..(t + 1) * n]))
+    let a = &spec.automaton;
+    let mu = |t: usize, i: usize| spec.predicates[i].mu.eval(&states[t * n..(t + 1) * n]);
+    run(from, states.len() / n, |q, t| a.step(q, &|i| mu(t, i) >= 0.0), |q| a.is_accepting(q))
 }
 
-/// The Boolean run over `steps` states from `from`; `mu(t, i)` is predicate i's value
-/// at step t (the automaton asks only for the predicates its guards need).
-fn run(spec: &CompiledSpec, from: Option<StateId>, steps: usize, mu: impl Fn(usize, usize) -> f64) -> bool {
-    let a = &spec.automaton;
+/// The Boolean run over `steps` letters from `from`: `step(q, t)` reads letter t in
+/// state q (None is the rejecting sink).
+fn run(
+    from: Option<StateId>,
+    steps: usize,
+    mut step: impl FnMut(StateId, usize) -> Option<StateId>,
+    accepting: impl Fn(StateId) -> bool,
+) -> bool {
     let mut s = from;
     for t in 0..steps {
-        s = s.and_then(|q| a.step(q, &|i| mu(t, i) >= 0.0));
+        s = s.and_then(|q| step(q, t));
         if s.is_none() {
             return false;
         }
     }
-    s.is_some_and(|q| a.is_accepting(q))
+    s.is_some_and(accepting)
 }
 
 /// `accepts` for a loop that asks after every iteration (the planners' t*): the
@@ -89,14 +95,8 @@ impl Acceptance {
         rows.resize(self.tape.slots() * steps, 0.0);
         self.tape.eval_batch(states, steps, &mut rows);
         let values = &mut *self.values.borrow_mut();
-        let mut s = self.from;
-        for t in 0..steps {
-            s = s.and_then(|q| self.guards.step(q, |i| self.tape.output_row(&rows, steps, i)[t] >= 0.0, values));
-            if s.is_none() {
-                return false;
-            }
-        }
-        s.is_some_and(|q| self.guards.is_accepting(q))
+        let letter = |t: usize, i: usize| self.tape.output_row(&rows, steps, i)[t] >= 0.0;
+        run(self.from, steps, |q, t| self.guards.step(q, |i| letter(t, i), values), |q| self.guards.is_accepting(q))
     }
 }
 
