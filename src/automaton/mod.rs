@@ -39,6 +39,11 @@ impl StateId {
     }
 }
 
+/// Whether some product of `cover` holds for the truth values `letter(i)`.
+pub fn cover_holds(cover: &[Cube], letter: impl Fn(usize) -> bool) -> bool {
+    cover.iter().any(|c| c.iter().all(|l| letter(l.var as usize) == l.positive))
+}
+
 /// A transition's guard: a Boolean function of the predicates in two forms.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Guard {
@@ -51,7 +56,7 @@ pub struct Guard {
 impl Guard {
     /// Whether the guard holds for the truth values `letter(i)` of the predicates.
     pub fn holds(&self, letter: &dyn Fn(usize) -> bool) -> bool {
-        self.cover.iter().any(|c| c.iter().all(|l| letter(l.var as usize) == l.positive))
+        cover_holds(&self.cover, letter)
     }
 
     /// Total number of literals in the cover, the size reported in listings.

@@ -8,7 +8,7 @@
 //! factoring all of phi1's guards cost more than 200 of its verdicts.
 
 use super::circuit::{Circuit, Gate};
-use crate::automaton::{Automaton, Cube, StateId};
+use crate::automaton::{cover_holds, Automaton, Cube, StateId};
 
 /// Covers with more products than this are factored.
 const FACTOR_FROM_PRODUCTS: usize = 32;
@@ -85,7 +85,7 @@ impl FactoredRun {
         }
         let holds = |check: &Check| match check {
             Check::Gate(g) => values[*g as usize],
-            Check::Scan(cover) => cover.iter().any(|c| c.iter().all(|l| letter(l.var as usize) == l.positive)),
+            Check::Scan(cover) => cover_holds(cover, &letter),
         };
         self.edges[from.index()].iter().find(|(check, _)| holds(check)).map(|(_, to)| *to)
     }
