@@ -51,7 +51,7 @@ fn a_compile_limit_is_bad_input_at_the_spec_it_stops() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains(&format!("{}:3:1", p.display())), "{err}");
-    assert!(err.contains("E0601") && err.contains("limit of 50 states"), "{err}");
+    assert!(err.contains("E0701") && err.contains("limit of 50 states"), "{err}");
 }
 
 #[test]

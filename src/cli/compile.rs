@@ -33,7 +33,7 @@ pub(crate) fn compile_one(
 ) -> Result<CompiledSpec, Reported> {
     let options = CompileOptions { max_states, ..CompileOptions::default() };
     compile_spec(program, spec, &options).map_err(|e| {
-        let diagnostic = Diagnostic::new("E0601", e.to_string(), spec.span, "the spec compiled here");
+        let diagnostic = Diagnostic::new("E0701", e.to_string(), spec.span, "the spec compiled here");
         emit_diagnostics(source.name, source.text, &[diagnostic]);
         Reported
     })
