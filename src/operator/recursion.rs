@@ -333,9 +333,16 @@ impl Recursion {
             if ge == 0.0 {
                 continue;
             }
+            // A selective (+) returns one of its operands exactly, so the set's sum,
+            // kept in the row by `advance`, is its members' maximum: the first member
+            // equal to it is the first maximum, found without comparing the rest.
             while o >= self.states {
+                let total = row[o];
+                if total == s.zero() {
+                    break;
+                }
                 let members = self.set(o - self.states);
-                match first_maximum(s, members.len(), |k| row[members[k] as usize]) {
+                match members.iter().position(|&m| row[m as usize] == total) {
                     Some(k) => o = members[k] as usize,
                     None => break,
                 }
