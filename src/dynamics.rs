@@ -20,6 +20,22 @@ pub trait Dynamics: Send + Sync {
     fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]);
     /// `fx = df/dx` (n x n) and `fu = df/du` (n x m), row-major.
     fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]);
+    /// One step of the discrete adjoint at (x, u): `lx = f_x^T lambda` and
+    /// `lu = f_u^T lambda`. `fx` and `fu` are scratch of `jacobians`' shapes. The
+    /// default multiplies the Jacobians out; the built-in models, whose Jacobians are
+    /// mostly zeros and ones, write the few products that remain (a sixth of an ACC
+    /// MPC's time went to the dense form).
+    #[allow(clippy::too_many_arguments)]
+    fn transpose_jacobians(&self, x: &[f64], u: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], fx: &mut [f64], fu: &mut [f64]) {
+        let (n, m) = (self.state_dim(), self.control_dim());
+        self.jacobians(x, u, fx, fu);
+        for (k, out) in lu[..m].iter_mut().enumerate() {
+            *out = (0..n).map(|i| fu[i * m + k] * lambda[i]).sum();
+        }
+        for (j, out) in lx[..n].iter_mut().enumerate() {
+            *out = (0..n).map(|i| fx[i * n + j] * lambda[i]).sum();
+        }
+    }
     /// Whether f is affine in (x, u), so its Jacobians are the same everywhere (what
     /// the MILP baseline needs). Say true only when it is.
     fn is_affine(&self) -> bool {
@@ -60,6 +76,11 @@ impl Dynamics for SingleIntegrator {
     fn jacobians(&self, _: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
         fx.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[self.dt, 0.0, 0.0, self.dt]);
+    }
+    fn transpose_jacobians(&self, _: &[f64], _: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        lx[..2].copy_from_slice(&lambda[..2]);
+        lu[0] = self.dt * lambda[0];
+        lu[1] = self.dt * lambda[1];
     }
     fn is_affine(&self) -> bool {
         true
@@ -113,6 +134,17 @@ impl Dynamics for Unicycle {
         fu[3 * 2] = dt;
         fu[4 * 2 + 1] = dt;
     }
+    fn transpose_jacobians(&self, p: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        let (s, c) = p[2].sin_cos();
+        let dt = self.dt;
+        lx[0] = l[0];
+        lx[1] = l[1];
+        lx[2] = -dt * p[3] * s * l[0] + dt * p[3] * c * l[1] + l[2];
+        lx[3] = dt * c * l[0] + dt * s * l[1] + l[3];
+        lx[4] = dt * l[2] + l[4];
+        lu[0] = dt * l[3];
+        lu[1] = dt * l[4];
+    }
 }
 
 /// The paper's car-following model (equation car-dynamics): state (p_ego, v_ego,
@@ -150,6 +182,15 @@ impl Dynamics for CarFollowing {
         let dt = self.dt;
         fx.copy_from_slice(&[1.0, dt, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, dt, 0.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[0.5 * dt * dt, dt, -0.5 * dt * dt, -dt]);
+    }
+    fn transpose_jacobians(&self, _: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        let dt = self.dt;
+        let half = 0.5 * dt * dt;
+        lx[0] = l[0];
+        lx[1] = dt * l[0] + l[1];
+        lx[2] = l[2];
+        lx[3] = dt * l[2] + l[3];
+        lu[0] = half * l[0] + dt * l[1] - half * l[2] - dt * l[3];
     }
     fn is_affine(&self) -> bool {
         true
@@ -308,6 +349,18 @@ mod tests {
         let (gx, gu) = finite_difference(d, x, u);
         for (a, b) in fx.iter().zip(&gx).chain(fu.iter().zip(&gu)) {
             assert!((a - b).abs() < 1e-7, "{}: analytic {a} vs finite difference {b}", d.name());
+        }
+        // The adjoint step against the transposed products of those Jacobians.
+        let lambda: Vec<f64> = (0..n).map(|i| 0.7 - 0.45 * i as f64).collect();
+        let (mut lx, mut lu) = (vec![f64::NAN; n], vec![f64::NAN; m]);
+        d.transpose_jacobians(x, u, &lambda, &mut lx, &mut lu, &mut vec![0.0; n * n], &mut vec![0.0; n * m]);
+        for j in 0..n {
+            let want: f64 = (0..n).map(|i| fx[i * n + j] * lambda[i]).sum();
+            assert!((lx[j] - want).abs() < 1e-12, "{}: (f_x^T lambda)_{j} = {} vs {want}", d.name(), lx[j]);
+        }
+        for k in 0..m {
+            let want: f64 = (0..n).map(|i| fu[i * m + k] * lambda[i]).sum();
+            assert!((lu[k] - want).abs() < 1e-12, "{}: (f_u^T lambda)_{k} = {} vs {want}", d.name(), lu[k]);
         }
     }
 

@@ -124,12 +124,10 @@ impl Adjoint {
         self.lambda.copy_from_slice(&gx[h * n..(h + 1) * n]);
         for t in (0..h).rev() {
             let (x, u) = (&xs[t * n..(t + 1) * n], &controls[t * m..(t + 1) * m]);
-            dynamics.jacobians(x, u, &mut self.fx, &mut self.fu);
-            for k in 0..m {
-                grad[t * m + k] = (0..n).map(|i| self.fu[i * m + k] * self.lambda[i]).sum();
-            }
-            for j in 0..n {
-                self.lambda_next[j] = gx[t * n + j] + (0..n).map(|i| self.fx[i * n + j] * self.lambda[i]).sum::<f64>();
+            let lu = &mut grad[t * m..(t + 1) * m];
+            dynamics.transpose_jacobians(x, u, &self.lambda, &mut self.lambda_next, lu, &mut self.fx, &mut self.fu);
+            for (l, g) in self.lambda_next.iter_mut().zip(&gx[t * n..(t + 1) * n]) {
+                *l += g;
             }
             std::mem::swap(&mut self.lambda, &mut self.lambda_next);
         }
