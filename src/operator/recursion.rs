@@ -211,6 +211,16 @@ impl Recursion {
         for (slot, &(o, g)) in next.iter_mut().zip(&self.folds.first) {
             *slot = term(o, g);
         }
+        for run in &self.folds.runs {
+            let (t, o, len) = (run.target as usize, run.operand as usize, run.len as usize);
+            let weight = a[run.guard as usize & a_mask];
+            for (slot, &x) in next[t..t + len].iter_mut().zip(&u[o..o + len]) {
+                *slot = s.mul(x, weight);
+            }
+        }
+        for &(t, o, g) in &self.folds.gathers {
+            next[t as usize] = term(o, g);
+        }
         if s.is_selective() {
             for &(i, [(o1, g1), (o2, g2)]) in &self.folds.pairs {
                 let slot = &mut next[i as usize];
@@ -430,9 +440,9 @@ mod tests {
     fn step<S: Semiring>(r: &Recursion, s: &S, f: &[f64], a: &[f64]) -> Vec<f64> {
         let mut row = vec![0.0; r.width()];
         r.load(f, &mut row);
-        let mut next = vec![0.0; 6];
+        let mut next = vec![0.0; f.len()];
         r.advance(s, &mut row, a, &mut next);
-        let mut out = vec![0.0; 6];
+        let mut out = vec![0.0; f.len()];
         r.unload(&next, &mut out);
         out
     }
@@ -458,6 +468,27 @@ mod tests {
         for (x, y) in step(&r, &soft, &f, &a).iter().zip(direct(&soft, &by_target, &f, &a)) {
             assert!((x - y).abs() < 1e-12 || (x.is_infinite() && y.is_infinite()), "{x} vs {y}");
         }
+    }
+
+    /// A deadline counter: state k moves to k + 1 on guard 1 and every state back to
+    /// 0 on guard 0 (ACC's shape), so targets 1..8 are one run.
+    #[test]
+    fn a_chain_of_states_is_one_run_with_the_same_step() {
+        let mut by_target = vec![(0..9).map(|k| (k, 0, 0)).collect::<Vec<_>>()];
+        by_target.extend((0..8).map(|k| vec![(k, 1, 1)]));
+        let r = Recursion::new(9, &by_target);
+        assert_eq!(r.folds.runs.len(), 1, "{:?}", r.folds);
+        assert!(r.folds.first.is_empty() && r.folds.gathers.len() == 1, "{:?}", r.folds);
+        let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4, -0.05, -0.6, -1.5];
+        let a = [-0.5, -0.25];
+        assert_eq!(step(&r, &MaxPlus, &f, &a), direct(&MaxPlus, &by_target, &f, &a));
+        let soft = SoftMaxPlus { tau: 0.3 };
+        for (x, y) in step(&r, &soft, &f, &a).iter().zip(direct(&soft, &by_target, &f, &a)) {
+            assert!((x - y).abs() < 1e-12, "{x} vs {y}");
+        }
+        // The general six-state case has no chain: its first groups stay gathers.
+        let six = Recursion::new(6, &transitions());
+        assert!(six.folds.runs.is_empty() && six.folds.first.len() == 5, "{:?}", six.folds);
     }
 
     #[test]

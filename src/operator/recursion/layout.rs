@@ -73,8 +73,8 @@ impl<'a> SetPlan<'a> {
 }
 
 /// The order in which a step folds the groups into their targets, as flat lists:
-/// `first[i]` is the (operand, guard) of the first group of the target at row
-/// position i, and `more` holds every other group as (target, operand, guard), the
+/// the first group of each target is in `runs` or in `first`, and `more` holds every
+/// other group as (target, operand, guard), the
 /// second groups of all targets that have one, then the third groups, and so on.
 /// A target's fold keeps its order (the order `backward` assumes), the whole step
 /// is two loops whatever the in-degrees (per-target loops of 1, 2, 4 or 8 trips
@@ -86,9 +86,20 @@ impl<'a> SetPlan<'a> {
 /// groups), whose maximum is formed in registers and meets the target once, and
 /// `singles` the odd ones left. That halves the chain of read-modify-writes through
 /// a target with many groups (phi1 has one with eight), which the next step waits on.
+///
+/// Where chains of states pass their weights along, first groups come in runs:
+/// targets i, i+1, ... whose first groups read operands o, o+1, ... on one guard (a
+/// deadline counter: ACC's 50 states are one run). A run is one vectorised loop over
+/// two slices instead of a gather per target. When runs cover most targets they go
+/// in `runs` and the other first groups in `gathers` as (target, operand, guard);
+/// otherwise `first[i]` is the (operand, guard) of target i's first group, which
+/// costs less per target than an explicit target index (phi1's ten runs of four or
+/// five `G![0,5]` samples cover under half its targets: 5% more instructions as runs).
 #[derive(Clone, Debug, Default)]
 pub(super) struct FoldOrder {
     pub first: Vec<(u32, u32)>,
+    pub runs: Vec<Run>,
+    pub gathers: Vec<(u32, u32, u32)>,
     pub more: Vec<(u32, u32, u32)>,
     pub pairs: Vec<(u32, [(u32, u32); 2])>,
     pub singles: Vec<(u32, u32, u32)>,
@@ -98,7 +109,28 @@ impl FoldOrder {
     /// `targets[i]`: the (operand, guard) of the groups into the target at row
     /// position i, in fold order, every target with at least one.
     pub fn new(targets: &[Vec<(u32, u32)>]) -> FoldOrder {
-        let first = targets.iter().map(|groups| groups[0]).collect();
+        let mut spans: Vec<(usize, usize)> = Vec::new();
+        let mut i = 0;
+        while i < targets.len() {
+            let (operand, guard) = targets[i][0];
+            let len = targets[i..].iter().zip(0..).take_while(|(groups, k)| groups[0] == (operand + k, guard)).count();
+            spans.push((i, len));
+            i += len;
+        }
+        let in_runs: usize = spans.iter().map(|&(_, len)| len).filter(|&len| len >= MIN_RUN).sum();
+        let (mut first, mut runs, mut gathers) = (Vec::new(), Vec::new(), Vec::new());
+        if 4 * in_runs >= 3 * targets.len() {
+            for (i, len) in spans {
+                let (operand, guard) = targets[i][0];
+                if len >= MIN_RUN {
+                    runs.push(Run { target: i as u32, operand, guard, len: len as u32 });
+                } else {
+                    gathers.extend((i..i + len).map(|t| (t as u32, targets[t][0].0, targets[t][0].1)));
+                }
+            }
+        } else {
+            first = targets.iter().map(|groups| groups[0]).collect();
+        }
         let longest = targets.iter().map(Vec::len).max().unwrap_or(0);
         let (mut more, mut pairs, mut singles) = (Vec::new(), Vec::new(), Vec::new());
         for c in 1..longest {
@@ -117,6 +149,19 @@ impl FoldOrder {
                 }
             }
         }
-        FoldOrder { first, more, pairs, singles }
+        FoldOrder { first, runs, gathers, more, pairs, singles }
     }
+}
+
+/// Shorter chains are cheaper as gathers than as a loop of their own.
+const MIN_RUN: usize = 4;
+
+/// First groups of the targets `target..target + len`: target `target + k` is
+/// u[operand + k] (x) a[guard].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Run {
+    pub target: u32,
+    pub operand: u32,
+    pub guard: u32,
+    pub len: u32,
 }
