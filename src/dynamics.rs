@@ -26,7 +26,7 @@ pub trait Dynamics: Send + Sync {
     /// mostly zeros and ones, write the few products that remain (a sixth of an ACC
     /// MPC's time went to the dense form).
     #[allow(clippy::too_many_arguments)]
-    fn transpose_jacobians(&self, x: &[f64], u: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], fx: &mut [f64], fu: &mut [f64]) {
+    fn adjoint_step(&self, x: &[f64], u: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], fx: &mut [f64], fu: &mut [f64]) {
         let (n, m) = (self.state_dim(), self.control_dim());
         self.jacobians(x, u, fx, fu);
         for (k, out) in lu[..m].iter_mut().enumerate() {
@@ -77,7 +77,7 @@ impl Dynamics for SingleIntegrator {
         fx.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[self.dt, 0.0, 0.0, self.dt]);
     }
-    fn transpose_jacobians(&self, _: &[f64], _: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+    fn adjoint_step(&self, _: &[f64], _: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
         lx[..2].copy_from_slice(&lambda[..2]);
         lu[0] = self.dt * lambda[0];
         lu[1] = self.dt * lambda[1];
@@ -134,7 +134,7 @@ impl Dynamics for Unicycle {
         fu[3 * 2] = dt;
         fu[4 * 2 + 1] = dt;
     }
-    fn transpose_jacobians(&self, p: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+    fn adjoint_step(&self, p: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
         let (s, c) = p[2].sin_cos();
         let dt = self.dt;
         lx[0] = l[0];
@@ -183,7 +183,7 @@ impl Dynamics for CarFollowing {
         fx.copy_from_slice(&[1.0, dt, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, dt, 0.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[0.5 * dt * dt, dt, -0.5 * dt * dt, -dt]);
     }
-    fn transpose_jacobians(&self, _: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+    fn adjoint_step(&self, _: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
         let dt = self.dt;
         let half = 0.5 * dt * dt;
         lx[0] = l[0];
@@ -353,7 +353,7 @@ mod tests {
         // The adjoint step against the transposed products of those Jacobians.
         let lambda: Vec<f64> = (0..n).map(|i| 0.7 - 0.45 * i as f64).collect();
         let (mut lx, mut lu) = (vec![f64::NAN; n], vec![f64::NAN; m]);
-        d.transpose_jacobians(x, u, &lambda, &mut lx, &mut lu, &mut vec![0.0; n * n], &mut vec![0.0; n * m]);
+        d.adjoint_step(x, u, &lambda, &mut lx, &mut lu, &mut vec![0.0; n * n], &mut vec![0.0; n * m]);
         for j in 0..n {
             let want: f64 = (0..n).map(|i| fx[i * n + j] * lambda[i]).sum();
             assert!((lx[j] - want).abs() < 1e-12, "{}: (f_x^T lambda)_{j} = {} vs {want}", d.name(), lx[j]);

@@ -125,7 +125,7 @@ impl Adjoint {
         for t in (0..h).rev() {
             let (x, u) = (&xs[t * n..(t + 1) * n], &controls[t * m..(t + 1) * m]);
             let lu = &mut grad[t * m..(t + 1) * m];
-            dynamics.transpose_jacobians(x, u, &self.lambda, &mut self.lambda_next, lu, &mut self.fx, &mut self.fu);
+            dynamics.adjoint_step(x, u, &self.lambda, &mut self.lambda_next, lu, &mut self.fx, &mut self.fu);
             for (l, g) in self.lambda_next.iter_mut().zip(&gx[t * n..(t + 1) * n]) {
                 *l += g;
             }
