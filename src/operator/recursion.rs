@@ -486,7 +486,7 @@ mod tests {
         for (x, y) in step(&r, &soft, &f, &a).iter().zip(direct(&soft, &by_target, &f, &a)) {
             assert!((x - y).abs() < 1e-12, "{x} vs {y}");
         }
-        // The general six-state case has no chain: its first groups stay gathers.
+        // The six-state case has no chain: its first groups stay in the dense list.
         let six = Recursion::new(6, &transitions());
         assert!(six.folds.runs.is_empty() && six.folds.first.len() == 5, "{:?}", six.folds);
     }
