@@ -449,7 +449,7 @@ mod tests {
 
     /// `v` (one value per automaton state) in row order.
     fn in_rows(r: &Recursion, v: &[f64]) -> Vec<f64> {
-        let mut row = vec![0.0; 6];
+        let mut row = vec![0.0; v.len()];
         r.load(v, &mut row);
         row
     }
@@ -491,34 +491,45 @@ mod tests {
         assert!(six.folds.runs.is_empty() && six.folds.first.len() == 5, "{:?}", six.folds);
     }
 
-    #[test]
-    fn selective_backward_follows_the_same_winners_as_the_general_one() {
-        let by_target = transitions();
-        let r = Recursion::new(6, &by_target);
-        let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
-        let a = [-0.5, -0.05, -0.9, -0.2];
-        let seed = in_rows(&r, &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9]);
+    /// The selective backward step against the general one, from `seed` (one value
+    /// per state) at f, a.
+    fn assert_selective_matches_general(by_target: &[Vec<(u32, u32, u32)>], f: &[f64], a: &[f64], seed: &[f64]) {
+        let n = f.len();
+        let r = Recursion::new(n, by_target);
+        let seed = in_rows(&r, seed);
         let mut row = vec![0.0; r.width()];
-        r.load(&f, &mut row);
-        let mut next = vec![0.0; 6];
-        r.advance(&MaxPlus, &mut row, &a, &mut next);
+        r.load(f, &mut row);
+        let mut next = vec![0.0; n];
+        r.advance(&MaxPlus, &mut row, a, &mut next);
         let mut scratch = StepScratch::default();
         r.scratch(&mut scratch);
-        let (mut general, mut general_a) = (vec![0.0; r.width()], [0.0; 4]);
-        r.backward(&MaxPlus, &row, &a, &mut seed.clone(), &mut general, &mut scratch, |g, v| general_a[g as usize] += v);
-        let (mut sparse, mut sparse_a, mut reached) = (vec![0.0; r.width()], [0.0; 4], Vec::new());
-        let active: Vec<u32> = (0..6).collect();
+        let (mut general, mut general_a) = (vec![0.0; r.width()], vec![0.0; a.len()]);
+        r.backward(&MaxPlus, &row, a, &mut seed.clone(), &mut general, &mut scratch, |g, v| general_a[g as usize] += v);
+        let (mut sparse, mut sparse_a, mut reached) = (vec![0.0; r.width()], vec![0.0; a.len()], Vec::new());
+        let active: Vec<u32> = (0..n as u32).collect();
         let mut seed_left = seed;
-        r.backward_selective(&MaxPlus, &row, &a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| sparse_a[g as usize] += v);
+        r.backward_selective(&MaxPlus, &row, a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| sparse_a[g as usize] += v);
         // The same contributions, summed in another order.
         let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-12);
         assert!(close(&general, &sparse), "{general:?} vs {sparse:?}");
         assert!(close(&general_a, &sparse_a), "{general_a:?} vs {sparse_a:?}");
-        assert_eq!(seed_left, [0.0; 6], "every seed is consumed");
-        let mut nonzero: Vec<u32> = (0..6).filter(|&i| sparse[i as usize] != 0.0).collect();
+        assert_eq!(seed_left, vec![0.0; n], "every seed is consumed");
+        let mut nonzero: Vec<u32> = (0..n as u32).filter(|&i| sparse[i as usize] != 0.0).collect();
         reached.sort_unstable();
         nonzero.sort_unstable();
         assert_eq!(reached, nonzero, "reached lists exactly the states that hold an adjoint");
+    }
+
+    #[test]
+    fn selective_backward_follows_the_same_winners_as_the_general_one() {
+        let (f, a) = ([-0.3, -1.2, -0.1, -0.7, -2.0, -0.4], [-0.5, -0.05, -0.9, -0.2]);
+        assert_selective_matches_general(&transitions(), &f, &a, &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9]);
+        // The chain of `a_chain_of_states_is_one_run_with_the_same_step`, whose nine-state
+        // set has two maximal members (2 and 6): both backward steps take the first.
+        let mut chain = vec![(0..9).map(|k| (k, 0, 0)).collect::<Vec<_>>()];
+        chain.extend((0..8).map(|k| vec![(k, 1, 1)]));
+        let f = [-0.3, -1.2, -0.05, -0.7, -2.0, -0.4, -0.05, -0.6, -1.5];
+        assert_selective_matches_general(&chain, &f, &[-0.5, -0.25], &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9, 0.3, -0.6, 0.2]);
     }
 
     #[test]
