@@ -255,6 +255,11 @@ pub struct SoftMaxPlus {
     pub tau: f64,
 }
 
+/// exp(r) rounds to 0 for r below this (under ln 2^-1075 = -745.13).
+const EXP_IS_ZERO_BELOW: f64 = -745.2;
+/// exp(r) overflows to infinity for r above this (over ln f64::MAX = 709.78).
+const EXP_IS_INFINITE_ABOVE: f64 = 709.8;
+
 impl Semiring for SoftMaxPlus {
     fn name(&self) -> &'static str {
         "soft-max-plus"
@@ -273,7 +278,13 @@ impl Semiring for SoftMaxPlus {
             return a;
         }
         let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
-        hi + self.tau * ((lo - hi) / self.tau).exp().ln_1p()
+        let r = (lo - hi) / self.tau;
+        // Below this exp(r) rounds to 0, so the sum is hi exactly; libm would take its
+        // slow underflow path to say so.
+        if r < EXP_IS_ZERO_BELOW {
+            return hi;
+        }
+        hi + self.tau * r.exp().ln_1p()
     }
     fn mul(&self, a: f64, b: f64) -> f64 {
         a + b
@@ -284,8 +295,16 @@ impl Semiring for SoftMaxPlus {
             (true, false) => (0.0, 1.0),
             (false, true) => (1.0, 0.0),
             _ => {
-                // softmax weights, computed from the difference to stay finite
-                let wa = 1.0 / (1.0 + ((b - a) / self.tau).exp());
+                // softmax weights, computed from the difference to stay finite; far
+                // apart, exp is 0 or infinite and the weights exactly 1 and 0
+                let r = (b - a) / self.tau;
+                if r < EXP_IS_ZERO_BELOW {
+                    return (1.0, 0.0);
+                }
+                if r > EXP_IS_INFINITE_ABOVE {
+                    return (0.0, 1.0);
+                }
+                let wa = 1.0 / (1.0 + r.exp());
                 (wa, 1.0 - wa)
             }
         }
@@ -368,6 +387,23 @@ mod tests {
         let (da, db) = s.d_add(a, b);
         assert!(((s.add(a + h, b) - s.add(a - h, b)) / (2.0 * h) - da).abs() < 1e-7);
         assert!(((s.add(a, b + h) - s.add(a, b - h)) / (2.0 * h) - db).abs() < 1e-7);
+    }
+
+    /// Far-apart operands skip exp; the result must be what the formula gives.
+    #[test]
+    fn soft_add_far_apart_is_the_formula_to_the_bit() {
+        let s = SoftMaxPlus { tau: 0.05 };
+        for gap in [700.0, 745.0, 745.13, 745.2, 745.3, 760.0, 1e6] {
+            let (hi, lo) = (-0.3, -0.3 - gap * s.tau);
+            let formula = hi + s.tau * ((lo - hi) / s.tau).exp().ln_1p();
+            assert_eq!(s.add(hi, lo).to_bits(), formula.to_bits(), "gap {gap}");
+            assert_eq!(s.add(lo, hi).to_bits(), formula.to_bits(), "gap {gap}");
+        }
+        for r in [-1e6, -745.3, -745.2, -745.0, -700.0, 700.0, 709.7, 709.8, 709.9, 1e6] {
+            let (a, b) = (-0.3, -0.3 + r * s.tau);
+            let wa = 1.0 / (1.0 + ((b - a) / s.tau).exp());
+            assert_eq!(s.d_add(a, b), (wa, 1.0 - wa), "r {r}");
+        }
     }
 
     #[test]
