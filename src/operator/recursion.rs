@@ -470,12 +470,18 @@ mod tests {
         }
     }
 
-    /// A deadline counter: state k moves to k + 1 on guard 1 and every state back to
-    /// 0 on guard 0 (ACC's shape), so targets 1..8 are one run.
-    #[test]
-    fn a_chain_of_states_is_one_run_with_the_same_step() {
+    /// A deadline counter of nine states: state k moves to k + 1 on guard 1 and every
+    /// state back to 0 on guard 0 (ACC's shape).
+    fn chain() -> Vec<Vec<(u32, u32, u32)>> {
         let mut by_target = vec![(0..9).map(|k| (k, 0, 0)).collect::<Vec<_>>()];
         by_target.extend((0..8).map(|k| vec![(k, 1, 1)]));
+        by_target
+    }
+
+    /// Targets 1..8 of the chain are one run.
+    #[test]
+    fn a_chain_of_states_is_one_run_with_the_same_step() {
+        let by_target = chain();
         let r = Recursion::new(9, &by_target);
         assert_eq!(r.folds.runs.len(), 1, "{:?}", r.folds);
         assert!(r.folds.first.is_empty() && r.folds.gathers.len() == 1, "{:?}", r.folds);
@@ -524,12 +530,10 @@ mod tests {
     fn selective_backward_follows_the_same_winners_as_the_general_one() {
         let (f, a) = ([-0.3, -1.2, -0.1, -0.7, -2.0, -0.4], [-0.5, -0.05, -0.9, -0.2]);
         assert_selective_matches_general(&transitions(), &f, &a, &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9]);
-        // The chain of `a_chain_of_states_is_one_run_with_the_same_step`, whose nine-state
-        // set has two maximal members (2 and 6): both backward steps take the first.
-        let mut chain = vec![(0..9).map(|k| (k, 0, 0)).collect::<Vec<_>>()];
-        chain.extend((0..8).map(|k| vec![(k, 1, 1)]));
+        // The chain, whose nine-state set has two maximal members (2 and 6): both
+        // backward steps take the first.
         let f = [-0.3, -1.2, -0.05, -0.7, -2.0, -0.4, -0.05, -0.6, -1.5];
-        assert_selective_matches_general(&chain, &f, &[-0.5, -0.25], &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9, 0.3, -0.6, 0.2]);
+        assert_selective_matches_general(&chain(), &f, &[-0.5, -0.25], &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9, 0.3, -0.6, 0.2]);
     }
 
     #[test]
