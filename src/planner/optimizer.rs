@@ -6,6 +6,16 @@
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
     Adam,
+    /// Adam fed the gradient divided by its Euclidean norm (a zero gradient stays
+    /// zero): Adam's update with the normalised-gradient idea of Yu et al. (2017).
+    ///
+    /// Why: a max-plus weight sums violations, so its gradient shrinks by one or two
+    /// orders of magnitude between the first iterations and the last; Adam's second
+    /// moment (beta2 = 0.999 averages about 1 000 squared gradients) remembers the
+    /// early ones and shrinks the late steps by that ratio, just where the last small
+    /// violations need them. Normalising leaves Adam only the directions to average,
+    /// so a step's size no longer depends on how far from acceptance the plan started.
+    AdamNormalized,
     Gradient,
 }
 
@@ -13,6 +23,7 @@ impl Method {
     pub fn parse(s: &str) -> Option<Method> {
         match s {
             "adam" => Some(Method::Adam),
+            "adam-normalized" => Some(Method::AdamNormalized),
             "gradient" => Some(Method::Gradient),
             _ => None,
         }
@@ -21,6 +32,7 @@ impl Method {
     pub fn as_str(self) -> &'static str {
         match self {
             Method::Adam => "adam",
+            Method::AdamNormalized => "adam-normalized",
             Method::Gradient => "gradient",
         }
     }
@@ -60,12 +72,23 @@ impl Optimizer {
                     *x += self.learning_rate * g;
                 }
             }
-            Method::Adam => {
+            Method::Adam | Method::AdamNormalized => {
+                let scale = match self.method {
+                    Method::AdamNormalized => {
+                        let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+                        if norm > 0.0 && norm.is_finite() {
+                            1.0 / norm
+                        } else {
+                            1.0
+                        }
+                    }
+                    _ => 1.0,
+                };
                 self.t += 1;
                 let c1 = 1.0 - BETA1.powi(self.t);
                 let c2 = 1.0 - BETA2.powi(self.t);
                 for i in 0..u.len() {
-                    let g = grad[i];
+                    let g = grad[i] * scale;
                     self.m[i] = BETA1 * self.m[i] + (1.0 - BETA1) * g;
                     self.v[i] = BETA2 * self.v[i] + (1.0 - BETA2) * g * g;
                     let (mh, vh) = (self.m[i] / c1, self.v[i] / c2);
@@ -130,6 +153,39 @@ mod tests {
             opt.ascend(&mut u, &g);
         }
         assert!((u[0] - 1.0).abs() < 1e-2 && (u[1] + 0.5).abs() < 1e-2, "{u:?}");
+    }
+
+    #[test]
+    fn normalized_adam_ignores_the_gradients_scale_and_plain_adam_does_not() {
+        // Ascent on -|u - c|^2 whose gradient is scaled by 100 for the first ten
+        // iterations, as a max-plus weight's is while the plan is far from acceptance.
+        let run = |method, early_scale: f64| {
+            let mut u = [0.0, 0.0];
+            let mut opt = Optimizer::new(method, 0.05, 2);
+            for k in 0..40 {
+                let s = if k < 10 { early_scale } else { 1.0 };
+                let g = [-2.0 * s * (u[0] - 3.0), -2.0 * s * (u[1] + 1.0)];
+                opt.ascend(&mut u, &g);
+            }
+            u
+        };
+        let (a, b) = (run(Method::AdamNormalized, 100.0), run(Method::AdamNormalized, 1.0));
+        assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12, "{a:?} {b:?}");
+        let (scaled, unscaled) = (run(Method::Adam, 100.0), run(Method::Adam, 1.0));
+        assert!((scaled[0] - 3.0).abs() > (unscaled[0] - 3.0).abs() + 0.1, "{scaled:?} {unscaled:?}");
+    }
+
+    #[test]
+    fn normalized_adam_keeps_a_zero_gradient_still_and_climbs() {
+        let mut u = [0.5, 0.5];
+        let mut opt = Optimizer::new(Method::AdamNormalized, 0.1, 2);
+        opt.ascend(&mut u, &[0.0, 0.0]);
+        assert_eq!(u, [0.5, 0.5]);
+        for _ in 0..500 {
+            let g = [-2.0 * (u[0] - 1.0), -2.0 * (u[1] + 0.5)];
+            opt.ascend(&mut u, &g);
+        }
+        assert!((u[0] - 1.0).abs() < 2e-2 && (u[1] + 0.5).abs() < 2e-2, "{u:?}");
     }
 
     #[test]
