@@ -32,6 +32,25 @@ fn phi1_and_phi2_open_loop_plans_are_accepted_with_nonnegative_robustness() {
 }
 
 #[test]
+fn each_adam_variant_plans_phi1_and_the_output_names_it() {
+    let dir = std::env::temp_dir().join(format!("specc-adam-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let shipped = std::fs::read_to_string(example("phi1.toml")).unwrap();
+    assert!(shipped.contains("method = \"adam-normalized\""), "the example's optimiser changed: update this test");
+    for method in ["adam", "adam-normalized"] {
+        let text = shipped
+            .replace("method = \"adam-normalized\"", &format!("method = {method:?}"))
+            .replace("\"phi1.spec\"", &format!("{:?}", example("phi1.spec")));
+        let p = dir.join(format!("{method}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let j = json(&specc(&["plan", p.to_str().unwrap(), "--json"]));
+        assert_eq!(j["optimizer"], method);
+        assert_eq!(j["satisfied"], true, "{method}");
+        assert!(j["robustness"].as_f64().unwrap() >= 0.0, "{method}: {}", j["robustness"]);
+    }
+}
+
+#[test]
 fn plans_are_deterministic_for_a_seed() {
     let dir = std::env::temp_dir().join(format!("specc-plan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

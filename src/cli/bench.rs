@@ -1,6 +1,6 @@
 //! `specc bench`: the paper's Table I, every method on every scene of
 //! ../shared/benchmarks/README.md where it applies, measured in one run, twice: at
-//! the paper's settings (margin 0, no plateau escape) and at specc's own (the
+//! the paper's settings (margin 0, no plateau escape, plain Adam) and at specc's own (the
 //! examples as shipped). The scenes are the example scenarios built into the binary,
 //! so the command runs from anywhere.
 
@@ -61,10 +61,15 @@ impl Method {
             Method::Milp => "milp",
         }
     }
-    /// Whether the two settings differ for it (margin and plateau escape are the
-    /// automaton planner's); the others run once and are reported under both.
-    fn uses_settings(self) -> bool {
-        matches!(self, Method::MaxMin | Method::MaxPlus | Method::SoftMaxPlus)
+    /// Whether the two settings differ for it: margin and plateau escape are the
+    /// automaton planner's, the optimiser (when the scene's differs from the paper's
+    /// Adam) every gradient method's. The others run once and are reported under both.
+    fn uses_settings(self, optimiser_differs: bool) -> bool {
+        match self {
+            Method::MaxMin | Method::MaxPlus | Method::SoftMaxPlus => true,
+            Method::StlExact | Method::StlSmooth => optimiser_differs,
+            Method::Milp => false,
+        }
     }
 }
 
@@ -136,6 +141,9 @@ fn read_embedded(path: &Path) -> Result<String, Reported> {
     }
 }
 
+/// The optimiser of the paper's settings (issue 5's figures: Adam, gamma 0.05).
+const PAPER_OPTIMISER: &str = "adam";
+
 /// The scenario of a task at the given settings.
 fn scene_setup(file: &str, settings: Settings, budget: &Budget) -> Result<(Setup, Option<String>), Reported> {
     let text = read_embedded(Path::new(file))?;
@@ -147,6 +155,7 @@ fn scene_setup(file: &str, settings: Settings, budget: &Budget) -> Result<(Setup
         scenario.objective.margin = 0.0;
         scenario.plan.plateau_tau = 0.0;
         scenario.plan.after = "stop".into();
+        scenario.optimizer.method = PAPER_OPTIMISER.into();
     }
     let mut note = None;
     if scenario.mpc.steps > budget.max_steps {
@@ -326,7 +335,8 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(
                     continue;
                 }
                 // Methods the settings do not touch ran already: report the same run.
-                if settings == Settings::Specc && !method.uses_settings() {
+                let optimiser_differs = setup.scenario.optimizer.method != PAPER_OPTIMISER;
+                if settings == Settings::Specc && !method.uses_settings(optimiser_differs) {
                     let earlier = tables[0].1.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
                     if let Some(c) = earlier {
                         cells.push(c.clone());
@@ -425,8 +435,8 @@ fn tables_view(tables: &[(Settings, Vec<Cell>)], settings: &[(&'static str, bool
         .iter()
         .map(|(s, cells)| Table {
             title: match s {
-                Settings::Paper => "at the paper's settings (margin 0, no plateau escape)".into(),
-                Settings::Specc => "at specc's settings (the examples as shipped: margins, plateau escape)".into(),
+                Settings::Paper => "at the paper's settings (margin 0, no plateau escape, Adam)".into(),
+                Settings::Specc => "at specc's settings (the examples as shipped: margins, plateau escape, optimiser)".into(),
             },
             methods: METHODS.iter().map(|m| m.name()).collect(),
             settings: settings.to_vec(),

@@ -127,8 +127,9 @@ pub(crate) fn setup_from(
         return Err(bad_value(path, &text, "margin", "must be >= 0".into()));
     }
     let opt = &scenario.optimizer;
-    let method = Method::parse(&opt.method)
-        .ok_or_else(|| bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\" or \"gradient\"", opt.method)))?;
+    let method = Method::parse(&opt.method).ok_or_else(|| {
+        bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method))
+    })?;
     if opt.learning_rate.is_nan() || opt.learning_rate <= 0.0 {
         return Err(bad_value(path, &text, "learning_rate", "must be > 0".into()));
     }
@@ -343,6 +344,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Re
         let j = json!({
             "spec": setup.spec.name,
             "semiring": setup.semiring.as_str(),
+            "optimizer": setup.method.as_str(),
             "satisfied": p.satisfied,
             "t_star": p.t_star,
             "iterations": p.iterations,
@@ -360,9 +362,10 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Re
     } else {
         let t = p.t_star.map_or("never within the iterations".to_string(), |t| t.to_string());
         print_stdout(&format!(
-            "{} open loop ({}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {r}\n",
+            "{} open loop ({}, {}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {r}\n",
             setup.spec.name,
             setup.semiring.as_str(),
+            setup.method.as_str(),
             setup.scenario.plan.horizon,
             setup.dynamics.name(),
             if p.satisfied { "satisfied" } else { "not satisfied" },
