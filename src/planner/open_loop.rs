@@ -256,6 +256,14 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
                 }
             }
         }
+        if config.after == After::RunAll && optimizer.at_rest(&grad) {
+            // Every remaining update is the zero update at this same point (most MPC
+            // solves: the shifted plan already scores 1~ with its gradient zero, as in
+            // 2971 of ACC's 3000 steps). They count as applied and weigh the same.
+            weights.resize(config.iterations, w0);
+            applied = config.iterations;
+            break;
+        }
         optimizer.ascend(&mut u, &grad);
         if !config.u_min.is_empty() {
             project(&mut u, &config.u_min, &config.u_max);
@@ -349,5 +357,60 @@ mod tests {
         let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId(0)), &config);
         assert!(plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0, "{:?} {:?}", plan.t_star, plan.weight);
         assert!(plan.controls.iter().all(|u| (-2.0..=2.0).contains(u)));
+    }
+
+    #[test]
+    fn a_solve_at_rest_returns_its_warm_start_after_all_its_updates() {
+        // MPC's case: the warm start already scores 1~ with a zero gradient, so each
+        // of the k updates is the zero update (and is skipped, not computed).
+        let s = spec("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
+        let d = SingleIntegrator { dt: 0.1 };
+        let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
+        let q = obj.operator.initial_weights();
+        let warm: Vec<f64> = (0..20).map(|i| 0.1 * (i as f64).sin()).collect();
+        let config = OpenLoopConfig {
+            horizon: 10,
+            iterations: 30,
+            method: Method::Adam,
+            learning_rate: 0.05,
+            init: Init::Warm(warm.clone()),
+            after: After::RunAll,
+            u_min: vec![],
+            u_max: vec![],
+            plateau_tau: None,
+        };
+        let plan = open_loop(&mut obj, &[1.0, 1.0], &q, Some(StateId(0)), &config);
+        assert_eq!((plan.iterations, plan.weights.len()), (30, 30));
+        assert!(plan.weights.iter().all(|&w| w == 0.0) && plan.satisfied);
+        assert_eq!(plan.controls, warm);
+        // Skipped, not computed: one gradient for the 30 updates.
+        struct Flat {
+            dynamics: SingleIntegrator,
+            states: Vec<f64>,
+            calls: usize,
+        }
+        impl ControlObjective for Flat {
+            fn dynamics(&self) -> &dyn crate::dynamics::Dynamics {
+                &self.dynamics
+            }
+            fn value_gradient(&mut self, _: &[f64], _: &[f64], grad: &mut [f64]) -> f64 {
+                self.calls += 1;
+                grad.fill(0.0);
+                0.0
+            }
+            fn value(&mut self, _: &[f64], _: &[f64]) -> f64 {
+                0.0
+            }
+            fn last_rollout(&self) -> &[f64] {
+                &self.states
+            }
+        }
+        let mut flat = Flat { dynamics: SingleIntegrator { dt: 0.1 }, states: vec![0.0; 22], calls: 0 };
+        let plan = climb(Climb { objective: &mut flat, post: None, escape: None, accepts: &|_| true }, &[0.0, 0.0], &config);
+        assert_eq!((flat.calls, plan.iterations, plan.controls == warm), (1, 30, true));
+        // From outside the goal the gradient is not zero: the solve moves.
+        let moved = open_loop(&mut obj, &[0.0, 0.0], &q, Some(StateId(0)), &config);
+        assert_eq!(moved.iterations, 30);
+        assert_ne!(moved.controls, warm);
     }
 }

@@ -64,6 +64,20 @@ impl Optimizer {
         self.t = 0;
     }
 
+    /// Whether `ascend(u, grad)` would leave `u` exactly as it is and the optimiser
+    /// in the same state: a zero gradient, and (Adam) no momentum left. Then the
+    /// next gradient is this one again, and so is every later step: `u` is a fixed
+    /// point of the iteration.
+    pub fn at_rest(&self, grad: &[f64]) -> bool {
+        grad.iter().all(|&g| g == 0.0)
+            && match self.method {
+                Method::Gradient => true,
+                // m = 0 and g = 0 keep m = 0, and the step lr * m_hat / (sqrt(v_hat) + eps)
+                // is then exactly 0 whatever v is.
+                Method::Adam | Method::AdamNormalized => self.m.iter().all(|&m| m == 0.0),
+            }
+    }
+
     /// One ascent step `u += step(grad)`.
     pub fn ascend(&mut self, u: &mut [f64], grad: &[f64]) {
         match self.method {
@@ -186,6 +200,25 @@ mod tests {
             opt.ascend(&mut u, &g);
         }
         assert!((u[0] - 1.0).abs() < 2e-2 && (u[1] + 0.5).abs() < 2e-2, "{u:?}");
+    }
+
+    #[test]
+    fn at_rest_means_the_step_changes_nothing() {
+        for method in [Method::Adam, Method::AdamNormalized, Method::Gradient] {
+            let mut opt = Optimizer::new(method, 0.1, 2);
+            let mut u = [0.25, -1.5];
+            assert!(opt.at_rest(&[0.0, 0.0]) && !opt.at_rest(&[0.0, 1e-300]));
+            for _ in 0..3 {
+                opt.ascend(&mut u, &[0.0, 0.0]);
+            }
+            assert_eq!(u, [0.25, -1.5], "{method:?}");
+            opt.ascend(&mut u, &[1.0, 0.0]);
+            let moved = u;
+            // Adam's momentum keeps moving u after the gradient vanishes.
+            assert_eq!(opt.at_rest(&[0.0, 0.0]), method == Method::Gradient, "{method:?}");
+            opt.ascend(&mut u, &[0.0, 0.0]);
+            assert_eq!(u == moved, method == Method::Gradient, "{method:?}");
+        }
     }
 
     #[test]
