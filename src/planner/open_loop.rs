@@ -337,23 +337,21 @@ mod tests {
         check_control_gradient(&acc, SoftMaxPlus { tau: 0.1 }, &crate::dynamics::CarFollowing { dt: 0.01 }, &[0.0, 12.0, 40.0, 0.0], &ua);
     }
 
+    const REACH_GOAL: &str = "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n";
+
+    /// Adam at 0.05, unbounded, no plateau escape.
+    fn adam(horizon: usize, iterations: usize, init: Init, after: After) -> OpenLoopConfig {
+        let (u_min, u_max) = (vec![], vec![]);
+        OpenLoopConfig { horizon, iterations, method: Method::Adam, learning_rate: 0.05, init, after, u_min, u_max, plateau_tau: None }
+    }
+
     #[test]
     fn open_loop_reaches_a_goal_and_reports_t_star() {
-        let s = spec("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
+        let s = spec(REACH_GOAL);
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
-        let config = OpenLoopConfig {
-            horizon: 20,
-            iterations: 500,
-            method: Method::Adam,
-            learning_rate: 0.05,
-            init: Init::Zero,
-            after: After::Stop,
-            u_min: vec![-2.0; 2],
-            u_max: vec![2.0; 2],
-            plateau_tau: None,
-        };
+        let config = OpenLoopConfig { u_min: vec![-2.0; 2], u_max: vec![2.0; 2], ..adam(20, 500, Init::Zero, After::Stop) };
         let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId(0)), &config);
         assert!(plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0, "{:?} {:?}", plan.t_star, plan.weight);
         assert!(plan.controls.iter().all(|u| (-2.0..=2.0).contains(u)));
@@ -363,22 +361,12 @@ mod tests {
     fn a_solve_at_rest_returns_its_warm_start_after_all_its_updates() {
         // MPC's case: the warm start already scores 1~ with a zero gradient, so each
         // of the k updates is the zero update (and is skipped, not computed).
-        let s = spec("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
+        let s = spec(REACH_GOAL);
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
         let warm: Vec<f64> = (0..20).map(|i| 0.1 * (i as f64).sin()).collect();
-        let config = OpenLoopConfig {
-            horizon: 10,
-            iterations: 30,
-            method: Method::Adam,
-            learning_rate: 0.05,
-            init: Init::Warm(warm.clone()),
-            after: After::RunAll,
-            u_min: vec![],
-            u_max: vec![],
-            plateau_tau: None,
-        };
+        let config = adam(10, 30, Init::Warm(warm.clone()), After::RunAll);
         let plan = open_loop(&mut obj, &[1.0, 1.0], &q, Some(StateId(0)), &config);
         assert_eq!((plan.iterations, plan.weights.len()), (30, 30));
         assert!(plan.weights.iter().all(|&w| w == 0.0) && plan.satisfied);

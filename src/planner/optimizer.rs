@@ -158,14 +158,18 @@ impl SplitMix64 {
 mod tests {
     use super::*;
 
-    #[test]
-    fn adam_climbs_a_concave_bowl() {
-        let mut u = [3.0, -2.0];
-        let mut opt = Optimizer::new(Method::Adam, 0.1, 2);
+    /// 500 steps of ascent on -|u - (1, -0.5)|^2 from `u`: where they end.
+    fn climb_bowl(opt: &mut Optimizer, mut u: [f64; 2]) -> [f64; 2] {
         for _ in 0..500 {
             let g = [-2.0 * (u[0] - 1.0), -2.0 * (u[1] + 0.5)];
             opt.ascend(&mut u, &g);
         }
+        u
+    }
+
+    #[test]
+    fn adam_climbs_a_concave_bowl() {
+        let u = climb_bowl(&mut Optimizer::new(Method::Adam, 0.1, 2), [3.0, -2.0]);
         assert!((u[0] - 1.0).abs() < 1e-2 && (u[1] + 0.5).abs() < 1e-2, "{u:?}");
     }
 
@@ -195,10 +199,7 @@ mod tests {
         let mut opt = Optimizer::new(Method::AdamNormalized, 0.1, 2);
         opt.ascend(&mut u, &[0.0, 0.0]);
         assert_eq!(u, [0.5, 0.5]);
-        for _ in 0..500 {
-            let g = [-2.0 * (u[0] - 1.0), -2.0 * (u[1] + 0.5)];
-            opt.ascend(&mut u, &g);
-        }
+        let u = climb_bowl(&mut opt, u);
         assert!((u[0] - 1.0).abs() < 2e-2 && (u[1] + 0.5).abs() < 2e-2, "{u:?}");
     }
 
