@@ -64,8 +64,8 @@ impl Optimizer {
         self.t = 0;
     }
 
-    /// Whether `ascend(u, grad)` would leave `u` exactly as it is and the optimiser
-    /// in the same state: a zero gradient, and (Adam) no momentum left. Then the
+    /// Whether `ascend(u, grad)` would leave `u` as it is (up to the sign of a zero)
+    /// and the optimiser in the same state: a zero gradient, and (Adam) no momentum. Then the
     /// next gradient is this one again, and so is every later step: `u` is a fixed
     /// point of the iteration.
     pub fn at_rest(&self, grad: &[f64]) -> bool {
@@ -87,17 +87,12 @@ impl Optimizer {
                 }
             }
             Method::Adam | Method::AdamNormalized => {
-                let scale = match self.method {
-                    Method::AdamNormalized => {
-                        let norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
-                        if norm > 0.0 && norm.is_finite() {
-                            1.0 / norm
-                        } else {
-                            1.0
-                        }
-                    }
+                let norm = match self.method {
+                    Method::AdamNormalized => grad.iter().map(|g| g * g).sum::<f64>().sqrt(),
                     _ => 1.0,
                 };
+                // A zero (or non-finite) norm leaves the gradient as it is.
+                let scale = if norm > 0.0 && norm.is_finite() { 1.0 / norm } else { 1.0 };
                 self.t += 1;
                 let c1 = 1.0 - BETA1.powi(self.t);
                 let c2 = 1.0 - BETA2.powi(self.t);
