@@ -27,14 +27,8 @@ pub trait Dynamics: Send + Sync {
     /// MPC's time went to the dense form).
     #[allow(clippy::too_many_arguments)]
     fn adjoint_step(&self, x: &[f64], u: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], fx: &mut [f64], fu: &mut [f64]) {
-        let (n, m) = (self.state_dim(), self.control_dim());
         self.jacobians(x, u, fx, fu);
-        for (k, out) in lu[..m].iter_mut().enumerate() {
-            *out = (0..n).map(|i| fu[i * m + k] * lambda[i]).sum();
-        }
-        for (j, out) in lx[..n].iter_mut().enumerate() {
-            *out = (0..n).map(|i| fx[i * n + j] * lambda[i]).sum();
-        }
+        transposed_products((self.state_dim(), self.control_dim()), fx, fu, lambda, lx, lu);
     }
     /// Whether f is affine in (x, u), so its Jacobians are the same everywhere (what
     /// the MILP baseline needs). Say true only when it is.
@@ -45,6 +39,17 @@ pub trait Dynamics: Send + Sync {
 
 fn names(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
+}
+
+/// `lx = fx^T lambda` and `lu = fu^T lambda` for row-major `fx` (n x n) and `fu`
+/// (n x m): the dense adjoint step.
+pub fn transposed_products((n, m): (usize, usize), fx: &[f64], fu: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64]) {
+    for (k, out) in lu[..m].iter_mut().enumerate() {
+        *out = (0..n).map(|i| fu[i * m + k] * lambda[i]).sum();
+    }
+    for (j, out) in lx[..n].iter_mut().enumerate() {
+        *out = (0..n).map(|i| fx[i * n + j] * lambda[i]).sum();
+    }
 }
 
 /// x_{t+1} = x_t + dt u_t in the plane: state (x, y), control (ux, uy).
@@ -354,13 +359,13 @@ mod tests {
         let lambda: Vec<f64> = (0..n).map(|i| 0.7 - 0.45 * i as f64).collect();
         let (mut lx, mut lu) = (vec![f64::NAN; n], vec![f64::NAN; m]);
         d.adjoint_step(x, u, &lambda, &mut lx, &mut lu, &mut vec![0.0; n * n], &mut vec![0.0; n * m]);
-        for j in 0..n {
-            let want: f64 = (0..n).map(|i| fx[i * n + j] * lambda[i]).sum();
-            assert!((lx[j] - want).abs() < 1e-12, "{}: (f_x^T lambda)_{j} = {} vs {want}", d.name(), lx[j]);
+        let (mut want_x, mut want_u) = (vec![0.0; n], vec![0.0; m]);
+        transposed_products((n, m), &fx, &fu, &lambda, &mut want_x, &mut want_u);
+        for (j, (got, want)) in lx.iter().zip(&want_x).enumerate() {
+            assert!((got - want).abs() < 1e-12, "{}: (f_x^T lambda)_{j} = {got} vs {want}", d.name());
         }
-        for k in 0..m {
-            let want: f64 = (0..n).map(|i| fu[i * m + k] * lambda[i]).sum();
-            assert!((lu[k] - want).abs() < 1e-12, "{}: (f_u^T lambda)_{k} = {} vs {want}", d.name(), lu[k]);
+        for (k, (got, want)) in lu.iter().zip(&want_u).enumerate() {
+            assert!((got - want).abs() < 1e-12, "{}: (f_u^T lambda)_{k} = {got} vs {want}", d.name());
         }
     }
 
