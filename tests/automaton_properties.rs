@@ -8,7 +8,7 @@ mod common;
 
 use common::formulas::{formula, holds, render, trace, F};
 use proptest::prelude::*;
-use specc::automaton::{construct_unminimized, equivalent, minimal_size, CompileOptions, Cube};
+use specc::automaton::{construct_unminimized, equivalent, minimal_size, Alphabet, CompileOptions, Cube};
 use specc::logic::CheckOptions;
 
 const NAMES: [&str; 3] = ["a", "b", "c"];
@@ -81,7 +81,7 @@ proptest! {
         let spec = &program.specs[0];
         let compiled = specc::automaton::compile_spec(&program, spec, &CompileOptions::default()).unwrap();
         prop_assert_eq!(minimal_size(&compiled.automaton), compiled.automaton.num_states(), "{}", src);
-        let raw = construct_unminimized(spec, &CompileOptions::default()).unwrap();
+        let raw = construct_unminimized(&program, spec, &CompileOptions::default()).unwrap();
         prop_assert!(equivalent(&raw, &compiled.automaton), "{}", src);
     }
 
@@ -142,7 +142,8 @@ fn wide_junctions_compile_in_few_nodes() {
     for (op, max_nodes) in [(" & ", 20_000), (" | ", 2_000_000)] {
         let atoms: Vec<String> = (0..n).map(|i| format!("x > {i}")).collect();
         let src = format!("state x\nspec s = G ({})\n", atoms.join(op));
-        let options = CompileOptions { max_nodes, ..CompileOptions::default() };
+        // Independent: the realisable alphabet knows `x > i` for all i is `x > 999`.
+        let options = CompileOptions { max_nodes, alphabet: Alphabet::Independent, ..CompileOptions::default() };
         let specs = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_or_else(|e| panic!("{op}: {e}"));
         assert_eq!(specs[0].predicates.len(), n);
         assert_eq!(specs[0].automaton.num_states(), 1, "{op}");
@@ -174,7 +175,9 @@ fn a_guard_past_the_prime_limit_stops_before_its_cover() {
     let src = format!("state x\nspec s = G ({parity} | x > 99)\n");
     // The construction and the primes fit in 2 000 nodes; making the cover first ran
     // past 20 000.
-    let options = CompileOptions { max_primes: 1000, max_nodes: 20_000, ..CompileOptions::default() };
+    // Independent: over the realisable letters (thresholds on one x) the parity is
+    // a threshold function with few primes.
+    let options = CompileOptions { max_primes: 1000, max_nodes: 20_000, alphabet: Alphabet::Independent, ..CompileOptions::default() };
     let err = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_err();
     assert_eq!(err.to_string(), "spec `s`: a guard has more than 1000 prime implicants");
 }

@@ -1,23 +1,43 @@
 //! insta snapshots of generated automata (the `--emit text` listing): every example
-//! and a gallery of specification patterns (Dwyer et al.'s response, precedence and
-//! absence, bounded response, nested bounded windows, the next operators).
+//! under both alphabets, a patrol between two disjoint boxes, and a gallery of
+//! specification patterns (Dwyer et al.'s response, precedence and absence, bounded
+//! response, nested bounded windows, the next operators).
 
-use specc::automaton::{export, CompileOptions};
+use specc::automaton::{export, Alphabet, CompileOptions};
 use specc::logic::CheckOptions;
 
-fn listing(source: &str) -> String {
-    let specs =
-        specc::compile_str(source, &CheckOptions::default(), &CompileOptions::default()).unwrap_or_else(|e| panic!("{source}: {e}"));
+fn listing_over(source: &str, alphabet: Alphabet) -> String {
+    let options = CompileOptions { alphabet, ..CompileOptions::default() };
+    let specs = specc::compile_str(source, &CheckOptions::default(), &options).unwrap_or_else(|e| panic!("{source}: {e}"));
     specs.iter().map(export::to_text).collect::<Vec<_>>().join("\n")
 }
 
+fn listing(source: &str) -> String {
+    listing_over(source, Alphabet::Realisable)
+}
+
+/// The paper's scenes as the paper builds them (independent propositions) and as
+/// specc does by default.
 #[test]
 fn examples() {
     for name in ["phi1", "phi2", "acc"] {
         let path = format!("{}/examples/{name}.spec", env!("CARGO_MANIFEST_DIR"));
         let source = std::fs::read_to_string(&path).unwrap();
-        insta::assert_snapshot!(format!("example_{name}"), listing(&source));
+        insta::assert_snapshot!(format!("example_{name}"), listing_over(&source, Alphabet::Independent));
+        insta::assert_snapshot!(format!("example_{name}_realisable"), listing(&source));
     }
+}
+
+/// Over the independent alphabet the automaton keeps `a & b` for two disjoint boxes;
+/// over the realisable one every guard is a region or its complement.
+#[test]
+fn patrol_between_two_boxes() {
+    let source = "state x, y\n\
+                  pred a = x in [0.8, 1.2] & y in [0.8, 1.2]\n\
+                  pred b = x in [-1.2, -0.8] & y in [0.8, 1.2]\n\
+                  spec patrol = F (a & F (b & F (a & F b)))\n";
+    insta::assert_snapshot!("patrol_independent", listing_over(source, Alphabet::Independent));
+    insta::assert_snapshot!("patrol_realisable", listing(source));
 }
 
 const PATTERNS: &[(&str, &str)] = &[

@@ -17,21 +17,29 @@ fn guard_bdd(dd: &mut Dd, cubes: &[super::Cube]) -> Result<NodeId, NodeLimitExce
 }
 
 /// Each state's transitions as one diagram whose leaves are states, `sink` where no
-/// guard holds. Later transitions win where guards overlap (they never do in a
+/// guard holds and on the letters outside the automaton's alphabet S (where guards
+/// may overlap). Later transitions win where guards overlap (on S they never do in a
 /// deterministic automaton).
 fn transition_diagrams(dd: &mut Dd, a: &Automaton, sink: u32) -> Result<Vec<NodeId>, NodeLimitExceeded> {
     let mut out = vec![NodeId::leaf(sink); a.num_states()];
+    let outside = guard_bdd(dd, a.exclusions())?;
     for (from, to, g) in a.transitions() {
         let b = guard_bdd(dd, &g.cover)?;
         let current = out[from.index()];
         let target = to.0;
         out[from.index()] = dd.apply(b, current, &mut HashMap::default(), &mut |bit, old| Ok(if bit == 1 { target } else { old }))?;
     }
+    if outside != NodeId::FALSE {
+        let mut memo = HashMap::default();
+        for t in &mut out {
+            *t = dd.apply(outside, *t, &mut memo, &mut |bit, old| Ok(if bit == 1 { sink } else { old }))?;
+        }
+    }
     Ok(out)
 }
 
 /// Whether two automata over the same predicates agree on every trace of length >= 1
-/// (the empty trace is never asked about). A breadth-first walk of the product.
+/// (the empty trace is never asked about) whose letters lie in both alphabets. A breadth-first walk of the product.
 pub fn equivalent(a: &Automaton, b: &Automaton) -> bool {
     let mut dd = Dd::new(10_000_000);
     let (sa, sb) = (a.num_states() as u32, b.num_states() as u32);

@@ -139,8 +139,11 @@ impl Builder<'_> {
     }
 }
 
-/// Explores the reachable states of `formula`'s automaton, breadth first.
-pub fn construct(dd: &mut Dd, formula: &Nnf, max_states: usize, max_nodes: usize) -> Result<Dfa, ConstructionLimit> {
+/// Explores the reachable states of `formula`'s automaton, breadth first. Letters of
+/// `absent` (a 0/1 diagram) lead to the rejecting sink: the states reachable only
+/// through them are never made, and two states that differ only on them get equal
+/// diagrams, so minimisation is over the remaining alphabet.
+pub fn construct(dd: &mut Dd, formula: &Nnf, absent: NodeId, max_states: usize, max_nodes: usize) -> Result<Dfa, ConstructionLimit> {
     let mut b = Builder {
         dd,
         terms: Terms::new(max_nodes),
@@ -158,12 +161,17 @@ pub fn construct(dd: &mut Dd, formula: &Nnf, max_states: usize, max_nodes: usize
     let mut transitions = Vec::new();
     let mut accepting = vec![false];
     let mut next = 0usize;
+    let sink = b.leaf(false, FALSE).value();
+    let mut restrict_memo = HashMap::default();
     while next < obligations.len() {
         let term = match obligations[next] {
             None => root,
             Some(leaf) => b.leaves[leaf as usize].1,
         };
-        let e = b.expand(term)?;
+        let mut e = b.expand(term)?;
+        if absent != NodeId::FALSE {
+            e = b.dd.apply(e, absent, &mut restrict_memo, &mut |leaf, out| Ok(if out == 1 { sink } else { leaf }))?;
+        }
         for leaf in b.dd.leaves(e) {
             if state_of_leaf.contains_key(&leaf) {
                 continue;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use serde_json::{json, Value};
 
-use super::{Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
+use super::{Alphabet, Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
 use crate::logic::{Expr, Predicate};
 
 /// The format tag of compiled JSON; readers refuse any other.
@@ -89,6 +89,8 @@ pub fn spec_json(spec: &CompiledSpec) -> Value {
         "name": spec.name,
         "state": spec.state,
         "predicates": predicates,
+        "alphabet": a.alphabet().name(),
+        "exclusions": cubes_json(a.exclusions()),
         "automaton": {
             "states": states,
             "initial": a.initial().0,
@@ -109,12 +111,16 @@ pub fn to_text(spec: &CompiledSpec) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "spec {}: {} states, {} transitions, {} predicates",
+        "spec {}: {} states, {} transitions, {} predicates, {}",
         spec.name,
         a.num_states(),
         a.num_transitions(),
-        spec.predicates.len()
+        spec.predicates.len(),
+        alphabet_text(a)
     );
+    for e in a.exclusions() {
+        let _ = writeln!(out, "  never: {}", guard_text(std::slice::from_ref(e)));
+    }
     for (i, p) in spec.predicates.iter().enumerate() {
         let _ = writeln!(out, "  p{i}: {} >= 0    ({})", p.mu.display(&spec.state), p.text);
     }
@@ -136,10 +142,19 @@ pub fn to_text(spec: &CompiledSpec) -> String {
     out
 }
 
+/// "realisable alphabet (n exclusions)" or "independent alphabet".
+fn alphabet_text(a: &Automaton) -> String {
+    match a.alphabet() {
+        Alphabet::Independent => "independent alphabet".to_string(),
+        Alphabet::Realisable => format!("realisable alphabet ({} exclusions)", a.exclusions().len()),
+    }
+}
+
 /// Graphviz DOT: accepting states double circles, guards as edge labels.
 pub fn to_dot(spec: &CompiledSpec) -> String {
     let a = &spec.automaton;
     let mut out = format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=circle];\n  start [shape=point];\n", escape(&spec.name));
+    let _ = writeln!(out, "  // {}", alphabet_text(a));
     for s in 0..a.num_states() {
         let shape = if a.is_accepting(StateId(s as u32)) { "doublecircle" } else { "circle" };
         let _ = writeln!(out, "  q{s} [label=\"{s}\", shape={shape}];");
@@ -184,6 +199,7 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
     let mut out = String::from("HOA: v1\n");
     let _ = writeln!(out, "name: \"{}\"", escape(&spec.name));
     let _ = writeln!(out, "/* specc: acceptance is on finite words: a finite trace is accepted iff its run ends in a state of set 0. Missing transitions go to a rejecting sink. */");
+    let _ = writeln!(out, "/* specc: {}: letters no state gives are don't-cares. */", alphabet_text(a));
     let _ = writeln!(out, "States: {}", a.num_states());
     let _ = writeln!(out, "Start: {}", a.initial().0);
     let aps: Vec<String> = ap_names(spec).iter().map(|name| format!("\"{}\"", escape(name))).collect();
@@ -332,7 +348,20 @@ fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
         };
         edges.push((StateId(from as u32), StateId(to as u32), Guard { cover, primes }));
     }
-    Ok(CompiledSpec { name, state, predicates, automaton: Automaton::from_parts(accepting, edges, k) })
+    // Files from before the alphabet existed were compiled over every letter.
+    let alphabet = match v.get("alphabet") {
+        None => Alphabet::Independent,
+        Some(name) => name
+            .as_str()
+            .and_then(|n| n.parse().ok())
+            .ok_or_else(|| err(&join(path, "alphabet"), "expected \"realisable\" or \"independent\""))?,
+    };
+    let exclusions = match v.get("exclusions") {
+        None => Vec::new(),
+        Some(e) => cubes_from_json(e, &join(path, "exclusions"), k)?,
+    };
+    let automaton = Automaton::from_parts(accepting, edges, k, alphabet, exclusions);
+    Ok(CompiledSpec { name, state, predicates, automaton })
 }
 
 fn cubes_from_json(v: &Value, path: &str, k: usize) -> Result<Vec<Cube>, LoadError> {

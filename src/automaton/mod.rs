@@ -8,6 +8,7 @@
 //! an irredundant sum of products and as its Blake canonical form. The result, an
 //! `Automaton`, is held in a petgraph graph; `export` writes and reads it.
 
+mod alphabet;
 mod compare;
 mod construct;
 mod dd;
@@ -22,6 +23,7 @@ use std::fmt;
 use petgraph::graph::{DiGraph, NodeIndex};
 use petgraph::visit::EdgeRef;
 
+pub use alphabet::{Alphabet, Exclusions};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 
@@ -71,11 +73,20 @@ impl Guard {
 pub struct Automaton {
     graph: DiGraph<bool, Guard, u32>,
     predicates: usize,
+    alphabet: Alphabet,
+    /// Products no state satisfies; the letters outside S are those meeting one.
+    exclusions: Vec<Cube>,
 }
 
 impl Automaton {
     /// Builds an automaton from its parts; used by the JSON loader after validation.
-    pub(crate) fn from_parts(accepting: Vec<bool>, transitions: Vec<(StateId, StateId, Guard)>, predicates: usize) -> Automaton {
+    pub(crate) fn from_parts(
+        accepting: Vec<bool>,
+        transitions: Vec<(StateId, StateId, Guard)>,
+        predicates: usize,
+        alphabet: Alphabet,
+        exclusions: Vec<Cube>,
+    ) -> Automaton {
         let mut graph = DiGraph::with_capacity(accepting.len(), transitions.len());
         for a in accepting {
             graph.add_node(a);
@@ -83,7 +94,23 @@ impl Automaton {
         for (from, to, g) in transitions {
             graph.add_edge(NodeIndex::new(from.index()), NodeIndex::new(to.index()), g);
         }
-        Automaton { graph, predicates }
+        Automaton { graph, predicates, alphabet, exclusions }
+    }
+
+    /// The alphabet the automaton is minimal over (semantics.md section 1).
+    pub fn alphabet(&self) -> Alphabet {
+        self.alphabet
+    }
+
+    /// The products the compiler proved no state satisfies: a letter is in S exactly
+    /// when it satisfies none of them. Empty for the independent alphabet.
+    pub fn exclusions(&self) -> &[Cube] {
+        &self.exclusions
+    }
+
+    /// Whether a letter (`letter(i)` is p_i) is in the alphabet S.
+    pub fn in_alphabet(&self, letter: &dyn Fn(usize) -> bool) -> bool {
+        !cover_holds(&self.exclusions, letter)
     }
 
     /// The automaton as a petgraph graph: node weights are acceptance, edges guards.
@@ -159,11 +186,19 @@ pub struct CompileOptions {
     /// and memoised per diagram node, so a product over n predicates costs O(n^2)
     /// memory (3.5 GB for 30 000); this bounds that before the construction starts.
     pub max_predicates: usize,
+    /// Which letters the automaton is built over (semantics.md section 1).
+    pub alphabet: Alphabet,
 }
 
 impl Default for CompileOptions {
     fn default() -> Self {
-        CompileOptions { max_states: 100_000, max_nodes: 20_000_000, max_primes: 100_000, max_predicates: 10_000 }
+        CompileOptions {
+            max_states: 100_000,
+            max_nodes: 20_000_000,
+            max_primes: 100_000,
+            max_predicates: 10_000,
+            alphabet: Alphabet::Realisable,
+        }
     }
 }
 
@@ -219,8 +254,12 @@ pub fn compile_program(program: &Program, options: &CompileOptions) -> Result<Ve
 
 /// Compiles one spec of a checked program.
 pub fn compile_spec(program: &Program, spec: &Spec, options: &CompileOptions) -> Result<CompiledSpec, CompileError> {
-    let automaton =
-        compile_nnf(&spec.nnf(), spec.predicates.len(), options).map_err(|kind| CompileError { kind: kind.named(&spec.name) })?;
+    let named = |kind: Limit| CompileError { kind: kind.named(&spec.name) };
+    if spec.predicates.len() > options.max_predicates {
+        return Err(named(Limit::Predicates { count: spec.predicates.len(), limit: options.max_predicates }));
+    }
+    let excluded = alphabet::exclusions(&spec.predicates, program.state.len(), options.alphabet);
+    let automaton = compile_nnf(&spec.nnf(), spec.predicates.len(), options, excluded.cubes).map_err(named)?;
     Ok(CompiledSpec { name: spec.name.clone(), state: program.state.clone(), predicates: spec.predicates.clone(), automaton })
 }
 
@@ -263,25 +302,41 @@ impl From<ConstructionLimit> for Limit {
 /// The unminimised automaton, for tests that compare languages.
 /// The automaton before minimisation (trimming nothing), for tests that compare
 /// languages; `None` past the limits.
-pub fn construct_unminimized(spec: &Spec, options: &CompileOptions) -> Option<Automaton> {
-    construct_unminimized_nnf(&spec.nnf(), spec.predicates.len(), options).ok()
-}
-
-fn construct_unminimized_nnf(formula: &Nnf, predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+/// With the realisable alphabet the states are those reachable on letters of S.
+pub fn construct_unminimized(program: &Program, spec: &Spec, options: &CompileOptions) -> Option<Automaton> {
+    let excluded = alphabet::exclusions(&spec.predicates, program.state.len(), options.alphabet).cubes;
     let mut dd = Dd::new(options.max_nodes);
-    let dfa = construct(&mut dd, formula, options.max_states, options.max_nodes)?;
+    let letters = Letters::new(&mut dd, options.alphabet, excluded).ok()?;
+    let dfa = construct(&mut dd, &spec.nnf(), letters.outside, options.max_states, options.max_nodes).ok()?;
     let keep: Vec<bool> = vec![true; dfa.transitions.len()];
     let order: Vec<u32> = (0..dfa.transitions.len() as u32).collect();
-    build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, predicates, options)
+    build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, spec.predicates.len(), &letters, options).ok()
+}
+
+/// The alphabet S inside the diagram store: its complement as one diagram.
+struct Letters {
+    alphabet: Alphabet,
+    exclusions: Vec<Cube>,
+    /// The letters outside S (FALSE for the independent alphabet).
+    outside: NodeId,
+}
+
+impl Letters {
+    fn new(dd: &mut Dd, alphabet: Alphabet, exclusions: Vec<Cube>) -> Result<Letters, NodeLimitExceeded> {
+        let cubes = exclusions.iter().map(|c| dd.cube(c)).collect::<Result<Vec<_>, _>>()?;
+        let outside = dd::fold_balanced(&cubes, &mut |a, b| dd.or(a, b))?.unwrap_or(NodeId::FALSE);
+        Ok(Letters { alphabet, exclusions, outside })
+    }
 }
 
 /// Compiles a normal-form formula over `predicates` predicates.
-pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOptions) -> Result<Automaton, Limit> {
+pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOptions, excluded: Vec<Cube>) -> Result<Automaton, Limit> {
     if predicates > options.max_predicates {
         return Err(Limit::Predicates { count: predicates, limit: options.max_predicates });
     }
     let mut dd = Dd::new(options.max_nodes);
-    let dfa = construct(&mut dd, formula, options.max_states, options.max_nodes)?;
+    let letters = Letters::new(&mut dd, options.alphabet, excluded)?;
+    let dfa = construct(&mut dd, formula, letters.outside, options.max_states, options.max_nodes)?;
     let mut best: Option<(usize, minimize::Quotient, Vec<bool>)> = None;
     for initial_accepts in [false, true] {
         let mut accepting = dfa.accepting.clone();
@@ -324,7 +379,7 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
     let accepting: Vec<bool> = order.iter().map(|&c| q.accepting[c as usize]).collect();
     let keep: Vec<bool> = order.iter().map(|&c| live[c as usize]).collect();
     let identity: Vec<u32> = (0..order.len() as u32).collect();
-    build(&mut dd, &renumbered, &accepting, &keep, &identity, predicates, options)
+    build(&mut dd, &renumbered, &accepting, &keep, &identity, predicates, &letters, options)
 }
 
 /// Classes from which an accepting class can be reached.
@@ -349,6 +404,10 @@ fn co_reachable(dd: &Dd, q: &minimize::Quotient) -> Vec<bool> {
     live
 }
 
+/// Guards with don't-cares and at most this many primes get their cover picked from
+/// the primes (`Dd::greedy_cover_within`): each pick scans every prime.
+const GREEDY_COVER_PRIMES: usize = 512;
+
 /// Turns per-state diagrams (leaves: state numbers in `order`'s numbering, or any
 /// number outside it for the sink) into an `Automaton` with guards.
 fn build(
@@ -358,6 +417,7 @@ fn build(
     keep: &[bool],
     order: &[u32],
     predicates: usize,
+    letters: &Letters,
     options: &CompileOptions,
 ) -> Result<Automaton, Limit> {
     let n = order.len();
@@ -381,8 +441,13 @@ fn build(
                     // irredundant cover of primes has no more cubes than there are
                     // primes, so a guard past the limit stops before its cover is made
                     // (parity of 20 atoms: 18 s and 0.9 GB of cover-making before).
-                    let primes = dd.prime_implicants(g, options.max_primes)?.ok_or(Limit::Primes(options.max_primes))?;
-                    let cover = dd.irredundant_cover(g)?;
+                    let primes = dd.prime_implicants_within(g, letters.outside, options.max_primes)?;
+                    let primes = primes.ok_or(Limit::Primes(options.max_primes))?;
+                    let cover = if letters.outside != NodeId::FALSE && primes.len() <= GREEDY_COVER_PRIMES {
+                        dd.greedy_cover_within(g, letters.outside, &primes)?
+                    } else {
+                        dd.irredundant_cover_within(g, letters.outside)?
+                    };
                     let guard = Guard { cover, primes };
                     forms.insert(g, guard.clone());
                     guard
@@ -391,5 +456,5 @@ fn build(
             edges.push((StateId(s as u32), StateId(target), guard));
         }
     }
-    Ok(Automaton::from_parts(accepting.to_vec(), edges, predicates))
+    Ok(Automaton::from_parts(accepting.to_vec(), edges, predicates, letters.alphabet, letters.exclusions.clone()))
 }

@@ -13,6 +13,7 @@ use super::bench_milp::{milp_closed, milp_open};
 use super::plan::{environment, mpc_config, open_config, rho, run_closed, run_open, setup_from, Setup};
 use super::scenario::Scenario;
 use super::{print_stdout, Reported};
+use crate::automaton::Alphabet;
 use crate::baselines::{closed_loop_objective, stl_open_loop, Smoothing, StlObjective, StlReplanner};
 use crate::planner::mpc::{receding_horizon, ClosedLoop};
 use crate::planner::{accepts, Acceptance, After, OpenLoopConfig, Plan};
@@ -145,7 +146,16 @@ fn read_embedded(path: &Path) -> Result<String, Reported> {
 const PAPER_OPTIMISER: &str = "adam";
 
 /// The scenario of a task at the given settings.
-fn scene_setup(file: &str, settings: Settings, budget: &Budget) -> Result<(Setup, Option<String>), Reported> {
+/// The alphabet of each table unless `--alphabet` gives one: the paper's automata treat
+/// predicates as independent propositions; specc's own settings use the realisable one.
+fn settings_alphabet(settings: Settings) -> Alphabet {
+    match settings {
+        Settings::Paper => Alphabet::Independent,
+        Settings::Specc => Alphabet::Realisable,
+    }
+}
+
+fn scene_setup(file: &str, settings: Settings, alphabet: Alphabet, budget: &Budget) -> Result<(Setup, Option<String>), Reported> {
     let text = read_embedded(Path::new(file))?;
     let mut scenario: Scenario = toml::from_str(&text).map_err(|e| {
         eprintln!("error: built-in examples/{file}: {}", e.message());
@@ -157,6 +167,7 @@ fn scene_setup(file: &str, settings: Settings, budget: &Budget) -> Result<(Setup
         scenario.plan.after = "stop".into();
         scenario.optimizer.method = PAPER_OPTIMISER.into();
     }
+    scenario.objective.alphabet = Some(alphabet.name().into());
     let mut note = None;
     if scenario.mpc.steps > budget.max_steps {
         note = Some(format!("--quick: {} of {} closed-loop steps", budget.max_steps, scenario.mpc.steps));
@@ -299,7 +310,7 @@ fn cell_note(cell: &Ran, method: Method, closed: bool) -> Option<String> {
 }
 
 /// `filter`: run only the cells whose `scene/loop/method` contains it.
-pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(), Reported> {
+pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
     let budget = if quick {
         Budget {
             quick,
@@ -318,12 +329,13 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(
         }
     };
     let started = Instant::now();
-    let mut tables: Vec<(Settings, Vec<Cell>)> = Vec::new();
+    let mut tables: Vec<(Settings, Alphabet, Vec<Cell>)> = Vec::new();
     let mut block_settings = Vec::new();
     for settings in [Settings::Paper, Settings::Specc] {
         let mut cells = Vec::new();
         for &(scene, closed, file) in TASKS {
-            let (setup, quick_note) = scene_setup(file, settings, &budget)?;
+            let table_alphabet = alphabet.unwrap_or(settings_alphabet(settings));
+            let (setup, quick_note) = scene_setup(file, settings, table_alphabet, &budget)?;
             if settings == Settings::Paper {
                 let sc = &setup.scenario;
                 let (h, k) = if closed { (sc.mpc.horizon, sc.mpc.iterations) } else { (sc.plan.horizon, sc.optimizer.iterations) };
@@ -337,7 +349,7 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(
                 // Methods the settings do not touch ran already: report the same run.
                 let optimiser_differs = setup.scenario.optimizer.method != PAPER_OPTIMISER;
                 if settings == Settings::Specc && !method.uses_settings(optimiser_differs) {
-                    let earlier = tables[0].1.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
+                    let earlier = tables[0].2.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
                     if let Some(c) = earlier {
                         cells.push(c.clone());
                         continue;
@@ -366,7 +378,7 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>) -> Result<(
                 cells.push(cell);
             }
         }
-        tables.push((settings, cells));
+        tables.push((settings, alphabet.unwrap_or(settings_alphabet(settings)), cells));
     }
     let wall_s = started.elapsed().as_secs_f64();
     if json_out {
@@ -393,9 +405,10 @@ fn machine() -> String {
     format!("{cpu}, {cores} cores")
 }
 
-fn cell_json(settings: Settings, c: &Cell) -> Value {
+fn cell_json(settings: Settings, alphabet: Alphabet, c: &Cell) -> Value {
     let mut v = json!({
         "settings": settings.name(),
+        "alphabet": alphabet.name(),
         "scene": c.scene,
         "loop": if c.closed { "closed" } else { "open" },
         "method": c.method.name(),
@@ -416,8 +429,8 @@ fn cell_json(settings: Settings, c: &Cell) -> Value {
     v
 }
 
-fn to_json(tables: &[(Settings, Vec<Cell>)], budget: &Budget, wall_s: f64, filter: Option<&str>) -> Value {
-    let cells: Vec<Value> = tables.iter().flat_map(|(s, cells)| cells.iter().map(move |c| cell_json(*s, c))).collect();
+fn to_json(tables: &[(Settings, Alphabet, Vec<Cell>)], budget: &Budget, wall_s: f64, filter: Option<&str>) -> Value {
+    let cells: Vec<Value> = tables.iter().flat_map(|(s, a, cells)| cells.iter().map(move |c| cell_json(*s, *a, c))).collect();
     json!({
         "machine": machine(),
         "quick": budget.quick,
@@ -429,14 +442,19 @@ fn to_json(tables: &[(Settings, Vec<Cell>)], budget: &Budget, wall_s: f64, filte
 }
 
 /// What the text renderer needs of the cells.
-fn tables_view(tables: &[(Settings, Vec<Cell>)], settings: &[(&'static str, bool, usize, usize, f64)]) -> Vec<super::bench_table::Table> {
+fn tables_view(
+    tables: &[(Settings, Alphabet, Vec<Cell>)],
+    settings: &[(&'static str, bool, usize, usize, f64)],
+) -> Vec<super::bench_table::Table> {
     use super::bench_table::{Entry, Table};
     tables
         .iter()
-        .map(|(s, cells)| Table {
+        .map(|(s, alphabet, cells)| Table {
             title: match s {
-                Settings::Paper => "at the paper's settings (margin 0, no plateau escape, Adam)".into(),
-                Settings::Specc => "at specc's settings (the examples as shipped: margins, plateau escape, optimiser)".into(),
+                Settings::Paper => format!("at the paper's settings (margin 0, no plateau escape, Adam, {alphabet} alphabet)"),
+                Settings::Specc => {
+                    format!("at specc's settings (the examples as shipped: margins, plateau escape, optimiser; {alphabet} alphabet)")
+                }
             },
             methods: METHODS.iter().map(|m| m.name()).collect(),
             settings: settings.to_vec(),

@@ -29,10 +29,9 @@ pub(crate) fn compile_one(
     source: &SpecSource<'_>,
     program: &Program,
     spec: &crate::logic::Spec,
-    max_states: usize,
+    options: &CompileOptions,
 ) -> Result<CompiledSpec, Reported> {
-    let options = CompileOptions { max_states, ..CompileOptions::default() };
-    compile_spec(program, spec, &options).map_err(|e| {
+    compile_spec(program, spec, options).map_err(|e| {
         let diagnostic = Diagnostic::new("E0701", e.to_string(), spec.span, "the spec compiled here");
         emit_diagnostics(source.name, source.text, &[diagnostic]);
         Reported
@@ -45,13 +44,13 @@ pub(crate) fn run(
     params: Vec<(String, f64)>,
     emit: Option<Emit>,
     output: Option<&Path>,
-    max_states: usize,
+    options: &CompileOptions,
 ) -> Result<(), Reported> {
     let file = load_program(path, params)?;
     let program = &file.program;
     let selected = select(program, path, spec)?;
     let compiled: Vec<CompiledSpec> =
-        selected.into_iter().map(|s| compile_one(&file.source(), program, s, max_states)).collect::<Result<_, _>>()?;
+        selected.into_iter().map(|s| compile_one(&file.source(), program, s, options)).collect::<Result<_, _>>()?;
     let emit = emit.unwrap_or(match output {
         Some(p) if p.extension().is_some_and(|e| e == "json") => Emit::Json,
         _ => Emit::Text,

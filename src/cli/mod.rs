@@ -20,6 +20,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::automaton::{Alphabet, CompileOptions};
 use crate::logic::{CheckError, CheckOptions, Program};
 use crate::semiring::SemiringName;
 
@@ -63,6 +64,10 @@ pub enum Command {
         /// Stop the construction beyond this many states.
         #[arg(long, default_value_t = 100_000)]
         max_states: usize,
+        /// `realisable`: letters no state can give are left out (default);
+        /// `independent`: predicates are independent propositions, as in the paper.
+        #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
+        alphabet: Option<Alphabet>,
     },
     /// Monitor a trace: verdict, STL robustness and automaton weight.
     Monitor {
@@ -88,6 +93,9 @@ pub enum Command {
         /// Show the run through the automaton step by step.
         #[arg(long)]
         explain: bool,
+        /// realisable (default) or independent.
+        #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
+        alphabet: Option<Alphabet>,
     },
     /// Plan open loop on a scenario (paper Alg. 1).
     Plan {
@@ -97,6 +105,10 @@ pub enum Command {
         /// Write trajectory.csv and trajectory.svg here.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// realisable or independent (default: the scenario's `objective.alphabet`,
+        /// else realisable).
+        #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
+        alphabet: Option<Alphabet>,
     },
     /// Run receding-horizon control on a scenario (paper Alg. 2).
     Mpc {
@@ -106,6 +118,10 @@ pub enum Command {
         /// Write trajectory.csv and trajectory.svg here.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// realisable or independent (default: the scenario's `objective.alphabet`,
+        /// else realisable).
+        #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
+        alphabet: Option<Alphabet>,
     },
     /// Reproduce the paper's Table I: every method on every benchmark scene.
     Bench {
@@ -118,7 +134,15 @@ pub enum Command {
         /// Run only the cells whose SCENE/LOOP/METHOD contains this, e.g. `phi1/open/milp`.
         #[arg(long)]
         filter: Option<String>,
+        /// One alphabet for both tables (default: independent at the paper's
+        /// settings, realisable at specc's).
+        #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
+        alphabet: Option<Alphabet>,
     },
+}
+
+fn parse_alphabet(s: &str) -> Result<Alphabet, String> {
+    s.parse()
 }
 
 fn parse_semiring(s: &str) -> Result<SemiringName, String> {
@@ -153,24 +177,28 @@ pub struct Reported;
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Check { file, params, json } => cmd_check(&file, params, json),
-        Command::Compile { file, spec, params, emit, json, output, max_states } => {
+        Command::Compile { file, spec, params, emit, json, output, max_states, alphabet } => {
             let emit = if json && emit.is_none() { Some(Emit::Json) } else { emit };
-            compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), max_states)
+            let options = CompileOptions { max_states, alphabet: alphabet.unwrap_or_default(), ..CompileOptions::default() };
+            compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), &options)
         }
-        Command::Monitor { file, spec, trace, params, semiring, margin, tau, json, explain } => monitor::run(monitor::MonitorArgs {
-            file: &file,
-            spec: spec.as_deref(),
-            trace: &trace,
-            params,
-            semiring,
-            margin,
-            tau,
-            json,
-            explain,
-        }),
-        Command::Plan { scenario, json, out } => plan::plan(&scenario, json, out.as_deref()),
-        Command::Mpc { scenario, json, out } => plan::closed(&scenario, json, out.as_deref()),
-        Command::Bench { json, quick, filter } => bench::run(json, quick, filter.as_deref()),
+        Command::Monitor { file, spec, trace, params, semiring, margin, tau, json, explain, alphabet } => {
+            monitor::run(monitor::MonitorArgs {
+                file: &file,
+                spec: spec.as_deref(),
+                trace: &trace,
+                params,
+                semiring,
+                margin,
+                tau,
+                json,
+                explain,
+                alphabet: alphabet.unwrap_or_default(),
+            })
+        }
+        Command::Plan { scenario, json, out, alphabet } => plan::plan(&scenario, json, out.as_deref(), alphabet),
+        Command::Mpc { scenario, json, out, alphabet } => plan::closed(&scenario, json, out.as_deref(), alphabet),
+        Command::Bench { json, quick, filter, alphabet } => bench::run(json, quick, filter.as_deref(), alphabet),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

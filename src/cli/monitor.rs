@@ -22,6 +22,7 @@ pub(crate) struct MonitorArgs<'a> {
     pub tau: f64,
     pub json: bool,
     pub explain: bool,
+    pub alphabet: crate::automaton::Alphabet,
 }
 
 fn weight_with<S: Semiring>(spec: &CompiledSpec, s: S, margin: f64, xs: &[f64]) -> f64 {
@@ -62,7 +63,8 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
         return Err(Reported);
     }
     let checked = selected[0];
-    let spec = compile_one(&file.source(), program, checked, 100_000)?;
+    let options = crate::automaton::CompileOptions { alphabet: args.alphabet, ..Default::default() };
+    let spec = compile_one(&file.source(), program, checked, &options)?;
     let trace = read_trace(args.trace, &spec.state)?;
     let dim = spec.state.len();
     let n = trace.steps;

@@ -10,7 +10,7 @@ use serde_json::json;
 use super::compile::{compile_one, select};
 use super::scenario::{bad_value, load, Scenario};
 use super::{print_stdout, program_from_source, Reported, SpecSource};
-use crate::automaton::CompiledSpec;
+use crate::automaton::{Alphabet, CompileOptions, CompiledSpec};
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{Program, Spec};
 use crate::monitor::robustness;
@@ -36,8 +36,12 @@ pub(crate) struct Setup {
 }
 
 /// Reads a scenario and everything it names, validating each value.
-pub(crate) fn setup(path: &Path) -> Result<Setup, Reported> {
-    let (scenario, text) = load(path)?;
+/// `alphabet` from the command line wins over the scenario's `objective.alphabet`.
+pub(crate) fn setup(path: &Path, alphabet: Option<Alphabet>) -> Result<Setup, Reported> {
+    let (mut scenario, text) = load(path)?;
+    if let Some(a) = alphabet {
+        scenario.objective.alphabet = Some(a.name().to_string());
+    }
     setup_from(path, scenario, &text, &|spec_path| super::read_text(spec_path))
 }
 
@@ -61,7 +65,12 @@ pub(crate) fn setup_from(
         return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));
     }
     let checked = selected[0].clone();
-    let spec = compile_one(&SpecSource { name: &spec_name, text: &source }, &program, &checked, 100_000)?;
+    let alphabet = match &scenario.objective.alphabet {
+        None => Alphabet::default(),
+        Some(name) => name.parse().map_err(|e| bad_value(path, &text, "alphabet", e))?,
+    };
+    let options = CompileOptions { alphabet, ..CompileOptions::default() };
+    let spec = compile_one(&SpecSource { name: &spec_name, text: &source }, &program, &checked, &options)?;
     let m = &scenario.model;
     let default_dt = if m.dynamics == "acc" { 0.01 } else { 0.1 };
     let dt = m.dt.unwrap_or(default_dt);
@@ -321,8 +330,8 @@ fn write_out(dir: &Path, setup: &Setup, states: &[f64], controls: &[f64], title:
     Ok(())
 }
 
-pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Reported> {
-    let setup = setup(path)?;
+pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
+    let setup = setup(path, alphabet)?;
     let outcome = dispatch_open(&setup).map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
@@ -344,6 +353,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Re
         let j = json!({
             "spec": setup.spec.name,
             "semiring": setup.semiring.as_str(),
+            "alphabet": setup.spec.automaton.alphabet().name(),
             "optimizer": setup.method.as_str(),
             "satisfied": p.satisfied,
             "t_star": p.t_star,
@@ -362,9 +372,10 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Re
     } else {
         let t = p.t_star.map_or("never within the iterations".to_string(), |t| t.to_string());
         print_stdout(&format!(
-            "{} open loop ({}, {}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {r}\n",
+            "{} open loop ({}, {} alphabet, {}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {r}\n",
             setup.spec.name,
             setup.semiring.as_str(),
+            setup.spec.automaton.alphabet().name(),
             setup.method.as_str(),
             setup.scenario.plan.horizon,
             setup.dynamics.name(),
@@ -383,8 +394,8 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Re
     }
 }
 
-pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>) -> Result<(), Reported> {
-    let setup = setup(path)?;
+pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
+    let setup = setup(path, alphabet)?;
     let progress = !json && std::io::stderr().is_terminal();
     let (run, wall_ms) = dispatch_closed(&setup, progress).map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
@@ -404,6 +415,7 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>) -> Result<(), 
         let j = json!({
             "spec": setup.spec.name,
             "semiring": setup.semiring.as_str(),
+            "alphabet": setup.spec.automaton.alphabet().name(),
             "satisfied": run.satisfied,
             "t_star": serde_json::Value::Null,
             "iterations": run.updates,
@@ -419,9 +431,10 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>) -> Result<(), 
         print_stdout(&format!("{j}\n"))
     } else {
         print_stdout(&format!(
-            "{} closed loop ({}, {} steps, horizon {}, {} updates a step): {}\n  robustness {r}, weight {}\n  {:.3} ms per control step (max {:.3}), {:.1} ms in all for {:.1} s of motion ({:.1}x real time)\n",
+            "{} closed loop ({}, {} alphabet, {} steps, horizon {}, {} updates a step): {}\n  robustness {r}, weight {}\n  {:.3} ms per control step (max {:.3}), {:.1} ms in all for {:.1} s of motion ({:.1}x real time)\n",
             setup.spec.name,
             setup.semiring.as_str(),
+            setup.spec.automaton.alphabet().name(),
             setup.scenario.mpc.steps,
             setup.scenario.mpc.horizon,
             setup.scenario.mpc.iterations,

@@ -60,11 +60,13 @@ pub(crate) struct ObjectiveSection {
     pub tau: f64,
     #[serde(default)]
     pub margin: f64,
+    /// "realisable" (default) or "independent" (semantics.md section 1).
+    pub alphabet: Option<String>,
 }
 
 impl Default for ObjectiveSection {
     fn default() -> Self {
-        ObjectiveSection { semiring: default_semiring(), tau: default_tau(), margin: 0.0 }
+        ObjectiveSection { semiring: default_semiring(), tau: default_tau(), margin: 0.0, alphabet: None }
     }
 }
 

@@ -129,7 +129,10 @@ mod tests {
                    pred b = x in [2, 3] & y in [2, 3]\n\
                    pred c = x in [4, 5] & y in [4, 5]\n\
                    spec s = F (x > 5) & G !(a | b | c) & (x < 9 U y > 4)\n";
-        let spec = crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default()).expect("the test spec compiles").remove(0);
+        // Over the independent alphabet: the realisable one knows the boxes are
+        // disjoint, and the large guards it would factor shrink to a few products.
+        let options = CompileOptions { alphabet: crate::automaton::Alphabet::Independent, ..CompileOptions::default() };
+        let spec = crate::compile_str(src, &CheckOptions::default(), &options).expect("the test spec compiles").remove(0);
         let a = &spec.automaton;
         let run = FactoredRun::new(a);
         let p = spec.predicates.len();

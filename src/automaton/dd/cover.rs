@@ -86,14 +86,24 @@ impl Dd {
     /// ISOP, then each cube widened to a prime and redundant cubes dropped, so that
     /// no product and no literal can be removed.
     pub fn irredundant_cover(&mut self, f: NodeId) -> Result<Vec<Cube>, NodeLimitExceeded> {
+        self.irredundant_cover_within(f, NodeId::FALSE)
+    }
+
+    /// An irredundant cover of `f` where the letters of `absent` are don't-cares: its
+    /// products are primes of `f | absent`, together they hold on every letter of
+    /// `f`, and none can lose a product or a literal and keep that (semantics.md
+    /// section 1). Every product holds a letter of `f`. For `absent` FALSE this is
+    /// `irredundant_cover`.
+    pub fn irredundant_cover_within(&mut self, f: NodeId, absent: NodeId) -> Result<Vec<Cube>, NodeLimitExceeded> {
+        let upper = self.or(f, absent)?;
         let mut memo = HashMap::default();
-        let (mut cubes, _) = self.isop(f, f, &mut memo)?;
+        let (mut cubes, _) = self.isop(f, upper, &mut memo)?;
         for cube in cubes.iter_mut() {
             let mut i = 0;
             while i < cube.len() {
                 let mut wider = cube.clone();
                 wider.remove(i);
-                if self.cube_implies(&wider, f) {
+                if self.cube_implies(&wider, upper) {
                     *cube = wider;
                 } else {
                     i += 1;
@@ -102,12 +112,18 @@ impl Dd {
         }
         cubes.sort();
         cubes.dedup();
+        self.drop_redundant(cubes, absent)
+    }
+
+    /// Drops, in order, each cube that the kept ones before it, those after it and
+    /// `absent` cover.
+    fn drop_redundant(&mut self, cubes: Vec<Cube>, absent: NodeId) -> Result<Vec<Cube>, NodeLimitExceeded> {
         // Greedy, in order: a cube goes if the cubes kept before it and all those after
         // it cover it. Those after are one suffix disjunction each, built once from the
         // end, and those kept grow by one; so n cubes cost O(n) disjunctions, not n^2,
         // and the two are tested without building their union (for n single literals
         // that union is a new chain of i nodes at every step i).
-        let mut after = vec![NodeId::FALSE; cubes.len() + 1];
+        let mut after = vec![absent; cubes.len() + 1];
         for i in (0..cubes.len()).rev() {
             let c = self.cube(&cubes[i])?;
             after[i] = self.or(c, after[i + 1])?;
@@ -122,6 +138,54 @@ impl Dd {
             }
         }
         Ok(kept)
+    }
+
+    /// An irredundant cover of `f` with the letters of `absent` as don't-cares, picked
+    /// from its primes (`prime_implicants_within`) greedily: the prime holding the
+    /// largest share of the letters of `f` not yet covered first, the shorter on a
+    /// tie, then the redundancy pass of `irredundant_cover`. Where don't-cares exist
+    /// the ISOP's split follows the variable order (`red & !green` over two boxes
+    /// came out as two products of four literals each rather than `red`), while the
+    /// largest prime is the region a person wrote.
+    pub fn greedy_cover_within(&mut self, f: NodeId, absent: NodeId, primes: &[Cube]) -> Result<Vec<Cube>, NodeLimitExceeded> {
+        let mut uncovered = f;
+        let mut picked: Vec<Cube> = Vec::new();
+        let diagrams = primes.iter().map(|p| self.cube(p)).collect::<Result<Vec<_>, _>>()?;
+        let mut share_memo = HashMap::default();
+        while uncovered != NodeId::FALSE {
+            let mut best: Option<(f64, usize)> = None;
+            for (i, &d) in diagrams.iter().enumerate() {
+                let part = self.and(d, uncovered)?;
+                let share = self.share(part, &mut share_memo);
+                let better = match best {
+                    None => share > 0.0,
+                    Some((s, j)) => share > s || (share == s && primes[i].len() < primes[j].len()),
+                };
+                if better {
+                    best = Some((share, i));
+                }
+            }
+            let Some((_, i)) = best else { break };
+            let not_d = self.not(diagrams[i])?;
+            uncovered = self.and(uncovered, not_d)?;
+            picked.push(primes[i].clone());
+        }
+        picked.sort();
+        self.drop_redundant(picked, absent)
+    }
+
+    /// The fraction of all letters at which the 0/1 diagram `f` holds.
+    fn share(&self, f: NodeId, memo: &mut HashMap<NodeId, f64>) -> f64 {
+        if f.is_leaf() {
+            return f.value() as f64;
+        }
+        if let Some(&s) = memo.get(&f) {
+            return s;
+        }
+        let n = self.nodes[f.0 as usize];
+        let s = (self.share(n.lo, memo) + self.share(n.hi, memo)) / 2.0;
+        memo.insert(f, s);
+        s
     }
 
     /// `isop(lower & !other, upper)`: the part of one cofactor's lower bound that the
@@ -209,6 +273,19 @@ impl Dd {
         let r = self.or(ite, rs)?;
         memo.insert((lower, upper), (cubes.clone(), r));
         Ok((cubes, r))
+    }
+
+    /// The Blake canonical form of `f` with the letters of `absent` as don't-cares
+    /// (semantics.md section 2): the primes of `f | absent` that hold a letter of
+    /// `f`. `None` if `f | absent` has more than `limit` primes.
+    pub fn prime_implicants_within(&mut self, f: NodeId, absent: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+        if absent == NodeId::FALSE {
+            return self.prime_implicants(f, limit);
+        }
+        let upper = self.or(f, absent)?;
+        let Some(primes) = self.prime_implicants(upper, limit)? else { return Ok(None) };
+        let not_f = self.not(f)?;
+        Ok(Some(primes.into_iter().filter(|p| !self.cube_implies(p, not_f)).collect()))
     }
 
     /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), or

@@ -1,0 +1,160 @@
+#!/usr/bin/env python3
+"""Runs `specc plan` on every scene of ../shared/benchmarks/suite/ and judges each
+result as that suite's README says: specc reports it satisfied, trajectory.csv is a
+plan of the scene (H + 1 rows from x0, each step the model's, controls in bounds),
+and the scene's STL robustness, computed here from suite.json alone, is >= -1e-9.
+
+    python3 benches/suite.py [--alphabet realisable|independent] [--specc PATH] [--json]
+
+Plain Python, no packages: the checker must not share code with specc.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SUITE = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "benchmarks", "suite"))
+
+
+def region_rho(region, x, y):
+    if region["shape"] == "box":
+        (x0, x1), (y0, y1) = region["x"], region["y"]
+        return min(x - x0, x1 - x, y - y0, y1 - y)
+    cx, cy = region["center"]
+    return region["radius"] - math.hypot(x - cx, y - cy)
+
+
+def rho(f, t, xs, regions, H, memo):
+    key = (id(f), t)
+    if key in memo:
+        return memo[key]
+    op = f["op"]
+    if op == "pred":
+        x, y = xs[t]
+        v = region_rho(regions[f["name"]], x, y)
+    elif op == "true":
+        v = math.inf
+    elif op == "not":
+        v = -rho(f["arg"], t, xs, regions, H, memo)
+    elif op == "and":
+        v = min(rho(a, t, xs, regions, H, memo) for a in f["args"])
+    elif op == "or":
+        v = max(rho(a, t, xs, regions, H, memo) for a in f["args"])
+    elif op == "implies":
+        a, b = f["args"]
+        v = max(-rho(a, t, xs, regions, H, memo), rho(b, t, xs, regions, H, memo))
+    elif op in ("F", "G", "Gs"):
+        lo, hi = f["lo"], f["hi"]
+        if op == "Gs" and t + hi > H:
+            v = -math.inf
+        else:
+            end = H if hi is None else min(t + hi, H)
+            window = [rho(f["arg"], s, xs, regions, H, memo) for s in range(t + lo, end + 1)]
+            if op == "F":
+                v = max(window, default=-math.inf)
+            else:
+                v = min(window, default=math.inf)
+    elif op == "U":
+        a, b = f["args"]
+        v, prefix = -math.inf, math.inf
+        for s in range(t, H + 1):
+            v = max(v, min(rho(b, s, xs, regions, H, memo), prefix))
+            prefix = min(prefix, rho(a, s, xs, regions, H, memo))
+    elif op == "X":
+        v = -math.inf if t >= H else rho(f["arg"], t + 1, xs, regions, H, memo)
+    else:
+        raise ValueError(f"unknown formula node {op}")
+    memo[key] = v
+    return v
+
+
+def step(dynamics, dt, s, u):
+    if dynamics == "single-integrator":
+        return [s[0] + dt * u[0], s[1] + dt * u[1]]
+    x, y, th, v, om = s
+    return [x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * om, v + dt * u[0], om + dt * u[1]]
+
+
+def is_plan(scene, rows):
+    """Why `rows` is not a plan of the scene, or None."""
+    H, n = scene["horizon"], len(scene["x0"])
+    if len(rows) != H + 1:
+        return f"{len(rows)} rows, expected {H + 1}"
+    states = [[float(v) for v in r[:n]] for r in rows]
+    if any(abs(a - b) > 1e-6 for a, b in zip(states[0], scene["x0"])):
+        return "does not start at x0"
+    lo, hi = scene.get("u_min"), scene.get("u_max")
+    for t in range(H):
+        u = [float(v) for v in rows[t][n:]]
+        if lo and any(ui < l - 1e-9 for ui, l in zip(u, lo)) or hi and any(ui > h + 1e-9 for ui, h in zip(u, hi)):
+            return f"control out of bounds at step {t}"
+        want = step(scene["dynamics"], scene["dt"], states[t], u)
+        if any(abs(a - b) > 1e-6 for a, b in zip(want, states[t + 1])):
+            return f"step {t} does not follow the model"
+    return None
+
+
+def run_scene(scene, specc, alphabet):
+    toml = os.path.join(SUITE, scene["name"] + ".toml")
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [specc, "plan", toml, "--json", "--out", out]
+        if alphabet:
+            cmd += ["--alphabet", alphabet]
+        started = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        wall = time.perf_counter() - started
+        if proc.returncode != 0:
+            return {"name": scene["name"], "ok": False, "why": proc.stderr.strip()[:200], "wall_s": wall}
+        report = json.loads(proc.stdout)
+        with open(os.path.join(out, "trajectory.csv")) as f:
+            rows = list(csv.reader(f))[1:]
+    why = None if report["satisfied"] else "specc: not satisfied"
+    why = why or is_plan(scene, rows)
+    r = None
+    if why is None:
+        xs = [(float(row[0]), float(row[1])) for row in rows]
+        r = rho(scene["formula"], 0, xs, scene["regions"], scene["horizon"], {})
+        if r < -1e-9:
+            why = f"robustness {r:.4f} < 0"
+    return {"name": scene["name"], "template": scene["template_name"], "ok": why is None, "why": why,
+            "t_star": report.get("t_star"), "rho": r, "wall_s": wall, "weight": report.get("weight")}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--alphabet", choices=["realisable", "independent"])
+    ap.add_argument("--specc", default=os.path.join(HERE, "..", "target", "release", "specc"))
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    with open(os.path.join(SUITE, "suite.json")) as f:
+        scenes = json.load(f)["scenes"]
+    results = []
+    for scene in scenes:
+        res = run_scene(scene, args.specc, args.alphabet)
+        res["template"] = scene["template_name"]
+        results.append(res)
+    if args.json:
+        print(json.dumps(results, indent=1))
+        return
+    for r in results:
+        print(f"{r['name']:<18} {'ok ' if r['ok'] else 'FAIL'} t*={r.get('t_star')}  wall {r['wall_s']:.2f} s  {r['why'] or ''}")
+    by_template = {}
+    for r in results:
+        by_template.setdefault(r["template"], []).append(r["ok"])
+    print("per template: " + ", ".join(f"{t} {sum(v)}/{len(v)}" for t, v in by_template.items()))
+    ok = [r for r in results if r["ok"]]
+    t_stars = [r["t_star"] for r in ok if r["t_star"] is not None]
+    walls = [r["wall_s"] for r in results]
+    print(f"satisfied {len(ok)} of {len(results)}; median t* {statistics.median(t_stars) if t_stars else None}; "
+          f"wall median {statistics.median(walls):.2f} s, worst {max(walls):.2f} s")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,337 @@
+//! The alphabet S the compiler works over (semantics.md section 1): every letter some
+//! state can give. The oracle proves products of literals empty from the predicates'
+//! geometry (`shape`, `feasible`); the letters outside S are those that satisfy one
+//! of the proved exclusions, and construction, minimisation and guards treat them as
+//! absent. With the independent alphabet there are no exclusions.
+
+mod feasible;
+mod shape;
+
+use std::fmt;
+use std::str::FromStr;
+
+use rustc_hash::FxHashMap as HashMap;
+
+use super::dd::{Cube, Literal};
+use crate::logic::Predicate;
+use feasible::{Ball, Regions};
+pub use shape::{Affine, Shape};
+
+/// Which letters the compiler may assume absent.
+#[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Alphabet {
+    /// Only letters some state realises (the default): disjoint regions exclude
+    /// each other.
+    #[default]
+    Realisable,
+    /// Every valuation of the predicates, as if they were independent propositions
+    /// (the paper's automata).
+    Independent,
+}
+
+impl Alphabet {
+    pub fn name(self) -> &'static str {
+        match self {
+            Alphabet::Realisable => "realisable",
+            Alphabet::Independent => "independent",
+        }
+    }
+}
+
+impl fmt::Display for Alphabet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Alphabet {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Alphabet, String> {
+        match s {
+            "realisable" => Ok(Alphabet::Realisable),
+            "independent" => Ok(Alphabet::Independent),
+            other => Err(format!("unknown alphabet `{other}` (expected `realisable` or `independent`)")),
+        }
+    }
+}
+
+/// Feasibility questions a spec's oracle may ask. The proof is sound whenever it
+/// stops: every exclusion found is kept, and the letters not yet examined stay in S.
+/// Sized so that 20 boxes in one plane (80 half-planes) are searched in full, while
+/// a thousand thresholds on one component (half a million irreducible pairs) stop
+/// after about a tenth of a second.
+const QUESTION_BUDGET: usize = 60_000;
+
+/// What the oracle proved about a spec's predicates.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Exclusions {
+    /// Products of literals no state satisfies, each irreducible (dropping any
+    /// literal makes it satisfiable or unproved), none containing another, sorted.
+    pub cubes: Vec<Cube>,
+    /// Feasibility questions asked (the oracle's cost).
+    pub questions: usize,
+    /// Whether every letter was examined. When not, S may keep letters no state gives
+    /// (sound, but the automaton may be larger than over the realisable letters).
+    pub complete: bool,
+}
+
+/// Proves what it can about the letters of `predicates` over `dims` state components.
+pub fn exclusions(predicates: &[Predicate], dims: usize, alphabet: Alphabet) -> Exclusions {
+    if alphabet == Alphabet::Independent {
+        return Exclusions::default();
+    }
+    let shapes: Vec<Shape> = predicates.iter().map(|p| Shape::of(&p.mu, dims)).collect();
+    let mut oracle = Oracle { shapes: &shapes, dims, memo: HashMap::default(), questions: 0 };
+    let mut found = Exclusions { complete: true, ..Exclusions::default() };
+    let mut budget = QUESTION_BUDGET;
+    for group in groups(&shapes, dims) {
+        let mut search = Search { oracle: &mut oracle, group: &group, found: Vec::new(), budget };
+        let complete = search.run(0, &mut Vec::new());
+        budget = search.budget;
+        found.cubes.append(&mut search.found);
+        if !complete {
+            // The pairs first: they carry what a planner needs most (two disjoint
+            // regions, one inside another).
+            found.complete = false;
+            found.cubes.extend(pairwise(&mut oracle, &group, &mut budget));
+        }
+    }
+    found.cubes = irredundant(found.cubes);
+    found.questions = oracle.questions;
+    found
+}
+
+/// Predicates that read common state components, transitively: products across
+/// groups are realisable exactly when each group's part is. Opaque predicates join
+/// no group (the oracle proves nothing of them).
+fn groups(shapes: &[Shape], dims: usize) -> Vec<Vec<u32>> {
+    let mut root: Vec<usize> = (0..shapes.len()).collect();
+    fn find(root: &mut [usize], mut i: usize) -> usize {
+        while root[i] != i {
+            root[i] = root[root[i]];
+            i = root[i];
+        }
+        i
+    }
+    for c in 0..dims {
+        let mut first = None;
+        for (i, s) in shapes.iter().enumerate() {
+            if s.reads(c) {
+                match first {
+                    None => first = Some(i),
+                    Some(f) => {
+                        let (a, b) = (find(&mut root, f), find(&mut root, i));
+                        root[a.max(b)] = a.min(b);
+                    }
+                }
+            }
+        }
+    }
+    let mut by_root: Vec<Vec<u32>> = vec![Vec::new(); shapes.len()];
+    for (i, s) in shapes.iter().enumerate() {
+        if !matches!(s, Shape::Opaque) {
+            let r = find(&mut root, i);
+            by_root[r].push(i as u32);
+        }
+    }
+    by_root.into_iter().filter(|g| !g.is_empty()).collect()
+}
+
+/// Answers "may some state satisfy this product?", remembering each answer.
+struct Oracle<'a> {
+    shapes: &'a [Shape],
+    dims: usize,
+    memo: HashMap<Cube, bool>,
+    questions: usize,
+}
+
+impl Oracle<'_> {
+    fn may_hold(&mut self, cube: &[Literal]) -> bool {
+        if let Some(&known) = self.memo.get(cube) {
+            return known;
+        }
+        self.questions += 1;
+        let mut regions = Regions::default();
+        for l in cube {
+            match (&self.shapes[l.var as usize], l.positive) {
+                (Shape::HalfSpace(f), true) => regions.half_spaces.push(f.clone()),
+                (Shape::HalfSpace(f), false) => regions.half_spaces.push(Affine { a: f.a.iter().map(|a| -a).collect(), b: -f.b }),
+                (Shape::Ball { rows, radius, inside }, positive) => {
+                    let ball = Ball { rows: rows.clone(), radius: *radius };
+                    if *inside == positive {
+                        regions.inside.push(ball);
+                    } else {
+                        regions.outside.push(ball);
+                    }
+                }
+                (Shape::Opaque, _) => {}
+            }
+        }
+        let answer = regions.may_meet(self.dims);
+        self.memo.insert(cube.to_vec(), answer);
+        answer
+    }
+}
+
+/// Depth-first over a group's predicates in order: a prefix proved empty is an
+/// exclusion (made irreducible), and nothing below it is visited.
+struct Search<'a, 'b> {
+    oracle: &'a mut Oracle<'b>,
+    group: &'a [u32],
+    found: Vec<Cube>,
+    budget: usize,
+}
+
+impl Search<'_, '_> {
+    /// False when the budget ran out.
+    fn run(&mut self, depth: usize, prefix: &mut Cube) -> bool {
+        let Some(&var) = self.group.get(depth) else { return true };
+        for positive in [false, true] {
+            prefix.push(Literal { var, positive });
+            if !self.found.iter().any(|e| contains(prefix, e)) {
+                if self.budget == 0 {
+                    return false;
+                }
+                self.budget -= 1;
+                if self.oracle.may_hold(prefix) {
+                    if !self.run(depth + 1, prefix) {
+                        return false;
+                    }
+                } else {
+                    let irreducible = shrink(self.oracle, prefix.clone());
+                    self.budget = self.budget.saturating_sub(prefix.len());
+                    self.found.push(irreducible);
+                }
+            }
+            prefix.pop();
+        }
+        true
+    }
+}
+
+/// Drops literals while the product stays proved empty.
+fn shrink(oracle: &mut Oracle<'_>, mut cube: Cube) -> Cube {
+    let mut i = 0;
+    while i < cube.len() {
+        let mut smaller = cube.clone();
+        smaller.remove(i);
+        if !oracle.may_hold(&smaller) {
+            cube = smaller;
+        } else {
+            i += 1;
+        }
+    }
+    cube
+}
+
+/// The fallback for a group too large to search: single literals and pairs, while
+/// the budget lasts.
+fn pairwise(oracle: &mut Oracle<'_>, group: &[u32], budget: &mut usize) -> Vec<Cube> {
+    let mut out = Vec::new();
+    let lit = |var: u32, positive: bool| Literal { var, positive };
+    let mut ask = |cube: &[Literal]| -> Option<bool> {
+        *budget = budget.checked_sub(1)?;
+        Some(oracle.may_hold(cube))
+    };
+    for (k, &i) in group.iter().enumerate() {
+        for pi in [false, true] {
+            match ask(&[lit(i, pi)]) {
+                None => return out,
+                Some(false) => {
+                    out.push(vec![lit(i, pi)]);
+                    continue;
+                }
+                Some(true) => {}
+            }
+            for &j in &group[k + 1..] {
+                for pj in [false, true] {
+                    let pair = vec![lit(i, pi), lit(j, pj)];
+                    match ask(&pair) {
+                        None => return out,
+                        Some(false) => out.push(pair),
+                        Some(true) => {}
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Whether every literal of `small` is in `big` (both sorted by variable).
+fn contains(big: &[Literal], small: &[Literal]) -> bool {
+    small.iter().all(|l| big.contains(l))
+}
+
+/// Sorted, without duplicates and without any cube that contains another.
+fn irredundant(mut cubes: Vec<Cube>) -> Vec<Cube> {
+    for c in &mut cubes {
+        c.sort();
+    }
+    cubes.sort_by(|a, b| a.len().cmp(&b.len()).then_with(|| a.cmp(b)));
+    cubes.dedup();
+    let mut kept: Vec<Cube> = Vec::new();
+    for c in cubes {
+        if !kept.iter().any(|k| contains(&c, k)) {
+            kept.push(c);
+        }
+    }
+    kept.sort();
+    kept
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logic::CheckOptions;
+
+    fn proved(src: &str) -> (Vec<String>, Exclusions) {
+        let program = crate::check_str(src, &CheckOptions::default()).expect("the test spec checks");
+        let spec = &program.specs[0];
+        let texts = spec.predicates.iter().map(|p| p.text.clone()).collect();
+        (texts, exclusions(&spec.predicates, program.state.len(), Alphabet::Realisable))
+    }
+
+    fn lit(var: u32, positive: bool) -> Literal {
+        Literal { var, positive }
+    }
+
+    #[test]
+    fn two_disjoint_boxes_exclude_each_other() {
+        let (_, e) = proved(
+            "state x, y\npred a = x in [0.8, 1.2] & y in [0.8, 1.2]\npred b = x in [-1.2, -0.8] & y in [0.8, 1.2]\nspec s = F (a & F b)\n",
+        );
+        // p0: x >= 0.8, p1: x <= 1.2, p4: x >= -1.2, p5: x <= -0.8 (b's y bounds are a's: p2, p3).
+        assert!(e.cubes.contains(&vec![lit(0, true), lit(5, true)]), "{:?}", e.cubes);
+        assert!(e.cubes.contains(&vec![lit(1, false), lit(5, true)]) || e.cubes.iter().any(|c| c.len() == 2));
+        assert!(e.cubes.iter().all(|c| c.len() <= 2));
+        assert!(e.complete);
+    }
+
+    #[test]
+    fn independent_components_and_the_independent_alphabet_prove_nothing() {
+        let src = "state x, y\npred a = x > 1\npred b = y > 1\nspec s = F (a & F b)\n";
+        assert!(proved(src).1.cubes.is_empty());
+        let program = crate::check_str(src, &CheckOptions::default()).unwrap();
+        let e = exclusions(&program.specs[0].predicates, 2, Alphabet::Independent);
+        assert_eq!(e, Exclusions::default());
+    }
+
+    #[test]
+    fn a_disk_in_a_box_and_a_box_corner_over_a_disk() {
+        // The disk lies inside the box: inside the disk implies inside each face.
+        let (_, e) =
+            proved("state x, y\npred a = x in [-1, 1] & y in [-1, 1]\npred d = dist((x, y), (0.2, 0)) <= 0.5\nspec s = F (a & d)\n");
+        for face in 0..4 {
+            assert!(e.cubes.contains(&vec![lit(face, false), lit(4, true)]), "{:?}", e.cubes);
+        }
+        // The disk covers the box's corner (1, 1): inside both, in the box only, in
+        // the disk only (right of the box) all stay letters.
+        let (_, e) = proved("state x, y\npred a = x in [0, 1] & y in [0, 1]\npred d = dist((x, y), (1, 1)) <= 0.3\nspec s = F (a & d)\n");
+        let letter = |signs: [bool; 5]| -> Vec<Literal> { (0..5).map(|v| lit(v, signs[v as usize])).collect() };
+        for kept in [[true, true, true, true, true], [true, true, true, true, false], [true, false, true, true, true]] {
+            assert!(!e.cubes.iter().any(|c| contains(&letter(kept), c)), "{kept:?} excluded by {:?}", e.cubes);
+        }
+        assert!(e.cubes.contains(&vec![lit(0, false), lit(4, true)]), "{:?}", e.cubes);
+    }
+}
