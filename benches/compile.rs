@@ -1,8 +1,8 @@
-//! Compile times (docs/performance.md): the examples, and the growth of
+//! Compile times (docs/performance.md): the examples under both alphabets, and the growth of
 //! `G (a -> F[0,b] c)` and `F G![0,b] a` with b.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use specc::automaton::CompileOptions;
+use specc::automaton::{Alphabet, CompileOptions};
 use specc::logic::CheckOptions;
 use std::hint::black_box;
 
@@ -10,9 +10,12 @@ fn examples(c: &mut Criterion) {
     let mut g = c.benchmark_group("compile");
     for name in ["phi1", "phi2", "acc"] {
         let src = std::fs::read_to_string(format!("{}/examples/{name}.spec", env!("CARGO_MANIFEST_DIR"))).unwrap();
-        g.bench_function(name, |b| {
-            b.iter(|| specc::compile_str(black_box(&src), &CheckOptions::default(), &CompileOptions::default()).unwrap())
-        });
+        for alphabet in [Alphabet::Realisable, Alphabet::Independent] {
+            let options = CompileOptions { alphabet, ..CompileOptions::default() };
+            g.bench_function(format!("{name}/{alphabet}"), |b| {
+                b.iter(|| specc::compile_str(black_box(&src), &CheckOptions::default(), &options).unwrap())
+            });
+        }
     }
     g.finish();
     let mut g = c.benchmark_group("growth");

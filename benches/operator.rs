@@ -1,18 +1,23 @@
 //! Weight plus gradient of the matrix operator (docs/performance.md): phi1 at H = 50,
-//! phi2 at H = 80, ACC at H = 250, phi1 as H grows to 5000, and the monitor on 10^6
+//! phi2 at H = 80 (under both alphabets), ACC at H = 250, phi1 as H grows to 5000, and the monitor on 10^6
 //! samples of phi1.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use specc::automaton::{CompileOptions, CompiledSpec};
+use specc::automaton::{Alphabet, CompileOptions, CompiledSpec};
 use specc::logic::CheckOptions;
 use specc::operator::MatrixOperator;
 use specc::semiring::{MaxPlus, SoftMaxPlus};
 use std::hint::black_box;
 
 fn load(name: &str) -> (specc::logic::Program, CompiledSpec) {
+    load_over(name, Alphabet::Realisable)
+}
+
+fn load_over(name: &str, alphabet: Alphabet) -> (specc::logic::Program, CompiledSpec) {
     let src = std::fs::read_to_string(format!("{}/examples/{name}.spec", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let program = specc::check_str(&src, &CheckOptions::default()).unwrap();
-    let spec = specc::automaton::compile_program(&program, &CompileOptions::default()).unwrap().remove(0);
+    let options = CompileOptions { alphabet, ..CompileOptions::default() };
+    let spec = specc::automaton::compile_program(&program, &options).unwrap().remove(0);
     (program, spec)
 }
 
@@ -25,8 +30,14 @@ fn trajectory(n: usize, dim: usize) -> Vec<f64> {
 
 fn weight_gradient(c: &mut Criterion) {
     let mut g = c.benchmark_group("weight_gradient");
-    for (name, h) in [("phi1", 50), ("phi2", 80)] {
-        let (_, spec) = load(name);
+    for ((name, h), alphabet) in
+        [("phi1", 50), ("phi2", 80)].into_iter().flat_map(|s| [(s, Alphabet::Realisable), (s, Alphabet::Independent)])
+    {
+        let (_, spec) = load_over(name, alphabet);
+        let name = match alphabet {
+            Alphabet::Realisable => name.to_string(),
+            Alphabet::Independent => format!("{name}-independent"),
+        };
         let dim = spec.state.len();
         let xs = trajectory(h + 1, dim);
         let op = MatrixOperator::new(&spec, MaxPlus, 0.0);

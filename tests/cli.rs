@@ -119,7 +119,19 @@ fn emitters_write_dot_hoa_and_text() {
     let o = specc(&["compile", &example("phi1.spec"), "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0));
     let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    assert_eq!(written["specs"][0]["automaton"]["states"].as_array().unwrap().len(), 98, "phi1 has 98 states");
+    let spec = &written["specs"][0];
+    assert_eq!(spec["alphabet"], "realisable");
+    assert_eq!(spec["exclusions"].as_array().unwrap().len(), 18, "{}", spec["exclusions"]);
+    assert_eq!(spec["automaton"]["states"].as_array().unwrap().len(), 48, "phi1 has 48 states over the realisable alphabet");
+    let o = specc(&["compile", &example("phi1.spec"), "--alphabet", "independent", "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0));
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let spec = &written["specs"][0];
+    assert_eq!((spec["alphabet"].as_str(), spec["exclusions"].as_array().map(Vec::len)), (Some("independent"), Some(0)));
+    assert_eq!(spec["automaton"]["states"].as_array().unwrap().len(), 98, "phi1 has 98 states over independent propositions");
+    let bad = specc(&["compile", &example("phi1.spec"), "--alphabet", "geometric"]);
+    assert_eq!(bad.status.code(), Some(2), "an unknown alphabet is a malformed command line");
+    assert!(dot.contains("realisable alphabet") && hoa.contains("realisable alphabet"));
 }
 
 #[test]

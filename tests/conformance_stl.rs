@@ -1,13 +1,16 @@
 //! Every case of ../shared/conformance/stl_robustness.jsonl (rtamt): the monitor's
 //! robustness at every step (and the STL-gradient baseline's circuit at t = 0) equals
-//! rtamt's to 1e-9 (infinities as flagged), the
-//! automaton's verdict equals `accepted`, and the automaton has the corpus's minimal
-//! state count. None is skipped.
+//! rtamt's to 1e-9 (infinities as flagged), the automaton's verdict equals `accepted`
+//! under both alphabets, and the automaton over independent propositions has the
+//! corpus's minimal state count (which the corpus computes treating predicates as
+//! independent). Many cases compare one component twice (`x >= 0.3`, `x <= 0.0`):
+//! there the realisable automaton is minimal over fewer letters (semantics.md section
+//! 1) and may have fewer states, never more. None is skipped.
 
 mod common;
 
 use serde_json::Value;
-use specc::automaton::CompileOptions;
+use specc::automaton::{Alphabet, CompileOptions};
 use specc::logic::CheckOptions;
 
 fn number(v: &Value) -> f64 {
@@ -31,13 +34,18 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
     let cases = common::records("stl_robustness.jsonl");
     assert_eq!(cases.len(), 100, "the public corpus has 100 cases");
     let mut failures = Vec::new();
+    let mut fewer = 0;
     for case in &cases {
         let id = case["id"].as_str().unwrap();
         let formula = case["formula"].as_str().unwrap();
         let source = format!("state x, y\nspec s = {formula}\n");
-        let specs = match specc::compile_str(&source, &CheckOptions::default(), &CompileOptions::default()) {
-            Ok(s) => s,
-            Err(e) => {
+        let independent = CompileOptions { alphabet: Alphabet::Independent, ..CompileOptions::default() };
+        let (specs, realisable) = match (
+            specc::compile_str(&source, &CheckOptions::default(), &independent),
+            specc::compile_str(&source, &CheckOptions::default(), &CompileOptions::default()),
+        ) {
+            (Ok(s), Ok(r)) => (s, r.into_iter().next().expect("one spec")),
+            (Err(e), _) | (_, Err(e)) => {
                 failures.push(format!("{id}: `{formula}` does not compile: {e}"));
                 continue;
             }
@@ -70,12 +78,20 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
         }
         let letters: Vec<Vec<bool>> = (0..n).map(|t| mu.iter().map(|m| m[t] >= 0.0).collect()).collect();
         let accepted = case["accepted"].as_bool().unwrap();
-        if spec.automaton.accepts(&letters) != accepted {
-            failures.push(format!("{id}: `{formula}`: automaton verdict differs from accepted = {accepted}"));
+        for (alphabet, automaton) in [("independent", &spec.automaton), ("realisable", &realisable.automaton)] {
+            if automaton.accepts(&letters) != accepted {
+                failures.push(format!("{id}: `{formula}`: {alphabet} automaton verdict differs from accepted = {accepted}"));
+            }
         }
         let want_states = case["automaton"]["min_states_eps_dontcare_trim"].as_u64().unwrap().max(1) as usize;
         if spec.automaton.num_states() != want_states {
             failures.push(format!("{id}: `{formula}`: {} states, minimum {want_states}", spec.automaton.num_states()));
+        }
+        if realisable.automaton.num_states() > want_states {
+            failures.push(format!("{id}: `{formula}`: realisable {} states, more than {want_states}", realisable.automaton.num_states()));
+        }
+        if realisable.automaton.num_states() < want_states {
+            fewer += 1;
         }
         let want_preds = case["automaton"]["predicates"].as_array().unwrap().len();
         if spec.predicates.len() != want_preds {
@@ -83,4 +99,5 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
         }
     }
     assert!(failures.is_empty(), "{} failure(s):\n{}", failures.len(), failures.join("\n"));
+    eprintln!("{fewer} of {} cases have fewer states over the realisable alphabet", cases.len());
 }

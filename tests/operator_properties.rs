@@ -168,7 +168,7 @@ fn phi1_operator_stores_only_existing_transitions() {
     let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi1.spec")).unwrap();
     let spec = specc::compile_str(&src, &CheckOptions::default(), &CompileOptions::default()).unwrap().remove(0);
     let op = MatrixOperator::new(&spec, MaxPlus, 0.0);
-    assert_eq!(op.num_states(), 98);
+    assert_eq!(op.num_states(), 48);
     assert_eq!(op.num_entries(), spec.automaton.num_transitions());
-    assert!(op.num_entries() < 98 * 98 / 10);
+    assert!(op.num_entries() < 48 * 48 / 10);
 }
