@@ -1,13 +1,15 @@
-//! Shared helpers of the integration tests: the conformance corpus beside the project.
+//! Shared helpers of the integration tests: the conformance corpus, kept in the
+//! repository (`tests/data/conformance/`, a copy of `../shared/conformance/` that
+//! `.ci/run` checks), so that a plain clone tests itself.
 #![allow(dead_code)]
 
 pub mod formulas;
 
 use std::path::PathBuf;
 
-/// `../shared/conformance/NAME`, relative to the crate root.
+/// `tests/data/conformance/NAME`, relative to the crate root.
 pub fn conformance(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/conformance").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/conformance").join(name)
 }
 
 /// Every record of a JSON Lines file of the corpus.
