@@ -1,4 +1,5 @@
-//! Every case of tests/data/conformance/ltlf_dfa.jsonl (a copy of ../shared/conformance/) (MONA via ltlf2dfa): the minimal
+//! Every case of tests/data/conformance/ltlf_dfa.jsonl (MONA via ltlf2dfa; a copy of
+//! ../shared/conformance/): the minimal
 //! trimmed automaton has the corpus's state count, and every labelled trace gets its
 //! label. None is skipped.
 
