@@ -113,13 +113,16 @@ fn scene() -> impl Strategy<Value = Scene> {
     })
 }
 
+/// A random point, and which region (and face) to move it onto the boundary of.
+type Sample = (Vec<f64>, Option<(usize, usize)>);
+
 /// A trace of states: random points, some moved onto a region's boundary.
-fn states(dims: usize) -> impl Strategy<Value = Vec<(Vec<f64>, Option<(usize, usize)>)>> {
+fn states(dims: usize) -> impl Strategy<Value = Vec<Sample>> {
     let point = (prop::collection::vec(-2.5f64..2.5, dims), prop::option::weighted(0.4, (0usize..3, 0usize..4)));
     prop::collection::vec(point, 1..8)
 }
 
-fn grazed(scene: &Scene, trace: &[(Vec<f64>, Option<(usize, usize)>)]) -> Vec<Vec<f64>> {
+fn grazed(scene: &Scene, trace: &[Sample]) -> Vec<Vec<f64>> {
     trace
         .iter()
         .map(|(x, graze)| {

@@ -306,15 +306,17 @@ impl From<ConstructionLimit> for Limit {
 pub fn construct_unminimized(program: &Program, spec: &Spec, options: &CompileOptions) -> Option<Automaton> {
     let excluded = alphabet::exclusions(&spec.predicates, program.state.len(), options.alphabet).cubes;
     let mut dd = Dd::new(options.max_nodes);
-    let letters = Letters::new(&mut dd, options.alphabet, excluded).ok()?;
+    let letters = Letters::new(&mut dd, spec.predicates.len(), options.alphabet, excluded).ok()?;
     let dfa = construct(&mut dd, &spec.nnf(), letters.outside, options.max_states, options.max_nodes).ok()?;
     let keep: Vec<bool> = vec![true; dfa.transitions.len()];
     let order: Vec<u32> = (0..dfa.transitions.len() as u32).collect();
-    build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, spec.predicates.len(), &letters, options).ok()
+    build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, &letters, options).ok()
 }
 
-/// The alphabet S inside the diagram store: its complement as one diagram.
+/// The alphabet S inside the diagram store: the predicates p_0..p_{k-1}, and the
+/// letters outside S as one diagram.
 struct Letters {
+    predicates: usize,
     alphabet: Alphabet,
     exclusions: Vec<Cube>,
     /// The letters outside S (FALSE for the independent alphabet).
@@ -322,10 +324,10 @@ struct Letters {
 }
 
 impl Letters {
-    fn new(dd: &mut Dd, alphabet: Alphabet, exclusions: Vec<Cube>) -> Result<Letters, NodeLimitExceeded> {
+    fn new(dd: &mut Dd, predicates: usize, alphabet: Alphabet, exclusions: Vec<Cube>) -> Result<Letters, NodeLimitExceeded> {
         let cubes = exclusions.iter().map(|c| dd.cube(c)).collect::<Result<Vec<_>, _>>()?;
         let outside = dd::fold_balanced(&cubes, &mut |a, b| dd.or(a, b))?.unwrap_or(NodeId::FALSE);
-        Ok(Letters { alphabet, exclusions, outside })
+        Ok(Letters { predicates, alphabet, exclusions, outside })
     }
 }
 
@@ -335,7 +337,7 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
         return Err(Limit::Predicates { count: predicates, limit: options.max_predicates });
     }
     let mut dd = Dd::new(options.max_nodes);
-    let letters = Letters::new(&mut dd, options.alphabet, excluded)?;
+    let letters = Letters::new(&mut dd, predicates, options.alphabet, excluded)?;
     let dfa = construct(&mut dd, formula, letters.outside, options.max_states, options.max_nodes)?;
     let mut best: Option<(usize, minimize::Quotient, Vec<bool>)> = None;
     for initial_accepts in [false, true] {
@@ -379,7 +381,7 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
     let accepting: Vec<bool> = order.iter().map(|&c| q.accepting[c as usize]).collect();
     let keep: Vec<bool> = order.iter().map(|&c| live[c as usize]).collect();
     let identity: Vec<u32> = (0..order.len() as u32).collect();
-    build(&mut dd, &renumbered, &accepting, &keep, &identity, predicates, &letters, options)
+    build(&mut dd, &renumbered, &accepting, &keep, &identity, &letters, options)
 }
 
 /// Classes from which an accepting class can be reached.
@@ -416,7 +418,6 @@ fn build(
     accepting: &[bool],
     keep: &[bool],
     order: &[u32],
-    predicates: usize,
     letters: &Letters,
     options: &CompileOptions,
 ) -> Result<Automaton, Limit> {
@@ -456,5 +457,5 @@ fn build(
             edges.push((StateId(s as u32), StateId(target), guard));
         }
     }
-    Ok(Automaton::from_parts(accepting.to_vec(), edges, predicates, letters.alphabet, letters.exclusions.clone()))
+    Ok(Automaton::from_parts(accepting.to_vec(), edges, letters.predicates, letters.alphabet, letters.exclusions.clone()))
 }
