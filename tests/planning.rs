@@ -152,3 +152,32 @@ fn phi2_is_satisfied_from_seeded_noise_starts() {
     }
     assert!(satisfied >= 9, "{satisfied} of 10 noise starts satisfied");
 }
+
+/// Issue 18's patrol between two disjoint boxes, with nothing else in the scene: over
+/// independent propositions max-plus parks between the boxes at weight -1.6 (the
+/// transition `a & b` weighs the sum of both violations, flat along the segment);
+/// over the realisable alphabet that transition does not exist and the plan succeeds.
+#[test]
+fn the_patrol_between_two_boxes_needs_the_realisable_alphabet() {
+    let dir = std::env::temp_dir().join(format!("specc-patrol-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("patrol.spec"),
+        "state x, y\npred a = x in [0.8, 1.2] & y in [0.8, 1.2]\npred b = x in [-1.2, -0.8] & y in [0.8, 1.2]\n\
+         spec patrol = F (a & F (b & F (a & F b)))\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("patrol.toml"),
+        "[spec]\nfile = \"patrol.spec\"\n[model]\ndynamics = \"single-integrator\"\nx0 = [0.0, 0.0]\n\
+         [optimizer]\nmethod = \"adam\"\nlearning_rate = 0.05\niterations = 2000\ninit = \"zero\"\n[plan]\nhorizon = 80\n",
+    )
+    .unwrap();
+    let scenario = dir.join("patrol.toml").display().to_string();
+    let real = json(&specc(&["plan", &scenario, "--json"]));
+    assert_eq!((real["alphabet"].as_str(), real["satisfied"].as_bool()), (Some("realisable"), Some(true)), "{real}");
+    assert!(real["robustness"].as_f64().unwrap() >= 0.0);
+    let independent = json(&specc(&["plan", &scenario, "--json", "--alphabet", "independent"]));
+    assert_eq!(independent["satisfied"], false, "{independent}");
+    assert!((independent["weight"].as_f64().unwrap() + 1.6).abs() < 1e-6, "parked at the gap: {}", independent["weight"]);
+}
