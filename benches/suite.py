@@ -124,7 +124,8 @@ def run_scene(scene, specc, alphabet):
         if r < -1e-9:
             why = f"robustness {r:.4f} < 0"
     return {"name": scene["name"], "template": scene["template_name"], "ok": why is None, "why": why,
-            "t_star": report.get("t_star"), "rho": r, "wall_s": wall, "weight": report.get("weight")}
+            "t_star": report.get("t_star"), "rho": r, "wall_s": wall, "weight": report.get("weight"),
+            "start": report.get("start"), "starts_run": report.get("starts_run")}
 
 
 def main():
@@ -144,12 +145,18 @@ def main():
         print(json.dumps(results, indent=1))
         return
     for r in results:
-        print(f"{r['name']:<18} {'ok ' if r['ok'] else 'FAIL'} t*={r.get('t_star')}  wall {r['wall_s']:.2f} s  {r['why'] or ''}")
+        start = f"start {r.get('start')} ({r.get('starts_run')} run)" if r.get("start") else ""
+        print(f"{r['name']:<18} {'ok ' if r['ok'] else 'FAIL'} t*={r.get('t_star')}  wall {r['wall_s']:.2f} s  {start}  {r['why'] or ''}")
     by_template = {}
     for r in results:
         by_template.setdefault(r["template"], []).append(r["ok"])
     print("per template: " + ", ".join(f"{t} {sum(v)}/{len(v)}" for t, v in by_template.items()))
     ok = [r for r in results if r["ok"]]
+    winners = {}
+    for r in ok:
+        kind = (r.get("start") or "configured").split(" ")[0]
+        winners[kind] = winners.get(kind, 0) + 1
+    print("winning starts: " + ", ".join(f"{k} {v}" for k, v in sorted(winners.items())))
     t_stars = [r["t_star"] for r in ok if r["t_star"] is not None]
     walls = [r["wall_s"] for r in results]
     print(f"satisfied {len(ok)} of {len(results)}; median t* {statistics.median(t_stars) if t_stars else None}; "

@@ -157,6 +157,7 @@ fn phi2_is_satisfied_from_seeded_noise_starts() {
 /// independent propositions max-plus parks between the boxes at weight -1.6 (the
 /// transition `a & b` weighs the sum of both violations, flat along the segment);
 /// over the realisable alphabet that transition does not exist and the plan succeeds.
+/// One start, the paper's Alg. 1, so that the alphabet alone makes the difference.
 #[test]
 fn the_patrol_between_two_boxes_needs_the_realisable_alphabet() {
     let dir = std::env::temp_dir().join(format!("specc-patrol-{}", std::process::id()));
@@ -170,7 +171,8 @@ fn the_patrol_between_two_boxes_needs_the_realisable_alphabet() {
     std::fs::write(
         dir.join("patrol.toml"),
         "[spec]\nfile = \"patrol.spec\"\n[model]\ndynamics = \"single-integrator\"\nx0 = [0.0, 0.0]\n\
-         [optimizer]\nmethod = \"adam\"\nlearning_rate = 0.05\niterations = 2000\ninit = \"zero\"\n[plan]\nhorizon = 80\n",
+         [optimizer]\nmethod = \"adam\"\nlearning_rate = 0.05\niterations = 2000\ninit = \"zero\"\nstarts = 1\n\
+         [plan]\nhorizon = 80\n",
     )
     .unwrap();
     let scenario = dir.join("patrol.toml").display().to_string();
@@ -180,4 +182,30 @@ fn the_patrol_between_two_boxes_needs_the_realisable_alphabet() {
     let independent = json(&specc(&["plan", &scenario, "--json", "--alphabet", "independent"]));
     assert_eq!(independent["satisfied"], false, "{independent}");
     assert!((independent["weight"].as_f64().unwrap() + 1.6).abs() < 1e-6, "parked at the gap: {}", independent["weight"]);
+    // The portfolio's guided start follows a path of realisable transitions instead.
+    let many = dir.join("portfolio.toml");
+    std::fs::write(&many, std::fs::read_to_string(dir.join("patrol.toml")).unwrap().replace("starts = 1", "starts = 4")).unwrap();
+    let guided = json(&specc(&["plan", many.to_str().unwrap(), "--json", "--alphabet", "independent"]));
+    assert_eq!((guided["satisfied"].as_bool(), guided["start"].as_str()), (Some(true), Some("guided 0")), "{guided}");
+}
+
+/// The portfolio's first start is the scenario's own: when it is accepted, `specc
+/// plan` returns exactly its plan, and `starts = 1` runs it alone (the paper's Alg. 1).
+#[test]
+fn the_first_start_is_the_configured_one_and_starts_1_runs_it_alone() {
+    let dir = std::env::temp_dir().join(format!("specc-starts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let shipped = std::fs::read_to_string(example("phi2.toml")).unwrap();
+    let alone = dir.join("phi2.toml");
+    let spec_file = example("phi2.spec").replace('\\', "/");
+    let scenario = shipped.replace("file = \"phi2.spec\"", &format!("file = \"{spec_file}\""));
+    assert_ne!(scenario, shipped, "the example names its spec file: update this test");
+    std::fs::write(&alone, scenario.replace("[optimizer]", "[optimizer]\nstarts = 1")).unwrap();
+    let portfolio = json(&specc(&["plan", &example("phi2.toml"), "--json"]));
+    let single = json(&specc(&["plan", alone.to_str().unwrap(), "--json"]));
+    assert_eq!((portfolio["start"].as_str(), single["start"].as_str()), (Some("configured"), Some("configured")));
+    assert_eq!((single["starts"].as_u64(), single["starts_run"].as_u64()), (Some(1), Some(1)));
+    for key in ["t_star", "weight", "controls", "satisfied"] {
+        assert_eq!(portfolio[key], single[key], "{key}");
+    }
 }

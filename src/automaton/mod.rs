@@ -23,7 +23,7 @@ use std::fmt;
 use petgraph::graph::{DiGraph, NodeIndex};
 use petgraph::visit::EdgeRef;
 
-pub use alphabet::{Alphabet, Exclusions};
+pub use alphabet::{Affine, Alphabet, Exclusions, Shape};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 

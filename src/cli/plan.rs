@@ -3,7 +3,7 @@
 
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use serde_json::json;
 
@@ -16,6 +16,7 @@ use crate::logic::{Program, Spec};
 use crate::monitor::robustness;
 use crate::planner::environment::{Environment, LeadCar, ModelEnvironment};
 use crate::planner::mpc::{mpc, MpcConfig};
+use crate::planner::portfolio::{portfolio, PortfolioConfig, PortfolioPlan};
 use crate::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
 use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
 
@@ -142,6 +143,12 @@ pub(crate) fn setup_from(
     if opt.learning_rate.is_nan() || opt.learning_rate <= 0.0 {
         return Err(bad_value(path, &text, "learning_rate", "must be > 0".into()));
     }
+    if opt.starts == 0 {
+        return Err(bad_value(path, &text, "starts", "must be at least 1 (1 is the configured start alone)".into()));
+    }
+    if !(opt.budget_s.is_finite() && opt.budget_s > 0.0) {
+        return Err(bad_value(path, &text, "budget_s", "must be a positive number of seconds".into()));
+    }
     let init = match opt.init.as_str() {
         "zero" => Init::Zero,
         "noise" => Init::Noise(opt.seed),
@@ -197,6 +204,24 @@ pub(crate) fn open_config(setup: &Setup) -> OpenLoopConfig {
         u_max: setup.u_max.clone(),
         plateau_tau: Some(setup.scenario.plan.plateau_tau).filter(|&t| t > 0.0),
     }
+}
+
+/// The open loop as `specc plan` runs it: the scenario's portfolio of starts
+/// (`[optimizer] starts = 1` is `run_open`'s single solve, exactly).
+pub(crate) fn run_portfolio<S: Semiring>(setup: &Setup, s: S) -> Result<(OpenOutcome, PortfolioPlan), String> {
+    let opt = &setup.scenario.optimizer;
+    let pf = PortfolioConfig {
+        starts: opt.starts,
+        threads: opt.threads,
+        budget: Some(Duration::from_secs_f64(opt.budget_s)),
+        seed: opt.seed.wrapping_add(1),
+    };
+    let config = open_config(setup);
+    let started = Instant::now();
+    let margin = setup.scenario.objective.margin;
+    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), &setup.scenario.model.x0, &config, &pf).map_err(|e| e.0)?;
+    let outcome = OpenOutcome { plan: result.plan.clone(), wall_ms: started.elapsed().as_secs_f64() * 1e3 };
+    Ok((outcome, result))
 }
 
 pub(crate) fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, String> {
@@ -264,13 +289,13 @@ pub(crate) fn run_closed<S: Semiring>(setup: &Setup, s: S, show_progress: bool) 
     Ok((run, started.elapsed().as_secs_f64() * 1e3))
 }
 
-fn dispatch_open(setup: &Setup) -> Result<OpenOutcome, String> {
+fn dispatch_open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), String> {
     let tau = setup.scenario.objective.tau;
     match setup.semiring {
-        SemiringName::Boolean => run_open(setup, Boolean),
-        SemiringName::MaxMin => run_open(setup, MaxMin),
-        SemiringName::MaxPlus => run_open(setup, MaxPlus),
-        SemiringName::SoftMaxPlus => run_open(setup, SoftMaxPlus { tau }),
+        SemiringName::Boolean => run_portfolio(setup, Boolean),
+        SemiringName::MaxMin => run_portfolio(setup, MaxMin),
+        SemiringName::MaxPlus => run_portfolio(setup, MaxPlus),
+        SemiringName::SoftMaxPlus => run_portfolio(setup, SoftMaxPlus { tau }),
     }
 }
 
@@ -332,7 +357,7 @@ fn write_out(dir: &Path, setup: &Setup, states: &[f64], controls: &[f64], title:
 
 pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
     let setup = setup(path, alphabet)?;
-    let outcome = dispatch_open(&setup).map_err(|e| {
+    let (outcome, starts) = dispatch_open(&setup).map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
     })?;
@@ -364,6 +389,9 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
             "ms_per_iteration": per_iteration,
             "after": p.after.as_str(),
             "plateau_steps": p.plateau_steps,
+            "start": starts.winner.label(),
+            "starts_run": starts.ran,
+            "starts": starts.starts,
             "horizon": setup.scenario.plan.horizon,
             "controls": p.controls,
             "weights": p.weights.iter().map(|w| finite(*w)).collect::<Vec<_>>(),
@@ -372,7 +400,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
     } else {
         let t = p.t_star.map_or("never within the iterations".to_string(), |t| t.to_string());
         print_stdout(&format!(
-            "{} open loop ({}, {} alphabet, {}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {r}\n",
+            "{} open loop ({}, {} alphabet, {}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {r}\n  start: {} (of {} run, {} in the portfolio)\n",
             setup.spec.name,
             setup.semiring.as_str(),
             setup.spec.automaton.alphabet().name(),
@@ -389,7 +417,10 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
             },
             per_iteration,
             outcome.wall_ms,
-            p.weight
+            p.weight,
+            starts.winner.label(),
+            starts.ran,
+            starts.starts
         ))
     }
 }

@@ -96,6 +96,22 @@ pub(crate) struct OptimizerSection {
     pub init: String,
     #[serde(default)]
     pub seed: u64,
+    /// `specc plan`: starts of the portfolio (1: the paper's Alg. 1, `init` alone).
+    #[serde(default = "default_starts")]
+    pub starts: usize,
+    /// Worker threads of the portfolio; 0 for one per core.
+    #[serde(default)]
+    pub threads: usize,
+    /// Seconds after which the portfolio begins no further start.
+    #[serde(default = "default_budget_s")]
+    pub budget_s: f64,
+}
+
+fn default_starts() -> usize {
+    8
+}
+fn default_budget_s() -> f64 {
+    10.0
 }
 
 impl Default for OptimizerSection {
@@ -106,6 +122,9 @@ impl Default for OptimizerSection {
             iterations: default_iterations(),
             init: default_init(),
             seed: 0,
+            starts: default_starts(),
+            threads: 0,
+            budget_s: default_budget_s(),
         }
     }
 }

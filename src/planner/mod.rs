@@ -8,10 +8,12 @@
 //! Acceptance (and so t*) is always decided by the Boolean run of the automaton.
 
 pub mod environment;
+pub mod guided;
 pub mod mpc;
 mod objective;
 mod open_loop;
 mod optimizer;
+pub mod portfolio;
 
 pub use objective::{accepts, check_state, rollout, Acceptance, Adjoint, ControlObjective, Memoised, Objective, PlanError};
 pub use open_loop::{climb, effort, initial_controls, open_loop, After, Climb, Init, OpenLoopConfig, Plan};
