@@ -26,11 +26,14 @@ const SPREAD: f64 = 0.8;
 /// Updates of the tracking climb.
 const TRACKING_UPDATES: usize = 300;
 
+/// A path of the automaton: its transitions, as (from, to).
+pub type Path = Vec<(StateId, StateId)>;
+
 /// Up to `count` distinct accepting paths from the initial state, shortest first, over
 /// the transitions `usable` keeps: the shortest path to the nearest accepting state
 /// through each successor of the initial state (petgraph's A* with unit costs), then
 /// to each accepting state.
-pub fn accepting_paths(automaton: &Automaton, count: usize, usable: &dyn Fn(StateId, StateId) -> bool) -> Vec<Vec<(StateId, StateId)>> {
+pub fn accepting_paths(automaton: &Automaton, count: usize, usable: &dyn Fn(StateId, StateId) -> bool) -> Vec<Path> {
     let id = |n: NodeIndex| StateId(n.index() as u32);
     let g = EdgeFiltered::from_fn(automaton.graph(), |e| usable(id(e.source()), id(e.target())));
     let accepting = |n: NodeIndex| automaton.is_accepting(id(n));
@@ -273,7 +276,7 @@ pub fn tracking_controls(dynamics: &dyn Dynamics, x0: &[f64], waypoints: &[Waypo
 /// The accepting paths guided starts follow (`count` at most), through transitions
 /// some product of whose guard has an interior point (over independent
 /// propositions, `a & b` of two disjoint boxes has none).
-pub fn guide_paths(spec: &CompiledSpec, x0: &[f64], count: usize) -> Vec<Vec<(StateId, StateId)>> {
+pub fn guide_paths(spec: &CompiledSpec, x0: &[f64], count: usize) -> Vec<Path> {
     let usable: std::collections::HashSet<(StateId, StateId)> = spec
         .automaton
         .transitions()

@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use super::guided::{guide_paths, guided_start};
+use super::guided::{guide_paths, guided_start, Path};
 use super::objective::Objective;
 use super::open_loop::{open_loop, Init, OpenLoopConfig, Plan};
-use crate::automaton::{CompiledSpec, StateId};
+use crate::automaton::CompiledSpec;
 use crate::dynamics::Dynamics;
 use crate::semiring::Semiring;
 
@@ -70,13 +70,20 @@ pub struct PortfolioPlan {
     pub ran: usize,
     /// Starts in the list.
     pub starts: usize,
-    /// What each start gave: its kind, and its plan's t* and weight if it ran.
-    pub outcomes: Vec<(StartKind, Option<(Option<usize>, f64)>)>,
+    /// Each start, and what it gave if it ran.
+    pub outcomes: Vec<(StartKind, Option<Tried>)>,
+}
+
+/// What a start that ran gave.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tried {
+    pub t_star: Option<usize>,
+    pub weight: f64,
 }
 
 /// The list of starts: the configured one first, then guided (each with its path,
 /// its controls built by the worker that climbs it), then noise.
-fn starts(spec: &CompiledSpec, x0: &[f64], portfolio: &PortfolioConfig) -> Vec<(StartKind, Option<Vec<(StateId, StateId)>>)> {
+fn starts(spec: &CompiledSpec, x0: &[f64], portfolio: &PortfolioConfig) -> Vec<(StartKind, Option<Path>)> {
     let mut list = vec![(StartKind::Configured, None)];
     if portfolio.starts > 1 {
         let paths = guide_paths(spec, x0, GUIDED.min(portfolio.starts - 1));
@@ -107,7 +114,7 @@ pub fn portfolio<S: Semiring + Send + Sync>(
     let started = Instant::now();
     let list = starts(spec, x0, portfolio);
     let first_accepted = AtomicUsize::new(usize::MAX);
-    let solve = |(i, (kind, path)): (usize, &(StartKind, Option<Vec<(StateId, StateId)>>))| -> Option<Plan> {
+    let solve = |(i, (kind, path)): (usize, &(StartKind, Option<Path>))| -> Option<Plan> {
         let late = portfolio.budget.is_some_and(|b| i > 0 && started.elapsed() > b);
         if i > first_accepted.load(Ordering::Acquire) || late {
             return None;
@@ -144,13 +151,13 @@ pub fn portfolio<S: Semiring + Send + Sync>(
     // Starts after the chosen accepted one may have run on other threads before they
     // knew; drop them, so the outcome does not depend on the thread count.
     let accepted = plans[chosen].as_ref().is_some_and(|p| p.satisfied);
-    let outcomes: Vec<(StartKind, Option<(Option<usize>, f64)>)> = list
+    let outcomes: Vec<(StartKind, Option<Tried>)> = list
         .iter()
         .zip(&plans)
         .enumerate()
         .map(|(i, ((kind, _), p))| {
             let kept = !(accepted && i > chosen);
-            (kind.clone(), p.as_ref().filter(|_| kept).map(|p| (p.t_star, p.weight)))
+            (kind.clone(), p.as_ref().filter(|_| kept).map(|p| Tried { t_star: p.t_star, weight: p.weight }))
         })
         .collect();
     let ran = outcomes.iter().filter(|(_, o)| o.is_some()).count();
