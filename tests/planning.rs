@@ -209,3 +209,31 @@ fn the_first_start_is_the_configured_one_and_starts_1_runs_it_alone() {
         assert_eq!(portfolio[key], single[key], "{key}");
     }
 }
+
+/// `specc sweep`: a 3 x 3 grid over phi1's workspace, one start inside BLUE (where
+/// `G !blue` fails at x_0 whatever the plan) and eight that the planner satisfies.
+#[test]
+fn a_sweep_plans_every_start_of_the_grid_and_maps_it() {
+    let dir = std::env::temp_dir().join(format!("specc-sweep-{}", std::process::id()));
+    let o = specc(&[
+        "sweep",
+        &example("phi1.toml"),
+        "--x0-grid",
+        "x=-1.5:1.5:3",
+        "--x0-grid",
+        "y=-1.5:1.5:3",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let j = json(&o);
+    assert_eq!((j["points"].as_u64(), j["satisfied"].as_u64()), (Some(9), Some(8)), "{j}");
+    let centre = j["results"].as_array().unwrap().iter().find(|p| p["x0"] == serde_json::json!([0.0, 0.0])).expect("the centre");
+    assert_eq!(centre["satisfied"], false);
+    let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
+    assert_eq!(svg.matches("#d73027").count(), 1, "one red start");
+    assert_eq!(svg.matches("#1a9850").count(), 8, "eight green starts");
+    let bad = specc(&["sweep", &example("phi1.toml"), "--x0-grid", "z=0:1:3"]);
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no component `z`"));
+}

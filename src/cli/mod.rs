@@ -11,6 +11,7 @@ mod picture;
 mod plan;
 mod render;
 mod scenario;
+mod sweep;
 mod trace;
 
 pub use render::{emit, render};
@@ -123,6 +124,25 @@ pub enum Command {
         #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
         alphabet: Option<Alphabet>,
     },
+    /// Plan one scenario from a grid of initial states, in parallel, and summarise.
+    ///
+    /// Example: specc sweep examples/phi1.toml --x0-grid x=-2:2:20 --x0-grid y=-2:2:20 --out out/sweep
+    Sweep {
+        scenario: PathBuf,
+        /// A grid axis over one state component: NAME=LO:HI:COUNT (repeat for more axes;
+        /// the other components keep the scenario's x0).
+        #[arg(long = "x0-grid", value_name = "NAME=LO:HI:COUNT", value_parser = sweep::parse_axis, required = true)]
+        axes: Vec<sweep::Axis>,
+        /// Print the summary and every point as one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Write sweep.svg, the grid coloured by outcome, here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// realisable or independent (default: the scenario's `objective.alphabet`).
+        #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
+        alphabet: Option<Alphabet>,
+    },
     /// Reproduce the paper's Table I: every method on every benchmark scene.
     Bench {
         /// Print every cell as one JSON object on stdout.
@@ -198,6 +218,7 @@ pub fn run(cli: Cli) -> ExitCode {
         }
         Command::Plan { scenario, json, out, alphabet } => plan::plan(&scenario, json, out.as_deref(), alphabet),
         Command::Mpc { scenario, json, out, alphabet } => plan::closed(&scenario, json, out.as_deref(), alphabet),
+        Command::Sweep { scenario, axes, json, out, alphabet } => sweep::run(&scenario, &axes, json, out.as_deref(), alphabet),
         Command::Bench { json, quick, filter, alphabet } => bench::run(json, quick, filter.as_deref(), alphabet),
     };
     match result {

@@ -148,6 +148,19 @@ fn axes(
 /// The planar picture: regions, the path x_0..x_n (columns 0 and 1 of `states`), on
 /// axes named after the first two state components.
 pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -> String {
+    planar_marked(program, states, n, title, &[])
+}
+
+/// A point drawn as a filled square of its colour (the sweep's map of starts).
+pub(crate) struct Mark<'a> {
+    pub x: f64,
+    pub y: f64,
+    pub colour: &'a str,
+}
+
+/// `planar` with marks drawn over the regions; the view fits the regions, the path and
+/// the marks.
+pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: &str, marks: &[Mark<'_>]) -> String {
     let shapes: Vec<Shape> = program.preds.iter().filter_map(shape).collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let mut extend = |x: f64, y: f64| {
@@ -168,6 +181,9 @@ pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -
     }
     for p in states.chunks(n) {
         extend(p[0], p[1]);
+    }
+    for m in marks {
+        extend(m.x, m.y);
     }
     let pad = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-9);
     let (x0, y0) = (lo[0] - pad, lo[1] - pad);
@@ -210,8 +226,19 @@ pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -
             }
         }
     }
+    for m in marks {
+        let _ = writeln!(
+            out,
+            "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"8\" height=\"8\" fill=\"{}\" fill-opacity=\"0.8\"/>",
+            sx(m.x) - 4.0,
+            sy(m.y) - 4.0,
+            m.colour
+        );
+    }
     let points: Vec<String> = states.chunks(n).map(|p| format!("{:.2},{:.2}", sx(p[0]), sy(p[1]))).collect();
-    let _ = writeln!(out, "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>", points.join(" "));
+    if !points.is_empty() {
+        let _ = writeln!(out, "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>", points.join(" "));
+    }
     for p in states.chunks(n) {
         let _ = writeln!(out, "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"2\" fill=\"black\"/>", sx(p[0]), sy(p[1]));
     }

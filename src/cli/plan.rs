@@ -209,17 +209,22 @@ pub(crate) fn open_config(setup: &Setup) -> OpenLoopConfig {
 /// The open loop as `specc plan` runs it: the scenario's portfolio of starts
 /// (`[optimizer] starts = 1` is `run_open`'s single solve, exactly).
 pub(crate) fn run_portfolio<S: Semiring>(setup: &Setup, s: S) -> Result<(OpenOutcome, PortfolioPlan), String> {
+    portfolio_from(setup, s, &setup.scenario.model.x0, setup.scenario.optimizer.threads)
+}
+
+/// `run_portfolio` from another initial state, on `threads` workers.
+pub(crate) fn portfolio_from<S: Semiring>(setup: &Setup, s: S, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), String> {
     let opt = &setup.scenario.optimizer;
     let pf = PortfolioConfig {
         starts: opt.starts,
-        threads: opt.threads,
+        threads,
         budget: Some(Duration::from_secs_f64(opt.budget_s)),
         seed: opt.seed.wrapping_add(1),
     };
     let config = open_config(setup);
     let started = Instant::now();
     let margin = setup.scenario.objective.margin;
-    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), &setup.scenario.model.x0, &config, &pf).map_err(|e| e.0)?;
+    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), x0, &config, &pf).map_err(|e| e.0)?;
     let outcome = OpenOutcome { plan: result.plan.clone(), wall_ms: started.elapsed().as_secs_f64() * 1e3 };
     Ok((outcome, result))
 }
