@@ -237,3 +237,31 @@ fn a_sweep_plans_every_start_of_the_grid_and_maps_it() {
     assert_eq!(bad.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no component `z`"));
 }
+
+/// Numbers that would panic or run away are refused where they enter, with the key
+/// and its line (issue 23): NaN bounds (clamping to NaN panics), NaN or infinite
+/// settings, and sizes whose memory no machine has (capacity overflow before).
+#[test]
+fn non_finite_and_huge_scenario_numbers_are_bad_input() {
+    let dir = std::env::temp_dir().join(format!("specc-hostile-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = format!("{:?}", example("phi1.spec"));
+    let head = format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\n");
+    let cases = [
+        ("nan_bounds", "x0 = [0, 0]\nu_min = [nan, nan]\n", "u_min", ":6:1:"),
+        ("inf_x0", "x0 = [inf, 0]\n", "x0", ":5:1:"),
+        ("inf_rate", "x0 = [0, 0]\n[optimizer]\nlearning_rate = inf\n", "learning_rate", ":7:1:"),
+        ("inf_tau", "x0 = [0, 0]\n[objective]\ntau = inf\n", "tau", ":7:1:"),
+        ("huge_horizon", "x0 = [0, 0]\n[plan]\nhorizon = 18446744073709551615\n", "horizon", ":7:1:"),
+        ("huge_iterations", "x0 = [0, 0]\n[optimizer]\niterations = 9223372036854775807\n", "iterations", ":7:1:"),
+        ("ten_million", "x0 = [0, 0]\n[plan]\nhorizon = 10000000\n", "horizon", ":7:1:"),
+    ];
+    for (name, body, key, at) in cases {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(&p, format!("{head}{body}")).unwrap();
+        let o = specc(&["plan", p.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(&format!("`{key}`")) && err.contains(at), "{name}: {err}");
+    }
+}

@@ -20,6 +20,9 @@ use crate::planner::portfolio::{portfolio, PortfolioConfig, PortfolioPlan};
 use crate::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
 use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
 
+/// Bytes a scenario's solves may hold (estimated before they start): 4 GiB.
+const MEMORY_LIMIT: u128 = 4 << 30;
+
 /// Everything a scenario resolves to.
 pub(crate) struct Setup {
     pub scenario: Scenario,
@@ -81,6 +84,9 @@ pub(crate) fn setup_from(
     let dynamics = builtin(&m.dynamics, dt).ok_or_else(|| {
         bad_value(path, &text, "dynamics", format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", ")))
     })?;
+    if let Some(v) = m.x0.iter().find(|v| !v.is_finite()) {
+        return Err(bad_value(path, &text, "x0", format!("{v} is not a finite number")));
+    }
     if m.x0.len() != dynamics.state_dim() {
         return Err(bad_value(
             path,
@@ -122,6 +128,12 @@ pub(crate) fn setup_from(
     };
     let u_min = bound("u_min", &m.u_min, f64::NEG_INFINITY)?;
     let u_max = bound("u_max", &m.u_max, f64::INFINITY)?;
+    // Clamping to a NaN bound panics (f64::clamp); +-inf means no bound on that side.
+    for (key, b) in [("u_min", &u_min), ("u_max", &u_max)] {
+        if b.iter().any(|v| v.is_nan()) {
+            return Err(bad_value(path, &text, key, "NaN is not a bound (leave the key out for none)".into()));
+        }
+    }
     if u_min.iter().zip(&u_max).any(|(a, b)| a > b) {
         return Err(bad_value(path, &text, "u_min", "is above u_max".into()));
     }
@@ -130,18 +142,18 @@ pub(crate) fn setup_from(
         let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
         bad_value(path, &text, "semiring", format!("unknown semiring `{}`; the semirings are {}", o.semiring, names.join(", ")))
     })?;
-    if o.tau.is_nan() || o.tau <= 0.0 {
-        return Err(bad_value(path, &text, "tau", "must be > 0".into()));
+    if !(o.tau.is_finite() && o.tau > 0.0) {
+        return Err(bad_value(path, &text, "tau", "must be a finite number > 0".into()));
     }
-    if o.margin.is_nan() || o.margin < 0.0 {
-        return Err(bad_value(path, &text, "margin", "must be >= 0".into()));
+    if !(o.margin.is_finite() && o.margin >= 0.0) {
+        return Err(bad_value(path, &text, "margin", "must be a finite number >= 0".into()));
     }
     let opt = &scenario.optimizer;
     let method = Method::parse(&opt.method).ok_or_else(|| {
         bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method))
     })?;
-    if opt.learning_rate.is_nan() || opt.learning_rate <= 0.0 {
-        return Err(bad_value(path, &text, "learning_rate", "must be > 0".into()));
+    if !(opt.learning_rate.is_finite() && opt.learning_rate > 0.0) {
+        return Err(bad_value(path, &text, "learning_rate", "must be a finite number > 0".into()));
     }
     if opt.starts == 0 {
         return Err(bad_value(path, &text, "starts", "must be at least 1 (1 is the configured start alone)".into()));
@@ -164,8 +176,30 @@ pub(crate) fn setup_from(
     if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
         return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
     }
+    if let Some(env) = &scenario.environment {
+        if env.lead_speed.iter().any(|(t, v)| !t.is_finite() || !v.is_finite()) {
+            return Err(bad_value(path, &text, "lead_speed", "every (time, speed) point must be finite".into()));
+        }
+    }
     if p.horizon == 0 || scenario.mpc.horizon == 0 {
         return Err(bad_value(path, &text, "horizon", "must be at least 1".into()));
+    }
+    // What the solves will hold, estimated before anything is allocated: states,
+    // controls and the operator's rows per sample, a weight per iteration and step.
+    let per_sample = 8 * (dynamics.state_dim() + cdim + 2 * spec.automaton.num_states()) as u128;
+    let needs = [
+        ("iterations", scenario.optimizer.iterations as u128 * 8),
+        ("horizon", p.horizon as u128 * per_sample),
+        ("steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
+        ("horizon", scenario.mpc.horizon as u128 * per_sample),
+    ];
+    if let Some((key, bytes)) = needs.into_iter().find(|(_, b)| *b > MEMORY_LIMIT) {
+        return Err(bad_value(
+            path,
+            &text,
+            key,
+            format!("would need about {} MB, more than the {} MB specc plans in", bytes >> 20, MEMORY_LIMIT >> 20),
+        ));
     }
     Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, u_min, u_max, dt })
 }

@@ -107,10 +107,10 @@ pub fn receding_horizon(
     let (n, m) = (planner.dynamics().state_dim(), planner.dynamics().control_dim());
     let mut x = x0.to_vec();
     let mut x_next = vec![0.0; n];
-    let mut states = Vec::with_capacity((config.steps + 1) * n);
+    let mut states = Vec::with_capacity(config.steps.saturating_add(1).saturating_mul(n).min(1 << 20));
     states.extend_from_slice(x0);
-    let mut controls = Vec::with_capacity(config.steps * m);
-    let mut step_ms = Vec::with_capacity(config.steps);
+    let mut controls = Vec::with_capacity(config.steps.saturating_mul(m).min(1 << 20));
+    let mut step_ms = Vec::with_capacity(config.steps.min(1 << 20));
     let mut warm = super::initial_controls(&config.init, config.horizon, m);
     let mut updates = 0;
     // One solver setting for every step; only the warm start changes.

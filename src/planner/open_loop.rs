@@ -197,7 +197,8 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
     }
     let mut grad = vec![0.0; len];
     let mut optimizer = Optimizer::new(config.method, config.learning_rate, len);
-    let mut weights = Vec::with_capacity(config.iterations + 1);
+    // Grown as it goes: a huge `iterations` is refused by the CLI, not by the allocator.
+    let mut weights = Vec::with_capacity(config.iterations.saturating_add(1).min(1 << 16));
     let mut states = Vec::new();
     let mut t_star = None;
     let mut best: Option<(f64, Vec<f64>)> = None;
