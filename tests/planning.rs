@@ -265,3 +265,28 @@ fn non_finite_and_huge_scenario_numbers_are_bad_input() {
         assert!(err.contains(&format!("`{key}`")) && err.contains(at), "{name}: {err}");
     }
 }
+
+/// `[model] x_min / x_max` join `G (x_min <= x <= x_max)` to the task: phi1's closed
+/// loop, which drifts to x > 10 after satisfying the spec, now ends inside the box.
+#[test]
+fn workspace_bounds_keep_the_closed_loop_inside() {
+    let dir = std::env::temp_dir().join(format!("specc-workspace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec_file = example("phi1.spec").replace('\\', "/");
+    let shipped =
+        std::fs::read_to_string(example("phi1-mpc.toml")).unwrap().replace("file = \"phi1.spec\"", &format!("file = \"{spec_file}\""));
+    let last_x = |scenario: &str, name: &str| -> f64 {
+        let p = dir.join(format!("{name}.toml"));
+        std::fs::write(&p, scenario).unwrap();
+        let out = dir.join(name);
+        let o = specc(&["mpc", p.to_str().unwrap(), "--alphabet", "independent", "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        csv.lines().last().unwrap().split(',').next().unwrap().parse().unwrap()
+    };
+    assert!(last_x(&shipped, "free") > 2.0, "without bounds the robot drifts on");
+    let bounded = shipped.replace("x0 = [-1.0, -1.0]", "x0 = [-1.0, -1.0]\nx_min = [-2.0, -2.0]\nx_max = [2.0, 2.0]");
+    assert_ne!(bounded, shipped);
+    let x = last_x(&bounded, "bounded");
+    assert!((-2.0..=2.0).contains(&x), "ends at x = {x}");
+}

@@ -20,6 +20,36 @@ use crate::planner::portfolio::{portfolio, PortfolioConfig, PortfolioPlan};
 use crate::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
 use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
 
+/// Joins `G (x_min <= x <= x_max)` to the spec, one predicate per finite bound. The
+/// workspace is then part of the task: the automaton weight counts every sample's
+/// distance outside it (so the gradient pulls a wandering plan back), and a plan
+/// that leaves it is not satisfied. Projecting instead would need states the controls
+/// cannot give; a separate penalty would weigh the workspace against the task.
+fn keep_in_workspace(spec: &mut Spec, lo: Option<&[f64]>, hi: Option<&[f64]>) {
+    use crate::logic::{Expr, Formula, Predicate, Window};
+    use std::sync::Arc;
+    let mut atoms = Vec::new();
+    for (bounds, below) in [(lo, false), (hi, true)] {
+        for (i, &b) in bounds.unwrap_or(&[]).iter().enumerate().filter(|(_, b)| b.is_finite()) {
+            let (var, c) = (Arc::new(Expr::Var(i)), Arc::new(Expr::constant(b)));
+            let mu = if below { Expr::Sub(c, var) } else { Expr::Sub(var, c) };
+            let text = format!("workspace: x[{i}] {} {b}", if below { "<=" } else { ">=" });
+            let index = match spec.predicates.iter().position(|p| p.mu == mu) {
+                Some(k) => k,
+                None => {
+                    spec.predicates.push(Predicate { mu, text });
+                    spec.predicates.len() - 1
+                }
+            };
+            atoms.push(Formula::Atom(index));
+        }
+    }
+    if !atoms.is_empty() {
+        let task = std::mem::replace(&mut spec.formula, Formula::True);
+        spec.formula = Formula::And(vec![task, Formula::Always(Window::ALL, Box::new(Formula::And(atoms)))]);
+    }
+}
+
 /// Bytes a scenario's solves may hold (estimated before they start): 4 GiB.
 const MEMORY_LIMIT: u128 = 4 << 30;
 
@@ -68,7 +98,17 @@ pub(crate) fn setup_from(
     if selected.len() != 1 {
         return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));
     }
-    let checked = selected[0].clone();
+    let mut checked = selected[0].clone();
+    let m = &scenario.model;
+    for (key, bound) in [("x_min", &m.x_min), ("x_max", &m.x_max)] {
+        if let Some(b) = bound {
+            if b.len() != program.state.len() || b.iter().any(|v| v.is_nan()) {
+                let message = format!("needs one number per state component ({}), none NaN", program.state.join(", "));
+                return Err(bad_value(path, &text, key, message));
+            }
+        }
+    }
+    keep_in_workspace(&mut checked, m.x_min.as_deref(), m.x_max.as_deref());
     let alphabet = match &scenario.objective.alphabet {
         None => Alphabet::default(),
         Some(name) => name.parse().map_err(|e| bad_value(path, &text, "alphabet", e))?,

@@ -42,6 +42,9 @@ pub(crate) struct ModelSection {
     pub x0: Vec<f64>,
     pub u_min: Option<Vec<f64>>,
     pub u_max: Option<Vec<f64>>,
+    /// The workspace: `G (x_min <= x <= x_max)` joins the spec (docs/planning.md).
+    pub x_min: Option<Vec<f64>>,
+    pub x_max: Option<Vec<f64>>,
 }
 
 fn default_semiring() -> String {
