@@ -329,17 +329,7 @@ mod tests {
     fn a_guided_start_for_the_integrator_passes_through_the_regions_in_order() {
         let s = spec(ORDERED);
         let model = builtin("single-integrator", 0.1).expect("a built-in model");
-        let config = OpenLoopConfig {
-            horizon: 60,
-            iterations: 0,
-            method: Method::Adam,
-            learning_rate: 0.05,
-            init: Init::Zero,
-            after: After::Stop,
-            u_min: vec![],
-            u_max: vec![],
-            plateau_tau: None,
-        };
+        let config = OpenLoopConfig::paper(60, 0);
         let paths = guide_paths(&s, &[0.0, 0.0], 4);
         let start = guided_start(&s, model.as_ref(), &[0.0, 0.0], &paths[0], &config).expect("a start along the path");
         let mut xs = Vec::new();

@@ -61,6 +61,24 @@ pub struct OpenLoopConfig {
     pub plateau_tau: Option<f64>,
 }
 
+impl OpenLoopConfig {
+    /// The paper's Alg. 1 settings: Adam at gamma 0.05 from zero controls, stopping at
+    /// t*, no control bounds, no plateau escape.
+    pub fn paper(horizon: usize, iterations: usize) -> OpenLoopConfig {
+        OpenLoopConfig {
+            horizon,
+            iterations,
+            method: Method::Adam,
+            learning_rate: 0.05,
+            init: Init::Zero,
+            after: After::Stop,
+            u_min: Vec::new(),
+            u_max: Vec::new(),
+            plateau_tau: None,
+        }
+    }
+}
+
 /// The result of an open-loop solve.
 #[derive(Clone, Debug)]
 pub struct Plan {
@@ -342,8 +360,7 @@ mod tests {
 
     /// Adam at 0.05, unbounded, no plateau escape.
     fn adam(horizon: usize, iterations: usize, init: Init, after: After) -> OpenLoopConfig {
-        let (u_min, u_max) = (vec![], vec![]);
-        OpenLoopConfig { horizon, iterations, method: Method::Adam, learning_rate: 0.05, init, after, u_min, u_max, plateau_tau: None }
+        OpenLoopConfig { init, after, ..OpenLoopConfig::paper(horizon, iterations) }
     }
 
     #[test]

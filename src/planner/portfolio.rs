@@ -172,7 +172,6 @@ mod tests {
     use crate::automaton::CompileOptions;
     use crate::dynamics::builtin;
     use crate::logic::CheckOptions;
-    use crate::planner::{After, Method};
     use crate::semiring::MaxPlus;
 
     /// Issue 18's patrol, over the independent alphabet: from zero controls max-plus
@@ -185,17 +184,7 @@ mod tests {
     }
 
     fn config() -> OpenLoopConfig {
-        OpenLoopConfig {
-            horizon: 80,
-            iterations: 2000,
-            method: Method::Adam,
-            learning_rate: 0.05,
-            init: Init::Zero,
-            after: After::Stop,
-            u_min: vec![],
-            u_max: vec![],
-            plateau_tau: None,
-        }
+        OpenLoopConfig::paper(80, 2000)
     }
 
     #[test]
