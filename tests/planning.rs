@@ -74,7 +74,8 @@ fn mpc_reports_the_closed_loop_and_writes_csv_and_svg() {
         assert!(j.get(key).is_some(), "missing {key}");
     }
     assert_eq!(j["step_ms"].as_array().unwrap().len(), 50);
-    assert_eq!(j["iterations"], 50 * 30);
+    assert_eq!(j["iterations"], 50 * 60, "steps x updates per step");
+    assert_eq!(j["satisfied"], true);
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines[0], "x,y,ux,uy");

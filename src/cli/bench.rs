@@ -144,6 +144,8 @@ fn read_embedded(path: &Path) -> Result<String, Reported> {
 
 /// The optimiser of the paper's settings (issue 5's figures: Adam, gamma 0.05).
 const PAPER_OPTIMISER: &str = "adam";
+/// Updates per control step at the paper's settings (its k = 30).
+const PAPER_MPC_ITERATIONS: usize = 30;
 
 /// The scenario of a task at the given settings.
 /// The alphabet of each table unless `--alphabet` gives one: the paper's automata treat
@@ -166,6 +168,7 @@ fn scene_setup(file: &str, settings: Settings, alphabet: Alphabet, budget: &Budg
         scenario.plan.plateau_tau = 0.0;
         scenario.plan.after = "stop".into();
         scenario.optimizer.method = PAPER_OPTIMISER.into();
+        scenario.mpc.iterations = PAPER_MPC_ITERATIONS;
     }
     scenario.objective.alphabet = Some(alphabet.name().into());
     let mut note = None;
@@ -330,24 +333,25 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: O
     };
     let started = Instant::now();
     let mut tables: Vec<(Settings, Alphabet, Vec<Cell>)> = Vec::new();
-    let mut block_settings = Vec::new();
+    // Per table, per block: scene, loop, H, k, gamma.
+    let mut block_settings: Vec<Vec<(&'static str, bool, usize, usize, f64)>> = Vec::new();
     for settings in [Settings::Paper, Settings::Specc] {
+        let mut blocks = Vec::new();
         let mut cells = Vec::new();
         for &(scene, closed, file) in TASKS {
             let table_alphabet = alphabet.unwrap_or(settings_alphabet(settings));
             let (setup, quick_note) = scene_setup(file, settings, table_alphabet, &budget)?;
-            if settings == Settings::Paper {
-                let sc = &setup.scenario;
-                let (h, k) = if closed { (sc.mpc.horizon, sc.mpc.iterations) } else { (sc.plan.horizon, sc.optimizer.iterations) };
-                block_settings.push((scene, closed, h, k, sc.optimizer.learning_rate));
-            }
+            let sc = &setup.scenario;
+            let (h, k) = if closed { (sc.mpc.horizon, sc.mpc.iterations) } else { (sc.plan.horizon, sc.optimizer.iterations) };
+            blocks.push((scene, closed, h, k, sc.optimizer.learning_rate));
             for method in METHODS {
                 let key = format!("{scene}/{}/{}", if closed { "closed" } else { "open" }, method.name());
                 if filter.is_some_and(|f| !key.contains(f)) {
                     continue;
                 }
                 // Methods the settings do not touch ran already: report the same run.
-                let optimiser_differs = setup.scenario.optimizer.method != PAPER_OPTIMISER;
+                let optimiser_differs =
+                    setup.scenario.optimizer.method != PAPER_OPTIMISER || (closed && setup.scenario.mpc.iterations != PAPER_MPC_ITERATIONS);
                 if settings == Settings::Specc && !method.uses_settings(optimiser_differs) {
                     let earlier = tables[0].2.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
                     if let Some(c) = earlier {
@@ -379,14 +383,18 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: O
             }
         }
         tables.push((settings, alphabet.unwrap_or(settings_alphabet(settings)), cells));
+        block_settings.push(blocks);
     }
     let wall_s = started.elapsed().as_secs_f64();
     if json_out {
         let mut j = to_json(&tables, &budget, wall_s, filter);
-        let blocks: Vec<Value> = block_settings
+        let blocks: Vec<Value> = tables
             .iter()
-            .map(|&(scene, closed, h, k, gamma)| {
-                json!({"scene": scene, "loop": if closed { "closed" } else { "open" }, "horizon": h, "iterations": k, "learning_rate": gamma})
+            .zip(&block_settings)
+            .flat_map(|((settings, _, _), blocks)| {
+                blocks.iter().map(move |&(scene, closed, h, k, gamma)| {
+                    json!({"settings": settings.name(), "scene": scene, "loop": if closed { "closed" } else { "open" }, "horizon": h, "iterations": k, "learning_rate": gamma})
+                })
             })
             .collect();
         j["blocks"] = json!(blocks);
@@ -444,12 +452,13 @@ fn to_json(tables: &[(Settings, Alphabet, Vec<Cell>)], budget: &Budget, wall_s: 
 /// What the text renderer needs of the cells.
 fn tables_view(
     tables: &[(Settings, Alphabet, Vec<Cell>)],
-    settings: &[(&'static str, bool, usize, usize, f64)],
+    settings: &[Vec<(&'static str, bool, usize, usize, f64)>],
 ) -> Vec<super::bench_table::Table> {
     use super::bench_table::{Entry, Table};
     tables
         .iter()
-        .map(|(s, alphabet, cells)| Table {
+        .zip(settings)
+        .map(|((s, alphabet, cells), settings)| Table {
             title: match s {
                 Settings::Paper => format!("at the paper's settings (margin 0, no plateau escape, Adam, {alphabet} alphabet)"),
                 Settings::Specc => {
