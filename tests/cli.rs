@@ -242,3 +242,27 @@ fn bench_quick_json_holds_every_cell_of_both_tables() {
         assert!(c["t_star"].as_u64().is_some() && c["satisfied"] == true, "{c}");
     }
 }
+
+/// Issue 23's quick ones: an endless input is refused at the read limit, compile does
+/// not write over its own input, a file with no spec says so, an infinite `--tau` is bad
+/// input rather than a NaN weight.
+#[test]
+fn hostile_files_and_flags_are_refused_plainly() {
+    let o = specc(&["check", "/dev/zero"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("longer than 16777216 bytes"));
+    let spec = temp("self.spec", "state x\nspec s = F x > 0\n");
+    let before = std::fs::read_to_string(&spec).unwrap();
+    let o = specc(&["compile", spec.to_str().unwrap(), "-o", spec.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("does not write over its input"));
+    assert_eq!(std::fs::read_to_string(&spec).unwrap(), before, "the spec is intact");
+    let trace = temp("x.csv", "x\n1\n");
+    let none = temp("none.spec", "state x\npred p = x > 0\n");
+    let o = specc(&["monitor", none.to_str().unwrap(), "--trace", trace.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("has no spec to monitor"), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = specc(&["monitor", spec.to_str().unwrap(), "--trace", trace.to_str().unwrap(), "--semiring", "soft-max-plus", "--tau", "inf"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--tau a finite number"));
+}

@@ -46,6 +46,14 @@ pub(crate) fn run(
     output: Option<&Path>,
     options: &CompileOptions,
 ) -> Result<(), Reported> {
+    // Writing over the spec would lose what the user wrote.
+    if let Some(out) = output {
+        let same = |a: &Path, b: &Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
+        if same(path, out) {
+            eprintln!("error: -o {} is the spec file itself; specc does not write over its input", out.display());
+            return Err(Reported);
+        }
+    }
     let file = load_program(path, params)?;
     let program = &file.program;
     let selected = select(program, path, spec)?;

@@ -241,12 +241,30 @@ pub(crate) fn print_stdout(text: &str) -> Result<(), Reported> {
     }
 }
 
-/// Reads a file as UTF-8 text, reporting failures as bad input.
+/// Bytes read of a spec or scenario file at most (the parser's own limit).
+pub(crate) const MAX_SOURCE_BYTES: u64 = 16 << 20;
+/// Bytes read of a trace at most: ten million rows fit.
+pub(crate) const MAX_TRACE_BYTES: u64 = 1 << 30;
+
+/// Reads a spec or scenario file as UTF-8 text (`read_text_within`).
 pub(crate) fn read_text(path: &Path) -> Result<String, Reported> {
-    let bytes = std::fs::read(path).map_err(|e| {
+    read_text_within(path, MAX_SOURCE_BYTES)
+}
+
+/// Reads a file as UTF-8 text, reporting failures as bad input. At most `limit` bytes
+/// are read: a longer file (or `/dev/zero`) is refused without reading the rest.
+pub(crate) fn read_text_within(path: &Path, limit: u64) -> Result<String, Reported> {
+    use std::io::Read as _;
+    let cannot = |e: std::io::Error| {
         eprintln!("error: cannot read {}: {e}", path.display());
         Reported
-    })?;
+    };
+    let mut bytes = Vec::new();
+    std::fs::File::open(path).and_then(|f| f.take(limit + 1).read_to_end(&mut bytes)).map_err(cannot)?;
+    if bytes.len() as u64 > limit {
+        eprintln!("error[E0003]: {}: the file is longer than {limit} bytes, the most specc reads from a file of this kind", path.display());
+        return Err(Reported);
+    }
     String::from_utf8(bytes).map_err(|e| {
         let offset = e.utf8_error().valid_up_to();
         let before = &e.as_bytes()[..offset];

@@ -50,13 +50,17 @@ fn finite(v: f64) -> serde_json::Value {
 }
 
 pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
-    if args.margin.is_nan() || args.margin < 0.0 || args.tau.is_nan() || args.tau <= 0.0 {
-        eprintln!("error: --margin must be >= 0 and --tau > 0");
+    if !(args.margin.is_finite() && args.margin >= 0.0 && args.tau.is_finite() && args.tau > 0.0) {
+        eprintln!("error: --margin must be a finite number >= 0 and --tau a finite number > 0");
         return Err(Reported);
     }
     let file = load_program(args.file, args.params)?;
     let program = &file.program;
     let selected = select(program, args.file, args.spec)?;
+    if selected.is_empty() {
+        eprintln!("error: {} has no spec to monitor (a `spec NAME = ...` item)", args.file.display());
+        return Err(Reported);
+    }
     if selected.len() != 1 {
         let names: Vec<&str> = selected.iter().map(|s| s.name.as_str()).collect();
         eprintln!("error: {} has several specs ({}); name one with --spec", args.file.display(), names.join(", "));

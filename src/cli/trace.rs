@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{read_text, Reported};
+use super::{read_text_within, Reported, MAX_TRACE_BYTES};
 
 /// A trace as rows of the spec's state vector, in the spec's component order.
 pub(crate) struct Trace {
@@ -19,7 +19,7 @@ fn fail(path: &Path, line: usize, column: usize, message: String) -> Reported {
 
 /// Reads a CSV trace with at least the columns `state`.
 pub(crate) fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reported> {
-    let text = read_text(path)?;
+    let text = read_text_within(path, MAX_TRACE_BYTES)?;
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     let Some((header_line, header)) = lines.next() else {
         return Err(fail(path, 1, 1, "the trace is empty: expected a header row naming the state components".into()));
