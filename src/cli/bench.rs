@@ -334,7 +334,7 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: O
     let started = Instant::now();
     let mut tables: Vec<(Settings, Alphabet, Vec<Cell>)> = Vec::new();
     // Per table, per block: scene, loop, H, k, gamma.
-    let mut block_settings: Vec<Vec<(&'static str, bool, usize, usize, f64)>> = Vec::new();
+    let mut block_settings: Vec<Vec<super::bench_table::Block>> = Vec::new();
     for settings in [Settings::Paper, Settings::Specc] {
         let mut blocks = Vec::new();
         let mut cells = Vec::new();
@@ -450,10 +450,7 @@ fn to_json(tables: &[(Settings, Alphabet, Vec<Cell>)], budget: &Budget, wall_s: 
 }
 
 /// What the text renderer needs of the cells.
-fn tables_view(
-    tables: &[(Settings, Alphabet, Vec<Cell>)],
-    settings: &[Vec<(&'static str, bool, usize, usize, f64)>],
-) -> Vec<super::bench_table::Table> {
+fn tables_view(tables: &[(Settings, Alphabet, Vec<Cell>)], settings: &[Vec<super::bench_table::Block>]) -> Vec<super::bench_table::Table> {
     use super::bench_table::{Entry, Table};
     tables
         .iter()

@@ -15,12 +15,15 @@ pub(crate) struct Entry {
     pub note: Option<String>,
 }
 
+/// One block of a table's settings: scene, closed loop, H, k, gamma.
+pub(crate) type Block = (&'static str, bool, usize, usize, f64);
+
 pub(crate) struct Table {
     pub title: String,
     pub methods: Vec<&'static str>,
     pub entries: Vec<Entry>,
     /// The paper's last columns for each block: (scene, closed loop, H, k, gamma).
-    pub settings: Vec<(&'static str, bool, usize, usize, f64)>,
+    pub settings: Vec<Block>,
 }
 
 fn number(v: f64) -> String {
