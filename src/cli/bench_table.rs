@@ -22,7 +22,7 @@ pub(crate) struct Table {
     pub title: String,
     pub methods: Vec<&'static str>,
     pub entries: Vec<Entry>,
-    /// The paper's last columns for each block: (scene, closed loop, H, k, gamma).
+    /// The settings columns of each block, this table's own.
     pub settings: Vec<Block>,
 }
 
