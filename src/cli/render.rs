@@ -5,6 +5,8 @@ use codespan_reporting::diagnostic::{Diagnostic as Report, Label as ReportLabel}
 use codespan_reporting::files::SimpleFile;
 use codespan_reporting::term::{self, termcolor};
 
+use std::borrow::Cow;
+
 use crate::syntax::Diagnostic;
 
 /// Renders diagnostics of one file, colourless, as they appear on stderr.
@@ -27,23 +29,69 @@ pub fn emit(file_name: &str, source: &str, diagnostics: &[Diagnostic]) {
     let _ = writer.print(&buffer);
 }
 
+/// `s` with control characters (ESC, NUL, a lone CR, C1 codes...) shown as `?`, one per
+/// byte, so that input echoed into a diagnostic cannot drive the terminal and every
+/// span still points at the same bytes. Newlines, tabs and CRLF stay.
+fn visible(s: &str) -> Cow<'_, str> {
+    let mut chars = s.char_indices().peekable();
+    let harmless = |c: char, next: Option<char>| !c.is_control() || c == '\n' || c == '\t' || (c == '\r' && next == Some('\n'));
+    if s.chars().all(|c| !c.is_control() || c == '\n' || c == '\t') {
+        return Cow::Borrowed(s);
+    }
+    let mut out = String::with_capacity(s.len());
+    while let Some((_, c)) = chars.next() {
+        let next = chars.peek().map(|&(_, n)| n);
+        if harmless(c, next) {
+            out.push(c);
+        } else {
+            out.extend(std::iter::repeat_n('?', c.len_utf8()));
+        }
+    }
+    Cow::Owned(out)
+}
+
 fn write(out: &mut dyn termcolor::WriteColor, file_name: &str, source: &str, diagnostics: &[Diagnostic]) {
-    let file = SimpleFile::new(file_name, source);
+    let (file_name, source) = (visible(file_name), visible(source));
+    let source: &str = &source;
+    let file = SimpleFile::new(file_name.as_ref(), source);
     let config = term::Config::default();
     for d in diagnostics {
         let clamp = |r: std::ops::Range<usize>| {
             let end = r.end.min(source.len());
             r.start.min(end)..end
         };
-        let mut labels = vec![ReportLabel::primary((), clamp(d.primary.span.range())).with_message(&d.primary.message)];
-        labels.extend(d.secondary.iter().map(|l| ReportLabel::secondary((), clamp(l.span.range())).with_message(&l.message)));
+        let mut labels = vec![ReportLabel::primary((), clamp(d.primary.span.range())).with_message(visible(&d.primary.message))];
+        labels.extend(d.secondary.iter().map(|l| ReportLabel::secondary((), clamp(l.span.range())).with_message(visible(&l.message))));
         let report = Report::error()
             .with_code(d.code)
-            .with_message(&d.message)
+            .with_message(visible(&d.message))
             .with_labels(labels)
-            .with_notes(d.help.iter().map(|h| format!("help: {h}")).collect());
+            .with_notes(d.help.iter().map(|h| format!("help: {}", visible(h))).collect());
         // Writing to stderr or a buffer fails only if the stream is gone; nothing
         // useful can be done about that here.
         let _ = term::emit(out, &config, &file, &report);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logic::CheckOptions;
+
+    /// An escape sequence in a name reaches the message and the source line: neither
+    /// may reach the terminal raw (issue 23).
+    #[test]
+    fn control_characters_never_reach_the_terminal() {
+        let source = "state x\nspec s = F x > 0 & \u{1b}[2J\u{0}oops\u{85} > 1\r\n";
+        let Err(crate::Error::Parse(d) | crate::Error::Check(crate::logic::CheckError::Source(d))) =
+            crate::check_str(source, &CheckOptions::default())
+        else {
+            panic!("the source has errors")
+        };
+        let text = render("evil\u{7}.spec", source, &d);
+        assert!(!text.chars().any(|c| c.is_control() && c != '\n'), "{text:?}");
+        assert!(text.contains("evil?.spec:2:"), "{text}");
+        assert_eq!(visible("a\r\nb\tc"), "a\r\nb\tc");
+        assert_eq!(visible("\u{85}x\r"), "??x?");
     }
 }
