@@ -169,8 +169,9 @@ fn fourier_motzkin(mut rows: Vec<(Vec<f64>, f64)>, dims: usize) -> bool {
     rows.iter().all(|(_, b)| *b >= -1e-9)
 }
 
-/// The affine form of a half-space region's predicate mu, read back by sampling
-/// (mu is affine exactly when three samples per axis agree with it).
+/// The affine form of a half-space region's predicate mu, read back by sampling: the
+/// values at 0 and the unit vectors give a and b, and mu counts as affine when six
+/// probes spread beyond every region agree with them.
 fn affine_of(spec: &CompiledSpec, i: usize, dims: usize) -> Option<(Vec<f64>, f64)> {
     let mu = |x: &[f64]| spec.predicates[i].mu.eval(x);
     let zero = vec![0.0; dims];
@@ -182,7 +183,9 @@ fn affine_of(spec: &CompiledSpec, i: usize, dims: usize) -> Option<(Vec<f64>, f6
             mu(&e) - b
         })
         .collect();
-    let probe = [[0.3, -1.7, 2.2], [-2.9, 0.4, 1.1], [1.9, 2.6, -0.8]];
+    // Kinks (a slab's |x - c|) lie within [-2.25, 2.25] on every axis: probes on both
+    // sides of all of them, so a piecewise-affine mu cannot pass for affine.
+    let probe = [[0.3, -1.7, 2.2], [-2.9, 0.4, 1.1], [1.9, 2.6, -0.8], [3.1, -3.3, 3.6], [-3.4, 3.2, -3.7], [3.5, 3.3, -3.2]];
     let exact = probe.iter().all(|p| {
         let v: f64 = (0..dims).map(|k| a[k] * p[k]).sum::<f64>() + b;
         (v - mu(&p[..dims])).abs() < 1e-9
