@@ -29,6 +29,11 @@ const TRACKING_UPDATES: usize = 300;
 /// A path of the automaton: its transitions, as (from, to).
 pub type Path = Vec<(StateId, StateId)>;
 
+/// Each predicate's region, as the waypoint LP reads it.
+pub fn shapes(spec: &CompiledSpec) -> Vec<Shape> {
+    spec.predicates.iter().map(|p| Shape::of(&p.mu, spec.state.len())).collect()
+}
+
 /// Up to `count` distinct accepting paths from the initial state, shortest first, over
 /// the transitions `usable` keeps: the shortest path to the nearest accepting state
 /// through each successor of the initial state (petgraph's A* with unit costs), then
@@ -78,9 +83,9 @@ pub struct Waypoint {
 /// an LP over the half-spaces of its affine literals and the inscribed octagons of its
 /// disks (outside-of-ball and opaque literals are left to the planner). None when
 /// the LP finds no point.
-pub fn interior_point(spec: &CompiledSpec, cube: &Cube, previous: &[f64]) -> Option<Waypoint> {
+/// `shapes` are the spec's predicates' (`shapes`), classified once per spec.
+pub fn interior_point(shapes: &[Shape], cube: &Cube, previous: &[f64]) -> Option<Waypoint> {
     let n = previous.len();
-    let shapes: Vec<Shape> = spec.predicates.iter().map(|p| Shape::of(&p.mu, n)).collect();
     // Rows `a . x + b >= depth * scale`.
     let mut rows: Vec<(Vec<f64>, f64, f64)> = Vec::new();
     for l in cube {
@@ -147,13 +152,14 @@ pub fn interior_point(spec: &CompiledSpec, cube: &Cube, previous: &[f64]) -> Opt
 /// Transitions whose guard is `true` keep the previous point.
 pub fn waypoints(spec: &CompiledSpec, path: &[(StateId, StateId)], x0: &[f64]) -> Vec<Waypoint> {
     let transitions = spec.automaton.transitions();
+    let shapes = shapes(spec);
     let mut previous = Waypoint { x: x0.to_vec(), fixed: vec![false; x0.len()] };
     let mut out = Vec::with_capacity(path.len());
     for &(from, to) in path {
         let Some((_, _, guard)) = transitions.iter().find(|(f, t, _)| *f == from && *t == to) else { continue };
         let distance = |w: &Waypoint| w.x.iter().zip(&previous.x).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
         let best =
-            guard.cover.iter().filter_map(|c| interior_point(spec, c, &previous.x)).min_by(|a, b| distance(a).total_cmp(&distance(b)));
+            guard.cover.iter().filter_map(|c| interior_point(&shapes, c, &previous.x)).min_by(|a, b| distance(a).total_cmp(&distance(b)));
         let next = best.unwrap_or_else(|| previous.clone());
         out.push(next.clone());
         previous = next;
@@ -277,11 +283,12 @@ pub fn tracking_controls(dynamics: &dyn Dynamics, x0: &[f64], waypoints: &[Waypo
 /// some product of whose guard has an interior point (over independent
 /// propositions, `a & b` of two disjoint boxes has none).
 pub fn guide_paths(spec: &CompiledSpec, x0: &[f64], count: usize) -> Vec<Path> {
+    let shapes = shapes(spec);
     let usable: std::collections::HashSet<(StateId, StateId)> = spec
         .automaton
         .transitions()
         .into_iter()
-        .filter(|(_, _, g)| g.cover.iter().any(|c| interior_point(spec, c, x0).is_some()))
+        .filter(|(_, _, g)| g.cover.iter().any(|c| interior_point(&shapes, c, x0).is_some()))
         .map(|(f, t, _)| (f, t))
         .collect();
     accepting_paths(&spec.automaton, count, &|f, t| usable.contains(&(f, t)))
