@@ -8,6 +8,7 @@
 
 pub mod automaton;
 pub mod baselines;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod dynamics;
 pub mod logic;

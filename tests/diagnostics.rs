@@ -15,7 +15,7 @@ fn render(name: &str, source: &str) -> String {
         },
     };
     assert!(!diagnostics.is_empty());
-    specc::cli::render(&file_name, source, &diagnostics)
+    specc::syntax::render(&file_name, source, &diagnostics)
 }
 
 const GALLERY: &[(&str, &str)] = &[

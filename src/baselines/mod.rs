@@ -4,10 +4,12 @@
 //! automaton planner, and their rollouts are judged by the same automaton.
 
 pub mod linear;
+#[cfg(feature = "milp")]
 pub mod milp;
 pub mod robustness;
 pub mod stl_gradient;
 
+#[cfg(feature = "milp")]
 pub use milp::{plan_milp, MilpConfig, MilpError, MilpPlan, MilpSolver};
 pub use robustness::{CircuitNode, CircuitScratch, RobustnessCircuit, Smoothing};
 pub use stl_gradient::{closed_loop_objective, stl_open_loop, StlObjective, StlReplanner};

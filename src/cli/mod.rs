@@ -9,12 +9,11 @@ mod compile;
 mod monitor;
 mod picture;
 mod plan;
-mod render;
 mod scenario;
 mod sweep;
 mod trace;
 
-pub use render::{emit, render};
+pub use crate::syntax::{emit, render};
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

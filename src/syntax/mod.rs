@@ -8,11 +8,13 @@ mod diagnostic;
 mod parser;
 mod pieces;
 mod print;
+mod render;
 mod syntax_error;
 
 pub use diagnostic::{closest, Diagnostic, Diagnostics, Label};
 pub use parser::{parse, parse_into, Limits};
 pub use print::{print_expr, print_file};
+pub use render::{emit, render};
 
 /// A byte range `start..end` in the source text.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -7,7 +7,7 @@ use codespan_reporting::term::{self, termcolor};
 
 use std::borrow::Cow;
 
-use crate::syntax::Diagnostic;
+use super::Diagnostic;
 
 /// Renders diagnostics of one file, colourless, as they appear on stderr.
 pub fn render(file_name: &str, source: &str, diagnostics: &[Diagnostic]) -> String {
