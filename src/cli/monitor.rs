@@ -9,8 +9,8 @@ use super::trace::read_trace;
 use super::{load_program, print_stdout, Reported};
 use crate::automaton::CompiledSpec;
 use crate::monitor::robustness;
-use crate::operator::MatrixOperator;
-use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
+use crate::operator::NamedOperator;
+use crate::semiring::SemiringName;
 
 pub(crate) struct MonitorArgs<'a> {
     pub file: &'a Path,
@@ -25,20 +25,10 @@ pub(crate) struct MonitorArgs<'a> {
     pub alphabet: crate::automaton::Alphabet,
 }
 
-fn weight_with<S: Semiring>(spec: &CompiledSpec, s: S, margin: f64, xs: &[f64]) -> f64 {
-    let op = MatrixOperator::new(spec, s, margin);
-    let mut ws = op.workspace();
-    op.weight(&op.initial_weights(), xs, &mut ws)
-}
-
 /// The weight of a trace under a semiring chosen by name.
 pub(crate) fn weight_by_name(spec: &CompiledSpec, name: SemiringName, tau: f64, margin: f64, xs: &[f64]) -> f64 {
-    match name {
-        SemiringName::Boolean => weight_with(spec, Boolean, margin, xs),
-        SemiringName::MaxMin => weight_with(spec, MaxMin, margin, xs),
-        SemiringName::MaxPlus => weight_with(spec, MaxPlus, margin, xs),
-        SemiringName::SoftMaxPlus => weight_with(spec, SoftMaxPlus { tau }, margin, xs),
-    }
+    let op = NamedOperator::new(spec, name, tau, margin);
+    op.weight(&op.initial_weights(), xs, &mut op.workspace())
 }
 
 fn finite(v: f64) -> serde_json::Value {

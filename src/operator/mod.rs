@@ -11,6 +11,7 @@
 //! longest trace seen and is then reused: the per-iteration loop never allocates.
 
 mod circuit;
+mod named;
 mod recursion;
 mod truth;
 
@@ -19,6 +20,7 @@ use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
 use circuit::Circuit;
 use recursion::{backprop_fold, Recursion, StepScratch};
+pub use named::NamedOperator;
 pub use truth::FactoredRun;
 
 /// A compiled spec's weight under a semiring and a margin.
