@@ -1,0 +1,89 @@
+"""specc: temporal-logic task specs compiled to minimal automata, as differentiable
+objectives over numpy trajectories.
+
+A spec such as "visit RED, then GREEN, never touching BLUE" compiles once into a
+deterministic symbolic automaton; its weight over a semiring scores a trajectory of
+states, with an exact gradient, in Rust, with the GIL released and batches spread over
+every core.
+
+>>> import numpy as np, specc
+>>> [spec] = specc.compile('''
+... state x, y
+... pred goal = dist((x, y), (1, 1)) < 0.5
+... spec reach = F goal
+... ''')
+>>> states = np.array([[0.0, 0.0], [0.5, 0.5], [1.0, 1.0]])
+>>> spec.accepts(states)
+True
+>>> spec.weight(states)              # max-plus: 0 on an accepted trajectory
+0.0
+>>> round(spec.weight(states[:2]), 3)  # short of the goal by how much
+-0.207
+>>> round(spec.robustness(states), 3)  # STL robustness, as rtamt computes it
+0.5
+>>> w, grad = spec.weight_and_grad(states)   # grad has the shape of states
+>>> grad.shape
+(3, 2)
+
+Adapters for autodiff frameworks load only when asked for: ``specc.torch`` (a
+``torch.autograd.Function``) and ``specc.jax`` (a ``jax.custom_vjp``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import List, Mapping, Optional, Union
+
+from specc._specc import Spec, SpecError, __version__, default_threads
+from specc._specc import compile_source as _compile_source
+from specc._specc import load_json as _load_json
+
+__all__ = ["Spec", "SpecError", "compile", "from_json", "default_threads", "__version__"]
+
+PathOrSource = Union[str, "os.PathLike[str]"]
+
+
+def _read(source_or_path: PathOrSource, suffix: str) -> "tuple[str, str]":
+    """(text, name for messages): a path is read, anything else is the text itself."""
+    if isinstance(source_or_path, os.PathLike):
+        path = os.fspath(source_or_path)
+    elif isinstance(source_or_path, str) and "\n" not in source_or_path and (
+        source_or_path.endswith(suffix) or os.path.isfile(source_or_path)
+    ):
+        path = source_or_path
+    else:
+        if not isinstance(source_or_path, str):
+            raise TypeError(f"expected spec text or a path, got {type(source_or_path).__name__}")
+        return source_or_path, "<string>"
+    with open(path, encoding="utf-8") as f:
+        return f.read(), path
+
+
+def compile(
+    source_or_path: PathOrSource,
+    params: Optional[Mapping[str, float]] = None,
+    alphabet: str = "realisable",
+) -> List[Spec]:
+    """Compile every spec of a spec file (a path) or of spec source text.
+
+    ``params`` overrides the file's ``param`` items (``--param NAME=VALUE``).
+    ``alphabet`` is ``"realisable"`` (letters some state can give; the default) or
+    ``"independent"`` (the paper's propositions). Raises ``SpecError`` with the full
+    diagnostic (``FILE:LINE:COLUMN``) when the source does not parse, check or compile.
+
+    >>> [s.name for s in specc.compile("examples/phi2.spec")]  # doctest: +SKIP
+    ['phi2']
+    """
+    text, name = _read(source_or_path, ".spec")
+    pairs = [(str(k), float(v)) for k, v in (params or {}).items()]
+    return _compile_source(text, name, pairs, alphabet)
+
+
+def from_json(text_or_path: PathOrSource) -> List[Spec]:
+    """The specs of a compiled JSON document (``specc compile -o FILE``, ``Spec.to_json``).
+
+    Such specs weigh, differentiate, step and accept; ``robustness`` needs the formula,
+    so it asks for a spec compiled from source.
+    """
+    text, _ = _read(text_or_path, ".json")
+    return _load_json(text)

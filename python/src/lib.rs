@@ -1,0 +1,29 @@
+//! `specc._specc`: the native half of the Python package. It turns Python values into
+//! the core's types and back, releases the GIL around every computation, and spreads
+//! batches of trajectories over cores; the pure-Python `specc` package above it holds
+//! the documented API.
+
+mod arrays;
+mod spec;
+
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    _specc,
+    SpecError,
+    pyo3::exceptions::PyValueError,
+    "A spec source that does not parse, check or compile, or a compiled document that does not load. \
+     The message is the full diagnostic, with FILE:LINE:COLUMN where the error has a place."
+);
+
+#[pymodule]
+fn _specc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<spec::Spec>()?;
+    m.add_function(wrap_pyfunction!(spec::compile_source, m)?)?;
+    m.add_function(wrap_pyfunction!(spec::load_json, m)?)?;
+    m.add_function(wrap_pyfunction!(spec::restore, m)?)?;
+    m.add_function(wrap_pyfunction!(arrays::default_threads, m)?)?;
+    m.add("SpecError", m.py().get_type::<SpecError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,411 @@
+//! `Spec`: one compiled spec with its weights, gradients, verdicts and robustness over
+//! numpy trajectories, its exports, and pickling through the compiled JSON.
+
+use std::sync::{Arc, Mutex};
+
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use rayon::prelude::*;
+
+use specc::automaton::{export, Alphabet, CompileOptions, CompiledSpec};
+use specc::logic::{CheckError, CheckOptions, Nnf};
+use specc::operator::NamedOperator;
+use specc::semiring::SemiringName;
+
+use crate::arrays::{float_array, on_threads, trajectories, vector, Trajectories};
+use crate::SpecError;
+
+/// The text a spec was checked from: a pickle carries it so that the robustness
+/// monitor, which reads the formula rather than the automaton, survives the trip.
+#[derive(Clone)]
+struct Origin {
+    file_name: String,
+    source: String,
+    params: Vec<(String, f64)>,
+}
+
+struct Inner {
+    compiled: CompiledSpec,
+    /// The formula's normal form, for `robustness`; `None` for a spec loaded from
+    /// compiled JSON, which holds the automaton only.
+    formula: Option<Nnf>,
+    origin: Option<Origin>,
+    /// Operators built so far, by (semiring, tau bits, margin bits): building one
+    /// costs more than weighing a short trajectory.
+    operators: Mutex<Vec<((SemiringName, u64, u64), Arc<NamedOperator>)>>,
+}
+
+/// A compiled spec. Made by `specc.compile` or `Spec.from_json`; immutable, shared
+/// freely between threads, and picklable.
+#[pyclass(frozen, module = "specc._specc", name = "Spec")]
+pub(crate) struct Spec {
+    inner: Arc<Inner>,
+}
+
+fn spec_error(message: String) -> PyErr {
+    SpecError::new_err(message)
+}
+
+/// Parses, checks and compiles every spec of `source` (named `file_name` in messages).
+fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphabet: Alphabet) -> Result<Vec<Inner>, String> {
+    let check = CheckOptions { params: params.clone() };
+    let render = |e: specc::Error| match e {
+        specc::Error::Parse(d) | specc::Error::Check(CheckError::Source(d)) => specc::syntax::render(file_name, source, &d),
+        other => format!("error: {file_name}: {other}"),
+    };
+    let program = specc::check_str(source, &check).map_err(render)?;
+    let options = CompileOptions { alphabet, ..CompileOptions::default() };
+    let compiled = specc::automaton::compile_program(&program, &options).map_err(|e| render(specc::Error::Compile(e)))?;
+    let origin = Origin { file_name: file_name.to_string(), source: source.to_string(), params };
+    Ok(program
+        .specs
+        .iter()
+        .zip(compiled)
+        .map(|(checked, compiled)| Inner {
+            compiled,
+            formula: Some(checked.nnf()),
+            origin: Some(origin.clone()),
+            operators: Mutex::default(),
+        })
+        .collect())
+}
+
+fn wrap(inner: Inner) -> Spec {
+    Spec { inner: Arc::new(inner) }
+}
+
+/// `compile(source, file_name, params, alphabet)`: the specs of a source text.
+#[pyfunction]
+#[pyo3(signature = (source, file_name = "<string>", params = Vec::new(), alphabet = "realisable"))]
+pub(crate) fn compile_source(
+    py: Python<'_>,
+    source: &str,
+    file_name: &str,
+    params: Vec<(String, f64)>,
+    alphabet: &str,
+) -> PyResult<Vec<Spec>> {
+    let alphabet: Alphabet = alphabet.parse().map_err(PyValueError::new_err)?;
+    if let Some((name, value)) = params.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!("param {name} = {value}: every param must be finite")));
+    }
+    let specs = py.detach(|| compile_all(source, file_name, params, alphabet)).map_err(spec_error)?;
+    Ok(specs.into_iter().map(wrap).collect())
+}
+
+fn loaded(compiled: CompiledSpec) -> Inner {
+    Inner { compiled, formula: None, origin: None, operators: Mutex::default() }
+}
+
+/// The specs of a compiled JSON document (`specc compile -o`, `Spec.to_json`).
+#[pyfunction]
+pub(crate) fn load_json(py: Python<'_>, text: &str) -> PyResult<Vec<Spec>> {
+    let specs = py.detach(|| export::from_json(text)).map_err(|e| spec_error(format!("compiled JSON: {e}")))?;
+    Ok(specs.into_iter().map(|c| wrap(loaded(c))).collect())
+}
+
+/// Unpickles a spec: its compiled JSON, and the source it came from when there was one.
+#[pyfunction]
+#[pyo3(signature = (json, origin = None))]
+pub(crate) fn restore(py: Python<'_>, json: &str, origin: Option<(String, String, Vec<(String, f64)>)>) -> PyResult<Spec> {
+    let mut specs = load_json(py, json)?;
+    if specs.len() != 1 {
+        return Err(spec_error(format!("a pickled spec holds one spec, not {}", specs.len())));
+    }
+    let compiled = Arc::try_unwrap(specs.remove(0).inner).ok().expect("a spec just loaded is not shared").compiled;
+    let Some((file_name, source, params)) = origin else { return Ok(wrap(loaded(compiled))) };
+    let origin = Origin { file_name, source, params };
+    let check = CheckOptions { params: origin.params.clone() };
+    let program = py.detach(|| specc::check_str(&origin.source, &check)).map_err(|e| spec_error(format!("pickled source: {e}")))?;
+    let formula = program.specs.iter().find(|s| s.name == compiled.name).map(|s| s.nnf());
+    Ok(wrap(Inner { compiled, formula, origin: Some(origin), operators: Mutex::default() }))
+}
+
+fn semiring(name: &str, tau: f64, margin: f64) -> PyResult<SemiringName> {
+    let parsed = SemiringName::parse(name).ok_or_else(|| {
+        let known: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
+        PyValueError::new_err(format!("unknown semiring `{name}`; expected one of {}", known.join(", ")))
+    })?;
+    if !(tau.is_finite() && tau > 0.0) {
+        return Err(PyValueError::new_err(format!("tau = {tau}: the temperature must be a finite number > 0")));
+    }
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(PyValueError::new_err(format!("margin = {margin}: the margin must be a finite number >= 0")));
+    }
+    Ok(parsed)
+}
+
+/// A float for one trajectory, an array of `B` for a batch.
+fn scalar_or_batch<'py>(py: Python<'py>, values: Vec<f64>, batched: bool) -> PyResult<Bound<'py, PyAny>> {
+    if batched {
+        Ok(PyArray1::from_vec(py, values).into_any())
+    } else {
+        Ok(values[0].into_pyobject(py)?.into_any())
+    }
+}
+
+impl Inner {
+    fn operator(&self, name: SemiringName, tau: f64, margin: f64) -> Arc<NamedOperator> {
+        // Soft-max-plus alone reads tau.
+        let tau = if name == SemiringName::SoftMaxPlus { tau } else { 0.0 };
+        let key = (name, tau.to_bits(), margin.to_bits());
+        let mut cache = self.operators.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some((_, op)) = cache.iter().find(|(k, _)| *k == key) {
+            return op.clone();
+        }
+        let op = Arc::new(NamedOperator::new(&self.compiled, name, tau, margin));
+        cache.push((key, op.clone()));
+        op
+    }
+
+    fn accepts(&self, xs: &[f64]) -> bool {
+        let (a, dim) = (&self.compiled.automaton, self.compiled.state.len());
+        let mut state = Some(a.initial());
+        for x in xs.chunks(dim.max(1)) {
+            state = state.and_then(|s| a.step(s, &|i| self.compiled.predicates[i].mu.eval(x) >= 0.0));
+        }
+        state.is_some_and(|s| a.is_accepting(s))
+    }
+
+    fn robustness(&self, formula: &Nnf, xs: &[f64]) -> f64 {
+        let dim = self.compiled.state.len().max(1);
+        let mu: Vec<Vec<f64>> = self.compiled.predicates.iter().map(|p| xs.chunks(dim).map(|x| p.mu.eval(x)).collect()).collect();
+        specc::monitor::robustness(formula, &mu, xs.len() / dim)[0]
+    }
+}
+
+/// Runs `each` on every trajectory of `t` in parallel, results in order.
+fn per_trajectory<T: Send>(t: &Trajectories, each: impl Fn(&[f64]) -> T + Sync + Send) -> Vec<T> {
+    t.data.par_chunks(t.len()).map(each).collect()
+}
+
+#[pymethods]
+impl Spec {
+    /// The spec's name (`spec NAME = ...`).
+    #[getter]
+    fn name(&self) -> &str {
+        &self.inner.compiled.name
+    }
+
+    /// Names of the state components, the columns of a trajectory.
+    #[getter]
+    fn state(&self) -> Vec<String> {
+        self.inner.compiled.state.clone()
+    }
+
+    /// The predicates as written, p0, p1, ... in order.
+    #[getter]
+    fn predicates(&self) -> Vec<String> {
+        self.inner.compiled.predicates.iter().map(|p| p.text.clone()).collect()
+    }
+
+    /// Automaton states (the rejecting sink left out).
+    #[getter]
+    fn num_states(&self) -> usize {
+        self.inner.compiled.automaton.num_states()
+    }
+
+    /// Automaton transitions with a guard.
+    #[getter]
+    fn num_transitions(&self) -> usize {
+        self.inner.compiled.automaton.num_transitions()
+    }
+
+    /// "realisable" or "independent" (semantics.md section 1).
+    #[getter]
+    fn alphabet(&self) -> &'static str {
+        self.inner.compiled.automaton.alphabet().name()
+    }
+
+    /// Products of predicate literals no state satisfies, as text (`p0 & p2`, ...).
+    #[getter]
+    fn exclusions(&self) -> Vec<String> {
+        self.inner.compiled.automaton.exclusions().iter().map(|c| export::guard_text(std::slice::from_ref(c))).collect()
+    }
+
+    /// Whether `robustness` is available: specs loaded from compiled JSON carry the
+    /// automaton, not the formula.
+    #[getter]
+    fn has_formula(&self) -> bool {
+        self.inner.formula.is_some()
+    }
+
+    /// The compiled JSON document (`specc-compiled/1`) of this spec alone.
+    fn to_json(&self) -> String {
+        let doc = export::to_json(std::slice::from_ref(&self.inner.compiled));
+        serde_json::to_string_pretty(&doc).expect("a JSON value always serialises") + "\n"
+    }
+
+    /// Graphviz DOT of the automaton.
+    fn to_dot(&self) -> String {
+        export::to_dot(&self.inner.compiled)
+    }
+
+    /// The HOA format of the automaton.
+    fn to_hoa(&self) -> String {
+        export::to_hoa(&self.inner.compiled)
+    }
+
+    /// The listing of `specc compile --emit text`.
+    fn to_text(&self) -> String {
+        export::to_text(&self.inner.compiled)
+    }
+
+    /// The automaton weight of each trajectory.
+    #[pyo3(signature = (states, semiring = "max-plus", tau = 0.05, margin = 0.0, threads = None))]
+    fn weight<'py>(
+        &self,
+        py: Python<'py>,
+        states: &Bound<'py, PyAny>,
+        semiring: &str,
+        tau: f64,
+        margin: f64,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let name = self::semiring(semiring, tau, margin)?;
+        let states = float_array(states, "states")?;
+        let t = trajectories(&states, &self.inner.compiled.state)?;
+        let op = self.inner.operator(name, tau, margin);
+        let q0 = op.initial_weights();
+        let weights = py.detach(|| {
+            on_threads(threads, || {
+                t.data.par_chunks(t.len()).map_init(|| op.workspace(), |ws, xs| op.weight(&q0, xs, ws)).collect::<Vec<f64>>()
+            })
+        })?;
+        scalar_or_batch(py, weights, t.batch.is_some())
+    }
+
+    /// The weight and its gradient with respect to every state value (same shape).
+    #[pyo3(signature = (states, semiring = "max-plus", tau = 0.05, margin = 0.0, threads = None))]
+    fn weight_and_grad<'py>(
+        &self,
+        py: Python<'py>,
+        states: &Bound<'py, PyAny>,
+        semiring: &str,
+        tau: f64,
+        margin: f64,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let name = self::semiring(semiring, tau, margin)?;
+        let states = float_array(states, "states")?;
+        let t = trajectories(&states, &self.inner.compiled.state)?;
+        let op = self.inner.operator(name, tau, margin);
+        let q0 = op.initial_weights();
+        let (weights, grad) = py.detach(|| {
+            on_threads(threads, || {
+                let mut grad = vec![0.0; t.data.len()];
+                let weights = grad
+                    .par_chunks_mut(t.len())
+                    .zip(t.data.par_chunks(t.len()))
+                    .map_init(|| op.workspace(), |ws, (g, xs)| op.weight_gradient(&q0, xs, ws, g))
+                    .collect::<Vec<f64>>();
+                (weights, grad)
+            })
+        })?;
+        let grad = ArrayD::from_shape_vec(IxDyn(&t.shape()), grad).expect("the gradient has the states' shape").into_pyarray(py);
+        PyTuple::new(py, [scalar_or_batch(py, weights, t.batch.is_some())?, grad.into_any()])
+    }
+
+    /// The automaton's verdict on each trajectory (a predicate holds where mu >= 0).
+    #[pyo3(signature = (states, threads = None))]
+    fn accepts<'py>(&self, py: Python<'py>, states: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyAny>> {
+        let states = float_array(states, "states")?;
+        let t = trajectories(&states, &self.inner.compiled.state)?;
+        let inner = &*self.inner;
+        let verdicts = py.detach(|| on_threads(threads, || per_trajectory(&t, |xs| inner.accepts(xs))))?;
+        if t.batch.is_some() {
+            Ok(PyArray1::from_vec(py, verdicts).into_any())
+        } else {
+            Ok(pyo3::types::PyBool::new(py, verdicts[0]).to_owned().into_any())
+        }
+    }
+
+    /// STL robustness at time 0 of each trajectory (the monitor, rtamt's semantics).
+    #[pyo3(signature = (states, threads = None))]
+    fn robustness<'py>(&self, py: Python<'py>, states: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyAny>> {
+        let formula = self.inner.formula.as_ref().ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "spec {} was loaded from compiled JSON, which holds the automaton and not the formula: compile it from source for robustness",
+                self.inner.compiled.name
+            ))
+        })?;
+        let states = float_array(states, "states")?;
+        let t = trajectories(&states, &self.inner.compiled.state)?;
+        let inner = &*self.inner;
+        let rho = py.detach(|| on_threads(threads, || per_trajectory(&t, |xs| inner.robustness(formula, xs))))?;
+        scalar_or_batch(py, rho, t.batch.is_some())
+    }
+
+    /// The weight vector before any step: one at the initial state, zero elsewhere.
+    #[pyo3(signature = (semiring = "max-plus", tau = 0.05, margin = 0.0))]
+    fn start<'py>(&self, py: Python<'py>, semiring: &str, tau: f64, margin: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let op = self.inner.operator(self::semiring(semiring, tau, margin)?, tau, margin);
+        Ok(PyArray1::from_vec(py, op.initial_weights()))
+    }
+
+    /// One step of the memoised recursion, q' = q^T A(x): all that MPC keeps.
+    #[pyo3(signature = (q, x, semiring = "max-plus", tau = 0.05, margin = 0.0))]
+    fn step<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        x: &Bound<'py, PyAny>,
+        semiring: &str,
+        tau: f64,
+        margin: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let op = self.inner.operator(self::semiring(semiring, tau, margin)?, tau, margin);
+        let (q, x) = (float_array(q, "q")?, float_array(x, "x")?);
+        let q = vector(&q, "q", op.num_states(), false)?;
+        let x = vector(&x, "x", op.dim(), true)?;
+        let mut out = vec![0.0; q.len()];
+        op.step(q, x, &mut op.workspace(), &mut out);
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// q^T beta: the weight of stopping with weight vector q.
+    #[pyo3(signature = (q, semiring = "max-plus", tau = 0.05, margin = 0.0))]
+    fn final_weight(&self, q: &Bound<'_, PyAny>, semiring: &str, tau: f64, margin: f64) -> PyResult<f64> {
+        let op = self.inner.operator(self::semiring(semiring, tau, margin)?, tau, margin);
+        let q = float_array(q, "q")?;
+        Ok(op.final_weight(vector(&q, "q", op.num_states(), false)?))
+    }
+
+    /// Loads the one spec of a compiled JSON document (or the one called `name`).
+    #[staticmethod]
+    #[pyo3(signature = (text, name = None))]
+    fn from_json(py: Python<'_>, text: &str, name: Option<&str>) -> PyResult<Spec> {
+        let mut specs = load_json(py, text)?;
+        let names: Vec<String> = specs.iter().map(|s| s.inner.compiled.name.clone()).collect();
+        match name {
+            Some(wanted) => match names.iter().position(|n| n == wanted) {
+                Some(i) => Ok(specs.swap_remove(i)),
+                None => Err(spec_error(format!("the document has no spec `{wanted}` (it has {})", names.join(", ")))),
+            },
+            None if specs.len() == 1 => Ok(specs.remove(0)),
+            None => Err(spec_error(format!("the document holds {} specs ({}); pass name=", specs.len(), names.join(", ")))),
+        }
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let restore = py.import("specc._specc")?.getattr("restore")?;
+        let origin = self.inner.origin.as_ref().map(|o| (o.file_name.clone(), o.source.clone(), o.params.clone()));
+        let args = (self.to_json(), origin).into_pyobject(py)?;
+        PyTuple::new(py, [restore, args.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        let c = &self.inner.compiled;
+        format!(
+            "Spec(name={:?}, state={:?}, predicates={}, states={}, transitions={}, alphabet={:?})",
+            c.name,
+            c.state,
+            c.predicates.len(),
+            c.automaton.num_states(),
+            c.automaton.num_transitions(),
+            c.automaton.alphabet().name()
+        )
+    }
+}

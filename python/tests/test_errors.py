@@ -1,0 +1,61 @@
+"""Bad input raises an exception that says what and where; it never crashes."""
+
+import numpy as np
+import pytest
+
+import specc
+
+
+def test_a_syntax_error_names_line_and_column():
+    with pytest.raises(specc.SpecError) as caught:
+        specc.compile("state x\nspec s = F (x >> 1)\n")
+    assert "<string>:2:16" in str(caught.value) and "expected an expression" in str(caught.value)
+
+
+def test_a_file_error_names_the_file(tmp_path):
+    bad = tmp_path / "bad.spec"
+    bad.write_text("state x\npred p = y > 0\nspec s = F p\n")
+    with pytest.raises(specc.SpecError, match=r"bad\.spec:2:10"):
+        specc.compile(bad)
+    with pytest.raises(FileNotFoundError):
+        specc.compile(tmp_path / "missing.spec")
+
+
+def test_wrong_shapes_and_values(phi1):
+    with pytest.raises(ValueError, match=r"3 components per row .* has 2"):
+        phi1.weight(np.zeros((4, 3)))
+    with pytest.raises(ValueError, match=r"shape \(T, 2\) or \(B, T, 2\)"):
+        phi1.weight(np.zeros(4))
+    with pytest.raises(ValueError, match=r"no time step"):
+        phi1.weight(np.zeros((0, 2)))
+    states = np.zeros((2, 5, 2))
+    states[1, 3, 1] = np.nan
+    with pytest.raises(ValueError, match=r"states\[1, 3, 1\] \(y\) is NaN"):
+        phi1.weight_and_grad(states)
+    with pytest.raises(ValueError, match=r"is inf"):
+        phi1.robustness(np.full((2, 2), np.inf))
+    with pytest.raises(ValueError, match="array of numbers"):
+        phi1.weight([["a", "b"]])
+
+
+def test_bad_options(phi1):
+    x = np.zeros((3, 2))
+    with pytest.raises(ValueError, match="unknown semiring `tropical`; expected one of boolean, max-min, max-plus, soft-max-plus"):
+        phi1.weight(x, semiring="tropical")
+    with pytest.raises(ValueError, match="tau"):
+        phi1.weight(x, semiring="soft-max-plus", tau=0.0)
+    with pytest.raises(ValueError, match="margin"):
+        phi1.weight(x, margin=float("nan"))
+    with pytest.raises(ValueError, match="alphabet"):
+        specc.compile("state x\nspec s = F x > 0", alphabet="some")
+    with pytest.raises(ValueError, match=r"q must have shape \(48,\)"):
+        phi1.step(np.zeros(3), np.zeros(2))
+    with pytest.raises(ValueError, match=r"x\[1\] is NaN"):
+        phi1.step(phi1.start(), np.array([0.0, np.nan]))
+
+
+def test_bad_compiled_json():
+    with pytest.raises(specc.SpecError, match="not valid JSON"):
+        specc.Spec.from_json("{")
+    with pytest.raises(specc.SpecError, match="unsupported format"):
+        specc.Spec.from_json('{"format": "other/9", "specs": []}')
