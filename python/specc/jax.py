@@ -31,7 +31,9 @@ __all__ = ["weight"]
 def _weight_function(spec: Spec, semiring: str, tau: float, margin: float) -> Callable[[jax.Array], jax.Array]:
     def host(states: np.ndarray) -> "tuple[np.ndarray, np.ndarray]":
         x = np.asarray(states)
-        batch = np.ascontiguousarray(x, dtype=np.float64).reshape((-1,) + x.shape[-2:])
+        batch = np.ascontiguousarray(x, dtype=np.float64)
+        # One trajectory stays 2-D: specc then runs it on this thread, without a pool.
+        batch = batch if batch.ndim == 2 else batch.reshape((-1,) + x.shape[-2:])
         w, grad = spec.weight_and_grad(batch, semiring=semiring, tau=tau, margin=margin)
         return np.asarray(w, dtype=x.dtype).reshape(x.shape[:-2]), grad.astype(x.dtype).reshape(x.shape)
 

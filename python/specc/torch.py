@@ -42,7 +42,8 @@ class _Weight(torch.autograd.Function):
     def forward(ctx, states, spec, semiring, tau, margin, threads):  # type: ignore[override]
         x = _as_numpy(states)
         lead, tail = x.shape[:-2], x.shape[-2:]
-        batch = x.reshape((-1,) + tail)
+        # One trajectory stays 2-D: specc then runs it on this thread, without a pool.
+        batch = x if not lead else x.reshape((-1,) + tail)
         w, grad = spec.weight_and_grad(batch, semiring=semiring, tau=tau, margin=margin, threads=threads)
         ctx.save_for_backward(torch.from_numpy(grad.reshape(x.shape)).to(states.device, states.dtype))
         return torch.as_tensor(np.asarray(w).reshape(lead), dtype=states.dtype, device=states.device)

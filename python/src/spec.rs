@@ -176,9 +176,14 @@ impl Inner {
     }
 }
 
-/// Runs `each` on every trajectory of `t` in parallel, results in order.
-fn per_trajectory<T: Send>(t: &Trajectories, each: impl Fn(&[f64]) -> T + Sync + Send) -> Vec<T> {
-    t.data.par_chunks(t.len()).map(each).collect()
+/// Runs `each` on every trajectory of `t` in parallel, results in order. A single
+/// trajectory runs on the calling thread: handing it to a pool costs a wake-up, which
+/// is more than weighing it.
+fn per_trajectory<T: Send>(t: &Trajectories, threads: Option<usize>, each: impl Fn(&[f64]) -> T + Sync + Send) -> PyResult<Vec<T>> {
+    if t.batch.is_none() {
+        return Ok(vec![each(t.data)]);
+    }
+    on_threads(threads, || t.data.par_chunks(t.len()).map(each).collect())
 }
 
 #[pymethods]
@@ -270,6 +275,9 @@ impl Spec {
         let op = self.inner.operator(name, tau, margin);
         let q0 = op.initial_weights();
         let weights = py.detach(|| {
+            if t.batch.is_none() {
+                return Ok(vec![op.weight(&q0, t.data, &mut op.workspace())]);
+            }
             on_threads(threads, || {
                 t.data.par_chunks(t.len()).map_init(|| op.workspace(), |ws, xs| op.weight(&q0, xs, ws)).collect::<Vec<f64>>()
             })
@@ -294,6 +302,11 @@ impl Spec {
         let op = self.inner.operator(name, tau, margin);
         let q0 = op.initial_weights();
         let (weights, grad) = py.detach(|| {
+            if t.batch.is_none() {
+                let mut grad = vec![0.0; t.data.len()];
+                let w = op.weight_gradient(&q0, t.data, &mut op.workspace(), &mut grad);
+                return Ok((vec![w], grad));
+            }
             on_threads(threads, || {
                 let mut grad = vec![0.0; t.data.len()];
                 let weights = grad
@@ -314,7 +327,7 @@ impl Spec {
         let states = float_array(states, "states")?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
         let inner = &*self.inner;
-        let verdicts = py.detach(|| on_threads(threads, || per_trajectory(&t, |xs| inner.accepts(xs))))?;
+        let verdicts = py.detach(|| per_trajectory(&t, threads, |xs| inner.accepts(xs)))?;
         if t.batch.is_some() {
             Ok(PyArray1::from_vec(py, verdicts).into_any())
         } else {
@@ -334,7 +347,7 @@ impl Spec {
         let states = float_array(states, "states")?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
         let inner = &*self.inner;
-        let rho = py.detach(|| on_threads(threads, || per_trajectory(&t, |xs| inner.robustness(formula, xs))))?;
+        let rho = py.detach(|| per_trajectory(&t, threads, |xs| inner.robustness(formula, xs)))?;
         scalar_or_batch(py, rho, t.batch.is_some())
     }
 
