@@ -64,6 +64,8 @@ pub(crate) struct Setup {
     pub method: Method,
     pub init: Init,
     pub after: After,
+    /// What each MPC solve does (`[mpc] after`).
+    pub mpc_after: After,
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
     pub dt: f64,
@@ -211,7 +213,16 @@ pub(crate) fn setup_from(
         "stop" => After::Stop,
         "margin" => After::Margin(p.after_margin),
         "effort" => After::Effort(p.effort_weight),
-        other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"stop\", \"margin\" or \"effort\""))),
+        "robustness" => After::Robustness,
+        other => {
+            let message = format!("unknown `{other}`; use \"stop\", \"margin\", \"effort\" or \"robustness\"");
+            return Err(bad_value(path, &text, "after", message));
+        }
+    };
+    let mpc_after = match scenario.mpc.after.as_str() {
+        "run-all" => After::RunAll,
+        "robustness" => After::Robustness,
+        other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""))),
     };
     if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
         return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
@@ -241,7 +252,7 @@ pub(crate) fn setup_from(
             format!("would need about {} MB, more than the {} MB specc plans in", bytes >> 20, MEMORY_LIMIT >> 20),
         ));
     }
-    Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, u_min, u_max, dt })
+    Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, mpc_after, u_min, u_max, dt })
 }
 
 fn finite(v: f64) -> serde_json::Value {
@@ -334,6 +345,7 @@ pub(crate) fn mpc_config(setup: &Setup) -> MpcConfig {
         init: setup.init.clone(),
         u_min: setup.u_min.clone(),
         u_max: setup.u_max.clone(),
+        after: setup.mpc_after,
     }
 }
 
@@ -492,6 +504,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
                 After::Stop => "stopped at t*".to_string(),
                 After::Margin(m) => format!("went on for margin {m} after t*"),
                 After::Effort(c) => format!("went on for less control effort (weight {c}) after t*"),
+                After::Robustness => "went on for robustness after t*".to_string(),
                 After::RunAll => "ran every iteration".to_string(),
             },
             per_iteration,

@@ -153,7 +153,8 @@ fn default_plateau_tau() -> f64 {
 pub(crate) struct PlanSection {
     #[serde(default = "default_horizon")]
     pub horizon: usize,
-    /// "stop", "margin" or "effort": what to do after the first accepted rollout.
+    /// "stop", "margin", "effort" or "robustness": what to do after the first accepted
+    /// rollout.
     #[serde(default = "default_after")]
     pub after: String,
     #[serde(default = "default_after_margin")]
@@ -197,11 +198,23 @@ pub(crate) struct MpcSection {
     pub horizon: usize,
     #[serde(default = "default_mpc_iterations")]
     pub iterations: usize,
+    /// "run-all" (every iteration of each solve, the paper's Alg. 2) or "robustness".
+    #[serde(default = "default_mpc_after")]
+    pub after: String,
+}
+
+fn default_mpc_after() -> String {
+    "run-all".into()
 }
 
 impl Default for MpcSection {
     fn default() -> Self {
-        MpcSection { steps: default_steps(), horizon: default_mpc_horizon(), iterations: default_mpc_iterations() }
+        MpcSection {
+            steps: default_steps(),
+            horizon: default_mpc_horizon(),
+            iterations: default_mpc_iterations(),
+            after: default_mpc_after(),
+        }
     }
 }
 

@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use super::environment::Environment;
 use super::{open_loop, After, Init, Method, Objective, OpenLoopConfig, Plan, PlanError};
+use crate::automaton::StateId;
 use crate::dynamics::Dynamics;
 use crate::operator::Workspace;
 use crate::semiring::Semiring;
@@ -26,6 +27,11 @@ pub struct MpcConfig {
     pub init: Init,
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
+    /// What each solve does: `RunAll` (every iteration, the last plan: the paper's
+    /// Alg. 2) or `Robustness` (once the predicted rollout is accepted from the
+    /// automaton state reached so far, climb its robustness and keep the most robust
+    /// accepted plan).
+    pub after: After,
 }
 
 /// A closed-loop run.
@@ -60,6 +66,9 @@ struct MemoisedReplanner<'o, 'a, S: Semiring> {
     q: Vec<f64>,
     q_next: Vec<f64>,
     ws: Workspace,
+    /// The automaton state the history has led to (None: the rejecting sink), from
+    /// which a solve judges its predicted rollout.
+    state: Option<StateId>,
 }
 
 impl<S: Semiring> Replanner for MemoisedReplanner<'_, '_, S> {
@@ -67,9 +76,11 @@ impl<S: Semiring> Replanner for MemoisedReplanner<'_, '_, S> {
         self.objective.dynamics
     }
     fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan {
-        open_loop(self.objective, x, &self.q, None, solve)
+        open_loop(self.objective, x, &self.q, self.state, solve)
     }
     fn observe(&mut self, x: &[f64]) -> Result<(), PlanError> {
+        let spec = self.objective.spec;
+        self.state = self.state.and_then(|s| spec.automaton.step(s, &|i| spec.predicates[i].mu.eval(x) >= 0.0));
         self.objective.operator.step(&self.q, x, &mut self.ws, &mut self.q_next);
         std::mem::swap(&mut self.q, &mut self.q_next);
         Ok(())
@@ -86,7 +97,8 @@ pub fn mpc<S: Semiring>(
 ) -> ClosedLoop {
     let q = objective.operator.initial_weights();
     let ws = objective.operator.workspace();
-    let mut planner = MemoisedReplanner { q_next: q.clone(), q, ws, objective };
+    let state = Some(objective.spec.automaton.initial());
+    let mut planner = MemoisedReplanner { q_next: q.clone(), q, ws, objective, state };
     let mut run = receding_horizon(&mut planner, x0, env, config, progress).expect("memoising q never fails");
     // q_T has read every state, x_T included.
     run.weight = planner.objective.operator.final_weight(&planner.q);
@@ -120,7 +132,7 @@ pub fn receding_horizon(
         method: config.method,
         learning_rate: config.learning_rate,
         init: Init::Zero,
-        after: After::RunAll,
+        after: config.after,
         u_min: config.u_min.clone(),
         u_max: config.u_max.clone(),
         plateau_tau: None,
@@ -175,6 +187,7 @@ mod tests {
             init: Init::Zero,
             u_min: vec![-2.0; 2],
             u_max: vec![2.0; 2],
+            after: After::RunAll,
         };
         let mut env = ModelEnvironment { dynamics: &d };
         let run = mpc(&mut obj, &[-1.0, -1.0], &mut env, &config, &mut |_| {});

@@ -5,7 +5,7 @@
 use super::objective::{ControlObjective, Objective};
 use super::optimizer::{project, Method, Optimizer, SplitMix64};
 use crate::automaton::StateId;
-use crate::semiring::{Semiring, SoftMaxPlus};
+use crate::semiring::{MaxMin, Semiring, SoftMaxPlus};
 
 /// How the controls start.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,9 +27,19 @@ pub enum After {
     /// Keep optimising w - c * mean ||u_t||^2 (the paper's Problem 1 minimises
     /// ||u||), keeping the accepted plan of least effort.
     Effort(f64),
+    /// Keep maximising the automaton's max-min robustness (the max-min weight at
+    /// `ROBUSTNESS_CEILING`, which is that robustness minus the ceiling), keeping the
+    /// most robust accepted plan, until the iterations run out.
+    Robustness,
     /// Run every iteration and return the last plan (what MPC does each step).
     RunAll,
 }
+
+/// The margin at which the max-min weight reads the automaton's robustness: with m
+/// above every predicate value a plan reaches, clip(mu - m) = mu - m on every literal,
+/// so the weight is max over accepting runs of min over their literals of mu, minus m.
+/// 1e6 is past any scene's distances and keeps 1e-10 of resolution in f64.
+pub const ROBUSTNESS_CEILING: f64 = 1e6;
 
 impl After {
     pub fn as_str(self) -> &'static str {
@@ -37,6 +47,7 @@ impl After {
             After::Stop => "stop",
             After::Margin(_) => "margin",
             After::Effort(_) => "effort",
+            After::Robustness => "robustness",
             After::RunAll => "run-all",
         }
     }
@@ -92,7 +103,7 @@ pub struct Plan {
     pub t_star: Option<usize>,
     /// Updates applied in all.
     pub iterations: usize,
-    /// Weight of the returned plan (at margin 0 for `After::Margin`/`Effort`).
+    /// Weight of the returned plan (at the objective's own margin whatever `after` is).
     pub weight: f64,
     pub satisfied: bool,
     /// What was done after t*.
@@ -128,9 +139,17 @@ pub fn open_loop<S: Semiring>(
 ) -> Plan {
     let (spec, dynamics) = (objective.spec, objective.dynamics);
     let (semiring, margin) = (*objective.operator.semiring(), objective.operator.margin());
-    let mut post = match config.after {
+    let mut at_margin = match config.after {
         After::Margin(m) => Some(Objective::new(spec, semiring, m, dynamics).expect("same spec and model as the objective")),
         _ => None,
+    };
+    let mut robust = (config.after == After::Robustness)
+        .then(|| Objective::new(spec, MaxMin, ROBUSTNESS_CEILING, dynamics).expect("same spec and model as the objective"));
+    // The robustness climb starts from the states `q` can be in, not from its weights:
+    // what is past is fixed, and max-min reads another semiring's numbers.
+    let reachable: Vec<f64> = match robust {
+        Some(_) => q.iter().map(|&v| if v == semiring.zero() { MaxMin.zero() } else { MaxMin.one() }).collect(),
+        None => Vec::new(),
     };
     // Built on the first plateau only: most solves never meet one.
     let mut escape = config.plateau_tau.map(|tau| LazyEscape { spec, dynamics, tau, margin, q, built: None });
@@ -143,11 +162,17 @@ pub fn open_loop<S: Semiring>(
         None => super::objective::accepts(spec, from, n, xs),
     };
     let mut main = objective.from_memory(q);
-    let mut post = post.as_mut().map(|p| p.from_memory(q));
+    let mut at_margin = at_margin.as_mut().map(|p| p.from_memory(q));
+    let mut robust = robust.as_mut().map(|p| p.from_memory(&reachable));
+    let post = match (&mut at_margin, &mut robust) {
+        (Some(p), _) => Some(p as &mut dyn ControlObjective),
+        (None, Some(p)) => Some(p as &mut dyn ControlObjective),
+        (None, None) => None,
+    };
     climb(
         Climb {
             objective: &mut main,
-            post: post.as_mut().map(|p| p as &mut dyn ControlObjective),
+            post,
             escape: escape.as_mut().map(|e| e as &mut dyn ControlObjective),
             accepts: &accepts,
         },
@@ -195,7 +220,7 @@ impl ControlObjective for LazyEscape<'_> {
 /// What one gradient ascent climbs and how it judges its rollouts.
 pub struct Climb<'c> {
     pub objective: &'c mut dyn ControlObjective,
-    /// Climbed instead once a rollout is accepted (`After::Margin`).
+    /// Climbed instead once a rollout is accepted (`After::Margin`, `Robustness`).
     pub post: Option<&'c mut dyn ControlObjective>,
     /// Its gradient replaces a vanishing one before t* (`plateau_tau`).
     pub escape: Option<&'c mut dyn ControlObjective>,
@@ -247,7 +272,10 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
         }
         if accepted {
             let score = match config.after {
-                After::Margin(_) => w,
+                // The first accepted rollout was weighed by the main objective: score
+                // it as the later ones will be.
+                After::Margin(_) | After::Robustness if !in_post => post.as_mut().map_or(w, |p| p.value(x0, &u)),
+                After::Margin(_) | After::Robustness => w,
                 After::Effort(_) => -effort(&u, m),
                 _ => w0,
             };
@@ -418,5 +446,40 @@ mod tests {
         let moved = open_loop(&mut obj, &[0.0, 0.0], &q, Some(StateId(0)), &config);
         assert_eq!(moved.iterations, 30);
         assert_ne!(moved.controls, warm);
+    }
+}
+
+#[cfg(test)]
+mod robustness_tests {
+    use super::*;
+    use crate::automaton::CompileOptions;
+    use crate::dynamics::SingleIntegrator;
+    use crate::logic::CheckOptions;
+    use crate::semiring::MaxPlus;
+
+    /// Going on for robustness keeps an accepted plan and leaves it deeper inside GOAL
+    /// and further from BLUE than the plan at t*, by the monitor's own measure.
+    #[test]
+    fn the_robustness_climb_keeps_acceptance_and_raises_rho() {
+        let source = "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n";
+        let program = crate::check_str(source, &CheckOptions::default()).unwrap();
+        let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
+        let d = SingleIntegrator { dt: 0.1 };
+        let rho = |states: &[f64]| {
+            let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| states.chunks(2).map(|x| p.mu.eval(x)).collect()).collect();
+            crate::monitor::robustness(&program.specs[0].nnf(), &mu, states.len() / 2)[0]
+        };
+        let plan = |after| {
+            let mut obj = Objective::new(&spec, MaxPlus, 0.0, &d).unwrap();
+            let q = obj.operator.initial_weights();
+            let config = OpenLoopConfig { after, ..OpenLoopConfig::paper(20, 400) };
+            open_loop(&mut obj, &[-1.0, 0.5], &q, Some(spec.automaton.initial()), &config)
+        };
+        let (stop, robust) = (plan(After::Stop), plan(After::Robustness));
+        assert!(stop.satisfied && robust.satisfied);
+        assert_eq!(robust.t_star, stop.t_star, "the climb starts where Alg. 1 stops");
+        assert_eq!(robust.iterations, 400, "it runs until the iterations are spent");
+        let (before, after) = (rho(&stop.states), rho(&robust.states));
+        assert!(after > before + 0.05, "rho {before} at t*, {after} after the climb");
     }
 }
