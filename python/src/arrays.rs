@@ -56,9 +56,8 @@ pub(crate) fn trajectories<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>, names: &[
         [t, n] => (None, t, n),
         [b, t, n] => (Some(b), t, n),
         _ => {
-            return Err(PyValueError::new_err(format!(
-                "states must have shape (T, {dim}) or (B, T, {dim}), one row per time step with the components {names:?}; got shape {shape:?}"
-            )))
+            let expected = format!("(T, {dim}) or (B, T, {dim}), one row per time step with the components {names:?}");
+            return Err(PyValueError::new_err(format!("states must have shape {expected}; got shape {shape:?}")));
         }
     };
     if n != dim {
@@ -72,7 +71,8 @@ pub(crate) fn trajectories<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>, names: &[
     if steps == 0 {
         return Err(PyValueError::new_err(format!("states hold no time step (shape {shape:?}); a trajectory has T >= 1 rows")));
     }
-    let data = array.as_slice().map_err(|_| PyValueError::new_err("states must be a C-contiguous float64 array (numpy.ascontiguousarray)"))?;
+    let data =
+        array.as_slice().map_err(|_| PyValueError::new_err("states must be a C-contiguous float64 array (numpy.ascontiguousarray)"))?;
     if let Some(at) = data.iter().position(|v| !v.is_finite()) {
         let (k, t) = (at % dim.max(1), at / dim.max(1));
         let place = match batch {

@@ -19,8 +19,8 @@ use crate::automaton::{CompiledSpec, Cube, Literal, StateId};
 use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
 use circuit::Circuit;
-use recursion::{backprop_fold, Recursion, StepScratch};
 pub use named::NamedOperator;
+use recursion::{backprop_fold, Recursion, StepScratch};
 pub use truth::FactoredRun;
 
 /// A compiled spec's weight under a semiring and a margin.

@@ -170,12 +170,7 @@ pub fn open_loop<S: Semiring>(
         (None, None) => None,
     };
     climb(
-        Climb {
-            objective: &mut main,
-            post,
-            escape: escape.as_mut().map(|e| e as &mut dyn ControlObjective),
-            accepts: &accepts,
-        },
+        Climb { objective: &mut main, post, escape: escape.as_mut().map(|e| e as &mut dyn ControlObjective), accepts: &accepts },
         x0,
         config,
     )
