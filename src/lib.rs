@@ -4,7 +4,8 @@
 //! The modules follow the data: `syntax` (text to AST) -> `logic` (checked formulas)
 //! -> `automaton` (minimal symbolic DFA) -> `semiring` and `operator` (differentiable
 //! weights) -> `monitor` (robustness) -> `dynamics`, `planner` (open loop, MPC) ->
-//! `baselines` (STL gradient, MILP) -> `cli`. Lower layers never import higher ones.
+//! `baselines` (STL gradient, MILP) -> `scenario` (files that run a planner) -> `cli`.
+//! Lower layers never import higher ones.
 
 pub mod automaton;
 pub mod baselines;
@@ -15,6 +16,8 @@ pub mod logic;
 pub mod monitor;
 pub mod operator;
 pub mod planner;
+#[cfg(feature = "scenario")]
+pub mod scenario;
 pub mod semiring;
 pub mod syntax;
 mod wide;

@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 use serde_json::{json, Value};
 
 use super::bench_milp::{milp_closed, milp_open};
-use super::plan::{environment, mpc_config, open_config, rho, run_closed, run_open, setup_from, Setup};
-use super::scenario::Scenario;
+use crate::scenario::{environment, mpc_config, open_config, rho, run_closed, run_open, setup_from, Setup};
+use crate::scenario::{Scenario, ScenarioError};
 use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
 use crate::baselines::{closed_loop_objective, stl_open_loop, Smoothing, StlObjective, StlReplanner};
@@ -131,14 +131,11 @@ pub(super) fn finite(v: f64) -> Value {
     }
 }
 
-fn read_embedded(path: &Path) -> Result<String, Reported> {
+fn read_embedded(path: &Path) -> Result<String, ScenarioError> {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
     match EXAMPLES.iter().find(|(f, _)| *f == name) {
         Some((_, text)) => Ok(text.to_string()),
-        None => {
-            eprintln!("error: the bench has no built-in file {name}");
-            Err(Reported)
-        }
+        None => Err(ScenarioError::message(format!("error: the bench has no built-in file {name}"))),
     }
 }
 
@@ -185,9 +182,9 @@ fn run_cell(setup: &Setup, closed: bool, method: Method, budget: &Budget) -> Res
     let tau = setup.scenario.objective.tau;
     if closed {
         let (run, wall_ms, extra) = match method {
-            Method::MaxMin => with_empty(run_closed(setup, MaxMin, false)?),
-            Method::MaxPlus => with_empty(run_closed(setup, MaxPlus, false)?),
-            Method::SoftMaxPlus => with_empty(run_closed(setup, SoftMaxPlus { tau }, false)?),
+            Method::MaxMin => with_empty(run_closed(setup, MaxMin, &mut |_| {})?),
+            Method::MaxPlus => with_empty(run_closed(setup, MaxPlus, &mut |_| {})?),
+            Method::SoftMaxPlus => with_empty(run_closed(setup, SoftMaxPlus { tau }, &mut |_| {})?),
             Method::StlExact => stl_closed(setup, Smoothing::Exact)?,
             Method::StlSmooth => stl_closed(setup, Smoothing::LogSumExp(tau))?,
             Method::Milp => milp_closed(setup, budget)?,

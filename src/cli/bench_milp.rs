@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use serde_json::{json, Value};
 
 use super::bench::{finite, Budget, Ran};
-use super::plan::{environment, mpc_config, rho, Setup};
+use crate::scenario::{environment, mpc_config, rho, Setup};
 use crate::baselines::milp::{plan_milp, MilpConfig, MilpPlan, MilpSolver};
 use crate::planner::mpc::{receding_horizon, ClosedLoop, Replanner};
 use crate::planner::{accepts, After, Init, OpenLoopConfig, Plan};

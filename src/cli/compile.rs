@@ -2,25 +2,13 @@
 
 use std::path::Path;
 
-use super::{emit as emit_diagnostics, load_program, Emit, Reported, SpecSource};
-use crate::automaton::{compile_spec, export, CompileOptions, CompiledSpec};
+use super::{load_program, report, Emit, Reported, SpecSource};
+use crate::automaton::{export, CompileOptions, CompiledSpec};
 use crate::logic::Program;
-use crate::syntax::Diagnostic;
 
 /// Picks the specs named on the command line, or all of them.
 pub(crate) fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) -> Result<Vec<&'a crate::logic::Spec>, Reported> {
-    match name {
-        None => Ok(program.specs.iter().collect()),
-        Some(n) => match program.spec(n) {
-            Some(s) => Ok(vec![s]),
-            None => {
-                let names: Vec<&str> = program.specs.iter().map(|s| s.name.as_str()).collect();
-                let hint = crate::syntax::closest(n, names.iter().copied()).map(|c| format!(" (did you mean `{c}`?)")).unwrap_or_default();
-                eprintln!("error: {} has no spec `{n}`{hint}; its specs are: {}", path.display(), names.join(", "));
-                Err(Reported)
-            }
-        },
-    }
+    crate::scenario::select(program, path, name).map_err(report)
 }
 
 /// Compiles one checked spec, reporting a limit as bad input at the spec's item in
@@ -31,11 +19,7 @@ pub(crate) fn compile_one(
     spec: &crate::logic::Spec,
     options: &CompileOptions,
 ) -> Result<CompiledSpec, Reported> {
-    compile_spec(program, spec, options).map_err(|e| {
-        let diagnostic = Diagnostic::new("E0701", e.to_string(), spec.span, "the spec compiled here");
-        emit_diagnostics(source.name, source.text, &[diagnostic]);
-        Reported
-    })
+    crate::scenario::compile_checked(source.name, source.text, program, spec, options).map_err(report)
 }
 
 pub(crate) fn run(

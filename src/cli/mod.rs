@@ -9,7 +9,6 @@ mod compile;
 mod monitor;
 mod picture;
 mod plan;
-mod scenario;
 mod sweep;
 mod trace;
 
@@ -21,7 +20,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::automaton::{Alphabet, CompileOptions};
-use crate::logic::{CheckError, CheckOptions, Program};
+use crate::logic::Program;
 use crate::semiring::SemiringName;
 
 #[derive(Parser, Debug)]
@@ -240,38 +239,32 @@ pub(crate) fn print_stdout(text: &str) -> Result<(), Reported> {
     }
 }
 
-/// Bytes read of a spec or scenario file at most (the parser's own limit).
-pub(crate) const MAX_SOURCE_BYTES: u64 = 16 << 20;
 /// Bytes read of a trace at most: ten million rows fit.
 pub(crate) const MAX_TRACE_BYTES: u64 = 1 << 30;
 
-/// Reads a spec or scenario file as UTF-8 text (`read_text_within`).
-pub(crate) fn read_text(path: &Path) -> Result<String, Reported> {
-    read_text_within(path, MAX_SOURCE_BYTES)
+impl From<crate::scenario::ScenarioError> for Reported {
+    fn from(e: crate::scenario::ScenarioError) -> Reported {
+        report(e)
+    }
 }
 
-/// Reads a file as UTF-8 text, reporting failures as bad input. At most `limit` bytes
-/// are read: a longer file (or `/dev/zero`) is refused without reading the rest.
-pub(crate) fn read_text_within(path: &Path, limit: u64) -> Result<String, Reported> {
-    use std::io::Read as _;
-    let cannot = |e: std::io::Error| {
-        eprintln!("error: cannot read {}: {e}", path.display());
-        Reported
-    };
-    let mut bytes = Vec::new();
-    std::fs::File::open(path).and_then(|f| f.take(limit + 1).read_to_end(&mut bytes)).map_err(cannot)?;
-    if bytes.len() as u64 > limit {
-        eprintln!("error[E0003]: {}: the file is longer than {limit} bytes, the most specc reads from a file of this kind", path.display());
-        return Err(Reported);
+/// Prints a scenario-layer error (spec diagnostics in colour on a terminal).
+pub(crate) fn report(e: crate::scenario::ScenarioError) -> Reported {
+    match e.diagnostics() {
+        Some((file, source, diagnostics)) => emit(file, source, diagnostics),
+        None => eprintln!("{e}"),
     }
-    String::from_utf8(bytes).map_err(|e| {
-        let offset = e.utf8_error().valid_up_to();
-        let before = &e.as_bytes()[..offset];
-        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-        let column = offset - before.iter().rposition(|&b| b == b'\n').map(|p| p + 1).unwrap_or(0) + 1;
-        eprintln!("error[E0004]: {}:{line}:{column}: the file is not UTF-8 text (invalid byte at offset {offset})", path.display());
-        Reported
-    })
+    Reported
+}
+
+/// Reads a spec or scenario file as UTF-8 text (`scenario::read_text`).
+pub(crate) fn read_text(path: &Path) -> Result<String, Reported> {
+    crate::scenario::read_text(path).map_err(report)
+}
+
+/// Reads a file of at most `limit` bytes as UTF-8 text (`scenario::read_text_within`).
+pub(crate) fn read_text_within(path: &Path, limit: u64) -> Result<String, Reported> {
+    crate::scenario::read_text_within(path, limit).map_err(report)
 }
 
 /// A spec file's name and text, kept so that later stages can point into it.
@@ -303,15 +296,7 @@ pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<Lo
 
 /// Parses and checks `source`, reporting diagnostics against the file `name`.
 pub(crate) fn program_from_source(name: &str, source: &str, params: Vec<(String, f64)>) -> Result<Program, Reported> {
-    // `check_str`, not parse then check: a large file's first piece is checked while
-    // the rest still parses, and the diagnostics are the same.
-    crate::check_str(source, &CheckOptions { params }).map_err(|e| {
-        match e {
-            crate::Error::Parse(d) | crate::Error::Check(CheckError::Source(d)) => emit(name, source, &d),
-            other => eprintln!("error: {other}"),
-        }
-        Reported
-    })
+    crate::scenario::check_source(name, source, params).map_err(report)
 }
 
 fn cmd_check(path: &Path, params: Vec<(String, f64)>, json: bool) -> Result<(), Reported> {

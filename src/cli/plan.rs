@@ -2,350 +2,20 @@
 //! scenario file.
 
 use std::io::IsTerminal as _;
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::path::Path;
 
 use serde_json::json;
 
-use super::compile::{compile_one, select};
-use super::scenario::{bad_value, load, Scenario};
-use super::{print_stdout, program_from_source, Reported, SpecSource};
-use crate::automaton::{Alphabet, CompileOptions, CompiledSpec};
-use crate::dynamics::{builtin, Dynamics, BUILTIN};
-use crate::logic::{Program, Spec};
-use crate::monitor::robustness;
-use crate::planner::environment::{Environment, LeadCar, ModelEnvironment};
-use crate::planner::mpc::{mpc, MpcConfig};
-use crate::planner::portfolio::{portfolio, PortfolioConfig, PortfolioPlan};
-use crate::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
-use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
-
-/// Joins `G (x_min <= x <= x_max)` to the spec, one predicate per finite bound. The
-/// workspace is then part of the task: the automaton weight counts every sample's
-/// distance outside it (so the gradient pulls a wandering plan back), and a plan
-/// that leaves it is not satisfied. Projecting instead would need states the controls
-/// cannot give; a separate penalty would weigh the workspace against the task.
-fn keep_in_workspace(spec: &mut Spec, lo: Option<&[f64]>, hi: Option<&[f64]>) {
-    use crate::logic::{Expr, Formula, Predicate, Window};
-    use std::sync::Arc;
-    let mut atoms = Vec::new();
-    for (bounds, below) in [(lo, false), (hi, true)] {
-        for (i, &b) in bounds.unwrap_or(&[]).iter().enumerate().filter(|(_, b)| b.is_finite()) {
-            let (var, c) = (Arc::new(Expr::Var(i)), Arc::new(Expr::constant(b)));
-            let mu = if below { Expr::Sub(c, var) } else { Expr::Sub(var, c) };
-            let text = format!("workspace: x[{i}] {} {b}", if below { "<=" } else { ">=" });
-            let index = match spec.predicates.iter().position(|p| p.mu == mu) {
-                Some(k) => k,
-                None => {
-                    spec.predicates.push(Predicate { mu, text });
-                    spec.predicates.len() - 1
-                }
-            };
-            atoms.push(Formula::Atom(index));
-        }
-    }
-    if !atoms.is_empty() {
-        let task = std::mem::replace(&mut spec.formula, Formula::True);
-        spec.formula = Formula::And(vec![task, Formula::Always(Window::ALL, Box::new(Formula::And(atoms)))]);
-    }
-}
-
-/// Bytes a scenario's solves may hold (estimated before they start): 4 GiB.
-const MEMORY_LIMIT: u128 = 4 << 30;
-
-/// Everything a scenario resolves to.
-pub(crate) struct Setup {
-    pub scenario: Scenario,
-    pub program: Program,
-    pub checked: Spec,
-    pub spec: CompiledSpec,
-    pub dynamics: Box<dyn Dynamics>,
-    pub semiring: SemiringName,
-    pub method: Method,
-    pub init: Init,
-    pub after: After,
-    /// What each MPC solve does (`[mpc] after`).
-    pub mpc_after: After,
-    pub u_min: Vec<f64>,
-    pub u_max: Vec<f64>,
-    pub dt: f64,
-}
-
-/// Reads a scenario and everything it names, validating each value.
-/// `alphabet` from the command line wins over the scenario's `objective.alphabet`.
-pub(crate) fn setup(path: &Path, alphabet: Option<Alphabet>) -> Result<Setup, Reported> {
-    let (mut scenario, text) = load(path)?;
-    if let Some(a) = alphabet {
-        scenario.objective.alphabet = Some(a.name().to_string());
-    }
-    setup_from(path, scenario, &text, &|spec_path| super::read_text(spec_path))
-}
-
-/// `setup` of a scenario already read from `path` (its `text`), with the spec file
-/// read by `read_spec` (the bench reads the examples built into the binary).
-pub(crate) fn setup_from(
-    path: &Path,
-    scenario: Scenario,
-    text: &str,
-    read_spec: &dyn Fn(&Path) -> Result<String, Reported>,
-) -> Result<Setup, Reported> {
-    let text = text.to_string();
-    let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
-    let spec_path = dir.join(&scenario.spec.file);
-    let params: Vec<(String, f64)> = scenario.spec.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
-    let source = read_spec(&spec_path)?;
-    let spec_name = spec_path.display().to_string();
-    let program = program_from_source(&spec_name, &source, params)?;
-    let selected = select(&program, &spec_path, scenario.spec.name.as_deref())?;
-    if selected.len() != 1 {
-        return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));
-    }
-    let mut checked = selected[0].clone();
-    let m = &scenario.model;
-    for (key, bound) in [("x_min", &m.x_min), ("x_max", &m.x_max)] {
-        if let Some(b) = bound {
-            if b.len() != program.state.len() || b.iter().any(|v| v.is_nan()) {
-                let message = format!("needs one number per state component ({}), none NaN", program.state.join(", "));
-                return Err(bad_value(path, &text, key, message));
-            }
-        }
-    }
-    keep_in_workspace(&mut checked, m.x_min.as_deref(), m.x_max.as_deref());
-    let alphabet = match &scenario.objective.alphabet {
-        None => Alphabet::default(),
-        Some(name) => name.parse().map_err(|e| bad_value(path, &text, "alphabet", e))?,
-    };
-    let options = CompileOptions { alphabet, ..CompileOptions::default() };
-    let spec = compile_one(&SpecSource { name: &spec_name, text: &source }, &program, &checked, &options)?;
-    let m = &scenario.model;
-    let default_dt = if m.dynamics == "acc" { 0.01 } else { 0.1 };
-    let dt = m.dt.unwrap_or(default_dt);
-    if !(dt > 0.0 && dt.is_finite()) {
-        return Err(bad_value(path, &text, "dt", format!("{dt} is not a positive time step")));
-    }
-    let dynamics = builtin(&m.dynamics, dt).ok_or_else(|| {
-        bad_value(path, &text, "dynamics", format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", ")))
-    })?;
-    if let Some(v) = m.x0.iter().find(|v| !v.is_finite()) {
-        return Err(bad_value(path, &text, "x0", format!("{v} is not a finite number")));
-    }
-    if m.x0.len() != dynamics.state_dim() {
-        return Err(bad_value(
-            path,
-            &text,
-            "x0",
-            format!("has {} components; the {} model's state is ({})", m.x0.len(), dynamics.name(), dynamics.state_names().join(", ")),
-        ));
-    }
-    if spec.state.len() != dynamics.state_dim() {
-        return Err(bad_value(
-            path,
-            &text,
-            "dynamics",
-            format!(
-                "the spec's state ({}) and the {} model's state ({}) differ in length",
-                spec.state.join(", "),
-                dynamics.name(),
-                dynamics.state_names().join(", ")
-            ),
-        ));
-    }
-    let cdim = dynamics.control_dim();
-    let bound = |key: &str, v: &Option<Vec<f64>>, default: f64| -> Result<Vec<f64>, Reported> {
-        match v {
-            None => Ok(vec![default; cdim]),
-            Some(b) if b.len() == cdim => Ok(b.clone()),
-            Some(b) => Err(bad_value(
-                path,
-                &text,
-                key,
-                format!(
-                    "has {} entries; the {} model has {cdim} controls ({})",
-                    b.len(),
-                    dynamics.name(),
-                    dynamics.control_names().join(", ")
-                ),
-            )),
-        }
-    };
-    let u_min = bound("u_min", &m.u_min, f64::NEG_INFINITY)?;
-    let u_max = bound("u_max", &m.u_max, f64::INFINITY)?;
-    // Clamping to a NaN bound panics (f64::clamp); +-inf means no bound on that side.
-    for (key, b) in [("u_min", &u_min), ("u_max", &u_max)] {
-        if b.iter().any(|v| v.is_nan()) {
-            return Err(bad_value(path, &text, key, "NaN is not a bound (leave the key out for none)".into()));
-        }
-    }
-    if u_min.iter().zip(&u_max).any(|(a, b)| a > b) {
-        return Err(bad_value(path, &text, "u_min", "is above u_max".into()));
-    }
-    let o = &scenario.objective;
-    let semiring = SemiringName::parse(&o.semiring).ok_or_else(|| {
-        let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
-        bad_value(path, &text, "semiring", format!("unknown semiring `{}`; the semirings are {}", o.semiring, names.join(", ")))
-    })?;
-    if !(o.tau.is_finite() && o.tau > 0.0) {
-        return Err(bad_value(path, &text, "tau", "must be a finite number > 0".into()));
-    }
-    if !(o.margin.is_finite() && o.margin >= 0.0) {
-        return Err(bad_value(path, &text, "margin", "must be a finite number >= 0".into()));
-    }
-    let opt = &scenario.optimizer;
-    let method = Method::parse(&opt.method).ok_or_else(|| {
-        bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method))
-    })?;
-    if !(opt.learning_rate.is_finite() && opt.learning_rate > 0.0) {
-        return Err(bad_value(path, &text, "learning_rate", "must be a finite number > 0".into()));
-    }
-    if opt.starts == 0 {
-        return Err(bad_value(path, &text, "starts", "must be at least 1 (1 is the configured start alone)".into()));
-    }
-    if !(opt.budget_s.is_finite() && opt.budget_s > 0.0) {
-        return Err(bad_value(path, &text, "budget_s", "must be a positive number of seconds".into()));
-    }
-    let init = match opt.init.as_str() {
-        "zero" => Init::Zero,
-        "noise" => Init::Noise(opt.seed),
-        other => return Err(bad_value(path, &text, "init", format!("unknown initialisation `{other}`; use \"zero\" or \"noise\""))),
-    };
-    let p = &scenario.plan;
-    let after = match p.after.as_str() {
-        "stop" => After::Stop,
-        "margin" => After::Margin(p.after_margin),
-        "effort" => After::Effort(p.effort_weight),
-        "robustness" => After::Robustness,
-        other => {
-            let message = format!("unknown `{other}`; use \"stop\", \"margin\", \"effort\" or \"robustness\"");
-            return Err(bad_value(path, &text, "after", message));
-        }
-    };
-    let mpc_after = match scenario.mpc.after.as_str() {
-        "run-all" => After::RunAll,
-        "robustness" => After::Robustness,
-        other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""))),
-    };
-    if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
-        return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
-    }
-    if let Some(env) = &scenario.environment {
-        if env.lead_speed.iter().any(|(t, v)| !t.is_finite() || !v.is_finite()) {
-            return Err(bad_value(path, &text, "lead_speed", "every (time, speed) point must be finite".into()));
-        }
-    }
-    if p.horizon == 0 || scenario.mpc.horizon == 0 {
-        return Err(bad_value(path, &text, "horizon", "must be at least 1".into()));
-    }
-    // What the solves will hold, estimated before anything is allocated: states,
-    // controls and the operator's rows per sample, a weight per iteration and step.
-    let per_sample = 8 * (dynamics.state_dim() + cdim + 2 * spec.automaton.num_states()) as u128;
-    let needs = [
-        ("iterations", scenario.optimizer.iterations as u128 * 8),
-        ("horizon", p.horizon as u128 * per_sample),
-        ("steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
-        ("horizon", scenario.mpc.horizon as u128 * per_sample),
-    ];
-    if let Some((key, bytes)) = needs.into_iter().find(|(_, b)| *b > MEMORY_LIMIT) {
-        return Err(bad_value(
-            path,
-            &text,
-            key,
-            format!("would need about {} MB, more than the {} MB specc plans in", bytes >> 20, MEMORY_LIMIT >> 20),
-        ));
-    }
-    Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, mpc_after, u_min, u_max, dt })
-}
+use super::{print_stdout, report, Reported};
+use crate::automaton::Alphabet;
+use crate::planner::After;
+use crate::scenario::{rho, setup, Setup};
 
 fn finite(v: f64) -> serde_json::Value {
     if v.is_finite() {
         json!(v)
     } else {
         serde_json::Value::Null
-    }
-}
-
-/// rho at t = 0 of a trajectory (rows of n).
-pub(crate) fn rho(checked: &Spec, spec: &CompiledSpec, states: &[f64], n: usize) -> f64 {
-    let steps = states.len() / n;
-    let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| states.chunks(n).map(|x| p.mu.eval(x)).collect()).collect();
-    robustness(&checked.nnf(), &mu, steps)[0]
-}
-
-/// The open-loop result the CLI reports.
-pub(crate) struct OpenOutcome {
-    pub plan: crate::planner::Plan,
-    pub wall_ms: f64,
-}
-
-/// The open-loop solver settings a scenario asks for.
-pub(crate) fn open_config(setup: &Setup) -> OpenLoopConfig {
-    OpenLoopConfig {
-        horizon: setup.scenario.plan.horizon,
-        iterations: setup.scenario.optimizer.iterations,
-        method: setup.method,
-        learning_rate: setup.scenario.optimizer.learning_rate,
-        init: setup.init.clone(),
-        after: setup.after,
-        u_min: setup.u_min.clone(),
-        u_max: setup.u_max.clone(),
-        plateau_tau: Some(setup.scenario.plan.plateau_tau).filter(|&t| t > 0.0),
-    }
-}
-
-/// The open loop as `specc plan` runs it: the scenario's portfolio of starts
-/// (`[optimizer] starts = 1` is `run_open`'s single solve, exactly).
-pub(crate) fn run_portfolio<S: Semiring>(setup: &Setup, s: S) -> Result<(OpenOutcome, PortfolioPlan), String> {
-    portfolio_from(setup, s, &setup.scenario.model.x0, setup.scenario.optimizer.threads)
-}
-
-/// `run_portfolio` from another initial state, on `threads` workers.
-pub(crate) fn portfolio_from<S: Semiring>(setup: &Setup, s: S, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), String> {
-    let opt = &setup.scenario.optimizer;
-    let pf = PortfolioConfig {
-        starts: opt.starts,
-        threads,
-        budget: Some(Duration::from_secs_f64(opt.budget_s)),
-        seed: opt.seed.wrapping_add(1),
-    };
-    let config = open_config(setup);
-    let started = Instant::now();
-    let margin = setup.scenario.objective.margin;
-    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), x0, &config, &pf).map_err(|e| e.0)?;
-    let outcome = OpenOutcome { plan: result.plan.clone(), wall_ms: started.elapsed().as_secs_f64() * 1e3 };
-    Ok((outcome, result))
-}
-
-pub(crate) fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, String> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
-    let q = objective.operator.initial_weights();
-    let config = open_config(setup);
-    let started = Instant::now();
-    let plan = open_loop(&mut objective, &setup.scenario.model.x0, &q, Some(setup.spec.automaton.initial()), &config);
-    Ok(OpenOutcome { plan, wall_ms: started.elapsed().as_secs_f64() * 1e3 })
-}
-
-/// What really moves the robot in a closed loop: the lead car for ACC, else the model.
-pub(crate) fn environment<'s>(setup: &'s Setup) -> Result<Box<dyn Environment + 's>, String> {
-    let x0 = &setup.scenario.model.x0;
-    Ok(match (&setup.scenario.environment, setup.scenario.model.dynamics.as_str()) {
-        (Some(e), "acc") => Box::new(LeadCar::new(e.lead_speed.clone(), setup.dt, x0)?),
-        (Some(_), other) => return Err(format!("[environment] applies to the acc model only, not {other}")),
-        (None, _) => Box::new(ModelEnvironment { dynamics: setup.dynamics.as_ref() }),
-    })
-}
-
-/// The closed-loop settings a scenario asks for.
-pub(crate) fn mpc_config(setup: &Setup) -> MpcConfig {
-    let mc = &setup.scenario.mpc;
-    MpcConfig {
-        steps: mc.steps,
-        horizon: mc.horizon,
-        iterations: mc.iterations,
-        method: setup.method,
-        learning_rate: setup.scenario.optimizer.learning_rate,
-        init: setup.init.clone(),
-        u_min: setup.u_min.clone(),
-        u_max: setup.u_max.clone(),
-        after: setup.mpc_after,
     }
 }
 
@@ -367,36 +37,6 @@ pub(crate) fn progress_printer(show: bool, total: usize) -> impl FnMut(usize) {
                 bar.finish_and_clear();
             }
         }
-    }
-}
-
-pub(crate) fn run_closed<S: Semiring>(setup: &Setup, s: S, show_progress: bool) -> Result<(crate::planner::mpc::ClosedLoop, f64), String> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
-    let mut env = environment(setup)?;
-    let config = mpc_config(setup);
-    let started = Instant::now();
-    let mut progress = progress_printer(show_progress, config.steps);
-    let run = mpc(&mut objective, &setup.scenario.model.x0, env.as_mut(), &config, &mut progress);
-    Ok((run, started.elapsed().as_secs_f64() * 1e3))
-}
-
-fn dispatch_open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), String> {
-    let tau = setup.scenario.objective.tau;
-    match setup.semiring {
-        SemiringName::Boolean => run_portfolio(setup, Boolean),
-        SemiringName::MaxMin => run_portfolio(setup, MaxMin),
-        SemiringName::MaxPlus => run_portfolio(setup, MaxPlus),
-        SemiringName::SoftMaxPlus => run_portfolio(setup, SoftMaxPlus { tau }),
-    }
-}
-
-fn dispatch_closed(setup: &Setup, progress: bool) -> Result<(crate::planner::mpc::ClosedLoop, f64), String> {
-    let tau = setup.scenario.objective.tau;
-    match setup.semiring {
-        SemiringName::Boolean => run_closed(setup, Boolean, progress),
-        SemiringName::MaxMin => run_closed(setup, MaxMin, progress),
-        SemiringName::MaxPlus => run_closed(setup, MaxPlus, progress),
-        SemiringName::SoftMaxPlus => run_closed(setup, SoftMaxPlus { tau }, progress),
     }
 }
 
@@ -447,8 +87,8 @@ fn write_out(dir: &Path, setup: &Setup, states: &[f64], controls: &[f64], title:
 }
 
 pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
-    let setup = setup(path, alphabet)?;
-    let (outcome, starts) = dispatch_open(&setup).map_err(|e| {
+    let setup = setup(path, alphabet).map_err(report)?;
+    let (outcome, starts) = crate::scenario::open(&setup).map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
     })?;
@@ -518,9 +158,10 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
 }
 
 pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
-    let setup = setup(path, alphabet)?;
-    let progress = !json && std::io::stderr().is_terminal();
-    let (run, wall_ms) = dispatch_closed(&setup, progress).map_err(|e| {
+    let setup = setup(path, alphabet).map_err(report)?;
+    let show = !json && std::io::stderr().is_terminal();
+    let mut progress = progress_printer(show, setup.scenario.mpc.steps);
+    let (run, wall_ms) = crate::scenario::closed(&setup, &mut progress).map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
     })?;

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use super::picture::{planar_marked, Mark};
-use super::plan::{portfolio_from, rho, setup, Setup};
+use crate::scenario::{portfolio_from, rho, setup, Setup};
 use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
 use crate::semiring::{Boolean, MaxMin, MaxPlus, SemiringName, SoftMaxPlus};

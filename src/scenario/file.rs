@@ -1,16 +1,15 @@
-//! Scenario files (TOML, docs/scenarios.md): what `specc plan` and `specc mpc` run.
-//! Unknown keys are errors that name the key; every error names the file, line and
-//! column.
+//! The scenario file's TOML layout (docs/scenarios.md), read with serde. Unknown keys
+//! are errors that name the key; every error names the file, line and column.
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::{read_text, Reported};
+use super::{read_text, ScenarioError};
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct Scenario {
+pub struct Scenario {
     pub spec: SpecSection,
     pub model: ModelSection,
     #[serde(default)]
@@ -27,7 +26,7 @@ pub(crate) struct Scenario {
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct SpecSection {
+pub struct SpecSection {
     pub file: PathBuf,
     pub name: Option<String>,
     #[serde(default)]
@@ -36,7 +35,7 @@ pub(crate) struct SpecSection {
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct ModelSection {
+pub struct ModelSection {
     pub dynamics: String,
     pub dt: Option<f64>,
     pub x0: Vec<f64>,
@@ -56,7 +55,7 @@ fn default_tau() -> f64 {
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct ObjectiveSection {
+pub struct ObjectiveSection {
     #[serde(default = "default_semiring")]
     pub semiring: String,
     #[serde(default = "default_tau")]
@@ -88,7 +87,7 @@ fn default_init() -> String {
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct OptimizerSection {
+pub struct OptimizerSection {
     #[serde(default = "default_method")]
     pub method: String,
     #[serde(default = "default_lr")]
@@ -150,7 +149,7 @@ fn default_plateau_tau() -> f64 {
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct PlanSection {
+pub struct PlanSection {
     #[serde(default = "default_horizon")]
     pub horizon: usize,
     /// "stop", "margin", "effort" or "robustness": what to do after the first accepted
@@ -191,7 +190,7 @@ fn default_mpc_iterations() -> usize {
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct MpcSection {
+pub struct MpcSection {
     #[serde(default = "default_steps")]
     pub steps: usize,
     #[serde(default = "default_mpc_horizon")]
@@ -220,13 +219,13 @@ impl Default for MpcSection {
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct EnvironmentSection {
+pub struct EnvironmentSection {
     /// (time s, speed m/s) points of the lead car's speed.
     pub lead_speed: Vec<(f64, f64)>,
 }
 
 /// Line and column (1-based) of a byte offset.
-pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
+pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let column = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
@@ -234,20 +233,19 @@ pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
 }
 
 /// Reads and parses a scenario; `Ok((scenario, text))`.
-pub(crate) fn load(path: &Path) -> Result<(Scenario, String), Reported> {
+pub fn load(path: &Path) -> Result<(Scenario, String), ScenarioError> {
     let text = read_text(path)?;
     match toml::from_str::<Scenario>(&text) {
         Ok(s) => Ok((s, text)),
         Err(e) => {
             let (line, column) = e.span().map(|s| line_column(&text, s.start)).unwrap_or((1, 1));
-            eprintln!("error[E0601]: {}:{line}:{column}: {}", path.display(), e.message());
-            Err(Reported)
+            Err(ScenarioError::message(format!("error[E0601]: {}:{line}:{column}: {}", path.display(), e.message())))
         }
     }
 }
 
 /// Reports a bad value at the line of `key` (the first line that starts with it).
-pub(crate) fn bad_value(path: &Path, text: &str, key: &str, message: String) -> Reported {
+pub fn bad_value(path: &Path, text: &str, key: &str, message: String) -> ScenarioError {
     let offset = text
         .lines()
         .scan(0usize, |pos, l| {
@@ -259,6 +257,5 @@ pub(crate) fn bad_value(path: &Path, text: &str, key: &str, message: String) -> 
         .map(|(s, l)| s + (l.len() - l.trim_start().len()))
         .unwrap_or(0);
     let (line, column) = line_column(text, offset);
-    eprintln!("error[E0602]: {}:{line}:{column}: `{key}`: {message}", path.display());
-    Reported
+    ScenarioError::message(format!("error[E0602]: {}:{line}:{column}: `{key}`: {message}", path.display()))
 }

@@ -1,0 +1,134 @@
+//! Running a resolved scenario: the open-loop portfolio, the single solve, and the
+//! closed loop, with the semiring picked by name once.
+
+use std::time::{Duration, Instant};
+
+use super::Setup;
+use crate::automaton::CompiledSpec;
+use crate::logic::Spec;
+use crate::monitor::robustness;
+use crate::planner::environment::{Environment, LeadCar, ModelEnvironment};
+use crate::planner::mpc::{mpc, ClosedLoop, MpcConfig};
+use crate::planner::portfolio::{portfolio, PortfolioConfig, PortfolioPlan};
+use crate::planner::{open_loop, Objective, OpenLoopConfig};
+use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
+
+/// rho at t = 0 of a trajectory (rows of n).
+pub fn rho(checked: &Spec, spec: &CompiledSpec, states: &[f64], n: usize) -> f64 {
+    let steps = states.len() / n;
+    let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| states.chunks(n).map(|x| p.mu.eval(x)).collect()).collect();
+    robustness(&checked.nnf(), &mu, steps)[0]
+}
+
+/// An open-loop plan with its wall time.
+pub struct OpenOutcome {
+    pub plan: crate::planner::Plan,
+    pub wall_ms: f64,
+}
+
+/// The open-loop solver settings a scenario asks for.
+pub fn open_config(setup: &Setup) -> OpenLoopConfig {
+    OpenLoopConfig {
+        horizon: setup.scenario.plan.horizon,
+        iterations: setup.scenario.optimizer.iterations,
+        method: setup.method,
+        learning_rate: setup.scenario.optimizer.learning_rate,
+        init: setup.init.clone(),
+        after: setup.after,
+        u_min: setup.u_min.clone(),
+        u_max: setup.u_max.clone(),
+        plateau_tau: Some(setup.scenario.plan.plateau_tau).filter(|&t| t > 0.0),
+    }
+}
+
+/// The open loop as `specc plan` runs it: the scenario's portfolio of starts
+/// (`[optimizer] starts = 1` is `run_open`'s single solve, exactly).
+pub fn run_portfolio<S: Semiring>(setup: &Setup, s: S) -> Result<(OpenOutcome, PortfolioPlan), String> {
+    portfolio_from(setup, s, &setup.scenario.model.x0, setup.scenario.optimizer.threads)
+}
+
+/// `run_portfolio` from another initial state, on `threads` workers.
+pub fn portfolio_from<S: Semiring>(setup: &Setup, s: S, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), String> {
+    let opt = &setup.scenario.optimizer;
+    let pf = PortfolioConfig {
+        starts: opt.starts,
+        threads,
+        budget: Some(Duration::from_secs_f64(opt.budget_s)),
+        seed: opt.seed.wrapping_add(1),
+    };
+    let config = open_config(setup);
+    let started = Instant::now();
+    let margin = setup.scenario.objective.margin;
+    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), x0, &config, &pf).map_err(|e| e.0)?;
+    let outcome = OpenOutcome { plan: result.plan.clone(), wall_ms: started.elapsed().as_secs_f64() * 1e3 };
+    Ok((outcome, result))
+}
+
+pub fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, String> {
+    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
+    let q = objective.operator.initial_weights();
+    let config = open_config(setup);
+    let started = Instant::now();
+    let plan = open_loop(&mut objective, &setup.scenario.model.x0, &q, Some(setup.spec.automaton.initial()), &config);
+    Ok(OpenOutcome { plan, wall_ms: started.elapsed().as_secs_f64() * 1e3 })
+}
+
+/// What really moves the robot in a closed loop: the lead car for ACC, else the model.
+pub fn environment<'s>(setup: &'s Setup) -> Result<Box<dyn Environment + 's>, String> {
+    let x0 = &setup.scenario.model.x0;
+    Ok(match (&setup.scenario.environment, setup.scenario.model.dynamics.as_str()) {
+        (Some(e), "acc") => Box::new(LeadCar::new(e.lead_speed.clone(), setup.dt, x0)?),
+        (Some(_), other) => return Err(format!("[environment] applies to the acc model only, not {other}")),
+        (None, _) => Box::new(ModelEnvironment { dynamics: setup.dynamics.as_ref() }),
+    })
+}
+
+/// The closed-loop settings a scenario asks for.
+pub fn mpc_config(setup: &Setup) -> MpcConfig {
+    let mc = &setup.scenario.mpc;
+    MpcConfig {
+        steps: mc.steps,
+        horizon: mc.horizon,
+        iterations: mc.iterations,
+        method: setup.method,
+        learning_rate: setup.scenario.optimizer.learning_rate,
+        init: setup.init.clone(),
+        u_min: setup.u_min.clone(),
+        u_max: setup.u_max.clone(),
+        after: setup.mpc_after,
+    }
+}
+
+/// The closed loop of `setup` under semiring `s`; `progress` hears of each step done.
+pub fn run_closed<S: Semiring>(setup: &Setup, s: S, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), String> {
+    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
+    let mut env = environment(setup)?;
+    let config = mpc_config(setup);
+    let started = Instant::now();
+    let run = mpc(&mut objective, &setup.scenario.model.x0, env.as_mut(), &config, progress);
+    Ok((run, started.elapsed().as_secs_f64() * 1e3))
+}
+
+/// The open loop as `specc plan` runs it, under the scenario's semiring.
+pub fn open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), String> {
+    let tau = setup.scenario.objective.tau;
+    match setup.semiring {
+        SemiringName::Boolean => run_portfolio(setup, Boolean),
+        SemiringName::MaxMin => run_portfolio(setup, MaxMin),
+        SemiringName::MaxPlus => run_portfolio(setup, MaxPlus),
+        SemiringName::SoftMaxPlus => run_portfolio(setup, SoftMaxPlus { tau }),
+    }
+}
+
+/// The closed loop as `specc mpc` runs it, under the scenario's semiring, with its
+/// wall time in milliseconds.
+pub fn closed(setup: &Setup, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), String> {
+    let tau = setup.scenario.objective.tau;
+    match setup.semiring {
+        SemiringName::Boolean => run_closed(setup, Boolean, progress),
+        SemiringName::MaxMin => run_closed(setup, MaxMin, progress),
+        SemiringName::MaxPlus => run_closed(setup, MaxPlus, progress),
+        SemiringName::SoftMaxPlus => run_closed(setup, SoftMaxPlus { tau }, progress),
+    }
+}
+

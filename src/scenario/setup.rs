@@ -1,0 +1,288 @@
+//! A scenario resolved: its spec checked and compiled (with the workspace joined), its
+//! model built, and every number validated before anything runs.
+
+use std::path::{Path, PathBuf};
+
+use super::{bad_value, load, Scenario, ScenarioError};
+use crate::automaton::{compile_spec, Alphabet, CompileOptions, CompiledSpec};
+use crate::dynamics::{builtin, Dynamics, BUILTIN};
+use crate::logic::{CheckError, CheckOptions, Program, Spec};
+use crate::planner::{After, Init, Method};
+use crate::semiring::SemiringName;
+use crate::syntax::Diagnostic;
+
+/// Parses and checks `source` (the file `name`), with `params` overriding its params.
+pub fn check_source(name: &str, source: &str, params: Vec<(String, f64)>) -> Result<Program, ScenarioError> {
+    // `check_str`, not parse then check: a large file's first piece is checked while
+    // the rest still parses, and the diagnostics are the same.
+    crate::check_str(source, &CheckOptions { params }).map_err(|e| match e {
+        crate::Error::Parse(d) | crate::Error::Check(CheckError::Source(d)) => ScenarioError::spec(name, source, d),
+        other => ScenarioError::message(format!("error: {other}")),
+    })
+}
+
+/// The specs called `name` (one), or all of them; `path` names the file in the error.
+pub fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) -> Result<Vec<&'a Spec>, ScenarioError> {
+    match name {
+        None => Ok(program.specs.iter().collect()),
+        Some(n) => match program.spec(n) {
+            Some(s) => Ok(vec![s]),
+            None => {
+                let names: Vec<&str> = program.specs.iter().map(|s| s.name.as_str()).collect();
+                let hint = crate::syntax::closest(n, names.iter().copied()).map(|c| format!(" (did you mean `{c}`?)")).unwrap_or_default();
+                Err(ScenarioError::message(format!("error: {} has no spec `{n}`{hint}; its specs are: {}", path.display(), names.join(", "))))
+            }
+        },
+    }
+}
+
+/// Compiles one checked spec of the file `name` (text `source`); a limit is reported at
+/// the spec's item, so the message reads `FILE:LINE:COLUMN` like every other.
+pub fn compile_checked(
+    name: &str,
+    source: &str,
+    program: &Program,
+    spec: &Spec,
+    options: &CompileOptions,
+) -> Result<CompiledSpec, ScenarioError> {
+    compile_spec(program, spec, options).map_err(|e| {
+        let diagnostic = Diagnostic::new("E0701", e.to_string(), spec.span, "the spec compiled here");
+        ScenarioError::spec(name, source, vec![diagnostic])
+    })
+}
+
+/// Joins `G (x_min <= x <= x_max)` to the spec, one predicate per finite bound. The
+/// workspace is then part of the task: the automaton weight counts every sample's
+/// distance outside it (so the gradient pulls a wandering plan back), and a plan
+/// that leaves it is not satisfied. Projecting instead would need states the controls
+/// cannot give; a separate penalty would weigh the workspace against the task.
+fn keep_in_workspace(spec: &mut Spec, lo: Option<&[f64]>, hi: Option<&[f64]>) {
+    use crate::logic::{Expr, Formula, Predicate, Window};
+    use std::sync::Arc;
+    let mut atoms = Vec::new();
+    for (bounds, below) in [(lo, false), (hi, true)] {
+        for (i, &b) in bounds.unwrap_or(&[]).iter().enumerate().filter(|(_, b)| b.is_finite()) {
+            let (var, c) = (Arc::new(Expr::Var(i)), Arc::new(Expr::constant(b)));
+            let mu = if below { Expr::Sub(c, var) } else { Expr::Sub(var, c) };
+            let text = format!("workspace: x[{i}] {} {b}", if below { "<=" } else { ">=" });
+            let index = match spec.predicates.iter().position(|p| p.mu == mu) {
+                Some(k) => k,
+                None => {
+                    spec.predicates.push(Predicate { mu, text });
+                    spec.predicates.len() - 1
+                }
+            };
+            atoms.push(Formula::Atom(index));
+        }
+    }
+    if !atoms.is_empty() {
+        let task = std::mem::replace(&mut spec.formula, Formula::True);
+        spec.formula = Formula::And(vec![task, Formula::Always(Window::ALL, Box::new(Formula::And(atoms)))]);
+    }
+}
+
+/// Bytes a scenario's solves may hold (estimated before they start): 4 GiB.
+const MEMORY_LIMIT: u128 = 4 << 30;
+
+/// Everything a scenario resolves to.
+pub struct Setup {
+    pub scenario: Scenario,
+    pub program: Program,
+    pub checked: Spec,
+    pub spec: CompiledSpec,
+    pub dynamics: Box<dyn Dynamics>,
+    pub semiring: SemiringName,
+    pub method: Method,
+    pub init: Init,
+    pub after: After,
+    /// What each MPC solve does (`[mpc] after`).
+    pub mpc_after: After,
+    pub u_min: Vec<f64>,
+    pub u_max: Vec<f64>,
+    pub dt: f64,
+}
+
+/// Reads a scenario and everything it names, validating each value.
+/// `alphabet` from the command line wins over the scenario's `objective.alphabet`.
+pub fn setup(path: &Path, alphabet: Option<Alphabet>) -> Result<Setup, ScenarioError> {
+    let (mut scenario, text) = load(path)?;
+    if let Some(a) = alphabet {
+        scenario.objective.alphabet = Some(a.name().to_string());
+    }
+    setup_from(path, scenario, &text, &|spec_path| super::read_text(spec_path))
+}
+
+/// `setup` of a scenario already read from `path` (its `text`), with the spec file
+/// read by `read_spec` (the bench reads the examples built into the binary).
+pub fn setup_from(
+    path: &Path,
+    scenario: Scenario,
+    text: &str,
+    read_spec: &dyn Fn(&Path) -> Result<String, ScenarioError>,
+) -> Result<Setup, ScenarioError> {
+    let text = text.to_string();
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let spec_path = dir.join(&scenario.spec.file);
+    let params: Vec<(String, f64)> = scenario.spec.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
+    let source = read_spec(&spec_path)?;
+    let spec_name = spec_path.display().to_string();
+    let program = check_source(&spec_name, &source, params)?;
+    let selected = select(&program, &spec_path, scenario.spec.name.as_deref())?;
+    if selected.len() != 1 {
+        return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));
+    }
+    let mut checked = selected[0].clone();
+    let m = &scenario.model;
+    for (key, bound) in [("x_min", &m.x_min), ("x_max", &m.x_max)] {
+        if let Some(b) = bound {
+            if b.len() != program.state.len() || b.iter().any(|v| v.is_nan()) {
+                let message = format!("needs one number per state component ({}), none NaN", program.state.join(", "));
+                return Err(bad_value(path, &text, key, message));
+            }
+        }
+    }
+    keep_in_workspace(&mut checked, m.x_min.as_deref(), m.x_max.as_deref());
+    let alphabet = match &scenario.objective.alphabet {
+        None => Alphabet::default(),
+        Some(name) => name.parse().map_err(|e| bad_value(path, &text, "alphabet", e))?,
+    };
+    let options = CompileOptions { alphabet, ..CompileOptions::default() };
+    let spec = compile_checked(&spec_name, &source, &program, &checked, &options)?;
+    let m = &scenario.model;
+    let default_dt = if m.dynamics == "acc" { 0.01 } else { 0.1 };
+    let dt = m.dt.unwrap_or(default_dt);
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(bad_value(path, &text, "dt", format!("{dt} is not a positive time step")));
+    }
+    let dynamics = builtin(&m.dynamics, dt).ok_or_else(|| {
+        bad_value(path, &text, "dynamics", format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", ")))
+    })?;
+    if let Some(v) = m.x0.iter().find(|v| !v.is_finite()) {
+        return Err(bad_value(path, &text, "x0", format!("{v} is not a finite number")));
+    }
+    if m.x0.len() != dynamics.state_dim() {
+        return Err(bad_value(
+            path,
+            &text,
+            "x0",
+            format!("has {} components; the {} model's state is ({})", m.x0.len(), dynamics.name(), dynamics.state_names().join(", ")),
+        ));
+    }
+    if spec.state.len() != dynamics.state_dim() {
+        return Err(bad_value(
+            path,
+            &text,
+            "dynamics",
+            format!(
+                "the spec's state ({}) and the {} model's state ({}) differ in length",
+                spec.state.join(", "),
+                dynamics.name(),
+                dynamics.state_names().join(", ")
+            ),
+        ));
+    }
+    let cdim = dynamics.control_dim();
+    let bound = |key: &str, v: &Option<Vec<f64>>, default: f64| -> Result<Vec<f64>, ScenarioError> {
+        match v {
+            None => Ok(vec![default; cdim]),
+            Some(b) if b.len() == cdim => Ok(b.clone()),
+            Some(b) => Err(bad_value(
+                path,
+                &text,
+                key,
+                format!(
+                    "has {} entries; the {} model has {cdim} controls ({})",
+                    b.len(),
+                    dynamics.name(),
+                    dynamics.control_names().join(", ")
+                ),
+            )),
+        }
+    };
+    let u_min = bound("u_min", &m.u_min, f64::NEG_INFINITY)?;
+    let u_max = bound("u_max", &m.u_max, f64::INFINITY)?;
+    // Clamping to a NaN bound panics (f64::clamp); +-inf means no bound on that side.
+    for (key, b) in [("u_min", &u_min), ("u_max", &u_max)] {
+        if b.iter().any(|v| v.is_nan()) {
+            return Err(bad_value(path, &text, key, "NaN is not a bound (leave the key out for none)".into()));
+        }
+    }
+    if u_min.iter().zip(&u_max).any(|(a, b)| a > b) {
+        return Err(bad_value(path, &text, "u_min", "is above u_max".into()));
+    }
+    let o = &scenario.objective;
+    let semiring = SemiringName::parse(&o.semiring).ok_or_else(|| {
+        let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
+        bad_value(path, &text, "semiring", format!("unknown semiring `{}`; the semirings are {}", o.semiring, names.join(", ")))
+    })?;
+    if !(o.tau.is_finite() && o.tau > 0.0) {
+        return Err(bad_value(path, &text, "tau", "must be a finite number > 0".into()));
+    }
+    if !(o.margin.is_finite() && o.margin >= 0.0) {
+        return Err(bad_value(path, &text, "margin", "must be a finite number >= 0".into()));
+    }
+    let opt = &scenario.optimizer;
+    let method = Method::parse(&opt.method).ok_or_else(|| {
+        bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method))
+    })?;
+    if !(opt.learning_rate.is_finite() && opt.learning_rate > 0.0) {
+        return Err(bad_value(path, &text, "learning_rate", "must be a finite number > 0".into()));
+    }
+    if opt.starts == 0 {
+        return Err(bad_value(path, &text, "starts", "must be at least 1 (1 is the configured start alone)".into()));
+    }
+    if !(opt.budget_s.is_finite() && opt.budget_s > 0.0) {
+        return Err(bad_value(path, &text, "budget_s", "must be a positive number of seconds".into()));
+    }
+    let init = match opt.init.as_str() {
+        "zero" => Init::Zero,
+        "noise" => Init::Noise(opt.seed),
+        other => return Err(bad_value(path, &text, "init", format!("unknown initialisation `{other}`; use \"zero\" or \"noise\""))),
+    };
+    let p = &scenario.plan;
+    let after = match p.after.as_str() {
+        "stop" => After::Stop,
+        "margin" => After::Margin(p.after_margin),
+        "effort" => After::Effort(p.effort_weight),
+        "robustness" => After::Robustness,
+        other => {
+            let message = format!("unknown `{other}`; use \"stop\", \"margin\", \"effort\" or \"robustness\"");
+            return Err(bad_value(path, &text, "after", message));
+        }
+    };
+    let mpc_after = match scenario.mpc.after.as_str() {
+        "run-all" => After::RunAll,
+        "robustness" => After::Robustness,
+        other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""))),
+    };
+    if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
+        return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
+    }
+    if let Some(env) = &scenario.environment {
+        if env.lead_speed.iter().any(|(t, v)| !t.is_finite() || !v.is_finite()) {
+            return Err(bad_value(path, &text, "lead_speed", "every (time, speed) point must be finite".into()));
+        }
+    }
+    if p.horizon == 0 || scenario.mpc.horizon == 0 {
+        return Err(bad_value(path, &text, "horizon", "must be at least 1".into()));
+    }
+    // What the solves will hold, estimated before anything is allocated: states,
+    // controls and the operator's rows per sample, a weight per iteration and step.
+    let per_sample = 8 * (dynamics.state_dim() + cdim + 2 * spec.automaton.num_states()) as u128;
+    let needs = [
+        ("iterations", scenario.optimizer.iterations as u128 * 8),
+        ("horizon", p.horizon as u128 * per_sample),
+        ("steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
+        ("horizon", scenario.mpc.horizon as u128 * per_sample),
+    ];
+    if let Some((key, bytes)) = needs.into_iter().find(|(_, b)| *b > MEMORY_LIMIT) {
+        return Err(bad_value(
+            path,
+            &text,
+            key,
+            format!("would need about {} MB, more than the {} MB specc plans in", bytes >> 20, MEMORY_LIMIT >> 20),
+        ));
+    }
+    Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, mpc_after, u_min, u_max, dt })
+}
+
