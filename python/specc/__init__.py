@@ -31,14 +31,18 @@ Adapters for autodiff frameworks load only when asked for: ``specc.torch`` (a
 
 from __future__ import annotations
 
+import json
 import os
-from typing import List, Mapping, Optional, Union
+from typing import Any, Dict, List, Mapping, Optional, Union
+
+import numpy as np
 
 from specc._specc import Spec, SpecError, __version__, default_threads
 from specc._specc import compile_source as _compile_source
 from specc._specc import load_json as _load_json
+from specc._specc import run_scenario as _run_scenario
 
-__all__ = ["Spec", "SpecError", "compile", "from_json", "default_threads", "__version__"]
+__all__ = ["Spec", "SpecError", "compile", "from_json", "plan", "mpc", "default_threads", "__version__"]
 
 PathOrSource = Union[str, "os.PathLike[str]"]
 
@@ -87,3 +91,44 @@ def from_json(text_or_path: PathOrSource) -> List[Spec]:
     """
     text, _ = _read(text_or_path, ".json")
     return _load_json(text)
+
+
+Scenario = Union[str, "os.PathLike[str]", Mapping[str, Any]]
+
+
+def _run(scenario: Scenario, alphabet: Optional[str], closed_loop: bool) -> Dict[str, Any]:
+    if isinstance(scenario, Mapping):
+        document = json.dumps(scenario, allow_nan=True)
+        summary, states, n, controls, m = _run_scenario(
+            document=document, base=os.getcwd(), alphabet=alphabet, closed_loop=closed_loop
+        )
+    elif isinstance(scenario, (str, os.PathLike)):
+        summary, states, n, controls, m = _run_scenario(path=os.fspath(scenario), alphabet=alphabet, closed_loop=closed_loop)
+    else:
+        raise TypeError(f"a scenario is a path to a TOML file or a dict, not {type(scenario).__name__}")
+    result = json.loads(summary)
+    result["states"] = np.asarray(states, dtype=np.float64).reshape(-1, n)
+    result["controls"] = np.asarray(controls, dtype=np.float64).reshape(-1, m)
+    return result
+
+
+def plan(scenario: Scenario, alphabet: Optional[str] = None) -> Dict[str, Any]:
+    """Plan open loop as ``specc plan`` does: the scenario's portfolio of starts.
+
+    ``scenario`` is a TOML path (docs/scenarios.md) or a dict of the same tables (its
+    ``spec.file`` found from the working directory). Returns the fields of
+    ``specc plan --json`` (``satisfied``, ``t_star``, ``weight``, ``robustness``,
+    ``start``, ...), with ``states`` ``(H + 1, n)`` and ``controls`` ``(H, m)`` as arrays.
+    ``alphabet`` overrides ``objective.alphabet``. Errors in the spec raise ``SpecError``,
+    in the scenario ``ValueError``, both with ``FILE:LINE:COLUMN`` where there is one.
+    """
+    return _run(scenario, alphabet, closed_loop=False)
+
+
+def mpc(scenario: Scenario, alphabet: Optional[str] = None) -> Dict[str, Any]:
+    """Run the closed loop as ``specc mpc`` does (receding horizon, memoised weights).
+
+    Same arguments as ``plan``; returns the fields of ``specc mpc --json`` with
+    ``states`` ``(steps + 1, n)`` and ``controls`` ``(steps, m)``.
+    """
+    return _run(scenario, alphabet, closed_loop=True)

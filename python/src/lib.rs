@@ -4,6 +4,7 @@
 //! the documented API.
 
 mod arrays;
+mod scenario;
 mod spec;
 
 use pyo3::prelude::*;
@@ -23,6 +24,7 @@ fn _specc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(spec::load_json, m)?)?;
     m.add_function(wrap_pyfunction!(spec::restore, m)?)?;
     m.add_function(wrap_pyfunction!(arrays::default_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     m.add("SpecError", m.py().get_type::<SpecError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -4,20 +4,11 @@
 use std::io::IsTerminal as _;
 use std::path::Path;
 
-use serde_json::json;
-
 use super::{print_stdout, report, Reported};
 use crate::automaton::Alphabet;
 use crate::planner::After;
 use crate::scenario::{rho, setup, Setup};
 
-fn finite(v: f64) -> serde_json::Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        serde_json::Value::Null
-    }
-}
 
 /// A progress bar on stderr (indicatif) when asked to; the caller asks only when
 /// stderr is a terminal, so pipes and `--json` output stay clean. indicatif limits how
@@ -106,27 +97,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
         write_out(dir, &setup, &p.states, &p.controls, &title)?;
     }
     if json {
-        let j = json!({
-            "spec": setup.spec.name,
-            "semiring": setup.semiring.as_str(),
-            "alphabet": setup.spec.automaton.alphabet().name(),
-            "optimizer": setup.method.as_str(),
-            "satisfied": p.satisfied,
-            "t_star": p.t_star,
-            "iterations": p.iterations,
-            "weight": finite(p.weight),
-            "robustness": finite(r),
-            "wall_ms": outcome.wall_ms,
-            "ms_per_iteration": per_iteration,
-            "after": p.after.as_str(),
-            "plateau_steps": p.plateau_steps,
-            "start": starts.winner.label(),
-            "starts_run": starts.ran,
-            "starts": starts.starts,
-            "horizon": setup.scenario.plan.horizon,
-            "controls": p.controls,
-            "weights": p.weights.iter().map(|w| finite(*w)).collect::<Vec<_>>(),
-        });
+        let j = crate::scenario::open_summary(&setup, &outcome, &starts, r);
         print_stdout(&format!("{j}\n"))
     } else {
         let t = p.t_star.map_or("never within the iterations".to_string(), |t| t.to_string());
@@ -176,22 +147,7 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
         write_out(dir, &setup, &run.states, &run.controls, &title)?;
     }
     if json {
-        let j = json!({
-            "spec": setup.spec.name,
-            "semiring": setup.semiring.as_str(),
-            "alphabet": setup.spec.automaton.alphabet().name(),
-            "satisfied": run.satisfied,
-            "t_star": serde_json::Value::Null,
-            "iterations": run.updates,
-            "weight": finite(run.weight),
-            "robustness": finite(r),
-            "wall_ms": wall_ms,
-            "steps": setup.scenario.mpc.steps,
-            "ms_per_step": mean,
-            "max_ms_per_step": max,
-            "real_time_ms": real_time,
-            "step_ms": run.step_ms,
-        });
+        let j = crate::scenario::closed_summary(&setup, &run, wall_ms, r);
         print_stdout(&format!("{j}\n"))
     } else {
         print_stdout(&format!(

@@ -15,7 +15,7 @@ pub use file::{
     SpecSection,
 };
 pub use run::{
-    closed, environment, mpc_config, open, open_config, portfolio_from, rho, run_closed, run_open, run_portfolio, OpenOutcome,
+    closed, closed_summary, environment, mpc_config, open, open_config, open_summary, portfolio_from, rho, run_closed, run_open, run_portfolio, OpenOutcome,
 };
 pub use setup::{check_source, compile_checked, select, setup, setup_from, Setup};
 
@@ -40,7 +40,8 @@ enum Kind {
 }
 
 impl ScenarioError {
-    pub(crate) fn message(text: String) -> ScenarioError {
+    /// An error of one line, which says where itself.
+    pub fn message(text: String) -> ScenarioError {
         ScenarioError { kind: Kind::Message(text) }
     }
 

@@ -132,3 +132,59 @@ pub fn closed(setup: &Setup, progress: &mut dyn FnMut(usize)) -> Result<(ClosedL
     }
 }
 
+
+fn finite(v: f64) -> serde_json::Value {
+    if v.is_finite() {
+        serde_json::json!(v)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+/// What `specc plan --json` prints of an open-loop plan whose robustness is `rho`.
+pub fn open_summary(setup: &Setup, outcome: &OpenOutcome, starts: &PortfolioPlan, rho: f64) -> serde_json::Value {
+    let p = &outcome.plan;
+    serde_json::json!({
+        "spec": setup.spec.name,
+        "semiring": setup.semiring.as_str(),
+        "alphabet": setup.spec.automaton.alphabet().name(),
+        "optimizer": setup.method.as_str(),
+        "satisfied": p.satisfied,
+        "t_star": p.t_star,
+        "iterations": p.iterations,
+        "weight": finite(p.weight),
+        "robustness": finite(rho),
+        "wall_ms": outcome.wall_ms,
+        "ms_per_iteration": outcome.wall_ms / (p.weights.len().max(1)) as f64,
+        "after": p.after.as_str(),
+        "plateau_steps": p.plateau_steps,
+        "start": starts.winner.label(),
+        "starts_run": starts.ran,
+        "starts": starts.starts,
+        "horizon": setup.scenario.plan.horizon,
+        "controls": p.controls,
+        "weights": p.weights.iter().map(|w| finite(*w)).collect::<Vec<_>>(),
+    })
+}
+
+/// What `specc mpc --json` prints of a closed loop of `wall_ms` whose robustness is `rho`.
+pub fn closed_summary(setup: &Setup, run: &ClosedLoop, wall_ms: f64, rho: f64) -> serde_json::Value {
+    let mean = run.step_ms.iter().sum::<f64>() / run.step_ms.len().max(1) as f64;
+    let max = run.step_ms.iter().cloned().fold(0.0, f64::max);
+    serde_json::json!({
+        "spec": setup.spec.name,
+        "semiring": setup.semiring.as_str(),
+        "alphabet": setup.spec.automaton.alphabet().name(),
+        "satisfied": run.satisfied,
+        "t_star": serde_json::Value::Null,
+        "iterations": run.updates,
+        "weight": finite(run.weight),
+        "robustness": finite(rho),
+        "wall_ms": wall_ms,
+        "steps": setup.scenario.mpc.steps,
+        "ms_per_step": mean,
+        "max_ms_per_step": max,
+        "real_time_ms": setup.scenario.mpc.steps as f64 * setup.dt * 1e3,
+        "step_ms": run.step_ms,
+    })
+}
