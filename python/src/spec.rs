@@ -4,7 +4,7 @@
 use std::sync::{Arc, Mutex};
 
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyArray1};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArrayDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -160,6 +160,18 @@ impl Inner {
         op
     }
 
+    /// The states as float64 and the operator the options name, both checked.
+    fn weighing<'py>(
+        &self,
+        states: &Bound<'py, PyAny>,
+        semiring: &str,
+        tau: f64,
+        margin: f64,
+    ) -> PyResult<(PyReadonlyArrayDyn<'py, f64>, Arc<NamedOperator>)> {
+        let name = self::semiring(semiring, tau, margin)?;
+        Ok((float_array(states, "states")?, self.operator(name, tau, margin)))
+    }
+
     fn accepts(&self, xs: &[f64]) -> bool {
         let (a, dim) = (&self.compiled.automaton, self.compiled.state.len());
         let mut state = Some(a.initial());
@@ -269,10 +281,8 @@ impl Spec {
         margin: f64,
         threads: Option<usize>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let name = self::semiring(semiring, tau, margin)?;
-        let states = float_array(states, "states")?;
+        let (states, op) = self.inner.weighing(states, semiring, tau, margin)?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
-        let op = self.inner.operator(name, tau, margin);
         let q0 = op.initial_weights();
         let weights = py.detach(|| {
             if t.batch.is_none() {
@@ -296,10 +306,8 @@ impl Spec {
         margin: f64,
         threads: Option<usize>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let name = self::semiring(semiring, tau, margin)?;
-        let states = float_array(states, "states")?;
+        let (states, op) = self.inner.weighing(states, semiring, tau, margin)?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
-        let op = self.inner.operator(name, tau, margin);
         let q0 = op.initial_weights();
         let (weights, grad) = py.detach(|| {
             if t.batch.is_none() {
