@@ -1,4 +1,5 @@
-//! insta snapshots of generated automata (the `--emit text` listing): every example
+//! insta snapshots of generated automata (the `--emit text` listing, and the DOT of
+//! the examples): every example
 //! under both alphabets, a patrol between two disjoint boxes, and a gallery of
 //! specification patterns (Dwyer et al.'s response, precedence and absence, bounded
 //! response, nested bounded windows, the next operators).
@@ -25,6 +26,19 @@ fn examples() {
         let source = std::fs::read_to_string(&path).unwrap();
         insta::assert_snapshot!(format!("example_{name}"), listing_over(&source, Alphabet::Independent));
         insta::assert_snapshot!(format!("example_{name}_realisable"), listing(&source));
+    }
+}
+
+/// The examples' DOT: guards read by name, one product per line, and a legend.
+#[test]
+fn examples_dot() {
+    for name in ["phi1", "phi2", "acc"] {
+        let path = format!("{}/examples/{name}.spec", env!("CARGO_MANIFEST_DIR"));
+        let source = std::fs::read_to_string(&path).unwrap();
+        let specs = specc::compile_str(&source, &CheckOptions::default(), &CompileOptions::default()).unwrap();
+        let dot = export::to_dot(&specs[0]);
+        assert!(!dot.contains("label=\"p") && !dot.contains("!p") && dot.contains("legend"), "{name}: guards by name, with a legend");
+        insta::assert_snapshot!(format!("dot_{name}"), dot);
     }
 }
 

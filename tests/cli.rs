@@ -158,6 +158,30 @@ fn monitor_reports_verdict_robustness_weight_and_steps() {
     assert!((j["robustness"].as_f64().unwrap() - 0.1).abs() < 1e-12, "{j}");
 }
 
+/// `--explain` reads the run in the spec's words: where each sample is and the guard
+/// that moved the automaton, never a bare `p_i`.
+#[test]
+fn explain_reads_the_run_by_name() {
+    let phi1 = "x,y\n-1,-1\n0.5,-0.7\n0.5,-0.7\n0.5,-0.7\n0.5,-0.7\n0.5,-0.7\n0.5,-0.7\n0.5,1.0\n0.5,1.0\n0.5,1.0\n0.5,1.0\n0.5,1.0\n0.5,1.0\n1.0,1.0\n";
+    let phi2 = "x,y,theta,v,omega\n-1,-1,0,0,0\n0.5,-0.7,0,0,0\n0.5,1.0,0,0,0\n0.1,1.0,0,0,0\n-0.8,0.1,0,0,0\n";
+    let acc = "p_ego,v_ego,d_lead,v_rel\n0,20,60,0\n20,20,40,0\n40,15,40,0\n60,15,3,0\n";
+    for (name, trace) in [("phi1", phi1), ("phi2", phi2), ("acc", acc)] {
+        let t = temp(&format!("explain-{name}.csv"), trace);
+        let o = specc(&["monitor", &example(&format!("{name}.spec")), "--trace", t.to_str().unwrap(), "--explain"]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(!mentions_an_index(&text), "{name}: {text}");
+        insta::assert_snapshot!(format!("explain_{name}"), text);
+    }
+}
+
+/// Whether `text` names a predicate by its index (`p3`, `!p10`) rather than its words.
+fn mentions_an_index(text: &str) -> bool {
+    let b = text.as_bytes();
+    (0..b.len().saturating_sub(1))
+        .any(|i| b[i] == b'p' && b[i + 1].is_ascii_digit() && (i == 0 || !b[i - 1].is_ascii_alphanumeric() && b[i - 1] != b'_'))
+}
+
 #[test]
 fn bad_traces_are_bad_input_with_line_numbers() {
     let cases = [

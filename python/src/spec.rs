@@ -212,10 +212,11 @@ impl Spec {
         self.inner.compiled.state.clone()
     }
 
-    /// The predicates as written, p0, p1, ... in order.
+    /// The atomic predicates p0, p1, ... in order, each in the spec's words (`x >= 0.0`:
+    /// one side of `x in [0.0, 0.9]`).
     #[getter]
     fn predicates(&self) -> Vec<String> {
-        self.inner.compiled.predicates.iter().map(|p| p.text.clone()).collect()
+        self.inner.compiled.predicates.iter().map(|p| p.holds.clone()).collect()
     }
 
     /// Automaton states (the rejecting sink left out).
@@ -236,10 +237,12 @@ impl Spec {
         self.inner.compiled.automaton.alphabet().name()
     }
 
-    /// Products of predicate literals no state satisfies, as text (`p0 & p2`, ...).
+    /// Products of predicate literals no state satisfies, read by name (`x < 0.0 & x > 0.9`,
+    /// `y >= 0.8 & blue`).
     #[getter]
     fn exclusions(&self) -> Vec<String> {
-        self.inner.compiled.automaton.exclusions().iter().map(|c| export::guard_text(std::slice::from_ref(c))).collect()
+        let reader = self.inner.compiled.reader();
+        self.inner.compiled.automaton.exclusions().iter().map(|c| reader.product(c)).collect()
     }
 
     /// Whether `robustness` is available: specs loaded from compiled JSON carry the
@@ -251,8 +254,7 @@ impl Spec {
 
     /// The compiled JSON document (`specc-compiled/1`) of this spec alone.
     fn to_json(&self) -> String {
-        let doc = export::to_json(std::slice::from_ref(&self.inner.compiled));
-        serde_json::to_string_pretty(&doc).expect("a JSON value always serialises") + "\n"
+        export::to_json_text(std::slice::from_ref(&self.inner.compiled))
     }
 
     /// Graphviz DOT of the automaton.

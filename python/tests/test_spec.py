@@ -149,4 +149,5 @@ def test_params_change_the_spec(phi2):
 
 def test_exclusions_name_disjoint_regions(phi1):
     assert phi1.exclusions, "phi1's regions are disjoint boxes"
-    assert all("p" in e for e in phi1.exclusions)
+    assert "y >= 0.8 & blue" in phi1.exclusions, "GREEN's floor lies outside BLUE"
+    assert not any(e.startswith("p") for e in phi1.exclusions), "read by name, not by index"

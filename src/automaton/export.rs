@@ -9,7 +9,7 @@ use std::sync::Arc;
 use serde_json::{json, Value};
 
 use super::{Alphabet, Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
-use crate::logic::{Expr, Predicate};
+use crate::logic::{Expr, NamedProduct, Predicate};
 
 /// The format tag of compiled JSON; readers refuse any other.
 pub const FORMAT: &str = "specc-compiled/1";
@@ -77,18 +77,32 @@ pub fn spec_json(spec: &CompiledSpec) -> Value {
         .predicates
         .iter()
         .enumerate()
-        .map(|(i, p)| json!({"index": i, "text": p.text, "mu": p.mu.display(&spec.state).to_string(), "expr": expr_json(&p.mu)}))
+        .map(|(i, p)| {
+            json!({
+                "index": i, "text": p.text, "holds": p.holds, "fails": p.fails, "preds": p.preds,
+                "mu": p.mu.display(&spec.state).to_string(), "expr": expr_json(&p.mu),
+            })
+        })
         .collect();
+    let names: Vec<Value> = spec.names.iter().map(|n| json!({"name": n.name, "product": cubes_json(&[product(n)])[0]})).collect();
     let states: Vec<Value> = (0..a.num_states()).map(|s| json!({"id": s, "accepting": a.is_accepting(StateId(s as u32))})).collect();
     let transitions: Vec<Value> = a
         .transitions()
         .into_iter()
-        .map(|(f, t, g)| json!({"from": f.0, "to": t.0, "guard": cubes_json(&g.cover), "primes": cubes_json(&g.primes)}))
+        .map(|(f, t, g)| {
+            let mut edge = json!({"from": f.0, "to": t.0, "guard": cubes_json(&g.cover)});
+            // A reader missing `primes` uses `guard`: written only where they differ.
+            if !same_products(&g.primes, &g.cover) {
+                edge["primes"] = cubes_json(&g.primes);
+            }
+            edge
+        })
         .collect();
     json!({
         "name": spec.name,
         "state": spec.state,
         "predicates": predicates,
+        "names": names,
         "alphabet": a.alphabet().name(),
         "exclusions": cubes_json(a.exclusions()),
         "automaton": {
@@ -105,9 +119,77 @@ pub fn to_json(specs: &[CompiledSpec]) -> Value {
     json!({"format": FORMAT, "specs": specs.iter().map(spec_json).collect::<Vec<_>>()})
 }
 
-/// A listing for people and snapshots: predicates, states, guards with their sizes.
+/// The JSON document as `specc compile` writes it: pretty at the top, and every array
+/// or object that fits on one line (a transition, a predicate's tree) kept on one, so
+/// that a product of twelve literals is one line and not fourteen. Deep trees stay
+/// linear in size: below `JSON_DEEPEST` levels a value is written on one line.
+pub fn to_json_text(specs: &[CompiledSpec]) -> String {
+    let mut out = String::new();
+    write_json(&to_json(specs), 0, &mut out);
+    out.push('\n');
+    out
+}
+
+/// The widest line `to_json_text` joins onto one.
+const JSON_LINE: usize = 100;
+/// The deepest indentation `to_json_text` writes (in spaces).
+const JSON_DEEPEST: usize = 24;
+
+fn write_json(v: &Value, indent: usize, out: &mut String) {
+    let (open, close, items): (char, char, Vec<(Option<&String>, &Value)>) = match v {
+        Value::Array(a) if !a.is_empty() => ('[', ']', a.iter().map(|x| (None, x)).collect()),
+        Value::Object(o) if !o.is_empty() => ('{', '}', o.iter().map(|(k, x)| (Some(k), x)).collect()),
+        _ => {
+            out.push_str(&v.to_string());
+            return;
+        }
+    };
+    if indent >= JSON_DEEPEST || fits(v, JSON_LINE.saturating_sub(indent)) {
+        out.push_str(&v.to_string());
+        return;
+    }
+    out.push(open);
+    for (i, (key, x)) in items.iter().enumerate() {
+        out.push_str(if i == 0 { "\n" } else { ",\n" });
+        out.extend(std::iter::repeat_n(' ', indent + 2));
+        if let Some(k) = key {
+            out.push_str(&Value::String((*k).clone()).to_string());
+            out.push_str(": ");
+        }
+        write_json(x, indent + 2, out);
+    }
+    out.push('\n');
+    out.extend(std::iter::repeat_n(' ', indent));
+    out.push(close);
+}
+
+/// Whether `v` written compactly takes at most `room` bytes; stops counting as soon as
+/// it does not, so asking costs at most `room`, however large `v` is.
+fn fits(v: &Value, room: usize) -> bool {
+    // Escapes are not counted: this only chooses a layout.
+    fn size(v: &Value, room: &mut isize) -> bool {
+        *room -= match v {
+            Value::Array(a) => 1 + a.len().max(1),
+            Value::Object(o) => 1 + o.iter().map(|(k, _)| k.len() + 4).sum::<usize>().max(1),
+            Value::String(s) => s.len() + 2,
+            other => other.to_string().len(),
+        } as isize;
+        *room >= 0
+            && match v {
+                Value::Array(a) => a.iter().all(|x| size(x, room)),
+                Value::Object(o) => o.values().all(|x| size(x, room)),
+                _ => true,
+            }
+    }
+    let mut left = room as isize;
+    size(v, &mut left)
+}
+
+/// A listing for people and snapshots: predicates in the spec's words, the preds that
+/// name products, states, and guards read by name with their sizes.
 pub fn to_text(spec: &CompiledSpec) -> String {
     let a = &spec.automaton;
+    let reader = spec.reader();
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -118,11 +200,16 @@ pub fn to_text(spec: &CompiledSpec) -> String {
         spec.predicates.len(),
         alphabet_text(a)
     );
-    for e in a.exclusions() {
-        let _ = writeln!(out, "  never: {}", guard_text(std::slice::from_ref(e)));
-    }
     for (i, p) in spec.predicates.iter().enumerate() {
-        let _ = writeln!(out, "  p{i}: {} >= 0    ({})", p.mu.display(&spec.state), p.text);
+        let of = if p.preds.is_empty() { String::new() } else { format!("in {}; ", p.preds.join(", ")) };
+        let _ = writeln!(out, "  p{i}: {}    ({of}mu = {})", p.holds, p.mu.display(&spec.state));
+    }
+    for n in &spec.names {
+        let literals: Vec<String> = n.literals.iter().map(|&(i, positive)| format!("{}p{i}", if positive { "" } else { "!" })).collect();
+        let _ = writeln!(out, "  {} = {}", n.name, literals.join(" & "));
+    }
+    for e in a.exclusions() {
+        let _ = writeln!(out, "  never: {}", reader.product(e));
     }
     let transitions = a.transitions();
     for s in 0..a.num_states() {
@@ -136,7 +223,7 @@ pub fn to_text(spec: &CompiledSpec) -> String {
         }
         let _ = writeln!(out, "state {s}{}", if tags.is_empty() { String::new() } else { format!(" [{}]", tags.join(", ")) });
         for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
-            let _ = writeln!(out, "  -> {}  {}    (size {}, {} primes)", t.0, guard_text(&g.cover), g.size(), g.primes.len());
+            let _ = writeln!(out, "  -> {}  {}    (size {}, {} primes)", t.0, reader.guard(&g.cover), g.size(), g.primes.len());
         }
     }
     out
@@ -150,18 +237,50 @@ fn alphabet_text(a: &Automaton) -> String {
     }
 }
 
-/// Graphviz DOT: accepting states double circles, guards as edge labels.
+/// Graphviz DOT: accepting states double circles, guards as edge labels read by name,
+/// one product per line, and a legend of the predicates and the preds that name them.
 pub fn to_dot(spec: &CompiledSpec) -> String {
     let a = &spec.automaton;
-    let mut out = format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=circle];\n  start [shape=point];\n", escape(&spec.name));
+    let reader = spec.reader();
+    let transitions = a.transitions();
+    // A self-loop's label sits between its neighbours: the ranks stand apart by its
+    // longest line (10 pt text is about 0.07 inch a character).
+    let widest = transitions
+        .iter()
+        .filter(|(f, t, _)| f == t)
+        .flat_map(|(_, _, g)| reader.products(&g.cover))
+        .map(|p| p.chars().count())
+        .max()
+        .unwrap_or(0);
+    let ranksep = (widest as f64 * 0.07).max(0.5);
+    let mut out = format!(
+        "digraph \"{}\" {{\n  rankdir=LR;\n  ranksep={ranksep:.2};\n  node [shape=circle];\n  edge [fontsize=10];\n  start [shape=point];\n",
+        escape(&spec.name)
+    );
     let _ = writeln!(out, "  // {}", alphabet_text(a));
     for s in 0..a.num_states() {
         let shape = if a.is_accepting(StateId(s as u32)) { "doublecircle" } else { "circle" };
         let _ = writeln!(out, "  q{s} [label=\"{s}\", shape={shape}];");
     }
     let _ = writeln!(out, "  start -> q{};", a.initial().0);
-    for (f, t, g) in a.transitions() {
-        let _ = writeln!(out, "  q{} -> q{} [label=\"{}\"];", f.0, t.0, escape(&guard_text(&g.cover)));
+    for (f, t, g) in &transitions {
+        // `\l` ends a left-justified line in a Graphviz label.
+        let lines: String = reader.products(&g.cover).iter().map(|p| format!("{}\\l", escape(p))).collect();
+        let label = if lines.is_empty() { "false".to_string() } else { lines };
+        let _ = writeln!(out, "  q{} -> q{} [label=\"{label}\"];", f.0, t.0);
+    }
+    let mut legend = String::new();
+    for n in &spec.names {
+        let parts: Vec<String> = n.literals.iter().map(|&(i, positive)| reader.literal(Literal { var: i as u32, positive })).collect();
+        legend.push_str(&format!("{} = {}\\l", escape(&n.name), escape(&parts.join(" & "))));
+    }
+    for (i, p) in spec.predicates.iter().enumerate() {
+        if !spec.names.iter().any(|n| n.literals.iter().any(|&(j, _)| j == i)) {
+            legend.push_str(&format!("{}\\l", escape(&p.holds)));
+        }
+    }
+    if !legend.is_empty() {
+        let _ = writeln!(out, "  legend [shape=note, fontsize=10, label=\"{legend}\"];");
     }
     out.push_str("}\n");
     out
@@ -316,7 +435,27 @@ fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
         let pp = format!("{preds_path}[{i}]");
         let text = p.get("text").and_then(Value::as_str).unwrap_or("").to_string();
         let mu = expr_from_json(field(p, &pp, "expr")?, &join(&pp, "expr"), state.len())?;
-        predicates.push(Predicate { mu, text });
+        let mut predicate = Predicate::from_mu(mu, text, &state);
+        // Files from before the readings existed read each predicate by its `mu`.
+        let words = |key: &str| p.get(key).and_then(Value::as_str).map(str::to_string);
+        if let (Some(holds), Some(fails)) = (words("holds"), words("fails")) {
+            (predicate.holds, predicate.fails) = (holds, fails);
+        }
+        if let Some(preds) = p.get("preds") {
+            predicate.preds = strings(preds, &join(&pp, "preds"))?;
+        }
+        predicates.push(predicate);
+    }
+    let mut names = Vec::new();
+    if let Some(list) = v.get("names") {
+        let names_path = join(path, "names");
+        for (i, n) in array(list, &names_path)?.iter().enumerate() {
+            let np = format!("{names_path}[{i}]");
+            let name = field(n, &np, "name")?.as_str().ok_or_else(|| err(&join(&np, "name"), "expected a string"))?.to_string();
+            let product = cubes_from_json(&Value::Array(vec![field(n, &np, "product")?.clone()]), &join(&np, "product"), predicates.len())?;
+            let literals = product[0].iter().map(|l| (l.var as usize, l.positive)).collect();
+            names.push(NamedProduct { name, literals });
+        }
     }
     let apath = join(path, "automaton");
     let a = field(v, path, "automaton")?;
@@ -361,7 +500,28 @@ fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
         Some(e) => cubes_from_json(e, &join(path, "exclusions"), k)?,
     };
     let automaton = Automaton::from_parts(accepting, edges, k, alphabet, exclusions);
-    Ok(CompiledSpec { name, state, predicates, automaton })
+    Ok(CompiledSpec { name, state, predicates, names, automaton })
+}
+
+fn same_products(a: &[Cube], b: &[Cube]) -> bool {
+    let mut a: Vec<&Cube> = a.iter().collect();
+    let mut b: Vec<&Cube> = b.iter().collect();
+    a.sort();
+    b.sort();
+    a == b
+}
+
+fn strings(v: &Value, path: &str) -> Result<Vec<String>, LoadError> {
+    array(v, path)?
+        .iter()
+        .enumerate()
+        .map(|(i, s)| s.as_str().map(str::to_string).ok_or_else(|| err(&format!("{path}[{i}]"), "expected a string")))
+        .collect()
+}
+
+/// A named product as a cube of literals.
+fn product(n: &NamedProduct) -> Cube {
+    n.literals.iter().map(|&(i, positive)| Literal { var: i as u32, positive }).collect()
 }
 
 fn cubes_from_json(v: &Value, path: &str, k: usize) -> Result<Vec<Cube>, LoadError> {
@@ -435,8 +595,8 @@ mod tests {
             .expect("a valid spec")
             .remove(0);
         // Two more that print alike: a negated 1 and the constant -1.
-        spec.predicates.push(Predicate { mu: Expr::Neg(Arc::new(Expr::constant(1.0))), text: "-(1)".into() });
-        spec.predicates.push(Predicate { mu: Expr::constant(-1.0), text: "-1".into() });
+        spec.predicates.push(Predicate::from_mu(Expr::Neg(Arc::new(Expr::constant(1.0))), "-(1)".into(), &spec.state));
+        spec.predicates.push(Predicate::from_mu(Expr::constant(-1.0), "-1".into(), &spec.state));
         assert_eq!(ap_names(&spec), ["x - 0 >= 0", "1 - x >= 0", "-1 >= 0", "-1 >= 0 (p3)"]);
     }
 }

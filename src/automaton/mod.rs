@@ -14,6 +14,7 @@ mod construct;
 mod dd;
 pub mod export;
 mod minimize;
+mod reading;
 mod terms;
 
 use rustc_hash::FxHashMap as HashMap;
@@ -26,8 +27,9 @@ use petgraph::visit::EdgeRef;
 pub use alphabet::{Affine, Alphabet, Exclusions, Shape};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
+pub use reading::Reader;
 
-use crate::logic::{Nnf, Predicate, Program, Spec};
+use crate::logic::{NamedProduct, Nnf, Predicate, Program, Spec};
 use construct::{construct, ConstructionLimit};
 use dd::{Dd, NodeId, NodeLimitExceeded};
 
@@ -244,6 +246,8 @@ pub struct CompiledSpec {
     /// Names of the state components the predicates read, in order.
     pub state: Vec<String>,
     pub predicates: Vec<Predicate>,
+    /// The spec's `pred`s that are products of its predicates: how guards are read.
+    pub names: Vec<NamedProduct>,
     pub automaton: Automaton,
 }
 
@@ -260,7 +264,13 @@ pub fn compile_spec(program: &Program, spec: &Spec, options: &CompileOptions) ->
     }
     let excluded = alphabet::exclusions(&spec.predicates, program.state.len(), options.alphabet);
     let automaton = compile_nnf(&spec.nnf(), spec.predicates.len(), options, excluded.cubes).map_err(named)?;
-    Ok(CompiledSpec { name: spec.name.clone(), state: program.state.clone(), predicates: spec.predicates.clone(), automaton })
+    Ok(CompiledSpec {
+        name: spec.name.clone(),
+        state: program.state.clone(),
+        predicates: spec.predicates.clone(),
+        names: spec.names.clone(),
+        automaton,
+    })
 }
 
 /// A failure before the spec's name is attached.

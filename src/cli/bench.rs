@@ -10,13 +10,13 @@ use std::time::{Duration, Instant};
 use serde_json::{json, Value};
 
 use super::bench_milp::{milp_closed, milp_open};
-use crate::scenario::{environment, mpc_config, open_config, rho, run_closed, run_open, setup_from, Setup};
-use crate::scenario::{Scenario, ScenarioError};
 use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
 use crate::baselines::{closed_loop_objective, stl_open_loop, Smoothing, StlObjective, StlReplanner};
 use crate::planner::mpc::{receding_horizon, ClosedLoop};
 use crate::planner::{accepts, Acceptance, After, OpenLoopConfig, Plan};
+use crate::scenario::{environment, mpc_config, open_config, rho, run_closed, run_open, setup_from, Setup};
+use crate::scenario::{Scenario, ScenarioError};
 use crate::semiring::{MaxMin, MaxPlus, SoftMaxPlus};
 
 const EXAMPLES: &[(&str, &str)] = &[

@@ -6,10 +6,10 @@ use std::time::{Duration, Instant};
 use serde_json::{json, Value};
 
 use super::bench::{finite, Budget, Ran};
-use crate::scenario::{environment, mpc_config, rho, Setup};
 use crate::baselines::milp::{plan_milp, MilpConfig, MilpPlan, MilpSolver};
 use crate::planner::mpc::{receding_horizon, ClosedLoop, Replanner};
 use crate::planner::{accepts, After, Init, OpenLoopConfig, Plan};
+use crate::scenario::{environment, mpc_config, rho, Setup};
 
 /// The MILP's control bounds: the scenario's, or +-2 where it has none (big-M needs
 /// a bound; the gradient planners' plans on these scenes stay well inside it).

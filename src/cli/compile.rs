@@ -48,11 +48,7 @@ pub(crate) fn run(
         _ => Emit::Text,
     });
     let text = match emit {
-        Emit::Json => {
-            let mut s = serde_json::to_string_pretty(&export::to_json(&compiled)).expect("JSON values always serialise");
-            s.push('\n');
-            s
-        }
+        Emit::Json => export::to_json_text(&compiled),
         Emit::Text => compiled.iter().map(export::to_text).collect::<Vec<_>>().join("\n"),
         Emit::Dot => compiled.iter().map(export::to_dot).collect::<Vec<_>>().join("\n"),
         Emit::Hoa => compiled.iter().map(export::to_hoa).collect::<Vec<_>>().join(""),

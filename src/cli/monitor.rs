@@ -7,7 +7,7 @@ use serde_json::json;
 use super::compile::{compile_one, select};
 use super::trace::read_trace;
 use super::{load_program, print_stdout, Reported};
-use crate::automaton::CompiledSpec;
+use crate::automaton::{CompiledSpec, StateId};
 use crate::monitor::robustness;
 use crate::operator::NamedOperator;
 use crate::semiring::SemiringName;
@@ -99,15 +99,35 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
             args.margin
         );
         if args.explain {
-            text.push_str("  step  state  true predicates\n");
-            let mut from = spec.automaton.initial().0.to_string();
-            for t in 0..n {
-                let on: Vec<String> = (0..spec.predicates.len()).filter(|&i| mu[i][t] >= 0.0).map(|i| format!("p{i}")).collect();
-                let to = run[t].map_or("sink".to_string(), |s| s.to_string());
-                text.push_str(&format!("  {t:>4}  {from} -> {to}  {}\n", on.join(" ")));
-                from = to;
-            }
+            text.push_str(&explain(&spec, &mu, &run));
         }
         print_stdout(&text)
     }
+}
+
+/// The run step by step in the spec's words: where the sample is (the preds that hold)
+/// and the product of the guard that took the automaton on.
+fn explain(spec: &CompiledSpec, mu: &[Vec<f64>], run: &[Option<u32>]) -> String {
+    let reader = spec.reader();
+    let transitions = spec.automaton.transitions();
+    let mut text = String::from("  step  state  holds  (guard taken)\n");
+    let mut from = Some(spec.automaton.initial());
+    for (t, to) in run.iter().enumerate() {
+        let holds = |i: usize| mu[i][t] >= 0.0;
+        let on = reader.holding(&holds);
+        let taken = from.and_then(|f| {
+            let (_, _, guard) = transitions.iter().find(|(a, b, _)| *a == f && Some(b.0) == *to)?;
+            guard.cover.iter().find(|c| c.iter().all(|l| holds(l.var as usize) == l.positive))
+        });
+        let why = match (from, taken) {
+            (None, _) => "already rejected".to_string(),
+            (Some(_), Some(cube)) => reader.product(cube),
+            (Some(_), None) => "no guard holds: rejected".to_string(),
+        };
+        let shown = |s: Option<u32>| s.map_or("sink".to_string(), |s| s.to_string());
+        let holds = if on.is_empty() { "-".to_string() } else { on.join(", ") };
+        text.push_str(&format!("  {t:>4}  {} -> {}  {holds}  ({why})\n", shown(from.map(|s| s.0)), shown(*to)));
+        from = to.map(StateId);
+    }
+    text
 }

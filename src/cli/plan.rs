@@ -9,7 +9,6 @@ use crate::automaton::Alphabet;
 use crate::planner::After;
 use crate::scenario::{rho, setup, Setup};
 
-
 /// A progress bar on stderr (indicatif) when asked to; the caller asks only when
 /// stderr is a terminal, so pipes and `--json` output stay clean. indicatif limits how
 /// often it redraws, so updating it at every control step costs next to nothing.

@@ -14,6 +14,8 @@ use crate::syntax::{Diagnostic, Span};
 mod bounds;
 mod calls;
 mod file;
+
+use file::one_line;
 mod names;
 
 pub use file::FileChecker;
@@ -125,11 +127,14 @@ struct Symbol {
     span: Span,
 }
 
-/// A comparison before numbering: its `mu` and how it was written.
+/// A comparison before numbering: its `mu`, how it was written, and how a person
+/// reads it holding and failing.
 #[derive(Clone, Debug, PartialEq)]
 struct Atom {
     mu: Expr,
     span: Span,
+    holds: String,
+    fails: String,
 }
 
 struct Checker<'a> {
@@ -313,6 +318,16 @@ impl<'a> Checker<'a> {
         }
     }
 
+    /// The atom `mu >= 0` written at `span`, read as `left >= right` (or `<=` when not
+    /// `ge`) in the source's words. Semantics reads `>` as `>=` (a predicate holds where
+    /// `mu >= 0`), so the reading says `>=` and its failure `<`.
+    fn atom(&self, mu: Expr, span: Span, left: Span, ge: bool, right: Span) -> Atom {
+        let words = |s: Span| one_line(self.source.get(s.range()).unwrap_or(""));
+        let (l, r) = (words(left), words(right));
+        let (holds, fails) = if ge { (">=", "<") } else { ("<=", ">") };
+        Atom { mu, span, holds: format!("{l} {holds} {r}"), fails: format!("{l} {fails} {r}") }
+    }
+
     /// Lowers a formula; `temporal` is false inside `pred` items.
     fn formula(&mut self, e: &ast::Expr, temporal: bool) -> Option<Formula<Atom>> {
         match &e.kind {
@@ -361,7 +376,7 @@ impl<'a> Checker<'a> {
                 }
                 let (la, lb) = (la?, lb?);
                 let mu = if ge { Expr::Sub(Arc::new(la), Arc::new(lb)) } else { Expr::Sub(Arc::new(lb), Arc::new(la)) };
-                Some(Formula::Atom(Atom { mu, span: e.span }))
+                Some(Formula::Atom(self.atom(mu, e.span, a.span, ge, b.span)))
             }
             ExprKind::In(x, lo, hi) => {
                 let (lx, llo, lhi) = (self.real(x), self.real(lo), self.real(hi));
@@ -381,8 +396,8 @@ impl<'a> Checker<'a> {
                     }
                 }
                 Some(Formula::And(vec![
-                    Formula::Atom(Atom { mu: Expr::Sub(Arc::new(lx.clone()), Arc::new(llo)), span: e.span }),
-                    Formula::Atom(Atom { mu: Expr::Sub(Arc::new(lhi), Arc::new(lx)), span: e.span }),
+                    Formula::Atom(self.atom(Expr::Sub(Arc::new(lx.clone()), Arc::new(llo)), e.span, x.span, true, lo.span)),
+                    Formula::Atom(self.atom(Expr::Sub(Arc::new(lhi), Arc::new(lx)), e.span, x.span, false, hi.span)),
                 ]))
             }
             ExprKind::Not(a) => Some(Formula::Not(Box::new(self.formula(a, temporal)?))),

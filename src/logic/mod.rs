@@ -50,6 +50,30 @@ pub struct Predicate {
     pub mu: Expr,
     /// The comparison as first written, for people.
     pub text: String,
+    /// How a person reads `mu >= 0` in the spec's own terms (`x >= 0.0`), and `mu < 0`
+    /// (`x < 0.0`): one side of `x in [0.0, 0.9]` is not the whole interval.
+    pub holds: String,
+    pub fails: String,
+    /// The `pred`s whose body makes this comparison, in file order.
+    pub preds: Vec<String>,
+}
+
+impl Predicate {
+    /// A predicate known only by its `mu` (one built by a program, not written in a
+    /// spec): read as `mu >= 0`.
+    pub fn from_mu(mu: Expr, text: String, state: &[String]) -> Predicate {
+        let shown = mu.display(state).to_string();
+        Predicate { holds: format!("{shown} >= 0"), fails: format!("{shown} < 0"), mu, text, preds: Vec::new() }
+    }
+}
+
+/// A `pred` that is a product of a spec's predicates (comparisons and negated
+/// comparisons joined by `&`), so that a guard holding that product can say its name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedProduct {
+    pub name: String,
+    /// `(i, true)` for `p_i`, `(i, false)` for `!p_i`, sorted by `i`.
+    pub literals: Vec<(usize, bool)>,
 }
 
 /// A checked, lowered spec.
@@ -59,6 +83,8 @@ pub struct Spec {
     pub span: Span,
     /// p_0, p_1, ... in order of first occurrence, names expanded.
     pub predicates: Vec<Predicate>,
+    /// The file's `pred`s that are products of these predicates, in file order.
+    pub names: Vec<NamedProduct>,
     pub formula: Formula<usize>,
 }
 

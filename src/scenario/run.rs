@@ -132,7 +132,6 @@ pub fn closed(setup: &Setup, progress: &mut dyn FnMut(usize)) -> Result<(ClosedL
     }
 }
 
-
 fn finite(v: f64) -> serde_json::Value {
     if v.is_finite() {
         serde_json::json!(v)

@@ -30,7 +30,11 @@ pub fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) -> Resu
             None => {
                 let names: Vec<&str> = program.specs.iter().map(|s| s.name.as_str()).collect();
                 let hint = crate::syntax::closest(n, names.iter().copied()).map(|c| format!(" (did you mean `{c}`?)")).unwrap_or_default();
-                Err(ScenarioError::message(format!("error: {} has no spec `{n}`{hint}; its specs are: {}", path.display(), names.join(", "))))
+                Err(ScenarioError::message(format!(
+                    "error: {} has no spec `{n}`{hint}; its specs are: {}",
+                    path.display(),
+                    names.join(", ")
+                )))
             }
         },
     }
@@ -56,19 +60,21 @@ pub fn compile_checked(
 /// distance outside it (so the gradient pulls a wandering plan back), and a plan
 /// that leaves it is not satisfied. Projecting instead would need states the controls
 /// cannot give; a separate penalty would weigh the workspace against the task.
-fn keep_in_workspace(spec: &mut Spec, lo: Option<&[f64]>, hi: Option<&[f64]>) {
-    use crate::logic::{Expr, Formula, Predicate, Window};
+fn keep_in_workspace(spec: &mut Spec, state: &[String], lo: Option<&[f64]>, hi: Option<&[f64]>) {
+    use crate::logic::{Expr, Formula, NamedProduct, Predicate, Window};
     use std::sync::Arc;
     let mut atoms = Vec::new();
     for (bounds, below) in [(lo, false), (hi, true)] {
         for (i, &b) in bounds.unwrap_or(&[]).iter().enumerate().filter(|(_, b)| b.is_finite()) {
             let (var, c) = (Arc::new(Expr::Var(i)), Arc::new(Expr::constant(b)));
             let mu = if below { Expr::Sub(c, var) } else { Expr::Sub(var, c) };
-            let text = format!("workspace: x[{i}] {} {b}", if below { "<=" } else { ">=" });
+            let (holds, fails) = if below { ("<=", ">") } else { (">=", "<") };
+            let text = format!("workspace: {} {holds} {b}", state[i]);
             let index = match spec.predicates.iter().position(|p| p.mu == mu) {
                 Some(k) => k,
                 None => {
-                    spec.predicates.push(Predicate { mu, text });
+                    let (holds, fails) = (format!("{} {holds} {b}", state[i]), format!("{} {fails} {b}", state[i]));
+                    spec.predicates.push(Predicate { mu, text, holds, fails, preds: vec!["workspace".into()] });
                     spec.predicates.len() - 1
                 }
             };
@@ -76,6 +82,11 @@ fn keep_in_workspace(spec: &mut Spec, lo: Option<&[f64]>, hi: Option<&[f64]>) {
         }
     }
     if !atoms.is_empty() {
+        let mut literals: Vec<(usize, bool)> =
+            atoms.iter().filter_map(|a| if let Formula::Atom(i) = a { Some((*i, true)) } else { None }).collect();
+        literals.sort_unstable();
+        literals.dedup();
+        spec.names.push(NamedProduct { name: "workspace".into(), literals });
         let task = std::mem::replace(&mut spec.formula, Formula::True);
         spec.formula = Formula::And(vec![task, Formula::Always(Window::ALL, Box::new(Formula::And(atoms)))]);
     }
@@ -141,7 +152,7 @@ pub fn setup_from(
             }
         }
     }
-    keep_in_workspace(&mut checked, m.x_min.as_deref(), m.x_max.as_deref());
+    keep_in_workspace(&mut checked, &program.state, m.x_min.as_deref(), m.x_max.as_deref());
     let alphabet = match &scenario.objective.alphabet {
         None => Alphabet::default(),
         Some(name) => name.parse().map_err(|e| bad_value(path, &text, "alphabet", e))?,
@@ -285,4 +296,3 @@ pub fn setup_from(
     }
     Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, mpc_after, u_min, u_max, dt })
 }
-

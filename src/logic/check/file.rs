@@ -5,7 +5,7 @@
 use rustc_hash::FxHashMap as HashMap;
 
 use super::{Atom, CheckError, CheckOptions, Checker};
-use crate::logic::{Expr, NamedPred, Predicate, Program, Spec};
+use crate::logic::{Expr, Formula, NamedPred, NamedProduct, Predicate, Program, Spec};
 use crate::syntax::ast::{self, Item};
 use crate::syntax::{closest, Diagnostic, Span};
 
@@ -88,7 +88,11 @@ impl Checker<'_> {
             self.diags.sort_by_key(|d| d.primary.span.start);
             return Err(CheckError::Source(self.diags));
         }
-        let source = self.source;
+        let preds: Vec<(String, Formula<Atom>)> = std::mem::take(&mut self.pred_names)
+            .into_iter()
+            .zip(std::mem::take(&mut self.preds))
+            .map(|(name, f)| (name, f.expect("no diagnostics, so every pred lowered")))
+            .collect();
         let specs = std::mem::take(&mut self.specs)
             .into_iter()
             .map(|(name, span, f)| {
@@ -103,19 +107,19 @@ impl Checker<'_> {
                         return i;
                     }
                     index.insert(a.mu.clone(), predicates.len());
-                    predicates.push(Predicate { mu: a.mu, text: one_line(source.get(a.span.range()).unwrap_or("")) });
+                    let text = one_line(self.source.get(a.span.range()).unwrap_or(""));
+                    predicates.push(Predicate { mu: a.mu, text, holds: a.holds, fails: a.fails, preds: Vec::new() });
                     predicates.len() - 1
                 });
-                Spec { name, span, predicates, formula }
+                let names = name_predicates(&preds, &index, &mut predicates);
+                Spec { name, span, predicates, names, formula }
             })
             .collect();
-        let lowered_preds = std::mem::take(&mut self.preds);
-        let preds = std::mem::take(&mut self.pred_names)
+        let preds = preds
             .into_iter()
-            .zip(lowered_preds)
             .map(|(name, f)| {
                 let mut atoms = Vec::new();
-                f.expect("no diagnostics, so every pred lowered").into_atoms(&mut atoms);
+                f.into_atoms(&mut atoms);
                 NamedPred { name, atoms: atoms.into_iter().map(|a| a.mu).collect() }
             })
             .collect();
@@ -123,8 +127,49 @@ impl Checker<'_> {
     }
 }
 
+/// Tells each of a spec's predicates which `pred`s make its comparison, and returns the
+/// `pred`s that are products of the spec's predicates: what a guard can be read by.
+fn name_predicates(preds: &[(String, Formula<Atom>)], index: &HashMap<Expr, usize>, predicates: &mut [Predicate]) -> Vec<NamedProduct> {
+    let mut names = Vec::new();
+    for (name, f) in preds {
+        let mut atoms = Vec::new();
+        f.clone().into_atoms(&mut atoms);
+        let mut used = false;
+        for a in &atoms {
+            if let Some(&i) = index.get(&a.mu) {
+                used = true;
+                if !predicates[i].preds.contains(name) {
+                    predicates[i].preds.push(name.clone());
+                }
+            }
+        }
+        let mut literals = Vec::new();
+        if used && product(f, true, &mut |a: &Atom, positive| index.get(&a.mu).map(|&i| literals.push((i, positive))).is_some()) {
+            literals.sort_unstable();
+            literals.dedup();
+            // `a & !a` names nothing a guard can hold.
+            if literals.windows(2).all(|w| w[0].0 != w[1].0) {
+                names.push(NamedProduct { name: name.clone(), literals });
+            }
+        }
+    }
+    names
+}
+
+/// Whether `f` (under `positive`) is a product of literals, each passed to `literal`
+/// (which says whether the atom is one of the spec's).
+fn product(f: &Formula<Atom>, positive: bool, literal: &mut dyn FnMut(&Atom, bool) -> bool) -> bool {
+    match f {
+        Formula::Atom(a) => literal(a, positive),
+        Formula::Not(g) => product(g, !positive, literal),
+        Formula::And(v) if positive => !v.is_empty() && v.iter().all(|g| product(g, true, literal)),
+        Formula::Or(v) if !positive => !v.is_empty() && v.iter().all(|g| product(g, false, literal)),
+        _ => false,
+    }
+}
+
 /// `text` with each run of white space as one space, and none at either end.
-fn one_line(text: &str) -> String {
+pub(super) fn one_line(text: &str) -> String {
     let mut line = String::with_capacity(text.len());
     for word in text.split_whitespace() {
         if !line.is_empty() {
