@@ -158,6 +158,23 @@ fn monitor_reports_verdict_robustness_weight_and_steps() {
     assert!((j["robustness"].as_f64().unwrap() - 0.1).abs() < 1e-12, "{j}");
 }
 
+/// A spec no trace satisfies compiles, with a warning at its place and exit status 0;
+/// the examples raise none.
+#[test]
+fn warnings_say_where_and_leave_the_exit_status() {
+    let p = temp("empty.spec", "state x\npred nowhere = x in [0, 1] & x in [2, 3]\nspec s = F nowhere\nspec t = G !nowhere\n");
+    let o = specc(&["compile", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning[W0801]: no trace satisfies spec `s`") && err.contains("empty.spec:3:1"), "{err}");
+    assert!(err.contains("warning[W0802]: every trace satisfies spec `t`"), "{err}");
+    assert_eq!(err.matches("W0803").count(), 1, "one warning for the pred, though two specs use it: {err}");
+    for f in ["phi1.spec", "phi2.spec", "acc.spec"] {
+        let o = specc(&["compile", &example(f), "--emit", "hoa"]);
+        assert!(o.stderr.is_empty(), "{f}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
 /// `--explain` reads the run in the spec's words: where each sample is and the guard
 /// that moved the automaton, never a bare `p_i`.
 #[test]

@@ -37,12 +37,12 @@ from typing import Any, Dict, List, Mapping, Optional, Union
 
 import numpy as np
 
-from specc._specc import Spec, SpecError, __version__, default_threads
+from specc._specc import Spec, SpecError, SpecWarning, __version__, default_threads
 from specc._specc import compile_source as _compile_source
 from specc._specc import load_json as _load_json
 from specc._specc import run_scenario as _run_scenario
 
-__all__ = ["Spec", "SpecError", "compile", "from_json", "plan", "mpc", "default_threads", "__version__"]
+__all__ = ["Spec", "SpecError", "SpecWarning", "compile", "from_json", "plan", "mpc", "default_threads", "__version__"]
 
 PathOrSource = Union[str, "os.PathLike[str]"]
 
@@ -72,7 +72,9 @@ def compile(
 
     ``params`` overrides the file's ``param`` items (``--param NAME=VALUE``).
     ``alphabet`` is ``"realisable"`` (letters some state can give; the default) or
-    ``"independent"`` (the paper's propositions). Raises ``SpecError`` with the full
+    ``"independent"`` (the paper's propositions). A spec that compiles but no trace (or
+    every trace) satisfies, or a pred no state (or every state) satisfies, issues a
+    ``SpecWarning`` with its place (docs/language.md's W codes). Raises ``SpecError`` with the full
     diagnostic (``FILE:LINE:COLUMN``) when the source does not parse, check or compile.
 
     >>> [s.name for s in specc.compile("examples/phi2.spec")]  # doctest: +SKIP

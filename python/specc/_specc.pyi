@@ -8,6 +8,7 @@ import numpy.typing as npt
 __version__: str
 
 class SpecError(ValueError): ...
+class SpecWarning(UserWarning): ...
 
 ArrayLike = npt.ArrayLike
 Weights = Union[float, npt.NDArray[np.float64]]

@@ -17,6 +17,25 @@ pyo3::create_exception!(
      The message is the full diagnostic, with FILE:LINE:COLUMN where the error has a place."
 );
 
+pyo3::create_exception!(
+    _specc,
+    SpecWarning,
+    pyo3::exceptions::PyUserWarning,
+    "A spec that compiles but is almost surely not what was meant (docs/language.md's W codes: \
+     a spec no trace or every trace satisfies, a pred no state or every state satisfies)."
+);
+
+/// Issues each rendered warning as a `SpecWarning` (shown once per place by Python's
+/// default filter).
+pub(crate) fn warn_all(py: Python<'_>, warnings: &[String]) -> PyResult<()> {
+    let category = py.get_type::<SpecWarning>();
+    for w in warnings {
+        let text = std::ffi::CString::new(w.replace('\0', "?")).expect("NULs were replaced");
+        PyErr::warn(py, &category, &text, 2)?;
+    }
+    Ok(())
+}
+
 #[pymodule]
 fn _specc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<spec::Spec>()?;
@@ -26,6 +45,7 @@ fn _specc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(arrays::default_threads, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     m.add("SpecError", m.py().get_type::<SpecError>())?;
+    m.add("SpecWarning", m.py().get_type::<SpecWarning>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

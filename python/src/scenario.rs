@@ -48,8 +48,9 @@ pub(crate) fn run_scenario(
     closed_loop: bool,
 ) -> PyResult<(String, Vec<f64>, usize, Vec<f64>, usize)> {
     let alphabet = alphabet.map(str::parse::<Alphabet>).transpose().map_err(PyValueError::new_err)?;
+    let setup = py.detach(|| resolve(path, document, base, alphabet)).map_err(raise)?;
+    crate::warn_all(py, &setup.warnings)?;
     py.detach(|| {
-        let setup = resolve(path, document, base, alphabet).map_err(raise)?;
         let (n, m) = (setup.dynamics.state_dim(), setup.dynamics.control_dim());
         let failed = |e: String| PyValueError::new_err(format!("error: {e}"));
         if closed_loop {

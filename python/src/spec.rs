@@ -50,7 +50,8 @@ fn spec_error(message: String) -> PyErr {
 }
 
 /// Parses, checks and compiles every spec of `source` (named `file_name` in messages).
-fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphabet: Alphabet) -> Result<Vec<Inner>, String> {
+/// Returns the specs with the file's warnings, rendered.
+fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphabet: Alphabet) -> Result<(Vec<Inner>, Vec<String>), String> {
     let check = CheckOptions { params: params.clone() };
     let render = |e: specc::Error| match e {
         specc::Error::Parse(d) | specc::Error::Check(CheckError::Source(d)) => specc::syntax::render(file_name, source, &d),
@@ -59,8 +60,17 @@ fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphab
     let program = specc::check_str(source, &check).map_err(render)?;
     let options = CompileOptions { alphabet, ..CompileOptions::default() };
     let compiled = specc::automaton::compile_program(&program, &options).map_err(|e| render(specc::Error::Compile(e)))?;
+    let mut seen = std::collections::HashSet::new();
+    let warnings: Vec<_> = program
+        .specs
+        .iter()
+        .zip(&compiled)
+        .flat_map(|(checked, c)| specc::automaton::warnings(&program, checked, c))
+        .filter(|d| seen.insert((d.code, d.primary.span)))
+        .collect();
+    let rendered = if warnings.is_empty() { Vec::new() } else { vec![specc::syntax::render(file_name, source, &warnings)] };
     let origin = Origin { file_name: file_name.to_string(), source: source.to_string(), params };
-    Ok(program
+    let specs = program
         .specs
         .iter()
         .zip(compiled)
@@ -70,7 +80,8 @@ fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphab
             origin: Some(origin.clone()),
             operators: Mutex::default(),
         })
-        .collect())
+        .collect();
+    Ok((specs, rendered))
 }
 
 fn wrap(inner: Inner) -> Spec {
@@ -91,7 +102,8 @@ pub(crate) fn compile_source(
     if let Some((name, value)) = params.iter().find(|(_, v)| !v.is_finite()) {
         return Err(PyValueError::new_err(format!("param {name} = {value}: every param must be finite")));
     }
-    let specs = py.detach(|| compile_all(source, file_name, params, alphabet)).map_err(spec_error)?;
+    let (specs, warnings) = py.detach(|| compile_all(source, file_name, params, alphabet)).map_err(spec_error)?;
+    crate::warn_all(py, &warnings)?;
     Ok(specs.into_iter().map(wrap).collect())
 }
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import specc
+from conftest import EXAMPLES
 
 
 def test_a_syntax_error_names_line_and_column():
@@ -59,3 +60,18 @@ def test_bad_compiled_json():
         specc.Spec.from_json("{")
     with pytest.raises(specc.SpecError, match="unsupported format"):
         specc.Spec.from_json('{"format": "other/9", "specs": []}')
+
+
+def test_a_spec_no_trace_satisfies_warns_with_its_place():
+    with pytest.warns(specc.SpecWarning, match=r"(?s)W0801.*<string>:2:1"):
+        [spec] = specc.compile("state x\nspec s = X x > 0 & WX false\n")
+    assert spec.num_transitions == 0, "it still compiles: a warning, not an error"
+
+
+def test_the_examples_raise_no_warning():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", specc.SpecWarning)
+        for name in ["phi1", "phi2", "acc"]:
+            specc.compile(EXAMPLES / f"{name}.spec")

@@ -101,6 +101,13 @@ pub fn exclusions(predicates: &[Predicate], dims: usize, alphabet: Alphabet) -> 
     found
 }
 
+/// Whether some state may satisfy the product `cube` of `predicates`' literals: false
+/// only when the oracle proves that none does.
+pub fn may_hold(predicates: &[Predicate], dims: usize, cube: &[Literal]) -> bool {
+    let shapes: Vec<Shape> = predicates.iter().map(|p| Shape::of(&p.mu, dims)).collect();
+    Oracle { shapes: &shapes, dims, memo: HashMap::default(), questions: 0 }.may_hold(cube)
+}
+
 /// Predicates that read common state components, transitively: products across
 /// groups are realisable exactly when each group's part is. Opaque predicates join
 /// no group (the oracle proves nothing of them).

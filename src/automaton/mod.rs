@@ -16,6 +16,7 @@ pub mod export;
 mod minimize;
 mod reading;
 mod terms;
+mod warnings;
 
 use rustc_hash::FxHashMap as HashMap;
 use std::collections::VecDeque;
@@ -24,10 +25,11 @@ use std::fmt;
 use petgraph::graph::{DiGraph, NodeIndex};
 use petgraph::visit::EdgeRef;
 
-pub use alphabet::{Affine, Alphabet, Exclusions, Shape};
+pub use alphabet::{may_hold, Affine, Alphabet, Exclusions, Shape};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 pub use reading::Reader;
+pub use warnings::warnings;
 
 use crate::logic::{NamedProduct, Nnf, Predicate, Program, Spec};
 use construct::{construct, ConstructionLimit};

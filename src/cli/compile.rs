@@ -22,6 +22,20 @@ pub(crate) fn compile_one(
     crate::scenario::compile_checked(source.name, source.text, program, spec, options).map_err(report)
 }
 
+/// Shows the compiled specs' warnings on stderr, each once (a pred that several specs
+/// use is one warning).
+pub(crate) fn warn(source: &SpecSource<'_>, program: &Program, specs: &[(&crate::logic::Spec, &CompiledSpec)]) {
+    let mut seen = std::collections::HashSet::new();
+    let fresh: Vec<crate::syntax::Diagnostic> = specs
+        .iter()
+        .flat_map(|(spec, compiled)| crate::automaton::warnings(program, spec, compiled))
+        .filter(|d| seen.insert((d.code, d.primary.span)))
+        .collect();
+    if !fresh.is_empty() {
+        crate::syntax::emit(source.name, source.text, &fresh);
+    }
+}
+
 pub(crate) fn run(
     path: &Path,
     spec: Option<&str>,
@@ -42,7 +56,8 @@ pub(crate) fn run(
     let program = &file.program;
     let selected = select(program, path, spec)?;
     let compiled: Vec<CompiledSpec> =
-        selected.into_iter().map(|s| compile_one(&file.source(), program, s, options)).collect::<Result<_, _>>()?;
+        selected.iter().map(|s| compile_one(&file.source(), program, s, options)).collect::<Result<_, _>>()?;
+    warn(&file.source(), program, &selected.iter().copied().zip(&compiled).collect::<Vec<_>>());
     let emit = emit.unwrap_or(match output {
         Some(p) if p.extension().is_some_and(|e| e == "json") => Emit::Json,
         _ => Emit::Text,

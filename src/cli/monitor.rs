@@ -4,7 +4,7 @@ use std::path::Path;
 
 use serde_json::json;
 
-use super::compile::{compile_one, select};
+use super::compile::{compile_one, select, warn};
 use super::trace::read_trace;
 use super::{load_program, print_stdout, Reported};
 use crate::automaton::{CompiledSpec, StateId};
@@ -59,6 +59,7 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     let checked = selected[0];
     let options = crate::automaton::CompileOptions { alphabet: args.alphabet, ..Default::default() };
     let spec = compile_one(&file.source(), program, checked, &options)?;
+    warn(&file.source(), program, &[(checked, &spec)]);
     let trace = read_trace(args.trace, &spec.state)?;
     let dim = spec.state.len();
     let n = trace.steps;

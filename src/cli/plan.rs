@@ -7,11 +7,20 @@ use std::path::Path;
 use super::{print_stdout, report, Reported};
 use crate::automaton::Alphabet;
 use crate::planner::After;
-use crate::scenario::{rho, setup, Setup};
+use crate::scenario::{rho, Setup};
 
 /// A progress bar on stderr (indicatif) when asked to; the caller asks only when
 /// stderr is a terminal, so pipes and `--json` output stay clean. indicatif limits how
 /// often it redraws, so updating it at every control step costs next to nothing.
+/// Reads a scenario and everything it names, and shows the spec's warnings on stderr.
+pub(crate) fn setup(path: &Path, alphabet: Option<crate::automaton::Alphabet>) -> Result<Setup, Reported> {
+    let setup = crate::scenario::setup(path, alphabet).map_err(report)?;
+    for w in &setup.warnings {
+        eprint!("{w}");
+    }
+    Ok(setup)
+}
+
 pub(crate) fn progress_printer(show: bool, total: usize) -> impl FnMut(usize) {
     let bar = show.then(|| {
         let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
@@ -77,7 +86,7 @@ fn write_out(dir: &Path, setup: &Setup, states: &[f64], controls: &[f64], title:
 }
 
 pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
-    let setup = setup(path, alphabet).map_err(report)?;
+    let setup = setup(path, alphabet)?;
     let (outcome, starts) = crate::scenario::open(&setup).map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
@@ -128,7 +137,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
 }
 
 pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
-    let setup = setup(path, alphabet).map_err(report)?;
+    let setup = setup(path, alphabet)?;
     let show = !json && std::io::stderr().is_terminal();
     let mut progress = progress_printer(show, setup.scenario.mpc.steps);
     let (run, wall_ms) = crate::scenario::closed(&setup, &mut progress).map_err(|e| {

@@ -12,9 +12,10 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use super::picture::{planar_marked, Mark};
+use super::plan::setup;
 use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
-use crate::scenario::{portfolio_from, rho, setup, Setup};
+use crate::scenario::{portfolio_from, rho, Setup};
 use crate::semiring::{Boolean, MaxMin, MaxPlus, SemiringName, SoftMaxPlus};
 
 /// One axis of the grid: `NAME=LO:HI:COUNT`.

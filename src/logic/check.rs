@@ -146,7 +146,7 @@ struct Checker<'a> {
     params: Vec<Param>,
     defs: Vec<Option<Expr>>,
     preds: Vec<Option<Formula<Atom>>>,
-    pred_names: Vec<String>,
+    pred_names: Vec<(String, Span)>,
     specs: Vec<(String, Span, Option<Formula<Atom>>)>,
     /// The item being checked (between items, the next one): its index in the file.
     current_item: usize,
@@ -240,7 +240,7 @@ impl<'a> Checker<'a> {
                 let idx = self.preds.len();
                 if self.declare(name, Kind::Pred, idx) {
                     self.preds.push(lowered);
-                    self.pred_names.push(name.text.clone());
+                    self.pred_names.push((name.text.clone(), name.span));
                 }
             }
             Item::Spec { name, body, span } => {

@@ -33,6 +33,8 @@ pub struct Program {
 #[derive(Clone, Debug)]
 pub struct NamedPred {
     pub name: String,
+    /// Where its name is written.
+    pub span: Span,
     pub atoms: Vec<Expr>,
 }
 

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{bad_value, load, Scenario, ScenarioError};
-use crate::automaton::{compile_spec, Alphabet, CompileOptions, CompiledSpec};
+use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec};
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{CheckError, CheckOptions, Program, Spec};
 use crate::planner::{After, Init, Method};
@@ -111,6 +111,9 @@ pub struct Setup {
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
     pub dt: f64,
+    /// The spec's warnings (docs/language.md's W codes), rendered with their place:
+    /// the caller shows them (stderr, Python's `warnings`); the run goes on.
+    pub warnings: Vec<String>,
 }
 
 /// Reads a scenario and everything it names, validating each value.
@@ -294,5 +297,7 @@ pub fn setup_from(
             format!("would need about {} MB, more than the {} MB specc plans in", bytes >> 20, MEMORY_LIMIT >> 20),
         ));
     }
-    Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, mpc_after, u_min, u_max, dt })
+    let found = warnings(&program, &checked, &spec);
+    let warnings = if found.is_empty() { Vec::new() } else { vec![crate::syntax::render(&spec_name, &source, &found)] };
+    Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, mpc_after, u_min, u_max, dt, warnings })
 }

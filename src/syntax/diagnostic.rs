@@ -11,11 +11,21 @@ pub struct Label {
     pub message: String,
 }
 
-/// An error in a spec file, with where it is and what would fix it.
+/// Whether a diagnostic stops the run (an error) or only tells (a warning: the exit
+/// status stays what it was).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
+pub enum Severity {
+    #[default]
+    Error,
+    Warning,
+}
+
+/// An error (or a warning) in a spec file, with where it is and what would fix it.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Diagnostic {
-    /// Stable code such as `E0101`; `docs/language.md` lists them.
+    /// Stable code such as `E0101` or `W0801`; `docs/language.md` lists them.
     pub code: &'static str,
+    pub severity: Severity,
     pub message: String,
     pub primary: Label,
     pub secondary: Vec<Label>,
@@ -26,11 +36,17 @@ impl Diagnostic {
     pub fn new(code: &'static str, message: impl Into<String>, span: Span, label: impl Into<String>) -> Self {
         Diagnostic {
             code,
+            severity: Severity::Error,
             message: message.into(),
             primary: Label { span, message: label.into() },
             secondary: Vec::new(),
             help: Vec::new(),
         }
+    }
+
+    /// A warning: said, and the run goes on.
+    pub fn warning(code: &'static str, message: impl Into<String>, span: Span, label: impl Into<String>) -> Self {
+        Diagnostic { severity: Severity::Warning, ..Diagnostic::new(code, message, span, label) }
     }
 
     pub fn with_secondary(mut self, span: Span, message: impl Into<String>) -> Self {

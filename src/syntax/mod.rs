@@ -11,7 +11,7 @@ mod print;
 mod render;
 mod syntax_error;
 
-pub use diagnostic::{closest, Diagnostic, Diagnostics, Label};
+pub use diagnostic::{closest, Diagnostic, Diagnostics, Label, Severity};
 pub use parser::{parse, parse_into, Limits};
 pub use print::{print_expr, print_file};
 pub use render::{emit, render};

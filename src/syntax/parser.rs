@@ -79,7 +79,7 @@ pub fn parse_into<T>(
     let items = items_of(source, limits.max_ast_depth).map_err(|e| match e {
         // Parsed again with pest's attempt tracking on; see pest_error.
         ItemsError::Syntax(e) => vec![pest_error(*e, source)],
-        ItemsError::Walk(d) => vec![d],
+        ItemsError::Walk(d) => vec![*d],
     })?;
     let mut value = start();
     visit(&mut value, items);
@@ -90,7 +90,7 @@ pub fn parse_into<T>(
 /// found an item nested too deeply).
 pub(super) enum ItemsError {
     Syntax(Box<pest::error::Error<Rule>>),
-    Walk(Diagnostic),
+    Walk(Box<Diagnostic>),
 }
 
 /// The items of a whole file, or of a piece of one (`pieces`).
@@ -102,7 +102,7 @@ pub(super) fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, It
         if pair.as_rule() == Rule::EOI {
             break;
         }
-        items.push(item(pair).map_err(|d| ItemsError::Walk(*d))?);
+        items.push(item(pair).map_err(ItemsError::Walk)?);
     }
     check_depth(&items, max_ast_depth).map_err(ItemsError::Walk)?;
     Ok(items)
@@ -505,7 +505,7 @@ fn bracket_depth_exceeded(source: &str, limit: usize) -> Option<(usize, usize)> 
 }
 
 /// Refuses ASTs deeper than `limit`, walking with an explicit stack.
-fn check_depth(items: &[Item], limit: usize) -> Result<(), Diagnostic> {
+fn check_depth(items: &[Item], limit: usize) -> Result<(), Box<Diagnostic>> {
     let mut stack: Vec<(&Expr, usize)> = Vec::new();
     for item in items {
         match item {
@@ -514,13 +514,15 @@ fn check_depth(items: &[Item], limit: usize) -> Result<(), Diagnostic> {
         }
         while let Some((e, depth)) = stack.pop() {
             if depth > limit {
-                return Err(Diagnostic::new(
-                    "E0002",
-                    format!("this formula nests more than {limit} operators deep"),
-                    Span { start: e.span.start, end: e.span.start.saturating_add(1).min(e.span.end.max(e.span.start + 1)) },
-                    format!("nesting level {} starts here", limit + 1),
-                )
-                .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow"));
+                return Err(Box::new(
+                    Diagnostic::new(
+                        "E0002",
+                        format!("this formula nests more than {limit} operators deep"),
+                        Span { start: e.span.start, end: e.span.start.saturating_add(1).min(e.span.end.max(e.span.start + 1)) },
+                        format!("nesting level {} starts here", limit + 1),
+                    )
+                    .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow"),
+                ));
             }
             e.for_each_child(|child| stack.push((child, depth + 1)));
         }

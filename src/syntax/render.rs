@@ -7,7 +7,7 @@ use codespan_reporting::term::{self, termcolor};
 
 use std::borrow::Cow;
 
-use super::Diagnostic;
+use super::{Diagnostic, Severity};
 
 /// Renders diagnostics of one file, colourless, as they appear on stderr.
 pub fn render(file_name: &str, source: &str, diagnostics: &[Diagnostic]) -> String {
@@ -62,11 +62,14 @@ fn write(out: &mut dyn termcolor::WriteColor, file_name: &str, source: &str, dia
         };
         let mut labels = vec![ReportLabel::primary((), clamp(d.primary.span.range())).with_message(visible(&d.primary.message))];
         labels.extend(d.secondary.iter().map(|l| ReportLabel::secondary((), clamp(l.span.range())).with_message(visible(&l.message))));
-        let report = Report::error()
-            .with_code(d.code)
-            .with_message(visible(&d.message))
-            .with_labels(labels)
-            .with_notes(d.help.iter().map(|h| format!("help: {}", visible(h))).collect());
+        let report = match d.severity {
+            Severity::Error => Report::error(),
+            Severity::Warning => Report::warning(),
+        }
+        .with_code(d.code)
+        .with_message(visible(&d.message))
+        .with_labels(labels)
+        .with_notes(d.help.iter().map(|h| format!("help: {}", visible(h))).collect());
         // Writing to stderr or a buffer fails only if the stream is gone; nothing
         // useful can be done about that here.
         let _ = term::emit(out, &config, &file, &report);

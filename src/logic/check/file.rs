@@ -88,7 +88,8 @@ impl Checker<'_> {
             self.diags.sort_by_key(|d| d.primary.span.start);
             return Err(CheckError::Source(self.diags));
         }
-        let preds: Vec<(String, Formula<Atom>)> = std::mem::take(&mut self.pred_names)
+        let (pred_names, pred_spans): (Vec<String>, Vec<Span>) = std::mem::take(&mut self.pred_names).into_iter().unzip();
+        let preds: Vec<(String, Formula<Atom>)> = pred_names
             .into_iter()
             .zip(std::mem::take(&mut self.preds))
             .map(|(name, f)| (name, f.expect("no diagnostics, so every pred lowered")))
@@ -117,10 +118,11 @@ impl Checker<'_> {
             .collect();
         let preds = preds
             .into_iter()
-            .map(|(name, f)| {
+            .zip(pred_spans)
+            .map(|((name, f), span)| {
                 let mut atoms = Vec::new();
                 f.into_atoms(&mut atoms);
-                NamedPred { name, atoms: atoms.into_iter().map(|a| a.mu).collect() }
+                NamedPred { name, span, atoms: atoms.into_iter().map(|a| a.mu).collect() }
             })
             .collect();
         Ok(Program { state: self.state, params: self.params, specs, preds })
