@@ -28,7 +28,24 @@ fn phi1_and_phi2_open_loop_plans_are_accepted_with_nonnegative_robustness() {
         assert_eq!(j["t_star"], j["iterations"], "{scene}: planning stops at t*");
         assert_eq!(j["controls"].as_array().unwrap().len(), horizon * 2);
         assert!(j["wall_ms"].as_f64().unwrap() > 0.0);
+        let t = &j["trajectory"];
+        assert_eq!(t["states"].as_array().unwrap().len(), horizon + 1, "{scene}: x_0 .. x_H as rows");
+        assert_eq!(t["controls"].as_array().unwrap().len(), horizon);
+        assert_eq!(t["state"].as_array().unwrap().len(), t["states"][0].as_array().unwrap().len(), "{scene}: a name per column");
+        assert_eq!(t["controls"][0][1], j["controls"][1], "{scene}: the rows are the flat controls");
     }
+}
+
+/// A plan that fails says what it went through and what to try.
+#[test]
+fn a_failed_plan_says_why_and_what_to_try() {
+    let text = std::fs::read_to_string(example("phi1.toml")).unwrap().replace("horizon = 50", "horizon = 12");
+    let p = std::env::temp_dir().join(format!("specc-short-{}.toml", std::process::id()));
+    std::fs::write(&p, text.replace("\"phi1.spec\"", &format!("{:?}", example("phi1.spec")))).unwrap();
+    let o = specc(&["plan", p.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("not satisfied") && out.contains("plateau steps") && out.contains("try: "), "{out}");
+    assert!(out.contains("more than 12 steps"), "twelve steps cannot visit three regions for six samples each: {out}");
 }
 
 #[test]
@@ -70,9 +87,10 @@ fn plans_are_deterministic_for_a_seed() {
 fn mpc_reports_the_closed_loop_and_writes_csv_and_svg() {
     let out = std::env::temp_dir().join(format!("specc-mpc-{}", std::process::id()));
     let j = json(&specc(&["mpc", &example("phi1-mpc.toml"), "--json", "--out", out.to_str().unwrap()]));
-    for key in ["satisfied", "t_star", "iterations", "weight", "robustness", "wall_ms", "step_ms"] {
+    for key in ["satisfied", "t_star", "iterations", "weight", "robustness", "wall_ms", "step_ms", "trajectory"] {
         assert!(j.get(key).is_some(), "missing {key}");
     }
+    assert_eq!(j["trajectory"]["states"].as_array().unwrap().len(), 51);
     assert_eq!(j["step_ms"].as_array().unwrap().len(), 50);
     assert_eq!(j["iterations"], 50 * 60, "steps x updates per step");
     assert_eq!(j["satisfied"], true);

@@ -5,6 +5,7 @@ use std::path::Path;
 use serde_json::json;
 
 use super::compile::{compile_one, select, warn};
+use super::plan::rounded;
 use super::trace::read_trace;
 use super::{load_program, print_stdout, Reported};
 use crate::automaton::{CompiledSpec, StateId};
@@ -93,11 +94,13 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
         print_stdout(&format!("{out}\n"))
     } else {
         let mut text = format!(
-            "spec {}: {} after {n} steps\n  robustness {rho}\n  weight ({}, margin {}) {weight}\n",
+            "spec {}: {} after {n} steps\n  robustness {}\n  weight ({}, margin {}) {}\n",
             spec.name,
             if accepted { "accepted" } else { "rejected" },
+            rounded(rho),
             args.semiring.as_str(),
-            args.margin
+            args.margin,
+            rounded(weight)
         );
         if args.explain {
             text.push_str(&explain(&spec, &mu, &run));

@@ -109,8 +109,8 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
         print_stdout(&format!("{j}\n"))
     } else {
         let t = p.t_star.map_or("never within the iterations".to_string(), |t| t.to_string());
-        print_stdout(&format!(
-            "{} open loop ({}, {} alphabet, {}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {r}\n  start: {} (of {} run, {} in the portfolio)\n",
+        let mut text = format!(
+            "{} open loop ({}, {} alphabet, {}, {} steps of {}): {}\n  t* {t}, {} updates ({}), {:.3} ms per iteration, {:.1} ms in all\n  weight {}, robustness {}\n  start: {} (of {} run, {} in the portfolio)\n",
             setup.spec.name,
             setup.semiring.as_str(),
             setup.spec.automaton.alphabet().name(),
@@ -120,6 +120,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
             if p.satisfied { "satisfied" } else { "not satisfied" },
             p.iterations,
             match p.after {
+                _ if p.t_star.is_none() => "no t* to stop at".to_string(),
                 After::Stop => "stopped at t*".to_string(),
                 After::Margin(m) => format!("went on for margin {m} after t*"),
                 After::Effort(c) => format!("went on for less control effort (weight {c}) after t*"),
@@ -128,11 +129,57 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
             },
             per_iteration,
             outcome.wall_ms,
-            p.weight,
+            rounded(p.weight),
+            rounded(r),
             starts.winner.label(),
             starts.ran,
             starts.starts
-        ))
+        );
+        if !p.satisfied {
+            text.push_str(&why_not(p, setup.scenario.plan.horizon));
+        }
+        print_stdout(&text)
+    }
+}
+
+/// What a failed plan went through, and the one change most likely to help.
+fn why_not(p: &crate::planner::Plan, horizon: usize) -> String {
+    let updates = p.weights.len().saturating_sub(1).max(1);
+    let best = p.weights.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let at = p.weights.iter().position(|&w| w == best).unwrap_or(0);
+    // Still improving: the last tenth of the run raised the best weight.
+    let tail = p.weights.len() - (p.weights.len() / 10).max(1);
+    let before = p.weights[..tail].iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let improving = best > before + 1e-9 * before.abs().max(1.0);
+    let plateau = p.plateau_steps as f64 / updates as f64;
+    let hint = if plateau > 0.5 {
+        format!("most updates found no gradient: the task may need more than {horizon} steps (`[plan] horizon`), or a start nearer the regions (`[optimizer] starts`, `init`)")
+    } else if improving {
+        "the weight was still rising: more iterations (`[optimizer] iterations`)".to_string()
+    } else {
+        format!("the weight had stopped rising: a longer horizon than {horizon} (`[plan] horizon`) or more starts (`[optimizer] starts`)")
+    };
+    format!(
+        "  best weight {} at update {at}; {} of {updates} updates were plateau steps ({:.0}%); {}\n  try: {hint}\n",
+        rounded(best),
+        p.plateau_steps,
+        100.0 * plateau,
+        if improving { "still improving at the end" } else { "not improving at the end" },
+    )
+}
+
+/// A weight or robustness as the tolerance reads it: four decimals, trailing zeros
+/// dropped (`0.1176`, `0.0006`, `-2`); the JSON keeps every digit.
+pub(crate) fn rounded(v: f64) -> String {
+    if !v.is_finite() {
+        return v.to_string();
+    }
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
     }
 }
 
@@ -159,7 +206,7 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
         print_stdout(&format!("{j}\n"))
     } else {
         print_stdout(&format!(
-            "{} closed loop ({}, {} alphabet, {} steps, horizon {}, {} updates a step): {}\n  robustness {r}, weight {}\n  {:.3} ms per control step (max {:.3}), {:.1} ms in all for {:.1} s of motion ({:.1}x real time)\n",
+            "{} closed loop ({}, {} alphabet, {} steps, horizon {}, {} updates a step): {}\n  robustness {}, weight {}\n  {:.3} ms per control step (max {:.3}), {:.1} ms in all for {:.1} s of motion ({:.1}x real time)\n",
             setup.spec.name,
             setup.semiring.as_str(),
             setup.spec.automaton.alphabet().name(),
@@ -167,7 +214,8 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
             setup.scenario.mpc.horizon,
             setup.scenario.mpc.iterations,
             if run.satisfied { "satisfied" } else { "not satisfied" },
-            run.weight,
+            rounded(r),
+            rounded(run.weight),
             mean,
             max,
             wall_ms,

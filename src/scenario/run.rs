@@ -163,6 +163,20 @@ pub fn open_summary(setup: &Setup, outcome: &OpenOutcome, starts: &PortfolioPlan
         "horizon": setup.scenario.plan.horizon,
         "controls": p.controls,
         "weights": p.weights.iter().map(|w| finite(*w)).collect::<Vec<_>>(),
+        "trajectory": trajectory(setup, &p.states, &p.controls),
+    })
+}
+
+/// The states and controls as rows under named columns: `states` has one row per
+/// sample (the start first), `controls` one per step.
+pub fn trajectory(setup: &Setup, states: &[f64], controls: &[f64]) -> serde_json::Value {
+    let (n, m) = (setup.dynamics.state_dim().max(1), setup.dynamics.control_dim().max(1));
+    let rows = |v: &[f64], width: usize| v.chunks(width).map(|r| r.iter().map(|x| finite(*x)).collect::<Vec<_>>()).collect::<Vec<_>>();
+    serde_json::json!({
+        "state": setup.spec.state,
+        "control": setup.dynamics.control_names(),
+        "states": rows(states, n),
+        "controls": rows(controls, m),
     })
 }
 
@@ -185,5 +199,6 @@ pub fn closed_summary(setup: &Setup, run: &ClosedLoop, wall_ms: f64, rho: f64) -
         "max_ms_per_step": max,
         "real_time_ms": setup.scenario.mpc.steps as f64 * setup.dt * 1e3,
         "step_ms": run.step_ms,
+        "trajectory": trajectory(setup, &run.states, &run.controls),
     })
 }
