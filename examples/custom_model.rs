@@ -58,8 +58,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let plan = open_loop(&mut objective, &[-1.0, -1.0, 0.0], &q, Some(spec.automaton.initial()), &config);
     let last = &plan.states[plan.states.len() - 3..];
     println!(
-        "satisfied: {} after {:?} updates; weight {}; final pose ({:.2}, {:.2}, {:.2})",
-        plan.satisfied, plan.t_star, plan.weight, last[0], last[1], last[2]
+        "satisfied: {} (t* {}); weight {:.3}; final pose ({:.2}, {:.2}, {:.2})",
+        plan.satisfied,
+        plan.t_star.map_or("never".to_string(), |t| format!("{t} updates")),
+        plan.weight,
+        last[0],
+        last[1],
+        last[2]
     );
     Ok(())
 }

@@ -33,7 +33,9 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Parse and check a spec file (exit 0 when it is well formed, 1 otherwise).
+    #[command(after_help = "Example:\n  specc check examples/phi1.spec --param r=0.3")]
     Check {
+        /// The spec file (docs/language.md).
         file: PathBuf,
         /// Override a `param` of the file: NAME=VALUE.
         #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
@@ -43,7 +45,11 @@ pub enum Command {
         json: bool,
     },
     /// Compile specs into minimal symbolic automata.
+    #[command(
+        after_help = "Examples:\n  specc compile examples/phi1.spec                      # the listing, guards by name\n  specc compile examples/phi1.spec -o phi1.json         # what a planner loads\n  specc compile examples/phi2.spec --emit dot | dot -Tsvg > phi2.svg"
+    )]
     Compile {
+        /// The spec file (docs/language.md).
         file: PathBuf,
         /// Compile only this spec (default: every spec of the file).
         #[arg(long)]
@@ -69,7 +75,11 @@ pub enum Command {
         alphabet: Option<Alphabet>,
     },
     /// Monitor a trace: verdict, STL robustness and automaton weight.
+    #[command(
+        after_help = "Example:\n  specc plan examples/phi1.toml --out out/phi1\n  specc monitor examples/phi1.spec --trace out/phi1/trajectory.csv --explain"
+    )]
     Monitor {
+        /// The spec file (docs/language.md).
         file: PathBuf,
         /// The spec to monitor (may be left out when the file has one).
         #[arg(long)]
@@ -77,16 +87,19 @@ pub enum Command {
         /// CSV: a header naming state components, then one row per step.
         #[arg(long)]
         trace: PathBuf,
+        /// Override a `param` of the file: NAME=VALUE.
         #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
         params: Vec<(String, f64)>,
         /// boolean, max-min, max-plus or soft-max-plus.
         #[arg(long, default_value = "max-plus", value_parser = parse_semiring)]
         semiring: SemiringName,
+        /// Count a predicate as holding only where mu >= MARGIN (the weight's margin).
         #[arg(long, default_value_t = 0.0)]
         margin: f64,
         /// Temperature of soft-max-plus.
         #[arg(long, default_value_t = 0.05)]
         tau: f64,
+        /// Print one JSON object on stdout (with --explain, the run's states).
         #[arg(long)]
         json: bool,
         /// Show the run through the automaton step by step.
@@ -97,8 +110,11 @@ pub enum Command {
         alphabet: Option<Alphabet>,
     },
     /// Plan open loop on a scenario (paper Alg. 1).
+    #[command(after_help = "Example:\n  specc plan examples/phi2.toml --out out/phi2   # t*, plan, trajectory.csv and .svg")]
     Plan {
+        /// The scenario file (docs/scenarios.md): spec, model, horizon, optimiser.
         scenario: PathBuf,
+        /// Print one JSON object on stdout: the outcome, the weights, the trajectory.
         #[arg(long)]
         json: bool,
         /// Write trajectory.csv and trajectory.svg here.
@@ -110,8 +126,11 @@ pub enum Command {
         alphabet: Option<Alphabet>,
     },
     /// Run receding-horizon control on a scenario (paper Alg. 2).
+    #[command(after_help = "Example:\n  specc mpc examples/phi1-mpc.toml --out out/phi1-mpc")]
     Mpc {
+        /// The scenario file (docs/scenarios.md) with its `[mpc]` table.
         scenario: PathBuf,
+        /// Print one JSON object on stdout: the outcome, step times, the trajectory.
         #[arg(long)]
         json: bool,
         /// Write trajectory.csv and trajectory.svg here.
@@ -123,9 +142,9 @@ pub enum Command {
         alphabet: Option<Alphabet>,
     },
     /// Plan one scenario from a grid of initial states, in parallel, and summarise.
-    ///
-    /// Example: specc sweep examples/phi1.toml --x0-grid x=-2:2:20 --x0-grid y=-2:2:20 --out out/sweep
+    #[command(after_help = "Example:\n  specc sweep examples/phi1.toml --x0-grid x=-2:2:20 --x0-grid y=-2:2:20 --out out/sweep")]
     Sweep {
+        /// The scenario file (docs/scenarios.md) whose x0 the grid replaces.
         scenario: PathBuf,
         /// A grid axis over one state component: NAME=LO:HI:COUNT (repeat for more axes;
         /// the other components keep the scenario's x0).
@@ -142,6 +161,7 @@ pub enum Command {
         alphabet: Option<Alphabet>,
     },
     /// Reproduce the paper's Table I: every method on every benchmark scene.
+    #[command(after_help = "Examples:\n  specc bench --quick\n  specc bench --filter phi1/open --json")]
     Bench {
         /// Print every cell as one JSON object on stdout.
         #[arg(long)]
@@ -312,5 +332,22 @@ fn cmd_check(path: &Path, params: Vec<(String, f64)>, json: bool) -> Result<(), 
         }
         text.push_str(&format!("{}: ok\n", path.display()));
         print_stdout(&text)
+    }
+}
+
+#[cfg(test)]
+mod help_tests {
+    use clap::CommandFactory;
+
+    /// `--help` teaches: every argument says what it is, every subcommand shows a use.
+    #[test]
+    fn every_argument_is_described_and_every_subcommand_has_an_example() {
+        for sub in super::Cli::command().get_subcommands() {
+            let example = sub.get_after_help().map(|h| h.to_string()).unwrap_or_default();
+            assert!(example.contains(&format!("specc {}", sub.get_name())), "{}: no example", sub.get_name());
+            for arg in sub.get_arguments().filter(|a| !matches!(a.get_id().as_str(), "help" | "version")) {
+                assert!(arg.get_help().is_some(), "{} {}: no description", sub.get_name(), arg.get_id());
+            }
+        }
     }
 }

@@ -242,12 +242,48 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
     for p in states.chunks(n) {
         let _ = writeln!(out, "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"2\" fill=\"black\"/>", sx(p[0]), sy(p[1]));
     }
-    if let Some(p) = states.chunks(n).next() {
-        let _ = writeln!(out, "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"6\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">start</text>", sx(p[0]), sy(p[1]), sx(p[0]) + 8.0, sy(p[1]) - 8.0);
+    let screen: Vec<(f64, f64)> = states.chunks(n).map(|p| (sx(p[0]), sy(p[1]))).collect();
+    arrows(&mut out, &screen);
+    if let (Some(&(ax, ay)), Some(&(bx, by))) = (screen.first(), screen.last()) {
+        let _ = writeln!(out, "<circle cx=\"{ax:.2}\" cy=\"{ay:.2}\" r=\"6\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">start</text>", ax + 8.0, ay - 8.0);
+        if screen.len() > 1 {
+            let _ = writeln!(out, "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"10\" height=\"10\" fill=\"black\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">end</text>", bx - 5.0, by - 5.0, bx + 8.0, by + 16.0);
+        }
     }
     let _ = writeln!(out, "<text x=\"5\" y=\"{}\" font-size=\"14\">{}</text>", height - 8.0, escape(title));
     out.push_str("</svg>\n");
     out
+}
+
+/// Arrowheads at six places along a path (in screen coordinates), pointing the way it
+/// goes; segments too short to have a direction are skipped.
+fn arrows(out: &mut String, path: &[(f64, f64)]) {
+    const PLACES: usize = 6;
+    if path.len() < 3 {
+        return;
+    }
+    for j in 1..=PLACES {
+        let k = (path.len() - 1) * j / (PLACES + 1);
+        let ((ax, ay), (bx, by)) = (path[k], path[k + 1]);
+        let (dx, dy) = (bx - ax, by - ay);
+        let len = (dx * dx + dy * dy).sqrt();
+        if len < 1.0 {
+            continue;
+        }
+        let (ux, uy) = (dx / len, dy / len);
+        let (mx, my) = ((ax + bx) / 2.0, (ay + by) / 2.0);
+        let (tip, back, half) = ((mx + 5.0 * ux, my + 5.0 * uy), (mx - 4.0 * ux, my - 4.0 * uy), 4.0);
+        let _ = writeln!(
+            out,
+            "<polygon points=\"{:.2},{:.2} {:.2},{:.2} {:.2},{:.2}\" fill=\"black\"/>",
+            tip.0,
+            tip.1,
+            back.0 - half * uy,
+            back.1 + half * ux,
+            back.0 + half * uy,
+            back.1 - half * ux
+        );
+    }
 }
 
 fn escape(s: &str) -> String {
