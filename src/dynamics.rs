@@ -16,6 +16,13 @@ pub trait Dynamics: Send + Sync {
     fn control_names(&self) -> Vec<String>;
     fn state_dim(&self) -> usize;
     fn control_dim(&self) -> usize;
+    /// The control that brings the model to rest soonest from `x` (before the caller
+    /// clamps it to the bounds), written into `u`; false when the model has no rest to
+    /// come to (a car following a lead), which is the default. What a closed loop
+    /// applies once its spec is satisfied (`[mpc] satisfied = "hold"`).
+    fn rest(&self, _x: &[f64], _u: &mut [f64]) -> bool {
+        false
+    }
     /// `next = f(x, u)`.
     fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]);
     /// `fx = df/dx` (n x n) and `fu = df/du` (n x m), row-major.
@@ -74,6 +81,11 @@ impl Dynamics for SingleIntegrator {
     fn control_dim(&self) -> usize {
         2
     }
+    /// Zero velocity is rest.
+    fn rest(&self, _x: &[f64], u: &mut [f64]) -> bool {
+        u.fill(0.0);
+        true
+    }
     fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]) {
         next[0] = x[0] + self.dt * u[0];
         next[1] = x[1] + self.dt * u[1];
@@ -114,6 +126,12 @@ impl Dynamics for Unicycle {
     }
     fn control_dim(&self) -> usize {
         2
+    }
+    /// Braking: the accelerations that take v and omega to zero in one step.
+    fn rest(&self, p: &[f64], u: &mut [f64]) -> bool {
+        u[0] = -p[3] / self.dt;
+        u[1] = -p[4] / self.dt;
+        true
     }
     fn step(&self, p: &[f64], u: &[f64], next: &mut [f64]) {
         let (s, c) = p[2].sin_cos();

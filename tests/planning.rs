@@ -92,7 +92,8 @@ fn mpc_reports_the_closed_loop_and_writes_csv_and_svg() {
     }
     assert_eq!(j["trajectory"]["states"].as_array().unwrap().len(), 51);
     assert_eq!(j["step_ms"].as_array().unwrap().len(), 50);
-    assert_eq!(j["iterations"], 50 * 60, "steps x updates per step");
+    let held = j["held_steps"].as_u64().unwrap();
+    assert_eq!(j["iterations"].as_u64().unwrap(), (50 - held) * 60, "steps solved x updates per step");
     assert_eq!(j["satisfied"], true);
     let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
@@ -107,6 +108,26 @@ fn mpc_reports_the_closed_loop_and_writes_csv_and_svg() {
     let m = json(&specc(&["monitor", &example("phi1.spec"), "--trace", out.join("trajectory.csv").to_str().unwrap(), "--json"]));
     assert_eq!(m["accepted"], j["satisfied"]);
     assert_eq!(m["robustness"], j["robustness"]);
+}
+
+/// Once the spec stays satisfied the robot comes to rest (the default), rather than
+/// drifting on with its last control; `satisfied = "continue"` solves every step.
+#[test]
+fn a_satisfied_closed_loop_holds_at_rest() {
+    for (scene, [x0, x1, y0, y1]) in [("phi1-mpc.toml", [0.8, 1.2, 0.8, 1.2]), ("phi2-mpc.toml", [-1.0, -0.7, -0.2, 0.5])] {
+        let j = json(&specc(&["mpc", &example(scene), "--json"]));
+        assert_eq!((j["satisfied"].as_bool(), j["satisfied_then"].as_str()), (Some(true), Some("hold")), "{scene}");
+        assert!(j["held_steps"].as_u64().unwrap() > 0, "{scene}");
+        let states = j["trajectory"]["states"].as_array().unwrap();
+        let last = &states[states.len() - 1];
+        let (x, y) = (last[0].as_f64().unwrap(), last[1].as_f64().unwrap());
+        assert!(x0 <= x && x <= x1 && y0 <= y && y <= y1, "{scene}: ends in the last region it had to reach, at ({x}, {y})");
+    }
+    let text = std::fs::read_to_string(example("phi1-mpc.toml")).unwrap().replace("[mpc]", "[mpc]\nsatisfied = \"continue\"");
+    let p = std::env::temp_dir().join(format!("specc-continue-{}.toml", std::process::id()));
+    std::fs::write(&p, text.replace("\"phi1.spec\"", &format!("{:?}", example("phi1.spec")))).unwrap();
+    let j = json(&specc(&["mpc", p.to_str().unwrap(), "--json"]));
+    assert_eq!((j["satisfied"].as_bool(), j["held_steps"].as_u64()), (Some(true), Some(0)));
 }
 
 #[test]
@@ -286,14 +307,17 @@ fn non_finite_and_huge_scenario_numbers_are_bad_input() {
 }
 
 /// `[model] x_min / x_max` join `G (x_min <= x <= x_max)` to the task: phi1's closed
-/// loop, which drifts to x > 10 after satisfying the spec, now ends inside the box.
+/// loop, which (solving on after satisfying the spec) drifts to x > 10, now ends
+/// inside the box.
 #[test]
 fn workspace_bounds_keep_the_closed_loop_inside() {
     let dir = std::env::temp_dir().join(format!("specc-workspace-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let spec_file = example("phi1.spec").replace('\\', "/");
-    let shipped =
-        std::fs::read_to_string(example("phi1-mpc.toml")).unwrap().replace("file = \"phi1.spec\"", &format!("file = \"{spec_file}\""));
+    let shipped = std::fs::read_to_string(example("phi1-mpc.toml"))
+        .unwrap()
+        .replace("file = \"phi1.spec\"", &format!("file = \"{spec_file}\""))
+        .replace("[mpc]", "[mpc]\nsatisfied = \"continue\"");
     let last_x = |scenario: &str, name: &str| -> f64 {
         let p = dir.join(format!("{name}.toml"));
         std::fs::write(&p, scenario).unwrap();

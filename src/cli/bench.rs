@@ -167,6 +167,9 @@ fn scene_setup(file: &str, settings: Settings, alphabet: Alphabet, budget: &Budg
         scenario.optimizer.method = PAPER_OPTIMISER.into();
         scenario.mpc.iterations = PAPER_MPC_ITERATIONS;
     }
+    // Every closed loop solves at every step, as the STL baselines do, so that the
+    // time per step compares like with like (holding after success would skip solves).
+    scenario.mpc.satisfied = "continue".into();
     scenario.objective.alphabet = Some(alphabet.name().into());
     let mut note = None;
     if scenario.mpc.steps > budget.max_steps {

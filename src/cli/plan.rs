@@ -206,7 +206,7 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
         print_stdout(&format!("{j}\n"))
     } else {
         print_stdout(&format!(
-            "{} closed loop ({}, {} alphabet, {} steps, horizon {}, {} updates a step): {}\n  robustness {}, weight {}\n  {:.3} ms per control step (max {:.3}), {:.1} ms in all for {:.1} s of motion ({:.1}x real time)\n",
+            "{} closed loop ({}, {} alphabet, {} steps, horizon {}, {} updates a step): {}\n  robustness {}, weight {}\n  {:.3} ms per control step (max {:.3}), {:.1} ms in all for {:.1} s of motion ({:.1}x real time)\n{}",
             setup.spec.name,
             setup.semiring.as_str(),
             setup.spec.automaton.alphabet().name(),
@@ -220,7 +220,8 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
             max,
             wall_ms,
             real_time / 1e3,
-            real_time / wall_ms.max(1e-9)
+            real_time / wall_ms.max(1e-9),
+            if run.held > 0 { format!("  held at rest for the last {} steps, the spec satisfied (`[mpc] satisfied`)\n", run.held) } else { String::new() }
         ))
     }
 }

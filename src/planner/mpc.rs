@@ -32,6 +32,41 @@ pub struct MpcConfig {
     /// automaton state reached so far, climb its robustness and keep the most robust
     /// accepted plan).
     pub after: After,
+    /// What the loop does once its spec is satisfied.
+    pub satisfied: WhenSatisfied,
+}
+
+/// What a closed loop does at a step where the spec would stay satisfied.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum WhenSatisfied {
+    /// Apply the model's rest control (`Dynamics::rest`, clamped to the bounds) when
+    /// the run so far followed by the predicted next state is accepted; solve as usual
+    /// otherwise, and always for a model with no rest. A robot that has done its task
+    /// stops instead of drifting on with its last control.
+    Hold,
+    /// Solve at every step (the paper's Alg. 2); with `after = "robustness"` the solves
+    /// keep climbing the margin.
+    Continue,
+}
+
+impl WhenSatisfied {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WhenSatisfied::Hold => "hold",
+            WhenSatisfied::Continue => "continue",
+        }
+    }
+}
+
+impl std::str::FromStr for WhenSatisfied {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "hold" => Ok(WhenSatisfied::Hold),
+            "continue" => Ok(WhenSatisfied::Continue),
+            other => Err(format!("`{other}` is not `hold` or `continue`")),
+        }
+    }
 }
 
 /// A closed-loop run.
@@ -48,6 +83,8 @@ pub struct ClosedLoop {
     pub satisfied: bool,
     /// Updates applied over all solves.
     pub updates: usize,
+    /// Steps that applied the rest control instead of solving (`WhenSatisfied::Hold`).
+    pub held: usize,
 }
 
 /// What a receding-horizon loop asks of a planner at each control step.
@@ -58,6 +95,11 @@ pub trait Replanner {
     /// `x` has been reached and is now history: remember what later solves need, or
     /// say why the planner cannot go on.
     fn observe(&mut self, x: &[f64]) -> Result<(), PlanError>;
+    /// Whether the history followed by `x` and then `next` is accepted; a planner that
+    /// cannot tell says no, and the loop never holds.
+    fn accepted_after(&self, _x: &[f64], _next: &[f64]) -> bool {
+        false
+    }
 }
 
 /// The automaton planner of Alg. 2: all it keeps of the past is q_t.
@@ -77,6 +119,11 @@ impl<S: Semiring> Replanner for MemoisedReplanner<'_, '_, S> {
     }
     fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan {
         open_loop(self.objective, x, &self.q, self.state, solve)
+    }
+    fn accepted_after(&self, x: &[f64], next: &[f64]) -> bool {
+        let spec = self.objective.spec;
+        let step = |s: Option<StateId>, x: &[f64]| s.and_then(|s| spec.automaton.step(s, &|i| spec.predicates[i].mu.eval(x) >= 0.0));
+        step(step(self.state, x), next).is_some_and(|s| spec.automaton.is_accepting(s))
     }
     fn observe(&mut self, x: &[f64]) -> Result<(), PlanError> {
         let spec = self.objective.spec;
@@ -125,6 +172,8 @@ pub fn receding_horizon(
     let mut step_ms = Vec::with_capacity(config.steps.min(1 << 20));
     let mut warm = super::initial_controls(&config.init, config.horizon, m);
     let mut updates = 0;
+    let mut held = 0;
+    let (mut rest, mut predicted) = (vec![0.0; m], vec![0.0; n]);
     // One solver setting for every step; only the warm start changes.
     let mut solve = OpenLoopConfig {
         horizon: config.horizon,
@@ -139,6 +188,23 @@ pub fn receding_horizon(
     };
     for t in 0..config.steps {
         let started = Instant::now();
+        if config.satisfied == WhenSatisfied::Hold && planner.dynamics().rest(&x, &mut rest) {
+            super::project(&mut rest, &config.u_min, &config.u_max);
+            planner.dynamics().step(&x, &rest, &mut predicted);
+            if planner.accepted_after(&x, &predicted) {
+                planner.observe(&x)?;
+                env.step(t, &x, &rest, &mut x_next);
+                controls.extend_from_slice(&rest);
+                // Should the spec need solving again, start from the rest control.
+                warm = rest.repeat(config.horizon);
+                std::mem::swap(&mut x, &mut x_next);
+                states.extend_from_slice(&x);
+                step_ms.push(started.elapsed().as_secs_f64() * 1e3);
+                held += 1;
+                progress(t + 1);
+                continue;
+            }
+        }
         solve.init = Init::Warm(std::mem::take(&mut warm));
         let plan = planner.solve(&x, &solve);
         updates += plan.iterations;
@@ -155,7 +221,7 @@ pub fn receding_horizon(
         progress(t + 1);
     }
     planner.observe(&x)?;
-    Ok(ClosedLoop { states, controls, step_ms, weight: f64::NAN, satisfied: false, updates })
+    Ok(ClosedLoop { states, controls, step_ms, weight: f64::NAN, satisfied: false, updates, held })
 }
 
 #[cfg(test)]
@@ -188,6 +254,7 @@ mod tests {
             u_min: vec![-2.0; 2],
             u_max: vec![2.0; 2],
             after: After::RunAll,
+            satisfied: WhenSatisfied::Continue,
         };
         let mut env = ModelEnvironment { dynamics: &d };
         let run = mpc(&mut obj, &[-1.0, -1.0], &mut env, &config, &mut |_| {});

@@ -200,6 +200,13 @@ pub struct MpcSection {
     /// "run-all" (every iteration of each solve, the paper's Alg. 2) or "robustness".
     #[serde(default = "default_mpc_after")]
     pub after: String,
+    /// "hold" (the model's rest once the spec stays satisfied) or "continue".
+    #[serde(default = "default_mpc_satisfied")]
+    pub satisfied: String,
+}
+
+fn default_mpc_satisfied() -> String {
+    "hold".into()
 }
 
 fn default_mpc_after() -> String {
@@ -213,6 +220,7 @@ impl Default for MpcSection {
             horizon: default_mpc_horizon(),
             iterations: default_mpc_iterations(),
             after: default_mpc_after(),
+            satisfied: default_mpc_satisfied(),
         }
     }
 }

@@ -96,6 +96,7 @@ pub fn mpc_config(setup: &Setup) -> MpcConfig {
         u_min: setup.u_min.clone(),
         u_max: setup.u_max.clone(),
         after: setup.mpc_after,
+        satisfied: setup.mpc_satisfied,
     }
 }
 
@@ -199,6 +200,8 @@ pub fn closed_summary(setup: &Setup, run: &ClosedLoop, wall_ms: f64, rho: f64) -
         "max_ms_per_step": max,
         "real_time_ms": setup.scenario.mpc.steps as f64 * setup.dt * 1e3,
         "step_ms": run.step_ms,
+        "satisfied_then": setup.mpc_satisfied.as_str(),
+        "held_steps": run.held,
         "trajectory": trajectory(setup, &run.states, &run.controls),
     })
 }

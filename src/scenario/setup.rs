@@ -7,6 +7,7 @@ use super::{bad_value, load, Scenario, ScenarioError};
 use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec};
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{CheckError, CheckOptions, Program, Spec};
+use crate::planner::mpc::WhenSatisfied;
 use crate::planner::{After, Init, Method};
 use crate::semiring::SemiringName;
 use crate::syntax::Diagnostic;
@@ -108,6 +109,8 @@ pub struct Setup {
     pub after: After,
     /// What each MPC solve does (`[mpc] after`).
     pub mpc_after: After,
+    /// What the closed loop does once its spec stays satisfied (`[mpc] satisfied`).
+    pub mpc_satisfied: WhenSatisfied,
     pub u_min: Vec<f64>,
     pub u_max: Vec<f64>,
     pub dt: f64,
@@ -269,6 +272,7 @@ pub fn setup_from(
         "robustness" => After::Robustness,
         other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""))),
     };
+    let mpc_satisfied: WhenSatisfied = scenario.mpc.satisfied.parse().map_err(|e| bad_value(path, &text, "satisfied", e))?;
     if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
         return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
     }
@@ -299,5 +303,21 @@ pub fn setup_from(
     }
     let found = warnings(&program, &checked, &spec);
     let warnings = if found.is_empty() { Vec::new() } else { vec![crate::syntax::render(&spec_name, &source, &found)] };
-    Ok(Setup { scenario, program, checked, spec, dynamics, semiring, method, init, after, mpc_after, u_min, u_max, dt, warnings })
+    Ok(Setup {
+        scenario,
+        program,
+        checked,
+        spec,
+        dynamics,
+        semiring,
+        method,
+        init,
+        after,
+        mpc_after,
+        mpc_satisfied,
+        u_min,
+        u_max,
+        dt,
+        warnings,
+    })
 }
