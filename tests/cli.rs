@@ -192,6 +192,78 @@ fn explain_reads_the_run_by_name() {
     }
 }
 
+/// The README's "What it does" commands run as written, in order, from a scratch folder
+/// that sees the repository's examples (so `out/` and `phi1.json` land there). The one
+/// exception is `specc bench`, whose full Table I takes minutes: it runs with `--quick`.
+#[test]
+fn the_readme_commands_run_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let block = readme.split("## What it does").nth(1).and_then(|r| r.split("```sh\n").nth(1)).and_then(|r| r.split("```").next());
+    let commands: Vec<&str> =
+        block.expect("README has a sh block under What it does").lines().map(|l| l.split(" # ").next().unwrap().trim()).collect();
+    assert!(commands.len() >= 10 && commands.iter().all(|c| c.starts_with("specc ")), "{commands:?}");
+    let dir = std::env::temp_dir().join(format!("specc-readme-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let examples = dir.join("examples");
+    if !examples.exists() {
+        std::os::unix::fs::symlink(root.join("examples"), &examples).unwrap();
+    }
+    let bin = Path::new(env!("CARGO_BIN_EXE_specc")).parent().unwrap().display().to_string();
+    let has_dot = Command::new("dot").arg("-V").output().is_ok();
+    for command in commands {
+        if command.contains("| dot") && !has_dot {
+            eprintln!("skipped (Graphviz is not installed; CI installs it): {command}");
+            continue;
+        }
+        let command = if command == "specc bench" { "specc bench --quick" } else { command };
+        let path = format!("{bin}:{}", std::env::var("PATH").unwrap_or_default());
+        let o = Command::new("sh").args(["-c", command]).current_dir(&dir).env("PATH", path).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{command}: {}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+/// Every sample output in the docs (a fenced block whose first line is `$ specc ...`)
+/// is what the command prints today, times aside (a number before `ms`, after `(max`,
+/// or before `x real time` is the machine's, not the program's).
+#[test]
+fn the_docs_sample_outputs_are_what_the_commands_print() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("specc-docs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    if !dir.join("examples").exists() {
+        std::os::unix::fs::symlink(root.join("examples"), dir.join("examples")).unwrap();
+    }
+    let mut checked = 0;
+    let mut docs: Vec<PathBuf> = std::fs::read_dir(root.join("docs")).unwrap().map(|e| e.unwrap().path()).collect();
+    docs.push(root.join("README.md"));
+    for doc in docs.iter().filter(|p| p.extension().is_some_and(|e| e == "md")) {
+        let text = std::fs::read_to_string(doc).unwrap();
+        for block in text.split("```").skip(1).step_by(2) {
+            let mut lines = block.lines().skip_while(|l| !l.starts_with('$'));
+            let Some(command) = lines.next().and_then(|l| l.strip_prefix("$ specc ")) else { continue };
+            let args: Vec<&str> = command.split_whitespace().collect();
+            let o = Command::new(env!("CARGO_BIN_EXE_specc")).args(&args).current_dir(&dir).output().unwrap();
+            let printed = String::from_utf8_lossy(&o.stdout);
+            let want: Vec<String> = lines.map(untimed).collect();
+            let got: Vec<String> = printed.lines().map(untimed).collect();
+            assert_eq!(got, want, "{}: `specc {command}` prints otherwise; update the doc", doc.display());
+            checked += 1;
+        }
+    }
+    assert!(checked >= 2, "the docs show at least the open and the closed loop");
+}
+
+/// A line with its timings replaced by `#`.
+fn untimed(line: &str) -> String {
+    let words: Vec<&str> = line.split(' ').collect();
+    let timed = |i: usize| {
+        let next = words.get(i + 1).copied().unwrap_or("");
+        next.starts_with("ms") || (i > 0 && words[i - 1] == "(max") || (words[i].ends_with('x') && next == "real")
+    };
+    words.iter().enumerate().map(|(i, w)| if timed(i) { "#".to_string() } else { w.to_string() }).collect::<Vec<_>>().join(" ")
+}
+
 /// Whether `text` names a predicate by its index (`p3`, `!p10`) rather than its words.
 fn mentions_an_index(text: &str) -> bool {
     let b = text.as_bytes();

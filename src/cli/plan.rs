@@ -221,7 +221,7 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
             wall_ms,
             real_time / 1e3,
             real_time / wall_ms.max(1e-9),
-            if run.held > 0 { format!("  held at rest for the last {} steps, the spec satisfied (`[mpc] satisfied`)\n", run.held) } else { String::new() }
+            if run.held > 0 { format!("  held at rest for {} steps, the spec satisfied (`[mpc] satisfied`)\n", run.held) } else { String::new() }
         ))
     }
 }
