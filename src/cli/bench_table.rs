@@ -38,37 +38,79 @@ fn number(v: f64) -> String {
     }
 }
 
-/// The text of one row: a label, then a value per method.
-fn row(label: &str, methods: &[&str], value: &dyn Fn(&str) -> String) -> String {
-    let mut line = format!("  {label:<26}");
+/// A row of a block: its label and how an entry shows in it.
+type Measure<'a> = (&'a str, &'a dyn Fn(&Entry) -> String);
+
+/// The widest a line of the text gets.
+const WIDTH: usize = 100;
+/// A method's column.
+const CELL: usize = 11;
+
+/// A method's name as its column heads it: the long ones shortened (the legend under
+/// the table spells them out).
+fn short(method: &str) -> &str {
+    match method {
+        "soft-max-plus" => "soft-max+",
+        "stl-gradient" => "stl-grad",
+        "stl-gradient-lse" => "stl-lse",
+        other => other,
+    }
+}
+
+/// The text of one row: a label, then a value per method. A value too wide for its
+/// column becomes a reference to a note.
+fn row(label: &str, methods: &[&str], value: &dyn Fn(&str) -> String, notes: &mut Vec<String>) -> String {
+    let mut line = format!("  {label:<14}");
     for m in methods {
-        line.push_str(&format!(" {:>17}", value(m)));
+        let mut v = value(m);
+        if v.chars().count() >= CELL {
+            notes.push(v);
+            v = format!("[{}]", notes.len());
+        }
+        line.push_str(&format!("{v:>CELL$}"));
     }
     line.push('\n');
     line
 }
 
-/// A row with the H, k, gamma columns appended.
-fn with_settings(mut line: String, settings: String) -> String {
-    line.pop();
-    line.push_str("   ");
-    line.push_str(&settings);
-    line.push('\n');
-    line
+/// `text` broken at spaces into lines of at most `WIDTH`, each after `indent`.
+fn wrapped(text: &str, indent: &str) -> String {
+    let mut out = String::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        if !line.is_empty() && indent.len() + line.len() + 1 + word.len() > WIDTH {
+            out.push_str(&format!("{indent}{line}\n"));
+            line.clear();
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    if !line.is_empty() {
+        out.push_str(&format!("{indent}{line}\n"));
+    }
+    out
 }
 
 pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) -> String {
     let mut out = String::new();
+    // Notes are numbered across tables, and a note both tables share is printed once.
+    let mut notes: Vec<String> = Vec::new();
     for table in tables {
-        out.push_str(&format!("Table I {}\n", table.title));
-        out.push_str(&with_settings(row("", &table.methods, &|m| m.to_string()), "H      k  gamma".into()));
+        out.push_str(&wrapped(&format!("Table I {}", table.title), ""));
+        let mut heads = format!("  {:<14}", "");
+        for m in &table.methods {
+            heads.push_str(&format!("{:>CELL$}", short(m)));
+        }
+        out.push_str(&heads);
+        out.push('\n');
         let mut blocks: Vec<(&str, bool)> = Vec::new();
         for e in &table.entries {
             if !blocks.contains(&(e.scene, e.closed)) {
                 blocks.push((e.scene, e.closed));
             }
         }
-        let mut notes = Vec::new();
         for (scene, closed) in blocks {
             let find = |m: &str| table.entries.iter().find(|e| e.scene == scene && e.closed == closed && e.method == m);
             let missing = |e: &Entry| if e.note.as_deref().is_some_and(|n| n.starts_with("failed")) { "failed" } else { "n/a" }.to_string();
@@ -77,59 +119,74 @@ pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) 
                 .settings
                 .iter()
                 .find(|s| s.0 == scene && s.1 == closed)
-                .map_or(String::new(), |&(_, _, h, k, gamma)| format!("{h:<5} {k:>5}  {gamma}"));
+                .map_or(String::new(), |&(_, _, h, k, gamma)| format!(" (H {h}, k {k}, gamma {gamma})"));
+            out.push_str(&format!(" {head}{hkg}\n"));
+            let mut cell_notes = Vec::new();
             if closed {
-                out.push_str(&with_settings(
-                    row(&format!("{head}: rho"), &table.methods, &|m| match find(m) {
-                        Some(e) => e.robustness.map_or_else(|| missing(e), number),
-                        None => "-".into(),
-                    }),
-                    hkg,
-                ));
-                out.push_str(&row("  satisfied", &table.methods, &|m| match find(m) {
-                    Some(e) => e.satisfied.map_or_else(|| missing(e), |s| if s { "yes" } else { "no" }.into()),
-                    None => "-".into(),
-                }));
-                out.push_str(&row("  ms per control step", &table.methods, &|m| match find(m) {
-                    Some(e) => e.ms_each.map_or_else(|| missing(e), number),
-                    None => "-".into(),
-                }));
+                let rows: [Measure<'_>; 3] = [
+                    ("rho", &|e| e.robustness.map_or_else(|| missing(e), number)),
+                    ("satisfied", &|e| e.satisfied.map_or_else(|| missing(e), |s| if s { "yes" } else { "no" }.into())),
+                    ("ms per step", &|e| e.ms_each.map_or_else(|| missing(e), number)),
+                ];
+                for (label, value) in rows {
+                    out.push_str(&row(label, &table.methods, &|m| find(m).map_or("-".into(), value), &mut cell_notes));
+                }
             } else {
-                out.push_str(&with_settings(
-                    row(&format!("{head}: t*"), &table.methods, &|m| match find(m) {
-                        Some(e) if e.once => e.satisfied.map_or_else(|| missing(e), |s| if s { "1 solve" } else { "not met" }.into()),
-                        Some(e) => e.t_star.map_or_else(|| missing(e), |t| t.map_or("never".into(), |t| t.to_string())),
-                        None => "-".into(),
+                let rows: [Measure<'_>; 3] = [
+                    ("t*", &|e| match e {
+                        e if e.once => e.satisfied.map_or_else(|| missing(e), |s| if s { "1 solve" } else { "not met" }.into()),
+                        e => e.t_star.map_or_else(|| missing(e), |t| t.map_or("never".into(), |t| t.to_string())),
                     }),
-                    hkg,
-                ));
-                out.push_str(&row("  ms per iteration (solve)", &table.methods, &|m| match find(m) {
-                    Some(e) => e.ms_each.map_or_else(|| missing(e), number),
-                    None => "-".into(),
-                }));
-                out.push_str(&row("  rho of the plan", &table.methods, &|m| match find(m) {
-                    Some(e) => e.robustness.map_or_else(|| missing(e), number),
-                    None => "-".into(),
-                }));
-            }
-            for e in table.entries.iter().filter(|e| e.scene == scene && e.closed == closed) {
-                if let Some(n) = &e.note {
-                    notes.push(format!("  [{head}, {}] {n}", e.method));
+                    ("ms per iter.", &|e| e.ms_each.map_or_else(|| missing(e), number)),
+                    ("rho of plan", &|e| e.robustness.map_or_else(|| missing(e), number)),
+                ];
+                for (label, value) in rows {
+                    out.push_str(&row(label, &table.methods, &|m| find(m).map_or("-".into(), value), &mut cell_notes));
                 }
             }
-        }
-        if !notes.is_empty() {
-            out.push_str("Notes:\n");
-            for n in notes {
-                out.push_str(&n);
-                out.push('\n');
+            let mut own: Vec<String> = cell_notes.into_iter().map(|n| format!("[{head}] {n}")).collect();
+            for e in table.entries.iter().filter(|e| e.scene == scene && e.closed == closed) {
+                if let Some(n) = &e.note {
+                    own.push(format!("[{head}, {}] {n}", e.method));
+                }
+            }
+            let mut refs = Vec::new();
+            for n in own {
+                let k = notes.iter().position(|m| *m == n).unwrap_or_else(|| {
+                    notes.push(n);
+                    notes.len() - 1
+                });
+                refs.push(format!("[{}]", k + 1));
+            }
+            if !refs.is_empty() {
+                out.push_str(&format!("  notes {}\n", refs.join(" ")));
             }
         }
         out.push('\n');
     }
-    out.push_str(&format!(
-        "Measured in one run on {machine}, {wall_s:.1} s in all{}. t* is the first iteration whose rollout the automaton accepts; rho is the STL robustness of the trajectory (the true predicates, disks included).\n",
-        if quick { " (--quick: shortened closed loops and solver budgets)" } else { "" }
+    let mut legend: Vec<String> = Vec::new();
+    for m in tables.iter().flat_map(|t| &t.methods).filter(|m| short(m) != **m) {
+        let entry = format!("{} = {m}", short(m));
+        if !legend.contains(&entry) {
+            legend.push(entry);
+        }
+    }
+    if !legend.is_empty() {
+        out.push_str(&wrapped(&format!("Columns: {}.", legend.join(", ")), ""));
+    }
+    if !notes.is_empty() {
+        out.push_str("Notes:\n");
+        for (k, n) in notes.iter().enumerate() {
+            let text = wrapped(n, "      ");
+            out.push_str(&format!("  [{}]{}", k + 1, &text[format!("  [{}]", k + 1).len().min(text.len())..]));
+        }
+    }
+    out.push_str(&wrapped(
+        &format!(
+            "Measured in one run on {machine}, {wall_s:.1} s in all{}. t* is the first iteration whose rollout the automaton accepts; rho is the STL robustness of the trajectory (the true predicates, disks included).",
+            if quick { " (--quick: shortened closed loops and solver budgets)" } else { "" }
+        ),
+        "",
     ));
     out
 }
@@ -168,12 +225,15 @@ mod tests {
             settings: vec![("phi1", false, 50, 1400, 0.05), ("acc", true, 250, 30, 0.05)],
         };
         let text = render(&[table], "test machine", 1.0, true);
-        let line =
-            |start: &str| text.lines().find(|l| l.trim_start().starts_with(start)).unwrap_or_else(|| panic!("no `{start}` in\n{text}"));
-        let t_star: Vec<&str> = line("phi1 open loop: t*").split_whitespace().collect();
-        assert_eq!(&t_star[4..], ["45", "never", "n/a", "50", "1400", "0.05"], "{text}");
-        let rho: Vec<&str> = line("acc closed loop: rho").split_whitespace().collect();
-        assert_eq!(&rho[4..], ["0.125", "cut", "short", "n/a", "250", "30", "0.05"], "{text}");
+        assert!(text.lines().all(|l| l.chars().count() <= WIDTH), "{text}");
+        let block = |head: &str| text.split(head).nth(1).unwrap_or_else(|| panic!("no `{head}` in\n{text}"));
+        let line = |block: &str, start: &str| -> Vec<String> {
+            let l = block.lines().find(|l| l.trim_start().starts_with(start)).unwrap_or_else(|| panic!("no `{start}` in\n{text}"));
+            l.split_whitespace().map(str::to_string).collect()
+        };
+        assert_eq!(line(block(" phi1 open loop (H 50, k 1400, gamma 0.05)"), "t*")[1..], ["45", "never", "n/a"], "{text}");
+        assert_eq!(line(block(" acc closed loop (H 250, k 30, gamma 0.05)"), "rho")[1..], ["0.125", "cut", "short", "n/a"], "{text}");
         assert!(text.contains("[phi1 open loop, c] the unicycle model is nonlinear") && text.contains("--quick"), "{text}");
+        assert_eq!(text.matches("the unicycle model is nonlinear").count(), 2, "one note per block, each printed once: {text}");
     }
 }
