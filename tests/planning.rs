@@ -130,6 +130,26 @@ fn a_satisfied_closed_loop_holds_at_rest() {
     assert_eq!((j["satisfied"].as_bool(), j["held_steps"].as_u64()), (Some(true), Some(0)));
 }
 
+/// A key that two tables share is found in its own table, and CRLF files count lines
+/// as the editor does.
+#[test]
+fn scenario_errors_point_at_the_keys_own_line() {
+    let spec = format!("{:?}", example("phi1.spec"));
+    let cases = [
+        ("mpc-horizon.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [-1.0, -1.0]\n[plan]\nhorizon = 50\n[mpc]\nhorizon = 0\n"), ":9:1:", "horizon"),
+        ("mpc-after.toml", format!("[spec]\nfile = {spec}\n[model]\ndynamics = \"single-integrator\"\nx0 = [-1.0, -1.0]\n[plan]\nafter = \"stop\"\n[mpc]\nafter = \"never\"\n"), ":9:1:", "after"),
+        ("crlf.toml", format!("[spec]\r\nfile = {spec}\r\n[model]\r\ndynamics = \"single-integrator\"\r\nx0 = [-1.0, -1.0]\r\ndt = 0\r\n"), ":6:1:", "dt"),
+    ];
+    for (name, body, at, key) in cases {
+        let p = std::env::temp_dir().join(format!("specc-{}-{name}", std::process::id()));
+        std::fs::write(&p, body).unwrap();
+        let o = specc(&["mpc", p.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(at) && err.contains(&format!("`{key}`")), "{name}: {err}");
+    }
+}
+
 #[test]
 fn bad_scenarios_name_the_key_and_line() {
     let dir = std::env::temp_dir().join(format!("specc-bad-{}", std::process::id()));

@@ -254,16 +254,25 @@ pub fn load(path: &Path) -> Result<(Scenario, String), ScenarioError> {
 
 /// Reports a bad value at the line of `key` (the first line that starts with it).
 pub fn bad_value(path: &Path, text: &str, key: &str, message: String) -> ScenarioError {
-    let offset = text
-        .lines()
-        .scan(0usize, |pos, l| {
-            let start = *pos;
-            *pos += l.len() + 1;
-            Some((start, l))
-        })
-        .find(|(_, l)| l.trim_start().starts_with(key) && l.trim_start()[key.len()..].trim_start().starts_with('='))
-        .map(|(s, l)| s + (l.len() - l.trim_start().len()))
-        .unwrap_or(0);
-    let (line, column) = line_column(text, offset);
-    ScenarioError::message(format!("error[E0602]: {}:{line}:{column}: `{key}`: {message}", path.display()))
+    // `mpc.horizon` is `horizon` under `[mpc]`; a plain key is the first of its name.
+    let (table, leaf) = match key.split_once('.') {
+        Some((table, leaf)) => (Some(table), leaf),
+        None => (None, key),
+    };
+    let mut current: Option<&str> = None;
+    let mut offset = None;
+    let mut start = 0;
+    // Lines with their endings, so that CRLF files count every byte.
+    for line in text.split_inclusive('\n') {
+        let body = line.trim_start();
+        if let Some(header) = body.strip_prefix('[') {
+            current = header.split(']').next().map(str::trim);
+        } else if (table.is_none() || current == table) && body.starts_with(leaf) && body[leaf.len()..].trim_start().starts_with('=') {
+            offset = Some(start + (line.len() - body.len()));
+            break;
+        }
+        start += line.len();
+    }
+    let (line, column) = line_column(text, offset.unwrap_or(0));
+    ScenarioError::message(format!("error[E0602]: {}:{line}:{column}: `{leaf}`: {message}", path.display()))
 }

@@ -264,15 +264,15 @@ pub fn setup_from(
         "robustness" => After::Robustness,
         other => {
             let message = format!("unknown `{other}`; use \"stop\", \"margin\", \"effort\" or \"robustness\"");
-            return Err(bad_value(path, &text, "after", message));
+            return Err(bad_value(path, &text, "plan.after", message));
         }
     };
     let mpc_after = match scenario.mpc.after.as_str() {
         "run-all" => After::RunAll,
         "robustness" => After::Robustness,
-        other => return Err(bad_value(path, &text, "after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""))),
+        other => return Err(bad_value(path, &text, "mpc.after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""))),
     };
-    let mpc_satisfied: WhenSatisfied = scenario.mpc.satisfied.parse().map_err(|e| bad_value(path, &text, "satisfied", e))?;
+    let mpc_satisfied: WhenSatisfied = scenario.mpc.satisfied.parse().map_err(|e| bad_value(path, &text, "mpc.satisfied", e))?;
     if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
         return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
     }
@@ -281,17 +281,19 @@ pub fn setup_from(
             return Err(bad_value(path, &text, "lead_speed", "every (time, speed) point must be finite".into()));
         }
     }
-    if p.horizon == 0 || scenario.mpc.horizon == 0 {
-        return Err(bad_value(path, &text, "horizon", "must be at least 1".into()));
+    for (key, horizon) in [("plan.horizon", p.horizon), ("mpc.horizon", scenario.mpc.horizon)] {
+        if horizon == 0 {
+            return Err(bad_value(path, &text, key, "must be at least 1".into()));
+        }
     }
     // What the solves will hold, estimated before anything is allocated: states,
     // controls and the operator's rows per sample, a weight per iteration and step.
     let per_sample = 8 * (dynamics.state_dim() + cdim + 2 * spec.automaton.num_states()) as u128;
     let needs = [
-        ("iterations", scenario.optimizer.iterations as u128 * 8),
-        ("horizon", p.horizon as u128 * per_sample),
-        ("steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
-        ("horizon", scenario.mpc.horizon as u128 * per_sample),
+        ("optimizer.iterations", scenario.optimizer.iterations as u128 * 8),
+        ("plan.horizon", p.horizon as u128 * per_sample),
+        ("mpc.steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
+        ("mpc.horizon", scenario.mpc.horizon as u128 * per_sample),
     ];
     if let Some((key, bytes)) = needs.into_iter().find(|(_, b)| *b > MEMORY_LIMIT) {
         return Err(bad_value(
