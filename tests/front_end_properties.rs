@@ -221,7 +221,7 @@ fn large_files_check_in_pieces_as_in_one() {
     let codes: Vec<&str> = diagnostics.iter().map(|d| d.code).collect();
     assert_eq!(codes, ["E0104", "E0105", "E0103", "E0105", "E0104"], "{diagnostics:#?}");
     assert_eq!(pieces, whole);
-    let options = CheckOptions { params: vec![("R".to_string(), 1.0)] };
+    let options = CheckOptions { params: vec![("R".to_string(), 1.0)], ..CheckOptions::default() };
     let (pieces, whole) = checked_both_ways(&source, &options);
     assert!(matches!(&pieces, Err(CheckError::UnknownParam { suggestion: Some(s), .. }) if s == "r"), "{pieces:?}");
     assert_eq!(pieces, whole);

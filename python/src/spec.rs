@@ -52,7 +52,7 @@ fn spec_error(message: String) -> PyErr {
 /// Parses, checks and compiles every spec of `source` (named `file_name` in messages).
 /// Returns the specs with the file's warnings, rendered.
 fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphabet: Alphabet) -> Result<(Vec<Inner>, Vec<String>), String> {
-    let check = CheckOptions { params: params.clone() };
+    let check = CheckOptions { params: params.clone(), ..CheckOptions::default() };
     let render = |e: specc::Error| match e {
         specc::Error::Parse(d) | specc::Error::Check(CheckError::Source(d)) => specc::syntax::render(file_name, source, &d),
         other => format!("error: {file_name}: {other}"),
@@ -129,7 +129,7 @@ pub(crate) fn restore(py: Python<'_>, json: &str, origin: Option<(String, String
     let compiled = Arc::try_unwrap(specs.remove(0).inner).ok().expect("a spec just loaded is not shared").compiled;
     let Some((file_name, source, params)) = origin else { return Ok(wrap(loaded(compiled))) };
     let origin = Origin { file_name, source, params };
-    let check = CheckOptions { params: origin.params.clone() };
+    let check = CheckOptions { params: origin.params.clone(), ..CheckOptions::default() };
     let program = py.detach(|| specc::check_str(&origin.source, &check)).map_err(|e| spec_error(format!("pickled source: {e}")))?;
     let formula = program.specs.iter().find(|s| s.name == compiled.name).map(|s| s.nnf());
     Ok(wrap(Inner { compiled, formula, origin: Some(origin), operators: Mutex::default() }))

@@ -9,6 +9,7 @@ use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{fold_balanced, Dd, NodeId, NodeLimitExceeded};
 use super::terms::{Term, TermId, Terms, FALSE, TRUE};
+use super::CompileOptions;
 use crate::logic::{Nnf, Window};
 
 /// A deterministic automaton with symbolic transitions, before minimisation.
@@ -26,6 +27,12 @@ pub struct Dfa {
 pub enum ConstructionLimit {
     States(usize),
     Nodes(usize),
+    /// Transitions, counted as each state's diagram is made.
+    Transitions(usize),
+    /// Distinct successor obligations made while expanding (candidate states):
+    /// `F v0 & ... & F v63` names 2^64 at its first step, so this is met within a
+    /// second and long before the node limit.
+    Successors(usize),
 }
 
 impl From<NodeLimitExceeded> for ConstructionLimit {
@@ -43,6 +50,9 @@ struct Builder<'a> {
     expansions: HashMap<TermId, NodeId>,
     and_memo: HashMap<(NodeId, NodeId), NodeId>,
     or_memo: HashMap<(NodeId, NodeId), NodeId>,
+    /// Leaves (candidate successors) allowed: four per state allowed, at most
+    /// `max_transitions`.
+    max_leaves: usize,
 }
 
 fn intern_leaf(leaves: &mut Vec<(bool, TermId)>, index: &mut HashMap<(bool, TermId), u32>, key: (bool, TermId)) -> u32 {
@@ -94,14 +104,21 @@ impl Builder<'_> {
     }
 
     fn combine(&mut self, a: NodeId, b: NodeId, conj: bool) -> Result<NodeId, ConstructionLimit> {
-        let Builder { dd, terms, leaves, leaf_index, and_memo, or_memo, .. } = self;
+        let Builder { dd, terms, leaves, leaf_index, and_memo, or_memo, max_leaves, .. } = self;
         let memo = if conj { and_memo } else { or_memo };
+        let mut too_many = false;
         let mut op = |x: u32, y: u32| -> Result<u32, NodeLimitExceeded> {
             let ((bx, tx), (by, ty)) = (leaves[x as usize], leaves[y as usize]);
             let key = if conj { (bx && by, terms.and(vec![tx, ty])) } else { (bx || by, terms.or(vec![tx, ty])) };
+            if leaves.len() >= *max_leaves {
+                // Stops `apply` at once; told apart from a node limit below.
+                too_many = true;
+                return Err(NodeLimitExceeded(0));
+            }
             Ok(intern_leaf(leaves, leaf_index, key))
         };
-        Ok(dd.apply(a, b, memo, &mut op)?)
+        let combined = dd.apply(a, b, memo, &mut op);
+        combined.map_err(|e| if too_many { ConstructionLimit::Successors(*max_leaves) } else { e.into() })
     }
 
     /// `l U[a,b] r` = `l & X (l U[a-1,b-1] r)` for a > 0, else `r | (l & X (l U[0,b-1] r))`.
@@ -143,10 +160,12 @@ impl Builder<'_> {
 /// `absent` (a 0/1 diagram) lead to the rejecting sink: the states reachable only
 /// through them are never made, and two states that differ only on them get equal
 /// diagrams, so minimisation is over the remaining alphabet.
-pub fn construct(dd: &mut Dd, formula: &Nnf, absent: NodeId, max_states: usize, max_nodes: usize) -> Result<Dfa, ConstructionLimit> {
+pub fn construct(dd: &mut Dd, formula: &Nnf, absent: NodeId, options: &CompileOptions) -> Result<Dfa, ConstructionLimit> {
+    let (max_states, max_transitions) = (options.max_states, options.max_transitions);
     let mut b = Builder {
         dd,
-        terms: Terms::new(max_nodes),
+        terms: Terms::new(options.max_nodes),
+        max_leaves: max_transitions.min(max_states.saturating_mul(4)),
         leaves: Vec::new(),
         leaf_index: HashMap::default(),
         expansions: HashMap::default(),
@@ -161,6 +180,7 @@ pub fn construct(dd: &mut Dd, formula: &Nnf, absent: NodeId, max_states: usize, 
     let mut transitions = Vec::new();
     let mut accepting = vec![false];
     let mut next = 0usize;
+    let mut successors = 0usize;
     let sink = b.leaf(false, FALSE).value();
     let mut restrict_memo = HashMap::default();
     while next < obligations.len() {
@@ -172,7 +192,12 @@ pub fn construct(dd: &mut Dd, formula: &Nnf, absent: NodeId, max_states: usize, 
         if absent != NodeId::FALSE {
             e = b.dd.apply(e, absent, &mut restrict_memo, &mut |leaf, out| Ok(if out == 1 { sink } else { leaf }))?;
         }
-        for leaf in b.dd.leaves(e) {
+        let targets = b.dd.leaves(e);
+        successors += targets.len();
+        if successors > max_transitions {
+            return Err(ConstructionLimit::Transitions(max_transitions));
+        }
+        for leaf in targets {
             if state_of_leaf.contains_key(&leaf) {
                 continue;
             }

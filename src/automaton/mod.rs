@@ -184,6 +184,10 @@ pub struct CompileOptions {
     pub max_states: usize,
     /// Decision-diagram nodes, which bound the memory.
     pub max_nodes: usize,
+    /// Transitions of the automaton before minimisation (one per state and successor),
+    /// and the candidate successors of one state: what bounds the output and the
+    /// time when the states stay few but each has very many successors.
+    pub max_transitions: usize,
     /// Prime implicants per guard.
     pub max_primes: usize,
     /// Atomic predicates per spec. A guard's products are lists of literals built
@@ -198,7 +202,8 @@ impl Default for CompileOptions {
     fn default() -> Self {
         CompileOptions {
             max_states: 100_000,
-            max_nodes: 20_000_000,
+            max_nodes: 5_000_000,
+            max_transitions: 2_000_000,
             max_primes: 100_000,
             max_predicates: 10_000,
             alphabet: Alphabet::Realisable,
@@ -216,6 +221,8 @@ pub struct CompileError {
 enum CompileErrorKind {
     States { spec: String, limit: usize },
     Nodes { spec: String, limit: usize },
+    Transitions { spec: String, limit: usize },
+    Successors { spec: String, limit: usize },
     Primes { spec: String, limit: usize },
     Predicates { spec: String, count: usize, limit: usize },
 }
@@ -230,6 +237,14 @@ impl fmt::Display for CompileError {
             CompileErrorKind::Nodes { spec, limit } => {
                 write!(f, "spec `{spec}`: the construction exceeds the limit of {limit} decision-diagram nodes")
             }
+            CompileErrorKind::Transitions { spec, limit } => write!(
+                f,
+                "spec `{spec}`: the automaton exceeds the limit of {limit} transitions (raise it with --max-transitions; a state of a conjunction of n independent `F`s has up to 2^n successors)"
+            ),
+            CompileErrorKind::Successors { spec, limit } => write!(
+                f,
+                "spec `{spec}`: the construction makes more than {limit} candidate states (four per state of --max-states; raise that); a conjunction of n independent `F`s has 2^n"
+            ),
             CompileErrorKind::Primes { spec, limit } => write!(f, "spec `{spec}`: a guard has more than {limit} prime implicants"),
             CompileErrorKind::Predicates { spec, count, limit } => write!(
                 f,
@@ -280,6 +295,8 @@ pub fn compile_spec(program: &Program, spec: &Spec, options: &CompileOptions) ->
 pub(crate) enum Limit {
     States(usize),
     Nodes(usize),
+    Transitions(usize),
+    Successors(usize),
     Primes(usize),
     Predicates { count: usize, limit: usize },
 }
@@ -290,6 +307,8 @@ impl Limit {
         match self {
             Limit::States(limit) => CompileErrorKind::States { spec, limit },
             Limit::Nodes(limit) => CompileErrorKind::Nodes { spec, limit },
+            Limit::Transitions(limit) => CompileErrorKind::Transitions { spec, limit },
+            Limit::Successors(limit) => CompileErrorKind::Successors { spec, limit },
             Limit::Primes(limit) => CompileErrorKind::Primes { spec, limit },
             Limit::Predicates { count, limit } => CompileErrorKind::Predicates { spec, count, limit },
         }
@@ -307,6 +326,8 @@ impl From<ConstructionLimit> for Limit {
         match e {
             ConstructionLimit::States(n) => Limit::States(n),
             ConstructionLimit::Nodes(n) => Limit::Nodes(n),
+            ConstructionLimit::Transitions(n) => Limit::Transitions(n),
+            ConstructionLimit::Successors(n) => Limit::Successors(n),
         }
     }
 }
@@ -319,7 +340,7 @@ pub fn construct_unminimized(program: &Program, spec: &Spec, options: &CompileOp
     let excluded = alphabet::exclusions(&spec.predicates, program.state.len(), options.alphabet).cubes;
     let mut dd = Dd::new(options.max_nodes);
     let letters = Letters::new(&mut dd, spec.predicates.len(), options.alphabet, excluded).ok()?;
-    let dfa = construct(&mut dd, &spec.nnf(), letters.outside, options.max_states, options.max_nodes).ok()?;
+    let dfa = construct(&mut dd, &spec.nnf(), letters.outside, options).ok()?;
     let keep: Vec<bool> = vec![true; dfa.transitions.len()];
     let order: Vec<u32> = (0..dfa.transitions.len() as u32).collect();
     build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, &letters, options).ok()
@@ -350,7 +371,7 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
     }
     let mut dd = Dd::new(options.max_nodes);
     let letters = Letters::new(&mut dd, predicates, options.alphabet, excluded)?;
-    let dfa = construct(&mut dd, formula, letters.outside, options.max_states, options.max_nodes)?;
+    let dfa = construct(&mut dd, formula, letters.outside, options)?;
     let mut best: Option<(usize, minimize::Quotient, Vec<bool>)> = None;
     for initial_accepts in [false, true] {
         let mut accepting = dfa.accepting.clone();

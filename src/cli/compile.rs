@@ -39,7 +39,7 @@ pub(crate) fn warn(source: &SpecSource<'_>, program: &Program, specs: &[(&crate:
 pub(crate) fn run(
     path: &Path,
     spec: Option<&str>,
-    params: Vec<(String, f64)>,
+    check: crate::logic::CheckOptions,
     emit: Option<Emit>,
     output: Option<&Path>,
     options: &CompileOptions,
@@ -52,7 +52,7 @@ pub(crate) fn run(
             return Err(Reported);
         }
     }
-    let file = load_program(path, params)?;
+    let file = load_program(path, &check)?;
     let program = &file.program;
     let selected = select(program, path, spec)?;
     let compiled: Vec<CompiledSpec> =

@@ -20,7 +20,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use crate::automaton::{Alphabet, CompileOptions};
-use crate::logic::Program;
+use crate::logic::{CheckOptions, Program};
 use crate::semiring::SemiringName;
 
 #[derive(Parser, Debug)]
@@ -30,6 +30,25 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// How a spec file is checked: `--param` and `--max-expanded`, for every command that
+/// reads one.
+#[derive(clap::Args, Debug)]
+pub struct CheckArgs {
+    /// Override a `param` of the file: NAME=VALUE.
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
+    params: Vec<(String, f64)>,
+    /// Nodes the file's items may have with every name replaced by its definition
+    /// (E0403).
+    #[arg(long, value_name = "NODES", default_value_t = crate::logic::DEFAULT_MAX_EXPANDED)]
+    max_expanded: u64,
+}
+
+impl CheckArgs {
+    fn options(self) -> CheckOptions {
+        CheckOptions { params: self.params, max_expanded: self.max_expanded }
+    }
+}
+
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Parse and check a spec file (exit 0 when it is well formed, 1 otherwise).
@@ -37,9 +56,8 @@ pub enum Command {
     Check {
         /// The spec file (docs/language.md).
         file: PathBuf,
-        /// Override a `param` of the file: NAME=VALUE.
-        #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        check: CheckArgs,
         /// Print a JSON summary on stdout.
         #[arg(long)]
         json: bool,
@@ -54,9 +72,8 @@ pub enum Command {
         /// Compile only this spec (default: every spec of the file).
         #[arg(long)]
         spec: Option<String>,
-        /// Override a `param` of the file: NAME=VALUE.
-        #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        check: CheckArgs,
         /// Output format (default: json when -o ends in .json or with --json, else text).
         #[arg(long, value_enum)]
         emit: Option<Emit>,
@@ -69,6 +86,9 @@ pub enum Command {
         /// Stop the construction beyond this many states.
         #[arg(long, default_value_t = 100_000)]
         max_states: usize,
+        /// Stop the construction beyond this many transitions.
+        #[arg(long, default_value_t = 2_000_000)]
+        max_transitions: usize,
         /// `realisable`: letters no state can give are left out (default);
         /// `independent`: predicates are independent propositions, as in the paper.
         #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
@@ -87,9 +107,8 @@ pub enum Command {
         /// CSV: a header naming state components, then one row per step.
         #[arg(long)]
         trace: PathBuf,
-        /// Override a `param` of the file: NAME=VALUE.
-        #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
-        params: Vec<(String, f64)>,
+        #[command(flatten)]
+        check: CheckArgs,
         /// boolean, max-min, max-plus or soft-max-plus.
         #[arg(long, default_value = "max-plus", value_parser = parse_semiring)]
         semiring: SemiringName,
@@ -214,18 +233,18 @@ pub struct Reported;
 /// Runs one command line; the exit status follows cli.md.
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
-        Command::Check { file, params, json } => cmd_check(&file, params, json),
-        Command::Compile { file, spec, params, emit, json, output, max_states, alphabet } => {
+        Command::Check { file, check, json } => cmd_check(&file, check.options(), json),
+        Command::Compile { file, spec, check, emit, json, output, max_states, max_transitions, alphabet } => {
             let emit = if json && emit.is_none() { Some(Emit::Json) } else { emit };
-            let options = CompileOptions { max_states, alphabet: alphabet.unwrap_or_default(), ..CompileOptions::default() };
-            compile::run(&file, spec.as_deref(), params, emit, output.as_deref(), &options)
+            let options = CompileOptions { max_states, max_transitions, alphabet: alphabet.unwrap_or_default(), ..CompileOptions::default() };
+            compile::run(&file, spec.as_deref(), check.options(), emit, output.as_deref(), &options)
         }
-        Command::Monitor { file, spec, trace, params, semiring, margin, tau, json, explain, alphabet } => {
+        Command::Monitor { file, spec, trace, check, semiring, margin, tau, json, explain, alphabet } => {
             monitor::run(monitor::MonitorArgs {
                 file: &file,
                 spec: spec.as_deref(),
                 trace: &trace,
-                params,
+                check: check.options(),
                 semiring,
                 margin,
                 tau,
@@ -307,20 +326,20 @@ impl LoadedFile {
 }
 
 /// Parses and checks a spec file, reporting every diagnostic.
-pub(crate) fn load_program(path: &Path, params: Vec<(String, f64)>) -> Result<LoadedFile, Reported> {
+pub(crate) fn load_program(path: &Path, options: &CheckOptions) -> Result<LoadedFile, Reported> {
     let text = read_text(path)?;
     let name = path.display().to_string();
-    let program = program_from_source(&name, &text, params)?;
+    let program = program_from_source(&name, &text, options)?;
     Ok(LoadedFile { name, text, program })
 }
 
 /// Parses and checks `source`, reporting diagnostics against the file `name`.
-pub(crate) fn program_from_source(name: &str, source: &str, params: Vec<(String, f64)>) -> Result<Program, Reported> {
-    crate::scenario::check_source(name, source, params).map_err(report)
+pub(crate) fn program_from_source(name: &str, source: &str, options: &CheckOptions) -> Result<Program, Reported> {
+    crate::scenario::check_source(name, source, options).map_err(report)
 }
 
-fn cmd_check(path: &Path, params: Vec<(String, f64)>, json: bool) -> Result<(), Reported> {
-    let program = load_program(path, params)?.program;
+fn cmd_check(path: &Path, options: CheckOptions, json: bool) -> Result<(), Reported> {
+    let program = load_program(path, &options)?.program;
     if json {
         let specs: Vec<serde_json::Value> =
             program.specs.iter().map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()})).collect();

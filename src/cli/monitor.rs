@@ -17,7 +17,7 @@ pub(crate) struct MonitorArgs<'a> {
     pub file: &'a Path,
     pub spec: Option<&'a str>,
     pub trace: &'a Path,
-    pub params: Vec<(String, f64)>,
+    pub check: crate::logic::CheckOptions,
     pub semiring: SemiringName,
     pub margin: f64,
     pub tau: f64,
@@ -45,7 +45,7 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
         eprintln!("error: --margin must be a finite number >= 0 and --tau a finite number > 0");
         return Err(Reported);
     }
-    let file = load_program(args.file, args.params)?;
+    let file = load_program(args.file, &args.check)?;
     let program = &file.program;
     let selected = select(program, args.file, args.spec)?;
     if selected.is_empty() {

@@ -21,11 +21,27 @@ mod names;
 pub use file::FileChecker;
 
 /// What `check` takes besides the file.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct CheckOptions {
     /// `--param NAME=VALUE` overrides, applied to the file's `param` items.
     pub params: Vec<(String, f64)>,
+    /// Nodes the file's `def`s, `pred`s and `spec`s may have together with every name
+    /// replaced by its definition (`--max-expanded`). A name used twice is two copies
+    /// to every pass after this one, so `def d1 = d0 + d0` doubling for 64 lines is
+    /// refused here, at once, rather than costing 2^64 steps later.
+    pub max_expanded: u64,
 }
+
+impl Default for CheckOptions {
+    fn default() -> Self {
+        CheckOptions { params: Vec::new(), max_expanded: DEFAULT_MAX_EXPANDED }
+    }
+}
+
+/// `CheckOptions::max_expanded`'s default: above the 12 million nodes a 16 MiB
+/// file without repeated names holds at most (`x>0&` four million times), so only
+/// repetition meets it.
+pub const DEFAULT_MAX_EXPANDED: u64 = 1 << 24;
 
 /// Why a file did not check.
 #[derive(Clone, Debug, PartialEq)]
@@ -125,6 +141,9 @@ struct Symbol {
     /// Index into the table of its kind.
     index: usize,
     span: Span,
+    /// Nodes of its body with every name replaced by its definition (1 for a state
+    /// component or a param), saturating.
+    expanded: u64,
 }
 
 /// A comparison before numbering: its `mu`, how it was written, and how a person
@@ -151,6 +170,12 @@ struct Checker<'a> {
     /// The item being checked (between items, the next one): its index in the file.
     current_item: usize,
     undefined: Vec<names::Undefined>,
+    /// Expanded nodes of the items lowered so far, against `max_expanded`.
+    expanded_total: u64,
+    max_expanded: u64,
+    /// Whether an item was refused for its expanded size: the later ones that grow
+    /// from it are skipped without saying so again.
+    expansion_refused: bool,
 }
 
 /// Checks a parsed file and lowers its specs; see the module documentation.
@@ -171,6 +196,10 @@ impl<'a> Checker<'a> {
 
     /// Declares a name; false if it is refused (reserved or taken).
     fn declare(&mut self, name: &ast::Ident, kind: Kind, index: usize) -> bool {
+        self.declare_expanded(name, kind, index, 1)
+    }
+
+    fn declare_expanded(&mut self, name: &ast::Ident, kind: Kind, index: usize, expanded: u64) -> bool {
         if RESERVED.contains(&name.text.as_str()) {
             self.error(
                 Diagnostic::new(
@@ -192,7 +221,7 @@ impl<'a> Checker<'a> {
             );
             return false;
         }
-        self.symbols.insert(name.text.clone(), Symbol { kind, index, span: name.span });
+        self.symbols.insert(name.text.clone(), Symbol { kind, index, span: name.span, expanded });
         true
     }
 
@@ -229,26 +258,71 @@ impl<'a> Checker<'a> {
                 }
             }
             Item::Def { name, body, .. } => {
-                let lowered = self.real(body);
+                let expanded = self.admit(name, body);
+                let lowered = if expanded.is_some() { self.real(body) } else { None };
                 let idx = self.defs.len();
-                if self.declare(name, Kind::Def, idx) {
+                if self.declare_expanded(name, Kind::Def, idx, expanded.unwrap_or(u64::MAX)) {
                     self.defs.push(lowered);
                 }
             }
             Item::Pred { name, body, .. } => {
-                let lowered = self.formula(body, false);
+                let expanded = self.admit(name, body);
+                let lowered = if expanded.is_some() { self.formula(body, false) } else { None };
                 let idx = self.preds.len();
-                if self.declare(name, Kind::Pred, idx) {
+                if self.declare_expanded(name, Kind::Pred, idx, expanded.unwrap_or(u64::MAX)) {
                     self.preds.push(lowered);
                     self.pred_names.push((name.text.clone(), name.span));
                 }
             }
             Item::Spec { name, body, span } => {
-                let lowered = self.formula(body, true);
+                let expanded = self.admit(name, body);
+                let lowered = if expanded.is_some() { self.formula(body, true) } else { None };
                 let idx = self.specs.len();
-                if self.declare(name, Kind::Spec, idx) {
+                if self.declare_expanded(name, Kind::Spec, idx, expanded.unwrap_or(u64::MAX)) {
                     self.specs.push((name.text.clone(), *span, lowered));
                 }
+            }
+        }
+    }
+
+    /// The expanded size of the item `name = body`, if the file's total stays within
+    /// `max_expanded`; otherwise E0403 (once) and `None`, and the body is not lowered.
+    fn admit(&mut self, name: &ast::Ident, body: &ast::Expr) -> Option<u64> {
+        let size = self.expanded(body);
+        let total = self.expanded_total.saturating_add(size);
+        if total <= self.max_expanded {
+            self.expanded_total = total;
+            return Some(size);
+        }
+        if !self.expansion_refused {
+            self.expansion_refused = true;
+            let shown = if size == u64::MAX { "more than 2^64".to_string() } else { size.to_string() };
+            self.error(
+                Diagnostic::new(
+                    "E0403",
+                    format!("`{}` expands to {shown} nodes with every name replaced by its definition", name.text),
+                    name.span,
+                    format!("the file passes the limit of {} expanded nodes here", self.max_expanded),
+                )
+                .with_help("every use of a name copies its definition, so definitions that each use the one before twice double in size, and a chain of specs grows with the square of its length; write it without the repetition, or raise the limit with --max-expanded"),
+            );
+        }
+        None
+    }
+
+    /// Nodes of `e` with every name replaced by its definition, saturating.
+    fn expanded(&self, e: &ast::Expr) -> u64 {
+        match &e.kind {
+            ExprKind::Name(n) => self.symbols.get(n).map_or(1, |s| s.expanded),
+            // `x in [lo, hi]` compares x twice.
+            ExprKind::In(x, lo, hi) => {
+                let x = self.expanded(x);
+                [x, x, self.expanded(lo), self.expanded(hi)].into_iter().fold(3, u64::saturating_add)
+            }
+            _ => {
+                let mut n = 1u64;
+                e.for_each_child(|c| n = n.saturating_add(self.expanded(c)));
+                n
             }
         }
     }

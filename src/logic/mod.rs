@@ -9,7 +9,7 @@ mod expr;
 mod formula;
 mod tape;
 
-pub use check::{check, CheckError, CheckOptions, FileChecker};
+pub use check::{check, CheckError, CheckOptions, FileChecker, DEFAULT_MAX_EXPANDED};
 pub use expr::{ConstBits, Expr};
 pub use formula::{Formula, Nnf, Window};
 pub use tape::{BatchAdjoint, Tape};

@@ -12,11 +12,11 @@ use crate::planner::{After, Init, Method};
 use crate::semiring::SemiringName;
 use crate::syntax::Diagnostic;
 
-/// Parses and checks `source` (the file `name`), with `params` overriding its params.
-pub fn check_source(name: &str, source: &str, params: Vec<(String, f64)>) -> Result<Program, ScenarioError> {
+/// Parses and checks `source` (the file `name`) with `options`.
+pub fn check_source(name: &str, source: &str, options: &CheckOptions) -> Result<Program, ScenarioError> {
     // `check_str`, not parse then check: a large file's first piece is checked while
     // the rest still parses, and the diagnostics are the same.
-    crate::check_str(source, &CheckOptions { params }).map_err(|e| match e {
+    crate::check_str(source, options).map_err(|e| match e {
         crate::Error::Parse(d) | crate::Error::Check(CheckError::Source(d)) => ScenarioError::spec(name, source, d),
         other => ScenarioError::message(format!("error: {other}")),
     })
@@ -143,7 +143,7 @@ pub fn setup_from(
     let params: Vec<(String, f64)> = scenario.spec.params.iter().map(|(k, v)| (k.clone(), *v)).collect();
     let source = read_spec(&spec_path)?;
     let spec_name = spec_path.display().to_string();
-    let program = check_source(&spec_name, &source, params)?;
+    let program = check_source(&spec_name, &source, &CheckOptions { params, ..CheckOptions::default() })?;
     let selected = select(&program, &spec_path, scenario.spec.name.as_deref())?;
     if selected.len() != 1 {
         return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));

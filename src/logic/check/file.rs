@@ -39,6 +39,9 @@ impl<'a> FileChecker<'a> {
             specs: Vec::new(),
             current_item: 0,
             undefined: Vec::new(),
+            expanded_total: 0,
+            max_expanded: options.max_expanded,
+            expansion_refused: false,
         };
         FileChecker { c, options, overrides, param_names: Vec::new(), first_definitions: HashMap::default() }
     }
