@@ -150,6 +150,18 @@ fn semiring(name: &str, tau: f64, margin: f64) -> PyResult<SemiringName> {
 }
 
 /// A float for one trajectory, an array of `B` for a batch.
+/// A NaN weight means a predicate had no value on that trajectory: a ValueError that
+/// names the trajectory (in a batch), the predicate, the step and the state.
+fn defined(spec: &CompiledSpec, weights: &[f64], t: &Trajectories) -> PyResult<()> {
+    let Some(k) = weights.iter().position(|w| w.is_nan()) else { return Ok(()) };
+    let which = if t.batch.is_some() { format!("trajectory {k}: ") } else { String::new() };
+    let undefined = t.data.chunks(t.len().max(1)).nth(k).and_then(|xs| spec.undefined_value(xs));
+    Err(PyValueError::new_err(match undefined {
+        Some(u) => format!("{which}{u}"),
+        None => format!("{which}the weight is NaN"),
+    }))
+}
+
 fn scalar_or_batch<'py>(py: Python<'py>, values: Vec<f64>, batched: bool) -> PyResult<Bound<'py, PyAny>> {
     if batched {
         Ok(PyArray1::from_vec(py, values).into_any())
@@ -196,6 +208,9 @@ impl Inner {
     fn robustness(&self, formula: &Nnf, xs: &[f64]) -> f64 {
         let dim = self.compiled.state.len().max(1);
         let mu: Vec<Vec<f64>> = self.compiled.predicates.iter().map(|p| xs.chunks(dim).map(|x| p.mu.eval(x)).collect()).collect();
+        if mu.iter().flatten().any(|v| v.is_nan()) {
+            return f64::NAN; // no robustness: `defined` says where
+        }
         specc::monitor::robustness(formula, &mu, xs.len() / dim)[0]
     }
 }
@@ -306,6 +321,7 @@ impl Spec {
                 t.data.par_chunks(t.len()).map_init(|| op.workspace(), |ws, xs| op.weight(&q0, xs, ws)).collect::<Vec<f64>>()
             })
         })?;
+        defined(&self.inner.compiled, &weights, &t)?;
         scalar_or_batch(py, weights, t.batch.is_some())
     }
 
@@ -339,6 +355,7 @@ impl Spec {
                 (weights, grad)
             })
         })?;
+        defined(&self.inner.compiled, &weights, &t)?;
         let grad = ArrayD::from_shape_vec(IxDyn(&t.shape()), grad).expect("the gradient has the states' shape").into_pyarray(py);
         PyTuple::new(py, [scalar_or_batch(py, weights, t.batch.is_some())?, grad.into_any()])
     }
@@ -370,6 +387,7 @@ impl Spec {
         let t = trajectories(&states, &self.inner.compiled.state)?;
         let inner = &*self.inner;
         let rho = py.detach(|| per_trajectory(&t, threads, |xs| inner.robustness(formula, xs)))?;
+        defined(&self.inner.compiled, &rho, &t)?;
         scalar_or_batch(py, rho, t.batch.is_some())
     }
 

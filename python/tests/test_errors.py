@@ -39,6 +39,18 @@ def test_wrong_shapes_and_values(phi1):
         phi1.weight([["a", "b"]])
 
 
+def test_a_predicate_with_no_value_is_an_error_not_a_weight():
+    spec = specc.compile("state x\nspec s = F sqrt(x) > 0.5\n")
+    assert spec.weight(np.array([[4.0]])) == 0.0
+    batch = np.array([[[4.0]], [[-1.0]]])
+    with pytest.raises(ValueError, match=r"trajectory 1: .*`sqrt\(x\) > 0.5` has no value \(NaN\) at step 0 \(x = -1\)"):
+        spec.weight(batch)
+    with pytest.raises(ValueError, match=r"no value \(NaN\)"):
+        spec.weight_and_grad(np.array([[1.0], [-1.0]]))
+    with pytest.raises(ValueError, match=r"no value \(NaN\) at step 1"):
+        spec.robustness(np.array([[1.0], [-1.0]]))
+
+
 def test_bad_options(phi1):
     x = np.zeros((3, 2))
     with pytest.raises(ValueError, match="unknown semiring `tropical`; expected one of boolean, max-min, max-plus, soft-max-plus"):

@@ -16,6 +16,7 @@ pub mod export;
 mod minimize;
 mod reading;
 mod terms;
+mod undefined;
 mod warnings;
 
 use rustc_hash::FxHashMap as HashMap;
@@ -29,6 +30,7 @@ pub use alphabet::{may_hold, Affine, Alphabet, Exclusions, Shape};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 pub use reading::Reader;
+pub use undefined::UndefinedValue;
 pub use warnings::warnings;
 
 use crate::logic::{NamedProduct, Nnf, Predicate, Program, Spec};

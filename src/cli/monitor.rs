@@ -64,6 +64,10 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     let trace = read_trace(args.trace, &spec.state)?;
     let dim = spec.state.len();
     let n = trace.steps;
+    if let Some(u) = spec.undefined_value(&trace.values) {
+        eprintln!("error: {}: {u} (docs/runtime.md)", args.trace.display());
+        return Err(Reported);
+    }
     let mu: Vec<Vec<f64>> =
         spec.predicates.iter().map(|p| (0..n).map(|t| p.mu.eval(&trace.values[t * dim..(t + 1) * dim])).collect()).collect();
     let rho = robustness(&checked.nnf(), &mu, n)[0];

@@ -15,8 +15,7 @@ use super::picture::{planar_marked, Mark};
 use super::plan::setup;
 use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
-use crate::scenario::{portfolio_from, rho, Setup};
-use crate::semiring::{Boolean, MaxMin, MaxPlus, SemiringName, SoftMaxPlus};
+use crate::scenario::{open_from, rho, Setup};
 
 /// One axis of the grid: `NAME=LO:HI:COUNT`.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,13 +72,7 @@ struct Point {
 }
 
 fn plan_one(setup: &Setup, x0: &[f64]) -> Result<Point, String> {
-    let tau = setup.scenario.objective.tau;
-    let (outcome, pf) = match setup.semiring {
-        SemiringName::Boolean => portfolio_from(setup, Boolean, x0, 1),
-        SemiringName::MaxMin => portfolio_from(setup, MaxMin, x0, 1),
-        SemiringName::MaxPlus => portfolio_from(setup, MaxPlus, x0, 1),
-        SemiringName::SoftMaxPlus => portfolio_from(setup, SoftMaxPlus { tau }, x0, 1),
-    }?;
+    let (outcome, pf) = open_from(setup, x0, 1)?;
     let n = setup.dynamics.state_dim();
     let robustness = rho(&setup.checked, &setup.spec, &outcome.plan.states, n);
     Ok(Point { x0: x0.to_vec(), satisfied: outcome.plan.satisfied, t_star: outcome.plan.t_star, robustness, start: pf.winner.label() })

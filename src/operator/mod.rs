@@ -197,12 +197,17 @@ impl<S: Semiring> MatrixOperator<S> {
         self.circuit.eval(&self.semiring, self.margin, &ws.slots, &mut ws.gate_values);
     }
 
-    /// `out = q^T A(x)`.
+    /// `out = q^T A(x)`; all NaN where a predicate is NaN at x.
     #[track_caller]
     pub fn step(&self, q: &[f64], x: &[f64], ws: &mut Workspace, out: &mut [f64]) {
         assert!(q.len() == self.states && out.len() == self.states && x.len() >= self.dim, "step: dimensions do not match the operator");
         self.ensure(ws, 1);
         self.eval_state(x, ws);
+        if ws.mu[..self.tape.outputs()].iter().any(|v| v.is_nan()) {
+            // No letter at x (CompiledSpec::undefined_value says which predicate).
+            out.fill(f64::NAN);
+            return;
+        }
         let a = &mut ws.weights[..Recursion::guard_width(self.guard_gates.len())];
         for (slot, &g) in a.iter_mut().zip(&self.guard_gates) {
             *slot = ws.gate_values[g as usize];
@@ -217,13 +222,19 @@ impl<S: Semiring> MatrixOperator<S> {
     /// after row) from `q0`, keeping every row u_t. Predicates and guard weights are
     /// first computed for all n steps at once (row per slot, vectorised over time);
     /// only the recursion itself, which is small, runs step by step.
-    fn forward(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> usize {
+    /// `None` when a predicate is NaN at some step: the trace has no weight.
+    fn forward(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> Option<usize> {
         let n = xs.len() / self.dim.max(1);
         self.ensure(ws, n);
         let (q, width) = (self.states, self.recursion.width());
         self.recursion.load(q0, &mut ws.forward[..width]);
         let s = &self.semiring;
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
+        // One pass over the predicate rows, n values each: the semirings' min and max
+        // would read a NaN as the other operand and give the trace a weight.
+        if (0..self.tape.outputs()).any(|k| self.tape.output_row(&ws.batch_slots, n, k).iter().any(|v| v.is_nan())) {
+            return None;
+        }
         self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates);
         let g_count = Recursion::guard_width(self.guard_gates.len());
         // Transposed gate by gate: each source row is read once, in order.
@@ -239,14 +250,15 @@ impl<S: Semiring> MatrixOperator<S> {
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
             self.recursion.advance(s, &mut before[t * width..], a, &mut after[..q]);
         }
-        n
+        Some(n)
     }
 
-    /// w = q0^T A(x_0) ... A(x_{n-1}) beta for the trace `xs` (rows of `dim`).
+    /// w = q0^T A(x_0) ... A(x_{n-1}) beta for the trace `xs` (rows of `dim`); NaN,
+    /// never a number, where a predicate is NaN at some step.
     #[track_caller]
     pub fn weight(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> f64 {
         assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0, "weight: dimensions do not match the operator");
-        let n = self.forward(q0, xs, ws);
+        let Some(n) = self.forward(q0, xs, ws) else { return f64::NAN };
         self.row_final_weight(&ws.forward[n * self.recursion.width()..])
     }
 
@@ -256,14 +268,15 @@ impl<S: Semiring> MatrixOperator<S> {
         self.accepting_rows.iter().fold(s.zero(), |acc, &i| s.add(acc, row[i as usize]))
     }
 
-    /// The weight, with dw/dx_t added into `grad` (same layout as `xs`).
+    /// The weight, with dw/dx_t added into `grad` (same layout as `xs`); NaN with
+    /// `grad` untouched where a predicate is NaN at some step.
     #[track_caller]
     pub fn weight_gradient(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace, grad: &mut [f64]) -> f64 {
         assert!(
             q0.len() == self.states && xs.len() % self.dim.max(1) == 0 && grad.len() == xs.len(),
             "weight_gradient: dimensions do not match the operator"
         );
-        let n = self.forward(q0, xs, ws);
+        let Some(n) = self.forward(q0, xs, ws) else { return f64::NAN };
         let (q, width) = (self.states, self.recursion.width());
         let s = &self.semiring;
         // w = fold over accepting states of f_n[j].

@@ -251,6 +251,11 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
             (Some(p), true) => p.value_gradient(x0, &u, &mut grad),
             _ => objective.value_gradient(x0, &u, &mut grad),
         };
+        if w.is_nan() {
+            // A predicate has no value on this rollout: no weight, no gradient. The
+            // plan ends here and its NaN weight says so (`CompiledSpec::undefined_value`).
+            break;
+        }
         // MPC runs every iteration and never asks; skipping the check saves a rollout.
         let accepted = config.after != After::RunAll && {
             // The rollout the gradient was taken on: the same controls, the same model.

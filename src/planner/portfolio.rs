@@ -144,7 +144,11 @@ pub fn portfolio<S: Semiring + Send + Sync>(
         .iter()
         .position(|p| p.as_ref().is_some_and(|p| p.satisfied))
         .or_else(|| {
-            let weight = |i: usize| plans[i].as_ref().map_or(f64::NEG_INFINITY, |p| p.weight);
+            // A plan that met a NaN predicate (weight NaN) ranks below every weight.
+            let weight = |i: usize| match plans[i].as_ref().map(|p| p.weight) {
+                Some(w) if !w.is_nan() => (1u8, w),
+                _ => (0, f64::NEG_INFINITY),
+            };
             (0..plans.len()).filter(|&i| plans[i].is_some()).reduce(|best, i| if weight(i) > weight(best) { i } else { best })
         })
         .expect("the first start always runs");

@@ -111,13 +111,29 @@ pub fn run_closed<S: Semiring>(setup: &Setup, s: S, progress: &mut dyn FnMut(usi
 }
 
 /// The open loop as `specc plan` runs it, under the scenario's semiring.
+/// A plan whose trajectory meets a NaN predicate is an error, not a weight.
 pub fn open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), String> {
+    open_from(setup, &setup.scenario.model.x0, setup.scenario.optimizer.threads)
+}
+
+/// `open` from another initial state, on `threads` workers (`specc sweep`).
+pub fn open_from(setup: &Setup, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), String> {
     let tau = setup.scenario.objective.tau;
-    match setup.semiring {
-        SemiringName::Boolean => run_portfolio(setup, Boolean),
-        SemiringName::MaxMin => run_portfolio(setup, MaxMin),
-        SemiringName::MaxPlus => run_portfolio(setup, MaxPlus),
-        SemiringName::SoftMaxPlus => run_portfolio(setup, SoftMaxPlus { tau }),
+    let result = match setup.semiring {
+        SemiringName::Boolean => portfolio_from(setup, Boolean, x0, threads),
+        SemiringName::MaxMin => portfolio_from(setup, MaxMin, x0, threads),
+        SemiringName::MaxPlus => portfolio_from(setup, MaxPlus, x0, threads),
+        SemiringName::SoftMaxPlus => portfolio_from(setup, SoftMaxPlus { tau }, x0, threads),
+    }?;
+    defined(setup, &result.0.plan.states)?;
+    Ok(result)
+}
+
+/// `Err` naming the first NaN predicate value of `states`, if there is one.
+fn defined(setup: &Setup, states: &[f64]) -> Result<(), String> {
+    match setup.spec.undefined_value(states) {
+        Some(u) => Err(format!("{u}; the planner stopped there (a predicate needs a value wherever the robot may go: docs/runtime.md)")),
+        None => Ok(()),
     }
 }
 
@@ -125,12 +141,14 @@ pub fn open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), String> {
 /// wall time in milliseconds.
 pub fn closed(setup: &Setup, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), String> {
     let tau = setup.scenario.objective.tau;
-    match setup.semiring {
+    let result = match setup.semiring {
         SemiringName::Boolean => run_closed(setup, Boolean, progress),
         SemiringName::MaxMin => run_closed(setup, MaxMin, progress),
         SemiringName::MaxPlus => run_closed(setup, MaxPlus, progress),
         SemiringName::SoftMaxPlus => run_closed(setup, SoftMaxPlus { tau }, progress),
-    }
+    }?;
+    defined(setup, &result.0.states)?;
+    Ok(result)
 }
 
 fn finite(v: f64) -> serde_json::Value {
