@@ -55,6 +55,10 @@ pub(crate) fn run(
     let file = load_program(path, &check)?;
     let program = &file.program;
     let selected = select(program, path, spec)?;
+    if selected.is_empty() {
+        // Well formed, so not an error; but an empty output is rarely what was meant.
+        eprintln!("warning: {} has no `spec` item: nothing to compile (docs/language.md)", path.display());
+    }
     let compiled: Vec<CompiledSpec> =
         selected.iter().map(|s| compile_one(&file.source(), program, s, options)).collect::<Result<_, _>>()?;
     warn(&file.source(), program, &selected.iter().copied().zip(&compiled).collect::<Vec<_>>());
@@ -69,8 +73,8 @@ pub(crate) fn run(
         Emit::Hoa => compiled.iter().map(export::to_hoa).collect::<Vec<_>>().join(""),
     };
     match output {
-        Some(p) => std::fs::write(p, text).map_err(|e| {
-            eprintln!("error: cannot write {}: {e}", p.display());
+        Some(p) => super::output::write_all(&[(p.to_path_buf(), text.into_bytes())], &[path]).map_err(|e| {
+            eprintln!("error: {e}");
             Reported
         }),
         None => super::print_stdout(&text),

@@ -7,6 +7,7 @@ mod bench_milp;
 mod bench_table;
 mod compile;
 mod monitor;
+mod output;
 mod picture;
 mod plan;
 mod sweep;

@@ -74,15 +74,17 @@ fn picture(setup: &Setup, states: &[f64], controls: &[f64], title: &str) -> Stri
     }
 }
 
-fn write_out(dir: &Path, setup: &Setup, states: &[f64], controls: &[f64], title: &str) -> Result<(), Reported> {
-    let fail = |e: std::io::Error| {
-        eprintln!("error: cannot write to {}: {e}", dir.display());
+/// trajectory.csv and trajectory.svg in `dir`, both or neither (`output::write_all`).
+fn write_out(dir: &Path, scenario: &Path, setup: &Setup, states: &[f64], controls: &[f64], title: &str) -> Result<(), Reported> {
+    let spec = scenario.parent().unwrap_or(Path::new(".")).join(&setup.scenario.spec.file);
+    let files = [
+        (dir.join("trajectory.csv"), trajectory_csv(setup, states, controls).into_bytes()),
+        (dir.join("trajectory.svg"), picture(setup, states, controls, title).into_bytes()),
+    ];
+    super::output::write_all(&files, &[scenario, &spec]).map_err(|e| {
+        eprintln!("error: {e}");
         Reported
-    };
-    std::fs::create_dir_all(dir).map_err(fail)?;
-    std::fs::write(dir.join("trajectory.csv"), trajectory_csv(setup, states, controls)).map_err(fail)?;
-    std::fs::write(dir.join("trajectory.svg"), picture(setup, states, controls, title)).map_err(fail)?;
-    Ok(())
+    })
 }
 
 pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
@@ -102,7 +104,7 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
             setup.semiring.as_str(),
             p.t_star.map_or("none".into(), |t| t.to_string())
         );
-        write_out(dir, &setup, &p.states, &p.controls, &title)?;
+        write_out(dir, path, &setup, &p.states, &p.controls, &title)?;
     }
     if json {
         let j = crate::scenario::open_summary(&setup, &outcome, &starts, r);
@@ -199,7 +201,7 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
     if let Some(dir) = out {
         let title =
             format!("{} closed loop, {}: {} steps, rho = {r:.3}", setup.spec.name, setup.semiring.as_str(), setup.scenario.mpc.steps);
-        write_out(dir, &setup, &run.states, &run.controls, &title)?;
+        write_out(dir, path, &setup, &run.states, &run.controls, &title)?;
     }
     if json {
         let j = crate::scenario::closed_summary(&setup, &run, wall_ms, r);

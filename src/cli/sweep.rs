@@ -142,9 +142,8 @@ pub(crate) fn run(path: &Path, axes: &[Axis], json_out: bool, out: Option<&Path>
             results.len() - satisfied
         );
         let svg = planar_marked(&setup.program, &[], setup.dynamics.state_dim(), &title, &marks);
-        let write = std::fs::create_dir_all(dir).and_then(|_| std::fs::write(dir.join("sweep.svg"), svg));
-        write.map_err(|e| {
-            eprintln!("error: cannot write {}: {e}", dir.join("sweep.svg").display());
+        super::output::write_all(&[(dir.join("sweep.svg"), svg.into_bytes())], &[path]).map_err(|e| {
+            eprintln!("error: {e}");
             Reported
         })?;
     }
