@@ -131,6 +131,17 @@ pub fn open_from(setup: &Setup, x0: &[f64], threads: usize) -> Result<(OpenOutco
 
 /// `Err` naming the first NaN predicate value of `states`, if there is one.
 fn defined(setup: &Setup, states: &[f64]) -> Result<(), String> {
+    let dim = setup.dynamics.state_dim().max(1);
+    if let Some(i) = states.iter().position(|v| !v.is_finite()) {
+        // A time step or bound so large that the model's state overflows: the plan's
+        // numbers would mean nothing, whatever its weight says.
+        return Err(format!(
+            "the model's state is {} at step {} (component {}): `dt`, the control bounds or the model overflow the numbers a plan can hold",
+            states[i],
+            i / dim,
+            setup.spec.state.get(i % dim).map_or("?", String::as_str)
+        ));
+    }
     match setup.spec.undefined_value(states) {
         Some(u) => Err(format!("{u}; the planner stopped there (a predicate needs a value wherever the robot may go: docs/runtime.md)")),
         None => Ok(()),

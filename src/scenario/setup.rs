@@ -9,7 +9,8 @@ use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{CheckError, CheckOptions, Program, Spec};
 use crate::planner::mpc::WhenSatisfied;
 use crate::planner::{After, Init, Method};
-use crate::semiring::SemiringName;
+use crate::operator::MatrixOperator;
+use crate::semiring::{MaxPlus, SemiringName};
 use crate::syntax::Diagnostic;
 
 /// Parses and checks `source` (the file `name`) with `options`.
@@ -286,12 +287,36 @@ pub fn setup_from(
             return Err(bad_value(path, &text, key, "must be at least 1".into()));
         }
     }
-    // What the solves will hold, estimated before anything is allocated: states,
-    // controls and the operator's rows per sample, a weight per iteration and step.
-    let per_sample = 8 * (dynamics.state_dim() + cdim + 2 * spec.automaton.num_states()) as u128;
+    // A step so long that the model leaves the numbers within the horizon (`dt =
+    // 1e308`): the plan's states would be infinite whatever its weight said.
+    for sign in [1.0, -1.0] {
+        let u: Vec<f64> = u_min.iter().zip(&u_max).map(|(lo, hi)| f64::clamp(sign, *lo, *hi)).collect();
+        let (mut x, mut next) = (m.x0.clone(), vec![0.0; m.x0.len()]);
+        for _ in 0..p.horizon.min(100_000) {
+            dynamics.step(&x, &u, &mut next);
+            std::mem::swap(&mut x, &mut next);
+            if x.iter().any(|v| !v.is_finite()) {
+                let message = format!(
+                    "a control of {sign} held for the horizon ({} steps of {dt:e} s) takes the {} model's state past the largest number; a shorter step",
+                    p.horizon,
+                    dynamics.name()
+                );
+                return Err(bad_value(path, &text, "model.dt", message));
+            }
+        }
+    }
+    // What the solves will hold, estimated before anything is allocated: per sample,
+    // the operator's workspace rows and, for states and controls, the rollout, its
+    // adjoint, Adam's two moments and the best plan so far; each portfolio worker
+    // holds its own. A weight per iteration and step besides.
+    let operator = MatrixOperator::new(&spec, MaxPlus, 0.0);
+    let per_sample = (operator.workspace_bytes_per_step() + 8 * 5 * (dynamics.state_dim() + cdim)) as u128;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = if scenario.optimizer.threads == 0 { cores } else { scenario.optimizer.threads };
+    let workers = threads.min(scenario.optimizer.starts).max(1) as u128;
     let needs = [
         ("optimizer.iterations", scenario.optimizer.iterations as u128 * 8),
-        ("plan.horizon", p.horizon as u128 * per_sample),
+        ("plan.horizon", p.horizon as u128 * per_sample * workers),
         ("mpc.steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
         ("mpc.horizon", scenario.mpc.horizon as u128 * per_sample),
     ];

@@ -1,0 +1,252 @@
+//! The hostile-input gallery (issue 23): inputs that once panicked, hung, ate the
+//! memory or were accepted as garbage, each run through the binary under a memory cap
+//! and a timeout, with its exit status and message kept as a snapshot. A regression to
+//! a panic, a hang or a blow-up fails here rather than on a user's machine.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Address space per run: far above what any case needs once its limit answers, far
+/// below what the blow-ups took before (8 to 16 GB).
+const MEMORY_CAP_KIB: u64 = 6 << 20;
+/// Per run; the slowest case answers in about 16 s on one core.
+const TIMEOUT: Duration = Duration::from_secs(90);
+
+/// A scratch folder per case, so that messages name files by their short relative
+/// names and the snapshots do not depend on where the tests run.
+fn scratch(case: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("specc-hostile-{}-{case}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("the temporary folder is writable");
+    dir
+}
+
+fn write(dir: &Path, name: &str, text: impl AsRef<[u8]>) {
+    std::fs::write(dir.join(name), text).expect("the scratch folder is writable");
+}
+
+/// Runs `specc args` in `dir` under the cap and the timeout; returns "exit N" and the
+/// standard error, after asserting that the run ended by itself without a panic.
+fn run(dir: &Path, args: &[&str]) -> String {
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(format!("ulimit -v {MEMORY_CAP_KIB}; exec \"$@\""))
+        .arg("sh")
+        .arg(env!("CARGO_BIN_EXE_specc"))
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sh runs");
+    let mut stderr = child.stderr.take().expect("stderr is piped");
+    // Read in a thread: a run that writes much to stderr would otherwise block on a
+    // full pipe and look like a hang.
+    let reader = std::thread::spawn(move || {
+        let mut text = Vec::new();
+        let _ = stderr.read_to_end(&mut text);
+        text
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("the child can be waited for") {
+            break status;
+        }
+        if started.elapsed() > TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("specc {}: still running after {TIMEOUT:?}", args.join(" "));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let stderr = String::from_utf8_lossy(&reader.join().expect("the reader thread ends")).into_owned();
+    let code = status.code().unwrap_or_else(|| panic!("specc {} was killed by a signal:\n{stderr}", args.join(" ")));
+    assert!(!stderr.contains("panicked"), "specc {} panicked:\n{stderr}", args.join(" "));
+    assert!(code != 101, "specc {} exited as a panic does:\n{stderr}", args.join(" "));
+    format!("exit {code}\n{stderr}")
+}
+
+/// One gallery case: writes `files`, runs `args`, snapshots the outcome.
+fn case(name: &str, files: &[(&str, String)], args: &[&str]) -> (PathBuf, String) {
+    let dir = scratch(name);
+    for (file, text) in files {
+        write(&dir, file, text);
+    }
+    let outcome = run(&dir, args);
+    insta::assert_snapshot!(name, outcome);
+    (dir, outcome)
+}
+
+fn lines(count: usize, line: impl Fn(usize) -> String) -> String {
+    (0..count).map(|i| line(i) + "\n").collect()
+}
+
+const SCENE: &str = "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec reach = F goal\n";
+
+/// A scenario for `reach.spec` with `key = value` lines replaced or added per table.
+fn scenario(edits: &[(&str, &str)]) -> String {
+    let mut tables: Vec<(&str, Vec<String>)> = vec![
+        ("spec", vec!["file = \"reach.spec\"".into()]),
+        ("model", vec!["dynamics = \"single-integrator\"".into(), "dt = 0.1".into(), "x0 = [0.0, 0.0]".into()]),
+        ("optimizer", vec!["iterations = 50".into()]),
+        ("plan", vec!["horizon = 20".into()]),
+    ];
+    for (at, line) in edits {
+        let (table, key) = at.split_once('.').expect("edits name table.key");
+        let entry = format!("{key} = {line}");
+        match tables.iter_mut().find(|(t, _)| t == &table) {
+            Some((_, body)) => match body.iter_mut().find(|l| l.starts_with(&format!("{key} "))) {
+                Some(l) => *l = entry,
+                None => body.push(entry),
+            },
+            None => tables.push((table, vec![entry])),
+        }
+    }
+    tables.iter().map(|(t, body)| format!("[{t}]\n{}\n", body.join("\n"))).collect::<Vec<_>>().join("\n")
+}
+
+fn with_scene(toml: String) -> Vec<(&'static str, String)> {
+    vec![("reach.spec", SCENE.to_string()), ("scene.toml", toml)]
+}
+
+// Blow-ups of the checker: every name expands to its definition.
+
+#[test]
+fn a_doubling_pred_chain_meets_the_expanded_size_limit() {
+    let text = "state x\npred p0 = x > 0\n".to_string() + &lines(29, |i| format!("pred p{} = p{i} & p{i}", i + 1)) + "spec s = F p29\n";
+    case("pred_chain_30", &[("chain.spec", text)], &["check", "chain.spec"]);
+}
+
+#[test]
+fn a_doubling_def_chain_meets_the_limit_in_monitor_too() {
+    let text = "state x\ndef d0 = x\n".to_string() + &lines(63, |i| format!("def d{} = d{i} + d{i}", i + 1)) + "spec s = F d63 > 0\n";
+    case("def_chain_64", &[("chain.spec", text), ("trace.csv", "x\n1\n".into())], &["monitor", "chain.spec", "--trace", "trace.csv"]);
+}
+
+#[test]
+fn a_long_spec_chain_meets_the_limit_in_linear_time() {
+    let text = "state x\nspec s0 = F x > 0\n".to_string() + &lines(9_999, |i| format!("spec s{} = F s{i}", i + 1));
+    case("spec_chain_10000", &[("chain.spec", text)], &["check", "chain.spec"]);
+}
+
+// Blow-ups of the construction: limits that answer in seconds.
+
+#[test]
+fn sixty_four_independent_eventualities_meet_a_limit_and_write_nothing() {
+    let state = (0..64).map(|i| format!("v{i}")).collect::<Vec<_>>().join(", ");
+    let spec = (0..64).map(|i| format!("F v{i} > 0")).collect::<Vec<_>>().join(" & ");
+    let (dir, _) = case("sixty_four_f", &[("many.spec", format!("state {state}\nspec s = {spec}\n"))], &["compile", "many.spec", "-o", "many.json"]);
+    assert!(!dir.join("many.json").exists(), "a refused compile leaves no output behind");
+}
+
+#[test]
+fn a_billion_step_window_at_the_largest_state_limit_meets_a_limit() {
+    let text = "state x\nspec s = F[0,1073741824] x > 0\n".to_string();
+    case("billion_window", &[("wide.spec", text)], &["compile", "wide.spec", "--max-states", "18446744073709551615", "-o", "wide.json"]);
+}
+
+// Inputs that never end.
+
+#[test]
+fn dev_zero_as_a_spec_is_refused_after_the_size_limit() {
+    let dir = scratch("dev_zero_spec");
+    let outcome = run(&dir, &["check", "/dev/zero"]);
+    insta::assert_snapshot!("dev_zero_spec", outcome);
+}
+
+#[test]
+fn dev_zero_as_a_trace_is_refused_after_the_size_limit() {
+    let dir = scratch("dev_zero_trace");
+    write(&dir, "reach.spec", SCENE);
+    let outcome = run(&dir, &["monitor", "reach.spec", "--trace", "/dev/zero"]);
+    insta::assert_snapshot!("dev_zero_trace", outcome);
+}
+
+// Numbers that are not numbers.
+
+#[test]
+fn a_predicate_with_no_value_is_an_error_in_monitor() {
+    let files = [("root.spec", "state x\nspec s = F sqrt(x) > 0.5\n".to_string()), ("trace.csv", "x\n-1\n4\n".into())];
+    case("nan_predicate_monitor", &files, &["monitor", "root.spec", "--trace", "trace.csv"]);
+}
+
+#[test]
+fn a_predicate_with_no_value_is_an_error_in_plan() {
+    let spec = "state x, y\nspec s = F sqrt(x) > 0.5\n".to_string();
+    let toml = scenario(&[("model.x0", "[-1.0, 0.0]")]);
+    case("nan_predicate_plan", &[("reach.spec", spec), ("scene.toml", toml)], &["plan", "scene.toml"]);
+}
+
+#[test]
+fn an_infinite_tau_is_refused() {
+    let files = [("reach.spec", SCENE.to_string()), ("trace.csv", "x,y\n1,1\n".into())];
+    case("tau_inf", &files, &["monitor", "reach.spec", "--trace", "trace.csv", "--semiring", "soft-max-plus", "--tau", "inf"]);
+}
+
+#[test]
+fn nan_bounds_are_refused_at_their_key() {
+    case("nan_bounds", &with_scene(scenario(&[("model.u_min", "[nan, nan]")])), &["plan", "scene.toml"]);
+}
+
+#[test]
+fn a_horizon_past_any_memory_is_refused_at_its_key() {
+    case("huge_horizon", &with_scene(scenario(&[("plan.horizon", "18446744073709551615")])), &["plan", "scene.toml"]);
+}
+
+#[test]
+fn a_ten_million_step_horizon_is_refused_before_allocating() {
+    case("ten_million_horizon", &with_scene(scenario(&[("plan.horizon", "10000000")])), &["plan", "scene.toml"]);
+}
+
+#[test]
+fn an_mpc_horizon_of_zero_is_refused_at_mpc_not_plan() {
+    case("mpc_horizon_zero", &with_scene(scenario(&[("mpc.horizon", "0"), ("mpc.steps", "10")])), &["mpc", "scene.toml"]);
+}
+
+#[test]
+fn an_infinite_learning_rate_is_refused_at_its_key() {
+    case("inf_learning_rate", &with_scene(scenario(&[("optimizer.learning_rate", "inf")])), &["plan", "scene.toml"]);
+}
+
+// Messages and files.
+
+#[test]
+fn control_bytes_in_a_spec_are_escaped_in_the_message() {
+    let text = "state x\nspec s = F x > \u{1b}[31m\0\n".to_string();
+    let (_, outcome) = case("control_bytes", &[("esc.spec", text)], &["check", "esc.spec"]);
+    assert!(!outcome.contains('\u{1b}') && !outcome.contains('\0'), "raw control bytes reach the terminal");
+}
+
+#[test]
+fn a_file_without_a_spec_says_so() {
+    case("no_spec", &[("empty.spec", "state x\npred p = x > 0\n".into())], &["compile", "empty.spec"]);
+}
+
+#[test]
+fn compile_refuses_to_write_over_its_input() {
+    let (dir, _) = case("compile_over_input", &[("self.spec", SCENE.to_string())], &["compile", "self.spec", "-o", "self.spec"]);
+    assert_eq!(std::fs::read_to_string(dir.join("self.spec")).expect("the input is still there"), SCENE);
+}
+
+#[test]
+fn a_plan_whose_picture_cannot_be_written_leaves_no_trajectory_behind() {
+    let dir = scratch("plan_out_blocked");
+    for (file, text) in with_scene(scenario(&[])) {
+        write(&dir, file, text);
+    }
+    // A folder where the picture should go: its write fails after the CSV's.
+    std::fs::create_dir_all(dir.join("o/trajectory.svg")).expect("the scratch folder is writable");
+    let outcome = run(&dir, &["plan", "scene.toml", "--out", "o"]);
+    insta::assert_snapshot!("plan_out_blocked", outcome);
+    assert!(!dir.join("o/trajectory.csv").exists(), "a failed plan output leaves no half of it");
+}
+
+#[test]
+fn a_huge_time_step_overflows_into_an_error_not_a_plan() {
+    // dt = 1e308 is finite, but one step of the integrator is not.
+    let (_, outcome) = case("huge_dt_plan", &with_scene(scenario(&[("model.dt", "1e308")])), &["plan", "scene.toml"]);
+    assert!(outcome.starts_with("exit 1"), "{outcome}");
+}
