@@ -1,7 +1,11 @@
 //! The compiled JSON (docs/compiled-format.md): what is written loads back to the same
 //! automaton and the same objective, and every kind of damage is a typed error.
 
-use specc::automaton::export::{from_json, to_json};
+mod common;
+
+use common::formulas::{formula, render};
+use proptest::prelude::*;
+use specc::automaton::export::{from_json, to_json, to_json_text};
 use specc::automaton::CompileOptions;
 use specc::logic::CheckOptions;
 use specc::operator::MatrixOperator;
@@ -63,4 +67,88 @@ fn damage_is_a_typed_error_with_its_place() {
     assert!(from_json(truncated).unwrap_err().message.starts_with("not valid JSON"));
     assert!(from_json("").is_err());
     assert!(from_json("[1, 2]").is_err());
+}
+
+/// Compiles `source`, writes it as `compile -o x.json` does, reads it back, and checks
+/// that the predicates, the automaton and the weight of `trace` are the same.
+fn round_trips(source: &str, check: &CheckOptions, trace: &[f64]) {
+    let specs = specc::compile_str(source, check, &CompileOptions::default()).expect("the source compiles");
+    let loaded = from_json(&to_json_text(&specs)).unwrap_or_else(|e| panic!("specc's own output loads: {e}"));
+    assert_eq!(loaded.len(), specs.len());
+    for (original, loaded) in specs.iter().zip(&loaded) {
+        assert_eq!((&loaded.name, &loaded.state), (&original.name, &original.state));
+        assert_eq!(loaded.predicates, original.predicates);
+        assert_eq!(loaded.automaton.transitions(), original.automaton.transitions());
+        let w = |spec| {
+            let op = MatrixOperator::new(spec, SoftMaxPlus { tau: 0.1 }, 0.0);
+            op.weight(&op.initial_weights(), trace, &mut op.workspace())
+        };
+        let (a, b) = (w(original), w(loaded));
+        assert!(a == b || (a.is_nan() && b.is_nan()), "weights differ: {a} and {b}");
+    }
+}
+
+/// Arithmetic over state components x and y, as the spec language writes it.
+fn arith() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![Just("x".to_string()), Just("y".to_string()), (-3.0f64..3.0).prop_map(|c| format!("{c:.3}"))];
+    leaf.prop_recursive(5, 24, 3, |inner| {
+        prop_oneof![
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} + {b})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} - {b})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} * {b})")),
+            inner.clone().prop_map(|a| format!("-({a})")),
+            inner.clone().prop_map(|a| format!("abs({a})")),
+            inner.clone().prop_map(|a| format!("sin({a})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("min({a}, {b})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("max({a}, {b})")),
+            (inner.clone(), inner).prop_map(|(a, b)| format!("dist(({a}, {b}), (0.5, -0.5))")),
+        ]
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_specs_round_trip(p in arith(), q in arith(), f in formula(2, 4), xs in proptest::collection::vec(-2.0f64..2.0, 2..24)) {
+        let body = render(&f, &["p", "q"]);
+        let source = format!("state x, y\npred p = {p} > 0\npred q = {q} <= 0.5\nspec s = {body}\n");
+        let trace: Vec<f64> = xs[..xs.len() / 2 * 2].to_vec();
+        round_trips(&source, &CheckOptions::default(), &trace);
+    }
+}
+
+#[test]
+fn deep_expressions_round_trip() {
+    let trace = [0.9, 1.1, 0.5];
+    // One product of 122 factors: 121 levels of `mul`.
+    let product = vec!["x"; 122].join(" * ");
+    round_trips(&format!("state x\nspec s = F x > {product}\n"), &CheckOptions::default(), &trace);
+    // A chain of defs nests as deep as it is long.
+    let chain = |n: usize| {
+        let defs: String = (1..n).map(|i| format!("def d{i} = d{} + 0.001\n", i - 1)).collect();
+        format!("state x\ndef d0 = x\n{defs}spec s = F d{} > 1\n", n - 1)
+    };
+    round_trips(&chain(300), &CheckOptions::default(), &trace);
+    // 20 000 levels, past the default --max-expanded, on a stack the size of a main
+    // thread's: what compile writes there must load there.
+    let deep = chain(20_000);
+    let check = CheckOptions { max_expanded: u64::MAX, ..CheckOptions::default() };
+    std::thread::Builder::new()
+        .stack_size(8 << 20)
+        .spawn(move || round_trips(&deep, &check, &trace))
+        .expect("a thread starts")
+        .join()
+        .expect("the deep round trip passes");
+}
+
+#[test]
+fn nesting_past_the_limit_is_an_error_not_a_crash() {
+    let depth = specc::automaton::export::MAX_JSON_DEPTH + 1;
+    let text = "[".repeat(depth) + &"]".repeat(depth);
+    let e = from_json(&text).unwrap_err();
+    assert!(e.message.contains("levels deep"), "{e}");
+    // Brackets inside strings are not nesting.
+    let quoted = format!("{{\"format\": \"{}\"}}", "[".repeat(depth));
+    assert!(!from_json(&quoted).unwrap_err().message.contains("levels deep"));
 }

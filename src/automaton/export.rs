@@ -6,6 +6,7 @@
 use std::fmt::{self, Write as _};
 use std::sync::Arc;
 
+use serde::Deserialize;
 use serde_json::{json, Value};
 
 use super::{Alphabet, Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
@@ -46,24 +47,28 @@ pub fn guard_text(cubes: &[Cube]) -> String {
 
 /// The expression tree of a predicate's `mu`, as nested arrays.
 pub fn expr_json(e: &Expr) -> Value {
-    let list = |tag: &str, args: &[Expr]| {
-        let mut v = vec![json!(tag)];
-        v.extend(args.iter().map(expr_json));
+    // `Value::Array` built by hand: `json!` would copy each operand's tree through
+    // `to_value`, which costs the square of the depth for a chain of defs.
+    let tagged = |tag: &str, args: Vec<Value>| {
+        let mut v = Vec::with_capacity(args.len() + 1);
+        v.push(Value::String(tag.to_string()));
+        v.extend(args);
         Value::Array(v)
     };
+    let list = |tag: &str, args: &[Expr]| tagged(tag, args.iter().map(expr_json).collect());
     match e {
         Expr::Const(c) => json!(["const", c.get()]),
         Expr::Var(i) => json!(["var", i]),
-        Expr::Neg(a) => json!(["neg", expr_json(a)]),
-        Expr::Add(a, b) => json!(["add", expr_json(a), expr_json(b)]),
-        Expr::Sub(a, b) => json!(["sub", expr_json(a), expr_json(b)]),
-        Expr::Mul(a, b) => json!(["mul", expr_json(a), expr_json(b)]),
-        Expr::Div(a, b) => json!(["div", expr_json(a), expr_json(b)]),
-        Expr::Abs(a) => json!(["abs", expr_json(a)]),
-        Expr::Sqrt(a) => json!(["sqrt", expr_json(a)]),
-        Expr::Exp(a) => json!(["exp", expr_json(a)]),
-        Expr::Sin(a) => json!(["sin", expr_json(a)]),
-        Expr::Cos(a) => json!(["cos", expr_json(a)]),
+        Expr::Neg(a) => tagged("neg", vec![expr_json(a)]),
+        Expr::Add(a, b) => tagged("add", vec![expr_json(a), expr_json(b)]),
+        Expr::Sub(a, b) => tagged("sub", vec![expr_json(a), expr_json(b)]),
+        Expr::Mul(a, b) => tagged("mul", vec![expr_json(a), expr_json(b)]),
+        Expr::Div(a, b) => tagged("div", vec![expr_json(a), expr_json(b)]),
+        Expr::Abs(a) => tagged("abs", vec![expr_json(a)]),
+        Expr::Sqrt(a) => tagged("sqrt", vec![expr_json(a)]),
+        Expr::Exp(a) => tagged("exp", vec![expr_json(a)]),
+        Expr::Sin(a) => tagged("sin", vec![expr_json(a)]),
+        Expr::Cos(a) => tagged("cos", vec![expr_json(a)]),
         Expr::Min(v) => list("min", v),
         Expr::Max(v) => list("max", v),
         Expr::Norm(v) => list("norm", v),
@@ -393,8 +398,58 @@ fn index(v: &Value, path: &str, below: usize, what: &str) -> Result<usize, LoadE
 
 /// Reads compiled specs from JSON text: the `{"format", "specs": [...]}` document, or
 /// one spec object on its own.
+///
+/// Reads what `compile` writes however deep its expressions (a chain of `def`s nests
+/// as deep as it is long): nesting is measured first, refused past
+/// [`MAX_JSON_DEPTH`], and the file is read on a stack sized for it.
 pub fn from_json(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
-    let doc: Value = serde_json::from_str(text).map_err(|e| err("", format!("not valid JSON: {e}")))?;
+    let depth = nesting_depth(text);
+    if depth > MAX_JSON_DEPTH {
+        return Err(err("", format!("the JSON nests {depth} levels deep, more than the {MAX_JSON_DEPTH} specc reads")));
+    }
+    // Parsing, reading the expressions and dropping the parsed document each recurse
+    // once per level; a generous bound per level, as the stack is only reserved.
+    let stack = (1 << 20) + depth * STACK_PER_LEVEL;
+    stacker::grow(stack, || from_json_within(text))
+}
+
+/// Nesting of a compiled file that `from_json` reads: what a chain of 100 000 `def`s
+/// makes, far past the default `--max-expanded`.
+pub const MAX_JSON_DEPTH: usize = 100_000;
+const STACK_PER_LEVEL: usize = 4 << 10;
+
+/// The deepest nesting of `[` and `{` in JSON text, strings skipped.
+fn nesting_depth(text: &str) -> usize {
+    let (mut depth, mut deepest, mut in_string, mut escaped) = (0usize, 0usize, false, false);
+    for b in text.bytes() {
+        if in_string {
+            match b {
+                _ if escaped => escaped = false,
+                b'\\' => escaped = true,
+                b'"' => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match b {
+            b'"' => in_string = true,
+            b'[' | b'{' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    deepest
+}
+
+fn from_json_within(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
+    let mut reader = serde_json::Deserializer::from_str(text);
+    // Depth is bounded above, and the stack sized for it.
+    reader.disable_recursion_limit();
+    let doc = Value::deserialize(&mut reader).and_then(|doc| reader.end().map(|()| doc));
+    let doc = doc.map_err(|e| err("", format!("not valid JSON: {e}")))?;
     let specs = match doc.get("specs") {
         Some(list) => {
             match doc.get("format").and_then(Value::as_str) {
@@ -547,40 +602,72 @@ fn cubes_from_json(v: &Value, path: &str, k: usize) -> Result<Vec<Cube>, LoadErr
     Ok(cubes)
 }
 
-fn expr_from_json(v: &Value, path: &str, dim: usize) -> Result<Expr, LoadError> {
-    let items = array(v, path)?;
-    let tag = items.first().and_then(Value::as_str).ok_or_else(|| err(path, "expected [\"tag\", ...]"))?;
-    let args = &items[1..];
-    let sub = |i: usize| -> Result<Arc<Expr>, LoadError> {
-        let a = args.get(i).ok_or_else(|| err(path, format!("`{tag}` needs {} operand(s)", i + 1)))?;
-        Ok(Arc::new(expr_from_json(a, &format!("{path}[{}]", i + 1), dim)?))
-    };
-    let list = || -> Result<Vec<Expr>, LoadError> {
-        if args.is_empty() {
-            return Err(err(path, format!("`{tag}` needs operands")));
+/// Where an expression sits: the predicate's `expr` path and the operand indices down
+/// to it, turned into text only for an error (formatting the path at each level would
+/// cost the square of the depth).
+struct ExprPath<'a> {
+    base: &'a str,
+    trail: Vec<usize>,
+}
+
+impl ExprPath<'_> {
+    fn err(&self, message: impl Into<String>) -> LoadError {
+        let mut path = self.base.to_string();
+        for i in &self.trail {
+            path.push_str(&format!("[{i}]"));
         }
-        args.iter().enumerate().map(|(i, a)| expr_from_json(a, &format!("{path}[{}]", i + 1), dim)).collect()
+        err(&path, message)
+    }
+}
+
+fn expr_from_json(v: &Value, path: &str, dim: usize) -> Result<Expr, LoadError> {
+    expr_at(v, &mut ExprPath { base: path, trail: Vec::new() }, dim)
+}
+
+fn expr_at(v: &Value, at: &mut ExprPath<'_>, dim: usize) -> Result<Expr, LoadError> {
+    let items = v.as_array().ok_or_else(|| at.err("expected an array"))?;
+    let tag = items.first().and_then(Value::as_str).ok_or_else(|| at.err("expected [\"tag\", ...]"))?;
+    let args = &items[1..];
+    let operand = |at: &mut ExprPath<'_>, i: usize| -> Result<Expr, LoadError> {
+        let a = args.get(i).ok_or_else(|| at.err(format!("`{tag}` needs {} operand(s)", i + 1)))?;
+        at.trail.push(i + 1);
+        let e = expr_at(a, at, dim)?;
+        at.trail.pop();
+        Ok(e)
+    };
+    let sub = |at: &mut ExprPath<'_>, i: usize| operand(at, i).map(Arc::new);
+    let list = |at: &mut ExprPath<'_>| -> Result<Vec<Expr>, LoadError> {
+        if args.is_empty() {
+            return Err(at.err(format!("`{tag}` needs operands")));
+        }
+        (0..args.len()).map(|i| operand(at, i)).collect()
     };
     Ok(match tag {
         "const" => {
-            let c = args.first().and_then(Value::as_f64).ok_or_else(|| err(path, "`const` needs a number"))?;
+            let c = args.first().and_then(Value::as_f64).ok_or_else(|| at.err("`const` needs a number"))?;
             Expr::constant(c)
         }
-        "var" => Expr::Var(index(args.first().unwrap_or(&Value::Null), path, dim, "state component")?),
-        "neg" => Expr::Neg(sub(0)?),
-        "add" => Expr::Add(sub(0)?, sub(1)?),
-        "sub" => Expr::Sub(sub(0)?, sub(1)?),
-        "mul" => Expr::Mul(sub(0)?, sub(1)?),
-        "div" => Expr::Div(sub(0)?, sub(1)?),
-        "abs" => Expr::Abs(sub(0)?),
-        "sqrt" => Expr::Sqrt(sub(0)?),
-        "exp" => Expr::Exp(sub(0)?),
-        "sin" => Expr::Sin(sub(0)?),
-        "cos" => Expr::Cos(sub(0)?),
-        "min" => Expr::Min(list()?),
-        "max" => Expr::Max(list()?),
-        "norm" => Expr::Norm(list()?),
-        other => return Err(err(path, format!("unknown expression tag `{other}`"))),
+        "var" => {
+            let i = args.first().and_then(Value::as_u64).ok_or_else(|| at.err("expected a state component index (a non-negative integer)"))?;
+            if i as usize >= dim {
+                return Err(at.err(format!("state component {i} does not exist (there are {dim})")));
+            }
+            Expr::Var(i as usize)
+        }
+        "neg" => Expr::Neg(sub(at, 0)?),
+        "add" => Expr::Add(sub(at, 0)?, sub(at, 1)?),
+        "sub" => Expr::Sub(sub(at, 0)?, sub(at, 1)?),
+        "mul" => Expr::Mul(sub(at, 0)?, sub(at, 1)?),
+        "div" => Expr::Div(sub(at, 0)?, sub(at, 1)?),
+        "abs" => Expr::Abs(sub(at, 0)?),
+        "sqrt" => Expr::Sqrt(sub(at, 0)?),
+        "exp" => Expr::Exp(sub(at, 0)?),
+        "sin" => Expr::Sin(sub(at, 0)?),
+        "cos" => Expr::Cos(sub(at, 0)?),
+        "min" => Expr::Min(list(at)?),
+        "max" => Expr::Max(list(at)?),
+        "norm" => Expr::Norm(list(at)?),
+        other => return Err(at.err(format!("unknown expression tag `{other}`"))),
     })
 }
 
