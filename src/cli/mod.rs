@@ -302,11 +302,6 @@ pub(crate) fn read_text(path: &Path) -> Result<String, Reported> {
     crate::scenario::read_text(path).map_err(report)
 }
 
-/// Reads a file of at most `limit` bytes as UTF-8 text (`scenario::read_text_within`).
-pub(crate) fn read_text_within(path: &Path, limit: u64) -> Result<String, Reported> {
-    crate::scenario::read_text_within(path, limit).map_err(report)
-}
-
 /// A spec file's name and text, kept so that later stages can point into it.
 pub(crate) struct SpecSource<'a> {
     pub name: &'a str,

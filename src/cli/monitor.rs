@@ -6,7 +6,7 @@ use serde_json::json;
 
 use super::compile::{compile_one, select, warn};
 use super::plan::rounded;
-use super::trace::read_trace;
+use super::trace::for_each_row;
 use super::{load_program, print_stdout, Reported};
 use crate::automaton::{CompiledSpec, StateId};
 use crate::monitor::robustness;
@@ -24,12 +24,6 @@ pub(crate) struct MonitorArgs<'a> {
     pub json: bool,
     pub explain: bool,
     pub alphabet: crate::automaton::Alphabet,
-}
-
-/// The weight of a trace under a semiring chosen by name.
-pub(crate) fn weight_by_name(spec: &CompiledSpec, name: SemiringName, tau: f64, margin: f64, xs: &[f64]) -> f64 {
-    let op = NamedOperator::new(spec, name, tau, margin);
-    op.weight(&op.initial_weights(), xs, &mut op.workspace())
 }
 
 fn finite(v: f64) -> serde_json::Value {
@@ -61,25 +55,36 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     let options = crate::automaton::CompileOptions { alphabet: args.alphabet, ..Default::default() };
     let spec = compile_one(&file.source(), program, checked, &options)?;
     warn(&file.source(), program, &[(checked, &spec)]);
-    let trace = read_trace(args.trace, &spec.state)?;
-    let dim = spec.state.len();
-    let n = trace.steps;
-    if let Some(u) = spec.undefined_value(&trace.values) {
-        eprintln!("error: {}: {u} (docs/runtime.md)", args.trace.display());
-        return Err(Reported);
-    }
-    let mu: Vec<Vec<f64>> =
-        spec.predicates.iter().map(|p| (0..n).map(|t| p.mu.eval(&trace.values[t * dim..(t + 1) * dim])).collect()).collect();
-    let rho = robustness(&checked.nnf(), &mu, n)[0];
-    let weight = weight_by_name(&spec, args.semiring, args.tau, args.margin, &trace.values);
-    // The run, step by step: the state after reading x_t (None = rejecting sink).
-    let mut run: Vec<Option<u32>> = Vec::with_capacity(n);
+    // One pass over the rows, the trace never held: the automaton's state, the
+    // operator's weight vector (its memoised step) and each predicate's value per step,
+    // which robustness needs (windows over the whole trace). So the memory is the
+    // predicates' values, k numbers a step, and the run's states with --explain.
+    let operator = NamedOperator::new(&spec, args.semiring, args.tau, args.margin);
+    let mut ws = operator.workspace();
+    let (mut q, mut next) = (operator.initial_weights(), vec![0.0; operator.num_states()]);
+    let mut mu: Vec<Vec<f64>> = vec![Vec::new(); spec.predicates.len()];
+    let mut run: Vec<Option<u32>> = Vec::new();
     let mut state = Some(spec.automaton.initial());
-    #[allow(clippy::needless_range_loop)] // t picks a column of every predicate's row
-    for t in 0..n {
+    let n = for_each_row(args.trace, &spec.state, |t, x| {
+        for (row, p) in mu.iter_mut().zip(&spec.predicates) {
+            row.push(p.mu.eval(x));
+        }
+        if mu.iter().any(|row| row[t].is_nan()) {
+            let mut u = spec.undefined_value(x).expect("a predicate is NaN at x, so one has no value");
+            u.step = t;
+            eprintln!("error: {}: {u} (docs/runtime.md)", args.trace.display());
+            return Err(Reported);
+        }
         state = state.and_then(|s| spec.automaton.step(s, &|i| mu[i][t] >= 0.0));
-        run.push(state.map(|s| s.0));
-    }
+        if args.explain {
+            run.push(state.map(|s| s.0));
+        }
+        operator.step(&q, x, &mut ws, &mut next);
+        std::mem::swap(&mut q, &mut next);
+        Ok(())
+    })?;
+    let rho = robustness(&checked.nnf(), &mu, n)[0];
+    let weight = operator.final_weight(&q);
     let accepted = state.is_some_and(|s| spec.automaton.is_accepting(s));
     if args.json {
         let mut out = json!({

@@ -3,9 +3,12 @@
 
 use std::path::Path;
 
-use super::{read_text_within, Reported, MAX_TRACE_BYTES};
+use std::io::{BufRead, BufReader, Read};
+
+use super::{Reported, MAX_TRACE_BYTES};
 
 /// A trace as rows of the spec's state vector, in the spec's component order.
+#[cfg(test)]
 pub(crate) struct Trace {
     /// n x dim, row after row.
     pub values: Vec<f64>,
@@ -17,25 +20,82 @@ fn fail(path: &Path, line: usize, column: usize, message: String) -> Reported {
     Reported
 }
 
-/// Reads a CSV trace with at least the columns `state`: RFC 4180 through the csv crate
-/// (quoted fields, CRLF), a UTF-8 byte-order mark ignored as in spec files, blank lines
-/// skipped.
-pub(crate) fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reported> {
-    let text = read_text_within(path, MAX_TRACE_BYTES)?;
-    let body = text.strip_prefix('\u{feff}').unwrap_or(&text);
-    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(body.as_bytes());
+/// The longest line of a trace: a row is a few numbers, so a longer line (`/dev/zero`
+/// has no line ends at all) is refused before it is held in memory.
+const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// Which of the reader's limits was passed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Passed {
+    File,
+    Line,
+}
+
+/// Reads at most `limit` bytes and lines of at most `MAX_LINE_BYTES`, failing with an
+/// I/O error past either (and saying which in `passed`).
+struct Bounded<R> {
+    inner: R,
+    read: u64,
+    limit: u64,
+    line: usize,
+    passed: std::rc::Rc<std::cell::Cell<Option<Passed>>>,
+}
+
+impl<R: Read> Read for Bounded<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.read += n as u64;
+        for &b in &buf[..n] {
+            self.line = if b == b'\n' { 0 } else { self.line + 1 };
+            if self.line > MAX_LINE_BYTES {
+                self.passed.set(Some(Passed::Line));
+            }
+        }
+        if self.read > self.limit {
+            self.passed.set(Some(Passed::File));
+        }
+        match self.passed.get() {
+            Some(_) => Err(std::io::Error::other("past a limit")),
+            None => Ok(n),
+        }
+    }
+}
+
+/// Reads a CSV trace with at least the columns `state`, one row at a time, handing
+/// each to `row` with its step (from 0) in the spec's component order: the trace is
+/// never held whole. RFC 4180 through the csv crate (quoted fields, CRLF), a UTF-8
+/// byte-order mark ignored as in spec files, blank lines skipped. Returns the steps.
+pub(crate) fn for_each_row(path: &Path, state: &[String], mut row: impl FnMut(usize, &[f64]) -> Result<(), Reported>) -> Result<usize, Reported> {
+    let cannot = |e: std::io::Error| {
+        eprintln!("error: cannot read {}: {e}", path.display());
+        Reported
+    };
+    let mut file = BufReader::new(std::fs::File::open(path).map_err(cannot)?);
+    if file.fill_buf().map_err(cannot)?.starts_with("\u{feff}".as_bytes()) {
+        file.consume(3);
+    }
+    let passed = std::rc::Rc::new(std::cell::Cell::new(None));
+    let bounded = Bounded { inner: file, read: 0, limit: MAX_TRACE_BYTES, line: 0, passed: passed.clone() };
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(bounded);
     let mut records = reader.records().filter(|r| !matches!(r, Ok(rec) if rec.iter().all(str::is_empty)));
     let line_of = |r: &csv::StringRecord| r.position().map_or(1, |p| p.line() as usize);
     let bad = |e: csv::Error| {
         let line = e.position().map_or(1, |p| p.line() as usize);
-        fail(path, line, 1, format!("not CSV: {e}"))
+        match passed.get() {
+            Some(Passed::File) => {
+                eprintln!("error[E0003]: {}: the file is longer than {MAX_TRACE_BYTES} bytes, the most specc reads from a trace", path.display());
+                Reported
+            }
+            Some(Passed::Line) => fail(path, line, 1, format!("a line longer than {MAX_LINE_BYTES} bytes: not a trace row")),
+            None => fail(path, line, 1, format!("not CSV: {e}")),
+        }
     };
     let header = match records.next() {
         None => return Err(fail(path, 1, 1, "the trace is empty: expected a header row naming the state components".into())),
         Some(r) => r.map_err(bad)?,
     };
     let header_line = line_of(&header);
-    let names: Vec<&str> = header.iter().collect();
+    let names: Vec<String> = header.iter().map(str::to_string).collect();
     let mut columns = Vec::with_capacity(state.len());
     for s in state {
         match names.iter().position(|n| n == s) {
@@ -54,7 +114,7 @@ pub(crate) fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reporte
             }
         }
     }
-    let mut values = Vec::new();
+    let mut values = vec![0.0; columns.len()];
     let mut steps = 0;
     for record in records {
         let record = record.map_err(bad)?;
@@ -62,21 +122,42 @@ pub(crate) fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reporte
         if record.len() != names.len() {
             return Err(fail(path, line, 1, format!("this row has {} cells, the header {}", record.len(), names.len())));
         }
-        for &c in &columns {
+        for (slot, &c) in values.iter_mut().zip(&columns) {
             let cell = &record[c];
             // The column as written when nothing is quoted: the cells before, and commas.
             let col = (0..c).map(|k| record[k].len() + 1).sum::<usize>() + 1;
-            let v: f64 = cell.parse().map_err(|_| fail(path, line, col, format!("`{cell}` in column `{}` is not a number", names[c])))?;
+            let v: f64 = cell.parse().map_err(|_| fail(path, line, col, format!("`{}` in column `{}` is not a number", shown(cell), names[c])))?;
             if !v.is_finite() {
-                return Err(fail(path, line, col, format!("`{cell}` in column `{}` is not a finite number", names[c])));
+                return Err(fail(path, line, col, format!("`{}` in column `{}` is not a finite number", shown(cell), names[c])));
             }
-            values.push(v);
+            *slot = v;
         }
+        row(steps, &values)?;
         steps += 1;
     }
     if steps == 0 {
         return Err(fail(path, header_line + 1, 1, "the trace has a header but no rows; a trace has at least one step".into()));
     }
+    Ok(steps)
+}
+
+/// A cell as a message quotes it: control characters escaped, at most 40 characters.
+fn shown(cell: &str) -> String {
+    let mut text: String = cell.chars().take(40).map(|c| if c.is_control() { '?' } else { c }).collect();
+    if cell.chars().nth(40).is_some() {
+        text.push_str("...");
+    }
+    text
+}
+
+/// The whole trace in memory (`for_each_row`).
+#[cfg(test)]
+fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reported> {
+    let mut values = Vec::new();
+    let steps = for_each_row(path, state, |_, row| {
+        values.extend_from_slice(row);
+        Ok(())
+    })?;
     Ok(Trace { values, steps })
 }
 
@@ -97,5 +178,13 @@ mod tests {
         let t = read("quoted.csv", "note,x,y\n\"a, b\",3,4\n\n").expect("a quoted comma is inside its cell");
         assert_eq!((t.steps, t.values), (1, vec![3.0, 4.0]));
         assert!(read("ragged.csv", "x,y\n1\n").is_err());
+    }
+
+    #[test]
+    fn a_line_too_long_to_be_a_row_is_refused_before_it_is_held() {
+        let long = format!("x,y\n1,{}\n", "2".repeat(MAX_LINE_BYTES + 1));
+        assert!(read("long.csv", &long).is_err());
+        let fine = format!("note,x,y\n{},1,2\n", "a".repeat(1000));
+        assert_eq!(read("fine.csv", &fine).expect("a long but sane row").steps, 1);
     }
 }
