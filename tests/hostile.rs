@@ -148,6 +148,15 @@ fn a_billion_step_window_at_the_largest_state_limit_meets_a_limit() {
     case("billion_window", &[("wide.spec", text)], &["compile", "wide.spec", "--max-states", "18446744073709551615", "-o", "wide.json"]);
 }
 
+#[test]
+fn an_output_past_its_limit_is_refused_and_not_written() {
+    let state = (0..6).map(|i| format!("v{i}")).collect::<Vec<_>>().join(", ");
+    let pairs = (0..3).map(|i| format!("(v{} > 0 & X v{} > 0)", 2 * i, 2 * i + 1)).collect::<Vec<_>>().join(" | ");
+    let files = [("pairs.spec", format!("state {state}\nspec s = F[0,6]({pairs})\n"))];
+    let (dir, _) = case("output_limit", &files, &["compile", "pairs.spec", "-o", "pairs.json", "--max-output-bytes", "2000"]);
+    assert!(!dir.join("pairs.json").exists(), "a refused output is not written");
+}
+
 // Inputs that never end.
 
 #[test]

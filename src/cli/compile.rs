@@ -36,14 +36,37 @@ pub(crate) fn warn(source: &SpecSource<'_>, program: &Program, specs: &[(&crate:
     }
 }
 
+/// The output a `compile` writes longest, unless --max-output-bytes says otherwise.
+pub(crate) const DEFAULT_MAX_OUTPUT_BYTES: usize = 1 << 28;
+
+/// Where `compile` writes, in which format, and at most how much.
+pub(crate) struct Output<'a> {
+    pub path: Option<&'a Path>,
+    pub emit: Option<Emit>,
+    pub max_bytes: usize,
+}
+
+/// `floor`: `bytes` is a lower bound, known before the output is made.
+fn too_long(path: &Path, bytes: usize, limit: usize, floor: bool) -> Result<(), Reported> {
+    if bytes <= limit {
+        return Ok(());
+    }
+    eprintln!(
+        "error[E0702]: {}: the output would be {}{bytes} bytes, past the limit of {limit} (raise it with --max-output-bytes, or compile one spec with --spec)",
+        path.display(),
+        if floor { "at least " } else { "" }
+    );
+    Err(Reported)
+}
+
 pub(crate) fn run(
     path: &Path,
     spec: Option<&str>,
     check: crate::logic::CheckOptions,
-    emit: Option<Emit>,
-    output: Option<&Path>,
+    out: Output<'_>,
     options: &CompileOptions,
 ) -> Result<(), Reported> {
+    let Output { path: output, emit, max_bytes } = out;
     // Writing over the spec would lose what the user wrote.
     if let Some(out) = output {
         let same = |a: &Path, b: &Path| matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
@@ -66,12 +89,20 @@ pub(crate) fn run(
         Some(p) if p.extension().is_some_and(|e| e == "json") => Emit::Json,
         _ => Emit::Text,
     });
+    // Each product of a guard is written as at least its literals and two brackets,
+    // two bytes apiece: a floor known before anything is generated.
+    let floor: usize = compiled
+        .iter()
+        .flat_map(|c| c.automaton.transitions().into_iter().map(|(_, _, g)| g.cover.iter().map(|cube| 2 * cube.len() + 2).sum::<usize>()))
+        .sum();
+    too_long(path, floor, max_bytes, true)?;
     let text = match emit {
         Emit::Json => export::to_json_text(&compiled),
         Emit::Text => compiled.iter().map(export::to_text).collect::<Vec<_>>().join("\n"),
         Emit::Dot => compiled.iter().map(export::to_dot).collect::<Vec<_>>().join("\n"),
         Emit::Hoa => compiled.iter().map(export::to_hoa).collect::<Vec<_>>().join(""),
     };
+    too_long(path, text.len(), max_bytes, false)?;
     match output {
         Some(p) => super::output::write_all(&[(p.to_path_buf(), text.into_bytes())], &[path]).map_err(|e| {
             eprintln!("error: {e}");

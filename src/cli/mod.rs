@@ -90,6 +90,9 @@ pub enum Command {
         /// Stop the construction beyond this many transitions.
         #[arg(long, default_value_t = 2_000_000)]
         max_transitions: usize,
+        /// Refuse an output longer than this many bytes (E0702), before writing it.
+        #[arg(long, value_name = "BYTES", default_value_t = compile::DEFAULT_MAX_OUTPUT_BYTES)]
+        max_output_bytes: usize,
         /// `realisable`: letters no state can give are left out (default);
         /// `independent`: predicates are independent propositions, as in the paper.
         #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
@@ -235,10 +238,11 @@ pub struct Reported;
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Check { file, check, json } => cmd_check(&file, check.options(), json),
-        Command::Compile { file, spec, check, emit, json, output, max_states, max_transitions, alphabet } => {
+        Command::Compile { file, spec, check, emit, json, output, max_states, max_transitions, max_output_bytes, alphabet } => {
             let emit = if json && emit.is_none() { Some(Emit::Json) } else { emit };
             let options = CompileOptions { max_states, max_transitions, alphabet: alphabet.unwrap_or_default(), ..CompileOptions::default() };
-            compile::run(&file, spec.as_deref(), check.options(), emit, output.as_deref(), &options)
+            let out = compile::Output { path: output.as_deref(), emit, max_bytes: max_output_bytes };
+            compile::run(&file, spec.as_deref(), check.options(), out, &options)
         }
         Command::Monitor { file, spec, trace, check, semiring, margin, tau, json, explain, alphabet } => {
             monitor::run(monitor::MonitorArgs {
