@@ -347,6 +347,25 @@ impl SemiringName {
     pub fn parse(s: &str) -> Option<SemiringName> {
         SemiringName::ALL.into_iter().find(|n| n.as_str() == s)
     }
+
+    /// Runs `work` under the semiring of this name (`tau` is soft-max-plus's
+    /// temperature): the one place a name becomes a type, so generic code is written
+    /// once and monomorphised for each semiring.
+    pub fn run<W: WithSemiring>(self, tau: f64, work: W) -> W::Output {
+        match self {
+            SemiringName::Boolean => work.run(Boolean),
+            SemiringName::MaxMin => work.run(MaxMin),
+            SemiringName::MaxPlus => work.run(MaxPlus),
+            SemiringName::SoftMaxPlus => work.run(SoftMaxPlus { tau }),
+        }
+    }
+}
+
+/// Work generic over the semiring, given one by [`SemiringName::run`]; a closure
+/// cannot be generic, so the work is a value with a generic method.
+pub trait WithSemiring {
+    type Output;
+    fn run<S: Semiring>(self, semiring: S) -> Self::Output;
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ use crate::planner::environment::{Environment, LeadCar, ModelEnvironment};
 use crate::planner::mpc::{mpc, ClosedLoop, MpcConfig};
 use crate::planner::portfolio::{portfolio, PortfolioConfig, PortfolioPlan};
 use crate::planner::{open_loop, Objective, OpenLoopConfig};
-use crate::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SemiringName, SoftMaxPlus};
+use crate::semiring::{Semiring, WithSemiring};
 
 /// rho at t = 0 of a trajectory (rows of n).
 pub fn rho(checked: &Spec, spec: &CompiledSpec, states: &[f64], n: usize) -> f64 {
@@ -118,13 +118,14 @@ pub fn open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), String> {
 
 /// `open` from another initial state, on `threads` workers (`specc sweep`).
 pub fn open_from(setup: &Setup, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), String> {
-    let tau = setup.scenario.objective.tau;
-    let result = match setup.semiring {
-        SemiringName::Boolean => portfolio_from(setup, Boolean, x0, threads),
-        SemiringName::MaxMin => portfolio_from(setup, MaxMin, x0, threads),
-        SemiringName::MaxPlus => portfolio_from(setup, MaxPlus, x0, threads),
-        SemiringName::SoftMaxPlus => portfolio_from(setup, SoftMaxPlus { tau }, x0, threads),
-    }?;
+    struct Open<'a>(&'a Setup, &'a [f64], usize);
+    impl WithSemiring for Open<'_> {
+        type Output = Result<(OpenOutcome, PortfolioPlan), String>;
+        fn run<S: Semiring>(self, s: S) -> Self::Output {
+            portfolio_from(self.0, s, self.1, self.2)
+        }
+    }
+    let result = setup.semiring.run(setup.scenario.objective.tau, Open(setup, x0, threads))?;
     defined(setup, &result.0.plan.states)?;
     Ok(result)
 }
@@ -151,13 +152,14 @@ fn defined(setup: &Setup, states: &[f64]) -> Result<(), String> {
 /// The closed loop as `specc mpc` runs it, under the scenario's semiring, with its
 /// wall time in milliseconds.
 pub fn closed(setup: &Setup, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), String> {
-    let tau = setup.scenario.objective.tau;
-    let result = match setup.semiring {
-        SemiringName::Boolean => run_closed(setup, Boolean, progress),
-        SemiringName::MaxMin => run_closed(setup, MaxMin, progress),
-        SemiringName::MaxPlus => run_closed(setup, MaxPlus, progress),
-        SemiringName::SoftMaxPlus => run_closed(setup, SoftMaxPlus { tau }, progress),
-    }?;
+    struct Closed<'a>(&'a Setup, &'a mut dyn FnMut(usize));
+    impl WithSemiring for Closed<'_> {
+        type Output = Result<(ClosedLoop, f64), String>;
+        fn run<S: Semiring>(self, s: S) -> Self::Output {
+            run_closed(self.0, s, self.1)
+        }
+    }
+    let result = setup.semiring.run(setup.scenario.objective.tau, Closed(setup, progress))?;
     defined(setup, &result.0.states)?;
     Ok(result)
 }
