@@ -258,6 +258,56 @@ impl fmt::Display for CompileError {
 
 impl std::error::Error for CompileError {}
 
+/// Which compile limit a spec passed (`CompileError::limit`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum LimitKind {
+    /// `CompileOptions::max_states`.
+    States,
+    /// `CompileOptions::max_nodes`.
+    Nodes,
+    /// `CompileOptions::max_transitions`.
+    Transitions,
+    /// Candidate successor states while expanding: four per state allowed.
+    Successors,
+    /// `CompileOptions::max_primes`, for one guard.
+    Primes,
+    /// `CompileOptions::max_predicates`.
+    Predicates,
+}
+
+impl CompileError {
+    /// The limit passed, and its value.
+    pub fn limit(&self) -> (LimitKind, usize) {
+        match &self.kind {
+            CompileErrorKind::States { limit, .. } => (LimitKind::States, *limit),
+            CompileErrorKind::Nodes { limit, .. } => (LimitKind::Nodes, *limit),
+            CompileErrorKind::Transitions { limit, .. } => (LimitKind::Transitions, *limit),
+            CompileErrorKind::Successors { limit, .. } => (LimitKind::Successors, *limit),
+            CompileErrorKind::Primes { limit, .. } => (LimitKind::Primes, *limit),
+            CompileErrorKind::Predicates { limit, .. } => (LimitKind::Predicates, *limit),
+        }
+    }
+
+    /// The spec that passed it.
+    pub fn spec(&self) -> &str {
+        match &self.kind {
+            CompileErrorKind::States { spec, .. }
+            | CompileErrorKind::Nodes { spec, .. }
+            | CompileErrorKind::Transitions { spec, .. }
+            | CompileErrorKind::Successors { spec, .. }
+            | CompileErrorKind::Primes { spec, .. }
+            | CompileErrorKind::Predicates { spec, .. } => spec,
+        }
+    }
+
+    /// Whether the state limit (or the candidate states it allows) was passed: the
+    /// one a caller raises with `max_states`.
+    pub fn is_state_limit(&self) -> bool {
+        matches!(self.limit().0, LimitKind::States | LimitKind::Successors)
+    }
+}
+
 /// A spec compiled for planners: its predicates and its automaton.
 #[derive(Clone, Debug)]
 pub struct CompiledSpec {
