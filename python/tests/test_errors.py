@@ -40,7 +40,7 @@ def test_wrong_shapes_and_values(phi1):
 
 
 def test_a_predicate_with_no_value_is_an_error_not_a_weight():
-    spec = specc.compile("state x\nspec s = F sqrt(x) > 0.5\n")
+    spec = specc.compile("state x\nspec s = F sqrt(x) > 0.5\n")[0]
     assert spec.weight(np.array([[4.0]])) == 0.0
     batch = np.array([[[4.0]], [[-1.0]]])
     with pytest.raises(ValueError, match=r"trajectory 1: .*`sqrt\(x\) > 0.5` has no value \(NaN\) at step 0 \(x = -1\)"):
