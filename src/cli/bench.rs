@@ -245,7 +245,7 @@ fn stl_open(setup: &Setup, smoothing: Smoothing) -> Result<Plan, String> {
 fn stl_closed(setup: &Setup, smoothing: Smoothing) -> Result<(ClosedLoop, f64, Value), String> {
     let config = mpc_config(setup);
     let mut objective =
-        closed_loop_objective(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon, config.steps)
+        closed_loop_objective(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.solve.horizon, config.steps)
             .map_err(|e| e.0)?;
     let first_nodes = objective.circuit().edges();
     let mut env = environment(setup)?;

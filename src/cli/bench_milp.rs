@@ -140,7 +140,7 @@ pub(super) fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop,
     let mut planner = MilpReplanner {
         setup,
         formula: setup.checked.nnf(),
-        config: milp_config(setup, config.horizon, budget.milp_step),
+        config: milp_config(setup, config.solve.horizon, budget.milp_step),
         history: Vec::new(),
         deadline: started + budget.milp_closed_total,
         solves: 0,

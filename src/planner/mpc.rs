@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use super::environment::Environment;
-use super::{open_loop, After, Init, Method, Objective, OpenLoopConfig, Plan, PlanError};
+use super::{open_loop, Init, Objective, OpenLoopConfig, Plan, PlanError};
 use crate::automaton::StateId;
 use crate::dynamics::Dynamics;
 use crate::operator::Workspace;
@@ -17,21 +17,12 @@ use crate::semiring::Semiring;
 #[derive(Clone, Debug)]
 pub struct MpcConfig {
     pub steps: usize,
-    pub horizon: usize,
-    /// Updates per control step.
-    pub iterations: usize,
-    pub method: Method,
-    pub learning_rate: f64,
-    /// Controls of the first solve; later solves start from the previous solution
-    /// shifted by one step.
-    pub init: Init,
-    pub u_min: Vec<f64>,
-    pub u_max: Vec<f64>,
-    /// What each solve does: `RunAll` (every iteration, the last plan: the paper's
-    /// Alg. 2) or `Robustness` (once the predicted rollout is accepted from the
-    /// automaton state reached so far, climb its robustness and keep the most robust
-    /// accepted plan).
-    pub after: After,
+    /// Every solve's settings, `horizon` steps ahead: `init` gives the first solve's
+    /// controls (later solves start from the previous solution shifted by one step),
+    /// and `after` is `RunAll` (every iteration, the last plan: the paper's Alg. 2) or
+    /// `Robustness` (once the predicted rollout is accepted from the automaton state
+    /// reached so far, climb its robustness and keep the most robust accepted plan).
+    pub solve: OpenLoopConfig,
     /// What the loop does once its spec is satisfied.
     pub satisfied: WhenSatisfied,
 }
@@ -170,33 +161,24 @@ pub fn receding_horizon(
     states.extend_from_slice(x0);
     let mut controls = Vec::with_capacity(config.steps.saturating_mul(m).min(1 << 20));
     let mut step_ms = Vec::with_capacity(config.steps.min(1 << 20));
-    let mut warm = super::initial_controls(&config.init, config.horizon, m);
+    let mut warm = super::initial_controls(&config.solve.init, config.solve.horizon, m);
     let mut updates = 0;
     let mut held = 0;
     let (mut rest, mut predicted) = (vec![0.0; m], vec![0.0; n]);
     // One solver setting for every step; only the warm start changes.
-    let mut solve = OpenLoopConfig {
-        horizon: config.horizon,
-        iterations: config.iterations,
-        method: config.method,
-        learning_rate: config.learning_rate,
-        init: Init::Zero,
-        after: config.after,
-        u_min: config.u_min.clone(),
-        u_max: config.u_max.clone(),
-        plateau_tau: None,
-    };
+    let mut solve = OpenLoopConfig { init: Init::Zero, ..config.solve.clone() };
+    let (u_min, u_max, horizon) = (&solve.u_min, &solve.u_max, solve.horizon);
     for t in 0..config.steps {
         let started = Instant::now();
         if config.satisfied == WhenSatisfied::Hold && planner.dynamics().rest(&x, &mut rest) {
-            super::project(&mut rest, &config.u_min, &config.u_max);
+            super::project(&mut rest, u_min, u_max);
             planner.dynamics().step(&x, &rest, &mut predicted);
             if planner.accepted_after(&x, &predicted) {
                 planner.observe(&x)?;
                 env.step(t, &x, &rest, &mut x_next);
                 controls.extend_from_slice(&rest);
                 // Should the spec need solving again, start from the rest control.
-                warm = rest.repeat(config.horizon);
+                warm = rest.repeat(horizon);
                 std::mem::swap(&mut x, &mut x_next);
                 states.extend_from_slice(&x);
                 step_ms.push(started.elapsed().as_secs_f64() * 1e3);
@@ -232,6 +214,7 @@ mod tests {
     use crate::logic::CheckOptions;
     use crate::planner::environment::ModelEnvironment;
     use crate::semiring::MaxPlus;
+    use crate::planner::After;
 
     #[test]
     fn memoised_weight_equals_the_weight_of_the_executed_trajectory() {
@@ -244,18 +227,8 @@ mod tests {
         .remove(0);
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&spec, MaxPlus, 0.0, &d).unwrap();
-        let config = MpcConfig {
-            steps: 30,
-            horizon: 10,
-            iterations: 20,
-            method: Method::Adam,
-            learning_rate: 0.05,
-            init: Init::Zero,
-            u_min: vec![-2.0; 2],
-            u_max: vec![2.0; 2],
-            after: After::RunAll,
-            satisfied: WhenSatisfied::Continue,
-        };
+        let solve = OpenLoopConfig { u_min: vec![-2.0; 2], u_max: vec![2.0; 2], after: After::RunAll, ..OpenLoopConfig::paper(10, 20) };
+        let config = MpcConfig { steps: 30, solve, satisfied: WhenSatisfied::Continue };
         let mut env = ModelEnvironment { dynamics: &d };
         let run = mpc(&mut obj, &[-1.0, -1.0], &mut env, &config, &mut |_| {});
         assert_eq!(run.states.len(), 31 * 2);

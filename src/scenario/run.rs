@@ -86,18 +86,19 @@ pub fn environment<'s>(setup: &'s Setup) -> Result<Box<dyn Environment + 's>, St
 /// The closed-loop settings a scenario asks for.
 pub fn mpc_config(setup: &Setup) -> MpcConfig {
     let mc = &setup.scenario.mpc;
-    MpcConfig {
-        steps: mc.steps,
+    let solve = OpenLoopConfig {
         horizon: mc.horizon,
         iterations: mc.iterations,
         method: setup.method,
         learning_rate: setup.scenario.optimizer.learning_rate,
         init: setup.init.clone(),
+        after: setup.mpc_after,
         u_min: setup.u_min.clone(),
         u_max: setup.u_max.clone(),
-        after: setup.mpc_after,
-        satisfied: setup.mpc_satisfied,
-    }
+        // The closed loop keeps to its semiring: [mpc] has no plateau escape.
+        plateau_tau: None,
+    };
+    MpcConfig { steps: mc.steps, solve, satisfied: setup.mpc_satisfied }
 }
 
 /// The closed loop of `setup` under semiring `s`; `progress` hears of each step done.
