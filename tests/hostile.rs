@@ -138,7 +138,8 @@ fn a_long_spec_chain_meets_the_limit_in_linear_time() {
 fn sixty_four_independent_eventualities_meet_a_limit_and_write_nothing() {
     let state = (0..64).map(|i| format!("v{i}")).collect::<Vec<_>>().join(", ");
     let spec = (0..64).map(|i| format!("F v{i} > 0")).collect::<Vec<_>>().join(" & ");
-    let (dir, _) = case("sixty_four_f", &[("many.spec", format!("state {state}\nspec s = {spec}\n"))], &["compile", "many.spec", "-o", "many.json"]);
+    let (dir, _) =
+        case("sixty_four_f", &[("many.spec", format!("state {state}\nspec s = {spec}\n"))], &["compile", "many.spec", "-o", "many.json"]);
     assert!(!dir.join("many.json").exists(), "a refused compile leaves no output behind");
 }
 

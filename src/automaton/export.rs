@@ -648,7 +648,8 @@ fn expr_at(v: &Value, at: &mut ExprPath<'_>, dim: usize) -> Result<Expr, LoadErr
             Expr::constant(c)
         }
         "var" => {
-            let i = args.first().and_then(Value::as_u64).ok_or_else(|| at.err("expected a state component index (a non-negative integer)"))?;
+            let i =
+                args.first().and_then(Value::as_u64).ok_or_else(|| at.err("expected a state component index (a non-negative integer)"))?;
             if i as usize >= dim {
                 return Err(at.err(format!("state component {i} does not exist (there are {dim})")));
             }

@@ -240,7 +240,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Check { file, check, json } => cmd_check(&file, check.options(), json),
         Command::Compile { file, spec, check, emit, json, output, max_states, max_transitions, max_output_bytes, alphabet } => {
             let emit = if json && emit.is_none() { Some(Emit::Json) } else { emit };
-            let options = CompileOptions { max_states, max_transitions, alphabet: alphabet.unwrap_or_default(), ..CompileOptions::default() };
+            let options =
+                CompileOptions { max_states, max_transitions, alphabet: alphabet.unwrap_or_default(), ..CompileOptions::default() };
             let out = compile::Output { path: output.as_deref(), emit, max_bytes: max_output_bytes };
             compile::run(&file, spec.as_deref(), check.options(), out, &options)
         }

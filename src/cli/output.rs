@@ -11,7 +11,11 @@ use std::path::{Path, PathBuf};
 pub(crate) fn write_all(files: &[(PathBuf, Vec<u8>)], inputs: &[&Path]) -> Result<(), String> {
     for (path, _) in files {
         if let Some(input) = inputs.iter().find(|input| same_file(input, path)) {
-            return Err(format!("{} is an input of this command ({}); specc does not write over its input", path.display(), input.display()));
+            return Err(format!(
+                "{} is an input of this command ({}); specc does not write over its input",
+                path.display(),
+                input.display()
+            ));
         }
     }
     // What would make a rename fail once the others are done, found before any write.
@@ -25,9 +29,9 @@ pub(crate) fn write_all(files: &[(PathBuf, Vec<u8>)], inputs: &[&Path]) -> Resul
         Ok(())
     });
     let result = result.and_then(|()| {
-        staged.iter().try_for_each(|(temporary, path)| {
-            std::fs::rename(temporary, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
-        })
+        staged
+            .iter()
+            .try_for_each(|(temporary, path)| std::fs::rename(temporary, path).map_err(|e| format!("cannot write {}: {e}", path.display())))
     });
     if result.is_err() {
         for (temporary, _) in &staged {
@@ -77,7 +81,8 @@ mod tests {
         write_all(&files, &[]).expect("a writable folder");
         assert_eq!(std::fs::read(dir.join("a.csv")).unwrap(), b"a");
         assert_eq!(std::fs::read(dir.join("sub/b.svg")).unwrap(), b"b");
-        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(Result::ok).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+        let left: Vec<_> =
+            std::fs::read_dir(&dir).unwrap().filter_map(Result::ok).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
         assert!(left.is_empty(), "{left:?}");
     }
 

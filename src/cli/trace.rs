@@ -65,7 +65,11 @@ impl<R: Read> Read for Bounded<R> {
 /// each to `row` with its step (from 0) in the spec's component order: the trace is
 /// never held whole. RFC 4180 through the csv crate (quoted fields, CRLF), a UTF-8
 /// byte-order mark ignored as in spec files, blank lines skipped. Returns the steps.
-pub(crate) fn for_each_row(path: &Path, state: &[String], mut row: impl FnMut(usize, &[f64]) -> Result<(), Reported>) -> Result<usize, Reported> {
+pub(crate) fn for_each_row(
+    path: &Path,
+    state: &[String],
+    mut row: impl FnMut(usize, &[f64]) -> Result<(), Reported>,
+) -> Result<usize, Reported> {
     let cannot = |e: std::io::Error| {
         eprintln!("error: cannot read {}: {e}", path.display());
         Reported
@@ -83,7 +87,10 @@ pub(crate) fn for_each_row(path: &Path, state: &[String], mut row: impl FnMut(us
         let line = e.position().map_or(1, |p| p.line() as usize);
         match passed.get() {
             Some(Passed::File) => {
-                eprintln!("error[E0003]: {}: the file is longer than {MAX_TRACE_BYTES} bytes, the most specc reads from a trace", path.display());
+                eprintln!(
+                    "error[E0003]: {}: the file is longer than {MAX_TRACE_BYTES} bytes, the most specc reads from a trace",
+                    path.display()
+                );
                 Reported
             }
             Some(Passed::Line) => fail(path, line, 1, format!("a line longer than {MAX_LINE_BYTES} bytes: not a trace row")),
@@ -126,7 +133,8 @@ pub(crate) fn for_each_row(path: &Path, state: &[String], mut row: impl FnMut(us
             let cell = &record[c];
             // The column as written when nothing is quoted: the cells before, and commas.
             let col = (0..c).map(|k| record[k].len() + 1).sum::<usize>() + 1;
-            let v: f64 = cell.parse().map_err(|_| fail(path, line, col, format!("`{}` in column `{}` is not a number", shown(cell), names[c])))?;
+            let v: f64 =
+                cell.parse().map_err(|_| fail(path, line, col, format!("`{}` in column `{}` is not a number", shown(cell), names[c])))?;
             if !v.is_finite() {
                 return Err(fail(path, line, col, format!("`{}` in column `{}` is not a finite number", shown(cell), names[c])));
             }

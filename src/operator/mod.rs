@@ -150,10 +150,8 @@ impl<S: Semiring> MatrixOperator<S> {
     /// Bytes a workspace holds per step of a trace once `weight_gradient` has run on
     /// it: what a caller checks before asking for a long horizon.
     pub fn workspace_bytes_per_step(&self) -> usize {
-        let per_step = self.tape.slots()
-            + 2 * self.circuit.gates.len()
-            + Recursion::guard_width(self.guard_gates.len())
-            + self.recursion.width();
+        let per_step =
+            self.tape.slots() + 2 * self.circuit.gates.len() + Recursion::guard_width(self.guard_gates.len()) + self.recursion.width();
         per_step * std::mem::size_of::<f64>()
     }
 

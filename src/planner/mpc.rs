@@ -213,8 +213,8 @@ mod tests {
     use crate::dynamics::SingleIntegrator;
     use crate::logic::CheckOptions;
     use crate::planner::environment::ModelEnvironment;
-    use crate::semiring::MaxPlus;
     use crate::planner::After;
+    use crate::semiring::MaxPlus;
 
     #[test]
     fn memoised_weight_equals_the_weight_of_the_executed_trajectory() {

@@ -7,9 +7,9 @@ use super::{bad_value, load, Scenario, ScenarioError};
 use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec};
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{CheckError, CheckOptions, Program, Spec};
+use crate::operator::MatrixOperator;
 use crate::planner::mpc::WhenSatisfied;
 use crate::planner::{After, Init, Method};
-use crate::operator::MatrixOperator;
 use crate::semiring::{MaxPlus, SemiringName};
 use crate::syntax::Diagnostic;
 
