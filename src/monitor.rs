@@ -13,6 +13,19 @@ use crate::logic::{Nnf, Window};
 
 /// Robustness of `formula` at every step, given `mu[i][t]`, predicate i at step t,
 /// over a trace of `n` steps (n >= 1).
+///
+/// ```
+/// use specc::logic::CheckOptions;
+/// use specc::monitor::robustness;
+///
+/// let program = specc::check_str("state x\nspec reach = F x >= 1\n", &CheckOptions::default())?;
+/// let spec = &program.specs[0];
+/// let xs = [0.0, 0.5, 1.25];
+/// let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| xs.iter().map(|&x| p.mu.eval(&[x])).collect()).collect();
+/// // F: the best margin over the rest of the trace, at each step.
+/// assert_eq!(robustness(&spec.nnf(), &mu, xs.len()), [0.25, 0.25, 0.25]);
+/// # Ok::<(), specc::Error>(())
+/// ```
 pub fn robustness(formula: &Nnf, mu: &[Vec<f64>], n: usize) -> Vec<f64> {
     match formula {
         Nnf::True => vec![f64::INFINITY; n],

@@ -39,12 +39,15 @@
 
 /// A commutative semiring over `f64` with the derivatives the gradient needs.
 pub trait Semiring: Copy + Send + Sync {
+    /// The name semantics.md and the command line use.
     fn name(&self) -> &'static str;
     /// 0~, the identity of (+) and annihilator of (x).
     fn zero(&self) -> f64;
     /// 1~, the identity of (x).
     fn one(&self) -> f64;
+    /// a (+) b.
     fn add(&self, a: f64, b: f64) -> f64;
+    /// a (x) b.
     fn mul(&self, a: f64, b: f64) -> f64;
     /// (d(a (+) b)/da, d(a (+) b)/db).
     fn d_add(&self, a: f64, b: f64) -> (f64, f64);
@@ -52,6 +55,7 @@ pub trait Semiring: Copy + Send + Sync {
     fn d_mul(&self, a: f64, b: f64) -> (f64, f64);
     /// The weight of a literal whose slack is `slack` (mu - m for p, -mu - m for !p).
     fn literal(&self, slack: f64) -> f64;
+    /// d literal(slack) / d slack.
     fn d_literal(&self, slack: f64) -> f64;
     /// Whether a (+) a = a; merging equivalent paths is sound only then.
     fn is_idempotent(&self) -> bool;
@@ -252,6 +256,7 @@ impl Semiring for MaxPlus {
 /// (x) = +. Smooth, not idempotent; tends to `MaxPlus` as tau -> 0.
 #[derive(Clone, Copy, Debug)]
 pub struct SoftMaxPlus {
+    /// The temperature tau > 0.
     pub tau: f64,
 }
 
@@ -326,15 +331,21 @@ impl Semiring for SoftMaxPlus {
 /// The semirings of semantics.md by name, for command lines and scenario files.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SemiringName {
+    /// `boolean`: [`Boolean`].
     Boolean,
+    /// `max-min`: [`MaxMin`].
     MaxMin,
+    /// `max-plus`: [`MaxPlus`].
     MaxPlus,
+    /// `soft-max-plus`: [`SoftMaxPlus`], its temperature given apart.
     SoftMaxPlus,
 }
 
 impl SemiringName {
+    /// Every name, in semantics.md's order.
     pub const ALL: [SemiringName; 4] = [SemiringName::Boolean, SemiringName::MaxMin, SemiringName::MaxPlus, SemiringName::SoftMaxPlus];
 
+    /// The name as written.
     pub fn as_str(self) -> &'static str {
         match self {
             SemiringName::Boolean => "boolean",
@@ -344,6 +355,7 @@ impl SemiringName {
         }
     }
 
+    /// The semiring a name means, if any.
     pub fn parse(s: &str) -> Option<SemiringName> {
         SemiringName::ALL.into_iter().find(|n| n.as_str() == s)
     }
@@ -364,7 +376,9 @@ impl SemiringName {
 /// Work generic over the semiring, given one by [`SemiringName::run`]; a closure
 /// cannot be generic, so the work is a value with a generic method.
 pub trait WithSemiring {
+    /// What the work returns.
     type Output;
+    /// Does the work under `semiring`.
     fn run<S: Semiring>(self, semiring: S) -> Self::Output;
 }
 

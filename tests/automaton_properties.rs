@@ -130,13 +130,15 @@ fn the_state_limit_stops_the_construction_with_a_message() {
         err.to_string(),
         "spec `s`: the automaton exceeds the limit of 1000 states (raise it with --max-states, or shorten the windows)"
     );
-    let specc::Error::Compile(e) = err else { panic!("a compile limit is a compile error: {err:?}") };
+    let e = err.compile_error().expect("a compile limit is a compile error");
+    assert!(std::error::Error::source(&err).is_some(), "the compile error is the source");
     assert_eq!((e.limit(), e.spec(), e.is_state_limit()), ((specc::automaton::LimitKind::States, 1000), "s", true));
     // Sixty-four independent eventualities pass the candidate states, a state limit too.
     let state = (0..64).map(|i| format!("v{i}")).collect::<Vec<_>>().join(", ");
     let spec = (0..64).map(|i| format!("F v{i} > 0")).collect::<Vec<_>>().join(" & ");
     let wide = format!("state {state}\nspec w = {spec}\n");
-    let Err(specc::Error::Compile(e)) = specc::compile_str(&wide, &CheckOptions::default(), &options) else { panic!("2^64 successors") };
+    let err = specc::compile_str(&wide, &CheckOptions::default(), &options).expect_err("2^64 successors");
+    let e = err.compile_error().expect("a compile limit is a compile error");
     assert_eq!((e.limit().0, e.spec(), e.is_state_limit()), (specc::automaton::LimitKind::Successors, "w", true));
 }
 

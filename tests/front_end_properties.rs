@@ -193,8 +193,7 @@ fn checked_both_ways(source: &str, options: &CheckOptions) -> (Result<String, Ch
     let whole = check(&parse(source, Limits::default()).expect("the file parses"), source, options).map(|p| format!("{p:?}"));
     let pieces = match specc::check_str(source, options) {
         Ok(p) => Ok(format!("{p:?}")),
-        Err(specc::Error::Check(e)) => Err(e),
-        Err(other) => panic!("not a check error: {other}"),
+        Err(e) => Err(e.check_error().cloned().unwrap_or_else(|| panic!("not a check error: {e}"))),
     };
     (pieces, whole)
 }

@@ -2,7 +2,9 @@
 //! random trajectories: the gradient equals central finite differences in every
 //! semiring (where the weight is differentiable); for max-plus and max-min at margin
 //! 0 the weight is 0 exactly when the automaton accepts; soft-max-plus tends to
-//! max-plus as tau -> 0; n memoised steps give the weight of the whole trace.
+//! max-plus as tau -> 0; n memoised steps give the weight of the whole trace; the
+//! factored recursion gives the weight of semantics.md's dense product
+//! alpha^T A(x_0) ... A(x_{n-1}) beta (`operator::dense`) in every semiring.
 
 mod common;
 
@@ -10,8 +12,8 @@ use common::formulas::{formula, render};
 use proptest::prelude::*;
 use specc::automaton::{CompileOptions, CompiledSpec};
 use specc::logic::CheckOptions;
-use specc::operator::MatrixOperator;
-use specc::semiring::{MaxMin, MaxPlus, Semiring, SoftMaxPlus};
+use specc::operator::{dense, MatrixOperator};
+use specc::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SoftMaxPlus};
 
 /// Three regions: a box, a disk and a half-plane with a curved edge.
 const PREDS: &str = "state x, y\n\
@@ -123,6 +125,15 @@ proptest! {
     }
 
     #[test]
+    fn the_recursion_computes_the_dense_product(f in formula(3, 3), xs in trajectory(6), margin in prop::sample::select(vec![0.0, 0.1])) {
+        let spec = compile(&f);
+        agrees_with_dense(&spec, Boolean, margin, &xs)?;
+        agrees_with_dense(&spec, MaxMin, margin, &xs)?;
+        agrees_with_dense(&spec, MaxPlus, margin, &xs)?;
+        agrees_with_dense(&spec, SoftMaxPlus { tau: 0.2 }, margin, &xs)?;
+    }
+
+    #[test]
     fn memoised_steps_give_the_whole_trace_weight(f in formula(3, 3), xs in trajectory(8)) {
         let spec = compile(&f);
         for s in [MaxPlus.name(), SoftMaxPlus { tau: 0.2 }.name()] {
@@ -130,6 +141,18 @@ proptest! {
             prop_assert!(whole == stepped || (whole - stepped).abs() < 1e-12, "{}: {} vs {}", s, whole, stepped);
         }
     }
+}
+
+/// The factored recursion against the dense definition, to rounding: factoring
+/// reorders the sums of max-plus and soft-max-plus (max-min and boolean only pick
+/// operands, so they agree exactly).
+fn agrees_with_dense<S: Semiring>(spec: &CompiledSpec, s: S, margin: f64, xs: &[f64]) -> Result<(), TestCaseError> {
+    let op = MatrixOperator::new(spec, s, margin);
+    let factored = op.weight(&op.initial_weights(), xs, &mut op.workspace());
+    let defined = dense::weight(spec, s, margin, xs);
+    let close = factored == defined || (factored - defined).abs() <= 1e-9 * (1.0 + defined.abs());
+    prop_assert!(close, "{}: recursion {} vs dense {}", s.name(), factored, defined);
+    Ok(())
 }
 
 fn weight<S: Semiring>(spec: &CompiledSpec, s: S, xs: &[f64]) -> f64 {

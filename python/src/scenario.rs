@@ -52,7 +52,7 @@ pub(crate) fn run_scenario(
     crate::warn_all(py, &setup.warnings)?;
     py.detach(|| {
         let (n, m) = (setup.dynamics.state_dim(), setup.dynamics.control_dim());
-        let failed = |e: String| PyValueError::new_err(format!("error: {e}"));
+        let failed = |e: scenario::ScenarioError| PyValueError::new_err(format!("error: {e}"));
         if closed_loop {
             let (run, wall_ms) = scenario::closed(&setup, &mut |_| {}).map_err(failed)?;
             let rho = scenario::rho(&setup.checked, &setup.spec, &run.states, n);

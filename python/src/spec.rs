@@ -11,7 +11,7 @@ use pyo3::types::PyTuple;
 use rayon::prelude::*;
 
 use specc::automaton::{export, Alphabet, CompileOptions, CompiledSpec};
-use specc::logic::{CheckError, CheckOptions, Nnf};
+use specc::logic::{CheckOptions, Nnf};
 use specc::operator::NamedOperator;
 use specc::semiring::SemiringName;
 
@@ -53,13 +53,10 @@ fn spec_error(message: String) -> PyErr {
 /// Returns the specs with the file's warnings, rendered.
 fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphabet: Alphabet) -> Result<(Vec<Inner>, Vec<String>), String> {
     let check = CheckOptions { params: params.clone(), ..CheckOptions::default() };
-    let render = |e: specc::Error| match e {
-        specc::Error::Parse(d) | specc::Error::Check(CheckError::Source(d)) => specc::syntax::render(file_name, source, &d),
-        other => format!("error: {file_name}: {other}"),
-    };
+    let render = |e: specc::Error| e.render(file_name, source);
     let program = specc::check_str(source, &check).map_err(render)?;
     let options = CompileOptions { alphabet, ..CompileOptions::default() };
-    let compiled = specc::automaton::compile_program(&program, &options).map_err(|e| render(specc::Error::Compile(e)))?;
+    let compiled = specc::automaton::compile_program(&program, &options).map_err(|e| render(e.into()))?;
     let mut seen = std::collections::HashSet::new();
     let warnings: Vec<_> = program
         .specs

@@ -30,6 +30,7 @@ pub enum Alphabet {
 }
 
 impl Alphabet {
+    /// The name `--alphabet` and scenarios write.
     pub fn name(self) -> &'static str {
         match self {
             Alphabet::Realisable => "realisable",

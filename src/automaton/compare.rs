@@ -5,6 +5,7 @@
 use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{Dd, NodeId, NodeLimitExceeded};
+use super::trim::ClassGraph;
 use super::{minimize, Automaton, StateId};
 
 fn guard_bdd(dd: &mut Dd, cubes: &[super::Cube]) -> Result<NodeId, NodeLimitExceeded> {
@@ -46,7 +47,7 @@ pub fn equivalent(a: &Automaton, b: &Automaton) -> bool {
     let (Ok(ta), Ok(tb)) = (transition_diagrams(&mut dd, a, sa), transition_diagrams(&mut dd, b, sb)) else {
         return false;
     };
-    let accepts = |aut: &Automaton, s: u32, sink: u32| s != sink && aut.is_accepting(StateId(s));
+    let accepts = |aut: &Automaton, s: u32, sink: u32| s != sink && aut.is_accepting(StateId::from_index(s as usize));
     let step = |t: &[NodeId], s: u32, sink: u32| if s == sink { NodeId::leaf(sink) } else { t[s as usize] };
     let mut seen = std::collections::HashSet::new();
     let mut queue = vec![(0u32, 0u32)];
@@ -84,7 +85,7 @@ pub fn minimal_size(a: &Automaton) -> usize {
     t.push(NodeId::leaf(sink));
     let mut best = usize::MAX;
     for initial_accepts in [false, true] {
-        let mut accepting: Vec<bool> = (0..n).map(|s| a.is_accepting(StateId(s as u32))).collect();
+        let mut accepting: Vec<bool> = (0..n).map(|s| a.is_accepting(StateId::from_index(s))).collect();
         accepting.push(false);
         // A fresh copy of the initial state carries the free acceptance.
         let mut ts = t.clone();
@@ -93,19 +94,10 @@ pub fn minimal_size(a: &Automaton) -> usize {
         let shifted: Vec<NodeId> = ts.iter().map(|&d| dd.map_leaves(d, &mut memo, &|s| s + 1).expect("within the node limit")).collect();
         accepting.insert(0, initial_accepts);
         let Ok(q) = minimize::minimize(&mut dd, &shifted, &accepting) else { return n };
-        let live = super::co_reachable(&dd, &q);
+        let classes = ClassGraph::new(&dd, &q);
+        let live = classes.co_reachable(&q.accepting);
         // The old initial state may now be unreachable; count only reachable classes.
-        let mut reached = vec![false; live.len()];
-        let mut stack = vec![0u32];
-        reached[0] = true;
-        while let Some(c) = stack.pop() {
-            for d in dd.leaves(q.transitions[c as usize]) {
-                if !reached[d as usize] {
-                    reached[d as usize] = true;
-                    stack.push(d);
-                }
-            }
-        }
+        let reached = classes.reachable();
         best = best.min((0..live.len()).filter(|&c| live[c] && reached[c]).count().max(1));
     }
     best

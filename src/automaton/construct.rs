@@ -8,7 +8,7 @@
 use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{fold_balanced, Dd, NodeId, NodeLimitExceeded};
-use super::terms::{Term, TermId, Terms, FALSE, TRUE};
+use super::obligations::{Term, TermId, Terms, FALSE, TRUE};
 use super::CompileOptions;
 use crate::logic::{Nnf, Window};
 

@@ -64,7 +64,9 @@ struct Node {
 /// A literal `p_var` (positive) or `!p_var`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Literal {
+    /// The predicate's number.
     pub var: u32,
+    /// `p_var` when true, `!p_var` when false.
     pub positive: bool,
 }
 

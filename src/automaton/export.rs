@@ -91,7 +91,7 @@ pub fn spec_json(spec: &CompiledSpec) -> Value {
         })
         .collect();
     let names: Vec<Value> = spec.names.iter().map(|n| json!({"name": n.name, "product": cubes_json(&[product(n)])[0]})).collect();
-    let states: Vec<Value> = (0..a.num_states()).map(|s| json!({"id": s, "accepting": a.is_accepting(StateId(s as u32))})).collect();
+    let states: Vec<Value> = (0..a.num_states()).map(|s| json!({"id": s, "accepting": a.is_accepting(StateId::from_index(s))})).collect();
     let transitions: Vec<Value> = a
         .transitions()
         .into_iter()
@@ -114,7 +114,7 @@ pub fn spec_json(spec: &CompiledSpec) -> Value {
         "automaton": {
             "states": states,
             "initial": a.initial().0,
-            "accepting": a.accepting().map(|s| s.0).collect::<Vec<_>>(),
+            "accepting": a.accepting().map(StateId::as_u32).collect::<Vec<_>>(),
             "transitions": transitions,
         }
     })
@@ -219,7 +219,7 @@ pub fn to_text(spec: &CompiledSpec) -> String {
     }
     let transitions = a.transitions();
     for s in 0..a.num_states() {
-        let id = StateId(s as u32);
+        let id = StateId::from_index(s);
         let mut tags = Vec::new();
         if id == a.initial() {
             tags.push("initial");
@@ -265,7 +265,7 @@ pub fn to_dot(spec: &CompiledSpec) -> String {
     );
     let _ = writeln!(out, "  // {}", alphabet_text(a));
     for s in 0..a.num_states() {
-        let shape = if a.is_accepting(StateId(s as u32)) { "doublecircle" } else { "circle" };
+        let shape = if a.is_accepting(StateId::from_index(s)) { "doublecircle" } else { "circle" };
         let _ = writeln!(out, "  q{s} [label=\"{s}\", shape={shape}];");
     }
     let _ = writeln!(out, "  start -> q{};", a.initial().0);
@@ -335,7 +335,7 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
     out.push_str("--BODY--\n");
     let transitions = a.transitions();
     for s in 0..a.num_states() {
-        let id = StateId(s as u32);
+        let id = StateId::from_index(s);
         let _ = writeln!(out, "State: {s}{}", if a.is_accepting(id) { " {0}" } else { "" });
         for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
             let label = g

@@ -1,7 +1,7 @@
 //! Specs to minimal symbolic automata (../shared/design/semantics.md section 1).
 //!
 //! The pipeline: `construct` explores formula progression symbolically (decision
-//! diagrams over the predicates, `dd`), on obligations kept canonical by `terms`;
+//! diagrams over the predicates, `dd`), on obligations kept canonical by `obligations`;
 //! `minimize` runs Moore refinement on those diagrams, once with the initial state
 //! accepting and once rejecting (its verdict on the empty trace is free), keeping the
 //! smaller; then the rejecting sink is trimmed and each transition gets its guard as
@@ -14,13 +14,13 @@ mod construct;
 mod dd;
 pub mod export;
 mod minimize;
+mod obligations;
 mod reading;
-mod terms;
+mod trim;
 mod undefined;
 mod warnings;
 
 use rustc_hash::FxHashMap as HashMap;
-use std::collections::VecDeque;
 use std::fmt;
 
 use petgraph::graph::{DiGraph, NodeIndex};
@@ -36,14 +36,29 @@ pub use warnings::warnings;
 use crate::logic::{NamedProduct, Nnf, Predicate, Program, Spec};
 use construct::{construct, ConstructionLimit};
 use dd::{Dd, NodeId, NodeLimitExceeded};
+use trim::ClassGraph;
 
-/// A state of an automaton, numbered from 0 in breadth-first order from the initial state.
+/// A state of an automaton, numbered from 0 in breadth-first order from the initial
+/// state. Only an automaton makes one (`Automaton::state` checks the number), so a
+/// `StateId` in hand names a state that exists.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct StateId(pub u32);
+pub struct StateId(u32);
 
 impl StateId {
+    /// The state's number, from 0.
     pub fn index(self) -> usize {
         self.0 as usize
+    }
+
+    /// The state's number as written in the compiled formats.
+    pub fn as_u32(self) -> u32 {
+        self.0
+    }
+
+    /// For numbers the crate has already checked against its automaton.
+    pub(crate) fn from_index(index: usize) -> StateId {
+        debug_assert!(index <= u32::MAX as usize, "state numbers fit u32: the state limit is far below");
+        StateId(index as u32)
     }
 }
 
@@ -124,10 +139,22 @@ impl Automaton {
         &self.graph
     }
 
+    /// How many states the automaton has (the rejecting sink is not one).
     pub fn num_states(&self) -> usize {
         self.graph.node_count()
     }
 
+    /// State number `index`, if the automaton has that many.
+    pub fn state(&self, index: usize) -> Option<StateId> {
+        (index < self.num_states()).then(|| StateId::from_index(index))
+    }
+
+    /// Every state, in order.
+    pub fn states(&self) -> impl Iterator<Item = StateId> + '_ {
+        (0..self.num_states()).map(StateId::from_index)
+    }
+
+    /// How many transitions (guarded edges) it has.
     pub fn num_transitions(&self) -> usize {
         self.graph.edge_count()
     }
@@ -139,15 +166,17 @@ impl Automaton {
 
     /// The initial state is always state 0.
     pub fn initial(&self) -> StateId {
-        StateId(0)
+        StateId::from_index(0)
     }
 
+    /// Whether a word may end in `s`.
     pub fn is_accepting(&self, s: StateId) -> bool {
         self.graph[NodeIndex::new(s.index())]
     }
 
+    /// The accepting states, in order.
     pub fn accepting(&self) -> impl Iterator<Item = StateId> + '_ {
-        self.graph.node_indices().filter(|&n| self.graph[n]).map(|n| StateId(n.index() as u32))
+        self.graph.node_indices().filter(|&n| self.graph[n]).map(|n| StateId::from_index(n.index()))
     }
 
     /// Every transition as (from, to, guard), ordered by source then target.
@@ -155,7 +184,7 @@ impl Automaton {
         let mut v: Vec<_> = self
             .graph
             .edge_references()
-            .map(|e| (StateId(e.source().index() as u32), StateId(e.target().index() as u32), e.weight()))
+            .map(|e| (StateId::from_index(e.source().index()), StateId::from_index(e.target().index()), e.weight()))
             .collect();
         v.sort_by_key(|(f, t, _)| (*f, *t));
         v
@@ -163,7 +192,7 @@ impl Automaton {
 
     /// The successor of `s` on a letter, or `None` for the rejecting sink.
     pub fn step(&self, s: StateId, letter: &dyn Fn(usize) -> bool) -> Option<StateId> {
-        self.graph.edges(NodeIndex::new(s.index())).find(|e| e.weight().holds(letter)).map(|e| StateId(e.target().index() as u32))
+        self.graph.edges(NodeIndex::new(s.index())).find(|e| e.weight().holds(letter)).map(|e| StateId::from_index(e.target().index()))
     }
 
     /// Whether the automaton accepts a trace of letters (`trace[t][i]` is p_i at t).
@@ -311,12 +340,15 @@ impl CompileError {
 /// A spec compiled for planners: its predicates and its automaton.
 #[derive(Clone, Debug)]
 pub struct CompiledSpec {
+    /// The spec's name.
     pub name: String,
     /// Names of the state components the predicates read, in order.
     pub state: Vec<String>,
+    /// p_0, p_1, ...: what the guards' literals read.
     pub predicates: Vec<Predicate>,
     /// The spec's `pred`s that are products of its predicates: how guards are read.
     pub names: Vec<NamedProduct>,
+    /// The minimal automaton over the predicates.
     pub automaton: Automaton,
 }
 
@@ -429,7 +461,7 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
         let mut accepting = dfa.accepting.clone();
         accepting[0] = initial_accepts;
         let q = minimize::minimize(&mut dd, &dfa.transitions, &accepting)?;
-        let live = co_reachable(&dd, &q);
+        let live = ClassGraph::new(&dd, &q).co_reachable(&q.accepting);
         let size = live.iter().filter(|&&l| l).count().max(1);
         // On a tie the rejecting variant, tried first, stays.
         if best.as_ref().is_none_or(|(b, _, _)| size < *b) {
@@ -437,23 +469,8 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
         }
     }
     let (_, q, live) = best.expect("two variants were tried");
-    // Breadth-first numbering from the initial class, sink left out.
-    let mut order: Vec<u32> = Vec::new();
-    let mut number: HashMap<u32, u32> = HashMap::default();
-    let mut queue = VecDeque::from([0u32]);
-    number.insert(0, 0);
-    while let Some(c) = queue.pop_front() {
-        order.push(c);
-        if !live[c as usize] {
-            continue;
-        }
-        for t in dd.leaves(q.transitions[c as usize]) {
-            if live[t as usize] && !number.contains_key(&t) {
-                number.insert(t, number.len() as u32);
-                queue.push_back(t);
-            }
-        }
-    }
+    let order = ClassGraph::new(&dd, &q).breadth_first(&live);
+    let number: HashMap<u32, u32> = order.iter().enumerate().map(|(i, &c)| (c, i as u32)).collect();
     let renumbered: Vec<NodeId> = {
         let mut memo = HashMap::default();
         let mut out = Vec::with_capacity(order.len());
@@ -467,28 +484,6 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
     let keep: Vec<bool> = order.iter().map(|&c| live[c as usize]).collect();
     let identity: Vec<u32> = (0..order.len() as u32).collect();
     build(&mut dd, &renumbered, &accepting, &keep, &identity, &letters, options)
-}
-
-/// Classes from which an accepting class can be reached.
-fn co_reachable(dd: &Dd, q: &minimize::Quotient) -> Vec<bool> {
-    let n = q.transitions.len();
-    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for (c, &t) in q.transitions.iter().enumerate() {
-        for s in dd.leaves(t) {
-            preds[s as usize].push(c as u32);
-        }
-    }
-    let mut live = q.accepting.clone();
-    let mut stack: Vec<u32> = (0..n as u32).filter(|&c| live[c as usize]).collect();
-    while let Some(c) = stack.pop() {
-        for &p in &preds[c as usize] {
-            if !live[p as usize] {
-                live[p as usize] = true;
-                stack.push(p);
-            }
-        }
-    }
-    live
 }
 
 /// Guards with don't-cares and at most this many primes get their cover picked from
@@ -539,7 +534,7 @@ fn build(
                     guard
                 }
             };
-            edges.push((StateId(s as u32), StateId(target), guard));
+            edges.push((StateId::from_index(s), StateId::from_index(target as usize), guard));
         }
     }
     Ok(Automaton::from_parts(accepting.to_vec(), edges, letters.predicates, letters.alphabet, letters.exclusions.clone()))

@@ -10,12 +10,15 @@ use super::CompiledSpec;
 /// The first sample, in time and then in predicate order, whose value is NaN.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UndefinedValue {
+    /// The spec's name.
     pub spec: String,
     /// Index of the predicate, and how it was written.
     pub predicate: usize,
+    /// The predicate as written.
     pub text: String,
     /// The step (row of the trace, from 0) and the state there.
     pub step: usize,
+    /// Each state component by name, with its value.
     pub state: Vec<(String, f64)>,
 }
 

@@ -11,7 +11,9 @@ use crate::logic::Expr;
 /// c + sum_i coeffs[i] x_i.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Affine {
+    /// One per state component.
     pub coeffs: Vec<f64>,
+    /// c.
     pub constant: f64,
 }
 
@@ -24,6 +26,7 @@ impl Affine {
         self.coeffs.iter().all(|&c| c == 0.0)
     }
 
+    /// The value at `x`.
     pub fn eval(&self, x: &[f64]) -> f64 {
         self.constant + self.coeffs.iter().zip(x).map(|(a, b)| a * b).sum::<f64>()
     }
@@ -40,13 +43,18 @@ impl Affine {
 /// A piecewise-linear function of the state.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Piecewise {
+    /// One affine piece.
     Affine(Affine),
+    /// The least of the parts (an intersection of half-spaces when >= 0).
     Min(Vec<Piecewise>),
+    /// The greatest of the parts (a choice: one binary variable each in the MILP).
     Max(Vec<Piecewise>),
+    /// The sum of the parts.
     Sum(Vec<Piecewise>),
 }
 
 impl Piecewise {
+    /// The value at `x`.
     pub fn eval(&self, x: &[f64]) -> f64 {
         match self {
             Piecewise::Affine(a) => a.eval(x),
@@ -56,6 +64,7 @@ impl Piecewise {
         }
     }
 
+    /// `-self`, with min and max exchanged.
     pub fn negate(&self) -> Piecewise {
         match self {
             Piecewise::Affine(a) => Piecewise::Affine(a.scale(-1.0)),
@@ -119,9 +128,40 @@ pub struct Approximations {
     pub polygons: usize,
 }
 
+/// Why an expression has no piecewise-linear form (what the MILP needs).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NotLinear(Why);
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum Why {
+    Product,
+    Division,
+    Norm(usize),
+    NonlinearNorm,
+    Sqrt,
+    Exp,
+    Trig,
+}
+
+impl std::fmt::Display for NotLinear {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Why::Product => f.write_str("it multiplies two terms that depend on the state"),
+            Why::Division => f.write_str("it divides by a term that depends on the state"),
+            Why::Norm(n) => write!(f, "it takes a Euclidean norm in {n} dimensions (only 1 and 2 have a polygon form here)"),
+            Why::NonlinearNorm => f.write_str("it takes the norm of a nonlinear term"),
+            Why::Sqrt => f.write_str("it takes a square root of the state"),
+            Why::Exp => f.write_str("it takes exp of the state"),
+            Why::Trig => f.write_str("it takes sin or cos of the state"),
+        }
+    }
+}
+
+impl std::error::Error for NotLinear {}
+
 /// `e` over a state of `dim` components as a piecewise-linear function, norms as
 /// `sides`-gons; `Err` says why it cannot be.
-pub fn piecewise(e: &Expr, dim: usize, sides: usize, notes: &mut Approximations) -> Result<Piecewise, String> {
+pub fn piecewise(e: &Expr, dim: usize, sides: usize, notes: &mut Approximations) -> Result<Piecewise, NotLinear> {
     if let Some(c) = e.const_value() {
         return Ok(Piecewise::Affine(Affine::constant(dim, c)));
     }
@@ -141,12 +181,12 @@ pub fn piecewise(e: &Expr, dim: usize, sides: usize, notes: &mut Approximations)
             match (pa.as_constant(), pb.as_constant()) {
                 (Some(k), _) => pb.scale(k),
                 (_, Some(k)) => pa.scale(k),
-                _ => return Err("it multiplies two terms that depend on the state".into()),
+                _ => return Err(NotLinear(Why::Product)),
             }
         }
         Expr::Div(a, b) => match pl(b, notes)?.as_constant() {
             Some(k) if k != 0.0 => pl(a, notes)?.scale(1.0 / k),
-            _ => return Err("it divides by a term that depends on the state".into()),
+            _ => return Err(NotLinear(Why::Division)),
         },
         Expr::Abs(a) => {
             let p = pl(a, notes)?;
@@ -176,13 +216,13 @@ pub fn piecewise(e: &Expr, dim: usize, sides: usize, notes: &mut Approximations)
                         .collect();
                     Piecewise::Max(faces)
                 }
-                (Some(_), n) => return Err(format!("it takes a Euclidean norm in {n} dimensions (only 1 and 2 have a polygon form here)")),
-                (None, _) => return Err("it takes the norm of a nonlinear term".into()),
+                (Some(_), n) => return Err(NotLinear(Why::Norm(n))),
+                (None, _) => return Err(NotLinear(Why::NonlinearNorm)),
             }
         }
-        Expr::Sqrt(_) => return Err("it takes a square root of the state".into()),
-        Expr::Exp(_) => return Err("it takes exp of the state".into()),
-        Expr::Sin(_) | Expr::Cos(_) => return Err("it takes sin or cos of the state".into()),
+        Expr::Sqrt(_) => return Err(NotLinear(Why::Sqrt)),
+        Expr::Exp(_) => return Err(NotLinear(Why::Exp)),
+        Expr::Sin(_) | Expr::Cos(_) => return Err(NotLinear(Why::Trig)),
     })
 }
 
@@ -218,7 +258,8 @@ mod tests {
     #[test]
     fn nonlinear_predicates_are_refused_with_the_reason() {
         let exprs = mu("spec s = F x * y > 1 & F sin(x) > 0 & F norm(x, y, x) < 1\n");
-        let reasons: Vec<String> = exprs.iter().map(|e| piecewise(e, 2, 16, &mut Approximations::default()).unwrap_err()).collect();
+        let reasons: Vec<String> =
+            exprs.iter().map(|e| piecewise(e, 2, 16, &mut Approximations::default()).unwrap_err().to_string()).collect();
         assert!(reasons[0].contains("multiplies") && reasons[1].contains("sin") && reasons[2].contains("3 dimensions"), "{reasons:?}");
     }
 }

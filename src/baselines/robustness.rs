@@ -15,7 +15,9 @@ use crate::logic::{Nnf, Window};
 /// How max and min are taken.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Smoothing {
+    /// Exact max and min (rtamt's robustness), with a subgradient.
     Exact,
+    /// `tau log sum exp(x / tau)` for max (and its dual for min) at temperature tau.
     LogSumExp(f64),
 }
 
@@ -42,7 +44,9 @@ enum Node {
 /// Why a circuit was not built.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct CircuitTooLarge {
+    /// Nodes built when the limit was passed.
     pub nodes: usize,
+    /// The limit asked for.
     pub limit: usize,
 }
 
@@ -57,15 +61,14 @@ impl std::error::Error for CircuitTooLarge {}
 /// One node of a circuit, for encoders that read its structure (the MILP).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum CircuitNode<'c> {
-    /// +-mu_pred(t).
-    Leaf {
-        pred: usize,
-        t: usize,
-        positive: bool,
-    },
+    /// +-mu_pred(t): `mu` of predicate `pred` at sample `t`, negated unless `positive`.
+    #[allow(missing_docs)]
+    Leaf { pred: usize, t: usize, positive: bool },
+    /// A constant (+-inf for `true`/`false` and windows past the trace).
     Const(f64),
-    /// Max or min of the listed earlier nodes.
+    /// Max of the listed earlier nodes.
     Max(&'c [u32]),
+    /// Min of the listed earlier nodes.
     Min(&'c [u32]),
 }
 
@@ -94,14 +97,17 @@ impl RobustnessCircuit {
         Ok(b.finish(row[0], preds, steps.max(1)))
     }
 
+    /// Samples of the trace it reads.
     pub fn steps(&self) -> usize {
         self.steps
     }
 
+    /// Nodes in the circuit.
     pub fn len(&self) -> usize {
         self.nodes.len()
     }
 
+    /// Whether it has no node (never: the constants are always there).
     pub fn is_empty(&self) -> bool {
         self.nodes.is_empty()
     }

@@ -9,9 +9,10 @@
 
 use crate::automaton::CompiledSpec;
 use crate::dynamics::Dynamics;
+use crate::dynamics::{rollout, Adjoint};
 use crate::logic::{BatchAdjoint, Nnf, Tape};
 use crate::planner::mpc::Replanner;
-use crate::planner::{check_state, climb, rollout, Adjoint, Climb, ControlObjective, OpenLoopConfig, Plan, PlanError};
+use crate::planner::{check_state, climb, Climb, ControlObjective, OpenLoopConfig, Plan, PlanError};
 
 use super::robustness::{CircuitScratch, RobustnessCircuit, Smoothing};
 
@@ -24,6 +25,7 @@ pub struct StlObjective<'a> {
     tape: Tape,
     preds: usize,
     dynamics: &'a dyn Dynamics,
+    /// How max and min are taken.
     pub smoothing: Smoothing,
     /// Predicate values of the states before the rollout's x_0, a row per predicate
     /// (empty open loop): fixed, so computed once when each state is pushed.
@@ -55,7 +57,7 @@ impl<'a> StlObjective<'a> {
         check_state(spec, dynamics)?;
         let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
         let tape = Tape::new(&mus, spec.state.len());
-        let circuit = RobustnessCircuit::new(&formula, mus.len(), horizon + 1, MAX_CIRCUIT_NODES).map_err(|e| PlanError(e.to_string()))?;
+        let circuit = RobustnessCircuit::new(&formula, mus.len(), horizon + 1, MAX_CIRCUIT_NODES).map_err(PlanError::objective)?;
         Ok(StlObjective {
             formula,
             tape,
@@ -93,7 +95,7 @@ impl<'a> StlObjective<'a> {
         }
         self.past += 1;
         let steps = self.past + self.horizon + 1;
-        self.circuit = RobustnessCircuit::new(&self.formula, self.preds, steps, MAX_CIRCUIT_NODES).map_err(|e| PlanError(e.to_string()))?;
+        self.circuit = RobustnessCircuit::new(&self.formula, self.preds, steps, MAX_CIRCUIT_NODES).map_err(PlanError::objective)?;
         Ok(())
     }
 
@@ -166,6 +168,7 @@ pub fn stl_open_loop(objective: &mut StlObjective<'_>, x0: &[f64], accepts: &dyn
 
 /// The STL closed loop: each solve climbs rho(0) of the whole history + prediction.
 pub struct StlReplanner<'o, 'a> {
+    /// The objective each solve climbs.
     pub objective: &'o mut StlObjective<'a>,
 }
 
@@ -193,8 +196,7 @@ pub fn closed_loop_objective<'a>(
     horizon: usize,
     steps: usize,
 ) -> Result<StlObjective<'a>, PlanError> {
-    RobustnessCircuit::new(&formula, spec.predicates.len(), steps + horizon + 2, MAX_CIRCUIT_NODES)
-        .map_err(|e| PlanError(e.to_string()))?;
+    RobustnessCircuit::new(&formula, spec.predicates.len(), steps + horizon + 2, MAX_CIRCUIT_NODES).map_err(PlanError::objective)?;
     StlObjective::new(spec, formula, dynamics, smoothing, horizon)
 }
 
@@ -257,7 +259,7 @@ mod tests {
         exact.value_gradient(&[-1.0, -1.0], &[0.0; 40], &mut g);
         assert!(g.iter().all(|&x| x == 0.0));
         let mut obj = StlObjective::new(&spec, nnf, &d, Smoothing::LogSumExp(0.05), 20).unwrap();
-        let accepts = |xs: &[f64]| crate::planner::accepts(&spec, Some(spec.automaton.initial()), 2, xs);
+        let accepts = |xs: &[f64]| crate::planner::Acceptance::once(&spec, Some(spec.automaton.initial()), 2, xs);
         let config = OpenLoopConfig {
             horizon: 20,
             iterations: 500,

@@ -14,7 +14,7 @@ use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
 use crate::baselines::{closed_loop_objective, stl_open_loop, Smoothing, StlObjective, StlReplanner};
 use crate::planner::mpc::{receding_horizon, ClosedLoop};
-use crate::planner::{accepts, Acceptance, After, OpenLoopConfig, Plan};
+use crate::planner::{Acceptance, After, OpenLoopConfig, Plan};
 use crate::scenario::{environment, mpc_config, open_config, rho, run_closed, run_open, setup_from, Setup};
 use crate::scenario::{Scenario, ScenarioError};
 use crate::semiring::{MaxMin, MaxPlus, SoftMaxPlus};
@@ -185,9 +185,9 @@ fn run_cell(setup: &Setup, closed: bool, method: Method, budget: &Budget) -> Res
     let tau = setup.scenario.objective.tau;
     if closed {
         let (run, wall_ms, extra) = match method {
-            Method::MaxMin => with_empty(run_closed(setup, MaxMin, &mut |_| {})?),
-            Method::MaxPlus => with_empty(run_closed(setup, MaxPlus, &mut |_| {})?),
-            Method::SoftMaxPlus => with_empty(run_closed(setup, SoftMaxPlus { tau }, &mut |_| {})?),
+            Method::MaxMin => with_empty(run_closed(setup, MaxMin, &mut |_| {}).map_err(|e| e.to_string())?),
+            Method::MaxPlus => with_empty(run_closed(setup, MaxPlus, &mut |_| {}).map_err(|e| e.to_string())?),
+            Method::SoftMaxPlus => with_empty(run_closed(setup, SoftMaxPlus { tau }, &mut |_| {}).map_err(|e| e.to_string())?),
             Method::StlExact => stl_closed(setup, Smoothing::Exact)?,
             Method::StlSmooth => stl_closed(setup, Smoothing::LogSumExp(tau))?,
             Method::Milp => milp_closed(setup, budget)?,
@@ -201,15 +201,15 @@ fn run_cell(setup: &Setup, closed: bool, method: Method, budget: &Budget) -> Res
             Some(per_solve) => per_solve,
             None => run.step_ms.iter().sum::<f64>() / run.step_ms.len().max(1) as f64,
         };
-        let satisfied = accepts(&setup.spec, Some(setup.spec.automaton.initial()), n, &run.states);
+        let satisfied = Acceptance::once(&setup.spec, Some(setup.spec.automaton.initial()), n, &run.states);
         let satisfied = satisfied && !cut_short;
         return Ok(Ran { t_star: None, iterations: run.updates, satisfied, robustness: r, ms_each, wall_ms, extra });
     }
     let started = Instant::now();
     let plan = match method {
-        Method::MaxMin => run_open(setup, MaxMin)?.plan,
-        Method::MaxPlus => run_open(setup, MaxPlus)?.plan,
-        Method::SoftMaxPlus => run_open(setup, SoftMaxPlus { tau })?.plan,
+        Method::MaxMin => run_open(setup, MaxMin).map_err(|e| e.to_string())?.plan,
+        Method::MaxPlus => run_open(setup, MaxPlus).map_err(|e| e.to_string())?.plan,
+        Method::SoftMaxPlus => run_open(setup, SoftMaxPlus { tau }).map_err(|e| e.to_string())?.plan,
         Method::StlExact | Method::StlSmooth => {
             let smoothing = if method == Method::StlExact { Smoothing::Exact } else { Smoothing::LogSumExp(tau) };
             stl_open(setup, smoothing)?
@@ -234,8 +234,8 @@ fn with_empty((run, ms): (ClosedLoop, f64)) -> (ClosedLoop, f64, Value) {
 
 fn stl_open(setup: &Setup, smoothing: Smoothing) -> Result<Plan, String> {
     let config = OpenLoopConfig { after: After::Stop, ..open_config(setup) };
-    let mut objective =
-        StlObjective::new(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon).map_err(|e| e.0)?;
+    let mut objective = StlObjective::new(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon)
+        .map_err(|e| e.to_string())?;
     let n = setup.dynamics.state_dim();
     let acceptance = Acceptance::new(&setup.spec, Some(setup.spec.automaton.initial()), n);
     let judge = |xs: &[f64]| acceptance.accepts(xs);
@@ -246,12 +246,12 @@ fn stl_closed(setup: &Setup, smoothing: Smoothing) -> Result<(ClosedLoop, f64, V
     let config = mpc_config(setup);
     let mut objective =
         closed_loop_objective(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.solve.horizon, config.steps)
-            .map_err(|e| e.0)?;
+            .map_err(|e| e.to_string())?;
     let first_nodes = objective.circuit().edges();
-    let mut env = environment(setup)?;
+    let mut env = environment(setup).map_err(|e| e.to_string())?;
     let started = Instant::now();
     let mut planner = StlReplanner { objective: &mut objective };
-    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.0)?;
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.to_string())?;
     let wall = started.elapsed().as_secs_f64() * 1e3;
     // The cost grows with the history: compare the first and last tenth of the steps.
     let tenth = (run.step_ms.len() / 10).max(1);

@@ -8,7 +8,7 @@ use serde_json::{json, Value};
 use super::bench::{finite, Budget, Ran};
 use crate::baselines::milp::{plan_milp, MilpConfig, MilpPlan, MilpSolver};
 use crate::planner::mpc::{receding_horizon, ClosedLoop, Replanner};
-use crate::planner::{accepts, After, Init, OpenLoopConfig, Plan};
+use crate::planner::{Acceptance, After, Init, OpenLoopConfig, Plan};
 use crate::scenario::{environment, mpc_config, rho, Setup};
 
 /// The MILP's control bounds: the scenario's, or +-2 where it has none (big-M needs
@@ -42,7 +42,7 @@ pub(super) fn milp_open(setup: &Setup, budget: &Budget) -> Result<Ran, String> {
     let config = milp_config(setup, setup.scenario.plan.horizon, budget.milp_open);
     let plan = plan_milp(&setup.spec, &setup.checked.nnf(), setup.dynamics.as_ref(), &[], &setup.scenario.model.x0, &config)
         .map_err(|e| e.to_string())?;
-    let satisfied = accepts(&setup.spec, Some(setup.spec.automaton.initial()), n, &plan.states);
+    let satisfied = Acceptance::once(&setup.spec, Some(setup.spec.automaton.initial()), n, &plan.states);
     Ok(Ran {
         t_star: None,
         iterations: 0,
@@ -135,7 +135,7 @@ pub(super) fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop,
         return Err(format!("the {} model is not affine, so it has no MILP encoding", setup.dynamics.name()));
     }
     let config = mpc_config(setup);
-    let mut env = environment(setup)?;
+    let mut env = environment(setup).map_err(|e| e.to_string())?;
     let started = Instant::now();
     let mut planner = MilpReplanner {
         setup,
@@ -151,7 +151,7 @@ pub(super) fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop,
         last_note: None,
         last_error: None,
     };
-    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.0)?;
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.to_string())?;
     let wall = started.elapsed().as_secs_f64() * 1e3;
     let solved_ms: f64 = run.step_ms.iter().take(planner.solves + planner.failures).sum();
     let extra = json!({

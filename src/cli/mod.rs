@@ -24,6 +24,10 @@ use crate::automaton::{Alphabet, CompileOptions};
 use crate::logic::{CheckOptions, Program};
 use crate::semiring::SemiringName;
 
+// clap turns doc comments into help text, and the help text is a contract (cli.md),
+// so the argument types below keep theirs to what `--help` shows.
+// The command line, as clap parses it.
+#[allow(missing_docs)]
 #[derive(Parser, Debug)]
 #[command(name = "specc", version, about = "Compile temporal-logic specs into automata and plan with them")]
 pub struct Cli {
@@ -50,6 +54,7 @@ impl CheckArgs {
     }
 }
 
+#[allow(missing_docs)]
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Parse and check a spec file (exit 0 when it is well formed, 1 otherwise).
@@ -213,6 +218,7 @@ fn parse_semiring(s: &str) -> Result<SemiringName, String> {
     })
 }
 
+#[allow(missing_docs)]
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Emit {
     Json,

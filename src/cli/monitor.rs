@@ -77,7 +77,7 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
         }
         state = state.and_then(|s| spec.automaton.step(s, &|i| mu[i][t] >= 0.0));
         if args.explain {
-            run.push(state.map(|s| s.0));
+            run.push(state.map(StateId::as_u32));
         }
         operator.step(&q, x, &mut ws, &mut next);
         std::mem::swap(&mut q, &mut next);
@@ -129,7 +129,7 @@ fn explain(spec: &CompiledSpec, mu: &[Vec<f64>], run: &[Option<u32>]) -> String 
         let holds = |i: usize| mu[i][t] >= 0.0;
         let on = reader.holding(&holds);
         let taken = from.and_then(|f| {
-            let (_, _, guard) = transitions.iter().find(|(a, b, _)| *a == f && Some(b.0) == *to)?;
+            let (_, _, guard) = transitions.iter().find(|(a, b, _)| *a == f && Some(b.as_u32()) == *to)?;
             guard.cover.iter().find(|c| c.iter().all(|l| holds(l.var as usize) == l.positive))
         });
         let why = match (from, taken) {
@@ -139,8 +139,8 @@ fn explain(spec: &CompiledSpec, mu: &[Vec<f64>], run: &[Option<u32>]) -> String 
         };
         let shown = |s: Option<u32>| s.map_or("sink".to_string(), |s| s.to_string());
         let holds = if on.is_empty() { "-".to_string() } else { on.join(", ") };
-        text.push_str(&format!("  {t:>4}  {} -> {}  {holds}  ({why})\n", shown(from.map(|s| s.0)), shown(*to)));
-        from = to.map(StateId);
+        text.push_str(&format!("  {t:>4}  {} -> {}  {holds}  ({why})\n", shown(from.map(StateId::as_u32)), shown(*to)));
+        from = to.and_then(|s| spec.automaton.state(s as usize));
     }
     text
 }

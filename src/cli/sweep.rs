@@ -72,7 +72,7 @@ struct Point {
 }
 
 fn plan_one(setup: &Setup, x0: &[f64]) -> Result<Point, String> {
-    let (outcome, pf) = open_from(setup, x0, 1)?;
+    let (outcome, pf) = open_from(setup, x0, 1).map_err(|e| e.to_string())?;
     let n = setup.dynamics.state_dim();
     let robustness = rho(&setup.checked, &setup.spec, &outcome.plan.states, n);
     Ok(Point { x0: x0.to_vec(), satisfied: outcome.plan.satisfied, t_star: outcome.plan.t_star, robustness, start: pf.winner.label() })

@@ -49,7 +49,12 @@ pub enum CheckError {
     /// Errors in the file, in source order.
     Source(Vec<Diagnostic>),
     /// A `--param` names no `param` of the file.
-    UnknownParam { name: String, suggestion: Option<String> },
+    UnknownParam {
+        /// The name given.
+        name: String,
+        /// The file's `param` it most likely meant.
+        suggestion: Option<String>,
+    },
 }
 
 impl std::fmt::Display for CheckError {

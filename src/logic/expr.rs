@@ -19,17 +19,29 @@ pub enum Expr {
     Const(ConstBits),
     /// `x[i]`.
     Var(usize),
+    /// `-a`.
     Neg(Arc<Expr>),
+    /// `a + b`.
     Add(Arc<Expr>, Arc<Expr>),
+    /// `a - b`.
     Sub(Arc<Expr>, Arc<Expr>),
+    /// `a * b`.
     Mul(Arc<Expr>, Arc<Expr>),
+    /// `a / b`.
     Div(Arc<Expr>, Arc<Expr>),
+    /// `abs(a)`.
     Abs(Arc<Expr>),
+    /// The least of the arguments.
     Min(Vec<Expr>),
+    /// The greatest of the arguments.
     Max(Vec<Expr>),
+    /// `sqrt(a)` (NaN below 0: no value, semantics.md).
     Sqrt(Arc<Expr>),
+    /// `exp(a)`.
     Exp(Arc<Expr>),
+    /// `sin(a)`, in radians.
     Sin(Arc<Expr>),
+    /// `cos(a)`, in radians.
     Cos(Arc<Expr>),
     /// Euclidean norm of the arguments.
     Norm(Vec<Expr>),
@@ -40,15 +52,19 @@ pub enum Expr {
 pub struct ConstBits(u64);
 
 impl ConstBits {
+    /// Holds `v` exactly.
     pub fn new(v: f64) -> ConstBits {
         ConstBits(v.to_bits())
     }
+
+    /// The value held.
     pub fn get(self) -> f64 {
         f64::from_bits(self.0)
     }
 }
 
 impl Expr {
+    /// The constant `v`.
     pub fn constant(v: f64) -> Expr {
         Expr::Const(ConstBits::new(v))
     }
@@ -84,6 +100,7 @@ impl Expr {
         }
     }
 
+    /// Whether some `x[i]` occurs in the expression.
     pub fn reads_state(&self) -> bool {
         match self {
             Expr::Const(_) => false,

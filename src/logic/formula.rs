@@ -9,13 +9,17 @@ use std::fmt;
 /// A time window `[lo, hi]` in steps; `hi == None` is `inf`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Window {
+    /// The first step, counted from now.
     pub lo: u32,
+    /// The last step, or `None` for no end.
     pub hi: Option<u32>,
 }
 
 impl Window {
+    /// `[0,inf]`: the unbounded operators' window.
     pub const ALL: Window = Window { lo: 0, hi: None };
 
+    /// `[lo, hi]`.
     pub fn new(lo: u32, hi: Option<u32>) -> Window {
         Window { lo, hi }
     }
@@ -54,23 +58,39 @@ impl fmt::Display for Window {
 /// is lowered).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Formula<A> {
+    /// `true`.
     True,
+    /// `false`.
     False,
+    /// A predicate.
     Atom(A),
+    /// `!f`.
     Not(Box<Formula<A>>),
+    /// `a & b & ...`.
     And(Vec<Formula<A>>),
+    /// `a | b | ...`.
     Or(Vec<Formula<A>>),
+    /// `a -> b`.
     Implies(Box<Formula<A>>, Box<Formula<A>>),
+    /// `a <-> b`.
     Iff(Box<Formula<A>>, Box<Formula<A>>),
+    /// `X f` (strong: there is a next step).
     Next(Box<Formula<A>>),
+    /// `WX f` (weak: true at the last step).
     WeakNext(Box<Formula<A>>),
+    /// `F[lo,hi] f`.
     Eventually(Window, Box<Formula<A>>),
+    /// `G[lo,hi] f`.
     Always(Window, Box<Formula<A>>),
     /// `G![lo,hi]`: the window must fit in the trace.
     StrongAlways(u32, u32, Box<Formula<A>>),
+    /// `a U[lo,hi] b`.
     Until(Window, Box<Formula<A>>, Box<Formula<A>>),
+    /// `a R[lo,hi] b`.
     Release(Window, Box<Formula<A>>, Box<Formula<A>>),
+    /// `a W b`: `(a U b) | G a`.
     WeakUntil(Box<Formula<A>>, Box<Formula<A>>),
+    /// `a M b`: `b U (a & b)`.
     StrongRelease(Box<Formula<A>>, Box<Formula<A>>),
 }
 
@@ -138,15 +158,23 @@ impl<A> Formula<A> {
 /// `F[a,b] p` is `true U[a,b] p` and `G[a,b] p` is `false R[a,b] p`.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Nnf {
+    /// `true`.
     True,
+    /// `false`.
     False,
     /// `p_i` when the flag is true, `!p_i` when false.
     Lit(usize, bool),
+    /// Conjunction.
     And(Vec<Nnf>),
+    /// Disjunction.
     Or(Vec<Nnf>),
+    /// Strong next.
     Next(Box<Nnf>),
+    /// Weak next.
     WeakNext(Box<Nnf>),
+    /// `a U[lo,hi] b`.
     Until(Window, Box<Nnf>, Box<Nnf>),
+    /// `a R[lo,hi] b`, the dual of `U`.
     Release(Window, Box<Nnf>, Box<Nnf>),
 }
 

@@ -21,6 +21,7 @@ use crate::syntax::Span;
 pub struct Program {
     /// Names of the state components, in order.
     pub state: Vec<String>,
+    /// The file's `param`s, in order.
     pub params: Vec<Param>,
     /// Every spec of the file, in order.
     pub specs: Vec<Spec>,
@@ -32,29 +33,36 @@ pub struct Program {
 /// A `pred` item and the comparisons of its body.
 #[derive(Clone, Debug)]
 pub struct NamedPred {
+    /// The `pred`'s name.
     pub name: String,
     /// Where its name is written.
     pub span: Span,
+    /// The `mu` of each comparison in its body (expanded), in order.
     pub atoms: Vec<Expr>,
 }
 
 /// A `param` with its value after `--param` overrides.
 #[derive(Clone, Debug)]
 pub struct Param {
+    /// The `param`'s name.
     pub name: String,
+    /// Its value: the file's, or the `--param` that overrides it.
     pub value: f64,
+    /// Where the item is written.
     pub span: Span,
 }
 
 /// One atomic predicate `mu(x) >= 0` of a spec.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Predicate {
+    /// The predicate holds where `mu(x) >= 0` (semantics.md section 1).
     pub mu: Expr,
     /// The comparison as first written, for people.
     pub text: String,
     /// How a person reads `mu >= 0` in the spec's own terms (`x >= 0.0`), and `mu < 0`
     /// (`x < 0.0`): one side of `x in [0.0, 0.9]` is not the whole interval.
     pub holds: String,
+    /// How a person reads `mu < 0`.
     pub fails: String,
     /// The `pred`s whose body makes this comparison, in file order.
     pub preds: Vec<String>,
@@ -73,6 +81,7 @@ impl Predicate {
 /// comparisons joined by `&`), so that a guard holding that product can say its name.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NamedProduct {
+    /// The `pred`'s name.
     pub name: String,
     /// `(i, true)` for `p_i`, `(i, false)` for `!p_i`, sorted by `i`.
     pub literals: Vec<(usize, bool)>,
@@ -81,16 +90,20 @@ pub struct NamedProduct {
 /// A checked, lowered spec.
 #[derive(Clone, Debug)]
 pub struct Spec {
+    /// The `spec`'s name.
     pub name: String,
+    /// Where the name is written.
     pub span: Span,
     /// p_0, p_1, ... in order of first occurrence, names expanded.
     pub predicates: Vec<Predicate>,
     /// The file's `pred`s that are products of these predicates, in file order.
     pub names: Vec<NamedProduct>,
+    /// The formula over the predicates' numbers, the user's operators kept.
     pub formula: Formula<usize>,
 }
 
 impl Program {
+    /// The spec called `name`.
     pub fn spec(&self, name: &str) -> Option<&Spec> {
         self.specs.iter().find(|s| s.name == name)
     }

@@ -63,10 +63,12 @@ impl Tape {
         self.ops.len()
     }
 
+    /// Expressions the tape computes (one per predicate).
     pub fn outputs(&self) -> usize {
         self.outputs.len()
     }
 
+    /// Components of the state it reads.
     pub fn dim(&self) -> usize {
         self.dim
     }

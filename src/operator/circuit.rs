@@ -14,7 +14,7 @@ use crate::automaton::{Cube, Literal};
 use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
 #[cfg(target_arch = "x86_64")]
-use crate::wide::has_avx2;
+use crate::simd_dispatch::has_avx2;
 
 /// A gate; operands are indices of earlier gates.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]

@@ -11,9 +11,10 @@
 //! longest trace seen and is then reused: the per-iteration loop never allocates.
 
 mod circuit;
+pub mod dense;
 mod named;
 mod recursion;
-mod truth;
+mod verdict;
 
 use crate::automaton::{CompiledSpec, Cube, Literal, StateId};
 use crate::logic::{BatchAdjoint, Tape};
@@ -21,7 +22,7 @@ use crate::semiring::Semiring;
 use circuit::Circuit;
 pub use named::NamedOperator;
 use recursion::{backprop_fold, Recursion, StepScratch};
-pub use truth::FactoredRun;
+pub use verdict::FactoredRun;
 
 /// A compiled spec's weight under a semiring and a margin.
 #[derive(Clone, Debug)]
@@ -70,6 +71,25 @@ pub struct Workspace {
 
 impl<S: Semiring> MatrixOperator<S> {
     /// The operator of a compiled spec. `margin` is m >= 0 of semantics.md section 2.
+    ///
+    /// ```
+    /// use specc::automaton::CompileOptions;
+    /// use specc::logic::CheckOptions;
+    /// use specc::operator::MatrixOperator;
+    /// use specc::semiring::MaxPlus;
+    ///
+    /// let source = "state x\nspec reach = F x >= 1\n";
+    /// let spec = specc::compile_str(source, &CheckOptions::default(), &CompileOptions::default())?.remove(0);
+    /// let op = MatrixOperator::new(&spec, MaxPlus, 0.0);
+    /// let mut ws = op.workspace();
+    /// let xs = [0.0, 0.5, 0.8];
+    /// let mut grad = [0.0; 3];
+    /// // Max-plus: the best run's summed violation, here 1 - 0.8 at the last step.
+    /// let w = op.weight_gradient(&op.initial_weights(), &xs, &mut ws, &mut grad);
+    /// assert!((w + 0.2).abs() < 1e-12);
+    /// assert_eq!(grad, [0.0, 0.0, 1.0]);
+    /// # Ok::<(), specc::Error>(())
+    /// ```
     pub fn new(spec: &CompiledSpec, semiring: S, margin: f64) -> MatrixOperator<S> {
         let a = &spec.automaton;
         let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
@@ -83,7 +103,7 @@ impl<S: Semiring> MatrixOperator<S> {
             .transitions()
             .into_iter()
             .filter(|(_, _, guard)| !guard.primes.is_empty())
-            .map(|(from, to, guard)| (from.0, to.index(), guard.primes.iter().map(on_slots).collect()))
+            .map(|(from, to, guard)| (from.as_u32(), to.index(), guard.primes.iter().map(on_slots).collect()))
             .collect();
         let guards: Vec<&[Cube]> = edges.iter().map(|(_, _, primes)| primes.as_slice()).collect();
         for ((from, to, _), gate) in edges.iter().zip(circuit.add_guards(&guards)) {
@@ -97,7 +117,7 @@ impl<S: Semiring> MatrixOperator<S> {
         let by_target: Vec<Vec<(u32, u32, u32)>> =
             by_target.iter().map(|list| list.iter().map(|&(from, g)| (from, g, guard_index(g))).collect()).collect();
         let recursion = Recursion::new(a.num_states(), &by_target);
-        let accepting: Vec<u32> = a.accepting().map(|s: StateId| s.0).collect();
+        let accepting: Vec<u32> = a.accepting().map(StateId::as_u32).collect();
         let accepting_rows = accepting.iter().map(|&j| recursion.position(j as usize) as u32).collect();
         MatrixOperator {
             semiring,
@@ -114,14 +134,17 @@ impl<S: Semiring> MatrixOperator<S> {
         }
     }
 
+    /// The semiring the weights are in.
     pub fn semiring(&self) -> &S {
         &self.semiring
     }
 
+    /// The margin m the literals are weighed at.
     pub fn margin(&self) -> f64 {
         self.margin
     }
 
+    /// States of the automaton: the weight vector's length.
     pub fn num_states(&self) -> usize {
         self.states
     }

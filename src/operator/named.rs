@@ -9,9 +9,13 @@ use crate::semiring::{Boolean, MaxMin, MaxPlus, SemiringName, SoftMaxPlus};
 /// A `MatrixOperator` whose semiring was picked by name.
 #[derive(Clone, Debug)]
 pub enum NamedOperator {
+    /// Under `boolean`.
     Boolean(MatrixOperator<Boolean>),
+    /// Under `max-min`.
     MaxMin(MatrixOperator<MaxMin>),
+    /// Under `max-plus`.
     MaxPlus(MatrixOperator<MaxPlus>),
+    /// Under `soft-max-plus`.
     SoftMaxPlus(MatrixOperator<SoftMaxPlus>),
 }
 

@@ -1,6 +1,6 @@
 //! What really happens in closed loop, as opposed to what the planner predicts.
 
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, ModelError};
 
 /// The world a closed loop acts on.
 pub trait Environment {
@@ -10,6 +10,7 @@ pub trait Environment {
 
 /// The world is the model.
 pub struct ModelEnvironment<'a> {
+    /// The model that moves the world.
     pub dynamics: &'a dyn Dynamics,
 }
 
@@ -34,12 +35,18 @@ pub struct LeadCar {
 
 impl LeadCar {
     /// `x0` fixes where the lead car starts: p_ego + d_lead.
-    pub fn new(profile: Vec<(f64, f64)>, dt: f64, x0: &[f64]) -> Result<LeadCar, String> {
+    pub fn new(profile: Vec<(f64, f64)>, dt: f64, x0: &[f64]) -> Result<LeadCar, ModelError> {
         if profile.is_empty() {
-            return Err("the lead-car speed profile has no points".into());
+            return Err(ModelError::invalid("the lead-car speed profile has no points"));
         }
         if profile.windows(2).any(|w| w[1].0 <= w[0].0) {
-            return Err("the lead-car speed profile's times must increase".into());
+            return Err(ModelError::invalid("the lead-car speed profile's times must increase"));
+        }
+        if x0.len() < 4 {
+            return Err(ModelError::invalid(format!(
+                "the lead car needs the state (p_ego, v_ego, d_lead, v_rel); x0 has {} components",
+                x0.len()
+            )));
         }
         Ok(LeadCar { profile, dt, lead_start: x0[0] + x0[2] })
     }

@@ -10,11 +10,12 @@ use petgraph::algo::astar;
 use petgraph::graph::NodeIndex;
 use petgraph::visit::{EdgeFiltered, EdgeRef};
 
-use super::objective::{rollout, Adjoint, ControlObjective};
+use super::objective::ControlObjective;
 use super::open_loop::{climb, After, Climb, Init, OpenLoopConfig};
 use super::optimizer::Method;
 use crate::automaton::{Automaton, CompiledSpec, Cube, Shape, StateId};
 use crate::dynamics::Dynamics;
+use crate::dynamics::{rollout, Adjoint};
 
 /// How far inside a region a waypoint is placed, at most.
 const DEPTH: f64 = 0.5;
@@ -39,7 +40,7 @@ pub fn shapes(spec: &CompiledSpec) -> Vec<Shape> {
 /// through each successor of the initial state (petgraph's A* with unit costs), then
 /// to each accepting state.
 pub fn accepting_paths(automaton: &Automaton, count: usize, usable: &dyn Fn(StateId, StateId) -> bool) -> Vec<Path> {
-    let id = |n: NodeIndex| StateId(n.index() as u32);
+    let id = |n: NodeIndex| StateId::from_index(n.index());
     let g = EdgeFiltered::from_fn(automaton.graph(), |e| usable(id(e.source()), id(e.target())));
     let accepting = |n: NodeIndex| automaton.is_accepting(id(n));
     let start = NodeIndex::new(automaton.initial().index());
@@ -75,7 +76,9 @@ pub fn accepting_paths(automaton: &Automaton, count: usize, usable: &dyn Fn(Stat
 /// A point of the state space, and which of its components a region fixed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Waypoint {
+    /// The point.
     pub x: Vec<f64>,
+    /// Per component: whether the region fixed it (the others are free).
     pub fixed: Vec<bool>,
 }
 
@@ -341,6 +344,6 @@ mod tests {
         let start = guided_start(&s, model.as_ref(), &[0.0, 0.0], &paths[0], &config).expect("a start along the path");
         let mut xs = Vec::new();
         rollout(model.as_ref(), &[0.0, 0.0], &start, &mut xs);
-        assert!(crate::planner::accepts(&s, Some(s.automaton.initial()), 2, &xs), "the start alone already satisfies the spec");
+        assert!(crate::planner::Acceptance::once(&s, Some(s.automaton.initial()), 2, &xs), "the start alone already satisfies the spec");
     }
 }

@@ -15,6 +15,11 @@ mod open_loop;
 mod optimizer;
 pub mod portfolio;
 
-pub use objective::{accepts, check_state, rollout, Acceptance, Adjoint, ControlObjective, Memoised, Objective, PlanError};
-pub use open_loop::{climb, effort, initial_controls, open_loop, After, Climb, Init, OpenLoopConfig, Plan};
-pub use optimizer::{project, Method, Optimizer, SplitMix64};
+mod error;
+
+pub use error::PlanError;
+pub use objective::{check_state, Acceptance, ControlObjective, Memoised, Objective};
+pub use open_loop::{climb, effort, open_loop, After, Climb, Init, OpenLoopConfig, Plan};
+pub use optimizer::{project, Method};
+
+pub(crate) use open_loop::initial_controls;

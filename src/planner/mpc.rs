@@ -16,6 +16,7 @@ use crate::semiring::Semiring;
 /// Settings of a closed loop.
 #[derive(Clone, Debug)]
 pub struct MpcConfig {
+    /// Control steps applied.
     pub steps: usize,
     /// Every solve's settings, `horizon` steps ahead: `init` gives the first solve's
     /// controls (later solves start from the previous solution shifted by one step),
@@ -41,6 +42,7 @@ pub enum WhenSatisfied {
 }
 
 impl WhenSatisfied {
+    /// The name a scenario writes.
     pub fn as_str(self) -> &'static str {
         match self {
             WhenSatisfied::Hold => "hold",
@@ -71,6 +73,7 @@ pub struct ClosedLoop {
     pub step_ms: Vec<f64>,
     /// The weight of the whole trajectory from the memoised vector: q_T read x_T.
     pub weight: f64,
+    /// Whether the automaton accepts the trajectory driven.
     pub satisfied: bool,
     /// Updates applied over all solves.
     pub updates: usize,
@@ -80,6 +83,7 @@ pub struct ClosedLoop {
 
 /// What a receding-horizon loop asks of a planner at each control step.
 pub trait Replanner {
+    /// The model the planner predicts with.
     fn dynamics(&self) -> &dyn Dynamics;
     /// Plans from the observed `x` (the warm start is `solve.init`).
     fn solve(&mut self, x: &[f64], solve: &OpenLoopConfig) -> Plan;

@@ -5,14 +5,16 @@
 
 use std::cell::RefCell;
 
+use super::PlanError;
 use crate::automaton::{CompiledSpec, StateId};
-use crate::dynamics::Dynamics;
+use crate::dynamics::{rollout, Adjoint, Dynamics};
 use crate::logic::{Expr, Tape};
 use crate::operator::{FactoredRun, MatrixOperator, Workspace};
 use crate::semiring::Semiring;
 
 /// A differentiable score of the controls, through a rollout from x_0.
 pub trait ControlObjective {
+    /// The model the controls drive.
     fn dynamics(&self) -> &dyn Dynamics;
     /// The score of `controls` (H x m) from `x0`, with its gradient written into
     /// `grad` (same layout; overwritten).
@@ -23,20 +25,9 @@ pub trait ControlObjective {
     fn last_rollout(&self) -> &[f64];
 }
 
-/// Rolls `controls` (H x m) out from `x0` into `states` ((H + 1) x n).
-pub fn rollout(dynamics: &dyn Dynamics, x0: &[f64], controls: &[f64], states: &mut Vec<f64>) {
-    let (n, m) = (dynamics.state_dim(), dynamics.control_dim());
-    let h = controls.len() / m.max(1);
-    states.resize((h + 1) * n, 0.0);
-    states[..n].copy_from_slice(x0);
-    for t in 0..h {
-        let (done, rest) = states.split_at_mut((t + 1) * n);
-        dynamics.step(&done[t * n..], &controls[t * m..(t + 1) * m], &mut rest[..n]);
-    }
-}
-
-/// Whether the automaton, started in `from`, accepts `states` (rows of n).
-pub fn accepts(spec: &CompiledSpec, from: Option<StateId>, n: usize, states: &[f64]) -> bool {
+/// Whether the automaton, started in `from`, accepts `states` (rows of n), by one
+/// tree walk per predicate and step: `Acceptance::once`.
+fn accepts_once(spec: &CompiledSpec, from: Option<StateId>, n: usize, states: &[f64]) -> bool {
     let n = n.max(1);
     let a = &spec.automaton;
     let mu = |t: usize, i: usize| spec.predicates[i].mu.eval(&states[t * n..(t + 1) * n]);
@@ -61,11 +52,14 @@ fn run(
     s.is_some_and(accepting)
 }
 
-/// `accepts` for a loop that asks after every iteration (the planners' t*): the
-/// predicates are one `Tape`, evaluated over the whole rollout at once, instead of one
-/// expression tree per predicate and state (which was 40% of an open-loop iteration on
-/// phi1), and the guards are factored (`FactoredRun`), not scanned product by product
-/// (avoiding six boxes: 85% of an iteration). Both compute what `accepts` does.
+/// Whether a trajectory satisfies a spec: the automaton's Boolean run over the
+/// letters its predicates read, the one verdict every planner and baseline is judged
+/// by. `Acceptance::once` asks once; an `Acceptance` built for a loop that asks after
+/// every iteration (the planners' t*) evaluates the predicates as one `Tape` over the
+/// whole rollout, instead of one expression tree per predicate and state (which was
+/// 40% of an open-loop iteration on phi1), and reads the guards factored
+/// (`FactoredRun`), not product by product (avoiding six boxes: 85% of an iteration).
+/// Both give the same verdict (tested).
 pub struct Acceptance {
     from: Option<StateId>,
     n: usize,
@@ -89,6 +83,27 @@ impl Acceptance {
         }
     }
 
+    /// The verdict on one trajectory, without building anything to reuse.
+    ///
+    /// ```
+    /// use specc::automaton::CompileOptions;
+    /// use specc::logic::CheckOptions;
+    /// use specc::planner::Acceptance;
+    ///
+    /// let source = "state x\nspec reach = F x >= 1\n";
+    /// let spec = specc::compile_str(source, &CheckOptions::default(), &CompileOptions::default())?.remove(0);
+    /// let from = Some(spec.automaton.initial());
+    /// assert!(Acceptance::once(&spec, from, 1, &[0.0, 0.6, 1.1]));
+    /// // Built once, it judges many rollouts with the same verdicts.
+    /// let judge = Acceptance::new(&spec, from, 1);
+    /// assert!(judge.accepts(&[0.0, 0.6, 1.1]) && !judge.accepts(&[0.0, 0.6]));
+    /// # Ok::<(), specc::Error>(())
+    /// ```
+    pub fn once(spec: &CompiledSpec, from: Option<StateId>, n: usize, states: &[f64]) -> bool {
+        accepts_once(spec, from, n, states)
+    }
+
+    /// Whether the automaton, started where this was built for, accepts `states`.
     pub fn accepts(&self, states: &[f64]) -> bool {
         let steps = states.len() / self.n.max(1);
         let mut rows = self.rows.borrow_mut();
@@ -100,44 +115,43 @@ impl Acceptance {
     }
 }
 
-/// The discrete adjoint of a rollout, with its scratch: it pulls dJ/dx_t back to
-/// dJ/du_t (lambda_t = dJ/dx_t + f_x^T lambda_{t+1}, dJ/du_t = f_u^T lambda_{t+1}).
-#[derive(Clone, Debug)]
-pub struct Adjoint {
-    fx: Vec<f64>,
-    fu: Vec<f64>,
-    lambda: Vec<f64>,
-    lambda_next: Vec<f64>,
-}
-
-impl Adjoint {
-    pub fn new(dynamics: &dyn Dynamics) -> Adjoint {
-        let (n, m) = (dynamics.state_dim(), dynamics.control_dim());
-        Adjoint { fx: vec![0.0; n * n], fu: vec![0.0; n * m], lambda: vec![0.0; n], lambda_next: vec![0.0; n] }
-    }
-
-    /// `xs` are the (H + 1) x n states of the rollout of `controls`, `gx` the gradient
-    /// with respect to each of them; the control gradient is written into `grad`.
-    pub fn pull_back(&mut self, dynamics: &dyn Dynamics, xs: &[f64], controls: &[f64], gx: &[f64], grad: &mut [f64]) {
-        let (n, m) = (dynamics.state_dim(), dynamics.control_dim());
-        let h = controls.len() / m.max(1);
-        self.lambda.copy_from_slice(&gx[h * n..(h + 1) * n]);
-        for t in (0..h).rev() {
-            let (x, u) = (&xs[t * n..(t + 1) * n], &controls[t * m..(t + 1) * m]);
-            let lu = &mut grad[t * m..(t + 1) * m];
-            dynamics.adjoint_step(x, u, &self.lambda, &mut self.lambda_next, lu, &mut self.fx, &mut self.fu);
-            for (l, g) in self.lambda_next.iter_mut().zip(&gx[t * n..(t + 1) * n]) {
-                *l += g;
-            }
-            std::mem::swap(&mut self.lambda, &mut self.lambda_next);
-        }
-    }
-}
-
 /// The automaton objective for one spec, semiring and model, with all scratch.
+///
+/// Planning "reach x, y >= 1" for a single integrator, open loop:
+///
+/// ```
+/// use specc::automaton::CompileOptions;
+/// use specc::dynamics::SingleIntegrator;
+/// use specc::logic::CheckOptions;
+/// use specc::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
+/// use specc::semiring::MaxPlus;
+///
+/// let source = "state x, y\nspec reach = F (x >= 1 & y >= 1)\n";
+/// let spec = specc::compile_str(source, &CheckOptions::default(), &CompileOptions::default())?.remove(0);
+/// let model = SingleIntegrator { dt: 0.1 };
+/// let mut objective = Objective::new(&spec, MaxPlus, 0.0, &model)?;
+/// let q = objective.operator.initial_weights();
+/// let config = OpenLoopConfig {
+///     horizon: 20,
+///     iterations: 500,
+///     method: Method::Adam,
+///     learning_rate: 0.05,
+///     init: Init::Zero,
+///     after: After::Stop,
+///     u_min: vec![-1.0; 2],
+///     u_max: vec![1.0; 2],
+///     plateau_tau: None,
+/// };
+/// let plan = open_loop(&mut objective, &[0.0, 0.0], &q, Some(spec.automaton.initial()), &config);
+/// assert!(plan.satisfied);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct Objective<'a, S: Semiring> {
+    /// The spec whose automaton weighs the rollouts.
     pub spec: &'a CompiledSpec,
+    /// Its weights under the semiring.
     pub operator: MatrixOperator<S>,
+    /// The model the controls drive.
     pub dynamics: &'a dyn Dynamics,
     ws: Workspace,
     xs: Vec<f64>,
@@ -145,35 +159,17 @@ pub struct Objective<'a, S: Semiring> {
     adjoint: Adjoint,
 }
 
-/// Why a problem cannot be set up.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct PlanError(pub String);
-
-impl std::fmt::Display for PlanError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for PlanError {}
-
 /// Refuses a model whose state does not match the spec's.
 pub fn check_state(spec: &CompiledSpec, dynamics: &dyn Dynamics) -> Result<(), PlanError> {
     if spec.state.len() == dynamics.state_dim() {
         return Ok(());
     }
-    Err(PlanError(format!(
-        "spec `{}` has {} state components ({}) but the {} model has {} ({})",
-        spec.name,
-        spec.state.len(),
-        spec.state.join(", "),
-        dynamics.name(),
-        dynamics.state_dim(),
-        dynamics.state_names().join(", ")
-    )))
+    Err(PlanError::state_mismatch(&spec.name, &spec.state, dynamics.name(), dynamics.state_names()))
 }
 
 impl<'a, S: Semiring> Objective<'a, S> {
+    /// The weight of `spec` under `semiring` at `margin`, through `dynamics`; refused
+    /// when the model's state is not the spec's.
     pub fn new(spec: &'a CompiledSpec, semiring: S, margin: f64, dynamics: &'a dyn Dynamics) -> Result<Objective<'a, S>, PlanError> {
         check_state(spec, dynamics)?;
         let operator = MatrixOperator::new(spec, semiring, margin);
@@ -215,7 +211,7 @@ impl<'a, S: Semiring> Objective<'a, S> {
 
     /// Whether the automaton, started in `from`, accepts the states (rows of n).
     pub fn accepts_from(&self, from: Option<StateId>, states: &[f64]) -> bool {
-        accepts(self.spec, from, self.dynamics.state_dim(), states)
+        accepts_once(self.spec, from, self.dynamics.state_dim(), states)
     }
 
     /// This objective read from the memoised vector `q`.
@@ -226,7 +222,9 @@ impl<'a, S: Semiring> Objective<'a, S> {
 
 /// An `Objective` together with the weight vector it starts from.
 pub struct Memoised<'o, 'a, S: Semiring> {
+    /// The objective.
     pub objective: &'o mut Objective<'a, S>,
+    /// The weight vector of the automaton's states the rollout starts from.
     pub q: &'o [f64],
 }
 
@@ -251,7 +249,7 @@ mod tests {
     use crate::automaton::CompileOptions;
     use crate::dynamics::Unicycle;
     use crate::logic::CheckOptions;
-    use crate::planner::SplitMix64;
+    use crate::planner::optimizer::SplitMix64;
 
     #[test]
     fn acceptance_on_a_tape_agrees_with_the_expression_trees() {
@@ -269,7 +267,7 @@ mod tests {
                     // Wandering rollouts of 80 steps from (-1, -1).
                     let u: Vec<f64> = (0..160).map(|_| 3.0 * rng.normal()).collect();
                     rollout(&d, &[-1.0, -1.0, 0.7, 1.0, 0.0], &u, &mut states);
-                    let verdict = accepts(&spec, start, 5, &states);
+                    let verdict = accepts_once(&spec, start, 5, &states);
                     assert_eq!(acceptance.accepts(&states), verdict, "{}", spec.name);
                     if verdict {
                         accepted += 1;

@@ -2,7 +2,7 @@
 //! from fixed initial controls, with acceptance (and so t*) always decided by the
 //! Boolean run of the automaton, whatever the objective is.
 
-use super::objective::{ControlObjective, Objective};
+use super::objective::{Acceptance, ControlObjective, Objective};
 use super::optimizer::{project, Method, Optimizer, SplitMix64};
 use crate::automaton::StateId;
 use crate::semiring::{MaxMin, Semiring, SoftMaxPlus};
@@ -10,6 +10,7 @@ use crate::semiring::{MaxMin, Semiring, SoftMaxPlus};
 /// How the controls start.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Init {
+    /// All zero (the paper's start).
     Zero,
     /// Independent normal, standard deviation 0.01, from the seed.
     Noise(u64),
@@ -42,6 +43,7 @@ pub enum After {
 pub const ROBUSTNESS_CEILING: f64 = 1e6;
 
 impl After {
+    /// The name a scenario writes.
     pub fn as_str(self) -> &'static str {
         match self {
             After::Stop => "stop",
@@ -56,14 +58,21 @@ impl After {
 /// Settings of one open-loop solve.
 #[derive(Clone, Debug)]
 pub struct OpenLoopConfig {
+    /// Steps H: the plan has H controls and H + 1 states.
     pub horizon: usize,
+    /// Updates at most.
     pub iterations: usize,
+    /// The gradient step's rule.
     pub method: Method,
+    /// Its step size.
     pub learning_rate: f64,
+    /// The starting controls.
     pub init: Init,
+    /// What to do once a rollout is accepted.
     pub after: After,
     /// Control bounds, one entry per control component; empty for none.
     pub u_min: Vec<f64>,
+    /// Upper control bounds, like `u_min`.
     pub u_max: Vec<f64>,
     /// When the gradient vanishes before any rollout is accepted (a plateau: for
     /// max-plus, typically every violation of the best run sits at the fixed x_0),
@@ -105,6 +114,7 @@ pub struct Plan {
     pub iterations: usize,
     /// Weight of the returned plan (at the objective's own margin whatever `after` is).
     pub weight: f64,
+    /// Whether the automaton accepts the returned plan's rollout.
     pub satisfied: bool,
     /// What was done after t*.
     pub after: After,
@@ -156,10 +166,10 @@ pub fn open_loop<S: Semiring>(
     let n = dynamics.state_dim();
     // A tape for the verdicts pays off when every iteration asks; MPC's solves
     // (`RunAll`) ask once, at the end.
-    let acceptance = (config.after != After::RunAll).then(|| super::objective::Acceptance::new(spec, from, n));
+    let acceptance = (config.after != After::RunAll).then(|| Acceptance::new(spec, from, n));
     let accepts = |xs: &[f64]| match &acceptance {
         Some(a) => a.accepts(xs),
-        None => super::objective::accepts(spec, from, n, xs),
+        None => Acceptance::once(spec, from, n, xs),
     };
     let mut main = objective.from_memory(q);
     let mut at_margin = at_margin.as_mut().map(|p| p.from_memory(q));
@@ -214,6 +224,7 @@ impl ControlObjective for LazyEscape<'_> {
 
 /// What one gradient ascent climbs and how it judges its rollouts.
 pub struct Climb<'c> {
+    /// What is climbed until a rollout is accepted.
     pub objective: &'c mut dyn ControlObjective,
     /// Climbed instead once a rollout is accepted (`After::Margin`, `Robustness`).
     pub post: Option<&'c mut dyn ControlObjective>,
@@ -398,7 +409,7 @@ mod tests {
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
         let config = OpenLoopConfig { u_min: vec![-2.0; 2], u_max: vec![2.0; 2], ..adam(20, 500, Init::Zero, After::Stop) };
-        let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId(0)), &config);
+        let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId::from_index(0)), &config);
         assert!(plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0, "{:?} {:?}", plan.t_star, plan.weight);
         assert!(plan.controls.iter().all(|u| (-2.0..=2.0).contains(u)));
     }
@@ -413,7 +424,7 @@ mod tests {
         let q = obj.operator.initial_weights();
         let warm: Vec<f64> = (0..20).map(|i| 0.1 * (i as f64).sin()).collect();
         let config = adam(10, 30, Init::Warm(warm.clone()), After::RunAll);
-        let plan = open_loop(&mut obj, &[1.0, 1.0], &q, Some(StateId(0)), &config);
+        let plan = open_loop(&mut obj, &[1.0, 1.0], &q, Some(StateId::from_index(0)), &config);
         assert_eq!((plan.iterations, plan.weights.len()), (30, 30));
         assert!(plan.weights.iter().all(|&w| w == 0.0) && plan.satisfied);
         assert_eq!(plan.controls, warm);
@@ -443,7 +454,7 @@ mod tests {
         let plan = climb(Climb { objective: &mut flat, post: None, escape: None, accepts: &|_| true }, &[0.0, 0.0], &config);
         assert_eq!((flat.calls, plan.iterations, plan.controls == warm), (1, 30, true));
         // From outside the goal the gradient is not zero: the solve moves.
-        let moved = open_loop(&mut obj, &[0.0, 0.0], &q, Some(StateId(0)), &config);
+        let moved = open_loop(&mut obj, &[0.0, 0.0], &q, Some(StateId::from_index(0)), &config);
         assert_eq!(moved.iterations, 30);
         assert_ne!(moved.controls, warm);
     }

@@ -5,6 +5,7 @@
 /// Which update rule.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
+    /// Adam (Kingma and Ba), the paper's choice.
     Adam,
     /// Adam fed the gradient divided by its Euclidean norm (a zero gradient stays
     /// zero): Adam's update with the normalised-gradient idea of Yu et al. (2017).
@@ -16,10 +17,12 @@ pub enum Method {
     /// violations need them. Normalising leaves Adam only the directions to average,
     /// so a step's size no longer depends on how far from acceptance the plan started.
     AdamNormalized,
+    /// Plain gradient ascent at the learning rate.
     Gradient,
 }
 
 impl Method {
+    /// The rule a scenario names, if any.
     pub fn parse(s: &str) -> Option<Method> {
         match s {
             "adam" => Some(Method::Adam),
@@ -29,6 +32,7 @@ impl Method {
         }
     }
 
+    /// The name a scenario writes.
     pub fn as_str(self) -> &'static str {
         match self {
             Method::Adam => "adam",
@@ -55,13 +59,6 @@ const EPSILON: f64 = 1e-8;
 impl Optimizer {
     pub fn new(method: Method, learning_rate: f64, len: usize) -> Optimizer {
         Optimizer { method, learning_rate, m: vec![0.0; len], v: vec![0.0; len], t: 0 }
-    }
-
-    /// Forgets the moment estimates (a new solve).
-    pub fn reset(&mut self) {
-        self.m.fill(0.0);
-        self.v.fill(0.0);
-        self.t = 0;
     }
 
     /// Whether `ascend(u, grad)` would leave `u` as it is (up to the sign of a zero)

@@ -51,6 +51,7 @@ pub enum StartKind {
 }
 
 impl StartKind {
+    /// How reports name the start (`configured`, `guided 2`, `noise 7`).
     pub fn label(&self) -> String {
         match self {
             StartKind::Configured => "configured".into(),
@@ -63,6 +64,7 @@ impl StartKind {
 /// The outcome of a portfolio.
 #[derive(Clone, Debug)]
 pub struct PortfolioPlan {
+    /// The best plan the starts gave.
     pub plan: Plan,
     /// The start whose plan this is.
     pub winner: StartKind,
@@ -77,7 +79,9 @@ pub struct PortfolioPlan {
 /// What a start that ran gave.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tried {
+    /// Updates before its first accepted rollout, if one was.
     pub t_star: Option<usize>,
+    /// The weight of its plan.
     pub weight: f64,
 }
 
@@ -137,7 +141,7 @@ pub fn portfolio<S: Semiring + Send + Sync>(
     let plans: Vec<Option<Plan>> = if portfolio.threads == 1 || list.len() == 1 {
         list.iter().enumerate().map(solve).collect()
     } else {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(portfolio.threads).build().map_err(|e| super::PlanError(e.to_string()))?;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(portfolio.threads).build().map_err(super::PlanError::workers)?;
         pool.install(|| list.par_iter().enumerate().map(solve).collect())
     };
     let chosen = plans

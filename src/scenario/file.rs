@@ -7,42 +7,61 @@ use serde::Deserialize;
 
 use super::{read_text, ScenarioError};
 
+/// A scenario file as written: one field per TOML table, defaults filled in.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
+    /// `[spec]`: which spec to plan for.
     pub spec: SpecSection,
+    /// `[model]`: the robot and where it starts.
     pub model: ModelSection,
+    /// `[objective]`: the semiring and its settings.
     #[serde(default)]
     pub objective: ObjectiveSection,
+    /// `[optimizer]`: the gradient method and the portfolio of starts.
     #[serde(default)]
     pub optimizer: OptimizerSection,
+    /// `[plan]`: the open loop (`specc plan`).
     #[serde(default)]
     pub plan: PlanSection,
+    /// `[mpc]`: the closed loop (`specc mpc`).
     #[serde(default)]
     pub mpc: MpcSection,
+    /// `[environment]`: what really moves in closed loop (the ACC lead car).
     #[serde(default)]
     pub environment: Option<EnvironmentSection>,
 }
 
+/// `[spec]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct SpecSection {
+    /// The spec file, relative to the scenario file.
     pub file: PathBuf,
+    /// The spec to plan for; needed when the file has several.
     pub name: Option<String>,
+    /// Values for the file's `param`s, as `--param` would give them.
     #[serde(default)]
     pub params: std::collections::BTreeMap<String, f64>,
 }
 
+/// `[model]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ModelSection {
+    /// A built-in model's name (`dynamics::BUILTIN`).
     pub dynamics: String,
+    /// The time step in seconds; 0.1 when absent (0.01 for `acc`).
     pub dt: Option<f64>,
+    /// The initial state.
     pub x0: Vec<f64>,
+    /// Lower control bounds, one per control; unbounded when absent.
     pub u_min: Option<Vec<f64>>,
+    /// Upper control bounds, one per control.
     pub u_max: Option<Vec<f64>>,
     /// The workspace: `G (x_min <= x <= x_max)` joins the spec (docs/planning.md).
     pub x_min: Option<Vec<f64>>,
+    /// The workspace's upper corner (with `x_min`).
     pub x_max: Option<Vec<f64>>,
 }
 
@@ -53,13 +72,17 @@ fn default_tau() -> f64 {
     0.05
 }
 
+/// `[objective]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectiveSection {
+    /// "max-plus" (default), "soft-max-plus", "max-min" or "boolean".
     #[serde(default = "default_semiring")]
     pub semiring: String,
+    /// Soft-max-plus temperature.
     #[serde(default = "default_tau")]
     pub tau: f64,
+    /// The margin m >= 0 of semantics.md section 2.
     #[serde(default)]
     pub margin: f64,
     /// "realisable" (default) or "independent" (semantics.md section 1).
@@ -85,17 +108,23 @@ fn default_init() -> String {
     "zero".into()
 }
 
+/// `[optimizer]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct OptimizerSection {
+    /// "adam" (default), "adam-normalized" or "gradient".
     #[serde(default = "default_method")]
     pub method: String,
+    /// The step size.
     #[serde(default = "default_lr")]
     pub learning_rate: f64,
+    /// Iterations of one open-loop solve at most.
     #[serde(default = "default_iterations")]
     pub iterations: usize,
+    /// The first start's controls: "zero" or "noise" (from `seed`).
     #[serde(default = "default_init")]
     pub init: String,
+    /// Seed of the random starts.
     #[serde(default)]
     pub seed: u64,
     /// `specc plan`: starts of the portfolio (1: the paper's Alg. 1, `init` alone).
@@ -147,17 +176,21 @@ fn default_plateau_tau() -> f64 {
     0.05
 }
 
+/// `[plan]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct PlanSection {
+    /// Steps H of the open-loop plan.
     #[serde(default = "default_horizon")]
     pub horizon: usize,
     /// "stop", "margin", "effort" or "robustness": what to do after the first accepted
     /// rollout.
     #[serde(default = "default_after")]
     pub after: String,
+    /// The margin `after = "margin"` climbs to.
     #[serde(default = "default_after_margin")]
     pub after_margin: f64,
+    /// Weight of the control effort `after = "effort"` lowers.
     #[serde(default = "default_effort")]
     pub effort_weight: f64,
     /// Leave a zero-gradient plateau with soft-max-plus steps at this temperature;
@@ -188,13 +221,17 @@ fn default_mpc_iterations() -> usize {
     30
 }
 
+/// `[mpc]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct MpcSection {
+    /// Closed-loop steps.
     #[serde(default = "default_steps")]
     pub steps: usize,
+    /// Steps each solve looks ahead.
     #[serde(default = "default_mpc_horizon")]
     pub horizon: usize,
+    /// Iterations of each solve.
     #[serde(default = "default_mpc_iterations")]
     pub iterations: usize,
     /// "run-all" (every iteration of each solve, the paper's Alg. 2) or "robustness".
@@ -225,6 +262,7 @@ impl Default for MpcSection {
     }
 }
 
+/// `[environment]`.
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct EnvironmentSection {

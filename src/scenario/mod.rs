@@ -20,6 +20,9 @@ pub use run::{
 };
 pub use setup::{check_source, compile_checked, select, setup, setup_from, Setup};
 
+use crate::automaton::UndefinedValue;
+use crate::dynamics::ModelError;
+use crate::planner::PlanError;
 use crate::syntax::Diagnostic;
 
 /// Bytes read of a spec or scenario file at most (the parser's own limit).
@@ -38,12 +41,24 @@ enum Kind {
     Message(String),
     /// Diagnostics against a spec file's text.
     Spec { file: String, source: String, diagnostics: Vec<Diagnostic> },
+    /// The planner refused the problem.
+    Plan(PlanError),
+    /// The model or the environment cannot be built.
+    Model(ModelError),
+    /// A plan met a predicate with no value (semantics.md: no letter, no weight).
+    Undefined(UndefinedValue),
+    /// A plan's state overflowed: `dt`, the bounds or the model are too large.
+    Overflow { value: f64, step: usize, component: String },
 }
 
 impl ScenarioError {
     /// An error of one line, which says where itself.
     pub fn message(text: String) -> ScenarioError {
         ScenarioError { kind: Kind::Message(text) }
+    }
+
+    pub(crate) fn overflow(value: f64, step: usize, component: String) -> ScenarioError {
+        ScenarioError { kind: Kind::Overflow { value, step, component } }
     }
 
     pub(crate) fn spec(file: &str, source: &str, diagnostics: Vec<Diagnostic>) -> ScenarioError {
@@ -55,8 +70,40 @@ impl ScenarioError {
     pub fn diagnostics(&self) -> Option<(&str, &str, &[Diagnostic])> {
         match &self.kind {
             Kind::Spec { file, source, diagnostics } => Some((file, source, diagnostics)),
-            Kind::Message(_) => None,
+            _ => None,
         }
+    }
+
+    /// Whether a plan met a predicate with no value (NaN) where the robot went.
+    pub fn is_undefined_value(&self) -> bool {
+        matches!(self.kind, Kind::Undefined(_))
+    }
+
+    /// Whether the planner refused the problem (the model's state does not match the
+    /// spec's, or its workers could not start).
+    pub fn plan_error(&self) -> Option<&PlanError> {
+        match &self.kind {
+            Kind::Plan(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<PlanError> for ScenarioError {
+    fn from(e: PlanError) -> ScenarioError {
+        ScenarioError { kind: Kind::Plan(e) }
+    }
+}
+
+impl From<ModelError> for ScenarioError {
+    fn from(e: ModelError) -> ScenarioError {
+        ScenarioError { kind: Kind::Model(e) }
+    }
+}
+
+impl From<UndefinedValue> for ScenarioError {
+    fn from(e: UndefinedValue) -> ScenarioError {
+        ScenarioError { kind: Kind::Undefined(e) }
     }
 }
 
@@ -65,11 +112,29 @@ impl fmt::Display for ScenarioError {
         match &self.kind {
             Kind::Message(text) => f.write_str(text),
             Kind::Spec { file, source, diagnostics } => f.write_str(crate::syntax::render(file, source, diagnostics).trim_end()),
+            Kind::Plan(e) => write!(f, "{e}"),
+            Kind::Model(e) => write!(f, "{e}"),
+            Kind::Undefined(u) => {
+                write!(f, "{u}; the planner stopped there (a predicate needs a value wherever the robot may go: docs/runtime.md)")
+            }
+            Kind::Overflow { value, step, component } => write!(
+                f,
+                "the model's state is {value} at step {step} (component {component}): `dt`, the control bounds or the model overflow the numbers a plan can hold"
+            ),
         }
     }
 }
 
-impl std::error::Error for ScenarioError {}
+impl std::error::Error for ScenarioError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match &self.kind {
+            Kind::Plan(e) => Some(e),
+            Kind::Model(e) => Some(e),
+            Kind::Undefined(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// Reads a spec or scenario file as UTF-8 text (`read_text_within`).
 pub fn read_text(path: &Path) -> Result<String, ScenarioError> {

@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use super::Setup;
+use super::{ScenarioError, Setup};
 use crate::automaton::CompiledSpec;
 use crate::logic::Spec;
 use crate::monitor::robustness;
@@ -22,7 +22,9 @@ pub fn rho(checked: &Spec, spec: &CompiledSpec, states: &[f64], n: usize) -> f64
 
 /// An open-loop plan with its wall time.
 pub struct OpenOutcome {
+    /// The plan.
     pub plan: crate::planner::Plan,
+    /// Wall time of the solve, milliseconds.
     pub wall_ms: f64,
 }
 
@@ -43,12 +45,12 @@ pub fn open_config(setup: &Setup) -> OpenLoopConfig {
 
 /// The open loop as `specc plan` runs it: the scenario's portfolio of starts
 /// (`[optimizer] starts = 1` is `run_open`'s single solve, exactly).
-pub fn run_portfolio<S: Semiring>(setup: &Setup, s: S) -> Result<(OpenOutcome, PortfolioPlan), String> {
+pub fn run_portfolio<S: Semiring>(setup: &Setup, s: S) -> Result<(OpenOutcome, PortfolioPlan), ScenarioError> {
     portfolio_from(setup, s, &setup.scenario.model.x0, setup.scenario.optimizer.threads)
 }
 
 /// `run_portfolio` from another initial state, on `threads` workers.
-pub fn portfolio_from<S: Semiring>(setup: &Setup, s: S, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), String> {
+pub fn portfolio_from<S: Semiring>(setup: &Setup, s: S, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), ScenarioError> {
     let opt = &setup.scenario.optimizer;
     let pf = PortfolioConfig {
         starts: opt.starts,
@@ -59,13 +61,14 @@ pub fn portfolio_from<S: Semiring>(setup: &Setup, s: S, x0: &[f64], threads: usi
     let config = open_config(setup);
     let started = Instant::now();
     let margin = setup.scenario.objective.margin;
-    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), x0, &config, &pf).map_err(|e| e.0)?;
+    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), x0, &config, &pf)?;
     let outcome = OpenOutcome { plan: result.plan.clone(), wall_ms: started.elapsed().as_secs_f64() * 1e3 };
     Ok((outcome, result))
 }
 
-pub fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, String> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
+/// One open-loop solve from the scenario's `x0` and `init`, without the portfolio.
+pub fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, ScenarioError> {
+    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref())?;
     let q = objective.operator.initial_weights();
     let config = open_config(setup);
     let started = Instant::now();
@@ -74,11 +77,11 @@ pub fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, String>
 }
 
 /// What really moves the robot in a closed loop: the lead car for ACC, else the model.
-pub fn environment<'s>(setup: &'s Setup) -> Result<Box<dyn Environment + 's>, String> {
+pub fn environment<'s>(setup: &'s Setup) -> Result<Box<dyn Environment + 's>, ScenarioError> {
     let x0 = &setup.scenario.model.x0;
     Ok(match (&setup.scenario.environment, setup.scenario.model.dynamics.as_str()) {
         (Some(e), "acc") => Box::new(LeadCar::new(e.lead_speed.clone(), setup.dt, x0)?),
-        (Some(_), other) => return Err(format!("[environment] applies to the acc model only, not {other}")),
+        (Some(_), other) => return Err(ScenarioError::message(format!("[environment] applies to the acc model only, not {other}"))),
         (None, _) => Box::new(ModelEnvironment { dynamics: setup.dynamics.as_ref() }),
     })
 }
@@ -102,8 +105,8 @@ pub fn mpc_config(setup: &Setup) -> MpcConfig {
 }
 
 /// The closed loop of `setup` under semiring `s`; `progress` hears of each step done.
-pub fn run_closed<S: Semiring>(setup: &Setup, s: S, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), String> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref()).map_err(|e| e.0)?;
+pub fn run_closed<S: Semiring>(setup: &Setup, s: S, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), ScenarioError> {
+    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref())?;
     let mut env = environment(setup)?;
     let config = mpc_config(setup);
     let started = Instant::now();
@@ -113,15 +116,15 @@ pub fn run_closed<S: Semiring>(setup: &Setup, s: S, progress: &mut dyn FnMut(usi
 
 /// The open loop as `specc plan` runs it, under the scenario's semiring.
 /// A plan whose trajectory meets a NaN predicate is an error, not a weight.
-pub fn open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), String> {
+pub fn open(setup: &Setup) -> Result<(OpenOutcome, PortfolioPlan), ScenarioError> {
     open_from(setup, &setup.scenario.model.x0, setup.scenario.optimizer.threads)
 }
 
 /// `open` from another initial state, on `threads` workers (`specc sweep`).
-pub fn open_from(setup: &Setup, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), String> {
+pub fn open_from(setup: &Setup, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), ScenarioError> {
     struct Open<'a>(&'a Setup, &'a [f64], usize);
     impl WithSemiring for Open<'_> {
-        type Output = Result<(OpenOutcome, PortfolioPlan), String>;
+        type Output = Result<(OpenOutcome, PortfolioPlan), ScenarioError>;
         fn run<S: Semiring>(self, s: S) -> Self::Output {
             portfolio_from(self.0, s, self.1, self.2)
         }
@@ -132,30 +135,26 @@ pub fn open_from(setup: &Setup, x0: &[f64], threads: usize) -> Result<(OpenOutco
 }
 
 /// `Err` naming the first NaN predicate value of `states`, if there is one.
-fn defined(setup: &Setup, states: &[f64]) -> Result<(), String> {
+fn defined(setup: &Setup, states: &[f64]) -> Result<(), ScenarioError> {
     let dim = setup.dynamics.state_dim().max(1);
     if let Some(i) = states.iter().position(|v| !v.is_finite()) {
         // A time step or bound so large that the model's state overflows: the plan's
         // numbers would mean nothing, whatever its weight says.
-        return Err(format!(
-            "the model's state is {} at step {} (component {}): `dt`, the control bounds or the model overflow the numbers a plan can hold",
-            states[i],
-            i / dim,
-            setup.spec.state.get(i % dim).map_or("?", String::as_str)
-        ));
+        let component = setup.spec.state.get(i % dim).map_or("?", String::as_str).to_string();
+        return Err(ScenarioError::overflow(states[i], i / dim, component));
     }
     match setup.spec.undefined_value(states) {
-        Some(u) => Err(format!("{u}; the planner stopped there (a predicate needs a value wherever the robot may go: docs/runtime.md)")),
+        Some(u) => Err(u.into()),
         None => Ok(()),
     }
 }
 
 /// The closed loop as `specc mpc` runs it, under the scenario's semiring, with its
 /// wall time in milliseconds.
-pub fn closed(setup: &Setup, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), String> {
+pub fn closed(setup: &Setup, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), ScenarioError> {
     struct Closed<'a>(&'a Setup, &'a mut dyn FnMut(usize));
     impl WithSemiring for Closed<'_> {
-        type Output = Result<(ClosedLoop, f64), String>;
+        type Output = Result<(ClosedLoop, f64), ScenarioError>;
         fn run<S: Semiring>(self, s: S) -> Self::Output {
             run_closed(self.0, s, self.1)
         }

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use super::{bad_value, load, Scenario, ScenarioError};
 use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec};
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
-use crate::logic::{CheckError, CheckOptions, Program, Spec};
+use crate::logic::{CheckOptions, Program, Spec};
 use crate::operator::MatrixOperator;
 use crate::planner::mpc::WhenSatisfied;
 use crate::planner::{After, Init, Method};
@@ -17,9 +17,9 @@ use crate::syntax::Diagnostic;
 pub fn check_source(name: &str, source: &str, options: &CheckOptions) -> Result<Program, ScenarioError> {
     // `check_str`, not parse then check: a large file's first piece is checked while
     // the rest still parses, and the diagnostics are the same.
-    crate::check_str(source, options).map_err(|e| match e {
-        crate::Error::Parse(d) | crate::Error::Check(CheckError::Source(d)) => ScenarioError::spec(name, source, d),
-        other => ScenarioError::message(format!("error: {other}")),
+    crate::check_str(source, options).map_err(|e| match e.diagnostics() {
+        [] => ScenarioError::message(format!("error: {e}")),
+        d => ScenarioError::spec(name, source, d.to_vec()),
     })
 }
 
@@ -99,21 +99,33 @@ const MEMORY_LIMIT: u128 = 4 << 30;
 
 /// Everything a scenario resolves to.
 pub struct Setup {
+    /// The file as read.
     pub scenario: Scenario,
+    /// The spec file, checked.
     pub program: Program,
+    /// The spec planned for, the workspace joined.
     pub checked: Spec,
+    /// It compiled.
     pub spec: CompiledSpec,
+    /// The model, at the scenario's `dt`.
     pub dynamics: Box<dyn Dynamics>,
+    /// `[objective] semiring`.
     pub semiring: SemiringName,
+    /// `[optimizer] method`.
     pub method: Method,
+    /// `[optimizer] init` with its seed.
     pub init: Init,
+    /// `[plan] after`, with its margin or effort weight.
     pub after: After,
     /// What each MPC solve does (`[mpc] after`).
     pub mpc_after: After,
     /// What the closed loop does once its spec stays satisfied (`[mpc] satisfied`).
     pub mpc_satisfied: WhenSatisfied,
+    /// Lower control bounds (-inf where the file gives none).
     pub u_min: Vec<f64>,
+    /// Upper control bounds (inf where the file gives none).
     pub u_max: Vec<f64>,
+    /// The time step the model runs at.
     pub dt: f64,
     /// The spec's warnings (docs/language.md's W codes), rendered with their place:
     /// the caller shows them (stderr, Python's `warnings`); the run goes on.

@@ -7,26 +7,37 @@ use super::Span;
 /// A parsed file: its items in source order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct File {
+    /// `state`, `param`, `def`, `pred` and `spec` items, in source order.
     pub items: Vec<Item>,
 }
 
 /// A name as written, with where it was written.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
+    /// The name, exactly as written.
     pub text: String,
+    /// Where it was written.
     pub span: Span,
 }
 
+/// One top-level item; each `span` covers the whole item.
 #[derive(Clone, Debug, PartialEq)]
+#[allow(missing_docs)] // the fields are the item's parts, named as spec-language.md names them
 pub enum Item {
+    /// `state x, y`: the components of the robot's state, in order.
     State { names: Vec<Ident>, span: Span },
+    /// `param r = 0.5`: a constant a `--param` may override.
     Param { name: Ident, value: f64, span: Span },
+    /// `def d = ...`: a named real-valued expression.
     Def { name: Ident, body: Expr, span: Span },
+    /// `pred p = ...`: a named Boolean formula over the state.
     Pred { name: Ident, body: Expr, span: Span },
+    /// `spec s = ...`: a temporal formula to compile.
     Spec { name: Ident, body: Expr, span: Span },
 }
 
 impl Item {
+    /// Where the whole item was written.
     pub fn span(&self) -> Span {
         match self {
             Item::State { span, .. }
@@ -42,34 +53,52 @@ impl Item {
 /// Boolean and temporal formulas share it, and the checker assigns each node its type.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expr {
+    /// What the node is.
     pub kind: ExprKind,
+    /// Where it was written, parentheses excluded.
     pub span: Span,
 }
 
+/// The kinds of expression nodes, in the grammar's terms.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
+    /// A number literal.
     Number(f64),
+    /// `true` or `false`.
     Bool(bool),
+    /// A state component, `param`, `def` or `pred` name, unresolved.
     Name(String),
+    /// `-e`.
     Neg(Box<Expr>),
+    /// `a + b`, `a - b`, `a * b`, `a / b`.
     Arith(ArithOp, Box<Expr>, Box<Expr>),
+    /// `abs(e)`, `min(a, b)`, `dist((x, y), (a, b))` and the other functions.
     Call(Function, Vec<Expr>),
     /// `(e1, ..., ek)` with k >= 2; only `dist` takes them.
     Tuple(Vec<Expr>),
+    /// `a >= b` and the other comparisons: a predicate.
     Compare(CompareOp, Box<Expr>, Box<Expr>),
     /// `e in [lo, hi]`.
     In(Box<Expr>, Box<Expr>, Box<Expr>),
+    /// `!f` (or `not f`).
     Not(Box<Expr>),
     /// `a & b & c` as one node: a flat chain keeps long conjunctions shallow.
     And(Vec<Expr>),
+    /// `a | b | c` as one node.
     Or(Vec<Expr>),
+    /// `a -> b`.
     Implies(Box<Expr>, Box<Expr>),
+    /// `a <-> b`.
     Iff(Box<Expr>, Box<Expr>),
+    /// A unary temporal operator (`X`, `F[a,b]`, `G`, ...) and its operand.
     Prefix(TemporalPrefix, Box<Expr>),
+    /// A binary temporal operator (`U`, `R`, ...) and its operands.
     Binary(TemporalBinary, Box<Expr>, Box<Expr>),
 }
 
+/// `+`, `-`, `*`, `/`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
+#[allow(missing_docs)] // the variants are the four operators
 pub enum ArithOp {
     Add,
     Sub,
@@ -77,18 +106,26 @@ pub enum ArithOp {
     Div,
 }
 
+/// `>=`, `>`, `<=`, `<`, and the refused `==`, `!=`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 pub enum CompareOp {
+    /// `>=`.
     Ge,
+    /// `>`.
     Gt,
+    /// `<=`.
     Le,
+    /// `<`.
     Lt,
-    /// Parsed so that the checker can explain why it is refused.
+    /// `==`: parsed so that the checker can explain why it is refused.
     Eq,
+    /// `!=`: refused like `==`.
     Ne,
 }
 
+/// The built-in functions (spec-language.md lists what each takes).
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
+#[allow(missing_docs)] // each variant is the function of its name
 pub enum Function {
     Abs,
     Min,
@@ -102,6 +139,7 @@ pub enum Function {
 }
 
 impl Function {
+    /// The name a spec writes.
     pub fn name(self) -> &'static str {
         match self {
             Function::Abs => "abs",
@@ -116,6 +154,7 @@ impl Function {
         }
     }
 
+    /// The function a spec names, if it is one.
     pub fn from_name(name: &str) -> Option<Function> {
         Some(match name {
             "abs" => Function::Abs,
@@ -135,47 +174,66 @@ impl Function {
 /// A bound inside `[a,b]` or `X[n]` as written; the checker resolves and validates it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bound {
+    /// Written with a leading `-`.
     pub negative: bool,
+    /// The number, `inf` or name.
     pub value: BoundValue,
+    /// Where it was written.
     pub span: Span,
 }
 
+/// What a bound is written as.
 #[derive(Clone, Debug, PartialEq)]
 pub enum BoundValue {
     /// The literal and whether it was written as an integer (no `.` or exponent).
-    Number {
-        value: f64,
-        integer: bool,
-    },
+    #[allow(missing_docs)]
+    Number { value: f64, integer: bool },
+    /// `inf`.
     Inf,
+    /// A `param`'s name.
     Name(String),
 }
 
+/// An interval `[lo, hi]` after a temporal operator.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bounds {
+    /// The lower end.
     pub lo: Bound,
+    /// The upper end.
     pub hi: Bound,
     /// True when written `[a:b]`, which the checker refuses with a hint.
     pub colon: bool,
+    /// From `[` to `]`.
     pub span: Span,
 }
 
+/// The unary temporal operators (semantics.md section 2 defines each).
 #[derive(Clone, Debug, PartialEq)]
 pub enum TemporalPrefix {
+    /// `X`: strong next (there is a next step).
     Next,
+    /// `WX`: weak next (true at the last step).
     WeakNext,
+    /// `X[n]`: n strong nexts.
     NextN(Bound),
+    /// `F` or `F[a,b]`.
     Eventually(Option<Bounds>),
+    /// `G` or `G[a,b]` (weak: the window may run past the trace).
     Always(Option<Bounds>),
+    /// `G![a,b]`: the whole window must lie in the trace.
     StrongAlways(Bounds),
 }
 
+/// The binary temporal operators (semantics.md section 2 defines each).
 #[derive(Clone, Debug, PartialEq)]
 pub enum TemporalBinary {
+    /// `U` or `U[a,b]`.
     Until(Option<Bounds>),
+    /// `R` or `R[a,b]`.
     Release(Option<Bounds>),
-    /// Bounds here are refused by the checker; kept so it can point at them.
+    /// `W`; bounds here are refused by the checker, kept so it can point at them.
     WeakUntil(Option<Bounds>),
+    /// `M` (strong release); bounds refused like `W`'s.
     StrongRelease(Option<Bounds>),
 }
 

@@ -7,7 +7,9 @@ use super::Span;
 /// One labelled place in the source.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Label {
+    /// The bytes it points at.
     pub span: Span,
+    /// What is said there.
     pub message: String,
 }
 
@@ -15,8 +17,10 @@ pub struct Label {
 /// status stays what it was).
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
 pub enum Severity {
+    /// The run fails.
     #[default]
     Error,
+    /// Said; the run goes on.
     Warning,
 }
 
@@ -25,14 +29,20 @@ pub enum Severity {
 pub struct Diagnostic {
     /// Stable code such as `E0101` or `W0801`; `docs/language.md` lists them.
     pub code: &'static str,
+    /// Error or warning.
     pub severity: Severity,
+    /// What is wrong, in one line.
     pub message: String,
+    /// Where it is.
     pub primary: Label,
+    /// Other places that explain it (where a name was first defined, ...).
     pub secondary: Vec<Label>,
+    /// What would fix it.
     pub help: Vec<String>,
 }
 
 impl Diagnostic {
+    /// An error with code, message, and the label at its place.
     pub fn new(code: &'static str, message: impl Into<String>, span: Span, label: impl Into<String>) -> Self {
         Diagnostic {
             code,
@@ -49,11 +59,13 @@ impl Diagnostic {
         Diagnostic { severity: Severity::Warning, ..Diagnostic::new(code, message, span, label) }
     }
 
+    /// Adds a labelled place that explains the error.
     pub fn with_secondary(mut self, span: Span, message: impl Into<String>) -> Self {
         self.secondary.push(Label { span, message: message.into() });
         self
     }
 
+    /// Adds a help line.
     pub fn with_help(mut self, help: impl Into<String>) -> Self {
         self.help.push(help.into());
         self

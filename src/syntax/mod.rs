@@ -5,8 +5,8 @@
 
 pub mod ast;
 mod diagnostic;
+mod parallel_parse;
 mod parser;
-mod pieces;
 mod print;
 mod render;
 mod syntax_error;
@@ -19,20 +19,25 @@ pub use render::{emit, render};
 /// A byte range `start..end` in the source text.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Span {
+    /// The first byte.
     pub start: u32,
+    /// One past the last byte.
     pub end: u32,
 }
 
 impl Span {
+    /// `start..end`, clamped to `u32`.
     pub fn new(start: usize, end: usize) -> Span {
         // Inputs are bounded by `Limits::max_bytes`, far below u32::MAX.
         Span { start: start.min(u32::MAX as usize) as u32, end: end.min(u32::MAX as usize) as u32 }
     }
 
+    /// As a `Range` for slicing the source.
     pub fn range(self) -> std::ops::Range<usize> {
         self.start as usize..self.end as usize
     }
 
+    /// The smallest span covering both.
     pub fn join(self, other: Span) -> Span {
         Span { start: self.start.min(other.start), end: self.end.max(other.end) }
     }

@@ -11,7 +11,7 @@ use pest::Parser as _;
 use pest_derive::Parser;
 
 use super::ast::*;
-use super::pieces;
+use super::parallel_parse;
 use super::syntax_error::pest_error;
 use super::{Diagnostic, Span};
 
@@ -22,6 +22,7 @@ pub(super) struct SpecParser;
 /// Bounds on what the front end accepts, so that hostile input fails fast.
 #[derive(Clone, Copy, Debug)]
 pub struct Limits {
+    /// Longest source accepted, in bytes.
     pub max_bytes: usize,
     /// Deepest nesting of `(`/`[` the parser descends into.
     pub max_bracket_depth: usize,
@@ -46,7 +47,7 @@ pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
 /// `parse`, handing the file's items to `visit` in source order instead of keeping
 /// them: a large file's first piece is visited (and, unless `visit` keeps its items,
 /// freed) while the others still parse. `lead` is what `visit` costs per item as a
-/// fraction of the parse (see `pieces::parse_into`). When a piece fails, what `start`
+/// fraction of the parse (see `parallel_parse::parse_into`). When a piece fails, what `start`
 /// made is dropped and the file is parsed again in one piece into a new one, so a
 /// caller sees every item exactly once, or an error.
 pub fn parse_into<T>(
@@ -73,7 +74,7 @@ pub fn parse_into<T>(
         )
         .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow")]);
     }
-    if let Some(value) = pieces::parse_into(source, limits.max_ast_depth, lead, start, visit) {
+    if let Some(value) = parallel_parse::parse_into(source, limits.max_ast_depth, lead, start, visit) {
         return Ok(value);
     }
     let items = items_of(source, limits.max_ast_depth).map_err(|e| match e {
@@ -93,7 +94,7 @@ pub(super) enum ItemsError {
     Walk(Box<Diagnostic>),
 }
 
-/// The items of a whole file, or of a piece of one (`pieces`).
+/// The items of a whole file, or of a piece of one (`parallel_parse`).
 pub(super) fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, ItemsError> {
     let mut pairs = SpecParser::parse(Rule::file, text).map_err(|e| ItemsError::Syntax(Box::new(e)))?;
     let file_pair = pairs.next().expect("pest returns the `file` pair for a successful parse");

@@ -86,12 +86,8 @@ mod tests {
     #[test]
     fn control_characters_never_reach_the_terminal() {
         let source = "state x\nspec s = F x > 0 & \u{1b}[2J\u{0}oops\u{85} > 1\r\n";
-        let Err(crate::Error::Parse(d) | crate::Error::Check(crate::logic::CheckError::Source(d))) =
-            crate::check_str(source, &CheckOptions::default())
-        else {
-            panic!("the source has errors")
-        };
-        let text = render("evil\u{7}.spec", source, &d);
+        let Err(e) = crate::check_str(source, &CheckOptions::default()) else { panic!("the source has errors") };
+        let text = render("evil\u{7}.spec", source, e.diagnostics());
         assert!(!text.chars().any(|c| c.is_control() && c != '\n'), "{text:?}");
         assert!(text.contains("evil?.spec:2:"), "{text}");
         assert_eq!(visible("a\r\nb\tc"), "a\r\nb\tc");

@@ -7,7 +7,9 @@ use crate::logic::Expr;
 /// An affine function a . x + b of the state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Affine {
+    /// One coefficient per state component.
     pub a: Vec<f64>,
+    /// The constant.
     pub b: f64,
 }
 
@@ -16,6 +18,7 @@ impl Affine {
         Affine { a: vec![0.0; n], b }
     }
 
+    /// The value at `x`.
     pub fn eval(&self, x: &[f64]) -> f64 {
         self.a.iter().zip(x).map(|(a, x)| a * x).sum::<f64>() + self.b
     }
@@ -27,6 +30,7 @@ impl Affine {
         read.next().is_none().then_some(i)
     }
 
+    /// Whether component `i` has a nonzero coefficient.
     pub fn reads(&self, i: usize) -> bool {
         self.a[i] != 0.0
     }
@@ -57,7 +61,14 @@ pub enum Shape {
     HalfSpace(Affine),
     /// `mu = sign * (radius - |rows(x)|)`: the closed ball when `inside`, its complement's
     /// closure otherwise.
-    Ball { rows: Vec<Affine>, radius: f64, inside: bool },
+    Ball {
+        /// The affine map whose Euclidean norm is taken.
+        rows: Vec<Affine>,
+        /// The ball's radius.
+        radius: f64,
+        /// Whether the predicate holds inside the ball.
+        inside: bool,
+    },
     /// Anything else: the oracle never uses it to prove a product empty.
     Opaque,
 }

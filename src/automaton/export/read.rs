@@ -16,6 +16,7 @@ use crate::logic::{Expr, NamedProduct, Predicate};
 pub struct LoadError {
     /// Where in the document, such as `specs[0].automaton.transitions[3].to`.
     pub path: String,
+    /// What is wrong there.
     pub message: String,
 }
 
@@ -195,7 +196,7 @@ fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
             Some(pr) => cubes_from_json(pr, &join(&p, "primes"), k)?,
             None => cover.clone(),
         };
-        edges.push((StateId(from as u32), StateId(to as u32), Guard { cover, primes }));
+        edges.push((StateId::from_index(from), StateId::from_index(to), Guard { cover, primes }));
     }
     // Files from before the alphabet existed were compiled over every letter.
     let alphabet = match v.get("alphabet") {

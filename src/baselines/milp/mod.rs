@@ -50,6 +50,7 @@ impl MilpSolver {
         MilpSolver::MicroLp
     }
 
+    /// The solver's name, as reports print it.
     pub fn name(self) -> &'static str {
         match self {
             MilpSolver::MicroLp => "microlp",
@@ -62,9 +63,11 @@ impl MilpSolver {
 /// Settings of one MILP solve.
 #[derive(Clone, Debug)]
 pub struct MilpConfig {
+    /// Steps H of the plan.
     pub horizon: usize,
     /// Finite control bounds, one per control component (big-M needs them).
     pub u_min: Vec<f64>,
+    /// Upper control bounds, finite.
     pub u_max: Vec<f64>,
     /// Wall-clock budget of the solver.
     pub time_limit: Option<Duration>,
@@ -72,37 +75,81 @@ pub struct MilpConfig {
     pub mip_gap: f64,
     /// Sides of the polygon that stands for a 2-D norm.
     pub polygon_sides: usize,
+    /// Which solver runs.
     pub solver: MilpSolver,
 }
 
-/// Why there is no MILP plan.
+/// Why there is no MILP plan: an opaque value with predicates (regex-automata's
+/// style); `Display` says everything, `source()` gives the predicate's reason.
 #[derive(Clone, Debug, PartialEq)]
-pub enum MilpError {
-    /// The model is not affine.
-    Dynamics(String),
+pub struct MilpError {
+    kind: MilpErrorKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum MilpErrorKind {
+    /// The model (by name) is not affine.
+    NotAffine(String),
     /// A predicate is not piecewise linear: its text and why.
-    Predicate {
-        text: String,
-        why: String,
-    },
+    Predicate { text: String, why: super::linear::NotLinear },
     /// Control bounds missing or infinite.
     Bounds(String),
-    Circuit(String),
+    /// The robustness circuit the encoding walks is over its limit.
+    Circuit(super::robustness::CircuitTooLarge),
     /// The solver failed, or stopped before it found any feasible plan.
     Solver(String),
 }
 
+impl MilpError {
+    fn new(kind: MilpErrorKind) -> MilpError {
+        MilpError { kind }
+    }
+
+    pub(crate) fn solver(message: String) -> MilpError {
+        MilpError::new(MilpErrorKind::Solver(message))
+    }
+
+    /// Whether the model is not affine (only affine models have an encoding).
+    pub fn is_not_affine(&self) -> bool {
+        matches!(self.kind, MilpErrorKind::NotAffine(_))
+    }
+
+    /// Whether a predicate has no piecewise-linear form.
+    pub fn is_not_linear(&self) -> bool {
+        matches!(self.kind, MilpErrorKind::Predicate { .. })
+    }
+
+    /// Whether the control bounds are missing or infinite (big-M needs them).
+    pub fn is_unbounded(&self) -> bool {
+        matches!(self.kind, MilpErrorKind::Bounds(_))
+    }
+
+    /// Whether the solver failed or found no feasible plan in its budget.
+    pub fn is_solver(&self) -> bool {
+        matches!(self.kind, MilpErrorKind::Solver(_))
+    }
+}
+
 impl std::fmt::Display for MilpError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            MilpError::Dynamics(m) => write!(f, "the {m} model is not affine, so it has no MILP encoding"),
-            MilpError::Predicate { text, why } => write!(f, "predicate `{text}` has no MILP encoding: {why}"),
-            MilpError::Bounds(s) | MilpError::Circuit(s) | MilpError::Solver(s) => f.write_str(s),
+        match &self.kind {
+            MilpErrorKind::NotAffine(m) => write!(f, "the {m} model is not affine, so it has no MILP encoding"),
+            MilpErrorKind::Predicate { text, why } => write!(f, "predicate `{text}` has no MILP encoding: {why}"),
+            MilpErrorKind::Circuit(e) => write!(f, "{e}"),
+            MilpErrorKind::Bounds(s) | MilpErrorKind::Solver(s) => f.write_str(s),
         }
     }
 }
 
-impl std::error::Error for MilpError {}
+impl std::error::Error for MilpError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match &self.kind {
+            MilpErrorKind::Predicate { why, .. } => Some(why),
+            MilpErrorKind::Circuit(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// A solved MILP and what the solver said about it.
 #[derive(Clone, Debug)]
@@ -115,18 +162,27 @@ pub struct MilpPlan {
     pub objective: f64,
     /// Best proven bound on it, and the relative gap, where the solver tells them.
     pub bound: Option<f64>,
+    /// (bound - objective) / |objective|, where the solver tells it.
     pub gap: Option<f64>,
+    /// Whether the solver proved the plan optimal.
     pub optimal: bool,
     /// Why the solver stopped.
     pub status: String,
+    /// Branch-and-bound nodes, where the solver counts them.
     pub nodes: Option<u64>,
+    /// Simplex iterations, where the solver counts them.
     pub simplex_iterations: Option<u64>,
+    /// Time in the solver.
     pub solve_ms: f64,
     /// Time to build the model.
     pub build_ms: f64,
+    /// Binary variables of the model.
     pub binaries: usize,
+    /// Continuous variables.
     pub continuous: usize,
+    /// Constraints.
     pub constraints: usize,
+    /// How the predicates were made linear.
     pub approximations: Approximations,
 }
 
@@ -143,20 +199,26 @@ pub fn plan_milp(
     let started = Instant::now();
     let (n, m, h) = (dynamics.state_dim(), dynamics.control_dim(), config.horizon);
     if !dynamics.is_affine() {
-        return Err(MilpError::Dynamics(dynamics.name().to_string()));
+        return Err(MilpError::new(MilpErrorKind::NotAffine(dynamics.name().to_string())));
     }
     if config.u_min.len() != m || config.u_max.len() != m || config.u_min.iter().chain(&config.u_max).any(|b| !b.is_finite()) {
-        return Err(MilpError::Bounds(format!("the MILP needs finite bounds on all {m} controls (big-M comes from them)")));
+        return Err(MilpError::new(MilpErrorKind::Bounds(format!(
+            "the MILP needs finite bounds on all {m} controls (big-M comes from them)"
+        ))));
     }
     let mut notes = Approximations::default();
     let pieces: Vec<Piecewise> = spec
         .predicates
         .iter()
-        .map(|p| piecewise(&p.mu, n, config.polygon_sides, &mut notes).map_err(|why| MilpError::Predicate { text: p.text.clone(), why }))
+        .map(|p| {
+            piecewise(&p.mu, n, config.polygon_sides, &mut notes)
+                .map_err(|why| MilpError::new(MilpErrorKind::Predicate { text: p.text.clone(), why }))
+        })
         .collect::<Result<_, _>>()?;
     let past = history.len() / n.max(1);
     let steps = past + h + 1;
-    let circuit = RobustnessCircuit::new(formula, pieces.len(), steps, MAX_CIRCUIT_NODES).map_err(|e| MilpError::Circuit(e.to_string()))?;
+    let circuit =
+        RobustnessCircuit::new(formula, pieces.len(), steps, MAX_CIRCUIT_NODES).map_err(|e| MilpError::new(MilpErrorKind::Circuit(e)))?;
     // x_{t+1} = A x_t + B u_t + c, read off the affine model.
     let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * m]);
     dynamics.jacobians(x0, &vec![0.0; m], &mut a, &mut b);
@@ -267,7 +329,7 @@ pub fn plan_milp(
         // rho is +-inf whatever the controls do: any plan is optimal.
         let controls = vec![0.0; h * m];
         let mut xs = Vec::new();
-        crate::planner::rollout(dynamics, x0, &controls, &mut xs);
+        crate::dynamics::rollout(dynamics, x0, &controls, &mut xs);
         return Ok(trivial(controls, xs, root.lo, notes, started));
     }
     // Maximise a variable r <= root: solvers drop an objective's constant term.
@@ -277,7 +339,7 @@ pub fn plan_milp(
     let (binaries, continuous, constraints) = (model.binaries, model.count - model.binaries, model.constraints.len());
     let solved = solve(model, Expression::from(r), &u_index, config)?;
     let mut xs = Vec::new();
-    crate::planner::rollout(dynamics, x0, &solved.controls, &mut xs);
+    crate::dynamics::rollout(dynamics, x0, &solved.controls, &mut xs);
     Ok(MilpPlan {
         controls: solved.controls,
         states: xs,
@@ -386,11 +448,13 @@ mod tests {
         assert!((plan.objective - 0.2).abs() < 1e-9, "{}", plan.objective);
         let uni = Unicycle { dt: 0.1 };
         let (s5, n5) = setup("state x, y, theta, v, omega\nspec s = F x > 1\n");
-        assert_eq!(plan_milp(&s5, &n5, &uni, &[], &[0.0; 5], &config(5)).unwrap_err(), MilpError::Dynamics("unicycle".into()));
+        let not_affine = plan_milp(&s5, &n5, &uni, &[], &[0.0; 5], &config(5)).unwrap_err();
+        assert!(not_affine.is_not_affine(), "{not_affine}");
+        assert_eq!(not_affine.to_string(), "the unicycle model is not affine, so it has no MILP encoding");
         let (sq, nq) = setup("state x, y\nspec s = F x * y > 1\n");
-        assert!(matches!(plan_milp(&sq, &nq, &d, &[], &[0.0; 2], &config(5)), Err(MilpError::Predicate { .. })));
+        assert!(plan_milp(&sq, &nq, &d, &[], &[0.0; 2], &config(5)).unwrap_err().is_not_linear());
         let mut unbounded = config(5);
         unbounded.u_max = vec![f64::INFINITY; 2];
-        assert!(matches!(plan_milp(&spec, &nnf, &d, &[], &[0.0; 2], &unbounded), Err(MilpError::Bounds(_))));
+        assert!(plan_milp(&spec, &nnf, &d, &[], &[0.0; 2], &unbounded).unwrap_err().is_unbounded());
     }
 }

@@ -49,14 +49,14 @@ fn solve_microlp(
     options.time_limit = config.time_limit;
     options.mip_gap = config.mip_gap;
     let started = Instant::now();
-    let outcome = problem.as_inner().solve_with(options).map_err(|e| MilpError::Solver(format!("microlp: {e}")))?;
+    let outcome = problem.as_inner().solve_with(options).map_err(|e| MilpError::solver(format!("microlp: {e}")))?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
     let stats = outcome.stats();
     let reason = format!("{:?}", outcome.termination_reason());
     let optimal = outcome.is_optimal();
     let solution = outcome
         .into_solution()
-        .map_err(|_| MilpError::Solver(format!("microlp stopped ({reason}) after {ms:.0} ms before it found any feasible plan")))?;
+        .map_err(|_| MilpError::solver(format!("microlp stopped ({reason}) after {ms:.0} ms before it found any feasible plan")))?;
     let values: Vec<f64> = solution.iter().map(|(_, v)| v).collect();
     Ok(Solved {
         controls: u_index.iter().map(|&i| values[i]).collect(),
@@ -82,7 +82,7 @@ fn solve_highs(
     use highs::HighsModelStatus as Status;
     let problem = with_constraints(vars.maximise(objective).using(good_lp::highs), constraints);
     // Solved through HiGHS's own model so that its counters can be read.
-    let mut model = problem.try_into_inner().map_err(|e| MilpError::Solver(format!("highs: {e}")))?;
+    let mut model = problem.try_into_inner().map_err(|e| MilpError::solver(format!("highs: {e}")))?;
     model.make_quiet();
     if let Some(t) = config.time_limit {
         model.set_option("time_limit", t.as_secs_f64());
@@ -90,13 +90,13 @@ fn solve_highs(
     model.set_option("mip_rel_gap", config.mip_gap);
     model.set_option("threads", 1);
     let started = Instant::now();
-    let solved = model.try_solve().map_err(|e| MilpError::Solver(format!("highs: {e:?}")))?;
+    let solved = model.try_solve().map_err(|e| MilpError::solver(format!("highs: {e:?}")))?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
     let status = solved.status();
     let found = matches!(status, Status::Optimal | Status::ReachedTimeLimit | Status::ObjectiveBound | Status::ObjectiveTarget)
         && solved.int_info_value(c"primal_solution_status").is_ok_and(|s| s == 2);
     if !found {
-        return Err(MilpError::Solver(format!("highs stopped ({status:?}) after {ms:.0} ms without a feasible plan")));
+        return Err(MilpError::solver(format!("highs stopped ({status:?}) after {ms:.0} ms without a feasible plan")));
     }
     let values = solved.get_solution();
     let columns = values.columns();

@@ -24,6 +24,7 @@ pub struct FileChecker<'a> {
 }
 
 impl<'a> FileChecker<'a> {
+    /// A checker for `source` under `options`, before any item.
     pub fn new(source: &'a str, options: &'a CheckOptions) -> FileChecker<'a> {
         let overrides = options.params.iter().map(|(name, value)| (name.as_str(), *value)).collect();
         let c = Checker {

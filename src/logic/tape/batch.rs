@@ -5,7 +5,7 @@
 
 use super::{Op, Tape};
 #[cfg(target_arch = "x86_64")]
-use crate::wide::has_avx2;
+use crate::simd_dispatch::has_avx2;
 
 impl Tape {
     /// The row of output `k` (predicate k's value at every step) in batch slots.

@@ -35,6 +35,7 @@ pub struct FactoredRun {
 }
 
 impl FactoredRun {
+    /// The factored guards of `automaton`.
     pub fn new(automaton: &Automaton) -> FactoredRun {
         let transitions: Vec<(StateId, StateId, &[Cube])> = automaton
             .transitions()
@@ -67,7 +68,7 @@ impl FactoredRun {
                 schedule(&gates, roots)
             })
             .collect();
-        let accepting = (0..states).map(|s| automaton.is_accepting(StateId(s as u32))).collect();
+        let accepting = (0..states).map(|s| automaton.is_accepting(StateId::from_index(s))).collect();
         FactoredRun { gates, schedules, edges, accepting }
     }
 
@@ -90,6 +91,7 @@ impl FactoredRun {
         self.edges[from.index()].iter().find(|(check, _)| holds(check)).map(|(_, to)| *to)
     }
 
+    /// Whether `s` accepts.
     pub fn is_accepting(&self, s: StateId) -> bool {
         self.accepting[s.index()]
     }
@@ -142,7 +144,7 @@ mod tests {
         let mut values = Vec::new();
         let mut moves = 0;
         for s in 0..a.num_states() {
-            let s = StateId(s as u32);
+            let s = StateId::from_index(s);
             for letter in 0..1u32 << p {
                 let truth = |i: usize| letter >> i & 1 == 1;
                 let expected = a.step(s, &truth);

@@ -1,0 +1,168 @@
+//! The paper's three models, with hand-derived Jacobians (checked against finite
+//! differences and dual numbers in `dynamics`' tests).
+
+use super::{names, Dynamics};
+
+/// x_{t+1} = x_t + dt u_t in the plane: state (x, y), control (ux, uy).
+#[derive(Clone, Debug)]
+pub struct SingleIntegrator {
+    /// Time step, seconds.
+    pub dt: f64,
+}
+
+impl Dynamics for SingleIntegrator {
+    fn name(&self) -> &str {
+        "single-integrator"
+    }
+    fn state_names(&self) -> Vec<String> {
+        names(&["x", "y"])
+    }
+    fn control_names(&self) -> Vec<String> {
+        names(&["ux", "uy"])
+    }
+    fn state_dim(&self) -> usize {
+        2
+    }
+    fn control_dim(&self) -> usize {
+        2
+    }
+    /// Zero velocity is rest.
+    fn rest(&self, _x: &[f64], u: &mut [f64]) -> bool {
+        u.fill(0.0);
+        true
+    }
+    fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]) {
+        next[0] = x[0] + self.dt * u[0];
+        next[1] = x[1] + self.dt * u[1];
+    }
+    fn jacobians(&self, _: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
+        fx.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
+        fu.copy_from_slice(&[self.dt, 0.0, 0.0, self.dt]);
+    }
+    fn adjoint_step(&self, _: &[f64], _: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        lx[..2].copy_from_slice(&lambda[..2]);
+        lu[0] = self.dt * lambda[0];
+        lu[1] = self.dt * lambda[1];
+    }
+    fn is_affine(&self) -> bool {
+        true
+    }
+}
+
+/// The paper's second-order unicycle: state (x, y, theta, v, omega), control
+/// (u_a, u_omega); p_{t+1} = p_t + dt [v cos theta, v sin theta, omega, u_a, u_omega].
+#[derive(Clone, Debug)]
+pub struct Unicycle {
+    /// Time step, seconds.
+    pub dt: f64,
+}
+
+impl Dynamics for Unicycle {
+    fn name(&self) -> &str {
+        "unicycle"
+    }
+    fn state_names(&self) -> Vec<String> {
+        names(&["x", "y", "theta", "v", "omega"])
+    }
+    fn control_names(&self) -> Vec<String> {
+        names(&["u_a", "u_omega"])
+    }
+    fn state_dim(&self) -> usize {
+        5
+    }
+    fn control_dim(&self) -> usize {
+        2
+    }
+    /// Braking: the accelerations that take v and omega to zero in one step.
+    fn rest(&self, p: &[f64], u: &mut [f64]) -> bool {
+        u[0] = -p[3] / self.dt;
+        u[1] = -p[4] / self.dt;
+        true
+    }
+    fn step(&self, p: &[f64], u: &[f64], next: &mut [f64]) {
+        let (s, c) = p[2].sin_cos();
+        next[0] = p[0] + self.dt * p[3] * c;
+        next[1] = p[1] + self.dt * p[3] * s;
+        next[2] = p[2] + self.dt * p[4];
+        next[3] = p[3] + self.dt * u[0];
+        next[4] = p[4] + self.dt * u[1];
+    }
+    fn jacobians(&self, p: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
+        let (s, c) = p[2].sin_cos();
+        let dt = self.dt;
+        fx.fill(0.0);
+        for i in 0..5 {
+            fx[i * 5 + i] = 1.0;
+        }
+        fx[2] = -dt * p[3] * s;
+        fx[3] = dt * c;
+        fx[5 + 2] = dt * p[3] * c;
+        fx[5 + 3] = dt * s;
+        fx[2 * 5 + 4] = dt;
+        fu.fill(0.0);
+        fu[3 * 2] = dt;
+        fu[4 * 2 + 1] = dt;
+    }
+    fn adjoint_step(&self, p: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        let (s, c) = p[2].sin_cos();
+        let dt = self.dt;
+        lx[0] = l[0];
+        lx[1] = l[1];
+        lx[2] = -dt * p[3] * s * l[0] + dt * p[3] * c * l[1] + l[2];
+        lx[3] = dt * c * l[0] + dt * s * l[1] + l[3];
+        lx[4] = dt * l[2] + l[4];
+        lu[0] = dt * l[3];
+        lu[1] = dt * l[4];
+    }
+}
+
+/// The paper's car-following model (equation car-dynamics): state (p_ego, v_ego,
+/// d_lead, v_rel), control the ego's acceleration; it assumes the lead car keeps its
+/// speed, which the MPC environment does not.
+#[derive(Clone, Debug)]
+pub struct CarFollowing {
+    /// Time step, seconds.
+    pub dt: f64,
+}
+
+impl Dynamics for CarFollowing {
+    fn name(&self) -> &str {
+        "acc"
+    }
+    fn state_names(&self) -> Vec<String> {
+        names(&["p_ego", "v_ego", "d_lead", "v_rel"])
+    }
+    fn control_names(&self) -> Vec<String> {
+        names(&["u"])
+    }
+    fn state_dim(&self) -> usize {
+        4
+    }
+    fn control_dim(&self) -> usize {
+        1
+    }
+    fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]) {
+        let (dt, a) = (self.dt, u[0]);
+        next[0] = x[0] + x[1] * dt + 0.5 * a * dt * dt;
+        next[1] = x[1] + a * dt;
+        next[2] = x[2] + x[3] * dt - 0.5 * a * dt * dt;
+        next[3] = x[3] - a * dt;
+    }
+    fn jacobians(&self, _: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
+        let dt = self.dt;
+        fx.copy_from_slice(&[1.0, dt, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, dt, 0.0, 0.0, 0.0, 1.0]);
+        fu.copy_from_slice(&[0.5 * dt * dt, dt, -0.5 * dt * dt, -dt]);
+    }
+    fn adjoint_step(&self, _: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        let dt = self.dt;
+        let half = 0.5 * dt * dt;
+        lx[0] = l[0];
+        lx[1] = dt * l[0] + l[1];
+        lx[2] = l[2];
+        lx[3] = dt * l[2] + l[3];
+        lu[0] = half * l[0] + dt * l[1] - half * l[2] - dt * l[3];
+    }
+    fn is_affine(&self) -> bool {
+        true
+    }
+}
