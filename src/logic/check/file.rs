@@ -98,6 +98,7 @@ impl Checker<'_> {
             .zip(std::mem::take(&mut self.preds))
             .map(|(name, f)| (name, f.expect("no diagnostics, so every pred lowered")))
             .collect();
+        let occurrences = Occurrences::new(&preds);
         let specs = std::mem::take(&mut self.specs)
             .into_iter()
             .map(|(name, span, f)| {
@@ -116,7 +117,7 @@ impl Checker<'_> {
                     predicates.push(Predicate { mu: a.mu, text, holds: a.holds, fails: a.fails, preds: Vec::new() });
                     predicates.len() - 1
                 });
-                let names = name_predicates(&preds, &index, &mut predicates);
+                let names = name_predicates(&preds, &occurrences, &index, &mut predicates);
                 Spec { name, span, predicates, names, formula }
             })
             .collect();
@@ -133,24 +134,81 @@ impl Checker<'_> {
     }
 }
 
+/// Each `pred`'s comparisons, numbered once per file, and the `pred`s each comparison
+/// occurs in: a spec visits only the `pred`s that share a comparison with it, through
+/// integer lookups. (Every spec walking every `pred`, hashing each comparison and
+/// searching each name list, made checking quadratic: a generated 10 000-line file,
+/// 2 500 specs and 5 000 preds, took 80 s to check instead of a quarter of a second.)
+struct Occurrences {
+    id_of: HashMap<Expr, u32>,
+    /// Per pred: its distinct comparisons, and its literals when it is a product.
+    atoms: Vec<Vec<u32>>,
+    products: Vec<Option<Vec<(u32, bool)>>>,
+    /// Per comparison: the preds it occurs in, in file order.
+    preds_of: Vec<Vec<usize>>,
+}
+
+impl Occurrences {
+    fn new(preds: &[(String, Formula<Atom>)]) -> Occurrences {
+        let mut o = Occurrences { id_of: HashMap::default(), atoms: Vec::new(), products: Vec::new(), preds_of: Vec::new() };
+        for (p, (_, f)) in preds.iter().enumerate() {
+            let mut atoms = Vec::new();
+            f.clone().into_atoms(&mut atoms);
+            let mut ids: Vec<u32> = atoms.iter().map(|a| o.id(&a.mu)).collect();
+            ids.sort_unstable();
+            ids.dedup();
+            for &g in &ids {
+                o.preds_of[g as usize].push(p);
+            }
+            o.atoms.push(ids);
+            let mut literals = Vec::new();
+            let is_product = product(f, true, &mut |a: &Atom, positive| {
+                literals.push((a.mu.clone(), positive));
+                true
+            });
+            let product = is_product.then(|| literals.iter().map(|(mu, positive)| (o.id(mu), *positive)).collect());
+            o.products.push(product);
+        }
+        o
+    }
+
+    fn id(&mut self, mu: &Expr) -> u32 {
+        if let Some(&g) = self.id_of.get(mu) {
+            return g;
+        }
+        let g = self.preds_of.len() as u32;
+        self.id_of.insert(mu.clone(), g);
+        self.preds_of.push(Vec::new());
+        g
+    }
+}
+
 /// Tells each of a spec's predicates which `pred`s make its comparison, and returns the
 /// `pred`s that are products of the spec's predicates: what a guard can be read by.
-fn name_predicates(preds: &[(String, Formula<Atom>)], index: &HashMap<Expr, usize>, predicates: &mut [Predicate]) -> Vec<NamedProduct> {
+fn name_predicates(
+    preds: &[(String, Formula<Atom>)],
+    occurrences: &Occurrences,
+    index: &HashMap<Expr, usize>,
+    predicates: &mut [Predicate],
+) -> Vec<NamedProduct> {
+    // The spec's predicates by the file's numbering of comparisons.
+    let local: HashMap<u32, usize> = index.iter().filter_map(|(mu, &i)| occurrences.id_of.get(mu).map(|&g| (g, i))).collect();
+    // In file order, as the loop over every pred gave them.
+    let mut sharing: Vec<usize> = local.keys().flat_map(|&g| &occurrences.preds_of[g as usize]).copied().collect();
+    sharing.sort_unstable();
+    sharing.dedup();
     let mut names = Vec::new();
-    for (name, f) in preds {
-        let mut atoms = Vec::new();
-        f.clone().into_atoms(&mut atoms);
-        let mut used = false;
-        for a in &atoms {
-            if let Some(&i) = index.get(&a.mu) {
-                used = true;
-                if !predicates[i].preds.contains(name) {
-                    predicates[i].preds.push(name.clone());
-                }
+    for p in sharing {
+        let name = &preds[p].0;
+        for g in &occurrences.atoms[p] {
+            if let Some(&i) = local.get(g) {
+                // Each pred is visited once, and its comparisons are distinct.
+                predicates[i].preds.push(name.clone());
             }
         }
-        let mut literals = Vec::new();
-        if used && product(f, true, &mut |a: &Atom, positive| index.get(&a.mu).map(|&i| literals.push((i, positive))).is_some()) {
+        let Some(product) = &occurrences.products[p] else { continue };
+        let literals: Option<Vec<(usize, bool)>> = product.iter().map(|(g, positive)| local.get(g).map(|&i| (i, *positive))).collect();
+        if let Some(mut literals) = literals {
             literals.sort_unstable();
             literals.dedup();
             // `a & !a` names nothing a guard can hold.
