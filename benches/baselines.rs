@@ -35,7 +35,9 @@ fn iteration(c: &mut Criterion) {
         let mut automaton = Objective::new(&spec, MaxPlus, 0.0, &d).unwrap();
         let q = automaton.operator.initial_weights();
         let mut memo = automaton.from_memory(&q);
-        g.bench_with_input(BenchmarkId::new("phi1/max-plus", h), &h, |b, _| b.iter(|| memo.value_gradient(&x0, black_box(&u), &mut grad)));
+        g.bench_with_input(BenchmarkId::new("phi1/max-plus", h), &h, |b, _| {
+            b.iter(|| memo.value_gradient(&x0, black_box(&u), &mut grad))
+        });
         for (name, s) in [("stl-gradient", Smoothing::Exact), ("stl-gradient-lse", Smoothing::LogSumExp(0.05))] {
             let mut stl = StlObjective::new(&spec, nnf.clone(), &d, s, h).unwrap();
             g.bench_with_input(BenchmarkId::new(format!("phi1/{name}"), h), &h, |b, _| {

@@ -20,10 +20,14 @@ fn examples(c: &mut Criterion) {
     g.finish();
     let mut g = c.benchmark_group("growth");
     for b_val in [5u32, 10, 50, 100, 500] {
-        for (pattern, formula) in [("response", format!("G (a -> F[0,{b_val}] c)")), ("strong-visit", format!("F G![0,{b_val}] a"))] {
+        for (pattern, formula) in
+            [("response", format!("G (a -> F[0,{b_val}] c)")), ("strong-visit", format!("F G![0,{b_val}] a"))]
+        {
             let src = format!("state va, vc\npred a = va >= 0.5\npred c = vc >= 0.5\nspec s = {formula}\n");
             g.bench_with_input(BenchmarkId::new(pattern, b_val), &src, |b, src| {
-                b.iter(|| specc::compile_str(black_box(src), &CheckOptions::default(), &CompileOptions::default()).unwrap())
+                b.iter(|| {
+                    specc::compile_str(black_box(src), &CheckOptions::default(), &CompileOptions::default()).unwrap()
+                })
             });
         }
     }

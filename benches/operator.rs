@@ -24,7 +24,11 @@ fn load_over(name: &str, alphabet: Alphabet) -> (specc::logic::Program, Compiled
 /// A wandering trajectory of `n` states with `dim` components.
 fn trajectory(n: usize, dim: usize) -> Vec<f64> {
     (0..n)
-        .flat_map(|t| (0..dim).map(move |k| -1.0 + 2.0 * ((t as f64 * 0.37 + k as f64 * 1.3).sin() * 0.5 + 0.5) * (t as f64 / n as f64)))
+        .flat_map(|t| {
+            (0..dim).map(move |k| {
+                -1.0 + 2.0 * ((t as f64 * 0.37 + k as f64 * 1.3).sin() * 0.5 + 0.5) * (t as f64 / n as f64)
+            })
+        })
         .collect()
 }
 
@@ -44,18 +48,23 @@ fn weight_gradient(c: &mut Criterion) {
         let mut ws = op.workspace();
         let q = op.initial_weights();
         let mut grad = vec![0.0; xs.len()];
-        g.bench_function(format!("{name}/max-plus/H={h}"), |b| b.iter(|| op.weight_gradient(&q, black_box(&xs), &mut ws, &mut grad)));
+        g.bench_function(format!("{name}/max-plus/H={h}"), |b| {
+            b.iter(|| op.weight_gradient(&q, black_box(&xs), &mut ws, &mut grad))
+        });
         let soft = MatrixOperator::new(&spec, SoftMaxPlus { tau: 0.05 }, 0.0);
         g.bench_function(format!("{name}/soft-max-plus/H={h}"), |b| {
             b.iter(|| soft.weight_gradient(&q, black_box(&xs), &mut ws, &mut grad))
         });
     }
     let (_, acc) = load("acc");
-    let xs: Vec<f64> = (0..251).flat_map(|t| [t as f64 * 0.15, 15.0 - 0.01 * t as f64, 40.0 - 0.05 * t as f64, 0.0]).collect();
+    let xs: Vec<f64> =
+        (0..251).flat_map(|t| [t as f64 * 0.15, 15.0 - 0.01 * t as f64, 40.0 - 0.05 * t as f64, 0.0]).collect();
     let op = MatrixOperator::new(&acc, MaxPlus, 0.0);
     let mut ws = op.workspace();
     let mut grad = vec![0.0; xs.len()];
-    g.bench_function("acc/max-plus/H=250", |b| b.iter(|| op.weight_gradient(&op.initial_weights(), black_box(&xs), &mut ws, &mut grad)));
+    g.bench_function("acc/max-plus/H=250", |b| {
+        b.iter(|| op.weight_gradient(&op.initial_weights(), black_box(&xs), &mut ws, &mut grad))
+    });
     g.finish();
 
     let mut g = c.benchmark_group("horizon");

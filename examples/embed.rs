@@ -28,10 +28,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // is accepted with weight 0, where max-plus has nothing left to climb.
     for (what, last) in [("short of ORANGE", (-0.45, 0.45)), ("into ORANGE", (-0.85, 0.1))] {
         let xs = through(&[(-1.0, -1.0), (0.45, -0.75), (0.8, 0.2), (0.45, 1.0), (-0.5, 0.6), last]);
-        let letters: Vec<Vec<bool>> = xs.chunks(5).map(|x| spec.predicates.iter().map(|p| p.mu.eval(x) >= 0.0).collect()).collect();
+        let letters: Vec<Vec<bool>> =
+            xs.chunks(5).map(|x| spec.predicates.iter().map(|p| p.mu.eval(x) >= 0.0).collect()).collect();
         let mut grad = vec![0.0; xs.len()];
         let w = op.weight_gradient(&op.initial_weights(), &xs, &mut workspace, &mut grad);
-        let (steepest, g) = grad.chunks(5).enumerate().max_by(|a, b| norm(a.1).total_cmp(&norm(b.1))).expect("the trace has samples");
+        let (steepest, g) =
+            grad.chunks(5).enumerate().max_by(|a, b| norm(a.1).total_cmp(&norm(b.1))).expect("the trace has samples");
         println!(
             "{what}: accepted {}, max-plus weight {w:.3} over {} steps; steepest at step {steepest}: dw/d(x, y) = ({:.3}, {:.3})",
             spec.automaton.accepts(&letters),

@@ -11,14 +11,15 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-const SERIES: [(&str, &str); 3] = [("phi1_max-plus", "#1f77b4"), ("phi1_stl-gradient", "#d62728"), ("phi1_stl-gradient-lse", "#ff7f0e")];
+const SERIES: [(&str, &str); 3] =
+    [("phi1_max-plus", "#1f77b4"), ("phi1_stl-gradient", "#d62728"), ("phi1_stl-gradient-lse", "#ff7f0e")];
 const HORIZONS: [u32; 4] = [50, 200, 1000, 5000];
 
 /// Criterion's mean estimate, in nanoseconds.
 fn mean_ns(root: &Path, series: &str, h: u32) -> Result<f64, String> {
     let path = root.join("iteration").join(series).join(h.to_string()).join("new").join("estimates.json");
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| format!("{}: {e} (run `cargo bench --bench baselines` first)", path.display()))?;
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("{}: {e} (run `cargo bench --bench baselines` first)", path.display()))?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
     v["mean"]["point_estimate"].as_f64().ok_or_else(|| format!("{}: no mean", path.display()))
 }
@@ -33,12 +34,18 @@ fn main() -> Result<(), String> {
     }
     let (w, h, left, right, top, bottom) = (640.0, 420.0, 70.0, 170.0, 30.0, 50.0);
     let all: Vec<f64> = data.iter().flat_map(|(_, _, p)| p.iter().map(|&(_, us)| us)).collect();
-    let (lo, hi) =
-        (all.iter().cloned().fold(f64::INFINITY, f64::min).log10().floor(), all.iter().cloned().fold(0.0, f64::max).log10().ceil());
-    let x = |hz: u32| left + ((hz as f64).log10() - 50f64.log10()) / (5000f64.log10() - 50f64.log10()) * (w - left - right);
+    let (lo, hi) = (
+        all.iter().cloned().fold(f64::INFINITY, f64::min).log10().floor(),
+        all.iter().cloned().fold(0.0, f64::max).log10().ceil(),
+    );
+    let x =
+        |hz: u32| left + ((hz as f64).log10() - 50f64.log10()) / (5000f64.log10() - 50f64.log10()) * (w - left - right);
     let y = |us: f64| top + (hi - us.log10()) / (hi - lo) * (h - top - bottom);
     let mut svg = String::new();
-    let _ = writeln!(svg, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#);
+    let _ = writeln!(
+        svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
+    );
     let _ = writeln!(svg, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
     let _ = writeln!(
         svg,
@@ -55,10 +62,16 @@ fn main() -> Result<(), String> {
         let _ = writeln!(svg, r##"<line x1="{xx}" y1="{top}" x2="{xx}" y2="{}" stroke="#ddd"/>"##, h - bottom);
         let _ = writeln!(svg, r#"<text x="{xx}" y="{}" text-anchor="middle">{hz}</text>"#, h - bottom + 16.0);
     }
-    let _ = writeln!(svg, r#"<text x="{}" y="{}" text-anchor="middle">horizon H (steps)</text>"#, (w - right + left) / 2.0, h - 12.0);
+    let _ = writeln!(
+        svg,
+        r#"<text x="{}" y="{}" text-anchor="middle">horizon H (steps)</text>"#,
+        (w - right + left) / 2.0,
+        h - 12.0
+    );
     for (i, (name, colour, points)) in data.iter().enumerate() {
         let path: Vec<String> = points.iter().map(|&(hz, us)| format!("{:.1},{:.1}", x(hz), y(us))).collect();
-        let _ = writeln!(svg, r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#, path.join(" "));
+        let _ =
+            writeln!(svg, r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="2"/>"#, path.join(" "));
         for &(hz, us) in points {
             let _ = writeln!(
                 svg,

@@ -165,7 +165,9 @@ mod tests {
         for (lo, hi) in [(0, 0), (0, 2), (1, 3), (2, 10), (6, 6), (7, 9)] {
             let got = window_max(Window::new(lo, Some(hi)), &r);
             for (t, &got) in got.iter().enumerate() {
-                let want = (t + lo as usize..=(t + hi as usize).min(r.len() - 1)).map(|i| r[i]).fold(f64::NEG_INFINITY, f64::max);
+                let want = (t + lo as usize..=(t + hi as usize).min(r.len() - 1))
+                    .map(|i| r[i])
+                    .fold(f64::NEG_INFINITY, f64::max);
                 let want = if t + lo as usize >= r.len() { f64::NEG_INFINITY } else { want };
                 assert_eq!(got, want, "[{lo},{hi}] at {t}");
             }

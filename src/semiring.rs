@@ -343,7 +343,8 @@ pub enum SemiringName {
 
 impl SemiringName {
     /// Every name, in semantics.md's order.
-    pub const ALL: [SemiringName; 4] = [SemiringName::Boolean, SemiringName::MaxMin, SemiringName::MaxPlus, SemiringName::SoftMaxPlus];
+    pub const ALL: [SemiringName; 4] =
+        [SemiringName::Boolean, SemiringName::MaxMin, SemiringName::MaxPlus, SemiringName::SoftMaxPlus];
 
     /// The name as written.
     pub fn as_str(self) -> &'static str {

@@ -78,8 +78,10 @@ fn region(dims: usize) -> impl Strategy<Value = Region> {
     let half = (-2i32..=2, -2i32..=2, coord())
         .prop_filter("a line", |(a, b, _)| *a != 0 || *b != 0)
         .prop_map(|(a, b, c)| Region::HalfPlane { a: a as f64, b: b as f64, c });
-    let disk = (prop::collection::vec(coord(), dims), 1i32..8).prop_map(|(centre, r)| Region::Disk { centre, r: r as f64 / 4.0 });
-    let slab = (0..dims, coord(), 1i32..4).prop_map(|(axis, centre, w)| Region::Slab { axis, centre, w: w as f64 / 4.0 });
+    let disk = (prop::collection::vec(coord(), dims), 1i32..8)
+        .prop_map(|(centre, r)| Region::Disk { centre, r: r as f64 / 4.0 });
+    let slab =
+        (0..dims, coord(), 1i32..4).prop_map(|(axis, centre, w)| Region::Slab { axis, centre, w: w as f64 / 4.0 });
     prop_oneof![3 => boxed, 2 => half, 3 => disk, 1 => slab]
 }
 
@@ -109,7 +111,11 @@ impl Scene {
 
 fn scene() -> impl Strategy<Value = Scene> {
     (2usize..=3).prop_flat_map(|dims| {
-        (prop::collection::vec(region(dims), 3), formula(3, 3)).prop_map(move |(regions, formula)| Scene { dims, regions, formula })
+        (prop::collection::vec(region(dims), 3), formula(3, 3)).prop_map(move |(regions, formula)| Scene {
+            dims,
+            regions,
+            formula,
+        })
     })
 }
 
@@ -185,7 +191,8 @@ fn affine_of(spec: &CompiledSpec, i: usize, dims: usize) -> Option<(Vec<f64>, f6
         .collect();
     // Kinks (a slab's |x - c|) lie within [-2.25, 2.25] on every axis: probes on both
     // sides of all of them, so a piecewise-affine mu cannot pass for affine.
-    let probe = [[0.3, -1.7, 2.2], [-2.9, 0.4, 1.1], [1.9, 2.6, -0.8], [3.1, -3.3, 3.6], [-3.4, 3.2, -3.7], [3.5, 3.3, -3.2]];
+    let probe =
+        [[0.3, -1.7, 2.2], [-2.9, 0.4, 1.1], [1.9, 2.6, -0.8], [3.1, -3.3, 3.6], [-3.4, 3.2, -3.7], [3.5, 3.3, -3.2]];
     let exact = probe.iter().all(|p| {
         let v: f64 = (0..dims).map(|k| a[k] * p[k]).sum::<f64>() + b;
         (v - mu(&p[..dims])).abs() < 1e-9
@@ -283,7 +290,8 @@ proptest! {
 /// every predicate reads its own component.
 #[test]
 fn separate_components_give_the_independent_automaton() {
-    let src = "state x, y, z\npred a = x > 1\npred b = dist((y, z), (0, 0)) <= 1\nspec s = F (a & F b) & G !(a & b) | G a\n";
+    let src =
+        "state x, y, z\npred a = x > 1\npred b = dist((y, z), (0, 0)) <= 1\nspec s = F (a & F b) & G !(a & b) | G a\n";
     let compile = |alphabet| {
         let options = CompileOptions { alphabet, ..CompileOptions::default() };
         specc::compile_str(src, &CheckOptions::default(), &options).unwrap().remove(0)

@@ -14,7 +14,10 @@ use specc::logic::CheckOptions;
 const NAMES: [&str; 3] = ["a", "b", "c"];
 
 fn source(f: &F) -> String {
-    format!("state va, vb, vc\npred a = va >= 0.5\npred b = vb >= 0.5\npred c = vc >= 0.5\nspec s = {}\n", render(f, &NAMES))
+    format!(
+        "state va, vb, vc\npred a = va >= 0.5\npred b = vb >= 0.5\npred c = vc >= 0.5\nspec s = {}\n",
+        render(f, &NAMES)
+    )
 }
 
 /// The spec's letters for a trace of propositions: predicate i is the i-th
@@ -55,8 +58,11 @@ fn brute_primes(k: u32, f: &dyn Fn(u32) -> bool) -> Vec<Cube> {
             implicants.push(cube);
         }
     }
-    let mut primes: Vec<Cube> =
-        implicants.iter().filter(|c| !implicants.iter().any(|d| d.len() < c.len() && d.iter().all(|l| c.contains(l)))).cloned().collect();
+    let mut primes: Vec<Cube> = implicants
+        .iter()
+        .filter(|c| !implicants.iter().any(|d| d.len() < c.len() && d.iter().all(|l| c.contains(l))))
+        .cloned()
+        .collect();
     primes.sort();
     primes
 }
@@ -154,7 +160,8 @@ fn wide_junctions_compile_in_few_nodes() {
         let src = format!("state x\nspec s = G ({})\n", atoms.join(op));
         // Independent: the realisable alphabet knows `x > i` for all i is `x > 999`.
         let options = CompileOptions { max_nodes, alphabet: Alphabet::Independent, ..CompileOptions::default() };
-        let specs = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_or_else(|e| panic!("{op}: {e}"));
+        let specs =
+            specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_or_else(|e| panic!("{op}: {e}"));
         assert_eq!(specs[0].predicates.len(), n);
         assert_eq!(specs[0].automaton.num_states(), 1, "{op}");
     }
@@ -187,7 +194,12 @@ fn a_guard_past_the_prime_limit_stops_before_its_cover() {
     // past 20 000.
     // Independent: over the realisable letters (thresholds on one x) the parity is
     // a threshold function with few primes.
-    let options = CompileOptions { max_primes: 1000, max_nodes: 20_000, alphabet: Alphabet::Independent, ..CompileOptions::default() };
+    let options = CompileOptions {
+        max_primes: 1000,
+        max_nodes: 20_000,
+        alphabet: Alphabet::Independent,
+        ..CompileOptions::default()
+    };
     let err = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_err();
     assert_eq!(err.to_string(), "spec `s`: a guard has more than 1000 prime implicants");
 }

@@ -9,7 +9,8 @@ use specc::logic::CheckOptions;
 
 fn listing_over(source: &str, alphabet: Alphabet) -> String {
     let options = CompileOptions { alphabet, ..CompileOptions::default() };
-    let specs = specc::compile_str(source, &CheckOptions::default(), &options).unwrap_or_else(|e| panic!("{source}: {e}"));
+    let specs =
+        specc::compile_str(source, &CheckOptions::default(), &options).unwrap_or_else(|e| panic!("{source}: {e}"));
     specs.iter().map(export::to_text).collect::<Vec<_>>().join("\n")
 }
 
@@ -37,7 +38,10 @@ fn examples_dot() {
         let source = std::fs::read_to_string(&path).unwrap();
         let specs = specc::compile_str(&source, &CheckOptions::default(), &CompileOptions::default()).unwrap();
         let dot = export::to_dot(&specs[0]);
-        assert!(!dot.contains("label=\"p") && !dot.contains("!p") && dot.contains("legend"), "{name}: guards by name, with a legend");
+        assert!(
+            !dot.contains("label=\"p") && !dot.contains("!p") && dot.contains("legend"),
+            "{name}: guards by name, with a legend"
+        );
         insta::assert_snapshot!(format!("dot_{name}"), dot);
     }
 }

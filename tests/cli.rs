@@ -21,7 +21,8 @@ fn temp(name: &str, contents: &str) -> PathBuf {
 }
 
 fn stdout_json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("stdout is one JSON object ({e}): {}", String::from_utf8_lossy(&o.stdout)))
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("stdout is one JSON object ({e}): {}", String::from_utf8_lossy(&o.stdout)))
 }
 
 #[test]
@@ -58,7 +59,16 @@ fn a_compile_limit_is_bad_input_at_the_spec_it_stops() {
 fn malformed_command_lines_exit_two() {
     assert_eq!(specc(&["check", "--no-such-flag", &example("phi1.spec")]).status.code(), Some(2));
     let t = temp("t.csv", "x,y\n0,0\n");
-    let o = specc(&["monitor", &example("phi1.spec"), "--spec", "phi1", "--trace", t.to_str().unwrap(), "--semiring", "max-times"]);
+    let o = specc(&[
+        "monitor",
+        &example("phi1.spec"),
+        "--spec",
+        "phi1",
+        "--trace",
+        t.to_str().unwrap(),
+        "--semiring",
+        "max-times",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert_eq!(specc(&["compile", &example("phi1.spec"), "--emit", "svg"]).status.code(), Some(2));
 }
@@ -122,13 +132,24 @@ fn emitters_write_dot_hoa_and_text() {
     let spec = &written["specs"][0];
     assert_eq!(spec["alphabet"], "realisable");
     assert_eq!(spec["exclusions"].as_array().unwrap().len(), 18, "{}", spec["exclusions"]);
-    assert_eq!(spec["automaton"]["states"].as_array().unwrap().len(), 48, "phi1 has 48 states over the realisable alphabet");
+    assert_eq!(
+        spec["automaton"]["states"].as_array().unwrap().len(),
+        48,
+        "phi1 has 48 states over the realisable alphabet"
+    );
     let o = specc(&["compile", &example("phi1.spec"), "--alphabet", "independent", "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0));
     let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let spec = &written["specs"][0];
-    assert_eq!((spec["alphabet"].as_str(), spec["exclusions"].as_array().map(Vec::len)), (Some("independent"), Some(0)));
-    assert_eq!(spec["automaton"]["states"].as_array().unwrap().len(), 98, "phi1 has 98 states over independent propositions");
+    assert_eq!(
+        (spec["alphabet"].as_str(), spec["exclusions"].as_array().map(Vec::len)),
+        (Some("independent"), Some(0))
+    );
+    assert_eq!(
+        spec["automaton"]["states"].as_array().unwrap().len(),
+        98,
+        "phi1 has 98 states over independent propositions"
+    );
     let bad = specc(&["compile", &example("phi1.spec"), "--alphabet", "geometric"]);
     assert_eq!(bad.status.code(), Some(2), "an unknown alphabet is a malformed command line");
     assert!(dot.contains("realisable alphabet") && hoa.contains("realisable alphabet"));
@@ -162,7 +183,10 @@ fn monitor_reports_verdict_robustness_weight_and_steps() {
 /// the examples raise none.
 #[test]
 fn warnings_say_where_and_leave_the_exit_status() {
-    let p = temp("empty.spec", "state x\npred nowhere = x in [0, 1] & x in [2, 3]\nspec s = F nowhere\nspec t = G !nowhere\n");
+    let p = temp(
+        "empty.spec",
+        "state x\npred nowhere = x in [0, 1] & x in [2, 3]\nspec s = F nowhere\nspec t = G !nowhere\n",
+    );
     let o = specc(&["compile", p.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -199,9 +223,16 @@ fn explain_reads_the_run_by_name() {
 fn the_readme_commands_run_as_written() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-    let block = readme.split("## What it does").nth(1).and_then(|r| r.split("```sh\n").nth(1)).and_then(|r| r.split("```").next());
-    let commands: Vec<&str> =
-        block.expect("README has a sh block under What it does").lines().map(|l| l.split(" # ").next().unwrap().trim()).collect();
+    let block = readme
+        .split("## What it does")
+        .nth(1)
+        .and_then(|r| r.split("```sh\n").nth(1))
+        .and_then(|r| r.split("```").next());
+    let commands: Vec<&str> = block
+        .expect("README has a sh block under What it does")
+        .lines()
+        .map(|l| l.split(" # ").next().unwrap().trim())
+        .collect();
     assert!(commands.len() >= 10 && commands.iter().all(|c| c.starts_with("specc ")), "{commands:?}");
     let dir = std::env::temp_dir().join(format!("specc-readme-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -261,14 +292,20 @@ fn untimed(line: &str) -> String {
         let next = words.get(i + 1).copied().unwrap_or("");
         next.starts_with("ms") || (i > 0 && words[i - 1] == "(max") || (words[i].ends_with('x') && next == "real")
     };
-    words.iter().enumerate().map(|(i, w)| if timed(i) { "#".to_string() } else { w.to_string() }).collect::<Vec<_>>().join(" ")
+    words
+        .iter()
+        .enumerate()
+        .map(|(i, w)| if timed(i) { "#".to_string() } else { w.to_string() })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// Whether `text` names a predicate by its index (`p3`, `!p10`) rather than its words.
 fn mentions_an_index(text: &str) -> bool {
     let b = text.as_bytes();
-    (0..b.len().saturating_sub(1))
-        .any(|i| b[i] == b'p' && b[i + 1].is_ascii_digit() && (i == 0 || !b[i - 1].is_ascii_alphanumeric() && b[i - 1] != b'_'))
+    (0..b.len().saturating_sub(1)).any(|i| {
+        b[i] == b'p' && b[i + 1].is_ascii_digit() && (i == 0 || !b[i - 1].is_ascii_alphanumeric() && b[i - 1] != b'_')
+    })
 }
 
 #[test]
@@ -350,7 +387,9 @@ fn bench_quick_json_holds_every_cell_of_both_tables() {
     for scene in ["phi1", "phi2"] {
         let c = cells
             .iter()
-            .find(|c| c["settings"] == "paper" && c["scene"] == scene && c["loop"] == "open" && c["method"] == "max-plus")
+            .find(|c| {
+                c["settings"] == "paper" && c["scene"] == scene && c["loop"] == "open" && c["method"] == "max-plus"
+            })
             .unwrap();
         assert!(c["t_star"].as_u64().is_some() && c["satisfied"] == true, "{c}");
     }
@@ -374,8 +413,21 @@ fn hostile_files_and_flags_are_refused_plainly() {
     let none = temp("none.spec", "state x\npred p = x > 0\n");
     let o = specc(&["monitor", none.to_str().unwrap(), "--trace", trace.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("has no spec to monitor"), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = specc(&["monitor", spec.to_str().unwrap(), "--trace", trace.to_str().unwrap(), "--semiring", "soft-max-plus", "--tau", "inf"]);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("has no spec to monitor"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = specc(&[
+        "monitor",
+        spec.to_str().unwrap(),
+        "--trace",
+        trace.to_str().unwrap(),
+        "--semiring",
+        "soft-max-plus",
+        "--tau",
+        "inf",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--tau a finite number"));
 }

@@ -52,7 +52,11 @@ fn damage_is_a_typed_error_with_its_place() {
         (damaged(r#""format":"specc-compiled/1","#, ""), "", "missing field `format`"),
         (damaged(r#""to":1}"#, r#""to":4000}"#), "specs[0].automaton.transitions[", "state 4000 does not exist"),
         (damaged(r#""from":0,"#, r#""from":-1,"#), "specs[0].automaton.transitions[0].from", "expected a state index"),
-        (damaged(r#""guard":[["#, r#""guard":[[77,"#), "specs[0].automaton.transitions[0].guard[0][0]", "names predicate p77"),
+        (
+            damaged(r#""guard":[["#, r#""guard":[[77,"#),
+            "specs[0].automaton.transitions[0].guard[0][0]",
+            "names predicate p77",
+        ),
         (damaged(r#""initial":0"#, r#""initial":"zero""#), "specs[0].automaton.initial", "expected a state index"),
         (damaged(r#"["var",0]"#, r#"["var",9]"#), "specs[0].predicates[0].expr", "state component 9 does not exist"),
         (damaged(r#"["var",0]"#, r#"["pow",0]"#), "specs[0].predicates[0].expr", "unknown expression tag `pow`"),
@@ -90,7 +94,8 @@ fn round_trips(source: &str, check: &CheckOptions, trace: &[f64]) {
 
 /// Arithmetic over state components x and y, as the spec language writes it.
 fn arith() -> impl Strategy<Value = String> {
-    let leaf = prop_oneof![Just("x".to_string()), Just("y".to_string()), (-3.0f64..3.0).prop_map(|c| format!("{c:.3}"))];
+    let leaf =
+        prop_oneof![Just("x".to_string()), Just("y".to_string()), (-3.0f64..3.0).prop_map(|c| format!("{c:.3}"))];
     leaf.prop_recursive(5, 24, 3, |inner| {
         prop_oneof![
             (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("({a} + {b})")),

@@ -28,7 +28,10 @@ fn every_ltlf_case_has_the_minimal_state_count_and_the_labelled_verdicts() {
         let spec = &specs[0];
         let want = case["min_states_eps_dontcare_trim"].as_u64().unwrap().max(1) as usize;
         if spec.automaton.num_states() != want {
-            failures.push(format!("{id}: `{formula}` has {} states, MONA's minimum is {want}", spec.automaton.num_states()));
+            failures.push(format!(
+                "{id}: `{formula}` has {} states, MONA's minimum is {want}",
+                spec.automaton.num_states()
+            ));
         }
         for t in case["traces"].as_array().unwrap() {
             traces += 1;

@@ -58,7 +58,8 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
         let ys: Vec<f64> = case["signal"]["y"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         let n = xs.len();
         assert_eq!(n as u64, case["length"].as_u64().unwrap());
-        let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| (0..n).map(|t| p.mu.eval(&[xs[t], ys[t]])).collect()).collect();
+        let mu: Vec<Vec<f64>> =
+            spec.predicates.iter().map(|p| (0..n).map(|t| p.mu.eval(&[xs[t], ys[t]])).collect()).collect();
         let rho = specc::monitor::robustness(&nnf, &mu, n);
         let want0 = number(&case["robustness"]);
         if !same(rho[0], want0) {
@@ -81,7 +82,9 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
         let accepted = case["accepted"].as_bool().unwrap();
         for (alphabet, automaton) in [("independent", &spec.automaton), ("realisable", &realisable.automaton)] {
             if automaton.accepts(&letters) != accepted {
-                failures.push(format!("{id}: `{formula}`: {alphabet} automaton verdict differs from accepted = {accepted}"));
+                failures.push(format!(
+                    "{id}: `{formula}`: {alphabet} automaton verdict differs from accepted = {accepted}"
+                ));
             }
         }
         let want_states = case["automaton"]["min_states_eps_dontcare_trim"].as_u64().unwrap().max(1) as usize;
@@ -89,7 +92,10 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
             failures.push(format!("{id}: `{formula}`: {} states, minimum {want_states}", spec.automaton.num_states()));
         }
         if realisable.automaton.num_states() > want_states {
-            failures.push(format!("{id}: `{formula}`: realisable {} states, more than {want_states}", realisable.automaton.num_states()));
+            failures.push(format!(
+                "{id}: `{formula}`: realisable {} states, more than {want_states}",
+                realisable.automaton.num_states()
+            ));
         }
         if realisable.automaton.num_states() < want_states {
             fewer += 1;

@@ -75,7 +75,10 @@ fn every_bad_input_renders_a_diagnostic() {
             source.to_string()
         };
         let rendered = render(name, &source);
-        assert!(rendered.contains(&format!("gallery/{name}.spec:")), "{name}: the location reads FILE:LINE:COLUMN:\n{rendered}");
+        assert!(
+            rendered.contains(&format!("gallery/{name}.spec:")),
+            "{name}: the location reads FILE:LINE:COLUMN:\n{rendered}"
+        );
         insta::assert_snapshot!(*name, rendered);
     }
 }

@@ -36,7 +36,8 @@ fn expr() -> impl Strategy<Value = String> {
     ];
     leaf.prop_recursive(3, 12, 2, |inner| {
         prop_oneof![
-            (inner.clone(), inner.clone(), prop::sample::select(vec!["+", "-", "*", "/"])).prop_map(|(a, b, op)| format!("{a} {op} {b}")),
+            (inner.clone(), inner.clone(), prop::sample::select(vec!["+", "-", "*", "/"]))
+                .prop_map(|(a, b, op)| format!("{a} {op} {b}")),
             inner.clone().prop_map(|a| format!("-{a}")),
             inner.clone().prop_map(|a| format!("({a})")),
             (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("max({a}, {b})")),
@@ -162,7 +163,10 @@ fn large_files_keep_every_span() {
     assert_eq!(file.items.len(), lines.len(), "one item a line");
     for item in &file.items {
         let text = &source[item.span().range()];
-        assert!(["state", "param", "pred", "spec"].iter().any(|k| text.starts_with(k)), "an item's span starts at its keyword: {text:?}");
+        assert!(
+            ["state", "param", "pred", "spec"].iter().any(|k| text.starts_with(k)),
+            "an item's span starts at its keyword: {text:?}"
+        );
         if let specc::syntax::ast::Item::Pred { name, .. } | specc::syntax::ast::Item::Spec { name, .. } = item {
             assert_eq!(&source[name.span.range()], name.text, "a name's span holds the name");
         }
@@ -190,7 +194,8 @@ fn large_files_report_errors_where_they_are() {
 /// `check_str` of a large file, which checks the first piece while the rest parses,
 /// against `check` of the whole parsed file: programs alike, or the same errors.
 fn checked_both_ways(source: &str, options: &CheckOptions) -> (Result<String, CheckError>, Result<String, CheckError>) {
-    let whole = check(&parse(source, Limits::default()).expect("the file parses"), source, options).map(|p| format!("{p:?}"));
+    let whole =
+        check(&parse(source, Limits::default()).expect("the file parses"), source, options).map(|p| format!("{p:?}"));
     let pieces = match specc::check_str(source, options) {
         Ok(p) => Ok(format!("{p:?}")),
         Err(e) => Err(e.check_error().cloned().unwrap_or_else(|| panic!("not a check error: {e}"))),

@@ -116,14 +116,22 @@ fn with_scene(toml: String) -> Vec<(&'static str, String)> {
 
 #[test]
 fn a_doubling_pred_chain_meets_the_expanded_size_limit() {
-    let text = "state x\npred p0 = x > 0\n".to_string() + &lines(29, |i| format!("pred p{} = p{i} & p{i}", i + 1)) + "spec s = F p29\n";
+    let text = "state x\npred p0 = x > 0\n".to_string()
+        + &lines(29, |i| format!("pred p{} = p{i} & p{i}", i + 1))
+        + "spec s = F p29\n";
     case("pred_chain_30", &[("chain.spec", text)], &["check", "chain.spec"]);
 }
 
 #[test]
 fn a_doubling_def_chain_meets_the_limit_in_monitor_too() {
-    let text = "state x\ndef d0 = x\n".to_string() + &lines(63, |i| format!("def d{} = d{i} + d{i}", i + 1)) + "spec s = F d63 > 0\n";
-    case("def_chain_64", &[("chain.spec", text), ("trace.csv", "x\n1\n".into())], &["monitor", "chain.spec", "--trace", "trace.csv"]);
+    let text = "state x\ndef d0 = x\n".to_string()
+        + &lines(63, |i| format!("def d{} = d{i} + d{i}", i + 1))
+        + "spec s = F d63 > 0\n";
+    case(
+        "def_chain_64",
+        &[("chain.spec", text), ("trace.csv", "x\n1\n".into())],
+        &["monitor", "chain.spec", "--trace", "trace.csv"],
+    );
 }
 
 #[test]
@@ -138,15 +146,22 @@ fn a_long_spec_chain_meets_the_limit_in_linear_time() {
 fn sixty_four_independent_eventualities_meet_a_limit_and_write_nothing() {
     let state = (0..64).map(|i| format!("v{i}")).collect::<Vec<_>>().join(", ");
     let spec = (0..64).map(|i| format!("F v{i} > 0")).collect::<Vec<_>>().join(" & ");
-    let (dir, _) =
-        case("sixty_four_f", &[("many.spec", format!("state {state}\nspec s = {spec}\n"))], &["compile", "many.spec", "-o", "many.json"]);
+    let (dir, _) = case(
+        "sixty_four_f",
+        &[("many.spec", format!("state {state}\nspec s = {spec}\n"))],
+        &["compile", "many.spec", "-o", "many.json"],
+    );
     assert!(!dir.join("many.json").exists(), "a refused compile leaves no output behind");
 }
 
 #[test]
 fn a_billion_step_window_at_the_largest_state_limit_meets_a_limit() {
     let text = "state x\nspec s = F[0,1073741824] x > 0\n".to_string();
-    case("billion_window", &[("wide.spec", text)], &["compile", "wide.spec", "--max-states", "18446744073709551615", "-o", "wide.json"]);
+    case(
+        "billion_window",
+        &[("wide.spec", text)],
+        &["compile", "wide.spec", "--max-states", "18446744073709551615", "-o", "wide.json"],
+    );
 }
 
 #[test]
@@ -154,7 +169,8 @@ fn an_output_past_its_limit_is_refused_and_not_written() {
     let state = (0..6).map(|i| format!("v{i}")).collect::<Vec<_>>().join(", ");
     let pairs = (0..3).map(|i| format!("(v{} > 0 & X v{} > 0)", 2 * i, 2 * i + 1)).collect::<Vec<_>>().join(" | ");
     let files = [("pairs.spec", format!("state {state}\nspec s = F[0,6]({pairs})\n"))];
-    let (dir, _) = case("output_limit", &files, &["compile", "pairs.spec", "-o", "pairs.json", "--max-output-bytes", "2000"]);
+    let (dir, _) =
+        case("output_limit", &files, &["compile", "pairs.spec", "-o", "pairs.json", "--max-output-bytes", "2000"]);
     assert!(!dir.join("pairs.json").exists(), "a refused output is not written");
 }
 
@@ -193,7 +209,11 @@ fn a_predicate_with_no_value_is_an_error_in_plan() {
 #[test]
 fn an_infinite_tau_is_refused() {
     let files = [("reach.spec", SCENE.to_string()), ("trace.csv", "x,y\n1,1\n".into())];
-    case("tau_inf", &files, &["monitor", "reach.spec", "--trace", "trace.csv", "--semiring", "soft-max-plus", "--tau", "inf"]);
+    case(
+        "tau_inf",
+        &files,
+        &["monitor", "reach.spec", "--trace", "trace.csv", "--semiring", "soft-max-plus", "--tau", "inf"],
+    );
 }
 
 #[test]
@@ -213,7 +233,11 @@ fn a_ten_million_step_horizon_is_refused_before_allocating() {
 
 #[test]
 fn an_mpc_horizon_of_zero_is_refused_at_mpc_not_plan() {
-    case("mpc_horizon_zero", &with_scene(scenario(&[("mpc.horizon", "0"), ("mpc.steps", "10")])), &["mpc", "scene.toml"]);
+    case(
+        "mpc_horizon_zero",
+        &with_scene(scenario(&[("mpc.horizon", "0"), ("mpc.steps", "10")])),
+        &["mpc", "scene.toml"],
+    );
 }
 
 #[test]
@@ -237,7 +261,8 @@ fn a_file_without_a_spec_says_so() {
 
 #[test]
 fn compile_refuses_to_write_over_its_input() {
-    let (dir, _) = case("compile_over_input", &[("self.spec", SCENE.to_string())], &["compile", "self.spec", "-o", "self.spec"]);
+    let (dir, _) =
+        case("compile_over_input", &[("self.spec", SCENE.to_string())], &["compile", "self.spec", "-o", "self.spec"]);
     assert_eq!(std::fs::read_to_string(dir.join("self.spec")).expect("the input is still there"), SCENE);
 }
 

@@ -31,7 +31,11 @@ fn phi1_and_phi2_open_loop_plans_are_accepted_with_nonnegative_robustness() {
         let t = &j["trajectory"];
         assert_eq!(t["states"].as_array().unwrap().len(), horizon + 1, "{scene}: x_0 .. x_H as rows");
         assert_eq!(t["controls"].as_array().unwrap().len(), horizon);
-        assert_eq!(t["state"].as_array().unwrap().len(), t["states"][0].as_array().unwrap().len(), "{scene}: a name per column");
+        assert_eq!(
+            t["state"].as_array().unwrap().len(),
+            t["states"][0].as_array().unwrap().len(),
+            "{scene}: a name per column"
+        );
         assert_eq!(t["controls"][0][1], j["controls"][1], "{scene}: the rows are the flat controls");
     }
 }
@@ -105,7 +109,13 @@ fn mpc_reports_the_closed_loop_and_writes_csv_and_svg() {
         assert!(svg.contains(&format!(">{region}</text>")), "the picture draws {region}");
     }
     // The trajectory file is a trace `specc monitor` reads, and it agrees.
-    let m = json(&specc(&["monitor", &example("phi1.spec"), "--trace", out.join("trajectory.csv").to_str().unwrap(), "--json"]));
+    let m = json(&specc(&[
+        "monitor",
+        &example("phi1.spec"),
+        "--trace",
+        out.join("trajectory.csv").to_str().unwrap(),
+        "--json",
+    ]));
     assert_eq!(m["accepted"], j["satisfied"]);
     assert_eq!(m["robustness"], j["robustness"]);
 }
@@ -114,16 +124,22 @@ fn mpc_reports_the_closed_loop_and_writes_csv_and_svg() {
 /// drifting on with its last control; `satisfied = "continue"` solves every step.
 #[test]
 fn a_satisfied_closed_loop_holds_at_rest() {
-    for (scene, [x0, x1, y0, y1]) in [("phi1-mpc.toml", [0.8, 1.2, 0.8, 1.2]), ("phi2-mpc.toml", [-1.0, -0.7, -0.2, 0.5])] {
+    for (scene, [x0, x1, y0, y1]) in
+        [("phi1-mpc.toml", [0.8, 1.2, 0.8, 1.2]), ("phi2-mpc.toml", [-1.0, -0.7, -0.2, 0.5])]
+    {
         let j = json(&specc(&["mpc", &example(scene), "--json"]));
         assert_eq!((j["satisfied"].as_bool(), j["satisfied_then"].as_str()), (Some(true), Some("hold")), "{scene}");
         assert!(j["held_steps"].as_u64().unwrap() > 0, "{scene}");
         let states = j["trajectory"]["states"].as_array().unwrap();
         let last = &states[states.len() - 1];
         let (x, y) = (last[0].as_f64().unwrap(), last[1].as_f64().unwrap());
-        assert!(x0 <= x && x <= x1 && y0 <= y && y <= y1, "{scene}: ends in the last region it had to reach, at ({x}, {y})");
+        assert!(
+            x0 <= x && x <= x1 && y0 <= y && y <= y1,
+            "{scene}: ends in the last region it had to reach, at ({x}, {y})"
+        );
     }
-    let text = std::fs::read_to_string(example("phi1-mpc.toml")).unwrap().replace("[mpc]", "[mpc]\nsatisfied = \"continue\"");
+    let text =
+        std::fs::read_to_string(example("phi1-mpc.toml")).unwrap().replace("[mpc]", "[mpc]\nsatisfied = \"continue\"");
     let p = std::env::temp_dir().join(format!("specc-continue-{}.toml", std::process::id()));
     std::fs::write(&p, text.replace("\"phi1.spec\"", &format!("{:?}", example("phi1.spec")))).unwrap();
     let j = json(&specc(&["mpc", p.to_str().unwrap(), "--json"]));
@@ -199,7 +215,9 @@ fn bad_scenarios_name_the_key_and_line() {
 fn phi2_is_satisfied_from_seeded_noise_starts() {
     let dir = std::env::temp_dir().join(format!("specc-noise-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let base = std::fs::read_to_string(example("phi2.toml")).unwrap().replace("\"phi2.spec\"", &format!("{:?}", example("phi2.spec")));
+    let base = std::fs::read_to_string(example("phi2.toml"))
+        .unwrap()
+        .replace("\"phi2.spec\"", &format!("{:?}", example("phi2.spec")));
     let mut satisfied = 0;
     for seed in 0..10 {
         let p = dir.join(format!("seed{seed}.toml"));
@@ -241,10 +259,18 @@ fn the_patrol_between_two_boxes_needs_the_realisable_alphabet() {
     assert!(real["robustness"].as_f64().unwrap() >= 0.0);
     let independent = json(&specc(&["plan", &scenario, "--json", "--alphabet", "independent"]));
     assert_eq!(independent["satisfied"], false, "{independent}");
-    assert!((independent["weight"].as_f64().unwrap() + 1.6).abs() < 1e-6, "parked at the gap: {}", independent["weight"]);
+    assert!(
+        (independent["weight"].as_f64().unwrap() + 1.6).abs() < 1e-6,
+        "parked at the gap: {}",
+        independent["weight"]
+    );
     // The portfolio's guided start follows a path of realisable transitions instead.
     let many = dir.join("portfolio.toml");
-    std::fs::write(&many, std::fs::read_to_string(dir.join("patrol.toml")).unwrap().replace("starts = 1", "starts = 4")).unwrap();
+    std::fs::write(
+        &many,
+        std::fs::read_to_string(dir.join("patrol.toml")).unwrap().replace("starts = 1", "starts = 4"),
+    )
+    .unwrap();
     let guided = json(&specc(&["plan", many.to_str().unwrap(), "--json", "--alphabet", "independent"]));
     assert_eq!((guided["satisfied"].as_bool(), guided["start"].as_str()), (Some(true), Some("guided 0")), "{guided}");
 }
@@ -288,7 +314,8 @@ fn a_sweep_plans_every_start_of_the_grid_and_maps_it() {
     ]);
     let j = json(&o);
     assert_eq!((j["points"].as_u64(), j["satisfied"].as_u64()), (Some(9), Some(8)), "{j}");
-    let centre = j["results"].as_array().unwrap().iter().find(|p| p["x0"] == serde_json::json!([0.0, 0.0])).expect("the centre");
+    let centre =
+        j["results"].as_array().unwrap().iter().find(|p| p["x0"] == serde_json::json!([0.0, 0.0])).expect("the centre");
     assert_eq!(centre["satisfied"], false);
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
     assert_eq!(svg.matches("#d73027").count(), 1, "one red start");

@@ -69,28 +69,40 @@ pub(crate) fn trajectories<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>, names: &[
         return Err(PyValueError::new_err("the spec reads no state component, so it has no trajectories to weigh"));
     }
     if steps == 0 {
-        return Err(PyValueError::new_err(format!("states hold no time step (shape {shape:?}); a trajectory has T >= 1 rows")));
+        return Err(PyValueError::new_err(format!(
+            "states hold no time step (shape {shape:?}); a trajectory has T >= 1 rows"
+        )));
     }
-    let data =
-        array.as_slice().map_err(|_| PyValueError::new_err("states must be a C-contiguous float64 array (numpy.ascontiguousarray)"))?;
+    let data = array
+        .as_slice()
+        .map_err(|_| PyValueError::new_err("states must be a C-contiguous float64 array (numpy.ascontiguousarray)"))?;
     if let Some(at) = data.iter().position(|v| !v.is_finite()) {
         let (k, t) = (at % dim.max(1), at / dim.max(1));
         let place = match batch {
             Some(_) => format!("[{}, {}, {k}]", t / steps, t % steps),
             None => format!("[{t}, {k}]"),
         };
-        return Err(PyValueError::new_err(format!("states{place} ({}) is {}: every state value must be finite", names[k], data[at])));
+        return Err(PyValueError::new_err(format!(
+            "states{place} ({}) is {}: every state value must be finite",
+            names[k], data[at]
+        )));
     }
     Ok(Trajectories { data, batch, steps, dim })
 }
 
 /// Checks a single state or weight vector's length and values.
-pub(crate) fn vector<'a>(array: &'a PyReadonlyArrayDyn<'_, f64>, what: &str, len: usize, finite: bool) -> PyResult<&'a [f64]> {
+pub(crate) fn vector<'a>(
+    array: &'a PyReadonlyArrayDyn<'_, f64>,
+    what: &str,
+    len: usize,
+    finite: bool,
+) -> PyResult<&'a [f64]> {
     let shape = array.shape();
     if shape != [len] {
         return Err(PyValueError::new_err(format!("{what} must have shape ({len},); got shape {shape:?}")));
     }
-    let data = array.as_slice().map_err(|_| PyValueError::new_err(format!("{what} must be a contiguous float64 array")))?;
+    let data =
+        array.as_slice().map_err(|_| PyValueError::new_err(format!("{what} must be a contiguous float64 array")))?;
     if finite {
         if let Some(at) = data.iter().position(|v| !v.is_finite()) {
             return Err(PyValueError::new_err(format!("{what}[{at}] is {}: every value must be finite", data[at])));

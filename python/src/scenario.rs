@@ -18,12 +18,17 @@ fn raise(e: ScenarioError) -> PyErr {
     }
 }
 
-fn resolve(path: Option<&str>, document: Option<&str>, base: &str, alphabet: Option<Alphabet>) -> Result<Setup, ScenarioError> {
+fn resolve(
+    path: Option<&str>,
+    document: Option<&str>,
+    base: &str,
+    alphabet: Option<Alphabet>,
+) -> Result<Setup, ScenarioError> {
     match (path, document) {
         (Some(path), _) => scenario::setup(Path::new(path), alphabet),
         (None, Some(text)) => {
-            let mut parsed: Scenario =
-                serde_json::from_str(text).map_err(|e| ScenarioError::message(format!("error[E0601]: scenario dict: {e}")))?;
+            let mut parsed: Scenario = serde_json::from_str(text)
+                .map_err(|e| ScenarioError::message(format!("error[E0601]: scenario dict: {e}")))?;
             if let Some(a) = alphabet {
                 parsed.objective.alphabet = Some(a.name().to_string());
             }

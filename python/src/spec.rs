@@ -51,7 +51,12 @@ fn spec_error(message: String) -> PyErr {
 
 /// Parses, checks and compiles every spec of `source` (named `file_name` in messages).
 /// Returns the specs with the file's warnings, rendered.
-fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphabet: Alphabet) -> Result<(Vec<Inner>, Vec<String>), String> {
+fn compile_all(
+    source: &str,
+    file_name: &str,
+    params: Vec<(String, f64)>,
+    alphabet: Alphabet,
+) -> Result<(Vec<Inner>, Vec<String>), String> {
     let check = CheckOptions { params: params.clone(), ..CheckOptions::default() };
     let render = |e: specc::Error| e.render(file_name, source);
     let program = specc::check_str(source, &check).map_err(render)?;
@@ -65,7 +70,8 @@ fn compile_all(source: &str, file_name: &str, params: Vec<(String, f64)>, alphab
         .flat_map(|(checked, c)| specc::automaton::warnings(&program, checked, c))
         .filter(|d| seen.insert((d.code, d.primary.span)))
         .collect();
-    let rendered = if warnings.is_empty() { Vec::new() } else { vec![specc::syntax::render(file_name, source, &warnings)] };
+    let rendered =
+        if warnings.is_empty() { Vec::new() } else { vec![specc::syntax::render(file_name, source, &warnings)] };
     let origin = Origin { file_name: file_name.to_string(), source: source.to_string(), params };
     let specs = program
         .specs
@@ -118,7 +124,11 @@ pub(crate) fn load_json(py: Python<'_>, text: &str) -> PyResult<Vec<Spec>> {
 /// Unpickles a spec: its compiled JSON, and the source it came from when there was one.
 #[pyfunction]
 #[pyo3(signature = (json, origin = None))]
-pub(crate) fn restore(py: Python<'_>, json: &str, origin: Option<(String, String, Vec<(String, f64)>)>) -> PyResult<Spec> {
+pub(crate) fn restore(
+    py: Python<'_>,
+    json: &str,
+    origin: Option<(String, String, Vec<(String, f64)>)>,
+) -> PyResult<Spec> {
     let mut specs = load_json(py, json)?;
     if specs.len() != 1 {
         return Err(spec_error(format!("a pickled spec holds one spec, not {}", specs.len())));
@@ -127,7 +137,9 @@ pub(crate) fn restore(py: Python<'_>, json: &str, origin: Option<(String, String
     let Some((file_name, source, params)) = origin else { return Ok(wrap(loaded(compiled))) };
     let origin = Origin { file_name, source, params };
     let check = CheckOptions { params: origin.params.clone(), ..CheckOptions::default() };
-    let program = py.detach(|| specc::check_str(&origin.source, &check)).map_err(|e| spec_error(format!("pickled source: {e}")))?;
+    let program = py
+        .detach(|| specc::check_str(&origin.source, &check))
+        .map_err(|e| spec_error(format!("pickled source: {e}")))?;
     let formula = program.specs.iter().find(|s| s.name == compiled.name).map(|s| s.nnf());
     Ok(wrap(Inner { compiled, formula, origin: Some(origin), operators: Mutex::default() }))
 }
@@ -204,7 +216,8 @@ impl Inner {
 
     fn robustness(&self, formula: &Nnf, xs: &[f64]) -> f64 {
         let dim = self.compiled.state.len().max(1);
-        let mu: Vec<Vec<f64>> = self.compiled.predicates.iter().map(|p| xs.chunks(dim).map(|x| p.mu.eval(x)).collect()).collect();
+        let mu: Vec<Vec<f64>> =
+            self.compiled.predicates.iter().map(|p| xs.chunks(dim).map(|x| p.mu.eval(x)).collect()).collect();
         if mu.iter().flatten().any(|v| v.is_nan()) {
             return f64::NAN; // no robustness: `defined` says where
         }
@@ -215,7 +228,11 @@ impl Inner {
 /// Runs `each` on every trajectory of `t` in parallel, results in order. A single
 /// trajectory runs on the calling thread: handing it to a pool costs a wake-up, which
 /// is more than weighing it.
-fn per_trajectory<T: Send>(t: &Trajectories, threads: Option<usize>, each: impl Fn(&[f64]) -> T + Sync + Send) -> PyResult<Vec<T>> {
+fn per_trajectory<T: Send>(
+    t: &Trajectories,
+    threads: Option<usize>,
+    each: impl Fn(&[f64]) -> T + Sync + Send,
+) -> PyResult<Vec<T>> {
     if t.batch.is_none() {
         return Ok(vec![each(t.data)]);
     }
@@ -315,7 +332,10 @@ impl Spec {
                 return Ok(vec![op.weight(&q0, t.data, &mut op.workspace())]);
             }
             on_threads(threads, || {
-                t.data.par_chunks(t.len()).map_init(|| op.workspace(), |ws, xs| op.weight(&q0, xs, ws)).collect::<Vec<f64>>()
+                t.data
+                    .par_chunks(t.len())
+                    .map_init(|| op.workspace(), |ws, xs| op.weight(&q0, xs, ws))
+                    .collect::<Vec<f64>>()
             })
         })?;
         defined(&self.inner.compiled, &weights, &t)?;
@@ -353,13 +373,20 @@ impl Spec {
             })
         })?;
         defined(&self.inner.compiled, &weights, &t)?;
-        let grad = ArrayD::from_shape_vec(IxDyn(&t.shape()), grad).expect("the gradient has the states' shape").into_pyarray(py);
+        let grad = ArrayD::from_shape_vec(IxDyn(&t.shape()), grad)
+            .expect("the gradient has the states' shape")
+            .into_pyarray(py);
         PyTuple::new(py, [scalar_or_batch(py, weights, t.batch.is_some())?, grad.into_any()])
     }
 
     /// The automaton's verdict on each trajectory (a predicate holds where mu >= 0).
     #[pyo3(signature = (states, threads = None))]
-    fn accepts<'py>(&self, py: Python<'py>, states: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyAny>> {
+    fn accepts<'py>(
+        &self,
+        py: Python<'py>,
+        states: &Bound<'py, PyAny>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let states = float_array(states, "states")?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
         let inner = &*self.inner;
@@ -373,7 +400,12 @@ impl Spec {
 
     /// STL robustness at time 0 of each trajectory (the monitor, rtamt's semantics).
     #[pyo3(signature = (states, threads = None))]
-    fn robustness<'py>(&self, py: Python<'py>, states: &Bound<'py, PyAny>, threads: Option<usize>) -> PyResult<Bound<'py, PyAny>> {
+    fn robustness<'py>(
+        &self,
+        py: Python<'py>,
+        states: &Bound<'py, PyAny>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let formula = self.inner.formula.as_ref().ok_or_else(|| {
             PyValueError::new_err(format!(
                 "spec {} was loaded from compiled JSON, which holds the automaton and not the formula: compile it from source for robustness",
@@ -390,7 +422,13 @@ impl Spec {
 
     /// The weight vector before any step: one at the initial state, zero elsewhere.
     #[pyo3(signature = (semiring = "max-plus", tau = 0.05, margin = 0.0))]
-    fn start<'py>(&self, py: Python<'py>, semiring: &str, tau: f64, margin: f64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn start<'py>(
+        &self,
+        py: Python<'py>,
+        semiring: &str,
+        tau: f64,
+        margin: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let op = self.inner.operator(self::semiring(semiring, tau, margin)?, tau, margin);
         Ok(PyArray1::from_vec(py, op.initial_weights()))
     }
@@ -435,7 +473,9 @@ impl Spec {
                 None => Err(spec_error(format!("the document has no spec `{wanted}` (it has {})", names.join(", ")))),
             },
             None if specs.len() == 1 => Ok(specs.remove(0)),
-            None => Err(spec_error(format!("the document holds {} specs ({}); pass name=", specs.len(), names.join(", ")))),
+            None => {
+                Err(spec_error(format!("the document holds {} specs ({}); pass name=", specs.len(), names.join(", "))))
+            }
         }
     }
 

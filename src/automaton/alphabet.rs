@@ -163,7 +163,9 @@ impl Oracle<'_> {
         for l in cube {
             match (&self.shapes[l.var as usize], l.positive) {
                 (Shape::HalfSpace(f), true) => regions.half_spaces.push(f.clone()),
-                (Shape::HalfSpace(f), false) => regions.half_spaces.push(Affine { a: f.a.iter().map(|a| -a).collect(), b: -f.b }),
+                (Shape::HalfSpace(f), false) => {
+                    regions.half_spaces.push(Affine { a: f.a.iter().map(|a| -a).collect(), b: -f.b })
+                }
                 (Shape::Ball { rows, radius, inside }, positive) => {
                     let ball = Ball { rows: rows.clone(), radius: *radius };
                     if *inside == positive {

@@ -28,7 +28,8 @@ fn transition_diagrams(dd: &mut Dd, a: &Automaton, sink: u32) -> Result<Vec<Node
         let b = guard_bdd(dd, &g.cover)?;
         let current = out[from.index()];
         let target = to.0;
-        out[from.index()] = dd.apply(b, current, &mut HashMap::default(), &mut |bit, old| Ok(if bit == 1 { target } else { old }))?;
+        out[from.index()] =
+            dd.apply(b, current, &mut HashMap::default(), &mut |bit, old| Ok(if bit == 1 { target } else { old }))?;
     }
     if outside != NodeId::FALSE {
         let mut memo = HashMap::default();
@@ -91,7 +92,8 @@ pub fn minimal_size(a: &Automaton) -> usize {
         let mut ts = t.clone();
         ts.insert(0, t[0]);
         let mut memo = HashMap::default();
-        let shifted: Vec<NodeId> = ts.iter().map(|&d| dd.map_leaves(d, &mut memo, &|s| s + 1).expect("within the node limit")).collect();
+        let shifted: Vec<NodeId> =
+            ts.iter().map(|&d| dd.map_leaves(d, &mut memo, &|s| s + 1).expect("within the node limit")).collect();
         accepting.insert(0, initial_accepts);
         let Ok(q) = minimize::minimize(&mut dd, &shifted, &accepting) else { return n };
         let classes = ClassGraph::new(&dd, &q);

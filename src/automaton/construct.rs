@@ -88,7 +88,8 @@ impl Builder<'_> {
             Term::And(parts) | Term::Or(parts) => {
                 let conj = matches!(self.terms.get(t), Term::And(_));
                 let expanded = parts.iter().map(|&p| self.expand(p)).collect::<Result<Vec<NodeId>, _>>()?;
-                fold_balanced(&expanded, &mut |a, b| self.combine(a, b, conj))?.expect("a junction has two or more parts")
+                fold_balanced(&expanded, &mut |a, b| self.combine(a, b, conj))?
+                    .expect("a junction has two or more parts")
             }
             Term::Until(w, l, r) => {
                 let u = self.unfold_until(w, l, r);
@@ -160,7 +161,12 @@ impl Builder<'_> {
 /// `absent` (a 0/1 diagram) lead to the rejecting sink: the states reachable only
 /// through them are never made, and two states that differ only on them get equal
 /// diagrams, so minimisation is over the remaining alphabet.
-pub fn construct(dd: &mut Dd, formula: &Nnf, absent: NodeId, options: &CompileOptions) -> Result<Dfa, ConstructionLimit> {
+pub fn construct(
+    dd: &mut Dd,
+    formula: &Nnf,
+    absent: NodeId,
+    options: &CompileOptions,
+) -> Result<Dfa, ConstructionLimit> {
     let (max_states, max_transitions) = (options.max_states, options.max_transitions);
     let mut b = Builder {
         dd,

@@ -39,7 +39,10 @@ pub fn guard_text(cubes: &[Cube]) -> String {
             if c.is_empty() {
                 "true".to_string()
             } else {
-                c.iter().map(|l| format!("{}p{}", if l.positive { "" } else { "!" }, l.var)).collect::<Vec<_>>().join(" & ")
+                c.iter()
+                    .map(|l| format!("{}p{}", if l.positive { "" } else { "!" }, l.var))
+                    .collect::<Vec<_>>()
+                    .join(" & ")
             }
         })
         .collect::<Vec<_>>()
@@ -90,8 +93,10 @@ pub fn spec_json(spec: &CompiledSpec) -> Value {
             })
         })
         .collect();
-    let names: Vec<Value> = spec.names.iter().map(|n| json!({"name": n.name, "product": cubes_json(&[product(n)])[0]})).collect();
-    let states: Vec<Value> = (0..a.num_states()).map(|s| json!({"id": s, "accepting": a.is_accepting(StateId::from_index(s))})).collect();
+    let names: Vec<Value> =
+        spec.names.iter().map(|n| json!({"name": n.name, "product": cubes_json(&[product(n)])[0]})).collect();
+    let states: Vec<Value> =
+        (0..a.num_states()).map(|s| json!({"id": s, "accepting": a.is_accepting(StateId::from_index(s))})).collect();
     let transitions: Vec<Value> = a
         .transitions()
         .into_iter()
@@ -211,7 +216,8 @@ pub fn to_text(spec: &CompiledSpec) -> String {
         let _ = writeln!(out, "  p{i}: {}    ({of}mu = {})", p.holds, p.mu.display(&spec.state));
     }
     for n in &spec.names {
-        let literals: Vec<String> = n.literals.iter().map(|&(i, positive)| format!("{}p{i}", if positive { "" } else { "!" })).collect();
+        let literals: Vec<String> =
+            n.literals.iter().map(|&(i, positive)| format!("{}p{i}", if positive { "" } else { "!" })).collect();
         let _ = writeln!(out, "  {} = {}", n.name, literals.join(" & "));
     }
     for e in a.exclusions() {
@@ -227,9 +233,20 @@ pub fn to_text(spec: &CompiledSpec) -> String {
         if a.is_accepting(id) {
             tags.push("accepting");
         }
-        let _ = writeln!(out, "state {s}{}", if tags.is_empty() { String::new() } else { format!(" [{}]", tags.join(", ")) });
+        let _ = writeln!(
+            out,
+            "state {s}{}",
+            if tags.is_empty() { String::new() } else { format!(" [{}]", tags.join(", ")) }
+        );
         for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
-            let _ = writeln!(out, "  -> {}  {}    (size {}, {} primes)", t.0, reader.guard(&g.cover), g.size(), g.primes.len());
+            let _ = writeln!(
+                out,
+                "  -> {}  {}    (size {}, {} primes)",
+                t.0,
+                reader.guard(&g.cover),
+                g.size(),
+                g.primes.len()
+            );
         }
     }
     out
@@ -277,7 +294,8 @@ pub fn to_dot(spec: &CompiledSpec) -> String {
     }
     let mut legend = String::new();
     for n in &spec.names {
-        let parts: Vec<String> = n.literals.iter().map(|&(i, positive)| reader.literal(Literal { var: i as u32, positive })).collect();
+        let parts: Vec<String> =
+            n.literals.iter().map(|&(i, positive)| reader.literal(Literal { var: i as u32, positive })).collect();
         legend.push_str(&format!("{} = {}\\l", escape(&n.name), escape(&parts.join(" & "))));
     }
     for (i, p) in spec.predicates.iter().enumerate() {
@@ -345,7 +363,10 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
                     if c.is_empty() {
                         "t".to_string()
                     } else {
-                        c.iter().map(|l| format!("{}{}", if l.positive { "" } else { "!" }, l.var)).collect::<Vec<_>>().join("&")
+                        c.iter()
+                            .map(|l| format!("{}{}", if l.positive { "" } else { "!" }, l.var))
+                            .collect::<Vec<_>>()
+                            .join("&")
                     }
                 })
                 .collect::<Vec<_>>()
@@ -379,9 +400,10 @@ mod tests {
 
     #[test]
     fn hoa_names_each_proposition_once() {
-        let mut spec = crate::compile_str("state x\nspec s = F (x in [0, 1])\n", &Default::default(), &Default::default())
-            .expect("a valid spec")
-            .remove(0);
+        let mut spec =
+            crate::compile_str("state x\nspec s = F (x in [0, 1])\n", &Default::default(), &Default::default())
+                .expect("a valid spec")
+                .remove(0);
         // Two more that print alike: a negated 1 and the constant -1.
         spec.predicates.push(Predicate::from_mu(Expr::Neg(Arc::new(Expr::constant(1.0))), "-(1)".into(), &spec.state));
         spec.predicates.push(Predicate::from_mu(Expr::constant(-1.0), "-1".into(), &spec.state));

@@ -192,7 +192,10 @@ impl Automaton {
 
     /// The successor of `s` on a letter, or `None` for the rejecting sink.
     pub fn step(&self, s: StateId, letter: &dyn Fn(usize) -> bool) -> Option<StateId> {
-        self.graph.edges(NodeIndex::new(s.index())).find(|e| e.weight().holds(letter)).map(|e| StateId::from_index(e.target().index()))
+        self.graph
+            .edges(NodeIndex::new(s.index()))
+            .find(|e| e.weight().holds(letter))
+            .map(|e| StateId::from_index(e.target().index()))
     }
 
     /// Whether the automaton accepts a trace of letters (`trace[t][i]` is p_i at t).
@@ -441,7 +444,12 @@ struct Letters {
 }
 
 impl Letters {
-    fn new(dd: &mut Dd, predicates: usize, alphabet: Alphabet, exclusions: Vec<Cube>) -> Result<Letters, NodeLimitExceeded> {
+    fn new(
+        dd: &mut Dd,
+        predicates: usize,
+        alphabet: Alphabet,
+        exclusions: Vec<Cube>,
+    ) -> Result<Letters, NodeLimitExceeded> {
         let cubes = exclusions.iter().map(|c| dd.cube(c)).collect::<Result<Vec<_>, _>>()?;
         let outside = dd::fold_balanced(&cubes, &mut |a, b| dd.or(a, b))?.unwrap_or(NodeId::FALSE);
         Ok(Letters { predicates, alphabet, exclusions, outside })
@@ -449,7 +457,12 @@ impl Letters {
 }
 
 /// Compiles a normal-form formula over `predicates` predicates.
-pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOptions, excluded: Vec<Cube>) -> Result<Automaton, Limit> {
+pub(crate) fn compile_nnf(
+    formula: &Nnf,
+    predicates: usize,
+    options: &CompileOptions,
+    excluded: Vec<Cube>,
+) -> Result<Automaton, Limit> {
     if predicates > options.max_predicates {
         return Err(Limit::Predicates { count: predicates, limit: options.max_predicates });
     }
@@ -476,7 +489,9 @@ pub(crate) fn compile_nnf(formula: &Nnf, predicates: usize, options: &CompileOpt
         let mut out = Vec::with_capacity(order.len());
         for &c in &order {
             let sink = u32::MAX >> 1;
-            out.push(dd.map_leaves(q.transitions[c as usize], &mut memo, &|t| number.get(&t).copied().unwrap_or(sink))?);
+            out.push(
+                dd.map_leaves(q.transitions[c as usize], &mut memo, &|t| number.get(&t).copied().unwrap_or(sink))?,
+            );
         }
         out
     };
@@ -511,7 +526,8 @@ fn build(
             continue;
         }
         let t = transitions[s];
-        let mut targets: Vec<u32> = dd.leaves(t).into_iter().filter(|&x| (x as usize) < n && keep[x as usize]).collect();
+        let mut targets: Vec<u32> =
+            dd.leaves(t).into_iter().filter(|&x| (x as usize) < n && keep[x as usize]).collect();
         targets.sort_unstable();
         for target in targets {
             let g = dd.map_leaves(t, &mut HashMap::default(), &|x| (x == target) as u32)?;
@@ -537,5 +553,11 @@ fn build(
             edges.push((StateId::from_index(s), StateId::from_index(target as usize), guard));
         }
     }
-    Ok(Automaton::from_parts(accepting.to_vec(), edges, letters.predicates, letters.alphabet, letters.exclusions.clone()))
+    Ok(Automaton::from_parts(
+        accepting.to_vec(),
+        edges,
+        letters.predicates,
+        letters.alphabet,
+        letters.exclusions.clone(),
+    ))
 }

@@ -211,7 +211,8 @@ impl Terms {
                 let conj = matches!(self.get(t), Term::And(_));
                 let functions = parts.iter().map(|&p| self.bdd(p)).collect::<Result<Vec<NodeId>, _>>()?;
                 let atoms = &mut self.atoms;
-                let folded = fold_balanced(&functions, &mut |a, b| if conj { atoms.and(a, b) } else { atoms.or(a, b) })?;
+                let folded =
+                    fold_balanced(&functions, &mut |a, b| if conj { atoms.and(a, b) } else { atoms.or(a, b) })?;
                 folded.unwrap_or(if conj { NodeId::TRUE } else { NodeId::FALSE })
             }
             _ => self.atoms.node(t, NodeId::FALSE, NodeId::TRUE)?,
@@ -370,8 +371,8 @@ impl Terms {
         // filter out almost every pair before the part-by-part test (a disjunction of
         // 2 187 conjunctions spent three quarters of its compile time on that test).
         // Narrow ones, the usual kind, are faster without the filter's allocations.
-        let families: Option<Vec<Families>> =
-            (children.len() >= ABSORB_FILTER_MIN_CHILDREN).then(|| parts.iter().map(|p| Families::of(self, p)).collect());
+        let families: Option<Vec<Families>> = (children.len() >= ABSORB_FILTER_MIN_CHILDREN)
+            .then(|| parts.iter().map(|p| Families::of(self, p)).collect());
         // stronger(i, j): child i implies child j.
         let stronger = |i: usize, j: usize| -> bool {
             if let Some(f) = &families {

@@ -84,8 +84,12 @@ impl Reader<'_> {
     /// The preds (of those that are products) that hold on a letter, in file order of
     /// the spec: what a person asks of a sample ("where was the robot?").
     pub fn holding(&self, holds: &dyn Fn(usize) -> bool) -> Vec<&str> {
-        let mut on: Vec<&NamedProduct> =
-            self.names.iter().copied().filter(|n| n.literals.iter().all(|&(i, positive)| holds(i) == positive)).collect();
+        let mut on: Vec<&NamedProduct> = self
+            .names
+            .iter()
+            .copied()
+            .filter(|n| n.literals.iter().all(|&(i, positive)| holds(i) == positive))
+            .collect();
         on.sort_by_key(|n| n.literals[0].0);
         on.into_iter().map(|n| n.name.as_str()).collect()
     }
@@ -96,10 +100,13 @@ mod tests {
     use crate::automaton::{CompileOptions, Literal};
 
     fn spec(src: &str) -> crate::automaton::CompiledSpec {
-        crate::compile_str(src, &Default::default(), &CompileOptions::default()).expect("the test spec compiles").remove(0)
+        crate::compile_str(src, &Default::default(), &CompileOptions::default())
+            .expect("the test spec compiles")
+            .remove(0)
     }
 
-    const BOXES: &str = "state x, y\npred red = x in [0.0, 0.9] & y in [-1.0, -0.5]\npred blue = dist((x, y), (0, 0)) <= 0.4\n\
+    const BOXES: &str =
+        "state x, y\npred red = x in [0.0, 0.9] & y in [-1.0, -0.5]\npred blue = dist((x, y), (0, 0)) <= 0.4\n\
                          spec s = F red & G !blue";
 
     #[test]

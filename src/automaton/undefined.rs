@@ -63,7 +63,8 @@ mod tests {
 
     #[test]
     fn the_first_nan_sample_is_named() {
-        let program = crate::check_str("state x, y\nspec s = F (y > 0 & sqrt(x) > 0.5)\n", &Default::default()).unwrap();
+        let program =
+            crate::check_str("state x, y\nspec s = F (y > 0 & sqrt(x) > 0.5)\n", &Default::default()).unwrap();
         let spec = &compile_program(&program, &CompileOptions::default()).unwrap()[0];
         assert_eq!(spec.undefined_value(&[1.0, 0.0, 4.0, 1.0]), None);
         let u = spec.undefined_value(&[1.0, 0.0, -1.0, 1.0, -2.0, 0.0]).expect("x = -1 at step 1");

@@ -38,10 +38,16 @@ pub fn warnings(program: &Program, spec: &Spec, compiled: &CompiledSpec) -> Vec<
                 Diagnostic::warning("W0803", format!("no state satisfies pred `{}`", name.name), pred.span, "its regions do not meet")
                     .with_help("a spec that asks to reach it cannot be satisfied; check the bounds (a box's sides, a disk's radius)"),
             );
-        } else if cube.iter().all(|&l| !may_hold(&compiled.predicates, dims, &[Literal { positive: !l.positive, ..l }])) {
+        } else if cube.iter().all(|&l| !may_hold(&compiled.predicates, dims, &[Literal { positive: !l.positive, ..l }]))
+        {
             out.push(
-                Diagnostic::warning("W0804", format!("every state satisfies pred `{}`", name.name), pred.span, "it holds everywhere")
-                    .with_help("it tells nothing about where the robot is; check the comparison's direction"),
+                Diagnostic::warning(
+                    "W0804",
+                    format!("every state satisfies pred `{}`", name.name),
+                    pred.span,
+                    "it holds everywhere",
+                )
+                .with_help("it tells nothing about where the robot is; check the comparison's direction"),
             );
         }
     }
@@ -67,7 +73,8 @@ mod tests {
         let (program, specs) = {
             let file = crate::syntax::parse(src, crate::syntax::Limits::default()).expect("the test spec parses");
             let program = crate::logic::check(&file, src, &CheckOptions::default()).expect("the test spec checks");
-            let specs = crate::automaton::compile_program(&program, &CompileOptions::default()).expect("the test spec compiles");
+            let specs = crate::automaton::compile_program(&program, &CompileOptions::default())
+                .expect("the test spec compiles");
             (program, specs)
         };
         program.specs.iter().zip(&specs).flat_map(|(s, c)| super::warnings(&program, s, c)).map(|d| d.code).collect()
@@ -80,9 +87,18 @@ mod tests {
         assert_eq!(codes(&format!("{head}spec s = F goal & G !goal")), ["W0801"]);
         assert_eq!(codes(&format!("{head}spec s = goal | !goal")), ["W0802"]);
         // Over the realisable alphabet a region no state reaches empties what needs it.
-        assert_eq!(codes(&format!("{head}pred nowhere = x in [0, 1] & x in [2, 3]\nspec s = F nowhere")), ["W0801", "W0803"]);
-        assert_eq!(codes(&format!("{head}pred nowhere = x in [0, 1] & x in [2, 3]\nspec s = F goal & G !nowhere")), ["W0803"]);
-        assert_eq!(codes(&format!("{head}pred anywhere = dist((x, y), (0, 0)) >= -1\nspec s = F goal & G anywhere")), ["W0804"]);
+        assert_eq!(
+            codes(&format!("{head}pred nowhere = x in [0, 1] & x in [2, 3]\nspec s = F nowhere")),
+            ["W0801", "W0803"]
+        );
+        assert_eq!(
+            codes(&format!("{head}pred nowhere = x in [0, 1] & x in [2, 3]\nspec s = F goal & G !nowhere")),
+            ["W0803"]
+        );
+        assert_eq!(
+            codes(&format!("{head}pred anywhere = dist((x, y), (0, 0)) >= -1\nspec s = F goal & G anywhere")),
+            ["W0804"]
+        );
         assert!(codes(&format!("{head}spec s = F goal")).is_empty());
     }
 

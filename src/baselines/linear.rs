@@ -36,7 +36,10 @@ impl Affine {
     }
 
     fn plus(&self, other: &Affine) -> Affine {
-        Affine { coeffs: self.coeffs.iter().zip(&other.coeffs).map(|(a, b)| a + b).collect(), constant: self.constant + other.constant }
+        Affine {
+            coeffs: self.coeffs.iter().zip(&other.coeffs).map(|(a, b)| a + b).collect(),
+            constant: self.constant + other.constant,
+        }
     }
 }
 
@@ -148,7 +151,9 @@ impl std::fmt::Display for NotLinear {
         match self.0 {
             Why::Product => f.write_str("it multiplies two terms that depend on the state"),
             Why::Division => f.write_str("it divides by a term that depends on the state"),
-            Why::Norm(n) => write!(f, "it takes a Euclidean norm in {n} dimensions (only 1 and 2 have a polygon form here)"),
+            Why::Norm(n) => {
+                write!(f, "it takes a Euclidean norm in {n} dimensions (only 1 and 2 have a polygon form here)")
+            }
             Why::NonlinearNorm => f.write_str("it takes the norm of a nonlinear term"),
             Why::Sqrt => f.write_str("it takes a square root of the state"),
             Why::Exp => f.write_str("it takes exp of the state"),
@@ -258,8 +263,13 @@ mod tests {
     #[test]
     fn nonlinear_predicates_are_refused_with_the_reason() {
         let exprs = mu("spec s = F x * y > 1 & F sin(x) > 0 & F norm(x, y, x) < 1\n");
-        let reasons: Vec<String> =
-            exprs.iter().map(|e| piecewise(e, 2, 16, &mut Approximations::default()).unwrap_err().to_string()).collect();
-        assert!(reasons[0].contains("multiplies") && reasons[1].contains("sin") && reasons[2].contains("3 dimensions"), "{reasons:?}");
+        let reasons: Vec<String> = exprs
+            .iter()
+            .map(|e| piecewise(e, 2, 16, &mut Approximations::default()).unwrap_err().to_string())
+            .collect();
+        assert!(
+            reasons[0].contains("multiplies") && reasons[1].contains("sin") && reasons[2].contains("3 dimensions"),
+            "{reasons:?}"
+        );
     }
 }

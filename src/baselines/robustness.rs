@@ -91,8 +91,17 @@ pub struct CircuitScratch {
 
 impl RobustnessCircuit {
     /// Unrolls `formula` over `steps` >= 1 samples; gives up past `max_nodes`.
-    pub fn new(formula: &Nnf, preds: usize, steps: usize, max_nodes: usize) -> Result<RobustnessCircuit, CircuitTooLarge> {
-        let mut b = Builder { nodes: vec![Node::Const(f64::NEG_INFINITY), Node::Const(f64::INFINITY)], children: Vec::new(), max_nodes };
+    pub fn new(
+        formula: &Nnf,
+        preds: usize,
+        steps: usize,
+        max_nodes: usize,
+    ) -> Result<RobustnessCircuit, CircuitTooLarge> {
+        let mut b = Builder {
+            nodes: vec![Node::Const(f64::NEG_INFINITY), Node::Const(f64::INFINITY)],
+            children: Vec::new(),
+            max_nodes,
+        };
         let row = b.row(formula, steps.max(1))?;
         Ok(b.finish(row[0], preds, steps.max(1)))
     }
@@ -135,7 +144,12 @@ impl RobustnessCircuit {
     /// rho(0) given `mu[pred * steps + t]`.
     #[track_caller]
     pub fn eval(&self, smoothing: Smoothing, mu: &[f64], scratch: &mut CircuitScratch) -> f64 {
-        assert!(mu.len() >= self.preds * self.steps, "robustness circuit: mu has {} values, needs {}", mu.len(), self.preds * self.steps);
+        assert!(
+            mu.len() >= self.preds * self.steps,
+            "robustness circuit: mu has {} values, needs {}",
+            mu.len(),
+            self.preds * self.steps
+        );
         scratch.values.resize(self.nodes.len(), 0.0);
         for i in 0..self.nodes.len() {
             let v = match self.nodes[i] {
@@ -157,7 +171,13 @@ impl RobustnessCircuit {
     }
 
     /// rho(0) as `eval`, with d rho / d mu added into `d_mu` (same layout as `mu`).
-    pub fn eval_gradient(&self, smoothing: Smoothing, mu: &[f64], scratch: &mut CircuitScratch, d_mu: &mut [f64]) -> f64 {
+    pub fn eval_gradient(
+        &self,
+        smoothing: Smoothing,
+        mu: &[f64],
+        scratch: &mut CircuitScratch,
+        d_mu: &mut [f64],
+    ) -> f64 {
         let rho = self.eval(smoothing, mu, scratch);
         scratch.adjoint.clear();
         scratch.adjoint.resize(self.nodes.len(), 0.0);
@@ -288,9 +308,9 @@ impl Builder {
         Ok(match f {
             Nnf::True => vec![TOP; n],
             Nnf::False => vec![BOTTOM; n],
-            Nnf::Lit(i, positive) => {
-                (0..n).map(|t| self.push(Node::Leaf { pred: *i as u32, t: t as u32, positive: *positive })).collect::<Result<_, _>>()?
-            }
+            Nnf::Lit(i, positive) => (0..n)
+                .map(|t| self.push(Node::Leaf { pred: *i as u32, t: t as u32, positive: *positive }))
+                .collect::<Result<_, _>>()?,
             Nnf::And(parts) | Nnf::Or(parts) => {
                 let rows = parts.iter().map(|p| self.row(p, n)).collect::<Result<Vec<_>, _>>()?;
                 let is_max = matches!(f, Nnf::Or(_));
@@ -320,7 +340,14 @@ impl Builder {
     }
 
     /// `monitor::until` in the lattice `lat`; `window` says l holds everywhere.
-    fn until(&mut self, lat: Lattice, w: Window, l: &[u32], r: &[u32], window: bool) -> Result<Vec<u32>, CircuitTooLarge> {
+    fn until(
+        &mut self,
+        lat: Lattice,
+        w: Window,
+        l: &[u32],
+        r: &[u32],
+        window: bool,
+    ) -> Result<Vec<u32>, CircuitTooLarge> {
         let n = r.len();
         let lo = w.lo as usize;
         let mut out = vec![lat.bottom(); n];
@@ -342,7 +369,8 @@ impl Builder {
                 }
                 Some(hi) => {
                     for (t, o) in out.iter_mut().enumerate() {
-                        let (start, end) = (t.saturating_add(lo), t.saturating_add(hi as usize).min(n.saturating_sub(1)));
+                        let (start, end) =
+                            (t.saturating_add(lo), t.saturating_add(hi as usize).min(n.saturating_sub(1)));
                         if start < n {
                             *o = self.join(lat, &r[start..=end])?;
                         }
@@ -409,7 +437,9 @@ impl Builder {
             let kept = match *node {
                 Node::Max { start, len } | Node::Min { start, len } => {
                     let new_start = children.len() as u32;
-                    children.extend(self.children[start as usize..(start + len) as usize].iter().map(|&c| index[c as usize]));
+                    children.extend(
+                        self.children[start as usize..(start + len) as usize].iter().map(|&c| index[c as usize]),
+                    );
                     if matches!(node, Node::Max { .. }) {
                         Node::Max { start: new_start, len }
                     } else {
@@ -479,7 +509,10 @@ mod tests {
 
     #[test]
     fn only_what_time_zero_needs_is_kept_and_size_is_bounded() {
-        let f = Nnf::And(vec![Nnf::Lit(0, true), Nnf::Until(Window::new(0, None), Box::new(Nnf::True), Box::new(Nnf::Lit(1, true)))]);
+        let f = Nnf::And(vec![
+            Nnf::Lit(0, true),
+            Nnf::Until(Window::new(0, None), Box::new(Nnf::True), Box::new(Nnf::Lit(1, true))),
+        ]);
         let c = RobustnessCircuit::new(&f, 2, 100, 1 << 20).unwrap();
         // p0 once, p1 at every step, the suffix chain, the conjunction.
         assert!(c.len() <= 1 + 100 + 100 + 1, "{}", c.len());

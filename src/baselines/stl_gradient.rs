@@ -57,7 +57,8 @@ impl<'a> StlObjective<'a> {
         check_state(spec, dynamics)?;
         let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
         let tape = Tape::new(&mus, spec.state.len());
-        let circuit = RobustnessCircuit::new(&formula, mus.len(), horizon + 1, MAX_CIRCUIT_NODES).map_err(PlanError::objective)?;
+        let circuit = RobustnessCircuit::new(&formula, mus.len(), horizon + 1, MAX_CIRCUIT_NODES)
+            .map_err(PlanError::objective)?;
         Ok(StlObjective {
             formula,
             tape,
@@ -95,7 +96,8 @@ impl<'a> StlObjective<'a> {
         }
         self.past += 1;
         let steps = self.past + self.horizon + 1;
-        self.circuit = RobustnessCircuit::new(&self.formula, self.preds, steps, MAX_CIRCUIT_NODES).map_err(PlanError::objective)?;
+        self.circuit = RobustnessCircuit::new(&self.formula, self.preds, steps, MAX_CIRCUIT_NODES)
+            .map_err(PlanError::objective)?;
         Ok(())
     }
 
@@ -162,7 +164,12 @@ impl ControlObjective for StlObjective<'_> {
 
 /// Open-loop gradient ascent on rho(0); t* is still the automaton's first acceptance
 /// of a rollout (`accepts`), so both planners are judged alike.
-pub fn stl_open_loop(objective: &mut StlObjective<'_>, x0: &[f64], accepts: &dyn Fn(&[f64]) -> bool, config: &OpenLoopConfig) -> Plan {
+pub fn stl_open_loop(
+    objective: &mut StlObjective<'_>,
+    x0: &[f64],
+    accepts: &dyn Fn(&[f64]) -> bool,
+    config: &OpenLoopConfig,
+) -> Plan {
     climb(Climb { objective, post: None, escape: None, accepts }, x0, config)
 }
 
@@ -196,7 +203,8 @@ pub fn closed_loop_objective<'a>(
     horizon: usize,
     steps: usize,
 ) -> Result<StlObjective<'a>, PlanError> {
-    RobustnessCircuit::new(&formula, spec.predicates.len(), steps + horizon + 2, MAX_CIRCUIT_NODES).map_err(PlanError::objective)?;
+    RobustnessCircuit::new(&formula, spec.predicates.len(), steps + horizon + 2, MAX_CIRCUIT_NODES)
+        .map_err(PlanError::objective)?;
     StlObjective::new(spec, formula, dynamics, smoothing, horizon)
 }
 
@@ -244,7 +252,8 @@ mod tests {
         check_gradient(PLANAR, &si, &[-1.0, -1.0], &u, Smoothing::Exact, &[]);
         check_gradient(PLANAR, &si, &[-1.0, -1.0], &u, Smoothing::LogSumExp(0.05), &[]);
         check_gradient(PLANAR, &si, &[-0.5, -0.9], &u, Smoothing::LogSumExp(0.05), &[-1.0, -1.0, -0.8, -0.95]);
-        let uni = "state x, y, theta, v, omega\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal & G v < 2\n";
+        let uni =
+            "state x, y, theta, v, omega\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal & G v < 2\n";
         check_gradient(uni, &Unicycle { dt: 0.1 }, &[-1.0, -1.0, 0.6, 0.5, 0.0], &u, Smoothing::LogSumExp(0.1), &[]);
     }
 

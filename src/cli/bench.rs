@@ -49,7 +49,8 @@ enum Method {
     Milp,
 }
 
-const METHODS: [Method; 6] = [Method::MaxMin, Method::MaxPlus, Method::SoftMaxPlus, Method::StlExact, Method::StlSmooth, Method::Milp];
+const METHODS: [Method; 6] =
+    [Method::MaxMin, Method::MaxPlus, Method::SoftMaxPlus, Method::StlExact, Method::StlSmooth, Method::Milp];
 
 impl Method {
     fn name(self) -> &'static str {
@@ -154,7 +155,12 @@ fn settings_alphabet(settings: Settings) -> Alphabet {
     }
 }
 
-fn scene_setup(file: &str, settings: Settings, alphabet: Alphabet, budget: &Budget) -> Result<(Setup, Option<String>), Reported> {
+fn scene_setup(
+    file: &str,
+    settings: Settings,
+    alphabet: Alphabet,
+    budget: &Budget,
+) -> Result<(Setup, Option<String>), Reported> {
     let text = read_embedded(Path::new(file))?;
     let mut scenario: Scenario = toml::from_str(&text).map_err(|e| {
         eprintln!("error: built-in examples/{file}: {}", e.message());
@@ -187,7 +193,9 @@ fn run_cell(setup: &Setup, closed: bool, method: Method, budget: &Budget) -> Res
         let (run, wall_ms, extra) = match method {
             Method::MaxMin => with_empty(run_closed(setup, MaxMin, &mut |_| {}).map_err(|e| e.to_string())?),
             Method::MaxPlus => with_empty(run_closed(setup, MaxPlus, &mut |_| {}).map_err(|e| e.to_string())?),
-            Method::SoftMaxPlus => with_empty(run_closed(setup, SoftMaxPlus { tau }, &mut |_| {}).map_err(|e| e.to_string())?),
+            Method::SoftMaxPlus => {
+                with_empty(run_closed(setup, SoftMaxPlus { tau }, &mut |_| {}).map_err(|e| e.to_string())?)
+            }
             Method::StlExact => stl_closed(setup, Smoothing::Exact)?,
             Method::StlSmooth => stl_closed(setup, Smoothing::LogSumExp(tau))?,
             Method::Milp => milp_closed(setup, budget)?,
@@ -234,8 +242,9 @@ fn with_empty((run, ms): (ClosedLoop, f64)) -> (ClosedLoop, f64, Value) {
 
 fn stl_open(setup: &Setup, smoothing: Smoothing) -> Result<Plan, String> {
     let config = OpenLoopConfig { after: After::Stop, ..open_config(setup) };
-    let mut objective = StlObjective::new(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon)
-        .map_err(|e| e.to_string())?;
+    let mut objective =
+        StlObjective::new(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.horizon)
+            .map_err(|e| e.to_string())?;
     let n = setup.dynamics.state_dim();
     let acceptance = Acceptance::new(&setup.spec, Some(setup.spec.automaton.initial()), n);
     let judge = |xs: &[f64]| acceptance.accepts(xs);
@@ -244,14 +253,21 @@ fn stl_open(setup: &Setup, smoothing: Smoothing) -> Result<Plan, String> {
 
 fn stl_closed(setup: &Setup, smoothing: Smoothing) -> Result<(ClosedLoop, f64, Value), String> {
     let config = mpc_config(setup);
-    let mut objective =
-        closed_loop_objective(&setup.spec, setup.checked.nnf(), setup.dynamics.as_ref(), smoothing, config.solve.horizon, config.steps)
-            .map_err(|e| e.to_string())?;
+    let mut objective = closed_loop_objective(
+        &setup.spec,
+        setup.checked.nnf(),
+        setup.dynamics.as_ref(),
+        smoothing,
+        config.solve.horizon,
+        config.steps,
+    )
+    .map_err(|e| e.to_string())?;
     let first_nodes = objective.circuit().edges();
     let mut env = environment(setup).map_err(|e| e.to_string())?;
     let started = Instant::now();
     let mut planner = StlReplanner { objective: &mut objective };
-    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.to_string())?;
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {})
+        .map_err(|e| e.to_string())?;
     let wall = started.elapsed().as_secs_f64() * 1e3;
     // The cost grows with the history: compare the first and last tenth of the steps.
     let tenth = (run.step_ms.len() / 10).max(1);
@@ -313,7 +329,12 @@ fn cell_note(cell: &Ran, method: Method, closed: bool) -> Option<String> {
 }
 
 /// `filter`: run only the cells whose `scene/loop/method` contains it.
-pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
+pub(crate) fn run(
+    json_out: bool,
+    quick: bool,
+    filter: Option<&str>,
+    alphabet: Option<Alphabet>,
+) -> Result<(), Reported> {
     let budget = if quick {
         Budget {
             quick,
@@ -342,7 +363,8 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: O
             let table_alphabet = alphabet.unwrap_or(settings_alphabet(settings));
             let (setup, quick_note) = scene_setup(file, settings, table_alphabet, &budget)?;
             let sc = &setup.scenario;
-            let (h, k) = if closed { (sc.mpc.horizon, sc.mpc.iterations) } else { (sc.plan.horizon, sc.optimizer.iterations) };
+            let (h, k) =
+                if closed { (sc.mpc.horizon, sc.mpc.iterations) } else { (sc.plan.horizon, sc.optimizer.iterations) };
             blocks.push((scene, closed, h, k, sc.optimizer.learning_rate));
             for method in METHODS {
                 let key = format!("{scene}/{}/{}", if closed { "closed" } else { "open" }, method.name());
@@ -350,16 +372,23 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: O
                     continue;
                 }
                 // Methods the settings do not touch ran already: report the same run.
-                let optimiser_differs =
-                    setup.scenario.optimizer.method != PAPER_OPTIMISER || (closed && setup.scenario.mpc.iterations != PAPER_MPC_ITERATIONS);
+                let optimiser_differs = setup.scenario.optimizer.method != PAPER_OPTIMISER
+                    || (closed && setup.scenario.mpc.iterations != PAPER_MPC_ITERATIONS);
                 if settings == Settings::Specc && !method.uses_settings(optimiser_differs) {
-                    let earlier = tables[0].2.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
+                    let earlier =
+                        tables[0].2.iter().find(|c| c.scene == scene && c.closed == closed && c.method == method);
                     if let Some(c) = earlier {
                         cells.push(c.clone());
                         continue;
                     }
                 }
-                let label = format!("{} {} {} ({})", scene, if closed { "closed" } else { "open" }, method.name(), settings.name());
+                let label = format!(
+                    "{} {} {} ({})",
+                    scene,
+                    if closed { "closed" } else { "open" },
+                    method.name(),
+                    settings.name()
+                );
                 if !json_out {
                     eprintln!("  {label}");
                 }
@@ -400,14 +429,24 @@ pub(crate) fn run(json_out: bool, quick: bool, filter: Option<&str>, alphabet: O
         j["blocks"] = json!(blocks);
         print_stdout(&format!("{j}\n"))
     } else {
-        print_stdout(&super::bench_table::render(&tables_view(&tables, &block_settings), &machine(), wall_s, budget.quick))
+        print_stdout(&super::bench_table::render(
+            &tables_view(&tables, &block_settings),
+            &machine(),
+            wall_s,
+            budget.quick,
+        ))
     }
 }
 
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     format!("{cpu}, {cores} cores")
@@ -438,7 +477,8 @@ fn cell_json(settings: Settings, alphabet: Alphabet, c: &Cell) -> Value {
 }
 
 fn to_json(tables: &[(Settings, Alphabet, Vec<Cell>)], budget: &Budget, wall_s: f64, filter: Option<&str>) -> Value {
-    let cells: Vec<Value> = tables.iter().flat_map(|(s, a, cells)| cells.iter().map(move |c| cell_json(*s, *a, c))).collect();
+    let cells: Vec<Value> =
+        tables.iter().flat_map(|(s, a, cells)| cells.iter().map(move |c| cell_json(*s, *a, c))).collect();
     json!({
         "machine": machine(),
         "quick": budget.quick,
@@ -450,7 +490,10 @@ fn to_json(tables: &[(Settings, Alphabet, Vec<Cell>)], budget: &Budget, wall_s: 
 }
 
 /// What the text renderer needs of the cells.
-fn tables_view(tables: &[(Settings, Alphabet, Vec<Cell>)], settings: &[Vec<super::bench_table::Block>]) -> Vec<super::bench_table::Table> {
+fn tables_view(
+    tables: &[(Settings, Alphabet, Vec<Cell>)],
+    settings: &[Vec<super::bench_table::Block>],
+) -> Vec<super::bench_table::Table> {
     use super::bench_table::{Entry, Table};
     tables
         .iter()

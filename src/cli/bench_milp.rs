@@ -22,12 +22,21 @@ fn milp_bounds(setup: &Setup) -> (Vec<f64>, Vec<f64>, bool) {
 
 fn milp_config(setup: &Setup, horizon: usize, limit: Duration) -> MilpConfig {
     let (u_min, u_max, _) = milp_bounds(setup);
-    MilpConfig { horizon, u_min, u_max, time_limit: Some(limit), mip_gap: 0.0, polygon_sides: 16, solver: MilpSolver::best_available() }
+    MilpConfig {
+        horizon,
+        u_min,
+        u_max,
+        time_limit: Some(limit),
+        mip_gap: 0.0,
+        polygon_sides: 16,
+        solver: MilpSolver::best_available(),
+    }
 }
 
 fn milp_note(setup: &Setup, plan: &MilpPlan) -> String {
     let (.., defaulted) = milp_bounds(setup);
-    let mut parts = vec![format!("{} binaries, {} continuous, {} constraints", plan.binaries, plan.continuous, plan.constraints)];
+    let mut parts =
+        vec![format!("{} binaries, {} continuous, {} constraints", plan.binaries, plan.continuous, plan.constraints)];
     if plan.approximations.polygons > 0 {
         parts.push("disk as its circumscribed 16-gon".into());
     }
@@ -40,8 +49,9 @@ fn milp_note(setup: &Setup, plan: &MilpPlan) -> String {
 pub(super) fn milp_open(setup: &Setup, budget: &Budget) -> Result<Ran, String> {
     let n = setup.dynamics.state_dim();
     let config = milp_config(setup, setup.scenario.plan.horizon, budget.milp_open);
-    let plan = plan_milp(&setup.spec, &setup.checked.nnf(), setup.dynamics.as_ref(), &[], &setup.scenario.model.x0, &config)
-        .map_err(|e| e.to_string())?;
+    let plan =
+        plan_milp(&setup.spec, &setup.checked.nnf(), setup.dynamics.as_ref(), &[], &setup.scenario.model.x0, &config)
+            .map_err(|e| e.to_string())?;
     let satisfied = Acceptance::once(&setup.spec, Some(setup.spec.automaton.initial()), n, &plan.states);
     Ok(Ran {
         t_star: None,
@@ -151,7 +161,8 @@ pub(super) fn milp_closed(setup: &Setup, budget: &Budget) -> Result<(ClosedLoop,
         last_note: None,
         last_error: None,
     };
-    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {}).map_err(|e| e.to_string())?;
+    let run = receding_horizon(&mut planner, &setup.scenario.model.x0, env.as_mut(), &config, &mut |_| {})
+        .map_err(|e| e.to_string())?;
     let wall = started.elapsed().as_secs_f64() * 1e3;
     let solved_ms: f64 = run.step_ms.iter().take(planner.solves + planner.failures).sum();
     let extra = json!({

@@ -113,7 +113,9 @@ pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) 
         }
         for (scene, closed) in blocks {
             let find = |m: &str| table.entries.iter().find(|e| e.scene == scene && e.closed == closed && e.method == m);
-            let missing = |e: &Entry| if e.note.as_deref().is_some_and(|n| n.starts_with("failed")) { "failed" } else { "n/a" }.to_string();
+            let missing = |e: &Entry| {
+                if e.note.as_deref().is_some_and(|n| n.starts_with("failed")) { "failed" } else { "n/a" }.to_string()
+            };
             let head = format!("{scene} {}", if closed { "closed loop" } else { "open loop" });
             let hkg = table
                 .settings
@@ -134,7 +136,9 @@ pub(crate) fn render(tables: &[Table], machine: &str, wall_s: f64, quick: bool) 
             } else {
                 let rows: [Measure<'_>; 3] = [
                     ("t*", &|e| match e {
-                        e if e.once => e.satisfied.map_or_else(|| missing(e), |s| if s { "1 solve" } else { "not met" }.into()),
+                        e if e.once => {
+                            e.satisfied.map_or_else(|| missing(e), |s| if s { "1 solve" } else { "not met" }.into())
+                        }
                         e => e.t_star.map_or_else(|| missing(e), |t| t.map_or("never".into(), |t| t.to_string())),
                     }),
                     ("ms per iter.", &|e| e.ms_each.map_or_else(|| missing(e), number)),
@@ -228,12 +232,30 @@ mod tests {
         assert!(text.lines().all(|l| l.chars().count() <= WIDTH), "{text}");
         let block = |head: &str| text.split(head).nth(1).unwrap_or_else(|| panic!("no `{head}` in\n{text}"));
         let line = |block: &str, start: &str| -> Vec<String> {
-            let l = block.lines().find(|l| l.trim_start().starts_with(start)).unwrap_or_else(|| panic!("no `{start}` in\n{text}"));
+            let l = block
+                .lines()
+                .find(|l| l.trim_start().starts_with(start))
+                .unwrap_or_else(|| panic!("no `{start}` in\n{text}"));
             l.split_whitespace().map(str::to_string).collect()
         };
-        assert_eq!(line(block(" phi1 open loop (H 50, k 1400, gamma 0.05)"), "t*")[1..], ["45", "never", "n/a"], "{text}");
-        assert_eq!(line(block(" acc closed loop (H 250, k 30, gamma 0.05)"), "rho")[1..], ["0.125", "cut", "short", "n/a"], "{text}");
-        assert!(text.contains("[phi1 open loop, c] the unicycle model is nonlinear") && text.contains("--quick"), "{text}");
-        assert_eq!(text.matches("the unicycle model is nonlinear").count(), 2, "one note per block, each printed once: {text}");
+        assert_eq!(
+            line(block(" phi1 open loop (H 50, k 1400, gamma 0.05)"), "t*")[1..],
+            ["45", "never", "n/a"],
+            "{text}"
+        );
+        assert_eq!(
+            line(block(" acc closed loop (H 250, k 30, gamma 0.05)"), "rho")[1..],
+            ["0.125", "cut", "short", "n/a"],
+            "{text}"
+        );
+        assert!(
+            text.contains("[phi1 open loop, c] the unicycle model is nonlinear") && text.contains("--quick"),
+            "{text}"
+        );
+        assert_eq!(
+            text.matches("the unicycle model is nonlinear").count(),
+            2,
+            "one note per block, each printed once: {text}"
+        );
     }
 }

@@ -7,7 +7,11 @@ use crate::automaton::{export, CompileOptions, CompiledSpec};
 use crate::logic::Program;
 
 /// Picks the specs named on the command line, or all of them.
-pub(crate) fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) -> Result<Vec<&'a crate::logic::Spec>, Reported> {
+pub(crate) fn select<'a>(
+    program: &'a Program,
+    path: &Path,
+    name: Option<&str>,
+) -> Result<Vec<&'a crate::logic::Spec>, Reported> {
     crate::scenario::select(program, path, name).map_err(report)
 }
 
@@ -93,7 +97,12 @@ pub(crate) fn run(
     // two bytes apiece: a floor known before anything is generated.
     let floor: usize = compiled
         .iter()
-        .flat_map(|c| c.automaton.transitions().into_iter().map(|(_, _, g)| g.cover.iter().map(|cube| 2 * cube.len() + 2).sum::<usize>()))
+        .flat_map(|c| {
+            c.automaton
+                .transitions()
+                .into_iter()
+                .map(|(_, _, g)| g.cover.iter().map(|cube| 2 * cube.len() + 2).sum::<usize>())
+        })
         .sum();
     too_long(path, floor, max_bytes, true)?;
     let text = match emit {

@@ -138,7 +138,9 @@ pub enum Command {
         alphabet: Option<Alphabet>,
     },
     /// Plan open loop on a scenario (paper Alg. 1).
-    #[command(after_help = "Example:\n  specc plan examples/phi2.toml --out out/phi2   # t*, plan, trajectory.csv and .svg")]
+    #[command(
+        after_help = "Example:\n  specc plan examples/phi2.toml --out out/phi2   # t*, plan, trajectory.csv and .svg"
+    )]
     Plan {
         /// The scenario file (docs/scenarios.md): spec, model, horizon, optimiser.
         scenario: PathBuf,
@@ -170,7 +172,9 @@ pub enum Command {
         alphabet: Option<Alphabet>,
     },
     /// Plan one scenario from a grid of initial states, in parallel, and summarise.
-    #[command(after_help = "Example:\n  specc sweep examples/phi1.toml --x0-grid x=-2:2:20 --x0-grid y=-2:2:20 --out out/sweep")]
+    #[command(
+        after_help = "Example:\n  specc sweep examples/phi1.toml --x0-grid x=-2:2:20 --x0-grid y=-2:2:20 --out out/sweep"
+    )]
     Sweep {
         /// The scenario file (docs/scenarios.md) whose x0 the grid replaces.
         scenario: PathBuf,
@@ -244,10 +248,25 @@ pub struct Reported;
 pub fn run(cli: Cli) -> ExitCode {
     let result = match cli.command {
         Command::Check { file, check, json } => cmd_check(&file, check.options(), json),
-        Command::Compile { file, spec, check, emit, json, output, max_states, max_transitions, max_output_bytes, alphabet } => {
+        Command::Compile {
+            file,
+            spec,
+            check,
+            emit,
+            json,
+            output,
+            max_states,
+            max_transitions,
+            max_output_bytes,
+            alphabet,
+        } => {
             let emit = if json && emit.is_none() { Some(Emit::Json) } else { emit };
-            let options =
-                CompileOptions { max_states, max_transitions, alphabet: alphabet.unwrap_or_default(), ..CompileOptions::default() };
+            let options = CompileOptions {
+                max_states,
+                max_transitions,
+                alphabet: alphabet.unwrap_or_default(),
+                ..CompileOptions::default()
+            };
             let out = compile::Output { path: output.as_deref(), emit, max_bytes: max_output_bytes };
             compile::run(&file, spec.as_deref(), check.options(), out, &options)
         }
@@ -267,7 +286,9 @@ pub fn run(cli: Cli) -> ExitCode {
         }
         Command::Plan { scenario, json, out, alphabet } => plan::plan(&scenario, json, out.as_deref(), alphabet),
         Command::Mpc { scenario, json, out, alphabet } => plan::closed(&scenario, json, out.as_deref(), alphabet),
-        Command::Sweep { scenario, axes, json, out, alphabet } => sweep::run(&scenario, &axes, json, out.as_deref(), alphabet),
+        Command::Sweep { scenario, axes, json, out, alphabet } => {
+            sweep::run(&scenario, &axes, json, out.as_deref(), alphabet)
+        }
         Command::Bench { json, quick, filter, alphabet } => bench::run(json, quick, filter.as_deref(), alphabet),
     };
     match result {
@@ -348,8 +369,11 @@ pub(crate) fn program_from_source(name: &str, source: &str, options: &CheckOptio
 fn cmd_check(path: &Path, options: CheckOptions, json: bool) -> Result<(), Reported> {
     let program = load_program(path, &options)?.program;
     if json {
-        let specs: Vec<serde_json::Value> =
-            program.specs.iter().map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()})).collect();
+        let specs: Vec<serde_json::Value> = program
+            .specs
+            .iter()
+            .map(|s| serde_json::json!({"name": s.name, "predicates": s.predicates.len()}))
+            .collect();
         print_stdout(&format!("{}\n", serde_json::json!({"ok": true, "state": program.state, "specs": specs})))
     } else {
         let mut text = String::new();

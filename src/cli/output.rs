@@ -29,9 +29,9 @@ pub(crate) fn write_all(files: &[(PathBuf, Vec<u8>)], inputs: &[&Path]) -> Resul
         Ok(())
     });
     let result = result.and_then(|()| {
-        staged
-            .iter()
-            .try_for_each(|(temporary, path)| std::fs::rename(temporary, path).map_err(|e| format!("cannot write {}: {e}", path.display())))
+        staged.iter().try_for_each(|(temporary, path)| {
+            std::fs::rename(temporary, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
+        })
     });
     if result.is_err() {
         for (temporary, _) in &staged {
@@ -81,8 +81,11 @@ mod tests {
         write_all(&files, &[]).expect("a writable folder");
         assert_eq!(std::fs::read(dir.join("a.csv")).unwrap(), b"a");
         assert_eq!(std::fs::read(dir.join("sub/b.svg")).unwrap(), b"b");
-        let left: Vec<_> =
-            std::fs::read_dir(&dir).unwrap().filter_map(Result::ok).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(Result::ok)
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
         assert!(left.is_empty(), "{left:?}");
     }
 
@@ -94,7 +97,8 @@ mod tests {
         let files = vec![(dir.join("a.csv"), b"a".to_vec()), (dir.join("blocker/b.svg"), b"b".to_vec())];
         let e = write_all(&files, &[]).expect_err("a folder that is a file");
         assert!(e.contains("blocker/b.svg"), "{e}");
-        let names: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        let names: Vec<String> =
+            std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         assert_eq!(names, ["blocker"], "the first file is neither written nor left as a temporary");
     }
 

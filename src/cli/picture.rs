@@ -95,7 +95,11 @@ fn ticks(lo: f64, hi: f64, most: usize) -> Vec<f64> {
     }
     let raw = (hi - lo) / most.max(1) as f64;
     let power = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * power).find(|&st| (hi - lo) / st <= most as f64).unwrap_or(10.0 * power);
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * power)
+        .find(|&st| (hi - lo) / st <= most as f64)
+        .unwrap_or(10.0 * power);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step).floor() as i64;
     (first..=last).map(|k| k as f64 * step).collect()
@@ -138,10 +142,20 @@ fn axes(
         right - left,
         bottom - top
     );
-    let _ =
-        writeln!(out, "<text x=\"{right:.1}\" y=\"{:.1}\" font-size=\"12\" text-anchor=\"end\">{}</text>", bottom + 26.0, escape(names.0));
+    let _ = writeln!(
+        out,
+        "<text x=\"{right:.1}\" y=\"{:.1}\" font-size=\"12\" text-anchor=\"end\">{}</text>",
+        bottom + 26.0,
+        escape(names.0)
+    );
     if !names.1.is_empty() {
-        let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">{}</text>", left + 4.0, top + 13.0, escape(names.1));
+        let _ = writeln!(
+            out,
+            "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\">{}</text>",
+            left + 4.0,
+            top + 13.0,
+            escape(names.1)
+        );
     }
 }
 
@@ -196,7 +210,15 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" font-family=\"sans-serif\">\n<rect width=\"{width}\" height=\"{height}\" fill=\"white\"/>\n"
     );
     let name = |k: usize| program.state.get(k).map_or("", String::as_str);
-    axes(&mut out, (left, top, left + size, top + size), (x0, x0 + span), (y0, y0 + span), &sx, &sy, (name(0), name(1)));
+    axes(
+        &mut out,
+        (left, top, left + size, top + size),
+        (x0, x0 + span),
+        (y0, y0 + span),
+        &sx,
+        &sy,
+        (name(0), name(1)),
+    );
     for (k, s) in shapes.iter().enumerate() {
         match s {
             Shape::Box { name, x0, x1, y0, y1 } => {
@@ -237,7 +259,11 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
     }
     let points: Vec<String> = states.chunks(n).map(|p| format!("{:.2},{:.2}", sx(p[0]), sy(p[1]))).collect();
     if !points.is_empty() {
-        let _ = writeln!(out, "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>", points.join(" "));
+        let _ = writeln!(
+            out,
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"1.5\"/>",
+            points.join(" ")
+        );
     }
     for p in states.chunks(n) {
         let _ = writeln!(out, "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"2\" fill=\"black\"/>", sx(p[0]), sy(p[1]));
@@ -333,7 +359,11 @@ pub(crate) fn series(panels: &[Panel<'_>], dt: f64, title: &str) -> String {
                 .filter(|(_, x)| x.is_finite())
                 .map(|(i, &x)| format!("{:.1},{:.1}", st(i as f64 * dt), sy(x)))
                 .collect();
-            let _ = writeln!(out, "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>", pts.join(" "));
+            let _ = writeln!(
+                out,
+                "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>",
+                pts.join(" ")
+            );
             let _ = writeln!(
                 out,
                 "<line x1=\"{x:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{c}\" stroke-width=\"2.5\"/><text x=\"{:.1}\" y=\"{legend_y:.1}\" font-size=\"13\">{}</text>",

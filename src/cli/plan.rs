@@ -65,7 +65,10 @@ fn picture(setup: &Setup, states: &[f64], controls: &[f64], title: &str) -> Stri
         let follow: Vec<f64> = col(1).iter().map(|v| d_safe + t_safe * v).collect();
         let panels = vec![
             ("v_ego (m/s)", vec![("v_ego", col(1))]),
-            ("distance (m)", vec![("d_lead", col(2)), ("d_follow", follow), ("d_safe", vec![d_safe; states.len() / n])]),
+            (
+                "distance (m)",
+                vec![("d_lead", col(2)), ("d_follow", follow), ("d_safe", vec![d_safe; states.len() / n])],
+            ),
             ("u (m/s^2)", vec![("u", controls.to_vec())]),
         ];
         super::picture::series(&panels, setup.dt, title)
@@ -75,7 +78,14 @@ fn picture(setup: &Setup, states: &[f64], controls: &[f64], title: &str) -> Stri
 }
 
 /// trajectory.csv and trajectory.svg in `dir`, both or neither (`output::write_all`).
-fn write_out(dir: &Path, scenario: &Path, setup: &Setup, states: &[f64], controls: &[f64], title: &str) -> Result<(), Reported> {
+fn write_out(
+    dir: &Path,
+    scenario: &Path,
+    setup: &Setup,
+    states: &[f64],
+    controls: &[f64],
+    title: &str,
+) -> Result<(), Reported> {
     let spec = scenario.parent().unwrap_or(Path::new(".")).join(&setup.scenario.spec.file);
     let files = [
         (dir.join("trajectory.csv"), trajectory_csv(setup, states, controls).into_bytes()),
@@ -199,8 +209,12 @@ pub(crate) fn closed(path: &Path, json: bool, out: Option<&Path>, alphabet: Opti
     let max = run.step_ms.iter().cloned().fold(0.0, f64::max);
     let real_time = setup.scenario.mpc.steps as f64 * setup.dt * 1e3;
     if let Some(dir) = out {
-        let title =
-            format!("{} closed loop, {}: {} steps, rho = {r:.3}", setup.spec.name, setup.semiring.as_str(), setup.scenario.mpc.steps);
+        let title = format!(
+            "{} closed loop, {}: {} steps, rho = {r:.3}",
+            setup.spec.name,
+            setup.semiring.as_str(),
+            setup.scenario.mpc.steps
+        );
         write_out(dir, path, &setup, &run.states, &run.controls, &title)?;
     }
     if json {

@@ -47,7 +47,13 @@ fn grid(setup: &Setup, axes: &[(usize, &Axis)]) -> Vec<Vec<f64>> {
     let mut points = vec![setup.scenario.model.x0.clone()];
     for &(component, axis) in axes {
         let values: Vec<f64> = (0..axis.count)
-            .map(|k| if axis.count == 1 { axis.lo } else { axis.lo + (axis.hi - axis.lo) * k as f64 / (axis.count - 1) as f64 })
+            .map(|k| {
+                if axis.count == 1 {
+                    axis.lo
+                } else {
+                    axis.lo + (axis.hi - axis.lo) * k as f64 / (axis.count - 1) as f64
+                }
+            })
             .collect();
         points = points
             .into_iter()
@@ -75,7 +81,13 @@ fn plan_one(setup: &Setup, x0: &[f64]) -> Result<Point, String> {
     let (outcome, pf) = open_from(setup, x0, 1).map_err(|e| e.to_string())?;
     let n = setup.dynamics.state_dim();
     let robustness = rho(&setup.checked, &setup.spec, &outcome.plan.states, n);
-    Ok(Point { x0: x0.to_vec(), satisfied: outcome.plan.satisfied, t_star: outcome.plan.t_star, robustness, start: pf.winner.label() })
+    Ok(Point {
+        x0: x0.to_vec(),
+        satisfied: outcome.plan.satisfied,
+        t_star: outcome.plan.t_star,
+        robustness,
+        start: pf.winner.label(),
+    })
 }
 
 /// The q-quantile (nearest rank) of sorted values.
@@ -94,7 +106,13 @@ fn quantiles(mut v: Vec<f64>) -> serde_json::Value {
     json!({"min": q(0.0), "p10": q(0.1), "median": q(0.5), "p90": q(0.9), "max": q(1.0), "count": v.len()})
 }
 
-pub(crate) fn run(path: &Path, axes: &[Axis], json_out: bool, out: Option<&Path>, alphabet: Option<Alphabet>) -> Result<(), Reported> {
+pub(crate) fn run(
+    path: &Path,
+    axes: &[Axis],
+    json_out: bool,
+    out: Option<&Path>,
+    alphabet: Option<Alphabet>,
+) -> Result<(), Reported> {
     let setup = setup(path, alphabet)?;
     let mut resolved = Vec::new();
     for axis in axes {
@@ -121,7 +139,8 @@ pub(crate) fn run(path: &Path, axes: &[Axis], json_out: bool, out: Option<&Path>
         eprintln!("error: cannot start {threads} threads: {e}");
         Reported
     })?;
-    let results: Result<Vec<Point>, String> = pool.install(|| points.par_iter().map(|x0| plan_one(&setup, x0)).collect());
+    let results: Result<Vec<Point>, String> =
+        pool.install(|| points.par_iter().map(|x0| plan_one(&setup, x0)).collect());
     let results = results.map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
@@ -133,7 +152,11 @@ pub(crate) fn run(path: &Path, axes: &[Axis], json_out: bool, out: Option<&Path>
     if let Some(dir) = out {
         let marks: Vec<Mark<'_>> = results
             .iter()
-            .map(|p| Mark { x: p.x0[0], y: p.x0.get(1).copied().unwrap_or(0.0), colour: if p.satisfied { "#1a9850" } else { "#d73027" } })
+            .map(|p| Mark {
+                x: p.x0[0],
+                y: p.x0.get(1).copied().unwrap_or(0.0),
+                colour: if p.satisfied { "#1a9850" } else { "#d73027" },
+            })
             .collect();
         let title = format!(
             "{}: {satisfied} of {} starts satisfied (green), {} not (red)",

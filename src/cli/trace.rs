@@ -80,7 +80,8 @@ pub(crate) fn for_each_row(
     }
     let passed = std::rc::Rc::new(std::cell::Cell::new(None));
     let bounded = Bounded { inner: file, read: 0, limit: MAX_TRACE_BYTES, line: 0, passed: passed.clone() };
-    let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(bounded);
+    let mut reader =
+        csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(bounded);
     let mut records = reader.records().filter(|r| !matches!(r, Ok(rec) if rec.iter().all(str::is_empty)));
     let line_of = |r: &csv::StringRecord| r.position().map_or(1, |p| p.line() as usize);
     let bad = |e: csv::Error| {
@@ -93,12 +94,21 @@ pub(crate) fn for_each_row(
                 );
                 Reported
             }
-            Some(Passed::Line) => fail(path, line, 1, format!("a line longer than {MAX_LINE_BYTES} bytes: not a trace row")),
+            Some(Passed::Line) => {
+                fail(path, line, 1, format!("a line longer than {MAX_LINE_BYTES} bytes: not a trace row"))
+            }
             None => fail(path, line, 1, format!("not CSV: {e}")),
         }
     };
     let header = match records.next() {
-        None => return Err(fail(path, 1, 1, "the trace is empty: expected a header row naming the state components".into())),
+        None => {
+            return Err(fail(
+                path,
+                1,
+                1,
+                "the trace is empty: expected a header row naming the state components".into(),
+            ))
+        }
         Some(r) => r.map_err(bad)?,
     };
     let header_line = line_of(&header);
@@ -127,16 +137,27 @@ pub(crate) fn for_each_row(
         let record = record.map_err(bad)?;
         let line = line_of(&record);
         if record.len() != names.len() {
-            return Err(fail(path, line, 1, format!("this row has {} cells, the header {}", record.len(), names.len())));
+            return Err(fail(
+                path,
+                line,
+                1,
+                format!("this row has {} cells, the header {}", record.len(), names.len()),
+            ));
         }
         for (slot, &c) in values.iter_mut().zip(&columns) {
             let cell = &record[c];
             // The column as written when nothing is quoted: the cells before, and commas.
             let col = (0..c).map(|k| record[k].len() + 1).sum::<usize>() + 1;
-            let v: f64 =
-                cell.parse().map_err(|_| fail(path, line, col, format!("`{}` in column `{}` is not a number", shown(cell), names[c])))?;
+            let v: f64 = cell.parse().map_err(|_| {
+                fail(path, line, col, format!("`{}` in column `{}` is not a number", shown(cell), names[c]))
+            })?;
             if !v.is_finite() {
-                return Err(fail(path, line, col, format!("`{}` in column `{}` is not a finite number", shown(cell), names[c])));
+                return Err(fail(
+                    path,
+                    line,
+                    col,
+                    format!("`{}` in column `{}` is not a finite number", shown(cell), names[c]),
+                ));
             }
             *slot = v;
         }
@@ -144,7 +165,12 @@ pub(crate) fn for_each_row(
         steps += 1;
     }
     if steps == 0 {
-        return Err(fail(path, header_line + 1, 1, "the trace has a header but no rows; a trace has at least one step".into()));
+        return Err(fail(
+            path,
+            header_line + 1,
+            1,
+            "the trace has a header but no rows; a trace has at least one step".into(),
+        ));
     }
     Ok(steps)
 }

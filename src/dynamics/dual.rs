@@ -56,7 +56,9 @@ impl<M: DualModel> Differentiated<M> {
     pub fn new(model: M) -> Result<Differentiated<M>, ModelError> {
         let (n, m) = (model.state_names().len(), model.control_names().len());
         if n > MAX_DUAL_DIM || m > MAX_DUAL_DIM {
-            return Err(ModelError { kind: ModelErrorKind::TooLarge { model: model.name().to_string(), states: n, controls: m } });
+            return Err(ModelError {
+                kind: ModelErrorKind::TooLarge { model: model.name().to_string(), states: n, controls: m },
+            });
         }
         Ok(Differentiated { model, n, m })
     }

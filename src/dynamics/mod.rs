@@ -47,7 +47,16 @@ pub trait Dynamics: Send + Sync {
     /// mostly zeros and ones, write the few products that remain (a sixth of an ACC
     /// MPC's time went to the dense form).
     #[allow(clippy::too_many_arguments)]
-    fn adjoint_step(&self, x: &[f64], u: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], fx: &mut [f64], fu: &mut [f64]) {
+    fn adjoint_step(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        lambda: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        fx: &mut [f64],
+        fu: &mut [f64],
+    ) {
         self.jacobians(x, u, fx, fu);
         transposed_products((self.state_dim(), self.control_dim()), fx, fu, lambda, lx, lu);
     }
@@ -64,7 +73,14 @@ fn names(list: &[&str]) -> Vec<String> {
 
 /// `lx = fx^T lambda` and `lu = fu^T lambda` for row-major `fx` (n x n) and `fu`
 /// (n x m): the dense adjoint step.
-pub fn transposed_products((n, m): (usize, usize), fx: &[f64], fu: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64]) {
+pub fn transposed_products(
+    (n, m): (usize, usize),
+    fx: &[f64],
+    fu: &[f64],
+    lambda: &[f64],
+    lx: &mut [f64],
+    lu: &mut [f64],
+) {
     for (k, out) in lu[..m].iter_mut().enumerate() {
         *out = (0..n).map(|i| fu[i * m + k] * lambda[i]).sum();
     }

@@ -39,7 +39,16 @@ impl Dynamics for SingleIntegrator {
         fx.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[self.dt, 0.0, 0.0, self.dt]);
     }
-    fn adjoint_step(&self, _: &[f64], _: &[f64], lambda: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+    fn adjoint_step(
+        &self,
+        _: &[f64],
+        _: &[f64],
+        lambda: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        _: &mut [f64],
+        _: &mut [f64],
+    ) {
         lx[..2].copy_from_slice(&lambda[..2]);
         lu[0] = self.dt * lambda[0];
         lu[1] = self.dt * lambda[1];
@@ -103,7 +112,16 @@ impl Dynamics for Unicycle {
         fu[3 * 2] = dt;
         fu[4 * 2 + 1] = dt;
     }
-    fn adjoint_step(&self, p: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+    fn adjoint_step(
+        &self,
+        p: &[f64],
+        _: &[f64],
+        l: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        _: &mut [f64],
+        _: &mut [f64],
+    ) {
         let (s, c) = p[2].sin_cos();
         let dt = self.dt;
         lx[0] = l[0];
@@ -153,7 +171,16 @@ impl Dynamics for CarFollowing {
         fx.copy_from_slice(&[1.0, dt, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, dt, 0.0, 0.0, 0.0, 1.0]);
         fu.copy_from_slice(&[0.5 * dt * dt, dt, -0.5 * dt * dt, -dt]);
     }
-    fn adjoint_step(&self, _: &[f64], _: &[f64], l: &[f64], lx: &mut [f64], lu: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+    fn adjoint_step(
+        &self,
+        _: &[f64],
+        _: &[f64],
+        l: &[f64],
+        lx: &mut [f64],
+        lu: &mut [f64],
+        _: &mut [f64],
+        _: &mut [f64],
+    ) {
         let dt = self.dt;
         let half = 0.5 * dt * dt;
         lx[0] = l[0];

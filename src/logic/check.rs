@@ -17,62 +17,10 @@ mod file;
 
 use file::one_line;
 mod names;
+mod options;
 
 pub use file::FileChecker;
-
-/// What `check` takes besides the file.
-#[derive(Clone, Debug)]
-pub struct CheckOptions {
-    /// `--param NAME=VALUE` overrides, applied to the file's `param` items.
-    pub params: Vec<(String, f64)>,
-    /// Nodes the file's `def`s, `pred`s and `spec`s may have together with every name
-    /// replaced by its definition (`--max-expanded`). A name used twice is two copies
-    /// to every pass after this one, so `def d1 = d0 + d0` doubling for 64 lines is
-    /// refused here, at once, rather than costing 2^64 steps later.
-    pub max_expanded: u64,
-}
-
-impl Default for CheckOptions {
-    fn default() -> Self {
-        CheckOptions { params: Vec::new(), max_expanded: DEFAULT_MAX_EXPANDED }
-    }
-}
-
-/// `CheckOptions::max_expanded`'s default: above the 12 million nodes a 16 MiB
-/// file without repeated names holds at most (`x>0&` four million times), so only
-/// repetition meets it.
-pub const DEFAULT_MAX_EXPANDED: u64 = 1 << 24;
-
-/// Why a file did not check.
-#[derive(Clone, Debug, PartialEq)]
-pub enum CheckError {
-    /// Errors in the file, in source order.
-    Source(Vec<Diagnostic>),
-    /// A `--param` names no `param` of the file.
-    UnknownParam {
-        /// The name given.
-        name: String,
-        /// The file's `param` it most likely meant.
-        suggestion: Option<String>,
-    },
-}
-
-impl std::fmt::Display for CheckError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            CheckError::Source(d) => write!(f, "{} error(s) in the spec file", d.len()),
-            CheckError::UnknownParam { name, suggestion } => {
-                write!(f, "--param {name}: the file has no param `{name}`")?;
-                if let Some(s) = suggestion {
-                    write!(f, " (did you mean `{s}`?)")?;
-                }
-                Ok(())
-            }
-        }
-    }
-}
-
-impl std::error::Error for CheckError {}
+pub use options::{CheckError, CheckOptions, DEFAULT_MAX_EXPANDED};
 
 const RESERVED: &[&str] = &[
     "state",
@@ -255,7 +203,12 @@ impl<'a> Checker<'a> {
             Item::Param { name, value, span } => {
                 let value = overrides.get(name.text.as_str()).copied().unwrap_or(*value);
                 if !value.is_finite() {
-                    self.error(Diagnostic::new("E0201", "this number is too large to represent", *span, "not a finite number"));
+                    self.error(Diagnostic::new(
+                        "E0201",
+                        "this number is too large to represent",
+                        *span,
+                        "not a finite number",
+                    ));
                 }
                 let idx = self.params.len();
                 if self.declare(name, Kind::Param, idx) {
@@ -339,7 +292,12 @@ impl<'a> Checker<'a> {
                 if v.is_finite() {
                     Some(Expr::constant(*v))
                 } else {
-                    self.error(Diagnostic::new("E0201", "this number is too large to represent", e.span, "not a finite number"));
+                    self.error(Diagnostic::new(
+                        "E0201",
+                        "this number is too large to represent",
+                        e.span,
+                        "not a finite number",
+                    ));
                     None
                 }
             }
@@ -390,7 +348,9 @@ impl<'a> Checker<'a> {
             _ => {
                 self.error(
                     Diagnostic::new("E0204", "expected a real-valued expression, found a formula", e.span, "a formula")
-                        .with_help("arithmetic and functions take numbers: state components, params, defs and literals"),
+                        .with_help(
+                            "arithmetic and functions take numbers: state components, params, defs and literals",
+                        ),
                 );
                 None
             }
@@ -419,9 +379,14 @@ impl<'a> Checker<'a> {
                     Kind::Spec if temporal => self.specs[sym.index].2.clone(),
                     Kind::Spec => {
                         self.error(
-                            Diagnostic::new("E0207", format!("a pred cannot use the spec `{n}`"), e.span, "a temporal formula")
-                                .with_secondary(sym.span, "defined here as a spec")
-                                .with_help("preds are about one state; make this item a `spec`"),
+                            Diagnostic::new(
+                                "E0207",
+                                format!("a pred cannot use the spec `{n}`"),
+                                e.span,
+                                "a temporal formula",
+                            )
+                            .with_secondary(sym.span, "defined here as a spec")
+                            .with_help("preds are about one state; make this item a `spec`"),
                         );
                         None
                     }
@@ -475,7 +440,13 @@ impl<'a> Checker<'a> {
                     }
                 }
                 Some(Formula::And(vec![
-                    Formula::Atom(self.atom(Expr::Sub(Arc::new(lx.clone()), Arc::new(llo)), e.span, x.span, true, lo.span)),
+                    Formula::Atom(self.atom(
+                        Expr::Sub(Arc::new(lx.clone()), Arc::new(llo)),
+                        e.span,
+                        x.span,
+                        true,
+                        lo.span,
+                    )),
                     Formula::Atom(self.atom(Expr::Sub(Arc::new(lhi), Arc::new(lx)), e.span, x.span, false, hi.span)),
                 ]))
             }
@@ -488,7 +459,11 @@ impl<'a> Checker<'a> {
             ExprKind::Implies(a, b) | ExprKind::Iff(a, b) => {
                 let (fa, fb) = (self.formula(a, temporal), self.formula(b, temporal));
                 let (fa, fb) = (Box::new(fa?), Box::new(fb?));
-                Some(if matches!(e.kind, ExprKind::Implies(..)) { Formula::Implies(fa, fb) } else { Formula::Iff(fa, fb) })
+                Some(if matches!(e.kind, ExprKind::Implies(..)) {
+                    Formula::Implies(fa, fb)
+                } else {
+                    Formula::Iff(fa, fb)
+                })
             }
             ExprKind::Prefix(p, a) => {
                 if !temporal {
@@ -521,7 +496,9 @@ impl<'a> Checker<'a> {
                         if matches!(b.hi.value, BoundValue::Inf) {
                             self.error(
                                 Diagnostic::new("E0305", "`G!` needs a finite window", b.hi.span, "`inf` here")
-                                    .with_help("`G!` asks the whole window to fit in the trace; for an unbounded window use `G`"),
+                                    .with_help(
+                                    "`G!` asks the whole window to fit in the trace; for an unbounded window use `G`",
+                                ),
                             );
                             return None;
                         }
@@ -564,8 +541,13 @@ impl<'a> Checker<'a> {
             }
             _ => {
                 self.error(
-                    Diagnostic::new("E0210", "expected a formula, found a real-valued expression", e.span, "a number, not a formula")
-                        .with_help("compare it with something, for example `... >= 0`"),
+                    Diagnostic::new(
+                        "E0210",
+                        "expected a formula, found a real-valued expression",
+                        e.span,
+                        "a number, not a formula",
+                    )
+                    .with_help("compare it with something, for example `... >= 0`"),
                 );
                 None
             }

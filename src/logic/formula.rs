@@ -39,7 +39,9 @@ impl Window {
         let (first, second) = if self.lo <= other.lo { (self, other) } else { (other, self) };
         match first.hi {
             None => Some(first),
-            Some(h) if (second.lo as u64) <= h as u64 + 1 => Some(Window { lo: first.lo, hi: second.hi.map(|h2| h.max(h2)) }),
+            Some(h) if (second.lo as u64) <= h as u64 + 1 => {
+                Some(Window { lo: first.lo, hi: second.hi.map(|h2| h.max(h2)) })
+            }
             Some(_) => None,
         }
     }
@@ -101,7 +103,9 @@ impl<A> Formula<A> {
         match self {
             True | False => {}
             Atom(a) => out.push(a),
-            Not(a) | Next(a) | WeakNext(a) | Eventually(_, a) | Always(_, a) | StrongAlways(_, _, a) => a.into_atoms(out),
+            Not(a) | Next(a) | WeakNext(a) | Eventually(_, a) | Always(_, a) | StrongAlways(_, _, a) => {
+                a.into_atoms(out)
+            }
             And(v) | Or(v) => v.into_iter().for_each(|g| g.into_atoms(out)),
             Implies(a, b) | Iff(a, b) | Until(_, a, b) | Release(_, a, b) | WeakUntil(a, b) | StrongRelease(a, b) => {
                 a.into_atoms(out);
@@ -296,7 +300,8 @@ mod tests {
 
     #[test]
     fn negation_dualises_temporal_operators() {
-        let f: Formula<usize> = Formula::Not(Box::new(Formula::Eventually(Window::new(1, Some(2)), Box::new(Formula::Atom(0)))));
+        let f: Formula<usize> =
+            Formula::Not(Box::new(Formula::Eventually(Window::new(1, Some(2)), Box::new(Formula::Atom(0)))));
         assert_eq!(f.to_nnf(), Nnf::Release(Window::new(1, Some(2)), b(Nnf::False), b(Nnf::Lit(0, false))));
         let x: Formula<usize> = Formula::Not(Box::new(Formula::Next(Box::new(Formula::Atom(3)))));
         assert_eq!(x.to_nnf(), Nnf::WeakNext(b(Nnf::Lit(3, false))));

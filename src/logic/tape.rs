@@ -76,7 +76,10 @@ impl Tape {
     /// Evaluates every slot at `x`; output k's value is `out[k]`.
     #[track_caller]
     pub fn eval(&self, x: &[f64], slots: &mut [f64], out: &mut [f64]) {
-        assert!(x.len() >= self.dim && slots.len() >= self.ops.len() && out.len() >= self.outputs.len(), "tape workspace too small");
+        assert!(
+            x.len() >= self.dim && slots.len() >= self.ops.len() && out.len() >= self.outputs.len(),
+            "tape workspace too small"
+        );
         for (i, op) in self.ops.iter().enumerate() {
             let v = |j: u32| slots[j as usize];
             slots[i] = match *op {
@@ -305,7 +308,10 @@ mod tests {
         // dist((x, y), (1, 2)) - sin(x) * y + max(x, y) / 3
         let e = Expr::Add(
             Arc::new(Expr::Sub(
-                Arc::new(Expr::Norm(vec![Expr::Sub(v(0), Arc::new(Expr::constant(1.0))), Expr::Sub(v(1), Arc::new(Expr::constant(2.0)))])),
+                Arc::new(Expr::Norm(vec![
+                    Expr::Sub(v(0), Arc::new(Expr::constant(1.0))),
+                    Expr::Sub(v(1), Arc::new(Expr::constant(2.0))),
+                ])),
                 Arc::new(Expr::Mul(Arc::new(Expr::Sin(v(0))), v(1))),
             )),
             Arc::new(Expr::Div(Arc::new(Expr::Max(vec![Expr::Var(0), Expr::Var(1)])), Arc::new(Expr::constant(3.0)))),

@@ -139,7 +139,8 @@ impl Circuit {
                 *counts.entry(i).or_default() += 1;
             }
         }
-        let best = counts.iter().filter(|(_, &n)| n >= 2).max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))).map(|(&i, _)| i);
+        let best =
+            counts.iter().filter(|(_, &n)| n >= 2).max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))).map(|(&i, _)| i);
         let Some(item) = best else {
             let mut gates = products.iter().map(|p| self.product(gates_of(p)));
             let first = gates.next().expect("at least two products");
@@ -147,10 +148,15 @@ impl Circuit {
             return rest.into_iter().fold(first, |acc, g| self.push(Gate::Sum(acc, g)));
         };
         let (with, without): (Vec<Vec<u32>>, Vec<Vec<u32>>) = products.into_iter().partition(|p| p.contains(&item));
-        let quotient: Vec<Vec<u32>> = with.into_iter().map(|p| p.into_iter().filter(|&x| x != item).collect()).collect();
+        let quotient: Vec<Vec<u32>> =
+            with.into_iter().map(|p| p.into_iter().filter(|&x| x != item).collect()).collect();
         let pulled = block_gates[item as usize];
         let inner = self.factor(quotient, block_gates);
-        let factored = if matches!(self.gates[inner as usize], Gate::One) { pulled } else { self.push(Gate::Product(pulled, inner)) };
+        let factored = if matches!(self.gates[inner as usize], Gate::One) {
+            pulled
+        } else {
+            self.push(Gate::Product(pulled, inner))
+        };
         if without.is_empty() {
             factored
         } else {
@@ -204,7 +210,9 @@ impl Circuit {
         loop {
             match self.gates[g as usize] {
                 Gate::One => return,
-                Gate::Literal { slot, positive } => return Self::seed_literal(s, margin, rows, n, t, slot, positive, seed, adjoint),
+                Gate::Literal { slot, positive } => {
+                    return Self::seed_literal(s, margin, rows, n, t, slot, positive, seed, adjoint)
+                }
                 Gate::Sum(a, b) => {
                     let (da, db) = s.d_add(values[a as usize * n + t], values[b as usize * n + t]);
                     match (da != 0.0, db != 0.0) {
@@ -231,7 +239,9 @@ impl Circuit {
                         (Gate::Literal { slot, positive }, true) => {
                             Self::seed_literal(s, margin, rows, n, t, slot, positive, seed * first.1, adjoint)
                         }
-                        (_, true) => self.backward_sparse(s, margin, rows, n, t, values, first.0, seed * first.1, adjoint),
+                        (_, true) => {
+                            self.backward_sparse(s, margin, rows, n, t, values, first.0, seed * first.1, adjoint)
+                        }
                     }
                     if second.1 == 0.0 {
                         return;
@@ -343,7 +353,11 @@ impl Circuit {
                     let m = &rows[slot as usize * n..(slot as usize + 1) * n];
                     let d = adjoint.row_mut(slot as usize);
                     for t in 0..n {
-                        d[t] += if positive { g[t] * s.d_literal(m[t] - margin) } else { -g[t] * s.d_literal(-m[t] - margin) };
+                        d[t] += if positive {
+                            g[t] * s.d_literal(m[t] - margin)
+                        } else {
+                            -g[t] * s.d_literal(-m[t] - margin)
+                        };
                     }
                 }
                 Gate::Sum(a, b) | Gate::Product(a, b) => {
@@ -387,7 +401,9 @@ mod tests {
         cubes
             .iter()
             .map(|c| {
-                c.iter().fold(s.one(), |acc, l| s.mul(acc, s.literal(if l.positive { mu[l.var as usize] } else { -mu[l.var as usize] })))
+                c.iter().fold(s.one(), |acc, l| {
+                    s.mul(acc, s.literal(if l.positive { mu[l.var as usize] } else { -mu[l.var as usize] }))
+                })
             })
             .fold(s.zero(), |acc, v| s.add(acc, v))
     }

@@ -38,7 +38,8 @@ pub fn matrix<S: Semiring>(spec: &CompiledSpec, semiring: S, margin: f64, x: &[f
                 semiring.mul(w, semiring.literal(slack))
             })
         };
-        a[(from.index(), to.index())] = guard.primes.iter().map(product).fold(semiring.zero(), |sum, w| semiring.add(sum, w));
+        a[(from.index(), to.index())] =
+            guard.primes.iter().map(product).fold(semiring.zero(), |sum, w| semiring.add(sum, w));
     }
     a
 }
@@ -57,5 +58,7 @@ pub fn weight<S: Semiring>(spec: &CompiledSpec, semiring: S, margin: f64, xs: &[
 
 /// The row vector `v` times `a`, in the semiring.
 fn times<S: Semiring>(semiring: S, v: &DVector<f64>, a: &DMatrix<f64>) -> DVector<f64> {
-    DVector::from_fn(a.ncols(), |j, _| (0..a.nrows()).fold(semiring.zero(), |sum, i| semiring.add(sum, semiring.mul(v[i], a[(i, j)]))))
+    DVector::from_fn(a.ncols(), |j, _| {
+        (0..a.nrows()).fold(semiring.zero(), |sum, i| semiring.add(sum, semiring.mul(v[i], a[(i, j)])))
+    })
 }

@@ -98,7 +98,8 @@ impl<S: Semiring> MatrixOperator<S> {
         let mut by_target: Vec<Vec<(u32, u32)>> = vec![Vec::new(); a.num_states()];
         let mut transitions = 0;
         // The circuit's literals name the tape slots that hold their predicates.
-        let on_slots = |cube: &Cube| cube.iter().map(|l| Literal { var: tape.output_slot(l.var as usize) as u32, ..*l }).collect();
+        let on_slots =
+            |cube: &Cube| cube.iter().map(|l| Literal { var: tape.output_slot(l.var as usize) as u32, ..*l }).collect();
         let edges: Vec<(u32, usize, Vec<Cube>)> = a
             .transitions()
             .into_iter()
@@ -173,8 +174,10 @@ impl<S: Semiring> MatrixOperator<S> {
     /// Bytes a workspace holds per step of a trace once `weight_gradient` has run on
     /// it: what a caller checks before asking for a long horizon.
     pub fn workspace_bytes_per_step(&self) -> usize {
-        let per_step =
-            self.tape.slots() + 2 * self.circuit.gates.len() + Recursion::guard_width(self.guard_gates.len()) + self.recursion.width();
+        let per_step = self.tape.slots()
+            + 2 * self.circuit.gates.len()
+            + Recursion::guard_width(self.guard_gates.len())
+            + self.recursion.width();
         per_step * std::mem::size_of::<f64>()
     }
 
@@ -231,7 +234,10 @@ impl<S: Semiring> MatrixOperator<S> {
     /// `out = q^T A(x)`; all NaN where a predicate is NaN at x.
     #[track_caller]
     pub fn step(&self, q: &[f64], x: &[f64], ws: &mut Workspace, out: &mut [f64]) {
-        assert!(q.len() == self.states && out.len() == self.states && x.len() >= self.dim, "step: dimensions do not match the operator");
+        assert!(
+            q.len() == self.states && out.len() == self.states && x.len() >= self.dim,
+            "step: dimensions do not match the operator"
+        );
         self.ensure(ws, 1);
         self.eval_state(x, ws);
         if ws.mu[..self.tape.outputs()].iter().any(|v| v.is_nan()) {
@@ -288,7 +294,10 @@ impl<S: Semiring> MatrixOperator<S> {
     /// never a number, where a predicate is NaN at some step.
     #[track_caller]
     pub fn weight(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> f64 {
-        assert!(q0.len() == self.states && xs.len() % self.dim.max(1) == 0, "weight: dimensions do not match the operator");
+        assert!(
+            q0.len() == self.states && xs.len() % self.dim.max(1) == 0,
+            "weight: dimensions do not match the operator"
+        );
         let Some(n) = self.forward(q0, xs, ws) else { return f64::NAN };
         self.row_final_weight(&ws.forward[n * self.recursion.width()..])
     }
@@ -360,7 +369,15 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         if !sparse {
             let gates = &ws.batch_gates;
-            self.circuit.backward_batch(s, self.margin, &ws.batch_slots, n, gates, &mut ws.batch_gate_adjoint, &mut ws.tape_adjoint);
+            self.circuit.backward_batch(
+                s,
+                self.margin,
+                &ws.batch_slots,
+                n,
+                gates,
+                &mut ws.batch_gate_adjoint,
+                &mut ws.tape_adjoint,
+            );
         }
         // Consumes the adjoint (leaving it zero for the next call); free when no seed
         // reached a predicate.

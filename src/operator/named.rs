@@ -39,7 +39,9 @@ impl NamedOperator {
             SemiringName::Boolean => NamedOperator::Boolean(MatrixOperator::new(spec, Boolean, margin)),
             SemiringName::MaxMin => NamedOperator::MaxMin(MatrixOperator::new(spec, MaxMin, margin)),
             SemiringName::MaxPlus => NamedOperator::MaxPlus(MatrixOperator::new(spec, MaxPlus, margin)),
-            SemiringName::SoftMaxPlus => NamedOperator::SoftMaxPlus(MatrixOperator::new(spec, SoftMaxPlus { tau }, margin)),
+            SemiringName::SoftMaxPlus => {
+                NamedOperator::SoftMaxPlus(MatrixOperator::new(spec, SoftMaxPlus { tau }, margin))
+            }
         }
     }
 
@@ -107,7 +109,9 @@ mod tests {
     /// the typed operator gives.
     #[test]
     fn a_name_weighs_as_its_semiring() {
-        let specs = crate::compile_str("state x\nspec s = F (x > 1)", &CheckOptions::default(), &CompileOptions::default()).unwrap();
+        let specs =
+            crate::compile_str("state x\nspec s = F (x > 1)", &CheckOptions::default(), &CompileOptions::default())
+                .unwrap();
         let xs = [0.0, 0.5, 1.75];
         for name in SemiringName::ALL {
             let named = NamedOperator::new(&specs[0], name, 0.3, 0.0);
@@ -118,7 +122,9 @@ mod tests {
                 SemiringName::Boolean => MatrixOperator::new(&specs[0], Boolean, 0.0).weight_of(&xs),
                 SemiringName::MaxMin => MatrixOperator::new(&specs[0], MaxMin, 0.0).weight_of(&xs),
                 SemiringName::MaxPlus => MatrixOperator::new(&specs[0], MaxPlus, 0.0).weight_of(&xs),
-                SemiringName::SoftMaxPlus => MatrixOperator::new(&specs[0], SoftMaxPlus { tau: 0.3 }, 0.0).weight_of(&xs),
+                SemiringName::SoftMaxPlus => {
+                    MatrixOperator::new(&specs[0], SoftMaxPlus { tau: 0.3 }, 0.0).weight_of(&xs)
+                }
             };
             assert_eq!(w.to_bits(), typed.to_bits(), "{}", name.as_str());
         }

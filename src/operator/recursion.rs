@@ -94,8 +94,10 @@ impl Recursion {
             rows.sort_unstable();
             rows
         };
-        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> =
-            order.iter().map(|&j| grouped[j].iter().map(|(gate, guard, sources)| (*gate, *guard, relabel(sources))).collect()).collect();
+        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = order
+            .iter()
+            .map(|&j| grouped[j].iter().map(|(gate, guard, sources)| (*gate, *guard, relabel(sources))).collect())
+            .collect();
         let reachable = grouped.iter().position(Vec::is_empty).unwrap_or(states);
         let mut sets: Vec<&[u32]> = grouped.iter().flatten().map(|g| g.2.as_slice()).filter(|s| s.len() > 1).collect();
         sets.sort_unstable();
@@ -116,8 +118,11 @@ impl Recursion {
         }
         let width = (states + plan.start.len() - 1).next_power_of_two();
         let groups_of = |i: usize| incoming[i] as usize..incoming[i + 1] as usize;
-        let folds =
-            FoldOrder::new(&(0..reachable).map(|i| groups_of(i).map(|k| (operands[k], guards[k])).collect::<Vec<_>>()).collect::<Vec<_>>());
+        let folds = FoldOrder::new(
+            &(0..reachable)
+                .map(|i| groups_of(i).map(|k| (operands[k], guards[k])).collect::<Vec<_>>())
+                .collect::<Vec<_>>(),
+        );
         Recursion {
             states,
             u_mask: width - 1,
@@ -433,7 +438,9 @@ mod tests {
     fn direct<S: Semiring>(s: &S, by_target: &[Vec<(u32, u32, u32)>], f: &[f64], a: &[f64]) -> Vec<f64> {
         by_target
             .iter()
-            .map(|list| list.iter().fold(s.zero(), |acc, &(src, _, g)| s.add(acc, s.mul(f[src as usize], a[g as usize]))))
+            .map(|list| {
+                list.iter().fold(s.zero(), |acc, &(src, _, g)| s.add(acc, s.mul(f[src as usize], a[g as usize])))
+            })
             .collect()
     }
 
@@ -514,7 +521,9 @@ mod tests {
         let (mut sparse, mut sparse_a, mut reached) = (vec![0.0; r.width()], vec![0.0; a.len()], Vec::new());
         let active: Vec<u32> = (0..n as u32).collect();
         let mut seed_left = seed;
-        r.backward_selective(&MaxPlus, &row, a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| sparse_a[g as usize] += v);
+        r.backward_selective(&MaxPlus, &row, a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| {
+            sparse_a[g as usize] += v
+        });
         // The same contributions, summed in another order.
         let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-12);
         assert!(close(&general, &sparse), "{general:?} vs {sparse:?}");
@@ -533,7 +542,12 @@ mod tests {
         // The chain, whose nine-state set has two maximal members (2 and 6): both
         // backward steps take the first.
         let f = [-0.3, -1.2, -0.05, -0.7, -2.0, -0.4, -0.05, -0.6, -1.5];
-        assert_selective_matches_general(&chain(), &f, &[-0.5, -0.25], &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9, 0.3, -0.6, 0.2]);
+        assert_selective_matches_general(
+            &chain(),
+            &f,
+            &[-0.5, -0.25],
+            &[0.7, -0.2, 1.1, 0.4, 0.0, 0.9, 0.3, -0.6, 0.2],
+        );
     }
 
     #[test]
@@ -544,8 +558,9 @@ mod tests {
         let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
         let a = [-0.5, -0.05, -0.9, -0.2];
         let seed = [0.7, -0.2, 1.1, 0.4, 0.0, 0.9];
-        let objective =
-            |f: &[f64], a: &[f64]| step(&r, &s, f, a).iter().zip(&seed).filter(|(v, _)| v.is_finite()).map(|(v, w)| v * w).sum::<f64>();
+        let objective = |f: &[f64], a: &[f64]| {
+            step(&r, &s, f, a).iter().zip(&seed).filter(|(v, _)| v.is_finite()).map(|(v, w)| v * w).sum::<f64>()
+        };
         let mut row = vec![0.0; r.width()];
         r.load(&f, &mut row);
         let mut next = vec![0.0; 6];
@@ -554,7 +569,9 @@ mod tests {
         let mut grad_a = [0.0; 4];
         let mut scratch = StepScratch::default();
         r.scratch(&mut scratch);
-        r.backward(&s, &row, &a, &mut in_rows(&r, &seed), &mut grad_u, &mut scratch, |gate, v| grad_a[gate as usize] += v);
+        r.backward(&s, &row, &a, &mut in_rows(&r, &seed), &mut grad_u, &mut scratch, |gate, v| {
+            grad_a[gate as usize] += v
+        });
         let h = 1e-6;
         for i in 0..6 {
             let (mut up, mut down) = (f, f);

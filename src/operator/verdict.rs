@@ -45,7 +45,8 @@ impl FactoredRun {
             .collect();
         // Literals name predicates directly: `step` asks `letter` by predicate index.
         let mut circuit = Circuit::default();
-        let large: Vec<&[Cube]> = transitions.iter().map(|&(_, _, c)| c).filter(|c| c.len() > FACTOR_FROM_PRODUCTS).collect();
+        let large: Vec<&[Cube]> =
+            transitions.iter().map(|&(_, _, c)| c).filter(|c| c.len() > FACTOR_FROM_PRODUCTS).collect();
         let mut large_gates = circuit.add_guards(&large).into_iter();
         let states = automaton.num_states();
         let mut edges: Vec<Vec<(Check, StateId)>> = vec![Vec::new(); states];
@@ -134,7 +135,8 @@ mod tests {
         // Over the independent alphabet: the realisable one knows the boxes are
         // disjoint, and the large guards it would factor shrink to a few products.
         let options = CompileOptions { alphabet: crate::automaton::Alphabet::Independent, ..CompileOptions::default() };
-        let spec = crate::compile_str(src, &CheckOptions::default(), &options).expect("the test spec compiles").remove(0);
+        let spec =
+            crate::compile_str(src, &CheckOptions::default(), &options).expect("the test spec compiles").remove(0);
         let a = &spec.automaton;
         let run = FactoredRun::new(a);
         let p = spec.predicates.len();

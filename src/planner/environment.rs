@@ -112,7 +112,8 @@ mod tests {
 
     #[test]
     fn lead_car_position_integrates_the_profile() {
-        let car = LeadCar::new(vec![(0.0, 15.0), (8.0, 15.0), (11.5, 8.0), (18.0, 8.0)], 0.01, &[0.0, 15.0, 40.0, 0.0]).unwrap();
+        let car = LeadCar::new(vec![(0.0, 15.0), (8.0, 15.0), (11.5, 8.0), (18.0, 8.0)], 0.01, &[0.0, 15.0, 40.0, 0.0])
+            .unwrap();
         assert_eq!(car.speed(9.75), 11.5);
         // 8 s at 15, then a ramp 15 -> 8 over 3.5 s (average 11.5), then 8 m/s.
         assert!((car.distance(8.0) - 120.0).abs() < 1e-12);

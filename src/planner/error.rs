@@ -19,7 +19,12 @@ enum PlanErrorKind {
 }
 
 impl PlanError {
-    pub(crate) fn state_mismatch(spec: &str, spec_state: &[String], model: &str, model_state: Vec<String>) -> PlanError {
+    pub(crate) fn state_mismatch(
+        spec: &str,
+        spec_state: &[String],
+        model: &str,
+        model_state: Vec<String>,
+    ) -> PlanError {
         let (spec, spec_state, model) = (spec.to_string(), spec_state.to_vec(), model.to_string());
         PlanError { kind: PlanErrorKind::StateMismatch { spec, spec_state, model, model_state } }
     }

@@ -126,7 +126,13 @@ pub fn interior_point(shapes: &[Shape], cube: &Cube, previous: &[f64]) -> Option
     // unbounded region's point sits DEPTH inside, nearest the previous point.
     let depth = p.add_var(10.0, (0.0, DEPTH));
     let xs: Vec<microlp::Variable> = (0..n)
-        .map(|i| if fixed[i] { p.add_var(0.0, (previous[i] - REACH, previous[i] + REACH)) } else { p.add_var(0.0, (0.0, 0.0)) })
+        .map(|i| {
+            if fixed[i] {
+                p.add_var(0.0, (previous[i] - REACH, previous[i] + REACH))
+            } else {
+                p.add_var(0.0, (0.0, 0.0))
+            }
+        })
         .collect();
     for i in (0..n).filter(|&i| fixed[i]) {
         let d = p.add_var(-1.0, (0.0, f64::INFINITY));
@@ -134,7 +140,8 @@ pub fn interior_point(shapes: &[Shape], cube: &Cube, previous: &[f64]) -> Option
         p.add_constraint([(d, 1.0), (xs[i], 1.0)], ComparisonOp::Ge, previous[i]);
     }
     for (a, b, scale) in &rows {
-        let mut terms: Vec<(microlp::Variable, f64)> = a.iter().zip(&xs).filter(|(v, _)| **v != 0.0).map(|(v, x)| (*x, *v)).collect();
+        let mut terms: Vec<(microlp::Variable, f64)> =
+            a.iter().zip(&xs).filter(|(v, _)| **v != 0.0).map(|(v, x)| (*x, *v)).collect();
         if terms.is_empty() {
             if *b < 0.0 {
                 return None;
@@ -161,8 +168,11 @@ pub fn waypoints(spec: &CompiledSpec, path: &[(StateId, StateId)], x0: &[f64]) -
     for &(from, to) in path {
         let Some((_, _, guard)) = transitions.iter().find(|(f, t, _)| *f == from && *t == to) else { continue };
         let distance = |w: &Waypoint| w.x.iter().zip(&previous.x).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
-        let best =
-            guard.cover.iter().filter_map(|c| interior_point(&shapes, c, &previous.x)).min_by(|a, b| distance(a).total_cmp(&distance(b)));
+        let best = guard
+            .cover
+            .iter()
+            .filter_map(|c| interior_point(&shapes, c, &previous.x))
+            .min_by(|a, b| distance(a).total_cmp(&distance(b)));
         let next = best.unwrap_or_else(|| previous.clone());
         out.push(next.clone());
         previous = next;
@@ -177,7 +187,8 @@ pub fn reference(x0: &[f64], waypoints: &[Waypoint], horizon: usize) -> Vec<f64>
     let n = x0.len();
     let mut points = vec![x0.to_vec()];
     points.extend(waypoints.iter().map(|w| w.x.clone()));
-    let lengths: Vec<f64> = points.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt()).collect();
+    let lengths: Vec<f64> =
+        points.windows(2).map(|w| w[0].iter().zip(&w[1]).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt()).collect();
     let total: f64 = lengths.iter().sum();
     let span = (horizon as f64 * SPREAD).max(waypoints.len() as f64);
     let mut times = vec![0.0];
@@ -254,7 +265,12 @@ impl ControlObjective for Tracking<'_> {
 
 /// Controls that follow the waypoints: Adam on the tracking error from zero controls,
 /// kept within the bounds. None when no waypoint fixes any component.
-pub fn tracking_controls(dynamics: &dyn Dynamics, x0: &[f64], waypoints: &[Waypoint], config: &OpenLoopConfig) -> Option<Vec<f64>> {
+pub fn tracking_controls(
+    dynamics: &dyn Dynamics,
+    x0: &[f64],
+    waypoints: &[Waypoint],
+    config: &OpenLoopConfig,
+) -> Option<Vec<f64>> {
     let n = x0.len();
     let tracked: Vec<bool> = (0..n).map(|i| waypoints.iter().any(|w| w.fixed[i])).collect();
     if !tracked.iter().any(|&t| t) {
@@ -317,10 +333,13 @@ mod tests {
     use crate::logic::CheckOptions;
 
     fn spec(src: &str) -> CompiledSpec {
-        crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default()).expect("the test spec compiles").remove(0)
+        crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default())
+            .expect("the test spec compiles")
+            .remove(0)
     }
 
-    const ORDERED: &str = "state x, y\npred a = x in [1, 1.4] & y in [0, 0.4]\npred b = x in [1, 1.4] & y in [1, 1.4]\n\
+    const ORDERED: &str =
+        "state x, y\npred a = x in [1, 1.4] & y in [0, 0.4]\npred b = x in [1, 1.4] & y in [1, 1.4]\n\
                            pred c = x in [-0.4, 0] & y in [1, 1.4]\nspec s = F (a & F (b & F c))\n";
 
     #[test]
@@ -344,6 +363,9 @@ mod tests {
         let start = guided_start(&s, model.as_ref(), &[0.0, 0.0], &paths[0], &config).expect("a start along the path");
         let mut xs = Vec::new();
         rollout(model.as_ref(), &[0.0, 0.0], &start, &mut xs);
-        assert!(crate::planner::Acceptance::once(&s, Some(s.automaton.initial()), 2, &xs), "the start alone already satisfies the spec");
+        assert!(
+            crate::planner::Acceptance::once(&s, Some(s.automaton.initial()), 2, &xs),
+            "the start alone already satisfies the spec"
+        );
     }
 }

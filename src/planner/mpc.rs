@@ -117,7 +117,9 @@ impl<S: Semiring> Replanner for MemoisedReplanner<'_, '_, S> {
     }
     fn accepted_after(&self, x: &[f64], next: &[f64]) -> bool {
         let spec = self.objective.spec;
-        let step = |s: Option<StateId>, x: &[f64]| s.and_then(|s| spec.automaton.step(s, &|i| spec.predicates[i].mu.eval(x) >= 0.0));
+        let step = |s: Option<StateId>, x: &[f64]| {
+            s.and_then(|s| spec.automaton.step(s, &|i| spec.predicates[i].mu.eval(x) >= 0.0))
+        };
         step(step(self.state, x), next).is_some_and(|s| spec.automaton.is_accepting(s))
     }
     fn observe(&mut self, x: &[f64]) -> Result<(), PlanError> {
@@ -231,7 +233,12 @@ mod tests {
         .remove(0);
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&spec, MaxPlus, 0.0, &d).unwrap();
-        let solve = OpenLoopConfig { u_min: vec![-2.0; 2], u_max: vec![2.0; 2], after: After::RunAll, ..OpenLoopConfig::paper(10, 20) };
+        let solve = OpenLoopConfig {
+            u_min: vec![-2.0; 2],
+            u_max: vec![2.0; 2],
+            after: After::RunAll,
+            ..OpenLoopConfig::paper(10, 20)
+        };
         let config = MpcConfig { steps: 30, solve, satisfied: WhenSatisfied::Continue };
         let mut env = ModelEnvironment { dynamics: &d };
         let run = mpc(&mut obj, &[-1.0, -1.0], &mut env, &config, &mut |_| {});

@@ -170,7 +170,12 @@ pub fn check_state(spec: &CompiledSpec, dynamics: &dyn Dynamics) -> Result<(), P
 impl<'a, S: Semiring> Objective<'a, S> {
     /// The weight of `spec` under `semiring` at `margin`, through `dynamics`; refused
     /// when the model's state is not the spec's.
-    pub fn new(spec: &'a CompiledSpec, semiring: S, margin: f64, dynamics: &'a dyn Dynamics) -> Result<Objective<'a, S>, PlanError> {
+    pub fn new(
+        spec: &'a CompiledSpec,
+        semiring: S,
+        margin: f64,
+        dynamics: &'a dyn Dynamics,
+    ) -> Result<Objective<'a, S>, PlanError> {
         check_state(spec, dynamics)?;
         let operator = MatrixOperator::new(spec, semiring, margin);
         let ws = operator.workspace();
@@ -253,14 +258,21 @@ mod tests {
 
     #[test]
     fn acceptance_on_a_tape_agrees_with_the_expression_trees() {
-        let phi2 = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi2.spec")).expect("the example exists");
+        let phi2 = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi2.spec"))
+            .expect("the example exists");
         // phi2 itself, and easier specs over its regions that random rollouts meet.
-        let sources = [phi2.clone(), format!("{phi2}\nspec near_red = F red & G !blue\n"), format!("{phi2}\nspec keep_off = G !blue\n")];
+        let sources = [
+            phi2.clone(),
+            format!("{phi2}\nspec near_red = F red & G !blue\n"),
+            format!("{phi2}\nspec keep_off = G !blue\n"),
+        ];
         let d = Unicycle { dt: 0.1 };
         let mut rng = SplitMix64::new(7);
         let (mut accepted, mut rejected, mut states) = (0, 0, Vec::new());
         for src in &sources {
-            for spec in crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default()).expect("the specs compile") {
+            for spec in crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default())
+                .expect("the specs compile")
+            {
                 let start = Some(spec.automaton.initial());
                 let acceptance = Acceptance::new(&spec, start, 5);
                 for _ in 0..100 {

@@ -150,11 +150,14 @@ pub fn open_loop<S: Semiring>(
     let (spec, dynamics) = (objective.spec, objective.dynamics);
     let (semiring, margin) = (*objective.operator.semiring(), objective.operator.margin());
     let mut at_margin = match config.after {
-        After::Margin(m) => Some(Objective::new(spec, semiring, m, dynamics).expect("same spec and model as the objective")),
+        After::Margin(m) => {
+            Some(Objective::new(spec, semiring, m, dynamics).expect("same spec and model as the objective"))
+        }
         _ => None,
     };
-    let mut robust = (config.after == After::Robustness)
-        .then(|| Objective::new(spec, MaxMin, ROBUSTNESS_CEILING, dynamics).expect("same spec and model as the objective"));
+    let mut robust = (config.after == After::Robustness).then(|| {
+        Objective::new(spec, MaxMin, ROBUSTNESS_CEILING, dynamics).expect("same spec and model as the objective")
+    });
     // The robustness climb starts from the states `q` can be in, not from its weights:
     // what is past is fixed, and max-min reads another semiring's numbers.
     let reachable: Vec<f64> = match robust {
@@ -180,7 +183,12 @@ pub fn open_loop<S: Semiring>(
         (None, None) => None,
     };
     climb(
-        Climb { objective: &mut main, post, escape: escape.as_mut().map(|e| e as &mut dyn ControlObjective), accepts: &accepts },
+        Climb {
+            objective: &mut main,
+            post,
+            escape: escape.as_mut().map(|e| e as &mut dyn ControlObjective),
+            accepts: &accepts,
+        },
         x0,
         config,
     )
@@ -335,7 +343,17 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
     let weight = objective.value(x0, &controls);
     states.extend_from_slice(objective.last_rollout());
     let satisfied = accepts(&states);
-    Plan { controls, states, weights, t_star, iterations: applied, weight, satisfied, after: config.after, plateau_steps: escapes }
+    Plan {
+        controls,
+        states,
+        weights,
+        t_star,
+        iterations: applied,
+        weight,
+        satisfied,
+        after: config.after,
+        plateau_steps: escapes,
+    }
 }
 
 /// Mean squared control norm per step.
@@ -392,7 +410,13 @@ mod tests {
         check_control_gradient(&uni, SoftMaxPlus { tau: 0.1 }, &Unicycle { dt: 0.1 }, &[-1.0, -1.0, 0.6, 0.5, 0.0], &u);
         let acc = spec("state p, v, d, vr\npred ok = abs(v - 15) < 1\nspec s = F[0,30] ok\n");
         let ua: Vec<f64> = (0..40).map(|i| -1.0 + 0.1 * (i as f64).cos()).collect();
-        check_control_gradient(&acc, SoftMaxPlus { tau: 0.1 }, &crate::dynamics::CarFollowing { dt: 0.01 }, &[0.0, 12.0, 40.0, 0.0], &ua);
+        check_control_gradient(
+            &acc,
+            SoftMaxPlus { tau: 0.1 },
+            &crate::dynamics::CarFollowing { dt: 0.01 },
+            &[0.0, 12.0, 40.0, 0.0],
+            &ua,
+        );
     }
 
     const REACH_GOAL: &str = "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n";
@@ -408,9 +432,15 @@ mod tests {
         let d = SingleIntegrator { dt: 0.1 };
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
-        let config = OpenLoopConfig { u_min: vec![-2.0; 2], u_max: vec![2.0; 2], ..adam(20, 500, Init::Zero, After::Stop) };
+        let config =
+            OpenLoopConfig { u_min: vec![-2.0; 2], u_max: vec![2.0; 2], ..adam(20, 500, Init::Zero, After::Stop) };
         let plan = open_loop(&mut obj, &[-1.0, -1.0], &q, Some(StateId::from_index(0)), &config);
-        assert!(plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0, "{:?} {:?}", plan.t_star, plan.weight);
+        assert!(
+            plan.satisfied && plan.t_star == Some(plan.iterations) && plan.weight == 0.0,
+            "{:?} {:?}",
+            plan.t_star,
+            plan.weight
+        );
         assert!(plan.controls.iter().all(|u| (-2.0..=2.0).contains(u)));
     }
 
@@ -451,7 +481,8 @@ mod tests {
             }
         }
         let mut flat = Flat { dynamics: SingleIntegrator { dt: 0.1 }, states: vec![0.0; 22], calls: 0 };
-        let plan = climb(Climb { objective: &mut flat, post: None, escape: None, accepts: &|_| true }, &[0.0, 0.0], &config);
+        let plan =
+            climb(Climb { objective: &mut flat, post: None, escape: None, accepts: &|_| true }, &[0.0, 0.0], &config);
         assert_eq!((flat.calls, plan.iterations, plan.controls == warm), (1, 30, true));
         // From outside the goal the gradient is not zero: the solve moves.
         let moved = open_loop(&mut obj, &[0.0, 0.0], &q, Some(StateId::from_index(0)), &config);
@@ -477,7 +508,8 @@ mod robustness_tests {
         let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
         let d = SingleIntegrator { dt: 0.1 };
         let rho = |states: &[f64]| {
-            let mu: Vec<Vec<f64>> = spec.predicates.iter().map(|p| states.chunks(2).map(|x| p.mu.eval(x)).collect()).collect();
+            let mu: Vec<Vec<f64>> =
+                spec.predicates.iter().map(|p| states.chunks(2).map(|x| p.mu.eval(x)).collect()).collect();
             crate::monitor::robustness(&program.specs[0].nnf(), &mu, states.len() / 2)[0]
         };
         let plan = |after| {

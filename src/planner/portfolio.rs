@@ -129,7 +129,8 @@ pub fn portfolio<S: Semiring + Send + Sync>(
             (StartKind::Guided(_), Some(path)) => Init::Warm(guided_start(spec, dynamics, x0, path, config)?),
             (StartKind::Guided(_), None) => return None,
         };
-        let mut objective = Objective::new(spec, semiring, margin, dynamics).expect("checked before the workers started");
+        let mut objective =
+            Objective::new(spec, semiring, margin, dynamics).expect("checked before the workers started");
         let q = objective.operator.initial_weights();
         let one = OpenLoopConfig { init, ..config.clone() };
         let plan = open_loop(&mut objective, x0, &q, Some(spec.automaton.initial()), &one);
@@ -141,7 +142,10 @@ pub fn portfolio<S: Semiring + Send + Sync>(
     let plans: Vec<Option<Plan>> = if portfolio.threads == 1 || list.len() == 1 {
         list.iter().enumerate().map(solve).collect()
     } else {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(portfolio.threads).build().map_err(super::PlanError::workers)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(portfolio.threads)
+            .build()
+            .map_err(super::PlanError::workers)?;
         pool.install(|| list.par_iter().enumerate().map(solve).collect())
     };
     let chosen = plans
@@ -153,7 +157,9 @@ pub fn portfolio<S: Semiring + Send + Sync>(
                 Some(w) if !w.is_nan() => (1u8, w),
                 _ => (0, f64::NEG_INFINITY),
             };
-            (0..plans.len()).filter(|&i| plans[i].is_some()).reduce(|best, i| if weight(i) > weight(best) { i } else { best })
+            (0..plans.len())
+                .filter(|&i| plans[i].is_some())
+                .reduce(|best, i| if weight(i) > weight(best) { i } else { best })
         })
         .expect("the first start always runs");
     // Starts after the chosen accepted one may have run on other threads before they
@@ -185,7 +191,8 @@ mod tests {
     /// Issue 18's patrol, over the independent alphabet: from zero controls max-plus
     /// parks between the boxes; another start gets through.
     fn patrol() -> CompiledSpec {
-        let src = "state x, y\npred a = x in [0.8, 1.2] & y in [0.8, 1.2]\npred b = x in [-1.2, -0.8] & y in [0.8, 1.2]\n\
+        let src =
+            "state x, y\npred a = x in [0.8, 1.2] & y in [0.8, 1.2]\npred b = x in [-1.2, -0.8] & y in [0.8, 1.2]\n\
                    spec patrol = F (a & F (b & F (a & F b)))\n";
         let options = CompileOptions { alphabet: crate::automaton::Alphabet::Independent, ..CompileOptions::default() };
         crate::compile_str(src, &CheckOptions::default(), &options).expect("the patrol compiles").remove(0)
@@ -216,11 +223,15 @@ mod tests {
         let spec = patrol();
         let model = builtin("single-integrator", 0.1).expect("a built-in model");
         let pf = PortfolioConfig { starts: 1, ..PortfolioConfig::default() };
-        let got = portfolio(&spec, MaxPlus, 0.0, model.as_ref(), &[0.0, 0.0], &config(), &pf).expect("the portfolio runs");
+        let got =
+            portfolio(&spec, MaxPlus, 0.0, model.as_ref(), &[0.0, 0.0], &config(), &pf).expect("the portfolio runs");
         let mut objective = Objective::new(&spec, MaxPlus, 0.0, model.as_ref()).expect("same model");
         let q = objective.operator.initial_weights();
         let alone = open_loop(&mut objective, &[0.0, 0.0], &q, Some(spec.automaton.initial()), &config());
         assert_eq!((got.ran, got.starts, &got.winner), (1, 1, &StartKind::Configured));
-        assert_eq!((got.plan.t_star, got.plan.weight, &got.plan.controls), (alone.t_star, alone.weight, &alone.controls));
+        assert_eq!(
+            (got.plan.t_star, got.plan.weight, &got.plan.controls),
+            (alone.t_star, alone.weight, &alone.controls)
+        );
     }
 }

@@ -305,7 +305,10 @@ pub fn bad_value(path: &Path, text: &str, key: &str, message: String) -> Scenari
         let body = line.trim_start();
         if let Some(header) = body.strip_prefix('[') {
             current = header.split(']').next().map(str::trim);
-        } else if (table.is_none() || current == table) && body.starts_with(leaf) && body[leaf.len()..].trim_start().starts_with('=') {
+        } else if (table.is_none() || current == table)
+            && body.starts_with(leaf)
+            && body[leaf.len()..].trim_start().starts_with('=')
+        {
             offset = Some(start + (line.len() - body.len()));
             break;
         }

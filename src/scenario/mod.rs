@@ -11,12 +11,12 @@ use std::fmt;
 use std::path::Path;
 
 pub use file::{
-    bad_value, line_column, load, EnvironmentSection, ModelSection, MpcSection, ObjectiveSection, OptimizerSection, PlanSection, Scenario,
-    SpecSection,
+    bad_value, line_column, load, EnvironmentSection, ModelSection, MpcSection, ObjectiveSection, OptimizerSection,
+    PlanSection, Scenario, SpecSection,
 };
 pub use run::{
-    closed, closed_summary, environment, mpc_config, open, open_config, open_from, open_summary, portfolio_from, rho, run_closed, run_open,
-    run_portfolio, OpenOutcome,
+    closed, closed_summary, environment, mpc_config, open, open_config, open_from, open_summary, portfolio_from, rho,
+    run_closed, run_open, run_portfolio, OpenOutcome,
 };
 pub use setup::{check_source, compile_checked, select, setup, setup_from, Setup};
 

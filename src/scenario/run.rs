@@ -50,7 +50,12 @@ pub fn run_portfolio<S: Semiring>(setup: &Setup, s: S) -> Result<(OpenOutcome, P
 }
 
 /// `run_portfolio` from another initial state, on `threads` workers.
-pub fn portfolio_from<S: Semiring>(setup: &Setup, s: S, x0: &[f64], threads: usize) -> Result<(OpenOutcome, PortfolioPlan), ScenarioError> {
+pub fn portfolio_from<S: Semiring>(
+    setup: &Setup,
+    s: S,
+    x0: &[f64],
+    threads: usize,
+) -> Result<(OpenOutcome, PortfolioPlan), ScenarioError> {
     let opt = &setup.scenario.optimizer;
     let pf = PortfolioConfig {
         starts: opt.starts,
@@ -81,7 +86,9 @@ pub fn environment<'s>(setup: &'s Setup) -> Result<Box<dyn Environment + 's>, Sc
     let x0 = &setup.scenario.model.x0;
     Ok(match (&setup.scenario.environment, setup.scenario.model.dynamics.as_str()) {
         (Some(e), "acc") => Box::new(LeadCar::new(e.lead_speed.clone(), setup.dt, x0)?),
-        (Some(_), other) => return Err(ScenarioError::message(format!("[environment] applies to the acc model only, not {other}"))),
+        (Some(_), other) => {
+            return Err(ScenarioError::message(format!("[environment] applies to the acc model only, not {other}")))
+        }
         (None, _) => Box::new(ModelEnvironment { dynamics: setup.dynamics.as_ref() }),
     })
 }
@@ -105,7 +112,11 @@ pub fn mpc_config(setup: &Setup) -> MpcConfig {
 }
 
 /// The closed loop of `setup` under semiring `s`; `progress` hears of each step done.
-pub fn run_closed<S: Semiring>(setup: &Setup, s: S, progress: &mut dyn FnMut(usize)) -> Result<(ClosedLoop, f64), ScenarioError> {
+pub fn run_closed<S: Semiring>(
+    setup: &Setup,
+    s: S,
+    progress: &mut dyn FnMut(usize),
+) -> Result<(ClosedLoop, f64), ScenarioError> {
     let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref())?;
     let mut env = environment(setup)?;
     let config = mpc_config(setup);
@@ -203,7 +214,9 @@ pub fn open_summary(setup: &Setup, outcome: &OpenOutcome, starts: &PortfolioPlan
 /// sample (the start first), `controls` one per step.
 pub fn trajectory(setup: &Setup, states: &[f64], controls: &[f64]) -> serde_json::Value {
     let (n, m) = (setup.dynamics.state_dim().max(1), setup.dynamics.control_dim().max(1));
-    let rows = |v: &[f64], width: usize| v.chunks(width).map(|r| r.iter().map(|x| finite(*x)).collect::<Vec<_>>()).collect::<Vec<_>>();
+    let rows = |v: &[f64], width: usize| {
+        v.chunks(width).map(|r| r.iter().map(|x| finite(*x)).collect::<Vec<_>>()).collect::<Vec<_>>()
+    };
     serde_json::json!({
         "state": setup.spec.state,
         "control": setup.dynamics.control_names(),

@@ -31,7 +31,9 @@ pub fn select<'a>(program: &'a Program, path: &Path, name: Option<&str>) -> Resu
             Some(s) => Ok(vec![s]),
             None => {
                 let names: Vec<&str> = program.specs.iter().map(|s| s.name.as_str()).collect();
-                let hint = crate::syntax::closest(n, names.iter().copied()).map(|c| format!(" (did you mean `{c}`?)")).unwrap_or_default();
+                let hint = crate::syntax::closest(n, names.iter().copied())
+                    .map(|c| format!(" (did you mean `{c}`?)"))
+                    .unwrap_or_default();
                 Err(ScenarioError::message(format!(
                     "error: {} has no spec `{n}`{hint}; its specs are: {}",
                     path.display(),
@@ -159,7 +161,12 @@ pub fn setup_from(
     let program = check_source(&spec_name, &source, &CheckOptions { params, ..CheckOptions::default() })?;
     let selected = select(&program, &spec_path, scenario.spec.name.as_deref())?;
     if selected.len() != 1 {
-        return Err(bad_value(path, &text, "file", format!("{} has several specs; name one with `name`", spec_path.display())));
+        return Err(bad_value(
+            path,
+            &text,
+            "file",
+            format!("{} has several specs; name one with `name`", spec_path.display()),
+        ));
     }
     let mut checked = selected[0].clone();
     let m = &scenario.model;
@@ -185,7 +192,12 @@ pub fn setup_from(
         return Err(bad_value(path, &text, "dt", format!("{dt} is not a positive time step")));
     }
     let dynamics = builtin(&m.dynamics, dt).ok_or_else(|| {
-        bad_value(path, &text, "dynamics", format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", ")))
+        bad_value(
+            path,
+            &text,
+            "dynamics",
+            format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", ")),
+        )
     })?;
     if let Some(v) = m.x0.iter().find(|v| !v.is_finite()) {
         return Err(bad_value(path, &text, "x0", format!("{v} is not a finite number")));
@@ -195,7 +207,12 @@ pub fn setup_from(
             path,
             &text,
             "x0",
-            format!("has {} components; the {} model's state is ({})", m.x0.len(), dynamics.name(), dynamics.state_names().join(", ")),
+            format!(
+                "has {} components; the {} model's state is ({})",
+                m.x0.len(),
+                dynamics.name(),
+                dynamics.state_names().join(", ")
+            ),
         ));
     }
     if spec.state.len() != dynamics.state_dim() {
@@ -243,7 +260,12 @@ pub fn setup_from(
     let o = &scenario.objective;
     let semiring = SemiringName::parse(&o.semiring).ok_or_else(|| {
         let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
-        bad_value(path, &text, "semiring", format!("unknown semiring `{}`; the semirings are {}", o.semiring, names.join(", ")))
+        bad_value(
+            path,
+            &text,
+            "semiring",
+            format!("unknown semiring `{}`; the semirings are {}", o.semiring, names.join(", ")),
+        )
     })?;
     if !(o.tau.is_finite() && o.tau > 0.0) {
         return Err(bad_value(path, &text, "tau", "must be a finite number > 0".into()));
@@ -253,7 +275,12 @@ pub fn setup_from(
     }
     let opt = &scenario.optimizer;
     let method = Method::parse(&opt.method).ok_or_else(|| {
-        bad_value(path, &text, "method", format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method))
+        bad_value(
+            path,
+            &text,
+            "method",
+            format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method),
+        )
     })?;
     if !(opt.learning_rate.is_finite() && opt.learning_rate > 0.0) {
         return Err(bad_value(path, &text, "learning_rate", "must be a finite number > 0".into()));
@@ -267,7 +294,14 @@ pub fn setup_from(
     let init = match opt.init.as_str() {
         "zero" => Init::Zero,
         "noise" => Init::Noise(opt.seed),
-        other => return Err(bad_value(path, &text, "init", format!("unknown initialisation `{other}`; use \"zero\" or \"noise\""))),
+        other => {
+            return Err(bad_value(
+                path,
+                &text,
+                "init",
+                format!("unknown initialisation `{other}`; use \"zero\" or \"noise\""),
+            ))
+        }
     };
     let p = &scenario.plan;
     let after = match p.after.as_str() {
@@ -283,9 +317,17 @@ pub fn setup_from(
     let mpc_after = match scenario.mpc.after.as_str() {
         "run-all" => After::RunAll,
         "robustness" => After::Robustness,
-        other => return Err(bad_value(path, &text, "mpc.after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""))),
+        other => {
+            return Err(bad_value(
+                path,
+                &text,
+                "mpc.after",
+                format!("unknown `{other}`; use \"run-all\" or \"robustness\""),
+            ))
+        }
     };
-    let mpc_satisfied: WhenSatisfied = scenario.mpc.satisfied.parse().map_err(|e| bad_value(path, &text, "mpc.satisfied", e))?;
+    let mpc_satisfied: WhenSatisfied =
+        scenario.mpc.satisfied.parse().map_err(|e| bad_value(path, &text, "mpc.satisfied", e))?;
     if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
         return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
     }

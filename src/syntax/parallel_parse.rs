@@ -75,8 +75,10 @@ fn visit_at_cuts<T>(
     start: &mut dyn FnMut() -> T,
     visit: &mut dyn FnMut(&mut T, Vec<Item>),
 ) -> Option<T> {
-    let bounds: Vec<(usize, usize)> =
-        std::iter::once(0).chain(cuts.iter().copied()).zip(cuts.iter().copied().chain(std::iter::once(source.len()))).collect();
+    let bounds: Vec<(usize, usize)> = std::iter::once(0)
+        .chain(cuts.iter().copied())
+        .zip(cuts.iter().copied().chain(std::iter::once(source.len())))
+        .collect();
     // Each thread also moves its piece's spans to the piece's place in the file.
     let parse_piece = move |(a, b): (usize, usize)| -> Option<Vec<Item>> {
         let mut items = items_of(&source[a..b], max_ast_depth).ok()?;
@@ -208,10 +210,15 @@ fn shift(item: &mut Item, by: u32) {
         move_span(&mut e.span);
         match &mut e.kind {
             ExprKind::Prefix(TemporalPrefix::NextN(b), _) => move_bound(b),
-            ExprKind::Prefix(TemporalPrefix::Eventually(b) | TemporalPrefix::Always(b), _) => b.iter_mut().for_each(move_bounds),
+            ExprKind::Prefix(TemporalPrefix::Eventually(b) | TemporalPrefix::Always(b), _) => {
+                b.iter_mut().for_each(move_bounds)
+            }
             ExprKind::Prefix(TemporalPrefix::StrongAlways(b), _) => move_bounds(b),
             ExprKind::Binary(
-                TemporalBinary::Until(b) | TemporalBinary::Release(b) | TemporalBinary::WeakUntil(b) | TemporalBinary::StrongRelease(b),
+                TemporalBinary::Until(b)
+                | TemporalBinary::Release(b)
+                | TemporalBinary::WeakUntil(b)
+                | TemporalBinary::StrongRelease(b),
                 ..,
             ) => b.iter_mut().for_each(move_bounds),
             _ => {}

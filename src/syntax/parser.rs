@@ -133,7 +133,10 @@ fn item(pair: Pair<Rule>) -> Result<Item, Box<Diagnostic>> {
             let name = ident(inner.next().expect("grammar: param has a name"));
             let value_pair = inner.next().expect("grammar: param has a value");
             let negative = value_pair.as_str().trim_start().starts_with('-');
-            let number = value_pair.into_inner().find(|p| p.as_rule() == Rule::number).expect("grammar: param value has a number");
+            let number = value_pair
+                .into_inner()
+                .find(|p| p.as_rule() == Rule::number)
+                .expect("grammar: param value has a number");
             let magnitude = parse_number(number.as_str());
             Ok(Item::Param { name, value: if negative { -magnitude } else { magnitude }, span })
         }
@@ -375,7 +378,9 @@ impl<'i> Climb<'i> {
                 Ok(e)
             }
             _ => {
-                let Some(Token::Term(term)) = self.tokens.next() else { unreachable!("grammar: operators stand between operands") };
+                let Some(Token::Term(term)) = self.tokens.next() else {
+                    unreachable!("grammar: operators stand between operands")
+                };
                 debug_assert!(term.prefixes.is_empty(), "prefixes are taken at their level");
                 let mut e = expr(term.primary)?;
                 for m in term.minuses.into_iter().rev() {
@@ -519,7 +524,10 @@ fn check_depth(items: &[Item], limit: usize) -> Result<(), Box<Diagnostic>> {
                     Diagnostic::new(
                         "E0002",
                         format!("this formula nests more than {limit} operators deep"),
-                        Span { start: e.span.start, end: e.span.start.saturating_add(1).min(e.span.end.max(e.span.start + 1)) },
+                        Span {
+                            start: e.span.start,
+                            end: e.span.start.saturating_add(1).min(e.span.end.max(e.span.start + 1)),
+                        },
                         format!("nesting level {} starts here", limit + 1),
                     )
                     .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow"),

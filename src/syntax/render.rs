@@ -18,8 +18,11 @@ pub fn render(file_name: &str, source: &str, diagnostics: &[Diagnostic]) -> Stri
 
 /// Writes diagnostics to stderr, in colour when stderr is a terminal.
 pub fn emit(file_name: &str, source: &str, diagnostics: &[Diagnostic]) {
-    let choice =
-        if std::io::IsTerminal::is_terminal(&std::io::stderr()) { termcolor::ColorChoice::Auto } else { termcolor::ColorChoice::Never };
+    let choice = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        termcolor::ColorChoice::Auto
+    } else {
+        termcolor::ColorChoice::Never
+    };
     // Into one buffer, then one write: stderr is unbuffered, and codespan writes a
     // character at a time, so a diagnostic on a 7 MB line took 15 s of system calls.
     let writer = termcolor::BufferWriter::stderr(choice);
@@ -34,7 +37,8 @@ pub fn emit(file_name: &str, source: &str, diagnostics: &[Diagnostic]) {
 /// span still points at the same bytes. Newlines, tabs and CRLF stay.
 fn visible(s: &str) -> Cow<'_, str> {
     let mut chars = s.char_indices().peekable();
-    let harmless = |c: char, next: Option<char>| !c.is_control() || c == '\n' || c == '\t' || (c == '\r' && next == Some('\n'));
+    let harmless =
+        |c: char, next: Option<char>| !c.is_control() || c == '\n' || c == '\t' || (c == '\r' && next == Some('\n'));
     if s.chars().all(|c| !c.is_control() || c == '\n' || c == '\t') {
         return Cow::Borrowed(s);
     }
@@ -60,8 +64,13 @@ fn write(out: &mut dyn termcolor::WriteColor, file_name: &str, source: &str, dia
             let end = r.end.min(source.len());
             r.start.min(end)..end
         };
-        let mut labels = vec![ReportLabel::primary((), clamp(d.primary.span.range())).with_message(visible(&d.primary.message))];
-        labels.extend(d.secondary.iter().map(|l| ReportLabel::secondary((), clamp(l.span.range())).with_message(visible(&l.message))));
+        let mut labels =
+            vec![ReportLabel::primary((), clamp(d.primary.span.range())).with_message(visible(&d.primary.message))];
+        labels.extend(
+            d.secondary
+                .iter()
+                .map(|l| ReportLabel::secondary((), clamp(l.span.range())).with_message(visible(&l.message))),
+        );
         let report = match d.severity {
             Severity::Error => Report::error(),
             Severity::Warning => Report::warning(),

@@ -17,7 +17,9 @@ pub(super) fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagn
         InputLocation::Span((s, _)) => s,
     };
     let mut expected: Vec<String> = match &error.variant {
-        ErrorVariant::ParsingError { positives, .. } => positives.iter().filter_map(|r| describe(*r)).map(str::to_string).collect(),
+        ErrorVariant::ParsingError { positives, .. } => {
+            positives.iter().filter_map(|r| describe(*r)).map(str::to_string).collect()
+        }
         ErrorVariant::CustomError { .. } => vec![],
     };
     pest::set_error_detail(true);
@@ -96,7 +98,8 @@ pub(super) fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagn
         };
         return d;
     }
-    let mut d = Diagnostic::new("E0001", format!("syntax error: {what}, found {found_text}"), Span::new(offset, end), what);
+    let mut d =
+        Diagnostic::new("E0001", format!("syntax error: {what}, found {found_text}"), Span::new(offset, end), what);
     if found == "=" || found == "==" {
         d = d.with_help("comparisons are `>=`, `>`, `<=`, `<`; equality is not a predicate");
     } else if found.starts_with(':') {
@@ -107,9 +110,14 @@ pub(super) fn pest_error(error: pest::error::Error<Rule>, source: &str) -> Diagn
         && source[..offset].matches('(').count() > source[..offset].matches(')').count()
     {
         d = d.with_help("a `(` before this item is never closed");
-    } else if ["state", "param", "def", "pred", "spec"].iter().any(|k| found != *k && crate::syntax::closest(found, [*k]).is_some()) {
-        let k =
-            ["state", "param", "def", "pred", "spec"].into_iter().find(|k| crate::syntax::closest(found, [*k]).is_some()).expect("checked");
+    } else if ["state", "param", "def", "pred", "spec"]
+        .iter()
+        .any(|k| found != *k && crate::syntax::closest(found, [*k]).is_some())
+    {
+        let k = ["state", "param", "def", "pred", "spec"]
+            .into_iter()
+            .find(|k| crate::syntax::closest(found, [*k]).is_some())
+            .expect("checked");
         d = d.with_help(format!("did you mean the item keyword `{k}`?"));
     }
     d
@@ -121,8 +129,10 @@ fn token_category(token: &str) -> Option<String> {
         "=" | ")" | "]" | "," | "[" => format!("`{token}`"),
         ";" | "-" => return None,
         "state" | "param" | "def" | "pred" | "spec" => "an item (`state`, `param`, `def`, `pred`, `spec`)".into(),
-        "&" | "|" | "->" | "<->" | "and" | "or" | "implies" | "iff" | "U" | "R" | "W" | "M" | "until" | "release" | "weak_until"
-        | "strong_release" | "+" | "*" | "/" | ">=" | "<=" | ">" | "<" | "==" | "!=" | "in" => "an operator".into(),
+        "&" | "|" | "->" | "<->" | "and" | "or" | "implies" | "iff" | "U" | "R" | "W" | "M" | "until" | "release"
+        | "weak_until" | "strong_release" | "+" | "*" | "/" | ">=" | "<=" | ">" | "<" | "==" | "!=" | "in" => {
+            "an operator".into()
+        }
         _ => "an expression".into(),
     })
 }
@@ -152,15 +162,21 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::number => "a number",
         Rule::formula => "a formula",
         Rule::operand => "an expression",
-        Rule::prefix | Rule::op_not | Rule::op_next | Rule::op_weak_next | Rule::op_eventually | Rule::op_always | Rule::strong_always => {
-            "an expression"
-        }
+        Rule::prefix
+        | Rule::op_not
+        | Rule::op_next
+        | Rule::op_weak_next
+        | Rule::op_eventually
+        | Rule::op_always
+        | Rule::strong_always => "an expression",
         Rule::call | Rule::function => "an expression",
         Rule::group => "`(`",
         Rule::range | Rule::bounds | Rule::step_count => "`[`",
         Rule::bound => "a bound (an integer, a param or `inf`)",
         Rule::bound_sep => "`,`",
-        Rule::logic_op | Rule::binary_temporal | Rule::temporal_op | Rule::arith_op | Rule::kw_in | Rule::in_range => "an operator",
+        Rule::logic_op | Rule::binary_temporal | Rule::temporal_op | Rule::arith_op | Rule::kw_in | Rule::in_range => {
+            "an operator"
+        }
         Rule::minus => "`-`",
         Rule::kw_true | Rule::kw_false => "an expression",
         _ => return None,

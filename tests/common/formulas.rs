@@ -27,7 +27,11 @@ pub enum F {
 }
 
 fn window() -> impl Strategy<Value = (u32, Option<u32>)> {
-    prop_oneof![Just((0, None)), (0u32..3).prop_map(|a| (a, None)), (0u32..3, 0u32..4).prop_map(|(a, d)| (a, Some(a + d))),]
+    prop_oneof![
+        Just((0, None)),
+        (0u32..3).prop_map(|a| (a, None)),
+        (0u32..3, 0u32..4).prop_map(|(a, d)| (a, Some(a + d))),
+    ]
 }
 
 /// Formulas over `props` propositions, at most about `depth` operators deep.
@@ -117,7 +121,9 @@ pub fn holds(f: &F, trace: &[Vec<bool>], t: usize) -> bool {
         F::StrongAlw(lo, hi, a) => t + (*hi as usize) < n && window_steps(t, *lo, Some(*hi), n).all(|s| h(a, s)),
         F::U(lo, hi, a, b) => window_steps(t, *lo, *hi, n).any(|s| h(b, s) && (t..s).all(|u| h(a, u))),
         F::R(lo, hi, a, b) => !window_steps(t, *lo, *hi, n).any(|s| !h(b, s) && (t..s).all(|u| !h(a, u))),
-        F::W(a, b) => window_steps(t, 0, None, n).any(|s| h(b, s) && (t..s).all(|u| h(a, u))) || (t..n).all(|u| h(a, u)),
+        F::W(a, b) => {
+            window_steps(t, 0, None, n).any(|s| h(b, s) && (t..s).all(|u| h(a, u))) || (t..n).all(|u| h(a, u))
+        }
         F::M(a, b) => window_steps(t, 0, None, n).any(|s| h(a, s) && h(b, s) && (t..s).all(|u| h(b, u))),
     }
 }

@@ -15,8 +15,12 @@ pub fn conformance(name: &str) -> PathBuf {
 /// Every record of a JSON Lines file of the corpus.
 pub fn records(name: &str) -> Vec<serde_json::Value> {
     let path = conformance(name);
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("the conformance corpus must be at {}: {e}", path.display()));
-    text.lines().filter(|l| !l.trim().is_empty()).map(|l| serde_json::from_str(l).expect("corpus lines are JSON")).collect()
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("the conformance corpus must be at {}: {e}", path.display()));
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| serde_json::from_str(l).expect("corpus lines are JSON"))
+        .collect()
 }
 
 /// The `.spec` encoding of an LTLf case (conformance README section 4): one state
@@ -32,6 +36,7 @@ pub fn ltlf_source(formula: &str) -> String {
 
 /// A trace step (the propositions true there) as a state vector.
 pub fn ltlf_state(step: &serde_json::Value) -> Vec<f64> {
-    let on: Vec<&str> = step.as_array().expect("a step is a list").iter().map(|p| p.as_str().expect("props are strings")).collect();
+    let on: Vec<&str> =
+        step.as_array().expect("a step is a list").iter().map(|p| p.as_str().expect("props are strings")).collect();
     ["a", "b", "c", "d"].iter().map(|p| if on.contains(p) { 1.0 } else { 0.0 }).collect()
 }

@@ -206,7 +206,9 @@ impl Convex {
     fn range(&self, f: &Affine) -> Option<(f64, f64)> {
         let (lo, hi) = match self {
             Convex::Box(b) => range_on_box(f, b),
-            Convex::Lp(lp) => (lp.extreme(f, OptimizationDirection::Minimize)?, lp.extreme(f, OptimizationDirection::Maximize)?),
+            Convex::Lp(lp) => {
+                (lp.extreme(f, OptimizationDirection::Minimize)?, lp.extreme(f, OptimizationDirection::Maximize)?)
+            }
         };
         (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
     }
@@ -233,7 +235,13 @@ struct Lp {
 
 impl Lp {
     fn new(regions: &Regions, dims: usize) -> Lp {
-        Lp { dims, rows: regions.half_spaces.clone(), balls: regions.inside.clone(), cuts: Vec::new(), cut_ball: Vec::new() }
+        Lp {
+            dims,
+            rows: regions.half_spaces.clone(),
+            balls: regions.inside.clone(),
+            cuts: Vec::new(),
+            cut_ball: Vec::new(),
+        }
     }
 
     /// Kelley's method on min_x max_j (|rows_j(x)| - r_j) over the half-spaces.
@@ -284,7 +292,9 @@ impl Lp {
     ) -> (Problem, Vec<microlp::Variable>, Option<microlp::Variable>) {
         let mut p = Problem::new(direction);
         let used: Vec<bool> = (0..self.dims)
-            .map(|i| self.rows.iter().chain(&self.cuts).any(|f| f.a[i] != 0.0) || objective.is_some_and(|f| f.a[i] != 0.0))
+            .map(|i| {
+                self.rows.iter().chain(&self.cuts).any(|f| f.a[i] != 0.0) || objective.is_some_and(|f| f.a[i] != 0.0)
+            })
             .collect();
         let vars: Vec<microlp::Variable> = (0..self.dims)
             .map(|i| {
@@ -297,7 +307,8 @@ impl Lp {
                 }
             })
             .collect();
-        let t = (!self.balls.is_empty()).then(|| p.add_var(if objective.is_none() { 1.0 } else { 0.0 }, (-1.0, f64::INFINITY)));
+        let t = (!self.balls.is_empty())
+            .then(|| p.add_var(if objective.is_none() { 1.0 } else { 0.0 }, (-1.0, f64::INFINITY)));
         for f in &self.rows {
             let terms: Vec<(microlp::Variable, f64)> = terms(f, &vars);
             if !terms.is_empty() {
@@ -321,7 +332,9 @@ impl Lp {
         match solve(&p) {
             Solved::Infeasible => None,
             Solved::Failed => Some((vec![f64::NAN; self.dims], f64::NEG_INFINITY)),
-            Solved::Point(values) => Some((vars.iter().map(|v| values[v.idx()]).collect(), t.map_or(-1.0, |t| values[t.idx()]))),
+            Solved::Point(values) => {
+                Some((vars.iter().map(|v| values[v.idx()]).collect(), t.map_or(-1.0, |t| values[t.idx()])))
+            }
         }
     }
 

@@ -72,7 +72,8 @@ impl Dd {
                     if !held.is_empty() && held.contains(&key) {
                         return true;
                     }
-                    let holds = self.implies_either(cube, at, a0, b0, held) && self.implies_either(cube, at, a1, b1, held);
+                    let holds =
+                        self.implies_either(cube, at, a0, b0, held) && self.implies_either(cube, at, a1, b1, held);
                     if holds {
                         held.insert(key);
                     }
@@ -147,7 +148,12 @@ impl Dd {
     /// the ISOP's split follows the variable order (`red & !green` over two boxes
     /// came out as two products of four literals each rather than `red`), while the
     /// largest prime is the region a person wrote.
-    pub fn greedy_cover_within(&mut self, f: NodeId, absent: NodeId, primes: &[Cube]) -> Result<Vec<Cube>, NodeLimitExceeded> {
+    pub fn greedy_cover_within(
+        &mut self,
+        f: NodeId,
+        absent: NodeId,
+        primes: &[Cube],
+    ) -> Result<Vec<Cube>, NodeLimitExceeded> {
         let mut uncovered = f;
         let mut picked: Vec<Cube> = Vec::new();
         let diagrams = primes.iter().map(|p| self.cube(p)).collect::<Result<Vec<_>, _>>()?;
@@ -200,7 +206,11 @@ impl Dd {
         memo: &mut HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>,
     ) -> Result<(Vec<Cube>, NodeId), NodeLimitExceeded> {
         if upper == NodeId::TRUE {
-            return Ok(if self.implies(lower, other) { (Vec::new(), NodeId::FALSE) } else { (vec![Vec::new()], NodeId::TRUE) });
+            return Ok(if self.implies(lower, other) {
+                (Vec::new(), NodeId::FALSE)
+            } else {
+                (vec![Vec::new()], NodeId::TRUE)
+            });
         }
         let not_other = self.not(other)?;
         let part = self.and(lower, not_other)?;
@@ -278,7 +288,12 @@ impl Dd {
     /// The Blake canonical form of `f` with the letters of `absent` as don't-cares
     /// (semantics.md section 2): the primes of `f | absent` that hold a letter of
     /// `f`. `None` if `f | absent` has more than `limit` primes.
-    pub fn prime_implicants_within(&mut self, f: NodeId, absent: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+    pub fn prime_implicants_within(
+        &mut self,
+        f: NodeId,
+        absent: NodeId,
+        limit: usize,
+    ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
         if absent == NodeId::FALSE {
             return self.prime_implicants(f, limit);
         }
@@ -400,7 +415,8 @@ mod tests {
             let (ta, tb) = (next() | next(), next() & next());
             let (a, b) = (function(&mut dd, ta), function(&mut dd, tb));
             let (fixed, signs) = (next(), next());
-            let cube: Vec<Literal> = (0..VARS).filter(|v| fixed >> v & 1 == 0).map(|v| lit(v, signs >> v & 1 == 1)).collect();
+            let cube: Vec<Literal> =
+                (0..VARS).filter(|v| fixed >> v & 1 == 0).map(|v| lit(v, signs >> v & 1 == 1)).collect();
             let within = |x: u32| cube.iter().all(|l| (x >> l.var & 1 == 1) == l.positive);
             let expected = (0..1u32 << VARS).filter(|&x| within(x)).all(|x| eval(&dd, a, x) || eval(&dd, b, x));
             assert_eq!(dd.cube_implies_either(&cube, a, b), expected, "cube {cube:?}, tables {ta:#x} {tb:#x}");

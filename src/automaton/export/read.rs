@@ -110,7 +110,9 @@ fn from_json_within(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
         Some(list) => {
             match doc.get("format").and_then(Value::as_str) {
                 Some(FORMAT) => {}
-                Some(other) => return Err(err("format", format!("unsupported format `{other}`; this specc reads `{FORMAT}`"))),
+                Some(other) => {
+                    return Err(err("format", format!("unsupported format `{other}`; this specc reads `{FORMAT}`")))
+                }
                 None => return Err(err("", format!("missing field `format` (expected `{FORMAT}`)"))),
             }
             array(list, "specs")?
@@ -133,12 +135,15 @@ fn join(path: &str, key: &str) -> String {
 }
 
 fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
-    let name = field(v, path, "name")?.as_str().ok_or_else(|| err(&join(path, "name"), "expected a string"))?.to_string();
+    let name =
+        field(v, path, "name")?.as_str().ok_or_else(|| err(&join(path, "name"), "expected a string"))?.to_string();
     let state_path = join(path, "state");
     let state: Vec<String> = array(field(v, path, "state")?, &state_path)?
         .iter()
         .enumerate()
-        .map(|(i, s)| s.as_str().map(str::to_string).ok_or_else(|| err(&format!("{state_path}[{i}]"), "expected a string")))
+        .map(|(i, s)| {
+            s.as_str().map(str::to_string).ok_or_else(|| err(&format!("{state_path}[{i}]"), "expected a string"))
+        })
         .collect::<Result<_, _>>()?;
     let preds_path = join(path, "predicates");
     let mut predicates = Vec::new();
@@ -162,8 +167,15 @@ fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
         let names_path = join(path, "names");
         for (i, n) in array(list, &names_path)?.iter().enumerate() {
             let np = format!("{names_path}[{i}]");
-            let name = field(n, &np, "name")?.as_str().ok_or_else(|| err(&join(&np, "name"), "expected a string"))?.to_string();
-            let product = cubes_from_json(&Value::Array(vec![field(n, &np, "product")?.clone()]), &join(&np, "product"), predicates.len())?;
+            let name = field(n, &np, "name")?
+                .as_str()
+                .ok_or_else(|| err(&join(&np, "name"), "expected a string"))?
+                .to_string();
+            let product = cubes_from_json(
+                &Value::Array(vec![field(n, &np, "product")?.clone()]),
+                &join(&np, "product"),
+                predicates.len(),
+            )?;
             let literals = product[0].iter().map(|l| (l.var as usize, l.positive)).collect();
             names.push(NamedProduct { name, literals });
         }
@@ -291,8 +303,10 @@ fn expr_at(v: &Value, at: &mut ExprPath<'_>, dim: usize) -> Result<Expr, LoadErr
             Expr::constant(c)
         }
         "var" => {
-            let i =
-                args.first().and_then(Value::as_u64).ok_or_else(|| at.err("expected a state component index (a non-negative integer)"))?;
+            let i = args
+                .first()
+                .and_then(Value::as_u64)
+                .ok_or_else(|| at.err("expected a state component index (a non-negative integer)"))?;
             if i as usize >= dim {
                 return Err(at.err(format!("state component {i} does not exist (there are {dim})")));
             }

@@ -201,7 +201,10 @@ pub fn plan_milp(
     if !dynamics.is_affine() {
         return Err(MilpError::new(MilpErrorKind::NotAffine(dynamics.name().to_string())));
     }
-    if config.u_min.len() != m || config.u_max.len() != m || config.u_min.iter().chain(&config.u_max).any(|b| !b.is_finite()) {
+    if config.u_min.len() != m
+        || config.u_max.len() != m
+        || config.u_min.iter().chain(&config.u_max).any(|b| !b.is_finite())
+    {
         return Err(MilpError::new(MilpErrorKind::Bounds(format!(
             "the MILP needs finite bounds on all {m} controls (big-M comes from them)"
         ))));
@@ -217,8 +220,8 @@ pub fn plan_milp(
         .collect::<Result<_, _>>()?;
     let past = history.len() / n.max(1);
     let steps = past + h + 1;
-    let circuit =
-        RobustnessCircuit::new(formula, pieces.len(), steps, MAX_CIRCUIT_NODES).map_err(|e| MilpError::new(MilpErrorKind::Circuit(e)))?;
+    let circuit = RobustnessCircuit::new(formula, pieces.len(), steps, MAX_CIRCUIT_NODES)
+        .map_err(|e| MilpError::new(MilpErrorKind::Circuit(e)))?;
     // x_{t+1} = A x_t + B u_t + c, read off the affine model.
     let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * m]);
     dynamics.jacobians(x0, &vec![0.0; m], &mut a, &mut b);
@@ -421,7 +424,9 @@ mod tests {
         let (spec, nnf) = setup("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n");
         let d = SingleIntegrator { dt: 0.1 };
         let micro = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &config(12)).unwrap();
-        let highs = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &MilpConfig { solver: MilpSolver::Highs, ..config(12) }).unwrap();
+        let highs =
+            plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &MilpConfig { solver: MilpSolver::Highs, ..config(12) })
+                .unwrap();
         assert!(micro.optimal && highs.optimal, "{} / {}", micro.status, highs.status);
         assert!((micro.objective - highs.objective).abs() < 1e-6, "{} vs {}", micro.objective, highs.objective);
     }

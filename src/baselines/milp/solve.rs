@@ -21,7 +21,12 @@ pub(super) struct Solved {
 }
 
 /// Both solvers report values by the variables' creation index (`u_index`).
-pub(super) fn solve(model: Model, objective: Expression, u_index: &[usize], config: &MilpConfig) -> Result<Solved, MilpError> {
+pub(super) fn solve(
+    model: Model,
+    objective: Expression,
+    u_index: &[usize],
+    config: &MilpConfig,
+) -> Result<Solved, MilpError> {
     let Model { vars, constraints, .. } = model;
     match config.solver {
         MilpSolver::MicroLp => solve_microlp(vars, constraints, objective, u_index, config),
@@ -54,9 +59,9 @@ fn solve_microlp(
     let stats = outcome.stats();
     let reason = format!("{:?}", outcome.termination_reason());
     let optimal = outcome.is_optimal();
-    let solution = outcome
-        .into_solution()
-        .map_err(|_| MilpError::solver(format!("microlp stopped ({reason}) after {ms:.0} ms before it found any feasible plan")))?;
+    let solution = outcome.into_solution().map_err(|_| {
+        MilpError::solver(format!("microlp stopped ({reason}) after {ms:.0} ms before it found any feasible plan"))
+    })?;
     let values: Vec<f64> = solution.iter().map(|(_, v)| v).collect();
     Ok(Solved {
         controls: u_index.iter().map(|&i| values[i]).collect(),
@@ -93,8 +98,9 @@ fn solve_highs(
     let solved = model.try_solve().map_err(|e| MilpError::solver(format!("highs: {e:?}")))?;
     let ms = started.elapsed().as_secs_f64() * 1e3;
     let status = solved.status();
-    let found = matches!(status, Status::Optimal | Status::ReachedTimeLimit | Status::ObjectiveBound | Status::ObjectiveTarget)
-        && solved.int_info_value(c"primal_solution_status").is_ok_and(|s| s == 2);
+    let found =
+        matches!(status, Status::Optimal | Status::ReachedTimeLimit | Status::ObjectiveBound | Status::ObjectiveTarget)
+            && solved.int_info_value(c"primal_solution_status").is_ok_and(|s| s == 2);
     if !found {
         return Err(MilpError::solver(format!("highs stopped ({status:?}) after {ms:.0} ms without a feasible plan")));
     }

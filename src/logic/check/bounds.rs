@@ -50,7 +50,8 @@ impl Checker<'_> {
             BoundValue::Inf => {
                 if b.negative || !allow_inf {
                     self.error(
-                        Diagnostic::new("E0305", "`inf` is not allowed here", b.span, "`inf` here").with_help("use a finite step count"),
+                        Diagnostic::new("E0305", "`inf` is not allowed here", b.span, "`inf` here")
+                            .with_help("use a finite step count"),
                     );
                     return None;
                 }
@@ -59,8 +60,13 @@ impl Checker<'_> {
             BoundValue::Number { value, integer } => {
                 if !integer {
                     self.error(
-                        Diagnostic::new("E0307", "bounds are whole numbers of time steps", b.span, "not an integer literal")
-                            .with_help(format!("write an integer such as `{}`", value.round().max(0.0))),
+                        Diagnostic::new(
+                            "E0307",
+                            "bounds are whole numbers of time steps",
+                            b.span,
+                            "not an integer literal",
+                        )
+                        .with_help(format!("write an integer such as `{}`", value.round().max(0.0))),
                     );
                     return None;
                 }
@@ -83,8 +89,13 @@ impl Checker<'_> {
                 let v = self.params[sym.index].value;
                 if v.fract() != 0.0 || !v.is_finite() {
                     self.error(
-                        Diagnostic::new("E0307", format!("the bound `{n}` is {v}, not a whole number of steps"), b.span, "not an integer")
-                            .with_secondary(sym.span, "set here"),
+                        Diagnostic::new(
+                            "E0307",
+                            format!("the bound `{n}` is {v}, not a whole number of steps"),
+                            b.span,
+                            "not an integer",
+                        )
+                        .with_secondary(sym.span, "set here"),
                     );
                     return None;
                 }
@@ -100,7 +111,12 @@ impl Checker<'_> {
             return None;
         }
         if value > MAX_BOUND as f64 {
-            self.error(Diagnostic::new("E0310", format!("the bound {value} exceeds the limit of {MAX_BOUND} steps"), b.span, "too large"));
+            self.error(Diagnostic::new(
+                "E0310",
+                format!("the bound {value} exceeds the limit of {MAX_BOUND} steps"),
+                b.span,
+                "too large",
+            ));
             return None;
         }
         Some(Some(value as u32))

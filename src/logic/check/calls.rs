@@ -13,7 +13,12 @@ impl Checker<'_> {
             c.error(
                 Diagnostic::new(
                     "E0205",
-                    format!("`{}` takes {want}, but {} {} given", f.name(), args.len(), if args.len() == 1 { "was" } else { "were" }),
+                    format!(
+                        "`{}` takes {want}, but {} {} given",
+                        f.name(),
+                        args.len(),
+                        if args.len() == 1 { "was" } else { "were" }
+                    ),
                     span,
                     "wrong number of arguments",
                 )
@@ -42,7 +47,10 @@ impl Checker<'_> {
             Function::Min | Function::Max | Function::Norm => {
                 let min_args = if f == Function::Norm { 1 } else { 2 };
                 if args.len() < min_args {
-                    return arity_error(self, if min_args == 1 { "at least 1 argument" } else { "at least 2 arguments" });
+                    return arity_error(
+                        self,
+                        if min_args == 1 { "at least 1 argument" } else { "at least 2 arguments" },
+                    );
                 }
                 let lowered: Vec<Option<Expr>> = args.iter().map(|a| self.real(a)).collect();
                 let lowered: Option<Vec<Expr>> = lowered.into_iter().collect();

@@ -92,7 +92,8 @@ impl Checker<'_> {
             self.diags.sort_by_key(|d| d.primary.span.start);
             return Err(CheckError::Source(self.diags));
         }
-        let (pred_names, pred_spans): (Vec<String>, Vec<Span>) = std::mem::take(&mut self.pred_names).into_iter().unzip();
+        let (pred_names, pred_spans): (Vec<String>, Vec<Span>) =
+            std::mem::take(&mut self.pred_names).into_iter().unzip();
         let preds: Vec<(String, Formula<Atom>)> = pred_names
             .into_iter()
             .zip(std::mem::take(&mut self.preds))
@@ -150,7 +151,8 @@ struct Occurrences {
 
 impl Occurrences {
     fn new(preds: &[(String, Formula<Atom>)]) -> Occurrences {
-        let mut o = Occurrences { id_of: HashMap::default(), atoms: Vec::new(), products: Vec::new(), preds_of: Vec::new() };
+        let mut o =
+            Occurrences { id_of: HashMap::default(), atoms: Vec::new(), products: Vec::new(), preds_of: Vec::new() };
         for (p, (_, f)) in preds.iter().enumerate() {
             let mut atoms = Vec::new();
             f.clone().into_atoms(&mut atoms);
@@ -192,7 +194,8 @@ fn name_predicates(
     predicates: &mut [Predicate],
 ) -> Vec<NamedProduct> {
     // The spec's predicates by the file's numbering of comparisons.
-    let local: HashMap<u32, usize> = index.iter().filter_map(|(mu, &i)| occurrences.id_of.get(mu).map(|&g| (g, i))).collect();
+    let local: HashMap<u32, usize> =
+        index.iter().filter_map(|(mu, &i)| occurrences.id_of.get(mu).map(|&g| (g, i))).collect();
     // In file order, as the loop over every pred gave them.
     let mut sharing: Vec<usize> = local.keys().flat_map(|&g| &occurrences.preds_of[g as usize]).copied().collect();
     sharing.sort_unstable();
@@ -207,7 +210,8 @@ fn name_predicates(
             }
         }
         let Some(product) = &occurrences.products[p] else { continue };
-        let literals: Option<Vec<(usize, bool)>> = product.iter().map(|(g, positive)| local.get(g).map(|&i| (i, *positive))).collect();
+        let literals: Option<Vec<(usize, bool)>> =
+            product.iter().map(|(g, positive)| local.get(g).map(|&i| (i, *positive))).collect();
         if let Some(mut literals) = literals {
             literals.sort_unstable();
             literals.dedup();
@@ -247,6 +251,8 @@ pub(super) fn one_line(text: &str) -> String {
 fn item_names(item: &Item) -> Vec<&ast::Ident> {
     match item {
         Item::State { names, .. } => names.iter().collect(),
-        Item::Param { name, .. } | Item::Def { name, .. } | Item::Pred { name, .. } | Item::Spec { name, .. } => vec![name],
+        Item::Param { name, .. } | Item::Def { name, .. } | Item::Pred { name, .. } | Item::Spec { name, .. } => {
+            vec![name]
+        }
     }
 }

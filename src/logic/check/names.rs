@@ -15,8 +15,13 @@ impl Checker<'_> {
         }
         if RESERVED.contains(&name) {
             self.error(
-                Diagnostic::new("E0107", format!("`{name}` is a reserved word, not a name"), span, "reserved word here")
-                    .with_help("an operator or keyword stands where an operand is expected; check what comes before it"),
+                Diagnostic::new(
+                    "E0107",
+                    format!("`{name}` is a reserved word, not a name"),
+                    span,
+                    "reserved word here",
+                )
+                .with_help("an operator or keyword stands where an operand is expected; check what comes before it"),
             );
             return None;
         }
@@ -27,7 +32,11 @@ impl Checker<'_> {
         }
         // Whether a later item defines it is known only once the whole file is read
         // (a large file arrives piece by piece): `defined_later` may replace this.
-        self.undefined.push(Undefined { name: name.to_string(), diagnostic: self.diags.len(), item: self.current_item });
+        self.undefined.push(Undefined {
+            name: name.to_string(),
+            diagnostic: self.diags.len(),
+            item: self.current_item,
+        });
         self.error(d);
         None
     }

@@ -88,7 +88,10 @@ impl Tape {
     /// is added into `grad` (n x dim). Rows that no seed reaches are skipped.
     #[track_caller]
     pub fn backward_batch(&self, slots: &[f64], n: usize, adjoint: &mut BatchAdjoint, grad: &mut [f64]) {
-        assert!(adjoint.n == n && adjoint.live.len() >= self.ops.len() && grad.len() >= n * self.dim, "tape batch workspace too small");
+        assert!(
+            adjoint.n == n && adjoint.live.len() >= self.ops.len() && grad.len() >= n * self.dim,
+            "tape batch workspace too small"
+        );
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that `backward_rows_avx2` requires.
@@ -316,7 +319,10 @@ mod tests {
         // loops give the same numbers.
         let mut plain = vec![0.0; tape.slots() * n];
         tape.eval_rows(&xs, n, &mut plain);
-        assert_eq!(slots.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), plain.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            slots.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            plain.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
         let mut adjoint = BatchAdjoint::default();
         adjoint.prepare(&tape, n);
         let seeds = [[1.0, 0.5, -2.0], [0.25, 1.0, 3.0]];
@@ -326,7 +332,10 @@ mod tests {
         }
         let mut grad = vec![0.0; 6];
         tape.backward_batch(&slots, n, &mut adjoint, &mut grad);
-        assert!(adjoint.rows.iter().all(|&a| a == 0.0) && adjoint.live.iter().all(|s| s.is_empty()), "the adjoint is consumed");
+        assert!(
+            adjoint.rows.iter().all(|&a| a == 0.0) && adjoint.live.iter().all(|s| s.is_empty()),
+            "the adjoint is consumed"
+        );
         for t in 0..n {
             let x = &xs[2 * t..2 * t + 2];
             let mut one = vec![0.0; tape.slots()];

@@ -64,7 +64,8 @@ impl<'a> SetPlan<'a> {
         }
         let (mut operands, mut start) = (Vec::new(), vec![0u32]);
         for &i in &order {
-            operands.extend(parts[i].iter().map(|&(is_set, x)| if is_set { states as u32 + id[x as usize] } else { x }));
+            operands
+                .extend(parts[i].iter().map(|&(is_set, x)| if is_set { states as u32 + id[x as usize] } else { x }));
             start.push(operands.len() as u32);
         }
         let ids = (0..sets.len()).map(|i| (sets[i], id[i])).collect();
