@@ -140,6 +140,19 @@ fn a_long_spec_chain_meets_the_limit_in_linear_time() {
     case("spec_chain_10000", &[("chain.spec", text)], &["check", "chain.spec"]);
 }
 
+/// Each spec's predicate `x > 0` is made by every pred of the file; naming it by all
+/// of them was 10^8 names here (and 80 s for the generated file of
+/// benches/front_end.rs). A spec is named by the preds it names.
+#[test]
+fn many_specs_sharing_a_comparison_with_many_preds_check_in_linear_time() {
+    let text = "state x\n".to_string()
+        + &lines(
+            20_000,
+            |i| if i % 2 == 0 { format!("pred p{i} = x > 0") } else { format!("spec s{i} = F p{}", i - 1) },
+        );
+    case("shared_comparison_20000", &[("shared.spec", text)], &["compile", "shared.spec", "-o", "shared.json"]);
+}
+
 // Blow-ups of the construction: limits that answer in seconds.
 
 #[test]

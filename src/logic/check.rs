@@ -109,6 +109,13 @@ struct Atom {
     fails: String,
 }
 
+/// A pred or spec named in an item's body, by its index among its kind.
+#[derive(Clone, Copy, Debug)]
+enum Use {
+    Pred(usize),
+    Spec(usize),
+}
+
 struct Checker<'a> {
     source: &'a str,
     diags: Vec<Diagnostic>,
@@ -120,6 +127,11 @@ struct Checker<'a> {
     preds: Vec<Option<Formula<Atom>>>,
     pred_names: Vec<(String, Span)>,
     specs: Vec<(String, Span, Option<Formula<Atom>>)>,
+    /// The preds and specs the item being lowered names, then each pred's and each
+    /// spec's (parallel to `preds` and `specs`): what names a spec's predicates.
+    uses: Vec<Use>,
+    pred_uses: Vec<Vec<Use>>,
+    spec_uses: Vec<Vec<Use>>,
     /// The item being checked (between items, the next one): its index in the file.
     current_item: usize,
     undefined: Vec<names::Undefined>,
@@ -225,19 +237,23 @@ impl<'a> Checker<'a> {
             }
             Item::Pred { name, body, .. } => {
                 let expanded = self.admit(name, body);
+                self.uses.clear();
                 let lowered = if expanded.is_some() { self.formula(body, false) } else { None };
                 let idx = self.preds.len();
                 if self.declare_expanded(name, Kind::Pred, idx, expanded.unwrap_or(u64::MAX)) {
                     self.preds.push(lowered);
                     self.pred_names.push((name.text.clone(), name.span));
+                    self.pred_uses.push(std::mem::take(&mut self.uses));
                 }
             }
             Item::Spec { name, body, span } => {
                 let expanded = self.admit(name, body);
+                self.uses.clear();
                 let lowered = if expanded.is_some() { self.formula(body, true) } else { None };
                 let idx = self.specs.len();
                 if self.declare_expanded(name, Kind::Spec, idx, expanded.unwrap_or(u64::MAX)) {
                     self.specs.push((name.text.clone(), *span, lowered));
+                    self.spec_uses.push(std::mem::take(&mut self.uses));
                 }
             }
         }
@@ -375,8 +391,14 @@ impl<'a> Checker<'a> {
             ExprKind::Name(n) => {
                 let sym = self.lookup(n, e.span)?;
                 match sym.kind {
-                    Kind::Pred => self.preds[sym.index].clone(),
-                    Kind::Spec if temporal => self.specs[sym.index].2.clone(),
+                    Kind::Pred => {
+                        self.uses.push(Use::Pred(sym.index));
+                        self.preds[sym.index].clone()
+                    }
+                    Kind::Spec if temporal => {
+                        self.uses.push(Use::Spec(sym.index));
+                        self.specs[sym.index].2.clone()
+                    }
                     Kind::Spec => {
                         self.error(
                             Diagnostic::new(

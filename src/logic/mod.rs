@@ -64,7 +64,8 @@ pub struct Predicate {
     pub holds: String,
     /// How a person reads `mu < 0`.
     pub fails: String,
-    /// The `pred`s whose body makes this comparison, in file order.
+    /// The `pred`s whose body makes this comparison, in file order, among those the
+    /// spec names (directly or through the preds and specs it names).
     pub preds: Vec<String>,
 }
 
@@ -96,7 +97,7 @@ pub struct Spec {
     pub span: Span,
     /// p_0, p_1, ... in order of first occurrence, names expanded.
     pub predicates: Vec<Predicate>,
-    /// The file's `pred`s that are products of these predicates, in file order.
+    /// The `pred`s the spec names that are products of these predicates, in file order.
     pub names: Vec<NamedProduct>,
     /// The formula over the predicates' numbers, the user's operators kept.
     pub formula: Formula<usize>,

@@ -4,7 +4,7 @@
 
 use rustc_hash::FxHashMap as HashMap;
 
-use super::{Atom, CheckError, CheckOptions, Checker};
+use super::{Atom, CheckError, CheckOptions, Checker, Use};
 use crate::logic::{Expr, Formula, NamedPred, NamedProduct, Predicate, Program, Spec};
 use crate::syntax::ast::{self, Item};
 use crate::syntax::{closest, Diagnostic, Span};
@@ -38,6 +38,9 @@ impl<'a> FileChecker<'a> {
             preds: Vec::new(),
             pred_names: Vec::new(),
             specs: Vec::new(),
+            uses: Vec::new(),
+            pred_uses: Vec::new(),
+            spec_uses: Vec::new(),
             current_item: 0,
             undefined: Vec::new(),
             expanded_total: 0,
@@ -100,9 +103,11 @@ impl Checker<'_> {
             .map(|(name, f)| (name, f.expect("no diagnostics, so every pred lowered")))
             .collect();
         let occurrences = Occurrences::new(&preds);
+        let mut reach = Reach::new(std::mem::take(&mut self.pred_uses), std::mem::take(&mut self.spec_uses));
         let specs = std::mem::take(&mut self.specs)
             .into_iter()
-            .map(|(name, span, f)| {
+            .enumerate()
+            .map(|(k, (name, span, f))| {
                 let f = f.expect("no diagnostics, so every spec lowered");
                 let mut predicates: Vec<Predicate> = Vec::new();
                 // Hashed, not searched: a spec may have a million distinct atoms. A new
@@ -118,7 +123,8 @@ impl Checker<'_> {
                     predicates.push(Predicate { mu: a.mu, text, holds: a.holds, fails: a.fails, preds: Vec::new() });
                     predicates.len() - 1
                 });
-                let names = name_predicates(&preds, &occurrences, &index, &mut predicates);
+                let used = reach.preds_of_spec(k);
+                let names = name_predicates(&preds, &occurrences, &used, &index, &mut predicates);
                 Spec { name, span, predicates, names, formula }
             })
             .collect();
@@ -135,33 +141,78 @@ impl Checker<'_> {
     }
 }
 
-/// Each `pred`'s comparisons, numbered once per file, and the `pred`s each comparison
-/// occurs in: a spec visits only the `pred`s that share a comparison with it, through
-/// integer lookups. (Every spec walking every `pred`, hashing each comparison and
-/// searching each name list, made checking quadratic: a generated 10 000-line file,
-/// 2 500 specs and 5 000 preds, took 80 s to check instead of a quarter of a second.)
+/// The preds a spec names, directly or through the preds and specs it names: the ones
+/// that name its predicates. Walked per spec, so the work is bounded by the specs'
+/// expanded size (E0403's limit), where naming by every pred of the file that makes
+/// the comparison was quadratic: a spec per line sharing `x > 0` with a pred per line
+/// made n^2 names, and the generated 10 000-line file of benches/front_end.rs took 80
+/// s to check.
+struct Reach {
+    pred_uses: Vec<Vec<Use>>,
+    spec_uses: Vec<Vec<Use>>,
+    seen_pred: Vec<bool>,
+    seen_spec: Vec<bool>,
+}
+
+impl Reach {
+    fn new(pred_uses: Vec<Vec<Use>>, spec_uses: Vec<Vec<Use>>) -> Reach {
+        let (seen_pred, seen_spec) = (vec![false; pred_uses.len()], vec![false; spec_uses.len()]);
+        Reach { pred_uses, spec_uses, seen_pred, seen_spec }
+    }
+
+    /// The preds spec `k` reaches, in file order.
+    fn preds_of_spec(&mut self, k: usize) -> Vec<usize> {
+        let (mut preds, mut specs) = (Vec::new(), vec![k]);
+        self.seen_spec[k] = true;
+        let mut stack = vec![Use::Spec(k)];
+        while let Some(u) = stack.pop() {
+            let named = match u {
+                Use::Pred(p) => &self.pred_uses[p],
+                Use::Spec(s) => &self.spec_uses[s],
+            };
+            for &v in named {
+                let seen = match v {
+                    Use::Pred(p) => &mut self.seen_pred[p],
+                    Use::Spec(s) => &mut self.seen_spec[s],
+                };
+                if !*seen {
+                    *seen = true;
+                    match v {
+                        Use::Pred(p) => preds.push(p),
+                        Use::Spec(s) => specs.push(s),
+                    }
+                    stack.push(v);
+                }
+            }
+        }
+        for &p in &preds {
+            self.seen_pred[p] = false;
+        }
+        for &s in &specs {
+            self.seen_spec[s] = false;
+        }
+        preds.sort_unstable();
+        preds
+    }
+}
+
+/// Each `pred`'s distinct comparisons, numbered once per file, and its literals when
+/// it is a product of them, so that naming is integer lookups.
 struct Occurrences {
     id_of: HashMap<Expr, u32>,
-    /// Per pred: its distinct comparisons, and its literals when it is a product.
     atoms: Vec<Vec<u32>>,
     products: Vec<Option<Vec<(u32, bool)>>>,
-    /// Per comparison: the preds it occurs in, in file order.
-    preds_of: Vec<Vec<usize>>,
 }
 
 impl Occurrences {
     fn new(preds: &[(String, Formula<Atom>)]) -> Occurrences {
-        let mut o =
-            Occurrences { id_of: HashMap::default(), atoms: Vec::new(), products: Vec::new(), preds_of: Vec::new() };
-        for (p, (_, f)) in preds.iter().enumerate() {
+        let mut o = Occurrences { id_of: HashMap::default(), atoms: Vec::new(), products: Vec::new() };
+        for (_, f) in preds {
             let mut atoms = Vec::new();
             f.clone().into_atoms(&mut atoms);
             let mut ids: Vec<u32> = atoms.iter().map(|a| o.id(&a.mu)).collect();
             ids.sort_unstable();
             ids.dedup();
-            for &g in &ids {
-                o.preds_of[g as usize].push(p);
-            }
             o.atoms.push(ids);
             let mut literals = Vec::new();
             let is_product = product(f, true, &mut |a: &Atom, positive| {
@@ -175,33 +226,26 @@ impl Occurrences {
     }
 
     fn id(&mut self, mu: &Expr) -> u32 {
-        if let Some(&g) = self.id_of.get(mu) {
-            return g;
-        }
-        let g = self.preds_of.len() as u32;
-        self.id_of.insert(mu.clone(), g);
-        self.preds_of.push(Vec::new());
-        g
+        let next = self.id_of.len() as u32;
+        *self.id_of.entry(mu.clone()).or_insert(next)
     }
 }
 
-/// Tells each of a spec's predicates which `pred`s make its comparison, and returns the
-/// `pred`s that are products of the spec's predicates: what a guard can be read by.
+/// Tells each of a spec's predicates which of the `used` preds (in file order) make
+/// its comparison, and returns those that are products of the spec's predicates: what
+/// a guard can be read by.
 fn name_predicates(
     preds: &[(String, Formula<Atom>)],
     occurrences: &Occurrences,
+    used: &[usize],
     index: &HashMap<Expr, usize>,
     predicates: &mut [Predicate],
 ) -> Vec<NamedProduct> {
     // The spec's predicates by the file's numbering of comparisons.
     let local: HashMap<u32, usize> =
         index.iter().filter_map(|(mu, &i)| occurrences.id_of.get(mu).map(|&g| (g, i))).collect();
-    // In file order, as the loop over every pred gave them.
-    let mut sharing: Vec<usize> = local.keys().flat_map(|&g| &occurrences.preds_of[g as usize]).copied().collect();
-    sharing.sort_unstable();
-    sharing.dedup();
     let mut names = Vec::new();
-    for p in sharing {
+    for &p in used {
         let name = &preds[p].0;
         for g in &occurrences.atoms[p] {
             if let Some(&i) = local.get(g) {
