@@ -374,6 +374,29 @@ impl SemiringName {
     }
 }
 
+impl std::str::FromStr for SemiringName {
+    type Err = UnknownSemiring;
+
+    /// The semiring a name means; the error lists the names there are.
+    fn from_str(s: &str) -> Result<SemiringName, UnknownSemiring> {
+        SemiringName::parse(s).ok_or_else(|| UnknownSemiring(s.to_string()))
+    }
+}
+
+/// A semiring name that is none of [`SemiringName::ALL`]: the one message for the
+/// command line, scenario files and Python.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownSemiring(String);
+
+impl std::fmt::Display for UnknownSemiring {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
+        write!(f, "unknown semiring `{}`; the semirings are {}", self.0, names.join(", "))
+    }
+}
+
+impl std::error::Error for UnknownSemiring {}
+
 /// Work generic over the semiring, given one by [`SemiringName::run`]; a closure
 /// cannot be generic, so the work is a value with a generic method.
 pub trait WithSemiring {
@@ -386,6 +409,18 @@ pub trait WithSemiring {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn names_parse_back_and_an_unknown_one_lists_them() {
+        for n in SemiringName::ALL {
+            assert_eq!(n.as_str().parse::<SemiringName>(), Ok(n));
+        }
+        let e = "tropical".parse::<SemiringName>().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown semiring `tropical`; the semirings are boolean, max-min, max-plus, soft-max-plus"
+        );
+    }
 
     fn check_laws<S: Semiring>(s: S, samples: &[f64]) {
         for &a in samples {

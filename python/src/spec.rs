@@ -145,10 +145,7 @@ pub(crate) fn restore(
 }
 
 fn semiring(name: &str, tau: f64, margin: f64) -> PyResult<SemiringName> {
-    let parsed = SemiringName::parse(name).ok_or_else(|| {
-        let known: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
-        PyValueError::new_err(format!("unknown semiring `{name}`; expected one of {}", known.join(", ")))
-    })?;
+    let parsed: SemiringName = name.parse().map_err(|e| PyValueError::new_err(format!("{e}")))?;
     if !(tau.is_finite() && tau > 0.0) {
         return Err(PyValueError::new_err(format!("tau = {tau}: the temperature must be a finite number > 0")));
     }

@@ -53,7 +53,7 @@ def test_a_predicate_with_no_value_is_an_error_not_a_weight():
 
 def test_bad_options(phi1):
     x = np.zeros((3, 2))
-    with pytest.raises(ValueError, match="unknown semiring `tropical`; expected one of boolean, max-min, max-plus, soft-max-plus"):
+    with pytest.raises(ValueError, match="unknown semiring `tropical`; the semirings are boolean, max-min, max-plus, soft-max-plus"):
         phi1.weight(x, semiring="tropical")
     with pytest.raises(ValueError, match="tau"):
         phi1.weight(x, semiring="soft-max-plus", tau=0.0)

@@ -216,10 +216,7 @@ fn parse_alphabet(s: &str) -> Result<Alphabet, String> {
 }
 
 fn parse_semiring(s: &str) -> Result<SemiringName, String> {
-    SemiringName::parse(s).ok_or_else(|| {
-        let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
-        format!("unknown semiring `{s}`; the semirings are {}", names.join(", "))
-    })
+    s.parse().map_err(|e: crate::semiring::UnknownSemiring| e.to_string())
 }
 
 #[allow(missing_docs)]

@@ -258,15 +258,7 @@ pub fn setup_from(
         return Err(bad_value(path, &text, "u_min", "is above u_max".into()));
     }
     let o = &scenario.objective;
-    let semiring = SemiringName::parse(&o.semiring).ok_or_else(|| {
-        let names: Vec<&str> = SemiringName::ALL.iter().map(|n| n.as_str()).collect();
-        bad_value(
-            path,
-            &text,
-            "semiring",
-            format!("unknown semiring `{}`; the semirings are {}", o.semiring, names.join(", ")),
-        )
-    })?;
+    let semiring: SemiringName = o.semiring.parse().map_err(|e| bad_value(path, &text, "semiring", format!("{e}")))?;
     if !(o.tau.is_finite() && o.tau > 0.0) {
         return Err(bad_value(path, &text, "tau", "must be a finite number > 0".into()));
     }
