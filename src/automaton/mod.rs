@@ -469,20 +469,21 @@ pub(crate) fn compile_nnf(
     let mut dd = Dd::new(options.max_nodes);
     let letters = Letters::new(&mut dd, predicates, options.alphabet, excluded)?;
     let dfa = construct(&mut dd, formula, letters.outside, options)?;
-    let mut best: Option<(usize, minimize::Quotient, Vec<bool>)> = None;
+    let mut best: Option<(usize, minimize::Quotient, ClassGraph, Vec<bool>)> = None;
     for initial_accepts in [false, true] {
         let mut accepting = dfa.accepting.clone();
         accepting[0] = initial_accepts;
         let q = minimize::minimize(&mut dd, &dfa.transitions, &accepting)?;
-        let live = ClassGraph::new(&dd, &q).co_reachable(&q.accepting);
+        let classes = ClassGraph::new(&dd, &q);
+        let live = classes.co_reachable(&q.accepting);
         let size = live.iter().filter(|&&l| l).count().max(1);
         // On a tie the rejecting variant, tried first, stays.
-        if best.as_ref().is_none_or(|(b, _, _)| size < *b) {
-            best = Some((size, q, live));
+        if best.as_ref().is_none_or(|(b, ..)| size < *b) {
+            best = Some((size, q, classes, live));
         }
     }
-    let (_, q, live) = best.expect("two variants were tried");
-    let order = ClassGraph::new(&dd, &q).breadth_first(&live);
+    let (_, q, classes, live) = best.expect("two variants were tried");
+    let order = classes.breadth_first(&live);
     let number: HashMap<u32, u32> = order.iter().enumerate().map(|(i, &c)| (c, i as u32)).collect();
     let renumbered: Vec<NodeId> = {
         let mut memo = HashMap::default();
