@@ -203,12 +203,8 @@ impl Inner {
     }
 
     fn accepts(&self, xs: &[f64]) -> bool {
-        let (a, dim) = (&self.compiled.automaton, self.compiled.state.len());
-        let mut state = Some(a.initial());
-        for x in xs.chunks(dim.max(1)) {
-            state = state.and_then(|s| a.step(s, &|i| self.compiled.predicates[i].mu.eval(x) >= 0.0));
-        }
-        state.is_some_and(|s| a.is_accepting(s))
+        let from = Some(self.compiled.automaton.initial());
+        specc::planner::Acceptance::once(&self.compiled, from, self.compiled.state.len(), xs)
     }
 
     fn robustness(&self, formula: &Nnf, xs: &[f64]) -> f64 {

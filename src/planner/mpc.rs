@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use super::environment::Environment;
-use super::{open_loop, Init, Objective, OpenLoopConfig, Plan, PlanError};
+use super::{open_loop, Acceptance, Init, Objective, OpenLoopConfig, Plan, PlanError};
 use crate::automaton::StateId;
 use crate::dynamics::Dynamics;
 use crate::operator::Workspace;
@@ -146,7 +146,10 @@ pub fn mpc<S: Semiring>(
     let mut run = receding_horizon(&mut planner, x0, env, config, progress).expect("memoising q never fails");
     // q_T has read every state, x_T included.
     run.weight = planner.objective.operator.final_weight(&planner.q);
-    run.satisfied = planner.objective.accepts_from(Some(planner.objective.spec.automaton.initial()), &run.states);
+    run.satisfied = {
+        let (spec, n) = (planner.objective.spec, planner.objective.dynamics.state_dim());
+        Acceptance::once(spec, Some(spec.automaton.initial()), n, &run.states)
+    };
     run
 }
 
@@ -245,6 +248,6 @@ mod tests {
         assert_eq!(run.states.len(), 31 * 2);
         let whole = obj.operator.weight(&obj.operator.initial_weights(), &run.states, &mut obj.operator.workspace());
         assert_eq!(run.weight, whole);
-        assert_eq!(run.satisfied, obj.accepts_from(Some(spec.automaton.initial()), &run.states));
+        assert_eq!(run.satisfied, Acceptance::once(&spec, Some(spec.automaton.initial()), 2, &run.states));
     }
 }

@@ -214,11 +214,6 @@ impl<'a, S: Semiring> Objective<'a, S> {
         w
     }
 
-    /// Whether the automaton, started in `from`, accepts the states (rows of n).
-    pub fn accepts_from(&self, from: Option<StateId>, states: &[f64]) -> bool {
-        accepts_once(self.spec, from, self.dynamics.state_dim(), states)
-    }
-
     /// This objective read from the memoised vector `q`.
     pub fn from_memory<'o>(&'o mut self, q: &'o [f64]) -> Memoised<'o, 'a, S> {
         Memoised { objective: self, q }
