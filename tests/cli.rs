@@ -152,6 +152,8 @@ fn emitters_write_dot_hoa_and_text() {
     );
     let bad = specc(&["compile", &example("phi1.spec"), "--alphabet", "geometric"]);
     assert_eq!(bad.status.code(), Some(2), "an unknown alphabet is a malformed command line");
+    assert!(String::from_utf8_lossy(&bad.stderr)
+        .contains("unknown alphabet `geometric` (expected `realisable` or `independent`)"));
     assert!(dot.contains("realisable alphabet") && hoa.contains("realisable alphabet"));
 }
 

@@ -52,7 +52,8 @@ pub(crate) fn run_scenario(
     alphabet: Option<&str>,
     closed_loop: bool,
 ) -> PyResult<(String, Vec<f64>, usize, Vec<f64>, usize)> {
-    let alphabet = alphabet.map(str::parse::<Alphabet>).transpose().map_err(PyValueError::new_err)?;
+    let alphabet =
+        alphabet.map(str::parse::<Alphabet>).transpose().map_err(|e| PyValueError::new_err(e.to_string()))?;
     let setup = py.detach(|| resolve(path, document, base, alphabet)).map_err(raise)?;
     crate::warn_all(py, &setup.warnings)?;
     py.detach(|| {

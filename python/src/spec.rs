@@ -101,7 +101,8 @@ pub(crate) fn compile_source(
     params: Vec<(String, f64)>,
     alphabet: &str,
 ) -> PyResult<Vec<Spec>> {
-    let alphabet: Alphabet = alphabet.parse().map_err(PyValueError::new_err)?;
+    let alphabet: Alphabet =
+        alphabet.parse().map_err(|e: specc::automaton::UnknownAlphabet| PyValueError::new_err(e.to_string()))?;
     if let Some((name, value)) = params.iter().find(|(_, v)| !v.is_finite()) {
         return Err(PyValueError::new_err(format!("param {name} = {value}: every param must be finite")));
     }

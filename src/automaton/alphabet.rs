@@ -46,15 +46,27 @@ impl fmt::Display for Alphabet {
 }
 
 impl FromStr for Alphabet {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Alphabet, String> {
+    type Err = UnknownAlphabet;
+    fn from_str(s: &str) -> Result<Alphabet, UnknownAlphabet> {
         match s {
             "realisable" => Ok(Alphabet::Realisable),
             "independent" => Ok(Alphabet::Independent),
-            other => Err(format!("unknown alphabet `{other}` (expected `realisable` or `independent`)")),
+            other => Err(UnknownAlphabet(other.to_string())),
         }
     }
 }
+
+/// An alphabet name that is neither `realisable` nor `independent`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownAlphabet(String);
+
+impl fmt::Display for UnknownAlphabet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "unknown alphabet `{}` (expected `realisable` or `independent`)", self.0)
+    }
+}
+
+impl std::error::Error for UnknownAlphabet {}
 
 /// Feasibility questions a spec's oracle may ask. The proof is sound whenever it
 /// stops: every exclusion found is kept, and the letters not yet examined stay in S.

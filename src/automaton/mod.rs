@@ -26,7 +26,7 @@ use std::fmt;
 use petgraph::graph::{DiGraph, NodeIndex};
 use petgraph::visit::EdgeRef;
 
-pub use alphabet::{may_hold, Affine, Alphabet, Exclusions, Shape};
+pub use alphabet::{may_hold, Affine, Alphabet, Exclusions, Shape, UnknownAlphabet};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 pub use reading::Reader;

@@ -211,12 +211,12 @@ pub enum Command {
     },
 }
 
-fn parse_alphabet(s: &str) -> Result<Alphabet, String> {
+fn parse_alphabet(s: &str) -> Result<Alphabet, crate::automaton::UnknownAlphabet> {
     s.parse()
 }
 
-fn parse_semiring(s: &str) -> Result<SemiringName, String> {
-    s.parse().map_err(|e: crate::semiring::UnknownSemiring| e.to_string())
+fn parse_semiring(s: &str) -> Result<SemiringName, crate::semiring::UnknownSemiring> {
+    s.parse()
 }
 
 #[allow(missing_docs)]

@@ -52,15 +52,27 @@ impl WhenSatisfied {
 }
 
 impl std::str::FromStr for WhenSatisfied {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownWhenSatisfied;
+    fn from_str(s: &str) -> Result<Self, UnknownWhenSatisfied> {
         match s {
             "hold" => Ok(WhenSatisfied::Hold),
             "continue" => Ok(WhenSatisfied::Continue),
-            other => Err(format!("`{other}` is not `hold` or `continue`")),
+            other => Err(UnknownWhenSatisfied(other.to_string())),
         }
     }
 }
+
+/// A `[mpc] satisfied` value that is neither `hold` nor `continue`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownWhenSatisfied(String);
+
+impl std::fmt::Display for UnknownWhenSatisfied {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "`{}` is not `hold` or `continue`", self.0)
+    }
+}
+
+impl std::error::Error for UnknownWhenSatisfied {}
 
 /// A closed-loop run.
 #[derive(Clone, Debug)]

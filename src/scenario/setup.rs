@@ -4,11 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use super::{bad_value, load, Scenario, ScenarioError};
-use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec};
+use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec, UnknownAlphabet};
 use crate::dynamics::{builtin, Dynamics, BUILTIN};
 use crate::logic::{CheckOptions, Program, Spec};
 use crate::operator::MatrixOperator;
-use crate::planner::mpc::WhenSatisfied;
+use crate::planner::mpc::{UnknownWhenSatisfied, WhenSatisfied};
 use crate::planner::{After, Init, Method};
 use crate::semiring::{MaxPlus, SemiringName};
 use crate::syntax::Diagnostic;
@@ -181,7 +181,7 @@ pub fn setup_from(
     keep_in_workspace(&mut checked, &program.state, m.x_min.as_deref(), m.x_max.as_deref());
     let alphabet = match &scenario.objective.alphabet {
         None => Alphabet::default(),
-        Some(name) => name.parse().map_err(|e| bad_value(path, &text, "alphabet", e))?,
+        Some(name) => name.parse().map_err(|e: UnknownAlphabet| bad_value(path, &text, "alphabet", e.to_string()))?,
     };
     let options = CompileOptions { alphabet, ..CompileOptions::default() };
     let spec = compile_checked(&spec_name, &source, &program, &checked, &options)?;
@@ -318,8 +318,11 @@ pub fn setup_from(
             ))
         }
     };
-    let mpc_satisfied: WhenSatisfied =
-        scenario.mpc.satisfied.parse().map_err(|e| bad_value(path, &text, "mpc.satisfied", e))?;
+    let mpc_satisfied: WhenSatisfied = scenario
+        .mpc
+        .satisfied
+        .parse()
+        .map_err(|e: UnknownWhenSatisfied| bad_value(path, &text, "mpc.satisfied", e.to_string()))?;
     if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
         return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
     }
