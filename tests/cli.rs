@@ -398,7 +398,7 @@ fn bench_quick_json_holds_every_cell_of_both_tables() {
 }
 
 /// Issue 23's quick ones: an endless input is refused at the read limit, compile does
-/// not write over its own input, a file with no spec says so, an infinite `--tau` is bad
+/// not write over its own input and writes a device in place, a file with no spec says so, an infinite `--tau` is bad
 /// input rather than a NaN weight.
 #[test]
 fn hostile_files_and_flags_are_refused_plainly() {
@@ -411,6 +411,12 @@ fn hostile_files_and_flags_are_refused_plainly() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("does not write over its input"));
     assert_eq!(std::fs::read_to_string(&spec).unwrap(), before, "the spec is intact");
+    // A device is written in place: renaming a staged file over /dev/stdout would
+    // replace the link (as root, /dev/null itself) with a file.
+    let o = specc(&["compile", spec.to_str().unwrap(), "--emit", "hoa", "-o", "/dev/stdout"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("HOA: v1"), "{}", String::from_utf8_lossy(&o.stdout));
+    assert!(std::fs::symlink_metadata("/dev/stdout").is_ok_and(|m| !m.is_file()), "/dev/stdout is not a file");
     let trace = temp("x.csv", "x\n1\n");
     let none = temp("none.spec", "state x\npred p = x > 0\n");
     let o = specc(&["monitor", none.to_str().unwrap(), "--trace", trace.to_str().unwrap()]);

@@ -1,7 +1,11 @@
 //! Writes a command's output files all or nothing: each goes to a temporary file in
 //! its own folder and is renamed into place only once every file is written, so an
 //! error leaves neither a half-written file nor a fresh file beside a stale one, and
-//! never writes over one of the command's inputs.
+//! never writes over one of the command's inputs. A path that names something other
+//! than a file (`/dev/stdout`, a pipe) is written to directly, once every file is
+//! staged: renaming over it would replace the device with a file (as root, even
+//! `/dev/null`). A symbolic link is followed, so the file it names is replaced and the
+//! link kept.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -22,19 +26,31 @@ pub(crate) fn write_all(files: &[(PathBuf, Vec<u8>)], inputs: &[&Path]) -> Resul
     if let Some((path, _)) = files.iter().find(|(path, _)| path.is_dir()) {
         return Err(format!("cannot write {}: it is a folder", path.display()));
     }
-    let mut staged: Vec<(PathBuf, &Path)> = Vec::new();
+    let cannot = |path: &Path, e: std::io::Error| format!("cannot write {}: {e}", path.display());
+    let (streams, files): (Vec<_>, Vec<_>) = files.iter().partition(|(path, _)| is_stream(path));
+    let mut staged: Vec<(PathBuf, PathBuf, &Path)> = Vec::new();
     let result = files.iter().try_for_each(|(path, contents)| {
-        let temporary = stage(path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        staged.push((temporary, path));
+        let target = through_links(path);
+        let temporary = stage(&target, contents).map_err(|e| cannot(path, e))?;
+        staged.push((temporary, target, path));
         Ok(())
     });
     let result = result.and_then(|()| {
-        staged.iter().try_for_each(|(temporary, path)| {
-            std::fs::rename(temporary, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
+        streams.iter().try_for_each(|(path, contents)| {
+            std::fs::OpenOptions::new()
+                .append(true)
+                .open(path)
+                .and_then(|mut f| f.write_all(contents))
+                .map_err(|e| cannot(path, e))
         })
     });
+    let result = result.and_then(|()| {
+        staged
+            .iter()
+            .try_for_each(|(temporary, target, path)| std::fs::rename(temporary, target).map_err(|e| cannot(path, e)))
+    });
     if result.is_err() {
-        for (temporary, _) in &staged {
+        for (temporary, _, _) in &staged {
             let _ = std::fs::remove_file(temporary);
         }
     }
@@ -57,6 +73,26 @@ fn stage(path: &Path, contents: &[u8]) -> std::io::Result<PathBuf> {
         return Err(e);
     }
     Ok(temporary)
+}
+
+/// Whether `path` is written in place: it exists and is not a regular file or folder
+/// once links are followed (a device, a pipe, a socket), or it is one of the system's
+/// names for an open file (`/dev/stdout` is a link to `/proc/self/fd/1`, which names
+/// whatever the shell opened, perhaps with `>>`).
+fn is_stream(path: &Path) -> bool {
+    let system = |p: &Path| p.starts_with("/dev") || p.starts_with("/proc");
+    system(path)
+        || std::fs::read_link(path).is_ok_and(|link| system(&link))
+        || std::fs::metadata(path).is_ok_and(|m| !m.is_file() && !m.is_dir())
+}
+
+/// The file a link names, so that the rename replaces the file and keeps the link
+/// (a dangling link: the name it points to); any other path as it is.
+fn through_links(path: &Path) -> PathBuf {
+    match std::fs::read_link(path) {
+        Ok(link) => path.canonicalize().unwrap_or_else(|_| path.with_file_name(link)),
+        Err(_) => path.to_path_buf(),
+    }
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -100,6 +136,22 @@ mod tests {
         let names: Vec<String> =
             std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         assert_eq!(names, ["blocker"], "the first file is neither written nor left as a temporary");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_device_is_written_in_place_and_a_link_is_kept() {
+        let dir = scratch("device");
+        let null = Path::new("/dev/null");
+        let before = std::fs::symlink_metadata(null).expect("/dev/null exists").file_type();
+        write_all(&[(null.to_path_buf(), b"x".to_vec()), (dir.join("a.csv"), b"a".to_vec())], &[])
+            .expect("/dev/null is writable");
+        assert_eq!(std::fs::symlink_metadata(null).unwrap().file_type(), before, "/dev/null is still a device");
+        std::fs::write(dir.join("real.csv"), "old").unwrap();
+        std::os::unix::fs::symlink("real.csv", dir.join("link.csv")).unwrap();
+        write_all(&[(dir.join("link.csv"), b"new".to_vec())], &[]).expect("a link to a writable file");
+        assert!(std::fs::symlink_metadata(dir.join("link.csv")).unwrap().file_type().is_symlink(), "the link is kept");
+        assert_eq!(std::fs::read_to_string(dir.join("real.csv")).unwrap(), "new");
     }
 
     #[test]
