@@ -10,7 +10,7 @@
 
 use rustc_hash::FxHashMap;
 
-use crate::automaton::{Cube, Literal};
+use super::index::{GateId, Slot, SlotLiteral};
 use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
 #[cfg(target_arch = "x86_64")]
@@ -22,22 +22,22 @@ pub(crate) enum Gate {
     One,
     /// The predicate whose value is in tape slot `slot`, or its negation.
     Literal {
-        slot: u32,
+        slot: Slot,
         positive: bool,
     },
-    Sum(u32, u32),
-    Product(u32, u32),
+    Sum(GateId, GateId),
+    Product(GateId, GateId),
 }
 
 /// Gates in topological order.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Circuit {
     pub gates: Vec<Gate>,
-    index: FxHashMap<Gate, u32>,
+    index: FxHashMap<Gate, GateId>,
 }
 
 impl Circuit {
-    fn push(&mut self, g: Gate) -> u32 {
+    fn push(&mut self, g: Gate) -> GateId {
         let g = match g {
             Gate::Sum(a, b) if a > b => Gate::Sum(b, a),
             Gate::Product(a, b) if a > b => Gate::Product(b, a),
@@ -46,20 +46,20 @@ impl Circuit {
         if let Some(&i) = self.index.get(&g) {
             return i;
         }
-        let i = self.gates.len() as u32;
+        let i = GateId::new(self.gates.len());
         self.gates.push(g);
         self.index.insert(g, i);
         i
     }
 
-    fn literal(&mut self, l: Literal) -> u32 {
-        self.push(Gate::Literal { slot: l.var, positive: l.positive })
+    fn literal(&mut self, l: SlotLiteral) -> GateId {
+        self.push(Gate::Literal { slot: l.slot, positive: l.positive })
     }
 
     /// Adds the weight of a sum of products (non-empty, no product inside another)
-    /// and returns its gate. A literal's `var` is the tape slot of its predicate.
+    /// and returns its gate.
     #[cfg(test)]
-    pub fn add_sum_of_products(&mut self, cubes: &[Cube]) -> u32 {
+    pub fn add_sum_of_products(&mut self, cubes: &[Vec<SlotLiteral>]) -> GateId {
         self.add_guards(&[cubes])[0]
     }
 
@@ -68,8 +68,8 @@ impl Circuit {
     /// the guards (phi2: the four sides of a box) form a block, multiplied out once
     /// and then used like a single literal; so "in RED" is one gate wherever RED's
     /// sides appear, which per-guard factoring could not share.
-    pub fn add_guards(&mut self, guards: &[&[Cube]]) -> Vec<u32> {
-        let mut occurrences: FxHashMap<Literal, Vec<(u32, u32)>> = FxHashMap::default();
+    pub fn add_guards(&mut self, guards: &[&[Vec<SlotLiteral>]]) -> Vec<GateId> {
+        let mut occurrences: FxHashMap<SlotLiteral, Vec<(u32, u32)>> = FxHashMap::default();
         for (g, cubes) in guards.iter().enumerate() {
             for (c, cube) in cubes.iter().enumerate() {
                 for l in cube {
@@ -77,20 +77,20 @@ impl Circuit {
                 }
             }
         }
-        let mut by_occurrence: FxHashMap<&[(u32, u32)], Vec<Literal>> = FxHashMap::default();
+        let mut by_occurrence: FxHashMap<&[(u32, u32)], Vec<SlotLiteral>> = FxHashMap::default();
         for (l, places) in &occurrences {
             by_occurrence.entry(places.as_slice()).or_default().push(*l);
         }
-        let mut blocks: Vec<Vec<Literal>> = by_occurrence.into_values().collect();
+        let mut blocks: Vec<Vec<SlotLiteral>> = by_occurrence.into_values().collect();
         for b in blocks.iter_mut() {
             b.sort();
         }
         blocks.sort();
-        let mut block_of: FxHashMap<Literal, u32> = FxHashMap::default();
+        let mut block_of: FxHashMap<SlotLiteral, u32> = FxHashMap::default();
         for (i, b) in blocks.iter().enumerate() {
             block_of.extend(b.iter().map(|&l| (l, i as u32)));
         }
-        let block_gates: Vec<u32> = blocks
+        let block_gates: Vec<GateId> = blocks
             .iter()
             .map(|b| {
                 let literals = b.iter().map(|&l| self.literal(l)).collect();
@@ -119,7 +119,7 @@ impl Circuit {
     /// nests the operands it pulls out: products that end alike (phi2's "in GREEN,
     /// in ORANGE, not BLUE" inside "in RED, in GREEN, ...") then share their inner
     /// gates with each other and with factored guards.
-    fn product(&mut self, gates: Vec<u32>) -> u32 {
+    fn product(&mut self, gates: Vec<GateId>) -> GateId {
         match gates.split_last() {
             None => self.push(Gate::One),
             Some((&last, rest)) => rest.iter().rev().fold(last, |acc, &g| self.push(Gate::Product(g, acc))),
@@ -128,8 +128,8 @@ impl Circuit {
 
     /// The sum of `products`, each a sorted list of blocks (`block_gates[i]` is block
     /// i's gate), factored by pulling out the block that most products share.
-    fn factor(&mut self, products: Vec<Vec<u32>>, block_gates: &[u32]) -> u32 {
-        let gates_of = |items: &[u32]| items.iter().map(|&i| block_gates[i as usize]).collect::<Vec<u32>>();
+    fn factor(&mut self, products: Vec<Vec<u32>>, block_gates: &[GateId]) -> GateId {
+        let gates_of = |items: &[u32]| items.iter().map(|&i| block_gates[i as usize]).collect::<Vec<GateId>>();
         if products.len() == 1 {
             return self.product(gates_of(&products[0]));
         }
@@ -144,7 +144,7 @@ impl Circuit {
         let Some(item) = best else {
             let mut gates = products.iter().map(|p| self.product(gates_of(p)));
             let first = gates.next().expect("at least two products");
-            let rest: Vec<u32> = gates.collect();
+            let rest: Vec<GateId> = gates.collect();
             return rest.into_iter().fold(first, |acc, g| self.push(Gate::Sum(acc, g)));
         };
         let (with, without): (Vec<Vec<u32>>, Vec<Vec<u32>>) = products.into_iter().partition(|p| p.contains(&item));
@@ -152,7 +152,7 @@ impl Circuit {
             with.into_iter().map(|p| p.into_iter().filter(|&x| x != item).collect()).collect();
         let pulled = block_gates[item as usize];
         let inner = self.factor(quotient, block_gates);
-        let factored = if matches!(self.gates[inner as usize], Gate::One) {
+        let factored = if matches!(self.gates[inner.index()], Gate::One) {
             pulled
         } else {
             self.push(Gate::Product(pulled, inner))
@@ -171,11 +171,11 @@ impl Circuit {
             values[i] = match *g {
                 Gate::One => s.one(),
                 Gate::Literal { slot, positive } => {
-                    let m = slots[slot as usize];
+                    let m = slots[slot.index()];
                     s.literal(if positive { m - margin } else { -m - margin })
                 }
-                Gate::Sum(a, b) => s.add(values[a as usize], values[b as usize]),
-                Gate::Product(a, b) => s.mul(values[a as usize], values[b as usize]),
+                Gate::Sum(a, b) => s.add(values[a.index()], values[b.index()]),
+                Gate::Product(a, b) => s.mul(values[a.index()], values[b.index()]),
             };
         }
     }
@@ -197,7 +197,7 @@ impl Circuit {
         n: usize,
         t: usize,
         values: &[f64],
-        gate: u32,
+        gate: GateId,
         seed: f64,
         adjoint: &mut BatchAdjoint,
     ) {
@@ -208,13 +208,13 @@ impl Circuit {
         // only where both operands are inner gates (rare: guards are products of
         // literals and sums).
         loop {
-            match self.gates[g as usize] {
+            match self.gates[g.index()] {
                 Gate::One => return,
                 Gate::Literal { slot, positive } => {
                     return Self::seed_literal(s, margin, rows, n, t, slot, positive, seed, adjoint)
                 }
                 Gate::Sum(a, b) => {
-                    let (da, db) = s.d_add(values[a as usize * n + t], values[b as usize * n + t]);
+                    let (da, db) = s.d_add(values[a.index() * n + t], values[b.index() * n + t]);
                     match (da != 0.0, db != 0.0) {
                         (false, false) => return,
                         (true, false) => (seed, g) = (seed * da, a),
@@ -226,15 +226,15 @@ impl Circuit {
                     }
                 }
                 Gate::Product(a, b) => {
-                    let (da, db) = s.d_mul(values[a as usize * n + t], values[b as usize * n + t]);
+                    let (da, db) = s.d_mul(values[a.index() * n + t], values[b.index() * n + t]);
                     if da == 0.0 && db == 0.0 {
                         return;
                     }
-                    let (first, second) = match (self.gates[a as usize], self.gates[b as usize]) {
+                    let (first, second) = match (self.gates[a.index()], self.gates[b.index()]) {
                         (_, Gate::Literal { .. }) => ((b, db), (a, da)),
                         _ => ((a, da), (b, db)),
                     };
-                    match (self.gates[first.0 as usize], first.1 != 0.0) {
+                    match (self.gates[first.0.index()], first.1 != 0.0) {
                         (_, false) => {}
                         (Gate::Literal { slot, positive }, true) => {
                             Self::seed_literal(s, margin, rows, n, t, slot, positive, seed * first.1, adjoint)
@@ -261,15 +261,15 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         t: usize,
-        slot: u32,
+        slot: Slot,
         positive: bool,
         seed: f64,
         adjoint: &mut BatchAdjoint,
     ) {
-        let m = rows[slot as usize * n + t];
+        let m = rows[slot.index() * n + t];
         let d = if positive { s.d_literal(m - margin) } else { -s.d_literal(-m - margin) };
         if d != 0.0 {
-            adjoint.add(slot as usize, t, seed * d);
+            adjoint.add(slot.index(), t, seed * d);
         }
     }
 }
@@ -298,11 +298,11 @@ impl Circuit {
         for (i, g) in self.gates.iter().enumerate() {
             let (before, rest) = values.split_at_mut(i * n);
             let out = &mut rest[..n];
-            let row = |j: u32| &before[j as usize * n..(j as usize + 1) * n];
+            let row = |j: GateId| &before[j.index() * n..(j.index() + 1) * n];
             match *g {
                 Gate::One => out.fill(s.one()),
                 Gate::Literal { slot, positive } => {
-                    let m = &rows[slot as usize * n..(slot as usize + 1) * n];
+                    let m = &rows[slot.index() * n..(slot.index() + 1) * n];
                     if positive {
                         for (o, &v) in out.iter_mut().zip(m) {
                             *o = s.literal(v - margin);
@@ -346,12 +346,12 @@ impl Circuit {
             if g.iter().all(|&x| x == 0.0) {
                 continue;
             }
-            let val = |j: u32| &values[j as usize * n..(j as usize + 1) * n];
+            let val = |j: GateId| &values[j.index() * n..(j.index() + 1) * n];
             match self.gates[i] {
                 Gate::One => {}
                 Gate::Literal { slot, positive } => {
-                    let m = &rows[slot as usize * n..(slot as usize + 1) * n];
-                    let d = adjoint.row_mut(slot as usize);
+                    let m = &rows[slot.index() * n..(slot.index() + 1) * n];
+                    let d = adjoint.row_mut(slot.index());
                     for t in 0..n {
                         d[t] += if positive {
                             g[t] * s.d_literal(m[t] - margin)
@@ -364,11 +364,11 @@ impl Circuit {
                     let sum = matches!(self.gates[i], Gate::Sum(..));
                     let (va, vb) = (val(a), val(b));
                     // Both operands are earlier rows; split so that both can be written.
-                    let (lo_row, hi_row) = (a.min(b) as usize, a.max(b) as usize);
+                    let (lo_row, hi_row) = (a.min(b).index(), a.max(b).index());
                     let (first, second) = before.split_at_mut(hi_row * n);
                     let r_lo = &mut first[lo_row * n..(lo_row + 1) * n];
                     let r_hi = &mut second[..n];
-                    let a_is_lo = (a as usize) == lo_row;
+                    let a_is_lo = a.index() == lo_row;
                     if a == b {
                         for t in 0..n {
                             let (da, db) = if sum { s.d_add(va[t], vb[t]) } else { s.d_mul(va[t], vb[t]) };
@@ -393,16 +393,16 @@ mod tests {
     use super::*;
     use crate::semiring::{MaxPlus, SoftMaxPlus};
 
-    fn lit(var: u32, positive: bool) -> Literal {
-        Literal { var, positive }
+    fn lit(slot: usize, positive: bool) -> SlotLiteral {
+        SlotLiteral { slot: Slot::new(slot), positive }
     }
 
-    fn direct<S: Semiring>(s: &S, cubes: &[Cube], mu: &[f64]) -> f64 {
+    fn direct<S: Semiring>(s: &S, cubes: &[Vec<SlotLiteral>], mu: &[f64]) -> f64 {
         cubes
             .iter()
             .map(|c| {
                 c.iter().fold(s.one(), |acc, l| {
-                    s.mul(acc, s.literal(if l.positive { mu[l.var as usize] } else { -mu[l.var as usize] }))
+                    s.mul(acc, s.literal(if l.positive { mu[l.slot.index()] } else { -mu[l.slot.index()] }))
                 })
             })
             .fold(s.zero(), |acc, v| s.add(acc, v))
@@ -424,10 +424,10 @@ mod tests {
         let soft = SoftMaxPlus { tau: 0.2 };
         let mut v = vec![0.0; c.gates.len()];
         c.eval(&soft, 0.0, &mu, &mut v);
-        assert!((v[out as usize] - direct(&soft, &cubes, &mu)).abs() < 1e-12);
+        assert!((v[out.index()] - direct(&soft, &cubes, &mu)).abs() < 1e-12);
         let mut v = vec![0.0; c.gates.len()];
         c.eval(&MaxPlus, 0.0, &mu, &mut v);
-        assert_eq!(v[out as usize], direct(&MaxPlus, &cubes, &mu));
+        assert_eq!(v[out.index()], direct(&MaxPlus, &cubes, &mu));
     }
 
     #[test]
@@ -446,7 +446,7 @@ mod tests {
         let mut v = vec![0.0; circuit.gates.len()];
         circuit.eval(&MaxPlus, 0.0, &mu, &mut v);
         for (cubes, out) in [&g1, &g2, &g3].into_iter().zip(outs) {
-            assert_eq!(v[out as usize], direct(&MaxPlus, cubes, &mu));
+            assert_eq!(v[out.index()], direct(&MaxPlus, cubes, &mu));
         }
     }
 }

@@ -12,16 +12,18 @@
 
 mod circuit;
 pub mod dense;
+mod index;
 mod named;
 mod recursion;
 mod verdict;
 
-use crate::automaton::{CompiledSpec, Cube, Literal, StateId};
+use crate::automaton::{CompiledSpec, Cube, StateId};
 use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
 use circuit::Circuit;
+use index::{GateId, GuardColumn, Row, Slot, SlotLiteral};
 pub use named::NamedOperator;
-use recursion::{backprop_fold, Recursion, StepScratch};
+use recursion::{backprop_fold, Incoming, Recursion, StepScratch};
 pub use verdict::FactoredRun;
 
 /// A compiled spec's weight under a semiring and a margin.
@@ -33,14 +35,14 @@ pub struct MatrixOperator<S: Semiring> {
     circuit: Circuit,
     dim: usize,
     states: usize,
-    accepting: Vec<u32>,
+    accepting: Vec<StateId>,
     /// The accepting states' places in the recursion's rows (see `Recursion::position`).
-    accepting_rows: Vec<u32>,
+    accepting_rows: Vec<Row>,
     transitions: usize,
     recursion: Recursion,
     /// The distinct gates that weigh transitions: the recursion reads one small row of
     /// their values per step.
-    guard_gates: Vec<u32>,
+    guard_gates: Vec<GateId>,
 }
 
 /// Reusable scratch for one operator; see `MatrixOperator::workspace`.
@@ -61,9 +63,10 @@ pub struct Workspace {
     grad_next: Vec<f64>,
     grad_here: Vec<f64>,
     step_scratch: StepScratch,
-    /// States holding a seed in the selective backward pass, this step and the next.
-    active: Vec<u32>,
-    reached: Vec<u32>,
+    /// States (by row place) holding a seed in the selective backward pass, this
+    /// step and the next.
+    active: Vec<Row>,
+    reached: Vec<Row>,
     final_terms: Vec<f64>,
     final_prefix: Vec<f64>,
     final_grads: Vec<f64>,
@@ -95,31 +98,33 @@ impl<S: Semiring> MatrixOperator<S> {
         let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
         let tape = Tape::new(&mus, spec.state.len());
         let mut circuit = Circuit::default();
-        let mut by_target: Vec<Vec<(u32, u32)>> = vec![Vec::new(); a.num_states()];
+        let mut by_target: Vec<Vec<(StateId, GateId)>> = vec![Vec::new(); a.num_states()];
         let mut transitions = 0;
         // The circuit's literals name the tape slots that hold their predicates.
-        let on_slots =
-            |cube: &Cube| cube.iter().map(|l| Literal { var: tape.output_slot(l.var as usize) as u32, ..*l }).collect();
-        let edges: Vec<(u32, usize, Vec<Cube>)> = a
+        let on_slots = |cube: &Cube| {
+            let slot = |var: u32| Slot::new(tape.output_slot(var as usize));
+            cube.iter().map(|l| SlotLiteral { slot: slot(l.var), positive: l.positive }).collect()
+        };
+        let edges: Vec<(StateId, usize, Vec<Vec<SlotLiteral>>)> = a
             .transitions()
             .into_iter()
             .filter(|(_, _, guard)| !guard.primes.is_empty())
-            .map(|(from, to, guard)| (from.as_u32(), to.index(), guard.primes.iter().map(on_slots).collect()))
+            .map(|(from, to, guard)| (from, to.index(), guard.primes.iter().map(on_slots).collect()))
             .collect();
-        let guards: Vec<&[Cube]> = edges.iter().map(|(_, _, primes)| primes.as_slice()).collect();
+        let guards: Vec<&[Vec<SlotLiteral>]> = edges.iter().map(|(_, _, primes)| primes.as_slice()).collect();
         for ((from, to, _), gate) in edges.iter().zip(circuit.add_guards(&guards)) {
             by_target[*to].push((*from, gate));
             transitions += 1;
         }
-        let mut guard_gates: Vec<u32> = by_target.iter().flatten().map(|&(_, g)| g).collect();
+        let mut guard_gates: Vec<GateId> = by_target.iter().flatten().map(|&(_, g)| g).collect();
         guard_gates.sort_unstable();
         guard_gates.dedup();
-        let guard_index = |g: u32| guard_gates.binary_search(&g).expect("every gate is listed") as u32;
-        let by_target: Vec<Vec<(u32, u32, u32)>> =
-            by_target.iter().map(|list| list.iter().map(|&(from, g)| (from, g, guard_index(g))).collect()).collect();
+        let column = |g: GateId| GuardColumn::new(guard_gates.binary_search(&g).expect("every gate is listed"));
+        let by_target: Vec<Vec<Incoming>> =
+            by_target.iter().map(|list| list.iter().map(|&(from, g)| (from, g, column(g))).collect()).collect();
         let recursion = Recursion::new(a.num_states(), &by_target);
-        let accepting: Vec<u32> = a.accepting().map(StateId::as_u32).collect();
-        let accepting_rows = accepting.iter().map(|&j| recursion.position(j as usize) as u32).collect();
+        let accepting: Vec<StateId> = a.accepting().collect();
+        let accepting_rows = accepting.iter().map(|&j| recursion.position(j)).collect();
         MatrixOperator {
             semiring,
             margin,
@@ -196,7 +201,7 @@ impl<S: Semiring> MatrixOperator<S> {
     /// q^T beta: the weight of ending now.
     pub fn final_weight(&self, q: &[f64]) -> f64 {
         let s = &self.semiring;
-        self.accepting.iter().fold(s.zero(), |acc, &j| s.add(acc, q[j as usize]))
+        self.accepting.iter().fold(s.zero(), |acc, &j| s.add(acc, q[j.index()]))
     }
 
     fn ensure(&self, ws: &mut Workspace, steps: usize) {
@@ -247,7 +252,7 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         let a = &mut ws.weights[..Recursion::guard_width(self.guard_gates.len())];
         for (slot, &g) in a.iter_mut().zip(&self.guard_gates) {
-            *slot = ws.gate_values[g as usize];
+            *slot = ws.gate_values[g.index()];
         }
         let (row, next) = ws.forward.split_at_mut(self.recursion.width());
         self.recursion.load(q, row);
@@ -277,7 +282,7 @@ impl<S: Semiring> MatrixOperator<S> {
         // Transposed gate by gate: each source row is read once, in order.
         let weights = &mut ws.weights[..n * g_count];
         for (k, &g) in self.guard_gates.iter().enumerate() {
-            let source = &ws.batch_gates[g as usize * n..(g as usize + 1) * n];
+            let source = &ws.batch_gates[g.index() * n..(g.index() + 1) * n];
             for (t, &v) in source.iter().enumerate() {
                 weights[t * g_count + k] = v;
             }
@@ -305,7 +310,7 @@ impl<S: Semiring> MatrixOperator<S> {
     /// `final_weight` of a recursion row (states in row order).
     fn row_final_weight(&self, row: &[f64]) -> f64 {
         let s = &self.semiring;
-        self.accepting_rows.iter().fold(s.zero(), |acc, &i| s.add(acc, row[i as usize]))
+        self.accepting_rows.iter().fold(s.zero(), |acc, &i| s.add(acc, row[i.index()]))
     }
 
     /// The weight, with dw/dx_t added into `grad` (same layout as `xs`); NaN with
@@ -323,13 +328,13 @@ impl<S: Semiring> MatrixOperator<S> {
         let f_n = n * width;
         let acc = self.accepting.len();
         for (i, &j) in self.accepting_rows.iter().enumerate() {
-            ws.final_terms[i] = ws.forward[f_n + j as usize];
+            ws.final_terms[i] = ws.forward[f_n + j.index()];
         }
         let w = self.row_final_weight(&ws.forward[f_n..]);
         backprop_fold(s, &ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads[..acc], 1.0);
         ws.grad_next[..width].fill(0.0);
         for (i, &j) in self.accepting_rows.iter().enumerate() {
-            ws.grad_next[j as usize] += ws.final_grads[i];
+            ws.grad_next[j.index()] += ws.final_grads[i];
         }
         let g_count = Recursion::guard_width(self.guard_gates.len());
         // Idempotent semirings route each seed down few operands: walk those paths
@@ -342,17 +347,17 @@ impl<S: Semiring> MatrixOperator<S> {
         ws.grad_here[..width].fill(0.0);
         let selective = s.is_selective();
         ws.active.clear();
-        ws.active.extend(self.accepting_rows.iter().copied().filter(|&j| ws.grad_next[j as usize] != 0.0));
+        ws.active.extend(self.accepting_rows.iter().copied().filter(|&j| ws.grad_next[j.index()] != 0.0));
         for t in (0..n).rev() {
             let row = &ws.forward[t * width..(t + 1) * width];
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
             let (rows, gate_rows) = (&ws.batch_slots, &ws.batch_gates);
             let (tape_adjoint, gate_adjoint) = (&mut ws.tape_adjoint, &mut ws.batch_gate_adjoint);
-            let on_guard = |gate: u32, seed: f64| {
+            let on_guard = |gate: GateId, seed: f64| {
                 if sparse {
                     self.circuit.backward_sparse(s, self.margin, rows, n, t, gate_rows, gate, seed, tape_adjoint);
                 } else {
-                    gate_adjoint[gate as usize * n + t] += seed;
+                    gate_adjoint[gate.index() * n + t] += seed;
                 }
             };
             let (seed, grad_u) = (&mut ws.grad_next[..q], &mut ws.grad_here[..width]);

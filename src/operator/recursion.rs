@@ -14,8 +14,14 @@ mod layout;
 
 use rustc_hash::FxHashMap;
 
+use super::index::{GateId, GuardColumn, Row};
+use crate::automaton::StateId;
 use crate::semiring::Semiring;
-use layout::{FoldOrder, SetPlan};
+use layout::{FoldOrder, Group, SetPlan};
+
+/// A transition into a target: its source, the gate of its guard's weight and that
+/// weight's column in a step's row of guard weights.
+pub(crate) type Incoming = (StateId, GateId, GuardColumn);
 
 /// The factored layout of one step.
 #[derive(Clone, Debug)]
@@ -26,15 +32,15 @@ pub(crate) struct Recursion {
     /// Source sets of two or more states; set i is the sum of the row entries
     /// `set_operands[set_start[i]..set_start[i + 1]]` (states, or smaller sets that
     /// partition part of it) and is stored at u[states + i].
-    set_operands: Vec<u32>,
+    set_operands: Vec<Row>,
     set_start: Vec<u32>,
     /// Groups by target (states by row position, like every index here): the groups
     /// into the state at position i are `incoming[i]..incoming[i + 1]`;
     /// group k multiplies u[operands[k]] by the guard weight a[guards[k]], and that
     /// weight is circuit gate `gates[k]`. The backward pass reads this layout.
-    operands: Vec<u32>,
-    guards: Vec<u32>,
-    gates: Vec<u32>,
+    operands: Vec<Row>,
+    guards: Vec<GuardColumn>,
+    gates: Vec<GateId>,
     incoming: Vec<u32>,
     max_groups: usize,
     max_set: usize,
@@ -45,7 +51,7 @@ pub(crate) struct Recursion {
     /// states are a prefix of the row, and the c-th groups of all targets that have
     /// one are a prefix of it too. `position[j]` is where automaton state j sits;
     /// the states from `reachable` on have no transition in (0~).
-    position: Vec<u32>,
+    position: Vec<Row>,
     reachable: usize,
 }
 
@@ -58,16 +64,16 @@ pub(crate) struct StepScratch {
 }
 
 impl Recursion {
-    /// `by_target[j]` lists the transitions into j as (source, gate, guard index),
-    /// sources ascending.
-    pub fn new(states: usize, by_target: &[Vec<(u32, u32, u32)>]) -> Recursion {
+    /// `by_target[j]` lists the transitions into automaton state j, sources
+    /// ascending.
+    pub fn new(states: usize, by_target: &[Vec<Incoming>]) -> Recursion {
         // A target's groups in the order of their first transition: the fold order,
         // which decides where a selective (+) sends the gradient on a tie.
-        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = by_target
+        let grouped: Vec<Vec<(GateId, GuardColumn, Vec<StateId>)>> = by_target
             .iter()
             .map(|list| {
-                let mut groups: Vec<(u32, u32, Vec<u32>)> = Vec::new();
-                let mut index: FxHashMap<u32, usize> = FxHashMap::default();
+                let mut groups: Vec<(GateId, GuardColumn, Vec<StateId>)> = Vec::new();
+                let mut index: FxHashMap<GateId, usize> = FxHashMap::default();
                 for &(source, gate, guard) in list {
                     match index.get(&gate) {
                         Some(&k) => groups[k].2.push(source),
@@ -83,23 +89,23 @@ impl Recursion {
         // Renumber: states with more groups first (stable, so ties keep their order).
         let mut order: Vec<usize> = (0..states).collect();
         order.sort_by_key(|&j| std::cmp::Reverse(grouped[j].len()));
-        let mut position = vec![0u32; states];
+        let mut position = vec![Row::default(); states];
         for (i, &j) in order.iter().enumerate() {
-            position[j] = i as u32;
+            position[j] = Row::new(i);
         }
         // Sources relabelled to row positions and sorted, so that equal sets compare
         // equal and can be partitioned.
-        let relabel = |sources: &[u32]| {
-            let mut rows: Vec<u32> = sources.iter().map(|&src| position[src as usize]).collect();
+        let relabel = |sources: &[StateId]| {
+            let mut rows: Vec<Row> = sources.iter().map(|&src| position[src.index()]).collect();
             rows.sort_unstable();
             rows
         };
-        let grouped: Vec<Vec<(u32, u32, Vec<u32>)>> = order
+        let grouped: Vec<Vec<(GateId, GuardColumn, Vec<Row>)>> = order
             .iter()
             .map(|&j| grouped[j].iter().map(|(gate, guard, sources)| (*gate, *guard, relabel(sources))).collect())
             .collect();
         let reachable = grouped.iter().position(Vec::is_empty).unwrap_or(states);
-        let mut sets: Vec<&[u32]> = grouped.iter().flatten().map(|g| g.2.as_slice()).filter(|s| s.len() > 1).collect();
+        let mut sets: Vec<&[Row]> = grouped.iter().flatten().map(|g| g.2.as_slice()).filter(|s| s.len() > 1).collect();
         sets.sort_unstable();
         sets.dedup();
         let plan = SetPlan::new(states, &sets);
@@ -109,7 +115,7 @@ impl Recursion {
             for (gate, guard, sources) in groups {
                 operands.push(match sources[..] {
                     [single] => single,
-                    _ => states as u32 + set_ids[sources.as_slice()],
+                    _ => Row::new(states + set_ids[sources.as_slice()] as usize),
                 });
                 guards.push(*guard);
                 gates.push(*gate);
@@ -120,7 +126,7 @@ impl Recursion {
         let groups_of = |i: usize| incoming[i] as usize..incoming[i + 1] as usize;
         let folds = FoldOrder::new(
             &(0..reachable)
-                .map(|i| groups_of(i).map(|k| (operands[k], guards[k])).collect::<Vec<_>>())
+                .map(|i| groups_of(i).map(|k| Group { operand: operands[k], guard: guards[k] }).collect::<Vec<_>>())
                 .collect::<Vec<_>>(),
         );
         Recursion {
@@ -158,21 +164,21 @@ impl Recursion {
     }
 
     /// Where automaton state j sits in a row.
-    pub fn position(&self, j: usize) -> usize {
-        self.position[j] as usize
+    pub fn position(&self, j: StateId) -> Row {
+        self.position[j.index()]
     }
 
     /// `row[position(j)] = q[j]` for every state.
     pub fn load(&self, q: &[f64], row: &mut [f64]) {
         for (&p, &v) in self.position.iter().zip(q) {
-            row[p as usize] = v;
+            row[p.index()] = v;
         }
     }
 
     /// `q[j] = row[position(j)]` for every state.
     pub fn unload(&self, row: &[f64], q: &mut [f64]) {
         for (&p, v) in self.position.iter().zip(q) {
-            *v = row[p as usize];
+            *v = row[p.index()];
         }
     }
 
@@ -186,7 +192,7 @@ impl Recursion {
     }
 
     #[inline]
-    fn set(&self, i: usize) -> &[u32] {
+    fn set(&self, i: usize) -> &[Row] {
         &self.set_operands[self.set_start[i] as usize..self.set_start[i + 1] as usize]
     }
 
@@ -207,38 +213,38 @@ impl Recursion {
         for (i, span) in self.set_start.windows(2).enumerate() {
             let operands = &self.set_operands[span[0] as usize..span[1] as usize];
             let (first, rest) = operands.split_first().expect("a source set has two or more operands");
-            let sum = rest.iter().fold(row[*first as usize & mask], |acc, &m| s.add(acc, row[m as usize & mask]));
+            let sum = rest.iter().fold(row[first.index() & mask], |acc, &m| s.add(acc, row[m.index() & mask]));
             row[(self.states + i) & mask] = sum;
         }
         let u = &*row;
         let next = &mut next[..self.states];
-        let term = |o: u32, g: u32| s.mul(u[o as usize & mask], a[g as usize & a_mask]);
-        for (slot, &(o, g)) in next.iter_mut().zip(&self.folds.first) {
-            *slot = term(o, g);
+        let term = |g: Group| s.mul(u[g.operand.index() & mask], a[g.guard.index() & a_mask]);
+        for (slot, &g) in next.iter_mut().zip(&self.folds.first) {
+            *slot = term(g);
         }
         for run in &self.folds.runs {
-            let (t, o, len) = (run.target as usize, run.operand as usize, run.len as usize);
-            let weight = a[run.guard as usize & a_mask];
+            let (t, o, len) = (run.target.index(), run.operand.index(), run.len as usize);
+            let weight = a[run.guard.index() & a_mask];
             for (slot, &x) in next[t..t + len].iter_mut().zip(&u[o..o + len]) {
                 *slot = s.mul(x, weight);
             }
         }
-        for &(t, o, g) in &self.folds.gathers {
-            next[t as usize] = term(o, g);
+        for &(t, g) in &self.folds.gathers {
+            next[t.index()] = term(g);
         }
         if s.is_selective() {
-            for &(i, [(o1, g1), (o2, g2)]) in &self.folds.pairs {
-                let slot = &mut next[i as usize];
-                *slot = s.add(*slot, s.add(term(o1, g1), term(o2, g2)));
+            for &(i, [one, two]) in &self.folds.pairs {
+                let slot = &mut next[i.index()];
+                *slot = s.add(*slot, s.add(term(one), term(two)));
             }
-            for &(i, o, g) in &self.folds.singles {
-                let slot = &mut next[i as usize];
-                *slot = s.add(*slot, term(o, g));
+            for &(i, g) in &self.folds.singles {
+                let slot = &mut next[i.index()];
+                *slot = s.add(*slot, term(g));
             }
         } else {
-            for &(i, o, g) in &self.folds.more {
-                let slot = &mut next[i as usize];
-                *slot = s.add(*slot, term(o, g));
+            for &(i, g) in &self.folds.more {
+                let slot = &mut next[i.index()];
+                *slot = s.add(*slot, term(g));
             }
         }
         next[self.reachable..].fill(s.zero());
@@ -260,7 +266,7 @@ impl Recursion {
         seed: &mut [f64],
         grad_u: &mut [f64],
         scratch: &mut StepScratch,
-        mut guard: impl FnMut(u32, f64),
+        mut guard: impl FnMut(GateId, f64),
     ) {
         for (j, g) in seed.iter_mut().enumerate() {
             let g = std::mem::take(g);
@@ -272,7 +278,7 @@ impl Recursion {
             let m = range.len();
             let (operands, guards) = (&self.operands[range.clone()], &self.guards[range]);
             for i in 0..m {
-                scratch.terms[i] = s.mul(row[operands[i] as usize], a[guards[i] as usize]);
+                scratch.terms[i] = s.mul(row[operands[i].index()], a[guards[i].index()]);
             }
             backprop_fold(s, &scratch.terms[..m], &mut scratch.prefix[..m], &mut scratch.grads[..m], g);
             for i in 0..m {
@@ -280,8 +286,8 @@ impl Recursion {
                 if ge == 0.0 {
                     continue;
                 }
-                let o = operands[i] as usize;
-                let (d_u, d_a) = s.d_mul(row[o], a[guards[i] as usize]);
+                let o = operands[i].index();
+                let (d_u, d_a) = s.d_mul(row[o], a[guards[i].index()]);
                 grad_u[o] += ge * d_u;
                 if d_a != 0.0 {
                     guard(self.gates[lo + i], ge * d_a);
@@ -298,11 +304,11 @@ impl Recursion {
             let operands = self.set(i);
             let m = operands.len();
             for k in 0..m {
-                scratch.terms[k] = row[operands[k] as usize];
+                scratch.terms[k] = row[operands[k].index()];
             }
             backprop_fold(s, &scratch.terms[..m], &mut scratch.prefix[..m], &mut scratch.grads[..m], g);
             for (k, &o) in operands.iter().enumerate() {
-                grad_u[o as usize] += scratch.grads[k];
+                grad_u[o.index()] += scratch.grads[k];
             }
         }
     }
@@ -324,23 +330,23 @@ impl Recursion {
         row: &[f64],
         a: &[f64],
         seed: &mut [f64],
-        active: &[u32],
+        active: &[Row],
         grad_u: &mut [f64],
-        reached: &mut Vec<u32>,
-        mut guard: impl FnMut(u32, f64),
+        reached: &mut Vec<Row>,
+        mut guard: impl FnMut(GateId, f64),
     ) {
         debug_assert!(s.is_selective(), "backward_selective needs a selective (+)");
         for &j in active {
-            let g = std::mem::take(&mut seed[j as usize]);
+            let g = std::mem::take(&mut seed[j.index()]);
             if g == 0.0 {
                 continue;
             }
-            let range = self.groups(j as usize);
+            let range = self.groups(j.index());
             let (operands, guards) = (&self.operands[range.clone()], &self.guards[range.clone()]);
-            let term = |i: usize| s.mul(row[operands[i] as usize], a[guards[i] as usize]);
+            let term = |i: usize| s.mul(row[operands[i].index()], a[guards[i].index()]);
             let Some(best) = first_maximum(s, operands.len(), term) else { continue };
-            let mut o = operands[best] as usize;
-            let (d_u, d_a) = s.d_mul(row[o], a[guards[best] as usize]);
+            let mut o = operands[best].index();
+            let (d_u, d_a) = s.d_mul(row[o], a[guards[best].index()]);
             if d_a != 0.0 {
                 guard(self.gates[range.start + best], g * d_a);
             }
@@ -357,14 +363,14 @@ impl Recursion {
                     break;
                 }
                 let members = self.set(o - self.states);
-                match members.iter().position(|&m| row[m as usize] == total) {
-                    Some(k) => o = members[k] as usize,
+                match members.iter().position(|&m| row[m.index()] == total) {
+                    Some(k) => o = members[k].index(),
                     None => break,
                 }
             }
             if o < self.states {
                 if grad_u[o] == 0.0 {
-                    reached.push(o as u32);
+                    reached.push(Row::new(o));
                 }
                 grad_u[o] += ge;
             }
@@ -423,8 +429,13 @@ mod tests {
 
     /// Six states; sets {0,1}, {2,3}, {0,1,2,3}, {0,1,2,3,4} (nested, so two levels of
     /// partition), shared by groups of different targets, and an unreachable state.
-    fn transitions() -> Vec<Vec<(u32, u32, u32)>> {
-        let t = |sources: &[u32], gate: u32| sources.iter().map(move |&s| (s, gate, gate)).collect::<Vec<_>>();
+    /// A transition from `source` whose guard is gate `gate`, weighed in column `gate`.
+    fn incoming(source: usize, gate: usize) -> Incoming {
+        (StateId::from_index(source), GateId::new(gate), GuardColumn::new(gate))
+    }
+
+    fn transitions() -> Vec<Vec<Incoming>> {
+        let t = |sources: &[usize], gate: usize| sources.iter().map(|&s| incoming(s, gate)).collect::<Vec<_>>();
         vec![
             [t(&[0, 1], 0), t(&[5], 1)].concat(),
             [t(&[0, 1, 2, 3], 2), t(&[4], 0)].concat(),
@@ -435,12 +446,10 @@ mod tests {
         ]
     }
 
-    fn direct<S: Semiring>(s: &S, by_target: &[Vec<(u32, u32, u32)>], f: &[f64], a: &[f64]) -> Vec<f64> {
+    fn direct<S: Semiring>(s: &S, by_target: &[Vec<Incoming>], f: &[f64], a: &[f64]) -> Vec<f64> {
         by_target
             .iter()
-            .map(|list| {
-                list.iter().fold(s.zero(), |acc, &(src, _, g)| s.add(acc, s.mul(f[src as usize], a[g as usize])))
-            })
+            .map(|list| list.iter().fold(s.zero(), |acc, &(src, _, g)| s.add(acc, s.mul(f[src.index()], a[g.index()]))))
             .collect()
     }
 
@@ -465,7 +474,7 @@ mod tests {
     fn factored_step_equals_the_sum_over_transitions() {
         let by_target = transitions();
         let r = Recursion::new(6, &by_target);
-        assert!(r.set_operands.iter().any(|&o| o >= 6), "nested sets are partitioned into smaller ones");
+        assert!(r.set_operands.iter().any(|&o| o.index() >= 6), "nested sets are partitioned into smaller ones");
         assert!(!r.folds.more.is_empty(), "some target folds several groups");
         assert!(!r.folds.pairs.is_empty(), "some target takes two groups at once");
         let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
@@ -479,9 +488,9 @@ mod tests {
 
     /// A deadline counter of nine states: state k moves to k + 1 on guard 1 and every
     /// state back to 0 on guard 0 (ACC's shape).
-    fn chain() -> Vec<Vec<(u32, u32, u32)>> {
-        let mut by_target = vec![(0..9).map(|k| (k, 0, 0)).collect::<Vec<_>>()];
-        by_target.extend((0..8).map(|k| vec![(k, 1, 1)]));
+    fn chain() -> Vec<Vec<Incoming>> {
+        let mut by_target = vec![(0..9).map(|k| incoming(k, 0)).collect::<Vec<_>>()];
+        by_target.extend((0..8).map(|k| vec![incoming(k, 1)]));
         by_target
     }
 
@@ -506,7 +515,7 @@ mod tests {
 
     /// The selective backward step against the general one, from `seed` (one value
     /// per state) at f, a.
-    fn assert_selective_matches_general(by_target: &[Vec<(u32, u32, u32)>], f: &[f64], a: &[f64], seed: &[f64]) {
+    fn assert_selective_matches_general(by_target: &[Vec<Incoming>], f: &[f64], a: &[f64], seed: &[f64]) {
         let n = f.len();
         let r = Recursion::new(n, by_target);
         let seed = in_rows(&r, seed);
@@ -517,19 +526,19 @@ mod tests {
         let mut scratch = StepScratch::default();
         r.scratch(&mut scratch);
         let (mut general, mut general_a) = (vec![0.0; r.width()], vec![0.0; a.len()]);
-        r.backward(&MaxPlus, &row, a, &mut seed.clone(), &mut general, &mut scratch, |g, v| general_a[g as usize] += v);
+        r.backward(&MaxPlus, &row, a, &mut seed.clone(), &mut general, &mut scratch, |g, v| general_a[g.index()] += v);
         let (mut sparse, mut sparse_a, mut reached) = (vec![0.0; r.width()], vec![0.0; a.len()], Vec::new());
-        let active: Vec<u32> = (0..n as u32).collect();
+        let active: Vec<Row> = (0..n).map(Row::new).collect();
         let mut seed_left = seed;
         r.backward_selective(&MaxPlus, &row, a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| {
-            sparse_a[g as usize] += v
+            sparse_a[g.index()] += v
         });
         // The same contributions, summed in another order.
         let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-12);
         assert!(close(&general, &sparse), "{general:?} vs {sparse:?}");
         assert!(close(&general_a, &sparse_a), "{general_a:?} vs {sparse_a:?}");
         assert_eq!(seed_left, vec![0.0; n], "every seed is consumed");
-        let mut nonzero: Vec<u32> = (0..n as u32).filter(|&i| sparse[i as usize] != 0.0).collect();
+        let mut nonzero: Vec<Row> = (0..n).filter(|&i| sparse[i] != 0.0).map(Row::new).collect();
         reached.sort_unstable();
         nonzero.sort_unstable();
         assert_eq!(reached, nonzero, "reached lists exactly the states that hold an adjoint");
@@ -570,7 +579,7 @@ mod tests {
         let mut scratch = StepScratch::default();
         r.scratch(&mut scratch);
         r.backward(&s, &row, &a, &mut in_rows(&r, &seed), &mut grad_u, &mut scratch, |gate, v| {
-            grad_a[gate as usize] += v
+            grad_a[gate.index()] += v
         });
         let h = 1e-6;
         for i in 0..6 {
@@ -578,7 +587,7 @@ mod tests {
             up[i] += h;
             down[i] -= h;
             let fd = (objective(&up, &a) - objective(&down, &a)) / (2.0 * h);
-            let g = grad_u[r.position(i)];
+            let g = grad_u[r.position(StateId::from_index(i)).index()];
             assert!((fd - g).abs() < 1e-6, "df[{i}]: {fd} vs {g}");
         }
         for k in 0..4 {

@@ -8,6 +8,7 @@
 //! factoring all of phi1's guards cost more than 200 of its verdicts.
 
 use super::circuit::{Circuit, Gate};
+use super::index::{GateId, Slot, SlotLiteral};
 use crate::automaton::{cover_holds, Automaton, Cube, StateId};
 
 /// Covers with more products than this are factored.
@@ -19,7 +20,7 @@ enum Check {
     /// Scan this cover.
     Scan(Vec<Cube>),
     /// Read this gate.
-    Gate(u32),
+    Gate(GateId),
 }
 
 /// An automaton's transitions, the large guards as one Boolean circuit over the
@@ -28,7 +29,7 @@ enum Check {
 pub struct FactoredRun {
     gates: Vec<Gate>,
     /// Per state: the gates its outgoing guards read, in evaluation order.
-    schedules: Vec<Vec<u32>>,
+    schedules: Vec<Vec<GateId>>,
     /// Per state: each outgoing transition's check and target.
     edges: Vec<Vec<(Check, StateId)>>,
     accepting: Vec<bool>,
@@ -43,10 +44,16 @@ impl FactoredRun {
             .filter(|(_, _, guard)| !guard.cover.is_empty())
             .map(|(from, to, guard)| (from, to, guard.cover.as_slice()))
             .collect();
-        // Literals name predicates directly: `step` asks `letter` by predicate index.
+        // The circuit's slots are the predicates' numbers: `step` asks `letter` by them.
+        let on_slots = |cover: &[Cube]| -> Vec<Vec<SlotLiteral>> {
+            let literal =
+                |l: &crate::automaton::Literal| SlotLiteral { slot: Slot::new(l.var as usize), positive: l.positive };
+            cover.iter().map(|cube| cube.iter().map(literal).collect()).collect()
+        };
         let mut circuit = Circuit::default();
-        let large: Vec<&[Cube]> =
-            transitions.iter().map(|&(_, _, c)| c).filter(|c| c.len() > FACTOR_FROM_PRODUCTS).collect();
+        let large: Vec<Vec<Vec<SlotLiteral>>> =
+            transitions.iter().map(|&(_, _, c)| c).filter(|c| c.len() > FACTOR_FROM_PRODUCTS).map(on_slots).collect();
+        let large: Vec<&[Vec<SlotLiteral>]> = large.iter().map(Vec::as_slice).collect();
         let mut large_gates = circuit.add_guards(&large).into_iter();
         let states = automaton.num_states();
         let mut edges: Vec<Vec<(Check, StateId)>> = vec![Vec::new(); states];
@@ -78,15 +85,15 @@ impl FactoredRun {
     pub fn step(&self, from: StateId, letter: impl Fn(usize) -> bool, values: &mut Vec<bool>) -> Option<StateId> {
         values.resize(self.gates.len(), false);
         for &g in &self.schedules[from.index()] {
-            values[g as usize] = match self.gates[g as usize] {
+            values[g.index()] = match self.gates[g.index()] {
                 Gate::One => true,
-                Gate::Literal { slot, positive } => letter(slot as usize) == positive,
-                Gate::Sum(a, b) => values[a as usize] || values[b as usize],
-                Gate::Product(a, b) => values[a as usize] && values[b as usize],
+                Gate::Literal { slot, positive } => letter(slot.index()) == positive,
+                Gate::Sum(a, b) => values[a.index()] || values[b.index()],
+                Gate::Product(a, b) => values[a.index()] && values[b.index()],
             };
         }
         let holds = |check: &Check| match check {
-            Check::Gate(g) => values[*g as usize],
+            Check::Gate(g) => values[g.index()],
             Check::Scan(cover) => cover_holds(cover, &letter),
         };
         self.edges[from.index()].iter().find(|(check, _)| holds(check)).map(|(_, to)| *to)
@@ -100,16 +107,16 @@ impl FactoredRun {
 
 /// The gates that `roots` read, directly or through others, in increasing order:
 /// operands come before the gates that use them, so that is an evaluation order.
-fn schedule(gates: &[Gate], roots: impl Iterator<Item = u32>) -> Vec<u32> {
+fn schedule(gates: &[Gate], roots: impl Iterator<Item = GateId>) -> Vec<GateId> {
     let mut seen = vec![false; gates.len()];
-    let mut stack: Vec<u32> = roots.collect();
+    let mut stack: Vec<GateId> = roots.collect();
     let mut order = Vec::new();
     while let Some(g) = stack.pop() {
-        if std::mem::replace(&mut seen[g as usize], true) {
+        if std::mem::replace(&mut seen[g.index()], true) {
             continue;
         }
         order.push(g);
-        if let Gate::Sum(a, b) | Gate::Product(a, b) = gates[g as usize] {
+        if let Gate::Sum(a, b) | Gate::Product(a, b) = gates[g.index()] {
             stack.extend([a, b]);
         }
     }

@@ -1,7 +1,9 @@
 //! The layouts the factored recursion is built from: how source sets are summed
-//! (`SetPlan`) and how the groups' folds are laid out column by column (`Columns`).
+//! (`SetPlan`) and how the groups' folds are laid out column by column (`FoldOrder`).
 
 use rustc_hash::FxHashMap;
+
+use crate::operator::index::{GuardColumn, Row};
 
 /// How the source sets are summed. A set that contains smaller sets is the sum of a
 /// partition into them (largest first, greedily) and the states left over: phi1's two
@@ -9,18 +11,26 @@ use rustc_hash::FxHashMap;
 /// parts are disjoint, so the value is the same in every commutative semiring, not
 /// only idempotent ones.
 pub(super) struct SetPlan<'a> {
-    pub ids: FxHashMap<&'a [u32], u32>,
-    pub operands: Vec<u32>,
+    /// Each set's number: it is stored at row place `states + number`.
+    pub ids: FxHashMap<&'a [Row], u32>,
+    pub operands: Vec<Row>,
     pub start: Vec<u32>,
 }
 
+/// An operand of a set's sum: a smaller set (by its index in `sets`) or a state.
+#[derive(Clone, Copy)]
+enum Part {
+    Set(usize),
+    State(Row),
+}
+
 impl<'a> SetPlan<'a> {
-    /// `sets`: distinct, each sorted, of two or more states.
-    pub fn new(states: usize, sets: &[&'a [u32]]) -> SetPlan<'a> {
+    /// `sets`: distinct, each sorted, of two or more states (by row place).
+    pub fn new(states: usize, sets: &[&'a [Row]]) -> SetPlan<'a> {
         let mut by_size: Vec<usize> = (0..sets.len()).collect();
         by_size.sort_by_key(|&i| sets[i].len());
-        // parts[i]: operands of set i, as ("is a set", index); level[i]: its depth.
-        let mut parts: Vec<Vec<(bool, u32)>> = vec![Vec::new(); sets.len()];
+        // parts[i]: operands of set i; level[i]: its depth.
+        let mut parts: Vec<Vec<Part>> = vec![Vec::new(); sets.len()];
         let mut level = vec![0usize; sets.len()];
         // Candidate parts of a set are the smaller sets whose first member it holds
         // (sets are sorted): found through `by_first`, not by trying every earlier set,
@@ -30,29 +40,29 @@ impl<'a> SetPlan<'a> {
         let mut candidates: Vec<usize> = Vec::new();
         for &i in &by_size {
             for &m in sets[i] {
-                left[m as usize] = true;
+                left[m.index()] = true;
             }
             candidates.clear();
             for &m in sets[i] {
-                candidates.extend(by_first[m as usize].iter().copied().filter(|&d| sets[d].len() < sets[i].len()));
+                candidates.extend(by_first[m.index()].iter().copied().filter(|&d| sets[d].len() < sets[i].len()));
             }
             // Largest first; among equals, the one built first.
             candidates.sort_by_key(|&d| (std::cmp::Reverse(sets[d].len()), d));
             for &d in &candidates {
-                if sets[d].iter().all(|&m| left[m as usize]) {
+                if sets[d].iter().all(|&m| left[m.index()]) {
                     for &m in sets[d] {
-                        left[m as usize] = false;
+                        left[m.index()] = false;
                     }
-                    parts[i].push((true, d as u32));
+                    parts[i].push(Part::Set(d));
                     level[i] = level[i].max(level[d] + 1);
                 }
             }
             for &m in sets[i] {
-                if std::mem::take(&mut left[m as usize]) {
-                    parts[i].push((false, m));
+                if std::mem::take(&mut left[m.index()]) {
+                    parts[i].push(Part::State(m));
                 }
             }
-            by_first[sets[i][0] as usize].push(i);
+            by_first[sets[i][0].index()].push(i);
         }
         // Ids by level, and within a level by operand count (longest first) so that
         // loop lengths repeat.
@@ -64,8 +74,10 @@ impl<'a> SetPlan<'a> {
         }
         let (mut operands, mut start) = (Vec::new(), vec![0u32]);
         for &i in &order {
-            operands
-                .extend(parts[i].iter().map(|&(is_set, x)| if is_set { states as u32 + id[x as usize] } else { x }));
+            operands.extend(parts[i].iter().map(|&part| match part {
+                Part::Set(d) => Row::new(states + id[d] as usize),
+                Part::State(m) => m,
+            }));
             start.push(operands.len() as u32);
         }
         let ids = (0..sets.len()).map(|i| (sets[i], id[i])).collect();
@@ -98,23 +110,34 @@ impl<'a> SetPlan<'a> {
 /// five `G![0,5]` samples cover under half its targets: 5% more instructions as runs).
 #[derive(Clone, Debug, Default)]
 pub(super) struct FoldOrder {
-    pub first: Vec<(u32, u32)>,
+    pub first: Vec<Group>,
     pub runs: Vec<Run>,
-    pub gathers: Vec<(u32, u32, u32)>,
-    pub more: Vec<(u32, u32, u32)>,
-    pub pairs: Vec<(u32, [(u32, u32); 2])>,
-    pub singles: Vec<(u32, u32, u32)>,
+    pub gathers: Vec<(Row, Group)>,
+    pub more: Vec<(Row, Group)>,
+    pub pairs: Vec<(Row, [Group; 2])>,
+    pub singles: Vec<(Row, Group)>,
+}
+
+/// A group of transitions into one target: u[operand] (x) a[guard].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Group {
+    pub operand: Row,
+    pub guard: GuardColumn,
 }
 
 impl FoldOrder {
-    /// `targets[i]`: the (operand, guard) of the groups into the target at row
-    /// position i, in fold order, every target with at least one.
-    pub fn new(targets: &[Vec<(u32, u32)>]) -> FoldOrder {
+    /// `targets[i]`: the groups into the target at row place i, in fold order, every
+    /// target with at least one.
+    pub fn new(targets: &[Vec<Group>]) -> FoldOrder {
         let mut spans: Vec<(usize, usize)> = Vec::new();
         let mut i = 0;
         while i < targets.len() {
-            let (operand, guard) = targets[i][0];
-            let len = targets[i..].iter().zip(0..).take_while(|(groups, k)| groups[0] == (operand + k, guard)).count();
+            let Group { operand, guard } = targets[i][0];
+            let len = targets[i..]
+                .iter()
+                .zip(0..)
+                .take_while(|(groups, k)| groups[0] == Group { operand: operand.offset(*k), guard })
+                .count();
             spans.push((i, len));
             i += len;
         }
@@ -122,11 +145,11 @@ impl FoldOrder {
         let (mut first, mut runs, mut gathers) = (Vec::new(), Vec::new(), Vec::new());
         if 4 * in_runs >= 3 * targets.len() {
             for (i, len) in spans {
-                let (operand, guard) = targets[i][0];
+                let Group { operand, guard } = targets[i][0];
                 if len >= MIN_RUN {
-                    runs.push(Run { target: i as u32, operand, guard, len: len as u32 });
+                    runs.push(Run { target: Row::new(i), operand, guard, len: len as u32 });
                 } else {
-                    gathers.extend((i..i + len).map(|t| (t as u32, targets[t][0].0, targets[t][0].1)));
+                    gathers.extend((i..i + len).map(|t| (Row::new(t), targets[t][0])));
                 }
             }
         } else {
@@ -136,16 +159,16 @@ impl FoldOrder {
         let (mut more, mut pairs, mut singles) = (Vec::new(), Vec::new(), Vec::new());
         for c in 1..longest {
             for (i, groups) in targets.iter().enumerate() {
-                if let Some(&(operand, guard)) = groups.get(c) {
-                    more.push((i as u32, operand, guard));
+                if let Some(&group) = groups.get(c) {
+                    more.push((Row::new(i), group));
                 }
             }
         }
         for c in (1..longest).step_by(2) {
             for (i, groups) in targets.iter().enumerate() {
                 match (groups.get(c), groups.get(c + 1)) {
-                    (Some(&one), Some(&two)) => pairs.push((i as u32, [one, two])),
-                    (Some(&(operand, guard)), None) => singles.push((i as u32, operand, guard)),
+                    (Some(&one), Some(&two)) => pairs.push((Row::new(i), [one, two])),
+                    (Some(&group), None) => singles.push((Row::new(i), group)),
                     _ => {}
                 }
             }
@@ -161,8 +184,8 @@ const MIN_RUN: usize = 4;
 /// u[operand + k] (x) a[guard].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) struct Run {
-    pub target: u32,
-    pub operand: u32,
-    pub guard: u32,
+    pub target: Row,
+    pub operand: Row,
+    pub guard: GuardColumn,
     pub len: u32,
 }
