@@ -61,6 +61,18 @@ fn damage_is_a_typed_error_with_its_place() {
         (damaged(r#"["var",0]"#, r#"["var",9]"#), "specs[0].predicates[0].expr", "state component 9 does not exist"),
         (damaged(r#"["var",0]"#, r#"["pow",0]"#), "specs[0].predicates[0].expr", "unknown expression tag `pow`"),
         (damaged(r#""accepting":["#, r#""accepting":[99999,"#), "specs[0].automaton.accepting[0]", "does not exist"),
+        (
+            damaged(r#"{"accepting":false,"id":1}"#, r#"{"accepting":false,"id":7}"#),
+            "specs[0].automaton.states[1].id",
+            "ids are the indices",
+        ),
+        (
+            damaged(r#"{"accepting":false,"id":0}"#, r#"{"accepting":true,"id":0}"#),
+            "specs[0].automaton.states[0].accepting",
+            "disagrees with `accepting`",
+        ),
+        (damaged(r#"["var",0]"#, r#"["add",["var",0]]"#), "specs[0].predicates[0].expr", "`add` needs 2 operand(s)"),
+        (damaged(r#""from":0,"#, ""), "specs[0].automaton.transitions[0]", "missing field `from`"),
     ];
     for (text, path, says) in cases {
         let e = from_json(&text).unwrap_err();

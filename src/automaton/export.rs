@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 
-use serde_json::{json, Value};
+use serde_json::Value;
 
 use super::{Alphabet, Automaton, CompiledSpec, Cube, Literal, StateId};
 use crate::logic::{Expr, NamedProduct};
@@ -14,18 +14,19 @@ use crate::logic::{Expr, NamedProduct};
 pub const FORMAT: &str = "specc-compiled/1";
 
 mod read;
+mod record;
 pub use read::{from_json, LoadError, MAX_JSON_DEPTH};
+pub use record::{
+    AutomatonRecord, CompiledFile, ExprTree, NameRecord, PredicateRecord, SignedLiteral, SpecRecord, StateIndex,
+    StateRecord, TransitionRecord,
+};
 
-fn signed(l: &Literal) -> i64 {
-    if l.positive {
-        l.var as i64
-    } else {
-        -(l.var as i64 + 1)
-    }
+fn signed(l: &Literal) -> SignedLiteral {
+    SignedLiteral(if l.positive { l.var as i64 } else { -(l.var as i64 + 1) })
 }
 
-fn cubes_json(cubes: &[Cube]) -> Value {
-    Value::Array(cubes.iter().map(|c| Value::Array(c.iter().map(|l| json!(signed(l))).collect())).collect())
+fn cubes_record(cubes: &[Cube]) -> Vec<Vec<SignedLiteral>> {
+    cubes.iter().map(|c| c.iter().map(signed).collect()).collect()
 }
 
 /// A guard as people read it: `p0 & !p3 | p1`, `true` for the empty product.
@@ -51,83 +52,69 @@ pub fn guard_text(cubes: &[Cube]) -> String {
 
 /// The expression tree of a predicate's `mu`, as nested arrays.
 pub fn expr_json(e: &Expr) -> Value {
-    // `Value::Array` built by hand: `json!` would copy each operand's tree through
-    // `to_value`, which costs the square of the depth for a chain of defs.
-    let tagged = |tag: &str, args: Vec<Value>| {
-        let mut v = Vec::with_capacity(args.len() + 1);
-        v.push(Value::String(tag.to_string()));
-        v.extend(args);
-        Value::Array(v)
-    };
-    let list = |tag: &str, args: &[Expr]| tagged(tag, args.iter().map(expr_json).collect());
-    match e {
-        Expr::Const(c) => json!(["const", c.get()]),
-        Expr::Var(i) => json!(["var", i]),
-        Expr::Neg(a) => tagged("neg", vec![expr_json(a)]),
-        Expr::Add(a, b) => tagged("add", vec![expr_json(a), expr_json(b)]),
-        Expr::Sub(a, b) => tagged("sub", vec![expr_json(a), expr_json(b)]),
-        Expr::Mul(a, b) => tagged("mul", vec![expr_json(a), expr_json(b)]),
-        Expr::Div(a, b) => tagged("div", vec![expr_json(a), expr_json(b)]),
-        Expr::Abs(a) => tagged("abs", vec![expr_json(a)]),
-        Expr::Sqrt(a) => tagged("sqrt", vec![expr_json(a)]),
-        Expr::Exp(a) => tagged("exp", vec![expr_json(a)]),
-        Expr::Sin(a) => tagged("sin", vec![expr_json(a)]),
-        Expr::Cos(a) => tagged("cos", vec![expr_json(a)]),
-        Expr::Min(v) => list("min", v),
-        Expr::Max(v) => list("max", v),
-        Expr::Norm(v) => list("norm", v),
+    serde_json::to_value(ExprTree(e.clone())).expect("an expression tree serialises: arrays of strings and numbers")
+}
+
+/// One compiled spec as its record.
+pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
+    let a = &spec.automaton;
+    let predicates = spec
+        .predicates
+        .iter()
+        .enumerate()
+        .map(|(i, p)| PredicateRecord {
+            index: i,
+            text: p.text.clone(),
+            holds: Some(p.holds.clone()),
+            fails: Some(p.fails.clone()),
+            preds: Some(p.preds.clone()),
+            mu: p.mu.display(&spec.state).to_string(),
+            expr: ExprTree(p.mu.clone()),
+        })
+        .collect();
+    let names = spec
+        .names
+        .iter()
+        .map(|n| NameRecord { name: n.name.clone(), product: product(n).iter().map(signed).collect() })
+        .collect();
+    let state = |s: StateId| StateIndex(s.as_u32().into());
+    let states = a.states().map(|s| StateRecord { id: state(s), accepting: a.is_accepting(s) }).collect();
+    let transitions = a
+        .transitions()
+        .into_iter()
+        .map(|(f, t, g)| TransitionRecord {
+            from: state(f),
+            to: state(t),
+            guard: cubes_record(&g.cover),
+            // A reader missing `primes` uses `guard`: written only where they differ.
+            primes: (!same_products(&g.primes, &g.cover)).then(|| cubes_record(&g.primes)),
+        })
+        .collect();
+    SpecRecord {
+        name: spec.name.clone(),
+        state: spec.state.clone(),
+        predicates,
+        names,
+        alphabet: Some(a.alphabet().name().to_string()),
+        exclusions: cubes_record(a.exclusions()),
+        automaton: AutomatonRecord {
+            states,
+            initial: state(a.initial()),
+            accepting: a.accepting().map(state).collect(),
+            transitions,
+        },
     }
 }
 
 /// One compiled spec as a JSON object.
 pub fn spec_json(spec: &CompiledSpec) -> Value {
-    let a = &spec.automaton;
-    let predicates: Vec<Value> = spec
-        .predicates
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            json!({
-                "index": i, "text": p.text, "holds": p.holds, "fails": p.fails, "preds": p.preds,
-                "mu": p.mu.display(&spec.state).to_string(), "expr": expr_json(&p.mu),
-            })
-        })
-        .collect();
-    let names: Vec<Value> =
-        spec.names.iter().map(|n| json!({"name": n.name, "product": cubes_json(&[product(n)])[0]})).collect();
-    let states: Vec<Value> =
-        (0..a.num_states()).map(|s| json!({"id": s, "accepting": a.is_accepting(StateId::from_index(s))})).collect();
-    let transitions: Vec<Value> = a
-        .transitions()
-        .into_iter()
-        .map(|(f, t, g)| {
-            let mut edge = json!({"from": f.0, "to": t.0, "guard": cubes_json(&g.cover)});
-            // A reader missing `primes` uses `guard`: written only where they differ.
-            if !same_products(&g.primes, &g.cover) {
-                edge["primes"] = cubes_json(&g.primes);
-            }
-            edge
-        })
-        .collect();
-    json!({
-        "name": spec.name,
-        "state": spec.state,
-        "predicates": predicates,
-        "names": names,
-        "alphabet": a.alphabet().name(),
-        "exclusions": cubes_json(a.exclusions()),
-        "automaton": {
-            "states": states,
-            "initial": a.initial().0,
-            "accepting": a.accepting().map(StateId::as_u32).collect::<Vec<_>>(),
-            "transitions": transitions,
-        }
-    })
+    serde_json::to_value(spec_record(spec)).expect("a spec record serialises: strings, numbers and arrays")
 }
 
 /// Compiled specs as the JSON document planners load.
 pub fn to_json(specs: &[CompiledSpec]) -> Value {
-    json!({"format": FORMAT, "specs": specs.iter().map(spec_json).collect::<Vec<_>>()})
+    let file = CompiledFile { format: FORMAT.to_string(), specs: specs.iter().map(spec_record).collect() };
+    serde_json::to_value(file).expect("a compiled file serialises: strings, numbers and arrays")
 }
 
 /// The JSON document as `specc compile` writes it: pretty at the top, and every array

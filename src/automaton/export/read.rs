@@ -2,11 +2,11 @@
 //! its path in the document, expressions however deep `compile` wrote them.
 
 use std::fmt;
-use std::sync::Arc;
 
 use serde::Deserialize;
 use serde_json::Value;
 
+use super::record::{SignedLiteral, SpecRecord, StateIndex};
 use super::FORMAT;
 use crate::automaton::{Alphabet, Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
 use crate::logic::{Expr, NamedProduct, Predicate};
@@ -34,22 +34,6 @@ impl std::error::Error for LoadError {}
 
 fn err(path: &str, message: impl Into<String>) -> LoadError {
     LoadError { path: path.to_string(), message: message.into() }
-}
-
-fn field<'a>(v: &'a Value, path: &str, key: &str) -> Result<&'a Value, LoadError> {
-    v.get(key).ok_or_else(|| err(path, format!("missing field `{key}`")))
-}
-
-fn array<'a>(v: &'a Value, path: &str) -> Result<&'a Vec<Value>, LoadError> {
-    v.as_array().ok_or_else(|| err(path, "expected an array"))
-}
-
-fn index(v: &Value, path: &str, below: usize, what: &str) -> Result<usize, LoadError> {
-    let i = v.as_u64().ok_or_else(|| err(path, format!("expected a {what} index (a non-negative integer)")))?;
-    if i as usize >= below {
-        return Err(err(path, format!("{what} {i} does not exist (there are {below})")));
-    }
-    Ok(i as usize)
 }
 
 /// Reads compiled specs from JSON text: the `{"format", "specs": [...]}` document, or
@@ -115,7 +99,8 @@ fn from_json_within(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
                 }
                 None => return Err(err("", format!("missing field `format` (expected `{FORMAT}`)"))),
             }
-            array(list, "specs")?
+            list.as_array()
+                .ok_or_else(|| err("specs", "expected an array"))?
                 .iter()
                 .enumerate()
                 .map(|(i, s)| spec_from_json(s, &format!("specs[{i}]")))
@@ -135,196 +120,149 @@ fn join(path: &str, key: &str) -> String {
 }
 
 fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
-    let name =
-        field(v, path, "name")?.as_str().ok_or_else(|| err(&join(path, "name"), "expected a string"))?.to_string();
-    let state_path = join(path, "state");
-    let state: Vec<String> = array(field(v, path, "state")?, &state_path)?
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            s.as_str().map(str::to_string).ok_or_else(|| err(&format!("{state_path}[{i}]"), "expected a string"))
-        })
-        .collect::<Result<_, _>>()?;
+    let record: SpecRecord = serde_path_to_error::deserialize(v).map_err(|e| {
+        // The path below the spec, as `automaton.transitions[3].to` (`.` when at the spec).
+        let below = e.path().to_string();
+        let at = if below == "." { path.to_string() } else { join(path, &below) };
+        err(&at, e.into_inner().to_string())
+    })?;
+    spec_from_record(record, path)
+}
+
+fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, LoadError> {
+    let SpecRecord { name, state, predicates: predicate_records, names: name_records, alphabet, exclusions, automaton } =
+        record;
     let preds_path = join(path, "predicates");
     let mut predicates = Vec::new();
-    for (i, p) in array(field(v, path, "predicates")?, &preds_path)?.iter().enumerate() {
+    for (i, p) in predicate_records.into_iter().enumerate() {
         let pp = format!("{preds_path}[{i}]");
-        let text = p.get("text").and_then(Value::as_str).unwrap_or("").to_string();
-        let mu = expr_from_json(field(p, &pp, "expr")?, &join(&pp, "expr"), state.len())?;
-        let mut predicate = Predicate::from_mu(mu, text, &state);
+        check_components(&p.expr.0, &join(&pp, "expr"), state.len())?;
+        let mut predicate = Predicate::from_mu(p.expr.0, p.text, &state);
         // Files from before the readings existed read each predicate by its `mu`.
-        let words = |key: &str| p.get(key).and_then(Value::as_str).map(str::to_string);
-        if let (Some(holds), Some(fails)) = (words("holds"), words("fails")) {
+        if let (Some(holds), Some(fails)) = (p.holds, p.fails) {
             (predicate.holds, predicate.fails) = (holds, fails);
         }
-        if let Some(preds) = p.get("preds") {
-            predicate.preds = strings(preds, &join(&pp, "preds"))?;
+        if let Some(preds) = p.preds {
+            predicate.preds = preds;
         }
         predicates.push(predicate);
     }
-    let mut names = Vec::new();
-    if let Some(list) = v.get("names") {
-        let names_path = join(path, "names");
-        for (i, n) in array(list, &names_path)?.iter().enumerate() {
-            let np = format!("{names_path}[{i}]");
-            let name = field(n, &np, "name")?
-                .as_str()
-                .ok_or_else(|| err(&join(&np, "name"), "expected a string"))?
-                .to_string();
-            let product = cubes_from_json(
-                &Value::Array(vec![field(n, &np, "product")?.clone()]),
-                &join(&np, "product"),
-                predicates.len(),
-            )?;
-            let literals = product[0].iter().map(|l| (l.var as usize, l.positive)).collect();
-            names.push(NamedProduct { name, literals });
-        }
-    }
+    let k = predicates.len();
+    let names_path = join(path, "names");
+    let names = name_records
+        .into_iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let product = cube(&n.product, &format!("{names_path}[{i}].product"), k)?;
+            let literals = product.iter().map(|l| (l.var as usize, l.positive)).collect();
+            Ok(NamedProduct { name: n.name, literals })
+        })
+        .collect::<Result<Vec<_>, LoadError>>()?;
     let apath = join(path, "automaton");
-    let a = field(v, path, "automaton")?;
     let states_path = join(&apath, "states");
-    let states = array(field(a, &apath, "states")?, &states_path)?;
-    let n = states.len();
+    let n = automaton.states.len();
     if n == 0 {
         return Err(err(&states_path, "an automaton has at least one state"));
     }
-    if index(field(a, &apath, "initial")?, &join(&apath, "initial"), n, "state")? != 0 {
+    if index(automaton.initial, &join(&apath, "initial"), n, "state")? != 0 {
         return Err(err(&join(&apath, "initial"), "specc automata start in state 0"));
     }
     let mut accepting = vec![false; n];
     let acc_path = join(&apath, "accepting");
-    for (i, s) in array(field(a, &apath, "accepting")?, &acc_path)?.iter().enumerate() {
+    for (i, &s) in automaton.accepting.iter().enumerate() {
         accepting[index(s, &format!("{acc_path}[{i}]"), n, "state")?] = true;
+    }
+    for (i, s) in automaton.states.iter().enumerate() {
+        if s.id.0 != i as u64 {
+            return Err(err(
+                &format!("{states_path}[{i}].id"),
+                format!("state {i} has id {}: ids are the indices", s.id.0),
+            ));
+        }
+        if s.accepting != accepting[i] {
+            let listed = if accepting[i] { "is" } else { "is not" };
+            return Err(err(
+                &format!("{states_path}[{i}].accepting"),
+                format!("disagrees with `accepting`, where state {i} {listed} listed"),
+            ));
+        }
     }
     let tpath = join(&apath, "transitions");
     let mut edges = Vec::new();
-    let k = predicates.len();
-    for (i, t) in array(field(a, &apath, "transitions")?, &tpath)?.iter().enumerate() {
+    for (i, t) in automaton.transitions.iter().enumerate() {
         let p = format!("{tpath}[{i}]");
-        let from = index(field(t, &p, "from")?, &join(&p, "from"), n, "state")?;
-        let to = index(field(t, &p, "to")?, &join(&p, "to"), n, "state")?;
-        let cover = cubes_from_json(field(t, &p, "guard")?, &join(&p, "guard"), k)?;
-        let primes = match t.get("primes") {
-            Some(pr) => cubes_from_json(pr, &join(&p, "primes"), k)?,
+        let from = index(t.from, &join(&p, "from"), n, "state")?;
+        let to = index(t.to, &join(&p, "to"), n, "state")?;
+        let cover = cubes(&t.guard, &join(&p, "guard"), k)?;
+        let primes = match &t.primes {
+            Some(pr) => cubes(pr, &join(&p, "primes"), k)?,
             None => cover.clone(),
         };
         edges.push((StateId::from_index(from), StateId::from_index(to), Guard { cover, primes }));
     }
     // Files from before the alphabet existed were compiled over every letter.
-    let alphabet = match v.get("alphabet") {
+    let alphabet = match alphabet {
         None => Alphabet::Independent,
-        Some(name) => name
-            .as_str()
-            .and_then(|n| n.parse().ok())
-            .ok_or_else(|| err(&join(path, "alphabet"), "expected \"realisable\" or \"independent\""))?,
+        Some(name) => {
+            name.parse().map_err(|_| err(&join(path, "alphabet"), "expected \"realisable\" or \"independent\""))?
+        }
     };
-    let exclusions = match v.get("exclusions") {
-        None => Vec::new(),
-        Some(e) => cubes_from_json(e, &join(path, "exclusions"), k)?,
-    };
+    let exclusions = cubes(&exclusions, &join(path, "exclusions"), k)?;
     let automaton = Automaton::from_parts(accepting, edges, k, alphabet, exclusions);
     Ok(CompiledSpec { name, state, predicates, names, automaton })
 }
 
-fn strings(v: &Value, path: &str) -> Result<Vec<String>, LoadError> {
-    array(v, path)?
-        .iter()
-        .enumerate()
-        .map(|(i, s)| s.as_str().map(str::to_string).ok_or_else(|| err(&format!("{path}[{i}]"), "expected a string")))
-        .collect()
-}
-
-fn cubes_from_json(v: &Value, path: &str, k: usize) -> Result<Vec<Cube>, LoadError> {
-    let mut cubes = Vec::new();
-    for (i, c) in array(v, path)?.iter().enumerate() {
-        let cp = format!("{path}[{i}]");
-        let mut cube: Cube = Vec::new();
-        for (j, l) in array(c, &cp)?.iter().enumerate() {
-            let lp = format!("{cp}[{j}]");
-            let s = l.as_i64().ok_or_else(|| err(&lp, "expected a signed literal (an integer)"))?;
-            let (var, positive) = if s >= 0 { (s, true) } else { (-s - 1, false) };
-            if var as usize >= k {
-                return Err(err(&lp, format!("literal {s} names predicate p{var}, but there are {k} predicates")));
-            }
-            if cube.iter().any(|x| x.var == var as u32) {
-                return Err(err(&lp, format!("predicate p{var} appears twice in one product")));
-            }
-            cube.push(Literal { var: var as u32, positive });
-        }
-        cube.sort();
-        cubes.push(cube);
-    }
-    Ok(cubes)
-}
-
-/// Where an expression sits: the predicate's `expr` path and the operand indices down
-/// to it, turned into text only for an error (formatting the path at each level would
-/// cost the square of the depth).
-struct ExprPath<'a> {
-    base: &'a str,
-    trail: Vec<usize>,
-}
-
-impl ExprPath<'_> {
-    fn err(&self, message: impl Into<String>) -> LoadError {
-        let mut path = self.base.to_string();
-        for i in &self.trail {
-            path.push_str(&format!("[{i}]"));
-        }
-        err(&path, message)
+fn index(i: StateIndex, path: &str, below: usize, what: &str) -> Result<usize, LoadError> {
+    match usize::try_from(i.0) {
+        Ok(i) if i < below => Ok(i),
+        _ => Err(err(path, format!("{what} {} does not exist (there are {below})", i.0))),
     }
 }
 
-fn expr_from_json(v: &Value, path: &str, dim: usize) -> Result<Expr, LoadError> {
-    expr_at(v, &mut ExprPath { base: path, trail: Vec::new() }, dim)
+fn cubes(records: &[Vec<SignedLiteral>], path: &str, k: usize) -> Result<Vec<Cube>, LoadError> {
+    records.iter().enumerate().map(|(i, c)| cube(c, &format!("{path}[{i}]"), k)).collect()
 }
 
-fn expr_at(v: &Value, at: &mut ExprPath<'_>, dim: usize) -> Result<Expr, LoadError> {
-    let items = v.as_array().ok_or_else(|| at.err("expected an array"))?;
-    let tag = items.first().and_then(Value::as_str).ok_or_else(|| at.err("expected [\"tag\", ...]"))?;
-    let args = &items[1..];
-    let operand = |at: &mut ExprPath<'_>, i: usize| -> Result<Expr, LoadError> {
-        let a = args.get(i).ok_or_else(|| at.err(format!("`{tag}` needs {} operand(s)", i + 1)))?;
-        at.trail.push(i + 1);
-        let e = expr_at(a, at, dim)?;
-        at.trail.pop();
-        Ok(e)
-    };
-    let sub = |at: &mut ExprPath<'_>, i: usize| operand(at, i).map(Arc::new);
-    let list = |at: &mut ExprPath<'_>| -> Result<Vec<Expr>, LoadError> {
-        if args.is_empty() {
-            return Err(at.err(format!("`{tag}` needs operands")));
+/// A product of literals over `k` predicates, sorted; no predicate twice.
+fn cube(literals: &[SignedLiteral], path: &str, k: usize) -> Result<Cube, LoadError> {
+    let mut cube: Cube = Vec::new();
+    for (j, &l) in literals.iter().enumerate() {
+        let lp = format!("{path}[{j}]");
+        let (var, positive) = l.predicate();
+        if var >= k as u64 {
+            return Err(err(&lp, format!("literal {} names predicate p{var}, but there are {k} predicates", l.0)));
         }
-        (0..args.len()).map(|i| operand(at, i)).collect()
-    };
-    Ok(match tag {
-        "const" => {
-            let c = args.first().and_then(Value::as_f64).ok_or_else(|| at.err("`const` needs a number"))?;
-            Expr::constant(c)
+        if cube.iter().any(|x| u64::from(x.var) == var) {
+            return Err(err(&lp, format!("predicate p{var} appears twice in one product")));
         }
-        "var" => {
-            let i = args
-                .first()
-                .and_then(Value::as_u64)
-                .ok_or_else(|| at.err("expected a state component index (a non-negative integer)"))?;
-            if i as usize >= dim {
-                return Err(at.err(format!("state component {i} does not exist (there are {dim})")));
-            }
-            Expr::Var(i as usize)
+        cube.push(Literal { var: var as u32, positive });
+    }
+    cube.sort();
+    Ok(cube)
+}
+
+/// Checks every `["var", i]` of a predicate's tree against the `dim` state components;
+/// the error's path goes down to the offending `var` (operand i of a tree is item i + 1
+/// of its array).
+fn check_components(e: &Expr, path: &str, dim: usize) -> Result<(), LoadError> {
+    fn walk(e: &Expr, trail: &mut Vec<usize>, dim: usize) -> Result<(), usize> {
+        let operands: Vec<&Expr> = match e {
+            Expr::Const(_) => return Ok(()),
+            Expr::Var(i) => return if *i < dim { Ok(()) } else { Err(*i) },
+            Expr::Neg(a) | Expr::Abs(a) | Expr::Sqrt(a) | Expr::Exp(a) | Expr::Sin(a) | Expr::Cos(a) => vec![a],
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => vec![a, b],
+            Expr::Min(v) | Expr::Max(v) | Expr::Norm(v) => v.iter().collect(),
+        };
+        for (i, operand) in operands.into_iter().enumerate() {
+            trail.push(i + 1);
+            walk(operand, trail, dim)?;
+            trail.pop();
         }
-        "neg" => Expr::Neg(sub(at, 0)?),
-        "add" => Expr::Add(sub(at, 0)?, sub(at, 1)?),
-        "sub" => Expr::Sub(sub(at, 0)?, sub(at, 1)?),
-        "mul" => Expr::Mul(sub(at, 0)?, sub(at, 1)?),
-        "div" => Expr::Div(sub(at, 0)?, sub(at, 1)?),
-        "abs" => Expr::Abs(sub(at, 0)?),
-        "sqrt" => Expr::Sqrt(sub(at, 0)?),
-        "exp" => Expr::Exp(sub(at, 0)?),
-        "sin" => Expr::Sin(sub(at, 0)?),
-        "cos" => Expr::Cos(sub(at, 0)?),
-        "min" => Expr::Min(list(at)?),
-        "max" => Expr::Max(list(at)?),
-        "norm" => Expr::Norm(list(at)?),
-        other => return Err(at.err(format!("unknown expression tag `{other}`"))),
+        Ok(())
+    }
+    let mut trail = Vec::new();
+    walk(e, &mut trail, dim).map_err(|i| {
+        let at: String = trail.iter().map(|k| format!("[{k}]")).collect();
+        err(&format!("{path}{at}"), format!("state component {i} does not exist (there are {dim})"))
     })
 }
