@@ -4,10 +4,10 @@
 //!
 //! Run with `cargo run --release --example custom_model`.
 
-use num_dual::DualNum;
 use specc::automaton::CompileOptions;
-use specc::dynamics::{Differentiated, DualModel};
+use specc::dynamics::{Differentiated, DualModel, Number};
 use specc::logic::CheckOptions;
+use specc::nalgebra::{DVectorView, DVectorViewMut};
 use specc::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
 use specc::semiring::MaxPlus;
 
@@ -26,7 +26,7 @@ impl DualModel for KinematicCar {
     fn control_names(&self) -> Vec<String> {
         vec!["speed".into(), "steer".into()]
     }
-    fn step<D: DualNum<Primitive = f64> + Copy>(&self, x: &[D], u: &[D], next: &mut [D]) {
+    fn step<D: Number>(&self, x: DVectorView<D>, u: DVectorView<D>, mut next: DVectorViewMut<D>) {
         next[0] = x[0] + u[0] * x[2].cos() * self.dt;
         next[1] = x[1] + u[0] * x[2].sin() * self.dt;
         next[2] = x[2] + u[0] * u[1].tan() * (self.dt / 0.3);

@@ -38,6 +38,10 @@ pub mod semiring;
 mod simd_dispatch;
 pub mod syntax;
 
+/// The nalgebra the models' views and the operator's dense view are made of, so that
+/// a user's matrices are of the same version.
+pub use nalgebra;
+
 use automaton::{CompileError, CompileOptions, CompiledSpec};
 use logic::{CheckError, CheckOptions, Program};
 use syntax::{Diagnostic, Limits};

@@ -12,13 +12,53 @@ mod dual;
 mod models;
 
 pub use adjoint::{rollout, Adjoint};
-pub use dual::{Differentiated, DualModel, MAX_DUAL_DIM};
+pub use dual::{Differentiated, DualModel, Number, MAX_DUAL_DIM};
 pub use models::{CarFollowing, SingleIntegrator, Unicycle};
 /// The number trait a `DualModel` is generic over (num-dual's), so that a model needs
 /// no dependency of its own.
 pub use num_dual::DualNum;
 
+use nalgebra::{DMatrixViewMut, DVectorView, DVectorViewMut};
+
+/// A state, a control or an adjoint as a model reads it: an nalgebra view over the
+/// planner's buffer (no copy).
+pub type Vector<'a> = DVectorView<'a, f64>;
+/// A vector a model writes: a view over the planner's buffer.
+pub type VectorMut<'a> = DVectorViewMut<'a, f64>;
+/// A Jacobian a model writes: an n x n or n x m column-major view over the adjoint's
+/// scratch, `fx[(i, j)]` = d f_i / d x_j.
+pub type JacobianMut<'a> = DMatrixViewMut<'a, f64>;
+
+/// `x` as a model's input.
+pub fn vector(x: &[f64]) -> Vector<'_> {
+    Vector::from_slice(x, x.len())
+}
+
+/// `x` as a model's output.
+pub fn vector_mut(x: &mut [f64]) -> VectorMut<'_> {
+    let n = x.len();
+    VectorMut::from_slice(x, n)
+}
+
+/// `buffer` (at least rows x cols, column-major) as a Jacobian to write.
+pub fn jacobian_mut(buffer: &mut [f64], rows: usize, cols: usize) -> JacobianMut<'_> {
+    JacobianMut::from_slice(&mut buffer[..rows * cols], rows, cols)
+}
+
 /// A discrete-time model.
+///
+/// States, controls and Jacobians are nalgebra views over the planner's buffers: a
+/// model indexes them (`x[0]`, `fx[(i, j)]`) or uses nalgebra's algebra on them, and
+/// the planner's loops keep their flat layout.
+///
+/// ```
+/// use specc::dynamics::{vector, vector_mut, Dynamics, SingleIntegrator};
+///
+/// let model = SingleIntegrator { dt: 0.1 };
+/// let mut next = [0.0; 2];
+/// model.step(vector(&[1.0, 2.0]), vector(&[10.0, -10.0]), vector_mut(&mut next));
+/// assert_eq!(next, [2.0, 1.0]);
+/// ```
 pub trait Dynamics: Send + Sync {
     /// The model's name, as scenarios write it.
     fn name(&self) -> &str;
@@ -34,13 +74,13 @@ pub trait Dynamics: Send + Sync {
     /// clamps it to the bounds), written into `u`; false when the model has no rest to
     /// come to (a car following a lead), which is the default. What a closed loop
     /// applies once its spec is satisfied (`[mpc] satisfied = "hold"`).
-    fn rest(&self, _x: &[f64], _u: &mut [f64]) -> bool {
+    fn rest(&self, _x: Vector<'_>, _u: VectorMut<'_>) -> bool {
         false
     }
     /// `next = f(x, u)`.
-    fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]);
-    /// `fx = df/dx` (n x n) and `fu = df/du` (n x m), row-major.
-    fn jacobians(&self, x: &[f64], u: &[f64], fx: &mut [f64], fu: &mut [f64]);
+    fn step(&self, x: Vector<'_>, u: Vector<'_>, next: VectorMut<'_>);
+    /// `fx = df/dx` (n x n) and `fu = df/du` (n x m).
+    fn jacobians(&self, x: Vector<'_>, u: Vector<'_>, fx: JacobianMut<'_>, fu: JacobianMut<'_>);
     /// One step of the discrete adjoint at (x, u): `lx = f_x^T lambda` and
     /// `lu = f_u^T lambda`. `fx` and `fu` are scratch of `jacobians`' shapes. The
     /// default multiplies the Jacobians out; the built-in models, whose Jacobians are
@@ -49,16 +89,17 @@ pub trait Dynamics: Send + Sync {
     #[allow(clippy::too_many_arguments)]
     fn adjoint_step(
         &self,
-        x: &[f64],
-        u: &[f64],
-        lambda: &[f64],
-        lx: &mut [f64],
-        lu: &mut [f64],
-        fx: &mut [f64],
-        fu: &mut [f64],
+        x: Vector<'_>,
+        u: Vector<'_>,
+        lambda: Vector<'_>,
+        mut lx: VectorMut<'_>,
+        mut lu: VectorMut<'_>,
+        mut fx: JacobianMut<'_>,
+        mut fu: JacobianMut<'_>,
     ) {
-        self.jacobians(x, u, fx, fu);
-        transposed_products((self.state_dim(), self.control_dim()), fx, fu, lambda, lx, lu);
+        self.jacobians(x, u, fx.as_view_mut(), fu.as_view_mut());
+        lx.gemv_tr(1.0, &fx, &lambda, 0.0);
+        lu.gemv_tr(1.0, &fu, &lambda, 0.0);
     }
     /// Whether f is affine in (x, u), so its Jacobians are the same everywhere (what
     /// the MILP baseline needs). Say true only when it is.
@@ -69,24 +110,6 @@ pub trait Dynamics: Send + Sync {
 
 fn names(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
-}
-
-/// `lx = fx^T lambda` and `lu = fu^T lambda` for row-major `fx` (n x n) and `fu`
-/// (n x m): the dense adjoint step.
-pub fn transposed_products(
-    (n, m): (usize, usize),
-    fx: &[f64],
-    fu: &[f64],
-    lambda: &[f64],
-    lx: &mut [f64],
-    lu: &mut [f64],
-) {
-    for (k, out) in lu[..m].iter_mut().enumerate() {
-        *out = (0..n).map(|i| fu[i * m + k] * lambda[i]).sum();
-    }
-    for (j, out) in lx[..n].iter_mut().enumerate() {
-        *out = (0..n).map(|i| fx[i * n + j] * lambda[i]).sum();
-    }
 }
 
 /// Why a model cannot be built: regex-automata's style, an opaque value with
@@ -143,7 +166,7 @@ pub const BUILTIN: [&str; 3] = ["single-integrator", "unicycle", "acc"];
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::DualNum;
+    use nalgebra::{DMatrix, DVector};
 
     /// The unicycle once more, written generically: its dual Jacobians must equal the
     /// hand-derived ones.
@@ -159,7 +182,7 @@ mod tests {
         fn control_names(&self) -> Vec<String> {
             Unicycle { dt: 0.1 }.control_names()
         }
-        fn step<D: DualNum<Primitive = f64> + Copy>(&self, p: &[D], u: &[D], next: &mut [D]) {
+        fn step<D: Number>(&self, p: DVectorView<'_, D>, u: DVectorView<'_, D>, mut next: DVectorViewMut<'_, D>) {
             let dt = 0.1;
             next[0] = p[0] + p[3] * p[2].cos() * dt;
             next[1] = p[1] + p[3] * p[2].sin() * dt;
@@ -169,13 +192,26 @@ mod tests {
         }
     }
 
-    fn finite_difference(d: &dyn Dynamics, x: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    fn step(d: &dyn Dynamics, x: &DVector<f64>, u: &DVector<f64>) -> DVector<f64> {
+        let mut next = DVector::zeros(d.state_dim());
+        d.step(x.as_view(), u.as_view(), next.as_view_mut());
+        next
+    }
+
+    fn jacobians(d: &dyn Dynamics, x: &DVector<f64>, u: &DVector<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+        let (n, m) = (d.state_dim(), d.control_dim());
+        let (mut fx, mut fu) = (DMatrix::zeros(n, n), DMatrix::zeros(n, m));
+        d.jacobians(x.as_view(), u.as_view(), fx.as_view_mut(), fu.as_view_mut());
+        (fx, fu)
+    }
+
+    /// Central differences, one column per input.
+    fn finite_difference(d: &dyn Dynamics, x: &DVector<f64>, u: &DVector<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
         let (n, m) = (d.state_dim(), d.control_dim());
         let h = 1e-6;
-        let (mut fx, mut fu) = (vec![0.0; n * n], vec![0.0; n * m]);
-        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        let (mut fx, mut fu) = (DMatrix::zeros(n, n), DMatrix::zeros(n, m));
         for j in 0..n + m {
-            let (mut xp, mut up, mut xm, mut um) = (x.to_vec(), u.to_vec(), x.to_vec(), u.to_vec());
+            let (mut xp, mut up, mut xm, mut um) = (x.clone(), u.clone(), x.clone(), u.clone());
             if j < n {
                 xp[j] += h;
                 xm[j] -= h;
@@ -183,15 +219,11 @@ mod tests {
                 up[j - n] += h;
                 um[j - n] -= h;
             }
-            d.step(&xp, &up, &mut a);
-            d.step(&xm, &um, &mut b);
-            for i in 0..n {
-                let v = (a[i] - b[i]) / (2.0 * h);
-                if j < n {
-                    fx[i * n + j] = v;
-                } else {
-                    fu[i * m + j - n] = v;
-                }
+            let column = (step(d, &xp, &up) - step(d, &xm, &um)) / (2.0 * h);
+            if j < n {
+                fx.set_column(j, &column);
+            } else {
+                fu.set_column(j - n, &column);
             }
         }
         (fx, fu)
@@ -199,22 +231,30 @@ mod tests {
 
     fn check(d: &dyn Dynamics, x: &[f64], u: &[f64]) {
         let (n, m) = (d.state_dim(), d.control_dim());
-        let (mut fx, mut fu) = (vec![0.0; n * n], vec![0.0; n * m]);
-        d.jacobians(x, u, &mut fx, &mut fu);
-        let (gx, gu) = finite_difference(d, x, u);
-        for (a, b) in fx.iter().zip(&gx).chain(fu.iter().zip(&gu)) {
+        let (x, u) = (DVector::from_column_slice(x), DVector::from_column_slice(u));
+        let (fx, fu) = jacobians(d, &x, &u);
+        let (gx, gu) = finite_difference(d, &x, &u);
+        for (a, b) in fx.iter().zip(gx.iter()).chain(fu.iter().zip(gu.iter())) {
             assert!((a - b).abs() < 1e-7, "{}: analytic {a} vs finite difference {b}", d.name());
         }
         // The adjoint step against the transposed products of those Jacobians.
-        let lambda: Vec<f64> = (0..n).map(|i| 0.7 - 0.45 * i as f64).collect();
-        let (mut lx, mut lu) = (vec![f64::NAN; n], vec![f64::NAN; m]);
-        d.adjoint_step(x, u, &lambda, &mut lx, &mut lu, &mut vec![0.0; n * n], &mut vec![0.0; n * m]);
-        let (mut want_x, mut want_u) = (vec![0.0; n], vec![0.0; m]);
-        transposed_products((n, m), &fx, &fu, &lambda, &mut want_x, &mut want_u);
-        for (j, (got, want)) in lx.iter().zip(&want_x).enumerate() {
+        let lambda = DVector::from_fn(n, |i, _| 0.7 - 0.45 * i as f64);
+        let (mut lx, mut lu) = (DVector::from_element(n, f64::NAN), DVector::from_element(m, f64::NAN));
+        let (mut sx, mut su) = (DMatrix::zeros(n, n), DMatrix::zeros(n, m));
+        d.adjoint_step(
+            x.as_view(),
+            u.as_view(),
+            lambda.as_view(),
+            lx.as_view_mut(),
+            lu.as_view_mut(),
+            sx.as_view_mut(),
+            su.as_view_mut(),
+        );
+        let (want_x, want_u) = (fx.transpose() * &lambda, fu.transpose() * &lambda);
+        for (j, (got, want)) in lx.iter().zip(want_x.iter()).enumerate() {
             assert!((got - want).abs() < 1e-12, "{}: (f_x^T lambda)_{j} = {got} vs {want}", d.name());
         }
-        for (k, (got, want)) in lu.iter().zip(&want_u).enumerate() {
+        for (k, (got, want)) in lu.iter().zip(want_u.iter()).enumerate() {
             assert!((got - want).abs() < 1e-12, "{}: (f_u^T lambda)_{k} = {got} vs {want}", d.name());
         }
     }
@@ -229,12 +269,11 @@ mod tests {
 
     #[test]
     fn dual_numbers_reproduce_the_hand_derived_jacobian() {
-        let (x, u) = ([0.3, -0.2, 0.7, 1.3, -0.4], [0.5, 0.1]);
-        let (mut a, mut b) = ([0.0; 25], [0.0; 10]);
-        let (mut c, mut d) = ([0.0; 25], [0.0; 10]);
-        Unicycle { dt: 0.1 }.jacobians(&x, &u, &mut a, &mut b);
-        Differentiated::new(DualUnicycle).unwrap().jacobians(&x, &u, &mut c, &mut d);
-        for (p, q) in a.iter().zip(&c).chain(b.iter().zip(&d)) {
+        let (x, u) =
+            (DVector::from_column_slice(&[0.3, -0.2, 0.7, 1.3, -0.4]), DVector::from_column_slice(&[0.5, 0.1]));
+        let (a, b) = jacobians(&Unicycle { dt: 0.1 }, &x, &u);
+        let (c, d) = jacobians(&Differentiated::new(DualUnicycle).unwrap(), &x, &u);
+        for (p, q) in a.iter().zip(c.iter()).chain(b.iter().zip(d.iter())) {
             assert!((p - q).abs() < 1e-15);
         }
     }

@@ -1,7 +1,9 @@
 //! The paper's three models, with hand-derived Jacobians (checked against finite
-//! differences and dual numbers in `dynamics`' tests).
+//! differences and dual numbers in `dynamics`' tests). The hot methods first view
+//! their vectors at the model's fixed sizes (`fixed_rows`): one length check per
+//! vector instead of one per component.
 
-use super::{names, Dynamics};
+use super::{names, Dynamics, JacobianMut, Vector, VectorMut};
 
 /// x_{t+1} = x_t + dt u_t in the plane: state (x, y), control (ux, uy).
 #[derive(Clone, Debug)]
@@ -27,29 +29,34 @@ impl Dynamics for SingleIntegrator {
         2
     }
     /// Zero velocity is rest.
-    fn rest(&self, _x: &[f64], u: &mut [f64]) -> bool {
+    fn rest(&self, _x: Vector<'_>, mut u: VectorMut<'_>) -> bool {
         u.fill(0.0);
         true
     }
-    fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]) {
+    fn step(&self, x: Vector<'_>, u: Vector<'_>, mut next: VectorMut<'_>) {
+        let (x, u, mut next) = (x.fixed_rows::<2>(0), u.fixed_rows::<2>(0), next.fixed_rows_mut::<2>(0));
         next[0] = x[0] + self.dt * u[0];
         next[1] = x[1] + self.dt * u[1];
     }
-    fn jacobians(&self, _: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
-        fx.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
-        fu.copy_from_slice(&[self.dt, 0.0, 0.0, self.dt]);
+    fn jacobians(&self, _: Vector<'_>, _: Vector<'_>, mut fx: JacobianMut<'_>, mut fu: JacobianMut<'_>) {
+        fx.fill_with_identity();
+        fu.fill_with_identity();
+        fu *= self.dt;
     }
     fn adjoint_step(
         &self,
-        _: &[f64],
-        _: &[f64],
-        lambda: &[f64],
-        lx: &mut [f64],
-        lu: &mut [f64],
-        _: &mut [f64],
-        _: &mut [f64],
+        _: Vector<'_>,
+        _: Vector<'_>,
+        lambda: Vector<'_>,
+        mut lx: VectorMut<'_>,
+        mut lu: VectorMut<'_>,
+        _: JacobianMut<'_>,
+        _: JacobianMut<'_>,
     ) {
-        lx[..2].copy_from_slice(&lambda[..2]);
+        let (lambda, mut lx, mut lu) =
+            (lambda.fixed_rows::<2>(0), lx.fixed_rows_mut::<2>(0), lu.fixed_rows_mut::<2>(0));
+        lx[0] = lambda[0];
+        lx[1] = lambda[1];
         lu[0] = self.dt * lambda[0];
         lu[1] = self.dt * lambda[1];
     }
@@ -83,12 +90,13 @@ impl Dynamics for Unicycle {
         2
     }
     /// Braking: the accelerations that take v and omega to zero in one step.
-    fn rest(&self, p: &[f64], u: &mut [f64]) -> bool {
+    fn rest(&self, p: Vector<'_>, mut u: VectorMut<'_>) -> bool {
         u[0] = -p[3] / self.dt;
         u[1] = -p[4] / self.dt;
         true
     }
-    fn step(&self, p: &[f64], u: &[f64], next: &mut [f64]) {
+    fn step(&self, p: Vector<'_>, u: Vector<'_>, mut next: VectorMut<'_>) {
+        let (p, u, mut next) = (p.fixed_rows::<5>(0), u.fixed_rows::<2>(0), next.fixed_rows_mut::<5>(0));
         let (s, c) = p[2].sin_cos();
         next[0] = p[0] + self.dt * p[3] * c;
         next[1] = p[1] + self.dt * p[3] * s;
@@ -96,32 +104,31 @@ impl Dynamics for Unicycle {
         next[3] = p[3] + self.dt * u[0];
         next[4] = p[4] + self.dt * u[1];
     }
-    fn jacobians(&self, p: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
+    fn jacobians(&self, p: Vector<'_>, _: Vector<'_>, mut fx: JacobianMut<'_>, mut fu: JacobianMut<'_>) {
         let (s, c) = p[2].sin_cos();
         let dt = self.dt;
-        fx.fill(0.0);
-        for i in 0..5 {
-            fx[i * 5 + i] = 1.0;
-        }
-        fx[2] = -dt * p[3] * s;
-        fx[3] = dt * c;
-        fx[5 + 2] = dt * p[3] * c;
-        fx[5 + 3] = dt * s;
-        fx[2 * 5 + 4] = dt;
+        fx.fill_with_identity();
+        fx[(0, 2)] = -dt * p[3] * s;
+        fx[(0, 3)] = dt * c;
+        fx[(1, 2)] = dt * p[3] * c;
+        fx[(1, 3)] = dt * s;
+        fx[(2, 4)] = dt;
         fu.fill(0.0);
-        fu[3 * 2] = dt;
-        fu[4 * 2 + 1] = dt;
+        fu[(3, 0)] = dt;
+        fu[(4, 1)] = dt;
     }
     fn adjoint_step(
         &self,
-        p: &[f64],
-        _: &[f64],
-        l: &[f64],
-        lx: &mut [f64],
-        lu: &mut [f64],
-        _: &mut [f64],
-        _: &mut [f64],
+        p: Vector<'_>,
+        _: Vector<'_>,
+        l: Vector<'_>,
+        mut lx: VectorMut<'_>,
+        mut lu: VectorMut<'_>,
+        _: JacobianMut<'_>,
+        _: JacobianMut<'_>,
     ) {
+        let (p, l) = (p.fixed_rows::<5>(0), l.fixed_rows::<5>(0));
+        let (mut lx, mut lu) = (lx.fixed_rows_mut::<5>(0), lu.fixed_rows_mut::<2>(0));
         let (s, c) = p[2].sin_cos();
         let dt = self.dt;
         lx[0] = l[0];
@@ -159,28 +166,32 @@ impl Dynamics for CarFollowing {
     fn control_dim(&self) -> usize {
         1
     }
-    fn step(&self, x: &[f64], u: &[f64], next: &mut [f64]) {
+    fn step(&self, x: Vector<'_>, u: Vector<'_>, mut next: VectorMut<'_>) {
+        let (x, mut next) = (x.fixed_rows::<4>(0), next.fixed_rows_mut::<4>(0));
         let (dt, a) = (self.dt, u[0]);
         next[0] = x[0] + x[1] * dt + 0.5 * a * dt * dt;
         next[1] = x[1] + a * dt;
         next[2] = x[2] + x[3] * dt - 0.5 * a * dt * dt;
         next[3] = x[3] - a * dt;
     }
-    fn jacobians(&self, _: &[f64], _: &[f64], fx: &mut [f64], fu: &mut [f64]) {
+    fn jacobians(&self, _: Vector<'_>, _: Vector<'_>, mut fx: JacobianMut<'_>, mut fu: JacobianMut<'_>) {
         let dt = self.dt;
-        fx.copy_from_slice(&[1.0, dt, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, dt, 0.0, 0.0, 0.0, 1.0]);
+        fx.fill_with_identity();
+        fx[(0, 1)] = dt;
+        fx[(2, 3)] = dt;
         fu.copy_from_slice(&[0.5 * dt * dt, dt, -0.5 * dt * dt, -dt]);
     }
     fn adjoint_step(
         &self,
-        _: &[f64],
-        _: &[f64],
-        l: &[f64],
-        lx: &mut [f64],
-        lu: &mut [f64],
-        _: &mut [f64],
-        _: &mut [f64],
+        _: Vector<'_>,
+        _: Vector<'_>,
+        l: Vector<'_>,
+        mut lx: VectorMut<'_>,
+        mut lu: VectorMut<'_>,
+        _: JacobianMut<'_>,
+        _: JacobianMut<'_>,
     ) {
+        let (l, mut lx) = (l.fixed_rows::<4>(0), lx.fixed_rows_mut::<4>(0));
         let dt = self.dt;
         let half = 0.5 * dt * dt;
         lx[0] = l[0];

@@ -1,6 +1,6 @@
 //! What really happens in closed loop, as opposed to what the planner predicts.
 
-use crate::dynamics::{Dynamics, ModelError};
+use crate::dynamics::{vector, vector_mut, Dynamics, ModelError};
 
 /// The world a closed loop acts on.
 pub trait Environment {
@@ -16,7 +16,7 @@ pub struct ModelEnvironment<'a> {
 
 impl Environment for ModelEnvironment<'_> {
     fn step(&mut self, _: usize, x: &[f64], u: &[f64], next: &mut [f64]) {
-        self.dynamics.step(x, u, next);
+        self.dynamics.step(vector(x), vector(u), vector_mut(next));
     }
 }
 
@@ -130,7 +130,7 @@ mod tests {
         let mut x = [0.0, 14.0, 40.0, 1.0];
         for t in 0..100 {
             env.step(t, &x, &[0.7], &mut a);
-            model.step(&x, &[0.7], &mut b);
+            model.step(vector(&x), vector(&[0.7]), vector_mut(&mut b));
             for i in 0..4 {
                 assert!((a[i] - b[i]).abs() < 1e-9, "step {t}: {a:?} vs {b:?}");
             }

@@ -9,7 +9,7 @@ use std::time::Instant;
 use super::environment::Environment;
 use super::{open_loop, Acceptance, Init, Objective, OpenLoopConfig, Plan, PlanError};
 use crate::automaton::StateId;
-use crate::dynamics::Dynamics;
+use crate::dynamics::{vector, vector_mut, Dynamics};
 use crate::operator::Workspace;
 use crate::semiring::Semiring;
 
@@ -191,9 +191,9 @@ pub fn receding_horizon(
     let (u_min, u_max, horizon) = (&solve.u_min, &solve.u_max, solve.horizon);
     for t in 0..config.steps {
         let started = Instant::now();
-        if config.satisfied == WhenSatisfied::Hold && planner.dynamics().rest(&x, &mut rest) {
+        if config.satisfied == WhenSatisfied::Hold && planner.dynamics().rest(vector(&x), vector_mut(&mut rest)) {
             super::project(&mut rest, u_min, u_max);
-            planner.dynamics().step(&x, &rest, &mut predicted);
+            planner.dynamics().step(vector(&x), vector(&rest), vector_mut(&mut predicted));
             if planner.accepted_after(&x, &predicted) {
                 planner.observe(&x)?;
                 env.step(t, &x, &rest, &mut x_next);

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::{bad_value, load, Scenario, ScenarioError};
 use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec, UnknownAlphabet};
-use crate::dynamics::{builtin, Dynamics, BUILTIN};
+use crate::dynamics::{builtin, vector, vector_mut, Dynamics, BUILTIN};
 use crate::logic::{CheckOptions, Program, Spec};
 use crate::operator::MatrixOperator;
 use crate::planner::mpc::{UnknownWhenSatisfied, WhenSatisfied};
@@ -342,7 +342,7 @@ pub fn setup_from(
         let u: Vec<f64> = u_min.iter().zip(&u_max).map(|(lo, hi)| f64::clamp(sign, *lo, *hi)).collect();
         let (mut x, mut next) = (m.x0.clone(), vec![0.0; m.x0.len()]);
         for _ in 0..p.horizon.min(100_000) {
-            dynamics.step(&x, &u, &mut next);
+            dynamics.step(vector(&x), vector(&u), vector_mut(&mut next));
             std::mem::swap(&mut x, &mut next);
             if x.iter().any(|v| !v.is_finite()) {
                 let message = format!(

@@ -29,6 +29,7 @@ use crate::automaton::CompiledSpec;
 use crate::dynamics::Dynamics;
 use crate::logic::Nnf;
 use model::{encode_piecewise, Model, StateBox, Value};
+use nalgebra::{DMatrix, DVector, DVectorView};
 use solve::solve;
 
 /// Which MILP solver runs.
@@ -222,11 +223,13 @@ pub fn plan_milp(
     let steps = past + h + 1;
     let circuit = RobustnessCircuit::new(formula, pieces.len(), steps, MAX_CIRCUIT_NODES)
         .map_err(|e| MilpError::new(MilpErrorKind::Circuit(e)))?;
-    // x_{t+1} = A x_t + B u_t + c, read off the affine model.
-    let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * m]);
-    dynamics.jacobians(x0, &vec![0.0; m], &mut a, &mut b);
-    let mut c = vec![0.0; n];
-    dynamics.step(&vec![0.0; n], &vec![0.0; m], &mut c);
+    // x_{t+1} = A x_t + B u_t + c, read off the affine model: its Jacobians anywhere,
+    // and c = f(0, 0).
+    let (mut a, mut b) = (DMatrix::<f64>::zeros(n, n), DMatrix::<f64>::zeros(n, m));
+    let (x_zero, u_zero) = (DVector::<f64>::zeros(n), DVector::<f64>::zeros(m));
+    dynamics.jacobians(DVectorView::from_slice(x0, n), u_zero.as_view(), a.as_view_mut(), b.as_view_mut());
+    let mut c = DVector::<f64>::zeros(n);
+    dynamics.step(x_zero.as_view(), u_zero.as_view(), c.as_view_mut());
 
     let mut model = Model { vars: ProblemVariables::new(), count: 0, constraints: Vec::new(), binaries: 0 };
     let mut u_index = Vec::with_capacity(h * m);
@@ -245,15 +248,15 @@ pub fn plan_milp(
         .collect();
     for t in 0..h {
         let prev = &states[past + t];
-        let (mut lo, mut hi) = (c.clone(), c.clone());
+        let (mut lo, mut hi) = (c.as_slice().to_vec(), c.as_slice().to_vec());
         for i in 0..n {
             for j in 0..n {
-                let (p, q) = (a[i * n + j] * prev.lo[j], a[i * n + j] * prev.hi[j]);
+                let (p, q) = (a[(i, j)] * prev.lo[j], a[(i, j)] * prev.hi[j]);
                 lo[i] += p.min(q);
                 hi[i] += p.max(q);
             }
             for k in 0..m {
-                let (p, q) = (b[i * m + k] * config.u_min[k], b[i * m + k] * config.u_max[k]);
+                let (p, q) = (b[(i, k)] * config.u_min[k], b[(i, k)] * config.u_max[k]);
                 lo[i] += p.min(q);
                 hi[i] += p.max(q);
             }
@@ -262,7 +265,7 @@ pub fn plan_milp(
         for i in 0..n {
             let mut e = Expression::from(vars[i]) - c[i];
             for j in 0..n {
-                let coef = a[i * n + j];
+                let coef = a[(i, j)];
                 if coef != 0.0 {
                     match &prev.vars {
                         Some(pv) => e -= coef * pv[j],
@@ -271,7 +274,7 @@ pub fn plan_milp(
                 }
             }
             for k in 0..m {
-                let coef = b[i * m + k];
+                let coef = b[(i, k)];
                 if coef != 0.0 {
                     e -= coef * u_vars[t * m + k];
                 }
