@@ -76,11 +76,13 @@ fn damage_is_a_typed_error_with_its_place() {
     ];
     for (text, path, says) in cases {
         let e = from_json(&text).unwrap_err();
-        assert!(e.path.starts_with(path) && e.to_string().contains(says), "{path} / {says}: got {e}");
+        assert!(e.path().starts_with(path) && e.to_string().contains(says), "{path} / {says}: got {e}");
     }
     let j = phi1_json();
     let truncated = &j[..j.len() / 2];
-    assert!(from_json(truncated).unwrap_err().message.starts_with("not valid JSON"));
+    let e = from_json(truncated).unwrap_err();
+    assert!(e.is_not_json() && e.message().starts_with("not valid JSON"), "{e}");
+    assert!(from_json(&damaged("specc-compiled/1", "specc-compiled/9")).unwrap_err().is_unsupported_format());
     assert!(from_json("").is_err());
     assert!(from_json("[1, 2]").is_err());
 }
@@ -164,8 +166,8 @@ fn nesting_past_the_limit_is_an_error_not_a_crash() {
     let depth = specc::automaton::export::MAX_JSON_DEPTH + 1;
     let text = "[".repeat(depth) + &"]".repeat(depth);
     let e = from_json(&text).unwrap_err();
-    assert!(e.message.contains("levels deep"), "{e}");
+    assert!(e.is_too_deep() && e.message().contains("levels deep"), "{e}");
     // Brackets inside strings are not nesting.
     let quoted = format!("{{\"format\": \"{}\"}}", "[".repeat(depth));
-    assert!(!from_json(&quoted).unwrap_err().message.contains("levels deep"));
+    assert!(!from_json(&quoted).unwrap_err().is_too_deep());
 }

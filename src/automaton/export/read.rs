@@ -11,13 +11,49 @@ use super::FORMAT;
 use crate::automaton::{Alphabet, Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
 use crate::logic::{Expr, NamedProduct, Predicate};
 
-/// Why a compiled JSON document was refused.
+/// Why a compiled JSON document was refused: where in the document, and what is
+/// wrong there.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LoadError {
-    /// Where in the document, such as `specs[0].automaton.transitions[3].to`.
-    pub path: String,
+    kind: LoadErrorKind,
+    path: String,
+    message: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LoadErrorKind {
+    NotJson,
+    TooDeep,
+    Format,
+    Invalid,
+}
+
+impl LoadError {
+    /// Where in the document, such as `specs[0].automaton.transitions[3].to`; empty for
+    /// the document as a whole.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
     /// What is wrong there.
-    pub message: String,
+    pub fn message(&self) -> &str {
+        &self.message
+    }
+
+    /// Whether the text is not JSON at all (or is cut short).
+    pub fn is_not_json(&self) -> bool {
+        self.kind == LoadErrorKind::NotJson
+    }
+
+    /// Whether the JSON nests deeper than [`MAX_JSON_DEPTH`].
+    pub fn is_too_deep(&self) -> bool {
+        self.kind == LoadErrorKind::TooDeep
+    }
+
+    /// Whether `format` is missing or names another format than this specc reads.
+    pub fn is_unsupported_format(&self) -> bool {
+        self.kind == LoadErrorKind::Format
+    }
 }
 
 impl fmt::Display for LoadError {
@@ -32,8 +68,12 @@ impl fmt::Display for LoadError {
 
 impl std::error::Error for LoadError {}
 
+fn refused(kind: LoadErrorKind, path: &str, message: String) -> LoadError {
+    LoadError { kind, path: path.to_string(), message }
+}
+
 fn err(path: &str, message: impl Into<String>) -> LoadError {
-    LoadError { path: path.to_string(), message: message.into() }
+    refused(LoadErrorKind::Invalid, path, message.into())
 }
 
 /// Reads compiled specs from JSON text: the `{"format", "specs": [...]}` document, or
@@ -45,7 +85,8 @@ fn err(path: &str, message: impl Into<String>) -> LoadError {
 pub fn from_json(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
     let depth = nesting_depth(text);
     if depth > MAX_JSON_DEPTH {
-        return Err(err("", format!("the JSON nests {depth} levels deep, more than the {MAX_JSON_DEPTH} specc reads")));
+        let message = format!("the JSON nests {depth} levels deep, more than the {MAX_JSON_DEPTH} specc reads");
+        return Err(refused(LoadErrorKind::TooDeep, "", message));
     }
     // Parsing, reading the expressions and dropping the parsed document each recurse
     // once per level; a generous bound per level, as the stack is only reserved.
@@ -89,15 +130,19 @@ fn from_json_within(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
     // Depth is bounded above, and the stack sized for it.
     reader.disable_recursion_limit();
     let doc = Value::deserialize(&mut reader).and_then(|doc| reader.end().map(|()| doc));
-    let doc = doc.map_err(|e| err("", format!("not valid JSON: {e}")))?;
+    let doc = doc.map_err(|e| refused(LoadErrorKind::NotJson, "", format!("not valid JSON: {e}")))?;
     let specs = match doc.get("specs") {
         Some(list) => {
             match doc.get("format").and_then(Value::as_str) {
                 Some(FORMAT) => {}
                 Some(other) => {
-                    return Err(err("format", format!("unsupported format `{other}`; this specc reads `{FORMAT}`")))
+                    let message = format!("unsupported format `{other}`; this specc reads `{FORMAT}`");
+                    return Err(refused(LoadErrorKind::Format, "format", message));
                 }
-                None => return Err(err("", format!("missing field `format` (expected `{FORMAT}`)"))),
+                None => {
+                    let message = format!("missing field `format` (expected `{FORMAT}`)");
+                    return Err(refused(LoadErrorKind::Format, "", message));
+                }
             }
             list.as_array()
                 .ok_or_else(|| err("specs", "expected an array"))?
