@@ -80,8 +80,9 @@ impl Error {
     /// compile limit or an unknown `--param`.
     pub fn diagnostics(&self) -> &[Diagnostic] {
         match &self.kind {
-            ErrorKind::Parse(d) | ErrorKind::Check(CheckError::Source(d)) => d,
-            _ => &[],
+            ErrorKind::Parse(d) => d,
+            ErrorKind::Check(e) => e.diagnostics(),
+            ErrorKind::Compile(_) => &[],
         }
     }
 
@@ -125,15 +126,7 @@ impl From<CompileError> for Error {
 impl std::fmt::Display for Error {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match &self.kind {
-            ErrorKind::Parse(d) | ErrorKind::Check(CheckError::Source(d)) => {
-                let errors = d.iter().filter(|d| d.severity == syntax::Severity::Error).count();
-                write!(f, "{errors} error(s) in the spec source")?;
-                for (i, d) in d.iter().enumerate() {
-                    let sep = if i == 0 { ": " } else { "; " };
-                    write!(f, "{sep}[{}] {} (at byte {})", d.code, d.message, d.primary.span.start)?;
-                }
-                Ok(())
-            }
+            ErrorKind::Parse(d) => syntax::write_diagnostics(f, d),
             ErrorKind::Check(e) => write!(f, "{e}"),
             ErrorKind::Compile(e) => write!(f, "{e}"),
         }

@@ -1,7 +1,7 @@
 //! The gallery of bad inputs: each renders its diagnostics exactly as `specc check`
 //! prints them, kept as an insta snapshot (tests/snapshots/diagnostics__*.snap).
 
-use specc::logic::{check, CheckError, CheckOptions};
+use specc::logic::{check, CheckOptions};
 use specc::syntax::{parse, Limits};
 
 fn render(name: &str, source: &str) -> String {
@@ -9,7 +9,7 @@ fn render(name: &str, source: &str) -> String {
     let diagnostics = match parse(source, Limits::default()) {
         Err(d) => d,
         Ok(file) => match check(&file, source, &CheckOptions::default()) {
-            Err(CheckError::Source(d)) => d,
+            Err(e) if !e.diagnostics().is_empty() => e.diagnostics().to_vec(),
             Err(other) => panic!("{name}: unexpected {other}"),
             Ok(_) => panic!("{name}: expected an error"),
         },

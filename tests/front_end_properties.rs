@@ -221,12 +221,14 @@ fn large_files_check_in_pieces_as_in_one() {
     broken.push("pred tail = y > 0".to_string());
     let source = broken.join("\n") + "\n";
     let (pieces, whole) = checked_both_ways(&source, &CheckOptions::default());
-    let Err(CheckError::Source(diagnostics)) = &pieces else { panic!("errors expected: {pieces:?}") };
+    let Some(diagnostics) = pieces.as_ref().err().map(CheckError::diagnostics).filter(|d| !d.is_empty()) else {
+        panic!("errors expected: {pieces:?}")
+    };
     let codes: Vec<&str> = diagnostics.iter().map(|d| d.code).collect();
     assert_eq!(codes, ["E0104", "E0105", "E0103", "E0105", "E0104"], "{diagnostics:#?}");
     assert_eq!(pieces, whole);
     let options = CheckOptions { params: vec![("R".to_string(), 1.0)], ..CheckOptions::default() };
     let (pieces, whole) = checked_both_ways(&source, &options);
-    assert!(matches!(&pieces, Err(CheckError::UnknownParam { suggestion: Some(s), .. }) if s == "r"), "{pieces:?}");
+    assert!(matches!(&pieces, Err(e) if e.unknown_param_name().is_some() && e.suggestion() == Some("r")), "{pieces:?}");
     assert_eq!(pieces, whole);
 }

@@ -75,6 +75,19 @@ impl Diagnostic {
 /// Diagnostics of one run, in source order; a non-empty list means the input is bad.
 pub type Diagnostics = Vec<Diagnostic>;
 
+/// The one-line report of a list of diagnostics, for `Display`: how many errors, then
+/// each diagnostic's code, message and byte offset (without the source, which the
+/// rendered report shows).
+pub(crate) fn write_diagnostics(f: &mut std::fmt::Formatter<'_>, diagnostics: &[Diagnostic]) -> std::fmt::Result {
+    let errors = diagnostics.iter().filter(|d| d.severity == Severity::Error).count();
+    write!(f, "{errors} error(s) in the spec source")?;
+    for (i, d) in diagnostics.iter().enumerate() {
+        let sep = if i == 0 { ": " } else { "; " };
+        write!(f, "{sep}[{}] {} (at byte {})", d.code, d.message, d.primary.span.start)?;
+    }
+    Ok(())
+}
+
 /// The closest candidate to `name` by edit distance, for "did you mean" hints.
 pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let limit = name.chars().count() / 3;

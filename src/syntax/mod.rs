@@ -11,6 +11,7 @@ mod print;
 mod render;
 mod syntax_error;
 
+pub(crate) use diagnostic::write_diagnostics;
 pub use diagnostic::{closest, Diagnostic, Diagnostics, Label, Severity};
 pub use parser::{parse, parse_into, Limits};
 pub use print::{print_expr, print_file};

@@ -71,10 +71,8 @@ impl<'a> FileChecker<'a> {
         let FileChecker { mut c, options, param_names, first_definitions, .. } = self;
         for (name, _) in &options.params {
             if !param_names.contains(name) {
-                return Err(CheckError::UnknownParam {
-                    name: name.clone(),
-                    suggestion: closest(name, param_names.iter().map(String::as_str)).map(str::to_string),
-                });
+                let suggestion = closest(name, param_names.iter().map(String::as_str)).map(str::to_string);
+                return Err(CheckError::unknown_param(name.clone(), suggestion));
             }
         }
         c.defined_later(&first_definitions);
@@ -93,7 +91,7 @@ impl Checker<'_> {
         }
         if !self.diags.is_empty() {
             self.diags.sort_by_key(|d| d.primary.span.start);
-            return Err(CheckError::Source(self.diags));
+            return Err(CheckError::in_source(self.diags));
         }
         let (pred_names, pred_spans): (Vec<String>, Vec<Span>) =
             std::mem::take(&mut self.pred_names).into_iter().unzip();

@@ -25,25 +25,59 @@ impl Default for CheckOptions {
 /// repetition meets it.
 pub const DEFAULT_MAX_EXPANDED: u64 = 1 << 24;
 
-/// Why a file did not check.
+/// Why a file did not check: its errors in source order, or a `--param` that names no
+/// `param` of the file.
 #[derive(Clone, Debug, PartialEq)]
-pub enum CheckError {
-    /// Errors in the file, in source order.
+pub struct CheckError {
+    kind: CheckErrorKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum CheckErrorKind {
     Source(Vec<Diagnostic>),
-    /// A `--param` names no `param` of the file.
-    UnknownParam {
-        /// The name given.
-        name: String,
-        /// The file's `param` it most likely meant.
-        suggestion: Option<String>,
-    },
+    UnknownParam { name: String, suggestion: Option<String> },
+}
+
+impl CheckError {
+    pub(crate) fn in_source(diagnostics: Vec<Diagnostic>) -> CheckError {
+        CheckError { kind: CheckErrorKind::Source(diagnostics) }
+    }
+
+    pub(crate) fn unknown_param(name: String, suggestion: Option<String>) -> CheckError {
+        CheckError { kind: CheckErrorKind::UnknownParam { name, suggestion } }
+    }
+
+    /// The file's errors (and warnings), in source order; empty for an unknown
+    /// `--param`.
+    pub fn diagnostics(&self) -> &[Diagnostic] {
+        match &self.kind {
+            CheckErrorKind::Source(d) => d,
+            CheckErrorKind::UnknownParam { .. } => &[],
+        }
+    }
+
+    /// The `--param` name the file has no `param` for, if that is the error.
+    pub fn unknown_param_name(&self) -> Option<&str> {
+        match &self.kind {
+            CheckErrorKind::UnknownParam { name, .. } => Some(name),
+            CheckErrorKind::Source(_) => None,
+        }
+    }
+
+    /// The file's `param` an unknown `--param` most likely meant.
+    pub fn suggestion(&self) -> Option<&str> {
+        match &self.kind {
+            CheckErrorKind::UnknownParam { suggestion, .. } => suggestion.as_deref(),
+            CheckErrorKind::Source(_) => None,
+        }
+    }
 }
 
 impl std::fmt::Display for CheckError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            CheckError::Source(d) => write!(f, "{} error(s) in the spec file", d.len()),
-            CheckError::UnknownParam { name, suggestion } => {
+        match &self.kind {
+            CheckErrorKind::Source(d) => crate::syntax::write_diagnostics(f, d),
+            CheckErrorKind::UnknownParam { name, suggestion } => {
                 write!(f, "--param {name}: the file has no param `{name}`")?;
                 if let Some(s) = suggestion {
                     write!(f, " (did you mean `{s}`?)")?;
@@ -55,3 +89,26 @@ impl std::fmt::Display for CheckError {
 }
 
 impl std::error::Error for CheckError {}
+
+#[cfg(test)]
+mod tests {
+    use crate::logic::CheckOptions;
+
+    fn check(source: &str, options: &CheckOptions) -> super::CheckError {
+        let file = crate::syntax::parse(source, crate::syntax::Limits::default()).expect("the test source parses");
+        crate::logic::check(&file, source, options).expect_err("the test source does not check")
+    }
+
+    #[test]
+    fn the_message_says_every_error_and_the_accessors_say_which_kind() {
+        let e = check("state x\nspec s = F y > 0 & G z < 1\n", &CheckOptions::default());
+        let message = e.to_string();
+        assert!(message.starts_with("2 error(s)") && message.matches("[E0105]").count() == 2, "{message}");
+        assert_eq!((e.diagnostics().len(), e.unknown_param_name()), (2, None));
+        let options = CheckOptions { params: vec![("radiu".into(), 1.0)], ..CheckOptions::default() };
+        let e = check("state x\nparam radius = 1\nspec s = F x > radius\n", &options);
+        assert!(e.diagnostics().is_empty());
+        assert_eq!((e.unknown_param_name(), e.suggestion()), (Some("radiu"), Some("radius")));
+        assert_eq!(e.to_string(), "--param radiu: the file has no param `radiu` (did you mean `radius`?)");
+    }
+}
