@@ -21,7 +21,7 @@ pub(crate) fn float_array<'py>(value: &Bound<'py, PyAny>, what: &str) -> PyResul
         .import("numpy")?
         .call_method1("ascontiguousarray", (value, "float64"))
         .map_err(|e| PyValueError::new_err(format!("{what} must be an array of numbers: {e}")))?;
-    Ok(converted.extract::<PyReadonlyArrayDyn<'py, f64>>()?)
+    converted.extract::<PyReadonlyArrayDyn<'py, f64>>()
 }
 
 /// One trajectory `(T, n)` or a batch `(B, T, n)`, row-major, every value finite.

@@ -42,6 +42,10 @@ fn resolve(
 
 /// Runs a scenario: `(summary JSON, states, n, controls, m)`, the summary being what
 /// `specc plan --json` (or `specc mpc --json` with `closed_loop`) prints.
+/// What a scenario run hands Python: the summary JSON, the states (rows of n) and the
+/// controls (rows of m).
+type RunOutcome = (String, Vec<f64>, usize, Vec<f64>, usize);
+
 #[pyfunction]
 #[pyo3(signature = (path = None, document = None, base = ".", alphabet = None, closed_loop = false))]
 pub(crate) fn run_scenario(
@@ -51,7 +55,7 @@ pub(crate) fn run_scenario(
     base: &str,
     alphabet: Option<&str>,
     closed_loop: bool,
-) -> PyResult<(String, Vec<f64>, usize, Vec<f64>, usize)> {
+) -> PyResult<RunOutcome> {
     let alphabet =
         alphabet.map(str::parse::<Alphabet>).transpose().map_err(|e| PyValueError::new_err(e.to_string()))?;
     let setup = py.detach(|| resolve(path, document, base, alphabet)).map_err(raise)?;

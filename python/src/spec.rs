@@ -27,6 +27,12 @@ struct Origin {
     params: Vec<(String, f64)>,
 }
 
+/// An operator's cache key: the semiring, then tau's and the margin's bits.
+type OperatorKey = (SemiringName, u64, u64);
+
+/// A spec's origin as pickled: file name, source, `--param` overrides.
+type PickledOrigin = (String, String, Vec<(String, f64)>);
+
 struct Inner {
     compiled: CompiledSpec,
     /// The formula's normal form, for `robustness`; `None` for a spec loaded from
@@ -35,7 +41,7 @@ struct Inner {
     origin: Option<Origin>,
     /// Operators built so far, by (semiring, tau bits, margin bits): building one
     /// costs more than weighing a short trajectory.
-    operators: Mutex<Vec<((SemiringName, u64, u64), Arc<NamedOperator>)>>,
+    operators: Mutex<Vec<(OperatorKey, Arc<NamedOperator>)>>,
 }
 
 /// A compiled spec. Made by `specc.compile` or `Spec.from_json`; immutable, shared
@@ -125,11 +131,7 @@ pub(crate) fn load_json(py: Python<'_>, text: &str) -> PyResult<Vec<Spec>> {
 /// Unpickles a spec: its compiled JSON, and the source it came from when there was one.
 #[pyfunction]
 #[pyo3(signature = (json, origin = None))]
-pub(crate) fn restore(
-    py: Python<'_>,
-    json: &str,
-    origin: Option<(String, String, Vec<(String, f64)>)>,
-) -> PyResult<Spec> {
+pub(crate) fn restore(py: Python<'_>, json: &str, origin: Option<PickledOrigin>) -> PyResult<Spec> {
     let mut specs = load_json(py, json)?;
     if specs.len() != 1 {
         return Err(spec_error(format!("a pickled spec holds one spec, not {}", specs.len())));
