@@ -3,7 +3,7 @@
 
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector};
 
-use super::{vector, vector_mut, Dynamics};
+use super::{vector, vector_mut, AdjointStep, Dynamics};
 
 /// Rolls `controls` (H x m) out from `x0` into `states` ((H + 1) x n).
 pub fn rollout(dynamics: &dyn Dynamics, x0: &[f64], controls: &[f64], states: &mut Vec<f64>) {
@@ -53,15 +53,15 @@ impl Adjoint {
         let mut grad = DMatrixViewMut::from_slice(&mut grad[..h * m], m, h);
         self.lambda.copy_from(&gx.column(h));
         for t in (0..h).rev() {
-            dynamics.adjoint_step(
-                xs.column(t),
-                us.column(t),
-                self.lambda.as_view(),
-                self.lambda_next.as_view_mut(),
-                grad.column_mut(t),
-                self.fx.as_view_mut(),
-                self.fu.as_view_mut(),
-            );
+            dynamics.adjoint_step(AdjointStep {
+                x: xs.column(t),
+                u: us.column(t),
+                lambda: self.lambda.as_view(),
+                lx: self.lambda_next.as_view_mut(),
+                lu: grad.column_mut(t),
+                fx: self.fx.as_view_mut(),
+                fu: self.fu.as_view_mut(),
+            });
             self.lambda_next += gx.column(t);
             std::mem::swap(&mut self.lambda, &mut self.lambda_next);
         }

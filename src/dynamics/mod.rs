@@ -45,6 +45,26 @@ pub fn jacobian_mut(buffer: &mut [f64], rows: usize, cols: usize) -> JacobianMut
     JacobianMut::from_slice(&mut buffer[..rows * cols], rows, cols)
 }
 
+/// One step of the discrete adjoint, as `Dynamics::adjoint_step` receives it: views over
+/// the planner's buffers.
+#[derive(Debug)]
+pub struct AdjointStep<'a> {
+    /// The state x_t.
+    pub x: Vector<'a>,
+    /// The control u_t.
+    pub u: Vector<'a>,
+    /// lambda_{t+1}, the adjoint after the step.
+    pub lambda: Vector<'a>,
+    /// Receives f_x^T lambda.
+    pub lx: VectorMut<'a>,
+    /// Receives f_u^T lambda.
+    pub lu: VectorMut<'a>,
+    /// Scratch of `jacobians`' n x n shape.
+    pub fx: JacobianMut<'a>,
+    /// Scratch of `jacobians`' n x m shape.
+    pub fu: JacobianMut<'a>,
+}
+
 /// A discrete-time model.
 ///
 /// States, controls and Jacobians are nalgebra views over the planner's buffers: a
@@ -82,21 +102,11 @@ pub trait Dynamics: Send + Sync {
     /// `fx = df/dx` (n x n) and `fu = df/du` (n x m).
     fn jacobians(&self, x: Vector<'_>, u: Vector<'_>, fx: JacobianMut<'_>, fu: JacobianMut<'_>);
     /// One step of the discrete adjoint at (x, u): `lx = f_x^T lambda` and
-    /// `lu = f_u^T lambda`. `fx` and `fu` are scratch of `jacobians`' shapes. The
-    /// default multiplies the Jacobians out; the built-in models, whose Jacobians are
-    /// mostly zeros and ones, write the few products that remain (a sixth of an ACC
-    /// MPC's time went to the dense form).
-    #[allow(clippy::too_many_arguments)]
-    fn adjoint_step(
-        &self,
-        x: Vector<'_>,
-        u: Vector<'_>,
-        lambda: Vector<'_>,
-        mut lx: VectorMut<'_>,
-        mut lu: VectorMut<'_>,
-        mut fx: JacobianMut<'_>,
-        mut fu: JacobianMut<'_>,
-    ) {
+    /// `lu = f_u^T lambda` (see [`AdjointStep`]). The default multiplies the Jacobians
+    /// out; the built-in models, whose Jacobians are mostly zeros and ones, write the
+    /// few products that remain (a sixth of an ACC MPC's time went to the dense form).
+    fn adjoint_step(&self, step: AdjointStep<'_>) {
+        let AdjointStep { x, u, lambda, mut lx, mut lu, mut fx, mut fu } = step;
         self.jacobians(x, u, fx.as_view_mut(), fu.as_view_mut());
         lx.gemv_tr(1.0, &fx, &lambda, 0.0);
         lu.gemv_tr(1.0, &fu, &lambda, 0.0);
@@ -241,15 +251,15 @@ mod tests {
         let lambda = DVector::from_fn(n, |i, _| 0.7 - 0.45 * i as f64);
         let (mut lx, mut lu) = (DVector::from_element(n, f64::NAN), DVector::from_element(m, f64::NAN));
         let (mut sx, mut su) = (DMatrix::zeros(n, n), DMatrix::zeros(n, m));
-        d.adjoint_step(
-            x.as_view(),
-            u.as_view(),
-            lambda.as_view(),
-            lx.as_view_mut(),
-            lu.as_view_mut(),
-            sx.as_view_mut(),
-            su.as_view_mut(),
-        );
+        d.adjoint_step(AdjointStep {
+            x: x.as_view(),
+            u: u.as_view(),
+            lambda: lambda.as_view(),
+            lx: lx.as_view_mut(),
+            lu: lu.as_view_mut(),
+            fx: sx.as_view_mut(),
+            fu: su.as_view_mut(),
+        });
         let (want_x, want_u) = (fx.transpose() * &lambda, fu.transpose() * &lambda);
         for (j, (got, want)) in lx.iter().zip(want_x.iter()).enumerate() {
             assert!((got - want).abs() < 1e-12, "{}: (f_x^T lambda)_{j} = {got} vs {want}", d.name());

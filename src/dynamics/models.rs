@@ -3,7 +3,7 @@
 //! their vectors at the model's fixed sizes (`fixed_rows`): one length check per
 //! vector instead of one per component.
 
-use super::{names, Dynamics, JacobianMut, Vector, VectorMut};
+use super::{names, AdjointStep, Dynamics, JacobianMut, Vector, VectorMut};
 
 /// x_{t+1} = x_t + dt u_t in the plane: state (x, y), control (ux, uy).
 #[derive(Clone, Debug)]
@@ -43,16 +43,8 @@ impl Dynamics for SingleIntegrator {
         fu.fill_with_identity();
         fu *= self.dt;
     }
-    fn adjoint_step(
-        &self,
-        _: Vector<'_>,
-        _: Vector<'_>,
-        lambda: Vector<'_>,
-        mut lx: VectorMut<'_>,
-        mut lu: VectorMut<'_>,
-        _: JacobianMut<'_>,
-        _: JacobianMut<'_>,
-    ) {
+    fn adjoint_step(&self, step: AdjointStep<'_>) {
+        let AdjointStep { lambda, mut lx, mut lu, .. } = step;
         let (lambda, mut lx, mut lu) =
             (lambda.fixed_rows::<2>(0), lx.fixed_rows_mut::<2>(0), lu.fixed_rows_mut::<2>(0));
         lx[0] = lambda[0];
@@ -117,16 +109,8 @@ impl Dynamics for Unicycle {
         fu[(3, 0)] = dt;
         fu[(4, 1)] = dt;
     }
-    fn adjoint_step(
-        &self,
-        p: Vector<'_>,
-        _: Vector<'_>,
-        l: Vector<'_>,
-        mut lx: VectorMut<'_>,
-        mut lu: VectorMut<'_>,
-        _: JacobianMut<'_>,
-        _: JacobianMut<'_>,
-    ) {
+    fn adjoint_step(&self, step: AdjointStep<'_>) {
+        let AdjointStep { x: p, lambda: l, mut lx, mut lu, .. } = step;
         let (p, l) = (p.fixed_rows::<5>(0), l.fixed_rows::<5>(0));
         let (mut lx, mut lu) = (lx.fixed_rows_mut::<5>(0), lu.fixed_rows_mut::<2>(0));
         let (s, c) = p[2].sin_cos();
@@ -181,16 +165,8 @@ impl Dynamics for CarFollowing {
         fx[(2, 3)] = dt;
         fu.copy_from_slice(&[0.5 * dt * dt, dt, -0.5 * dt * dt, -dt]);
     }
-    fn adjoint_step(
-        &self,
-        _: Vector<'_>,
-        _: Vector<'_>,
-        l: Vector<'_>,
-        mut lx: VectorMut<'_>,
-        mut lu: VectorMut<'_>,
-        _: JacobianMut<'_>,
-        _: JacobianMut<'_>,
-    ) {
+    fn adjoint_step(&self, step: AdjointStep<'_>) {
+        let AdjointStep { lambda: l, mut lx, mut lu, .. } = step;
         let (l, mut lx) = (l.fixed_rows::<4>(0), lx.fixed_rows_mut::<4>(0));
         let dt = self.dt;
         let half = 0.5 * dt * dt;
