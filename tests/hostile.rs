@@ -268,6 +268,13 @@ fn control_bytes_in_a_spec_are_escaped_in_the_message() {
 }
 
 #[test]
+fn an_error_on_a_megabyte_line_prints_a_window_of_it() {
+    let text = format!("state x\nspec s = F {}oops > 1\n", "x + ".repeat(250_000));
+    let (_, outcome) = case("error_on_a_long_line", &[("long.spec", text)], &["check", "long.spec"]);
+    assert!(outcome.len() < 1000, "the report prints the whole line: {} bytes", outcome.len());
+}
+
+#[test]
 fn a_file_without_a_spec_says_so() {
     case("no_spec", &[("empty.spec", "state x\npred p = x > 0\n".into())], &["compile", "empty.spec"]);
 }

@@ -9,6 +9,9 @@ use std::borrow::Cow;
 
 use super::{Diagnostic, Severity};
 
+mod excerpt;
+use excerpt::{line_ranges, Excerpt};
+
 /// Renders diagnostics of one file, colourless, as they appear on stderr.
 pub fn render(file_name: &str, source: &str, diagnostics: &[Diagnostic]) -> String {
     let mut buffer = termcolor::Buffer::no_color();
@@ -58,19 +61,31 @@ fn write(out: &mut dyn termcolor::WriteColor, file_name: &str, source: &str, dia
     let (file_name, source) = (visible(file_name), visible(source));
     let source: &str = &source;
     let file = SimpleFile::new(file_name.as_ref(), source);
+    let lines = line_ranges(source);
     let config = term::Config::default();
     for d in diagnostics {
         let clamp = |r: std::ops::Range<usize>| {
             let end = r.end.min(source.len());
             r.start.min(end)..end
         };
-        let mut labels =
-            vec![ReportLabel::primary((), clamp(d.primary.span.range())).with_message(visible(&d.primary.message))];
-        labels.extend(
-            d.secondary
-                .iter()
-                .map(|l| ReportLabel::secondary((), clamp(l.span.range())).with_message(visible(&l.message))),
-        );
+        let places: Vec<(std::ops::Range<usize>, &str, bool)> = std::iter::once((&d.primary, true))
+            .chain(d.secondary.iter().map(|l| (l, false)))
+            .map(|(l, primary)| (clamp(l.span.range()), l.message.as_str(), primary))
+            .collect();
+        let ranges: Vec<std::ops::Range<usize>> = places.iter().map(|(r, _, _)| r.clone()).collect();
+        // A label on a line too long to print whole is shown in a window of it.
+        let excerpt = Excerpt::new(file_name.as_ref(), source, &lines, &ranges);
+        let labels = places
+            .iter()
+            .map(|(range, message, primary)| {
+                let range = match &excerpt {
+                    Some(e) => e.span(&lines, range.clone()),
+                    None => range.clone(),
+                };
+                let label = if *primary { ReportLabel::primary((), range) } else { ReportLabel::secondary((), range) };
+                label.with_message(visible(message))
+            })
+            .collect();
         let report = match d.severity {
             Severity::Error => Report::error(),
             Severity::Warning => Report::warning(),
@@ -81,7 +96,10 @@ fn write(out: &mut dyn termcolor::WriteColor, file_name: &str, source: &str, dia
         .with_notes(d.help.iter().map(|h| format!("help: {}", visible(h))).collect());
         // Writing to stderr or a buffer fails only if the stream is gone; nothing
         // useful can be done about that here.
-        let _ = term::emit(out, &config, &file, &report);
+        let _ = match &excerpt {
+            Some(e) => term::emit(out, &config, e, &report),
+            None => term::emit(out, &config, &file, &report),
+        };
     }
 }
 
