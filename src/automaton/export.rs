@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use serde_json::Value;
 
 use super::{Alphabet, Automaton, CompiledSpec, Cube, Literal, StateId};
-use crate::logic::{Expr, NamedProduct};
+use crate::logic::NamedProduct;
 
 /// The format tag of compiled JSON; readers refuse any other.
 pub const FORMAT: &str = "specc-compiled/1";
@@ -48,11 +48,6 @@ pub fn guard_text(cubes: &[Cube]) -> String {
         })
         .collect::<Vec<_>>()
         .join(" | ")
-}
-
-/// The expression tree of a predicate's `mu`, as nested arrays.
-pub fn expr_json(e: &Expr) -> Value {
-    serde_json::to_value(ExprTree(e.clone())).expect("an expression tree serialises: arrays of strings and numbers")
 }
 
 /// One compiled spec as its record.
@@ -104,11 +99,6 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
             transitions,
         },
     }
-}
-
-/// One compiled spec as a JSON object.
-pub fn spec_json(spec: &CompiledSpec) -> Value {
-    serde_json::to_value(spec_record(spec)).expect("a spec record serialises: strings, numbers and arrays")
 }
 
 /// Compiled specs as the JSON document planners load.
@@ -383,7 +373,7 @@ mod tests {
     use std::sync::Arc;
 
     use super::*;
-    use crate::logic::Predicate;
+    use crate::logic::{Expr, Predicate};
 
     #[test]
     fn hoa_names_each_proposition_once() {
