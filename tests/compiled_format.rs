@@ -149,16 +149,87 @@ fn deep_expressions_round_trip() {
         format!("state x\ndef d0 = x\n{defs}spec s = F d{} > 1\n", n - 1)
     };
     round_trips(&chain(300), &CheckOptions::default(), &trace);
-    // 20 000 levels, past the default --max-expanded, on a stack the size of a main
+    // 20 000 levels, past the default --max-depth, on a stack the size of a main
     // thread's: what compile writes there must load there.
     let deep = chain(20_000);
-    let check = CheckOptions { max_expanded: u64::MAX, ..CheckOptions::default() };
+    let check = CheckOptions { max_depth: u64::MAX, ..CheckOptions::default() };
     std::thread::Builder::new()
         .stack_size(8 << 20)
         .spawn(move || round_trips(&deep, &check, &trace))
         .expect("a thread starts")
         .join()
         .expect("the deep round trip passes");
+}
+
+/// A chain of defs that each use the one before twice: 2^64 nodes as a tree, 64 as the
+/// DAG the checker builds, which the file keeps in its `shared` list.
+fn doubling_chain(lines: usize) -> String {
+    let defs: String = (1..lines).map(|i| format!("def d{i} = d{} + d{}\n", i - 1, i - 1)).collect();
+    format!("state x, y\ndef d0 = x - 0.5 * y\n{defs}spec s = F d{} > 1 & G y < 3\n", lines - 1)
+}
+
+#[test]
+fn shared_expressions_are_written_once_and_load_back_shared() {
+    let source = doubling_chain(64);
+    let specs = specc::compile_str(&source, &CheckOptions::default(), &CompileOptions::default()).unwrap();
+    let text = to_json_text(&specs);
+    assert!(text.contains("\"specc-compiled/2\"") && text.contains("\"shared\""), "{text}");
+    assert!(text.len() < 20_000, "{} bytes", text.len());
+    round_trips(&source, &CheckOptions::default(), &[1.0, 0.5, -1.0, 2.0]);
+    let loaded = from_json(&text).unwrap().remove(0);
+    // 2^63 (x - 0.5 y) - 1 at (1, 0.5), computed on the loaded DAG and on its tape.
+    assert_eq!(loaded.predicates[0].mu.eval(&[1.0, 0.5]), 2f64.powi(63) * 0.75 - 1.0);
+    let tape = specc::logic::Tape::new(&[loaded.predicates[0].mu.clone()], 2);
+    assert!(tape.slots() < 200, "{} slots", tape.slots());
+    // Without repeated large nodes, the file is specc-compiled/1 as before.
+    assert!(phi1_json().contains("specc-compiled/1") && !phi1_json().contains("\"shared\""));
+}
+
+#[test]
+fn a_ref_to_no_earlier_entry_is_an_error_with_its_place() {
+    let specs = specc::compile_str(&doubling_chain(12), &CheckOptions::default(), &CompileOptions::default()).unwrap();
+    let text = serde_json::to_string(&to_json(&specs)).unwrap();
+    assert!(text.contains(r#"["ref",0]"#), "{text}");
+    // Entry 0 names itself; a predicate names an entry past the list.
+    let e = from_json(&text.replacen(r#"["ref",0]"#, r#"["ref",99]"#, 1)).unwrap_err();
+    assert!(e.path().starts_with("specs[0].shared[1]") && e.message().contains("`ref` 99"), "{e}");
+    let first = text.find(r#""shared":[["#).expect("the file has a shared list") + r#""shared":["#.len();
+    let mut damaged = text.clone();
+    damaged.replace_range(first..first, r#"["ref",0],"#);
+    let e = from_json(&damaged).unwrap_err();
+    assert!(e.path() == "specs[0].shared[0]" && e.message().contains("no earlier entry"), "{e}");
+}
+
+/// A random DAG of defs over x and y: each def combines the one before with an
+/// earlier one, so uses repeat and the trees grow much faster than the file.
+fn def_dag() -> impl Strategy<Value = String> {
+    proptest::collection::vec((0usize..1000, 0usize..5, -2.0f64..2.0), 1..40).prop_map(|steps| {
+        let mut text = String::from("def d0 = 0.7 * x - y\n");
+        for (i, (earlier, op, c)) in steps.iter().enumerate() {
+            let (a, b) = (format!("d{i}"), format!("d{}", earlier % (i + 1)));
+            let body = match op {
+                0 => format!("{a} + {b}"),
+                1 => format!("{a} - {c:.3} * {b}"),
+                2 => format!("min({a}, {b} + {c:.3})"),
+                3 => format!("max({a}, -{b})"),
+                _ => format!("abs({a}) - {b}"),
+            };
+            text += &format!("def d{} = {body}\n", i + 1);
+        }
+        format!("{text}pred p = d{} > 0\npred q = d{} <= 1\n", steps.len(), steps.len() / 2)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_def_dags_round_trip(defs in def_dag(), f in formula(2, 3), xs in proptest::collection::vec(-2.0f64..2.0, 2..16)) {
+        let body = render(&f, &["p", "q"]);
+        let source = format!("state x, y\n{defs}spec s = {body}\n");
+        let trace: Vec<f64> = xs[..xs.len() / 2 * 2].to_vec();
+        round_trips(&source, &CheckOptions::default(), &trace);
+    }
 }
 
 #[test]

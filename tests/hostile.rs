@@ -122,16 +122,33 @@ fn a_doubling_pred_chain_meets_the_expanded_size_limit() {
     case("pred_chain_30", &[("chain.spec", text)], &["check", "chain.spec"]);
 }
 
+/// A def used twice is one node: the chain is a DAG of one node per line, which
+/// checking, monitoring and the compiled JSON (its `shared` list) all walk once. Before
+/// the sharing, 64 lines never finished; then E0403 refused them at d23.
 #[test]
-fn a_doubling_def_chain_meets_the_limit_in_monitor_too() {
+fn a_doubling_def_chain_is_shared_not_copied() {
     let text = "state x\ndef d0 = x\n".to_string()
         + &lines(63, |i| format!("def d{} = d{i} + d{i}", i + 1))
         + "spec s = F d63 > 0\n";
-    case(
+    let (dir, _) = case(
         "def_chain_64",
         &[("chain.spec", text), ("trace.csv", "x\n1\n".into())],
         &["monitor", "chain.spec", "--trace", "trace.csv"],
     );
+    let outcome = run(&dir, &["compile", "chain.spec", "-o", "chain.json"]);
+    assert_eq!(outcome, "exit 0\n");
+    let json = std::fs::read_to_string(dir.join("chain.json")).expect("compile wrote chain.json");
+    assert!(json.contains("specc-compiled/2") && json.len() < 20_000, "{} bytes", json.len());
+}
+
+/// Sharing makes a long chain of defs cheap, and so deep: each def nests the one before.
+/// The depth limit answers before any recursive pass (or the compiled JSON) goes there.
+#[test]
+fn a_long_linear_def_chain_meets_the_depth_limit() {
+    let text = "state x\ndef d0 = x\n".to_string()
+        + &lines(99_999, |i| format!("def d{} = d{i} + 0.001", i + 1))
+        + "spec s = F d99999 > 0\n";
+    case("def_chain_100000", &[("chain.spec", text)], &["compile", "chain.spec", "-o", "chain.json"]);
 }
 
 #[test]

@@ -10,15 +10,20 @@ use serde_json::Value;
 use super::{Alphabet, Automaton, CompiledSpec, Cube, Literal, StateId};
 use crate::logic::NamedProduct;
 
-/// The format tag of compiled JSON; readers refuse any other.
+/// The format tag of compiled JSON whose expressions are all trees.
 pub const FORMAT: &str = "specc-compiled/1";
+
+/// The format tag of compiled JSON in which some spec has a `shared` list of
+/// expressions named by `["ref", k]`; readers refuse tags other than these two.
+pub const FORMAT_SHARED: &str = "specc-compiled/2";
 
 mod read;
 mod record;
+mod shared;
 pub use read::{from_json, LoadError, MAX_JSON_DEPTH};
 pub use record::{
-    AutomatonRecord, CompiledFile, ExprTree, NameRecord, PredicateRecord, SignedLiteral, SpecRecord, StateIndex,
-    StateRecord, TransitionRecord,
+    AutomatonRecord, CompiledFile, ExprTree, NameRecord, Operator, PredicateRecord, SignedLiteral, SpecRecord,
+    StateIndex, StateRecord, TransitionRecord,
 };
 
 fn signed(l: &Literal) -> SignedLiteral {
@@ -53,18 +58,21 @@ pub fn guard_text(cubes: &[Cube]) -> String {
 /// One compiled spec as its record.
 pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
     let a = &spec.automaton;
+    let roots: Vec<&crate::logic::Expr> = spec.predicates.iter().map(|p| &p.mu).collect();
+    let (trees, shared) = shared::write(&roots);
     let predicates = spec
         .predicates
         .iter()
+        .zip(trees)
         .enumerate()
-        .map(|(i, p)| PredicateRecord {
+        .map(|(i, (p, expr))| PredicateRecord {
             index: i,
             text: p.text.clone(),
             holds: Some(p.holds.clone()),
             fails: Some(p.fails.clone()),
             preds: Some(p.preds.clone()),
             mu: p.mu.display(&spec.state).to_string(),
-            expr: ExprTree(p.mu.clone()),
+            expr,
         })
         .collect();
     let names = spec
@@ -88,6 +96,7 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
     SpecRecord {
         name: spec.name.clone(),
         state: spec.state.clone(),
+        shared,
         predicates,
         names,
         alphabet: Some(a.alphabet().name().to_string()),
@@ -103,7 +112,10 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
 
 /// Compiled specs as the JSON document planners load.
 pub fn to_json(specs: &[CompiledSpec]) -> Value {
-    let file = CompiledFile { format: FORMAT.to_string(), specs: specs.iter().map(spec_record).collect() };
+    let specs: Vec<SpecRecord> = specs.iter().map(spec_record).collect();
+    // A file that shares nothing is specc-compiled/1, which older readers read.
+    let format = if specs.iter().any(|s| !s.shared.is_empty()) { FORMAT_SHARED } else { FORMAT };
+    let file = CompiledFile { format: format.to_string(), specs };
     serde_json::to_value(file).expect("a compiled file serialises: strings, numbers and arrays")
 }
 

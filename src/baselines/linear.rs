@@ -6,7 +6,9 @@
 //! the state nonlinearly (products of state terms, sqrt, exp, sin, cos, 3-D norms)
 //! is refused with the reason.
 
-use crate::logic::Expr;
+use std::sync::Arc;
+
+use crate::logic::{Expr, Memo};
 
 /// c + sum_i coeffs[i] x_i.
 #[derive(Clone, Debug, PartialEq)]
@@ -167,10 +169,26 @@ impl std::error::Error for NotLinear {}
 /// `e` over a state of `dim` components as a piecewise-linear function, norms as
 /// `sides`-gons; `Err` says why it cannot be.
 pub fn piecewise(e: &Expr, dim: usize, sides: usize, notes: &mut Approximations) -> Result<Piecewise, NotLinear> {
+    piecewise_in(e, dim, sides, notes, &mut Memo::new())
+}
+
+type Memoised = Memo<Result<Piecewise, NotLinear>>;
+
+/// `piecewise` with the shared nodes' answers kept, so that a DAG is walked once.
+fn piecewise_in(
+    e: &Expr,
+    dim: usize,
+    sides: usize,
+    notes: &mut Approximations,
+    memo: &mut Memoised,
+) -> Result<Piecewise, NotLinear> {
     if let Some(c) = e.const_value() {
         return Ok(Piecewise::Affine(Affine::constant(dim, c)));
     }
-    let pl = |a: &Expr, notes: &mut Approximations| piecewise(a, dim, sides, notes);
+    let arc = |a: &Arc<Expr>, notes: &mut Approximations, memo: &mut Memoised| {
+        memo.once(a, |memo, e| piecewise_in(e, dim, sides, notes, memo))
+    };
+    let inline = |a: &Expr, notes: &mut Approximations, memo: &mut Memoised| piecewise_in(a, dim, sides, notes, memo);
     Ok(match e {
         Expr::Const(c) => Piecewise::Affine(Affine::constant(dim, c.get())),
         Expr::Var(i) => {
@@ -178,29 +196,29 @@ pub fn piecewise(e: &Expr, dim: usize, sides: usize, notes: &mut Approximations)
             a.coeffs[*i] = 1.0;
             Piecewise::Affine(a)
         }
-        Expr::Neg(a) => pl(a, notes)?.negate(),
-        Expr::Add(a, b) => pl(a, notes)?.add(pl(b, notes)?),
-        Expr::Sub(a, b) => pl(a, notes)?.add(pl(b, notes)?.negate()),
+        Expr::Neg(a) => arc(a, notes, memo)?.negate(),
+        Expr::Add(a, b) => arc(a, notes, memo)?.add(arc(b, notes, memo)?),
+        Expr::Sub(a, b) => arc(a, notes, memo)?.add(arc(b, notes, memo)?.negate()),
         Expr::Mul(a, b) => {
-            let (pa, pb) = (pl(a, notes)?, pl(b, notes)?);
+            let (pa, pb) = (arc(a, notes, memo)?, arc(b, notes, memo)?);
             match (pa.as_constant(), pb.as_constant()) {
                 (Some(k), _) => pb.scale(k),
                 (_, Some(k)) => pa.scale(k),
                 _ => return Err(NotLinear(Why::Product)),
             }
         }
-        Expr::Div(a, b) => match pl(b, notes)?.as_constant() {
-            Some(k) if k != 0.0 => pl(a, notes)?.scale(1.0 / k),
+        Expr::Div(a, b) => match arc(b, notes, memo)?.as_constant() {
+            Some(k) if k != 0.0 => arc(a, notes, memo)?.scale(1.0 / k),
             _ => return Err(NotLinear(Why::Division)),
         },
         Expr::Abs(a) => {
-            let p = pl(a, notes)?;
+            let p = arc(a, notes, memo)?;
             Piecewise::Max(vec![p.negate(), p])
         }
-        Expr::Min(v) => Piecewise::Min(v.iter().map(|a| pl(a, notes)).collect::<Result<_, _>>()?),
-        Expr::Max(v) => Piecewise::Max(v.iter().map(|a| pl(a, notes)).collect::<Result<_, _>>()?),
+        Expr::Min(v) => Piecewise::Min(v.iter().map(|a| inline(a, notes, memo)).collect::<Result<_, _>>()?),
+        Expr::Max(v) => Piecewise::Max(v.iter().map(|a| inline(a, notes, memo)).collect::<Result<_, _>>()?),
         Expr::Norm(v) => {
-            let parts: Vec<Piecewise> = v.iter().map(|a| pl(a, notes)).collect::<Result<_, _>>()?;
+            let parts: Vec<Piecewise> = v.iter().map(|a| inline(a, notes, memo)).collect::<Result<_, _>>()?;
             let affine: Option<Vec<Affine>> = parts
                 .iter()
                 .map(|p| match p {

@@ -35,22 +35,25 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// How a spec file is checked: `--param` and `--max-expanded`, for every command that
-/// reads one.
+/// How a spec file is checked: `--param`, `--max-expanded` and `--max-depth`, for
+/// every command that reads one.
 #[derive(clap::Args, Debug)]
 pub struct CheckArgs {
     /// Override a `param` of the file: NAME=VALUE.
     #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
     params: Vec<(String, f64)>,
-    /// Nodes the file's items may have with every name replaced by its definition
-    /// (E0403).
+    /// Nodes the file's items may have with every pred and spec replaced by its
+    /// definition (E0403).
     #[arg(long, value_name = "NODES", default_value_t = crate::logic::DEFAULT_MAX_EXPANDED)]
     max_expanded: u64,
+    /// Levels an item may nest with every name replaced by its definition (E0404).
+    #[arg(long, value_name = "LEVELS", default_value_t = crate::logic::DEFAULT_MAX_DEPTH)]
+    max_depth: u64,
 }
 
 impl CheckArgs {
     fn options(self) -> CheckOptions {
-        CheckOptions { params: self.params, max_expanded: self.max_expanded }
+        CheckOptions { params: self.params, max_expanded: self.max_expanded, max_depth: self.max_depth }
     }
 }
 

@@ -18,9 +18,11 @@ mod file;
 use file::one_line;
 mod names;
 mod options;
+mod share;
+mod size;
 
 pub use file::FileChecker;
-pub use options::{CheckError, CheckOptions, DEFAULT_MAX_EXPANDED};
+pub use options::{CheckError, CheckOptions, DEFAULT_MAX_DEPTH, DEFAULT_MAX_EXPANDED};
 
 const RESERVED: &[&str] = &[
     "state",
@@ -94,16 +96,19 @@ struct Symbol {
     /// Index into the table of its kind.
     index: usize,
     span: Span,
-    /// Nodes of its body with every name replaced by its definition (1 for a state
-    /// component or a param), saturating.
+    /// Nodes of its body with every pred and spec replaced by its definition (1 for a
+    /// state component, a param or a def, which is one shared node), saturating.
     expanded: u64,
+    /// How deeply its body nests with every name replaced by its definition (1 for a
+    /// state component or a param): what the recursive passes descend.
+    depth: u64,
 }
 
 /// A comparison before numbering: its `mu`, how it was written, and how a person
 /// reads it holding and failing.
 #[derive(Clone, Debug, PartialEq)]
 struct Atom {
-    mu: Expr,
+    mu: Arc<Expr>,
     span: Span,
     holds: String,
     fails: String,
@@ -123,7 +128,9 @@ struct Checker<'a> {
     state: Vec<String>,
     state_span: Option<Span>,
     params: Vec<Param>,
-    defs: Vec<Option<Expr>>,
+    defs: Vec<Option<Arc<Expr>>>,
+    /// Every expression node built, so that each is built once.
+    interner: share::Interner,
     preds: Vec<Option<Formula<Atom>>>,
     pred_names: Vec<(String, Span)>,
     specs: Vec<(String, Span, Option<Formula<Atom>>)>,
@@ -138,8 +145,10 @@ struct Checker<'a> {
     /// Expanded nodes of the items lowered so far, against `max_expanded`.
     expanded_total: u64,
     max_expanded: u64,
-    /// Whether an item was refused for its expanded size: the later ones that grow
-    /// from it are skipped without saying so again.
+    /// Deepest nesting an item may have with every name replaced (`max_depth`).
+    max_depth: u64,
+    /// Whether an item was refused for its expanded size or depth: the later ones that
+    /// grow from it are skipped without saying so again.
     expansion_refused: bool,
 }
 
@@ -161,10 +170,13 @@ impl<'a> Checker<'a> {
 
     /// Declares a name; false if it is refused (reserved or taken).
     fn declare(&mut self, name: &ast::Ident, kind: Kind, index: usize) -> bool {
-        self.declare_expanded(name, kind, index, 1)
+        self.declare_sized(name, kind, index, Some(size::Size { expanded: 1, depth: 1 }))
     }
 
-    fn declare_expanded(&mut self, name: &ast::Ident, kind: Kind, index: usize, expanded: u64) -> bool {
+    /// Declares an item's name with its size; `None` (refused by a limit) makes every
+    /// item that uses it too large as well, without saying so again.
+    fn declare_sized(&mut self, name: &ast::Ident, kind: Kind, index: usize, size: Option<size::Size>) -> bool {
+        let size::Size { expanded, depth } = size.unwrap_or(size::Size { expanded: u64::MAX, depth: u64::MAX });
         if RESERVED.contains(&name.text.as_str()) {
             self.error(
                 Diagnostic::new(
@@ -186,7 +198,7 @@ impl<'a> Checker<'a> {
             );
             return false;
         }
-        self.symbols.insert(name.text.clone(), Symbol { kind, index, span: name.span, expanded });
+        self.symbols.insert(name.text.clone(), Symbol { kind, index, span: name.span, expanded, depth });
         true
     }
 
@@ -228,75 +240,37 @@ impl<'a> Checker<'a> {
                 }
             }
             Item::Def { name, body, .. } => {
-                let expanded = self.admit(name, body);
-                let lowered = if expanded.is_some() { self.real(body) } else { None };
+                let size = self.admit(name, body);
+                let lowered = if size.is_some() { self.real(body) } else { None };
+                let lowered = lowered.map(|e| self.interner.share(e));
                 let idx = self.defs.len();
-                if self.declare_expanded(name, Kind::Def, idx, expanded.unwrap_or(u64::MAX)) {
+                // A use of a def is one shared node, however large the def: it adds one
+                // node to what uses it (and its depth to what nests it).
+                let shared = size.map(|s| size::Size { expanded: 1, ..s });
+                if self.declare_sized(name, Kind::Def, idx, shared) {
                     self.defs.push(lowered);
                 }
             }
             Item::Pred { name, body, .. } => {
-                let expanded = self.admit(name, body);
+                let size = self.admit(name, body);
                 self.uses.clear();
-                let lowered = if expanded.is_some() { self.formula(body, false) } else { None };
+                let lowered = if size.is_some() { self.formula(body, false) } else { None };
                 let idx = self.preds.len();
-                if self.declare_expanded(name, Kind::Pred, idx, expanded.unwrap_or(u64::MAX)) {
+                if self.declare_sized(name, Kind::Pred, idx, size) {
                     self.preds.push(lowered);
                     self.pred_names.push((name.text.clone(), name.span));
                     self.pred_uses.push(std::mem::take(&mut self.uses));
                 }
             }
             Item::Spec { name, body, span } => {
-                let expanded = self.admit(name, body);
+                let size = self.admit(name, body);
                 self.uses.clear();
-                let lowered = if expanded.is_some() { self.formula(body, true) } else { None };
+                let lowered = if size.is_some() { self.formula(body, true) } else { None };
                 let idx = self.specs.len();
-                if self.declare_expanded(name, Kind::Spec, idx, expanded.unwrap_or(u64::MAX)) {
+                if self.declare_sized(name, Kind::Spec, idx, size) {
                     self.specs.push((name.text.clone(), *span, lowered));
                     self.spec_uses.push(std::mem::take(&mut self.uses));
                 }
-            }
-        }
-    }
-
-    /// The expanded size of the item `name = body`, if the file's total stays within
-    /// `max_expanded`; otherwise E0403 (once) and `None`, and the body is not lowered.
-    fn admit(&mut self, name: &ast::Ident, body: &ast::Expr) -> Option<u64> {
-        let size = self.expanded(body);
-        let total = self.expanded_total.saturating_add(size);
-        if total <= self.max_expanded {
-            self.expanded_total = total;
-            return Some(size);
-        }
-        if !self.expansion_refused {
-            self.expansion_refused = true;
-            let shown = if size == u64::MAX { "more than 2^64".to_string() } else { size.to_string() };
-            self.error(
-                Diagnostic::new(
-                    "E0403",
-                    format!("`{}` expands to {shown} nodes with every name replaced by its definition", name.text),
-                    name.span,
-                    format!("the file passes the limit of {} expanded nodes here", self.max_expanded),
-                )
-                .with_help("every use of a name copies its definition, so definitions that each use the one before twice double in size, and a chain of specs grows with the square of its length; write it without the repetition, or raise the limit with --max-expanded"),
-            );
-        }
-        None
-    }
-
-    /// Nodes of `e` with every name replaced by its definition, saturating.
-    fn expanded(&self, e: &ast::Expr) -> u64 {
-        match &e.kind {
-            ExprKind::Name(n) => self.symbols.get(n).map_or(1, |s| s.expanded),
-            // `x in [lo, hi]` compares x twice.
-            ExprKind::In(x, lo, hi) => {
-                let x = self.expanded(x);
-                [x, x, self.expanded(lo), self.expanded(hi)].into_iter().fold(3, u64::saturating_add)
-            }
-            _ => {
-                let mut n = 1u64;
-                e.for_each_child(|c| n = n.saturating_add(self.expanded(c)));
-                n
             }
         }
     }
@@ -322,7 +296,7 @@ impl<'a> Checker<'a> {
                 match sym.kind {
                     Kind::State => Some(Expr::Var(sym.index)),
                     Kind::Param => Some(Expr::constant(self.params[sym.index].value)),
-                    Kind::Def => self.defs[sym.index].clone(),
+                    Kind::Def => self.defs[sym.index].as_deref().cloned(),
                     Kind::Pred | Kind::Spec => {
                         self.error(
                             Diagnostic::new(
@@ -341,11 +315,11 @@ impl<'a> Checker<'a> {
             // constant -1, as a reader expects in a printed predicate.
             ExprKind::Neg(a) => Some(match self.real(a)? {
                 Expr::Const(c) => Expr::constant(-c.get()),
-                other => Expr::Neg(Arc::new(other)),
+                other => Expr::Neg(self.interner.share(other)),
             }),
             ExprKind::Arith(op, a, b) => {
                 let (a, b) = (self.real(a), self.real(b));
-                let (a, b) = (Arc::new(a?), Arc::new(b?));
+                let (a, b) = (self.interner.share(a?), self.interner.share(b?));
                 Some(match op {
                     ArithOp::Add => Expr::Add(a, b),
                     ArithOp::Sub => Expr::Sub(a, b),
@@ -376,7 +350,8 @@ impl<'a> Checker<'a> {
     /// The atom `mu >= 0` written at `span`, read as `left >= right` (or `<=` when not
     /// `ge`) in the source's words. Semantics reads `>` as `>=` (a predicate holds where
     /// `mu >= 0`), so the reading says `>=` and its failure `<`.
-    fn atom(&self, mu: Expr, span: Span, left: Span, ge: bool, right: Span) -> Atom {
+    fn atom(&mut self, mu: Expr, span: Span, left: Span, ge: bool, right: Span) -> Atom {
+        let mu = self.interner.share(mu);
         let words = |s: Span| one_line(self.source.get(s.range()).unwrap_or(""));
         let (l, r) = (words(left), words(right));
         let (holds, fails) = if ge { (">=", "<") } else { ("<=", ">") };
@@ -441,7 +416,8 @@ impl<'a> Checker<'a> {
                     return None;
                 }
                 let (la, lb) = (la?, lb?);
-                let mu = if ge { Expr::Sub(Arc::new(la), Arc::new(lb)) } else { Expr::Sub(Arc::new(lb), Arc::new(la)) };
+                let (la, lb) = (self.interner.share(la), self.interner.share(lb));
+                let mu = if ge { Expr::Sub(la, lb) } else { Expr::Sub(lb, la) };
                 Some(Formula::Atom(self.atom(mu, e.span, a.span, ge, b.span)))
             }
             ExprKind::In(x, lo, hi) => {
@@ -461,16 +437,10 @@ impl<'a> Checker<'a> {
                         return None;
                     }
                 }
-                Some(Formula::And(vec![
-                    Formula::Atom(self.atom(
-                        Expr::Sub(Arc::new(lx.clone()), Arc::new(llo)),
-                        e.span,
-                        x.span,
-                        true,
-                        lo.span,
-                    )),
-                    Formula::Atom(self.atom(Expr::Sub(Arc::new(lhi), Arc::new(lx)), e.span, x.span, false, hi.span)),
-                ]))
+                let (lx, llo, lhi) = (self.interner.share(lx), self.interner.share(llo), self.interner.share(lhi));
+                let above = self.atom(Expr::Sub(lx.clone(), llo), e.span, x.span, true, lo.span);
+                let below = self.atom(Expr::Sub(lhi, lx), e.span, x.span, false, hi.span);
+                Some(Formula::And(vec![Formula::Atom(above), Formula::Atom(below)]))
             }
             ExprKind::Not(a) => Some(Formula::Not(Box::new(self.formula(a, temporal)?))),
             ExprKind::And(v) | ExprKind::Or(v) => {

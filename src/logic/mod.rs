@@ -9,8 +9,8 @@ mod expr;
 mod formula;
 mod tape;
 
-pub use check::{check, CheckError, CheckOptions, FileChecker, DEFAULT_MAX_EXPANDED};
-pub use expr::{ConstBits, Expr};
+pub use check::{check, CheckError, CheckOptions, FileChecker, DEFAULT_MAX_DEPTH, DEFAULT_MAX_EXPANDED};
+pub use expr::{ConstBits, Expr, Memo, DISPLAY_LIMIT};
 pub use formula::{Formula, Nnf, Window};
 pub use tape::{BatchAdjoint, Tape};
 

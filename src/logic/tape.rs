@@ -53,7 +53,7 @@ pub struct Tape {
 impl Tape {
     /// Builds the tape of `exprs` over a state of `dim` components.
     pub fn new(exprs: &[Expr], dim: usize) -> Tape {
-        let mut builder = TapeBuilder { ops: Vec::new(), index: HashMap::new() };
+        let mut builder = TapeBuilder { ops: Vec::new(), index: HashMap::new(), done: HashMap::new() };
         let outputs = exprs.iter().map(|e| builder.push_expr(e)).collect();
         Tape { ops: builder.ops, outputs, dim }
     }
@@ -197,6 +197,10 @@ impl Tape {
 struct TapeBuilder {
     ops: Vec<Op>,
     index: HashMap<Op, u32>,
+    /// The slot of each node already pushed, by address: a node shared by several
+    /// parents (the checker builds each expression once) is walked once, so a chain of
+    /// defs that each use the one before twice costs one walk per def, not 2^n.
+    done: HashMap<usize, u32>,
 }
 
 impl TapeBuilder {
@@ -246,6 +250,16 @@ impl TapeBuilder {
     }
 
     fn push_expr(&mut self, e: &Expr) -> u32 {
+        let at = e as *const Expr as usize;
+        if let Some(&i) = self.done.get(&at) {
+            return i;
+        }
+        let i = self.push_node(e);
+        self.done.insert(at, i);
+        i
+    }
+
+    fn push_node(&mut self, e: &Expr) -> u32 {
         match e {
             Expr::Const(c) => self.push(Op::Const(*c)),
             Expr::Var(i) => self.push(Op::Var(*i as u32)),

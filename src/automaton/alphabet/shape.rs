@@ -2,7 +2,9 @@
 //! use it: a half-space (mu affine in x), a ball (mu = r - |rows| or |rows| - r with
 //! affine rows: `dist` is a disk, `abs` a slab), or nothing it can reason about.
 
-use crate::logic::Expr;
+use std::sync::Arc;
+
+use crate::logic::{Expr, Memo};
 
 /// An affine function a . x + b of the state.
 #[derive(Clone, Debug, PartialEq)]
@@ -111,10 +113,17 @@ impl Shape {
 
 /// `e` as an affine function of the state, if it is one.
 fn affine(e: &Expr, n: usize, depth: usize) -> Option<Affine> {
+    affine_in(e, n, depth, &mut Memo::new())
+}
+
+/// `affine` with the shared nodes' answers kept, so that a DAG is walked once. An answer
+/// cut short by the depth limit is kept too: it only makes a shape opaque.
+fn affine_in(e: &Expr, n: usize, depth: usize, memo: &mut Memo<Option<Affine>>) -> Option<Affine> {
     if depth > MAX_DEPTH {
         return None;
     }
     let d = depth + 1;
+    let mut of = |a: &Arc<Expr>| memo.once(a, |memo, e| affine_in(e, n, d, memo));
     Some(match e {
         Expr::Const(c) => Affine::constant(n, c.get()),
         Expr::Var(i) => {
@@ -122,12 +131,12 @@ fn affine(e: &Expr, n: usize, depth: usize) -> Option<Affine> {
             *f.a.get_mut(*i)? = 1.0;
             f
         }
-        Expr::Neg(a) => affine(a, n, d)?.scale(-1.0),
-        Expr::Add(a, b) => affine(a, n, d)?.combine(&affine(b, n, d)?, 1.0),
-        Expr::Sub(a, b) => affine(a, n, d)?.combine(&affine(b, n, d)?, -1.0),
+        Expr::Neg(a) => of(a)?.scale(-1.0),
+        Expr::Add(a, b) => of(a)?.combine(&of(b)?, 1.0),
+        Expr::Sub(a, b) => of(a)?.combine(&of(b)?, -1.0),
         Expr::Mul(a, b) => match (a.const_value(), b.const_value()) {
-            (Some(k), _) => affine(b, n, d)?.scale(k),
-            (_, Some(k)) => affine(a, n, d)?.scale(k),
+            (Some(k), _) => of(b)?.scale(k),
+            (_, Some(k)) => of(a)?.scale(k),
             _ => return None,
         },
         Expr::Div(a, b) => {
@@ -135,7 +144,7 @@ fn affine(e: &Expr, n: usize, depth: usize) -> Option<Affine> {
             if k == 0.0 {
                 return None;
             }
-            affine(a, n, d)?.scale(1.0 / k)
+            of(a)?.scale(1.0 / k)
         }
         _ => {
             let v = e.const_value()?;

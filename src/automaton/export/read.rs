@@ -7,9 +7,10 @@ use serde::Deserialize;
 use serde_json::Value;
 
 use super::record::{SignedLiteral, SpecRecord, StateIndex};
-use super::FORMAT;
+use super::shared::{self, Unreadable};
+use super::{FORMAT, FORMAT_SHARED};
 use crate::automaton::{Alphabet, Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
-use crate::logic::{Expr, NamedProduct, Predicate};
+use crate::logic::{NamedProduct, Predicate};
 
 /// Why a compiled JSON document was refused: where in the document, and what is
 /// wrong there.
@@ -134,9 +135,10 @@ fn from_json_within(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
     let specs = match doc.get("specs") {
         Some(list) => {
             match doc.get("format").and_then(Value::as_str) {
-                Some(FORMAT) => {}
+                Some(FORMAT | FORMAT_SHARED) => {}
                 Some(other) => {
-                    let message = format!("unsupported format `{other}`; this specc reads `{FORMAT}`");
+                    let message =
+                        format!("unsupported format `{other}`; this specc reads `{FORMAT}` and `{FORMAT_SHARED}`");
                     return Err(refused(LoadErrorKind::Format, "format", message));
                 }
                 None => {
@@ -175,14 +177,28 @@ fn spec_from_json(v: &Value, path: &str) -> Result<CompiledSpec, LoadError> {
 }
 
 fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, LoadError> {
-    let SpecRecord { name, state, predicates: predicate_records, names: name_records, alphabet, exclusions, automaton } =
-        record;
+    let SpecRecord {
+        name,
+        state,
+        shared: shared_records,
+        predicates: predicate_records,
+        names: name_records,
+        alphabet,
+        exclusions,
+        automaton,
+    } = record;
+    let shared_path = join(path, "shared");
+    let mut shared = Vec::with_capacity(shared_records.len());
+    for (k, tree) in shared_records.into_iter().enumerate() {
+        let e = shared::read(tree, &shared, state.len()).map_err(|u| unreadable(u, &format!("{shared_path}[{k}]")))?;
+        shared.push(std::sync::Arc::new(e));
+    }
     let preds_path = join(path, "predicates");
     let mut predicates = Vec::new();
     for (i, p) in predicate_records.into_iter().enumerate() {
         let pp = format!("{preds_path}[{i}]");
-        check_components(&p.expr.0, &join(&pp, "expr"), state.len())?;
-        let mut predicate = Predicate::from_mu(p.expr.0, p.text, &state);
+        let mu = shared::read(p.expr, &shared, state.len()).map_err(|u| unreadable(u, &join(&pp, "expr")))?;
+        let mut predicate = Predicate::from_mu(mu, p.text, &state);
         // Files from before the readings existed read each predicate by its `mu`.
         if let (Some(holds), Some(fails)) = (p.holds, p.fails) {
             (predicate.holds, predicate.fails) = (holds, fails);
@@ -286,28 +302,9 @@ fn cube(literals: &[SignedLiteral], path: &str, k: usize) -> Result<Cube, LoadEr
     Ok(cube)
 }
 
-/// Checks every `["var", i]` of a predicate's tree against the `dim` state components;
-/// the error's path goes down to the offending `var` (operand i of a tree is item i + 1
-/// of its array).
-fn check_components(e: &Expr, path: &str, dim: usize) -> Result<(), LoadError> {
-    fn walk(e: &Expr, trail: &mut Vec<usize>, dim: usize) -> Result<(), usize> {
-        let operands: Vec<&Expr> = match e {
-            Expr::Const(_) => return Ok(()),
-            Expr::Var(i) => return if *i < dim { Ok(()) } else { Err(*i) },
-            Expr::Neg(a) | Expr::Abs(a) | Expr::Sqrt(a) | Expr::Exp(a) | Expr::Sin(a) | Expr::Cos(a) => vec![a],
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => vec![a, b],
-            Expr::Min(v) | Expr::Max(v) | Expr::Norm(v) => v.iter().collect(),
-        };
-        for (i, operand) in operands.into_iter().enumerate() {
-            trail.push(i + 1);
-            walk(operand, trail, dim)?;
-            trail.pop();
-        }
-        Ok(())
-    }
-    let mut trail = Vec::new();
-    walk(e, &mut trail, dim).map_err(|i| {
-        let at: String = trail.iter().map(|k| format!("[{k}]")).collect();
-        err(&format!("{path}{at}"), format!("state component {i} does not exist (there are {dim})"))
-    })
+/// The error for a tree that does not read, its path going down to the offending
+/// node (operand i of a tree is item i + 1 of its array).
+fn unreadable(u: Unreadable, path: &str) -> LoadError {
+    let at: String = u.trail.iter().map(|k| format!("[{k}]")).collect();
+    err(&format!("{path}{at}"), u.message)
 }

@@ -4,13 +4,10 @@
 //! builds the `CompiledSpec`.
 
 use std::fmt;
-use std::sync::Arc;
 
 use serde::de::{self, IgnoredAny, SeqAccess, Visitor};
 use serde::ser::SerializeSeq;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-use crate::logic::Expr;
 
 /// A compiled file: the format tag and one record per spec.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -28,6 +25,11 @@ pub struct SpecRecord {
     pub name: String,
     /// The state components the predicates read: `["var", i]` is `state[i]`.
     pub state: Vec<String>,
+    /// Expressions the predicates' trees use more than once, each written once and
+    /// named by `["ref", k]` in the trees and in later entries (specc-compiled/2;
+    /// absent when nothing is shared).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shared: Vec<ExprTree>,
     /// Predicate `p_i` at index i.
     pub predicates: Vec<PredicateRecord>,
     /// The preds the spec names that are products of its literals (absent in older files).
@@ -177,133 +179,182 @@ impl Visitor<'_> for Natural {
 }
 
 /// An expression tree as tagged arrays: `["const", c]`, `["var", i]`, `["add", a, b]`,
-/// `["min", e1, ..., ek]`. Reading checks the tags and operand counts; `var` indices
-/// are checked against the state by the reader.
-#[derive(Clone, Debug)]
-pub struct ExprTree(pub Expr);
+/// `["min", e1, ..., ek]`, and `["ref", k]` for entry k of the spec's `shared` list
+/// (specc-compiled/2). Reading checks the tags and operand counts; `var` and `ref`
+/// indices are checked by the reader, which has the state and the shared list.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExprTree {
+    /// `["const", c]`.
+    Const(f64),
+    /// `["var", i]`: `state[i]`.
+    Var(u64),
+    /// `["ref", k]`: entry k of `shared`, an expression written once for all its uses.
+    Ref(u64),
+    /// An operator and its operands.
+    Op(Operator, Vec<ExprTree>),
+}
 
-/// The tag of each expression and how many operands it takes (`None`: one or more).
-fn arity(tag: &str) -> Option<Option<usize>> {
-    Some(match tag {
-        "const" | "var" | "neg" | "abs" | "sqrt" | "exp" | "sin" | "cos" => Some(1),
-        "add" | "sub" | "mul" | "div" => Some(2),
-        "min" | "max" | "norm" => None,
-        _ => return None,
-    })
+/// The operators of an expression tree, by their tags.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Operator {
+    /// `neg`.
+    Neg,
+    /// `add`.
+    Add,
+    /// `sub`.
+    Sub,
+    /// `mul`.
+    Mul,
+    /// `div`.
+    Div,
+    /// `abs`.
+    Abs,
+    /// `sqrt`.
+    Sqrt,
+    /// `exp`.
+    Exp,
+    /// `sin`.
+    Sin,
+    /// `cos`.
+    Cos,
+    /// `min`.
+    Min,
+    /// `max`.
+    Max,
+    /// `norm`.
+    Norm,
+}
+
+impl Operator {
+    const ALL: [Operator; 13] = [
+        Operator::Neg,
+        Operator::Add,
+        Operator::Sub,
+        Operator::Mul,
+        Operator::Div,
+        Operator::Abs,
+        Operator::Sqrt,
+        Operator::Exp,
+        Operator::Sin,
+        Operator::Cos,
+        Operator::Min,
+        Operator::Max,
+        Operator::Norm,
+    ];
+
+    /// The tag written for it.
+    pub fn tag(self) -> &'static str {
+        match self {
+            Operator::Neg => "neg",
+            Operator::Add => "add",
+            Operator::Sub => "sub",
+            Operator::Mul => "mul",
+            Operator::Div => "div",
+            Operator::Abs => "abs",
+            Operator::Sqrt => "sqrt",
+            Operator::Exp => "exp",
+            Operator::Sin => "sin",
+            Operator::Cos => "cos",
+            Operator::Min => "min",
+            Operator::Max => "max",
+            Operator::Norm => "norm",
+        }
+    }
+
+    /// How many operands it takes; `None` is one or more.
+    pub fn arity(self) -> Option<usize> {
+        match self {
+            Operator::Add | Operator::Sub | Operator::Mul | Operator::Div => Some(2),
+            Operator::Min | Operator::Max | Operator::Norm => None,
+            _ => Some(1),
+        }
+    }
+
+    fn from_tag(tag: &str) -> Option<Operator> {
+        Operator::ALL.into_iter().find(|o| o.tag() == tag)
+    }
 }
 
 impl Serialize for ExprTree {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        write_expr(&self.0, s)
-    }
-}
-
-/// Serialises `e` by reference: the operands are borrowed, never copied.
-struct Operand<'a>(&'a Expr);
-
-impl Serialize for Operand<'_> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        write_expr(self.0, s)
-    }
-}
-
-fn write_expr<S: Serializer>(e: &Expr, s: S) -> Result<S::Ok, S::Error> {
-    let (tag, operands): (&str, Vec<&Expr>) = match e {
-        Expr::Const(c) => {
-            let mut seq = s.serialize_seq(Some(2))?;
-            seq.serialize_element("const")?;
-            seq.serialize_element(&c.get())?;
-            return seq.end();
+        let mut seq = s.serialize_seq(Some(match self {
+            ExprTree::Op(_, operands) => operands.len() + 1,
+            _ => 2,
+        }))?;
+        match self {
+            ExprTree::Const(c) => {
+                seq.serialize_element("const")?;
+                seq.serialize_element(c)?;
+            }
+            ExprTree::Var(i) => {
+                seq.serialize_element("var")?;
+                seq.serialize_element(i)?;
+            }
+            ExprTree::Ref(k) => {
+                seq.serialize_element("ref")?;
+                seq.serialize_element(k)?;
+            }
+            ExprTree::Op(op, operands) => {
+                seq.serialize_element(op.tag())?;
+                for operand in operands {
+                    seq.serialize_element(operand)?;
+                }
+            }
         }
-        Expr::Var(i) => {
-            let mut seq = s.serialize_seq(Some(2))?;
-            seq.serialize_element("var")?;
-            seq.serialize_element(i)?;
-            return seq.end();
-        }
-        Expr::Neg(a) => ("neg", vec![a]),
-        Expr::Add(a, b) => ("add", vec![a, b]),
-        Expr::Sub(a, b) => ("sub", vec![a, b]),
-        Expr::Mul(a, b) => ("mul", vec![a, b]),
-        Expr::Div(a, b) => ("div", vec![a, b]),
-        Expr::Abs(a) => ("abs", vec![a]),
-        Expr::Sqrt(a) => ("sqrt", vec![a]),
-        Expr::Exp(a) => ("exp", vec![a]),
-        Expr::Sin(a) => ("sin", vec![a]),
-        Expr::Cos(a) => ("cos", vec![a]),
-        Expr::Min(v) => ("min", v.iter().collect()),
-        Expr::Max(v) => ("max", v.iter().collect()),
-        Expr::Norm(v) => ("norm", v.iter().collect()),
-    };
-    let mut seq = s.serialize_seq(Some(operands.len() + 1))?;
-    seq.serialize_element(tag)?;
-    for operand in operands {
-        seq.serialize_element(&Operand(operand))?;
+        seq.end()
     }
-    seq.end()
 }
 
 impl<'de> Deserialize<'de> for ExprTree {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<ExprTree, D::Error> {
-        d.deserialize_seq(TreeVisitor).map(ExprTree)
+        d.deserialize_seq(TreeVisitor)
     }
 }
 
 struct TreeVisitor;
 
 impl<'de> Visitor<'de> for TreeVisitor {
-    type Value = Expr;
+    type Value = ExprTree;
 
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str("an expression [\"tag\", ...]")
     }
 
-    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Expr, A::Error> {
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<ExprTree, A::Error> {
         let tag: String = seq.next_element()?.ok_or_else(|| de::Error::custom("expected [\"tag\", ...]"))?;
-        let Some(arity) = arity(&tag) else {
-            return Err(de::Error::custom(format!("unknown expression tag `{tag}`")));
-        };
-        let needs = |i: usize| de::Error::custom(format!("`{tag}` needs {} operand(s)", i + 1));
-        let expr = match tag.as_str() {
+        let tree = match tag.as_str() {
             "const" => {
-                Expr::constant(seq.next_element::<f64>()?.ok_or_else(|| de::Error::custom("`const` needs a number"))?)
+                ExprTree::Const(seq.next_element::<f64>()?.ok_or_else(|| de::Error::custom("`const` needs a number"))?)
             }
             "var" => {
-                let natural = seq.next_element::<Component>()?;
-                Expr::Var(natural.ok_or_else(|| needs(0))?.0 as usize)
+                let i =
+                    seq.next_element::<Component>()?.ok_or_else(|| de::Error::custom("`var` needs 1 operand(s)"))?;
+                ExprTree::Var(i.0)
+            }
+            "ref" => {
+                let k = seq.next_element::<Entry>()?.ok_or_else(|| de::Error::custom("`ref` needs 1 operand(s)"))?;
+                ExprTree::Ref(k.0)
             }
             _ => {
-                let mut operands: Vec<Expr> = Vec::new();
-                while operands.len() < arity.unwrap_or(usize::MAX) {
+                let Some(op) = Operator::from_tag(&tag) else {
+                    return Err(de::Error::custom(format!("unknown expression tag `{tag}`")));
+                };
+                let mut operands: Vec<ExprTree> = Vec::new();
+                while operands.len() < op.arity().unwrap_or(usize::MAX) {
                     match seq.next_element::<ExprTree>()? {
-                        Some(ExprTree(e)) => operands.push(e),
+                        Some(e) => operands.push(e),
                         None => break,
                     }
                 }
-                if operands.len() < arity.unwrap_or(1) {
-                    return Err(needs(operands.len()));
+                if operands.len() < op.arity().unwrap_or(1) {
+                    return Err(de::Error::custom(format!("`{tag}` needs {} operand(s)", operands.len() + 1)));
                 }
-                let mut one = || Arc::new(operands.remove(0));
-                match tag.as_str() {
-                    "neg" => Expr::Neg(one()),
-                    "abs" => Expr::Abs(one()),
-                    "sqrt" => Expr::Sqrt(one()),
-                    "exp" => Expr::Exp(one()),
-                    "sin" => Expr::Sin(one()),
-                    "cos" => Expr::Cos(one()),
-                    "add" => Expr::Add(one(), one()),
-                    "sub" => Expr::Sub(one(), one()),
-                    "mul" => Expr::Mul(one(), one()),
-                    "div" => Expr::Div(one(), one()),
-                    "min" => Expr::Min(operands),
-                    "max" => Expr::Max(operands),
-                    _ => Expr::Norm(operands),
-                }
+                ExprTree::Op(op, operands)
             }
         };
         // Extra items after the operands are ignored, as before the records existed.
         while seq.next_element::<IgnoredAny>()?.is_some() {}
-        Ok(expr)
+        Ok(tree)
     }
 }
 
@@ -313,5 +364,14 @@ struct Component(u64);
 impl<'de> Deserialize<'de> for Component {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Component, D::Error> {
         d.deserialize_u64(Natural("a state component index (a non-negative integer)")).map(Component)
+    }
+}
+
+/// A `ref`'s entry of `shared`.
+struct Entry(u64);
+
+impl<'de> Deserialize<'de> for Entry {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Entry, D::Error> {
+        d.deserialize_u64(Natural("an index into `shared` (a non-negative integer)")).map(Entry)
     }
 }

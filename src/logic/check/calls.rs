@@ -1,7 +1,5 @@
 //! Lowering function calls: arity, and `dist` of two points of one dimension.
 
-use std::sync::Arc;
-
 use super::Checker;
 use crate::logic::expr::Expr;
 use crate::syntax::ast::{self, ExprKind, Function};
@@ -35,7 +33,8 @@ impl Checker<'_> {
                 if args.len() != 1 {
                     return arity_error(self, "1 argument");
                 }
-                let a = Arc::new(self.real(&args[0])?);
+                let a = self.real(&args[0])?;
+                let a = self.interner.share(a);
                 Some(match f {
                     Function::Abs => Expr::Abs(a),
                     Function::Sqrt => Expr::Sqrt(a),
@@ -89,7 +88,8 @@ impl Checker<'_> {
                     );
                     return None;
                 }
-                Some(Expr::Norm(p.into_iter().zip(q).map(|(a, b)| Expr::Sub(Arc::new(a), Arc::new(b))).collect()))
+                let mut share = |e: Expr| self.interner.share(e);
+                Some(Expr::Norm(p.into_iter().zip(q).map(|(a, b)| Expr::Sub(share(a), share(b))).collect()))
             }
         }
     }

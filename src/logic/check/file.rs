@@ -3,6 +3,7 @@
 //! end what needs the whole file, and numbers each spec's atoms.
 
 use rustc_hash::FxHashMap as HashMap;
+use std::sync::Arc;
 
 use super::{Atom, CheckError, CheckOptions, Checker, Use};
 use crate::logic::{Expr, Formula, NamedPred, NamedProduct, Predicate, Program, Spec};
@@ -35,6 +36,7 @@ impl<'a> FileChecker<'a> {
             state_span: None,
             params: Vec::new(),
             defs: Vec::new(),
+            interner: Default::default(),
             preds: Vec::new(),
             pred_names: Vec::new(),
             specs: Vec::new(),
@@ -45,6 +47,7 @@ impl<'a> FileChecker<'a> {
             undefined: Vec::new(),
             expanded_total: 0,
             max_expanded: options.max_expanded,
+            max_depth: options.max_depth,
             expansion_refused: false,
         };
         FileChecker { c, options, overrides, param_names: Vec::new(), first_definitions: HashMap::default() }
@@ -108,17 +111,18 @@ impl Checker<'_> {
             .map(|(k, (name, span, f))| {
                 let f = f.expect("no diagnostics, so every spec lowered");
                 let mut predicates: Vec<Predicate> = Vec::new();
-                // Hashed, not searched: a spec may have a million distinct atoms. A new
-                // atom's key is a shallow copy (the operands are shared); a repeated one
-                // is only looked up.
-                let mut index: HashMap<Expr, usize> = HashMap::default();
+                // Hashed, not searched: a spec may have a million distinct atoms. The
+                // expressions are hash-consed, so equal `mu` are one node and the key is
+                // its address.
+                let mut index: HashMap<usize, usize> = HashMap::default();
                 let formula = f.map_atoms(&mut |a: Atom| {
-                    if let Some(&i) = index.get(&a.mu) {
+                    if let Some(&i) = index.get(&identity(&a.mu)) {
                         return i;
                     }
-                    index.insert(a.mu.clone(), predicates.len());
+                    index.insert(identity(&a.mu), predicates.len());
                     let text = one_line(self.source.get(a.span.range()).unwrap_or(""));
-                    predicates.push(Predicate { mu: a.mu, text, holds: a.holds, fails: a.fails, preds: Vec::new() });
+                    let mu = Expr::clone(&a.mu);
+                    predicates.push(Predicate { mu, text, holds: a.holds, fails: a.fails, preds: Vec::new() });
                     predicates.len() - 1
                 });
                 let used = reach.preds_of_spec(k);
@@ -132,7 +136,7 @@ impl Checker<'_> {
             .map(|((name, f), span)| {
                 let mut atoms = Vec::new();
                 f.into_atoms(&mut atoms);
-                NamedPred { name, span, atoms: atoms.into_iter().map(|a| a.mu).collect() }
+                NamedPred { name, span, atoms: atoms.into_iter().map(|a| Expr::clone(&a.mu)).collect() }
             })
             .collect();
         Ok(Program { state: self.state, params: self.params, specs, preds })
@@ -197,7 +201,7 @@ impl Reach {
 /// Each `pred`'s distinct comparisons, numbered once per file, and its literals when
 /// it is a product of them, so that naming is integer lookups.
 struct Occurrences {
-    id_of: HashMap<Expr, u32>,
+    id_of: HashMap<usize, u32>,
     atoms: Vec<Vec<u32>>,
     products: Vec<Option<Vec<(u32, bool)>>>,
 }
@@ -208,25 +212,31 @@ impl Occurrences {
         for (_, f) in preds {
             let mut atoms = Vec::new();
             f.clone().into_atoms(&mut atoms);
-            let mut ids: Vec<u32> = atoms.iter().map(|a| o.id(&a.mu)).collect();
+            let mut ids: Vec<u32> = atoms.iter().map(|a| o.id(identity(&a.mu))).collect();
             ids.sort_unstable();
             ids.dedup();
             o.atoms.push(ids);
             let mut literals = Vec::new();
             let is_product = product(f, true, &mut |a: &Atom, positive| {
-                literals.push((a.mu.clone(), positive));
+                literals.push((identity(&a.mu), positive));
                 true
             });
-            let product = is_product.then(|| literals.iter().map(|(mu, positive)| (o.id(mu), *positive)).collect());
+            let product = is_product.then(|| literals.iter().map(|&(mu, positive)| (o.id(mu), positive)).collect());
             o.products.push(product);
         }
         o
     }
 
-    fn id(&mut self, mu: &Expr) -> u32 {
+    fn id(&mut self, mu: usize) -> u32 {
         let next = self.id_of.len() as u32;
-        *self.id_of.entry(mu.clone()).or_insert(next)
+        *self.id_of.entry(mu).or_insert(next)
     }
+}
+
+/// A comparison's identity: its `mu`'s address, which the interner makes one per
+/// distinct expression.
+fn identity(mu: &Arc<Expr>) -> usize {
+    Arc::as_ptr(mu) as usize
 }
 
 /// Tells each of a spec's predicates which of the `used` preds (in file order) make
@@ -236,7 +246,7 @@ fn name_predicates(
     preds: &[(String, Formula<Atom>)],
     occurrences: &Occurrences,
     used: &[usize],
-    index: &HashMap<Expr, usize>,
+    index: &HashMap<usize, usize>,
     predicates: &mut [Predicate],
 ) -> Vec<NamedProduct> {
     // The spec's predicates by the file's numbering of comparisons.

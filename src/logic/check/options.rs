@@ -7,16 +7,24 @@ use crate::syntax::Diagnostic;
 pub struct CheckOptions {
     /// `--param NAME=VALUE` overrides, applied to the file's `param` items.
     pub params: Vec<(String, f64)>,
-    /// Nodes the file's `def`s, `pred`s and `spec`s may have together with every name
-    /// replaced by its definition (`--max-expanded`). A name used twice is two copies
-    /// to every pass after this one, so `def d1 = d0 + d0` doubling for 64 lines is
-    /// refused here, at once, rather than costing 2^64 steps later.
+    /// Nodes the file's `def`s, `pred`s and `spec`s may have together with every
+    /// `pred` and `spec` name replaced by its definition (`--max-expanded`). A `def`
+    /// is one shared node wherever it is used (expressions are hash-consed), but a
+    /// formula named twice is two copies to every pass after this one, so `pred p1 =
+    /// p0 & p0` doubling for 30 lines is refused here, at once, rather than costing
+    /// 2^30 steps later.
     pub max_expanded: u64,
+    /// Levels an item may nest with every name replaced by its definition
+    /// (`--max-depth`): the passes after this one recurse that deep, and the compiled
+    /// JSON nests that deep, so a chain of 500 000 defs each using the one before is
+    /// refused here rather than overflowing a stack or writing a file `from_json`
+    /// refuses.
+    pub max_depth: u64,
 }
 
 impl Default for CheckOptions {
     fn default() -> Self {
-        CheckOptions { params: Vec::new(), max_expanded: DEFAULT_MAX_EXPANDED }
+        CheckOptions { params: Vec::new(), max_expanded: DEFAULT_MAX_EXPANDED, max_depth: DEFAULT_MAX_DEPTH }
     }
 }
 
@@ -24,6 +32,11 @@ impl Default for CheckOptions {
 /// file without repeated names holds at most (`x>0&` four million times), so only
 /// repetition meets it.
 pub const DEFAULT_MAX_EXPANDED: u64 = 1 << 24;
+
+/// `CheckOptions::max_depth`'s default: a tenth of what the compiled-JSON reader
+/// accepts, and shallow enough for the recursive passes on an 8 MiB stack (a Python
+/// thread's; the tests round-trip 20 000 levels on one).
+pub const DEFAULT_MAX_DEPTH: u64 = 10_000;
 
 /// Why a file did not check: its errors in source order, or a `--param` that names no
 /// `param` of the file.
