@@ -11,6 +11,9 @@ use std::collections::VecDeque;
 
 use crate::logic::{Nnf, Window};
 
+mod stream;
+pub use stream::Backward;
+
 /// Robustness of `formula` at every step, given `mu[i][t]`, predicate i at step t,
 /// over a trace of `n` steps (n >= 1).
 ///

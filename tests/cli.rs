@@ -181,6 +181,46 @@ fn monitor_reports_verdict_robustness_weight_and_steps() {
     assert!((j["robustness"].as_f64().unwrap() - 0.1).abs() < 1e-12, "{j}");
 }
 
+/// A trace file is read twice, the second time backward in blocks of rows for the
+/// robustness; a pipe, which cannot be, keeps the predicates' values instead. Both give
+/// the same report, over several blocks, a byte-order mark, CRLF, quoted cells and
+/// blank lines.
+#[test]
+fn monitor_streams_a_file_backward_as_it_reads_a_pipe() {
+    let mut trace = String::from("\u{feff}note,x,y\r\n");
+    for t in 0..150_000u32 {
+        if t % 777 == 0 {
+            trace.push_str("\r\n");
+        }
+        let (x, y) = ((f64::from(t) * 0.01).sin() + (f64::from(t % 13) - 6.0) * 0.05, (f64::from(t) * 0.013).cos());
+        trace.push_str(&format!("{},{x:.4},{y:.4}\r\n", if t % 5 == 0 { "\"a, b\"" } else { "n" }));
+    }
+    let file = temp("long.csv", &trace);
+    for (k, formula) in
+        ["G (x > 0.5 -> F[0,30] y < -0.2)", "x > -1.5 U[3,inf] y > 0.999", "F (x > 1.2 & X[2] x < -1.2)"]
+            .into_iter()
+            .enumerate()
+    {
+        let spec = temp(&format!("long{k}.spec"), &format!("state x, y\nspec s = {formula}\n"));
+        let args = ["monitor", spec.to_str().unwrap(), "--trace"];
+        let from_file = specc(&[&args[..], &[file.to_str().unwrap(), "--json"]].concat());
+        let mut child = Command::new(env!("CARGO_BIN_EXE_specc"))
+            .args([&args[..], &["/dev/stdin", "--json"]].concat())
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .expect("the specc binary runs");
+        let mut stdin = child.stdin.take().expect("stdin is piped");
+        let text = trace.clone();
+        let writer = std::thread::spawn(move || std::io::Write::write_all(&mut stdin, text.as_bytes()));
+        let from_pipe = child.wait_with_output().expect("specc ends");
+        writer.join().expect("the writer ends").expect("specc reads the whole pipe");
+        let (a, b) = (stdout_json(&from_file), stdout_json(&from_pipe));
+        assert_eq!(a["steps"], 150_000);
+        assert_eq!(a, b, "{formula}");
+    }
+}
+
 /// A spec no trace satisfies compiles, with a warning at its place and exit status 0;
 /// the examples raise none.
 #[test]

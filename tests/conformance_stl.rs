@@ -71,6 +71,16 @@ fn every_stl_case_has_rtamts_robustness_and_the_labelled_verdict() {
                 break;
             }
         }
+        // The backward pass `specc monitor` streams a trace with gives rho(0) too.
+        let mut backward = specc::monitor::Backward::new(&nnf);
+        let mut streamed = f64::NAN;
+        for t in (0..n).rev() {
+            let at: Vec<f64> = mu.iter().map(|m| m[t]).collect();
+            streamed = backward.step(&at);
+        }
+        if !same(streamed, want0) {
+            failures.push(format!("{id}: `{formula}`: backward pass {streamed}, rtamt {want0}"));
+        }
         // The STL-gradient baseline's circuit computes the same rho(0).
         let circuit = specc::baselines::RobustnessCircuit::new(&nnf, mu.len(), n, 1 << 22).unwrap();
         let flat: Vec<f64> = mu.iter().flatten().copied().collect();

@@ -6,10 +6,11 @@ use serde_json::json;
 
 use super::compile::{compile_one, select, warn};
 use super::plan::rounded;
-use super::trace::for_each_row;
+use super::trace::{for_each_row, for_each_row_backward};
 use super::{load_program, print_stdout, Reported};
 use crate::automaton::{CompiledSpec, StateId};
-use crate::monitor::robustness;
+use crate::logic::Tape;
+use crate::monitor::{robustness, Backward};
 use crate::operator::NamedOperator;
 use crate::semiring::SemiringName;
 
@@ -55,27 +56,35 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     let options = crate::automaton::CompileOptions { alphabet: args.alphabet, ..Default::default() };
     let spec = compile_one(&file.source(), program, checked, &options)?;
     warn(&file.source(), program, &[(checked, &spec)]);
-    // One pass over the rows, the trace never held: the automaton's state, the
-    // operator's weight vector (its memoised step) and each predicate's value per step,
-    // which robustness needs (windows over the whole trace). So the memory is the
-    // predicates' values, k numbers a step, and the run's states with --explain.
+    // One pass over the rows, the trace never held: the automaton's state and the
+    // operator's weight vector (its memoised step). Robustness goes backward in time,
+    // so a second pass reads the rows again, last block first, through the monitor's
+    // backward evaluator: memory bounded whatever the trace's length. A trace that
+    // cannot be read twice (a pipe), or --explain (which prints every step), keeps
+    // each predicate's value per step instead, k numbers a step.
+    let keep = args.explain || !std::fs::metadata(args.trace).is_ok_and(|m| m.is_file());
     let operator = NamedOperator::new(&spec, args.semiring, args.tau, args.margin);
     let mut ws = operator.workspace();
     let (mut q, mut next) = (operator.initial_weights(), vec![0.0; operator.num_states()]);
-    let mut mu: Vec<Vec<f64>> = vec![Vec::new(); spec.predicates.len()];
+    let mut kept: Vec<Vec<f64>> = vec![Vec::new(); if keep { spec.predicates.len() } else { 0 }];
+    let mut now = vec![0.0; spec.predicates.len()];
+    let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
+    let tape = Tape::new(&mus, spec.state.len());
+    let mut slots = vec![0.0; tape.slots()];
     let mut run: Vec<Option<u32>> = Vec::new();
     let mut state = Some(spec.automaton.initial());
-    let n = for_each_row(args.trace, &spec.state, |t, x| {
-        for (row, p) in mu.iter_mut().zip(&spec.predicates) {
-            row.push(p.mu.eval(x));
-        }
-        if mu.iter().any(|row| row[t].is_nan()) {
+    let (n, marks) = for_each_row(args.trace, &spec.state, |t, x| {
+        tape.eval(x, &mut slots, &mut now);
+        if now.iter().any(|v| v.is_nan()) {
             let mut u = spec.undefined_value(x).expect("a predicate is NaN at x, so one has no value");
             u.step = t;
             eprintln!("error: {}: {u} (docs/runtime.md)", args.trace.display());
             return Err(Reported);
         }
-        state = state.and_then(|s| spec.automaton.step(s, &|i| mu[i][t] >= 0.0));
+        for (row, &v) in kept.iter_mut().zip(&now) {
+            row.push(v);
+        }
+        state = state.and_then(|s| spec.automaton.step(s, &|i| now[i] >= 0.0));
         if args.explain {
             run.push(state.map(StateId::as_u32));
         }
@@ -83,7 +92,19 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
         std::mem::swap(&mut q, &mut next);
         Ok(())
     })?;
-    let rho = robustness(&checked.nnf(), &mu, n)[0];
+    let nnf = checked.nnf();
+    let rho = if keep {
+        robustness(&nnf, &kept, n)[0]
+    } else {
+        let mut backward = Backward::new(&nnf);
+        let mut rho = f64::NAN;
+        for_each_row_backward(args.trace, &marks, |x| {
+            tape.eval(x, &mut slots, &mut now);
+            rho = backward.step(&now);
+            Ok(())
+        })?;
+        rho
+    };
     let weight = operator.final_weight(&q);
     let accepted = state.is_some_and(|s| spec.automaton.is_accepting(s));
     if args.json {
@@ -112,7 +133,7 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
             rounded(weight)
         );
         if args.explain {
-            text.push_str(&explain(&spec, &mu, &run));
+            text.push_str(&explain(&spec, &kept, &run));
         }
         print_stdout(&text)
     }

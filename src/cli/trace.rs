@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 
 use super::{Reported, MAX_TRACE_BYTES};
 
@@ -61,22 +61,38 @@ impl<R: Read> Read for Bounded<R> {
     }
 }
 
+/// Rows between two marks: what a backward pass holds at once (a block of rows).
+const BLOCK_ROWS: usize = 1 << 16;
+
+/// Where every `BLOCK_ROWS`-th row of a trace starts, and how its rows were read, so
+/// that `for_each_row_backward` can read them again last block first.
+pub(crate) struct Marks {
+    /// The byte offset in the file of the row at each step k * BLOCK_ROWS.
+    starts: Vec<u64>,
+    /// The column of each state component.
+    columns: Vec<usize>,
+    steps: usize,
+}
+
 /// Reads a CSV trace with at least the columns `state`, one row at a time, handing
 /// each to `row` with its step (from 0) in the spec's component order: the trace is
 /// never held whole. RFC 4180 through the csv crate (quoted fields, CRLF), a UTF-8
-/// byte-order mark ignored as in spec files, blank lines skipped. Returns the steps.
+/// byte-order mark ignored as in spec files, blank lines skipped. Returns the steps,
+/// and where blocks of rows start for a second pass.
 pub(crate) fn for_each_row(
     path: &Path,
     state: &[String],
     mut row: impl FnMut(usize, &[f64]) -> Result<(), Reported>,
-) -> Result<usize, Reported> {
+) -> Result<(usize, Marks), Reported> {
     let cannot = |e: std::io::Error| {
         eprintln!("error: cannot read {}: {e}", path.display());
         Reported
     };
     let mut file = BufReader::new(std::fs::File::open(path).map_err(cannot)?);
+    let mut skipped = 0u64;
     if file.fill_buf().map_err(cannot)?.starts_with("\u{feff}".as_bytes()) {
         file.consume(3);
+        skipped = 3;
     }
     let passed = std::rc::Rc::new(std::cell::Cell::new(None));
     let bounded = Bounded { inner: file, read: 0, limit: MAX_TRACE_BYTES, line: 0, passed: passed.clone() };
@@ -133,9 +149,13 @@ pub(crate) fn for_each_row(
     }
     let mut values = vec![0.0; columns.len()];
     let mut steps = 0;
+    let mut starts = Vec::new();
     for record in records {
         let record = record.map_err(bad)?;
         let line = line_of(&record);
+        if steps % BLOCK_ROWS == 0 {
+            starts.push(skipped + record.position().map_or(0, csv::Position::byte));
+        }
         if record.len() != names.len() {
             return Err(fail(
                 path,
@@ -172,7 +192,50 @@ pub(crate) fn for_each_row(
             "the trace has a header but no rows; a trace has at least one step".into(),
         ));
     }
-    Ok(steps)
+    Ok((steps, Marks { starts, columns, steps }))
+}
+
+/// Reads the rows of a trace that `for_each_row` read (and checked) again, last first,
+/// one block of `BLOCK_ROWS` at a time: what a backward pass needs, in memory bounded
+/// whatever the trace's length. The trace must be a regular file (a pipe cannot be
+/// read twice). A row that no longer reads means the file changed between the passes.
+pub(crate) fn for_each_row_backward(
+    path: &Path,
+    marks: &Marks,
+    mut row: impl FnMut(&[f64]) -> Result<(), Reported>,
+) -> Result<(), Reported> {
+    let changed = || {
+        eprintln!("error: {} changed while it was read; monitor it again", path.display());
+        Reported
+    };
+    let dim = marks.columns.len();
+    let mut block: Vec<f64> = Vec::with_capacity(BLOCK_ROWS.min(marks.steps) * dim);
+    for (k, &start) in marks.starts.iter().enumerate().rev() {
+        let mut file = std::fs::File::open(path).map_err(|_| changed())?;
+        file.seek(SeekFrom::Start(start)).map_err(|_| changed())?;
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(BufReader::new(file));
+        let rows = BLOCK_ROWS.min(marks.steps - k * BLOCK_ROWS);
+        block.clear();
+        let records = reader.records().filter(|r| !matches!(r, Ok(rec) if rec.iter().all(str::is_empty)));
+        for record in records.take(rows) {
+            let record = record.map_err(|_| changed())?;
+            for &c in &marks.columns {
+                let v = record.get(c).and_then(|cell| cell.parse::<f64>().ok()).filter(|v| v.is_finite());
+                block.push(v.ok_or_else(changed)?);
+            }
+        }
+        if block.len() != rows * dim {
+            return Err(changed());
+        }
+        for t in (0..rows).rev() {
+            row(&block[t * dim..(t + 1) * dim])?;
+        }
+    }
+    Ok(())
 }
 
 /// A cell as a message quotes it: control characters escaped, at most 40 characters.
@@ -188,7 +251,7 @@ fn shown(cell: &str) -> String {
 #[cfg(test)]
 fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reported> {
     let mut values = Vec::new();
-    let steps = for_each_row(path, state, |_, row| {
+    let (steps, _) = for_each_row(path, state, |_, row| {
         values.extend_from_slice(row);
         Ok(())
     })?;
