@@ -17,9 +17,12 @@ pub const FORMAT: &str = "specc-compiled/1";
 /// expressions named by `["ref", k]`; readers refuse tags other than these two.
 pub const FORMAT_SHARED: &str = "specc-compiled/2";
 
+mod layout;
 mod read;
 mod record;
 mod shared;
+
+use layout::Layout;
 pub use read::{from_json, LoadError, MAX_JSON_DEPTH};
 pub use record::{
     AutomatonRecord, CompiledFile, ExprTree, NameRecord, Operator, PredicateRecord, SignedLiteral, SpecRecord,
@@ -124,65 +127,35 @@ pub fn to_json(specs: &[CompiledSpec]) -> Value {
 /// that a product of twelve literals is one line and not fourteen. Deep trees stay
 /// linear in size: below `JSON_DEEPEST` levels a value is written on one line.
 pub fn to_json_text(specs: &[CompiledSpec]) -> String {
+    let mut records: Vec<SpecRecord> = specs.iter().map(spec_record).collect();
+    let format = if records.iter().any(|s| !s.shared.is_empty()) { FORMAT_SHARED } else { FORMAT };
+    // The transitions go into the layout one compact string each, never as Values.
+    let transitions: Vec<Vec<TransitionRecord>> =
+        records.iter_mut().map(|r| std::mem::take(&mut r.automaton.transitions)).collect();
+    let file = CompiledFile { format: format.to_string(), specs: records };
+    let mut layout =
+        Layout::of(serde_json::to_value(file).expect("a compiled file serialises: strings, numbers and arrays"));
+    // No specs is `"specs": []`, written as text.
+    let spec_layouts = match layout.entry("specs") {
+        Some(Layout::Array(specs)) => specs.as_mut_slice(),
+        _ => &mut [],
+    };
+    for (spec, transitions) in spec_layouts.iter_mut().zip(transitions) {
+        if transitions.is_empty() {
+            continue;
+        }
+        let text = |t: TransitionRecord| {
+            Layout::whole(serde_json::to_string(&t).expect("a transition serialises: numbers and arrays"))
+        };
+        let items = Layout::Array(transitions.into_iter().map(text).collect());
+        if let Some(slot) = spec.entry("automaton").and_then(|a| a.entry("transitions")) {
+            *slot = items;
+        }
+    }
     let mut out = String::new();
-    write_json(&to_json(specs), 0, &mut out);
+    layout.write(0, &mut out);
     out.push('\n');
     out
-}
-
-/// The widest line `to_json_text` joins onto one.
-const JSON_LINE: usize = 100;
-/// The deepest indentation `to_json_text` writes (in spaces).
-const JSON_DEEPEST: usize = 24;
-
-fn write_json(v: &Value, indent: usize, out: &mut String) {
-    let (open, close, items): (char, char, Vec<(Option<&String>, &Value)>) = match v {
-        Value::Array(a) if !a.is_empty() => ('[', ']', a.iter().map(|x| (None, x)).collect()),
-        Value::Object(o) if !o.is_empty() => ('{', '}', o.iter().map(|(k, x)| (Some(k), x)).collect()),
-        _ => {
-            out.push_str(&v.to_string());
-            return;
-        }
-    };
-    if indent >= JSON_DEEPEST || fits(v, JSON_LINE.saturating_sub(indent)) {
-        out.push_str(&v.to_string());
-        return;
-    }
-    out.push(open);
-    for (i, (key, x)) in items.iter().enumerate() {
-        out.push_str(if i == 0 { "\n" } else { ",\n" });
-        out.extend(std::iter::repeat_n(' ', indent + 2));
-        if let Some(k) = key {
-            out.push_str(&Value::String((*k).clone()).to_string());
-            out.push_str(": ");
-        }
-        write_json(x, indent + 2, out);
-    }
-    out.push('\n');
-    out.extend(std::iter::repeat_n(' ', indent));
-    out.push(close);
-}
-
-/// Whether `v` written compactly takes at most `room` bytes; stops counting as soon as
-/// it does not, so asking costs at most `room`, however large `v` is.
-fn fits(v: &Value, room: usize) -> bool {
-    // Escapes are not counted: this only chooses a layout.
-    fn size(v: &Value, room: &mut isize) -> bool {
-        *room -= match v {
-            Value::Array(a) => 1 + a.len().max(1),
-            Value::Object(o) => 1 + o.iter().map(|(k, _)| k.len() + 4).sum::<usize>().max(1),
-            Value::String(s) => s.len() + 2,
-            other => other.to_string().len(),
-        } as isize;
-        *room >= 0
-            && match v {
-                Value::Array(a) => a.iter().all(|x| size(x, room)),
-                Value::Object(o) => o.values().all(|x| size(x, room)),
-                _ => true,
-            }
-    }
-    let mut left = room as isize;
-    size(v, &mut left)
 }
 
 /// A listing for people and snapshots: predicates in the spec's words, the preds that

@@ -102,18 +102,19 @@ pub struct StateRecord {
     pub accepting: bool,
 }
 
-/// A transition and its guard.
+/// A transition and its guard. The fields are in the order of their keys, so that a
+/// transition serialised on its own reads as it does inside a `serde_json::Value`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TransitionRecord {
     /// The source state.
     pub from: StateIndex,
-    /// The target state.
-    pub to: StateIndex,
     /// An irredundant sum of prime implicants.
     pub guard: Vec<Vec<SignedLiteral>>,
     /// The Blake canonical form, written only where it differs from `guard`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub primes: Option<Vec<Vec<SignedLiteral>>>,
+    /// The target state.
+    pub to: StateIndex,
 }
 
 /// A state's index, checked against the automaton when read.

@@ -1,0 +1,177 @@
+//! The layout `specc compile` writes JSON in: pretty at the top, every array or object
+//! that fits in `JSON_LINE` columns on one line. It works on a `Layout` tree whose
+//! leaves are already JSON text, so that a spec's transitions (a million of them, at
+//! most) are held as one short string each rather than as `serde_json::Value` maps,
+//! which cost about thirty times as much.
+
+use serde_json::Value;
+
+/// The widest line the layout joins onto one.
+const JSON_LINE: usize = 100;
+/// The deepest indentation it writes (in spaces); below it a value is on one line.
+const JSON_DEEPEST: usize = 24;
+
+/// A JSON document to lay out.
+pub(super) enum Layout {
+    /// A value as compact JSON text (a scalar, or a container kept whole while it
+    /// fits), and the width the layout counts for it (a string's without escapes).
+    Text(String, usize),
+    /// An array.
+    Array(Vec<Layout>),
+    /// An object, keys in the order written (serde_json's: sorted).
+    Object(Vec<(String, Layout)>),
+}
+
+impl Layout {
+    /// The layout of `v`, every non-empty container open down to the depth where the
+    /// layout writes everything on one line; below it a subtree is its text, so that a
+    /// deep expression is neither copied into a deep layout nor walked recursively.
+    pub(super) fn of(v: Value) -> Layout {
+        Layout::of_at(v, 0)
+    }
+
+    fn of_at(v: Value, depth: usize) -> Layout {
+        if 2 * depth >= JSON_DEEPEST {
+            let width = width(&v);
+            return Layout::Text(v.to_string(), width);
+        }
+        match v {
+            Value::Array(a) if !a.is_empty() => {
+                Layout::Array(a.into_iter().map(|v| Layout::of_at(v, depth + 1)).collect())
+            }
+            Value::Object(o) if !o.is_empty() => {
+                Layout::Object(o.into_iter().map(|(k, v)| (k, Layout::of_at(v, depth + 1))).collect())
+            }
+            other => {
+                let width = width(&other);
+                Layout::Text(other.to_string(), width)
+            }
+        }
+    }
+
+    /// A value kept as its compact JSON text, opened only if it does not fit where it
+    /// is written. It must hold no strings (its width is its length).
+    pub(super) fn whole(text: String) -> Layout {
+        let width = text.len();
+        Layout::Text(text, width)
+    }
+
+    /// The entry `key` of an object, if it is one and has it.
+    pub(super) fn entry(&mut self, key: &str) -> Option<&mut Layout> {
+        match self {
+            Layout::Object(entries) => entries.iter_mut().find(|(k, _)| k == key).map(|(_, v)| v),
+            _ => None,
+        }
+    }
+
+    /// Writes the layout at `indent` spaces.
+    pub(super) fn write(&self, indent: usize, out: &mut String) {
+        let room = JSON_LINE.saturating_sub(indent);
+        let (open, close) = match self {
+            Layout::Text(text, width) => {
+                // A container kept whole that does not fit is opened after all.
+                let container = text.starts_with('[') || text.starts_with('{');
+                if container && indent < JSON_DEEPEST && *width > room {
+                    let v: Value = serde_json::from_str(text).expect("a layout's text is JSON it wrote");
+                    if let opened @ (Layout::Array(_) | Layout::Object(_)) = Layout::of(v) {
+                        return opened.write(indent, out);
+                    }
+                }
+                out.push_str(text);
+                return;
+            }
+            Layout::Array(_) => ('[', ']'),
+            Layout::Object(_) => ('{', '}'),
+        };
+        if indent >= JSON_DEEPEST || self.fits(&mut (room as isize)) {
+            self.compact(out);
+            return;
+        }
+        out.push(open);
+        let item = |i: usize, key: Option<&str>, v: &Layout, out: &mut String| {
+            out.push_str(if i == 0 { "\n" } else { ",\n" });
+            out.extend(std::iter::repeat_n(' ', indent + 2));
+            if let Some(k) = key {
+                out.push_str(&Value::String(k.to_string()).to_string());
+                out.push_str(": ");
+            }
+            v.write(indent + 2, out);
+        };
+        match self {
+            Layout::Array(items) => items.iter().enumerate().for_each(|(i, v)| item(i, None, v, out)),
+            Layout::Object(entries) => entries.iter().enumerate().for_each(|(i, (k, v))| item(i, Some(k), v, out)),
+            Layout::Text(..) => unreachable!("text is written above"),
+        }
+        out.push('\n');
+        out.extend(std::iter::repeat_n(' ', indent));
+        out.push(close);
+    }
+
+    /// Whether the layout written compactly takes at most `room` bytes; stops counting
+    /// as soon as it does not, so asking costs at most `room`, however large it is.
+    /// Keys' escapes are not counted: this only chooses a layout.
+    fn fits(&self, room: &mut isize) -> bool {
+        *room -= match self {
+            Layout::Text(_, width) => *width,
+            Layout::Array(items) => 1 + items.len().max(1),
+            Layout::Object(entries) => 1 + entries.iter().map(|(k, _)| k.len() + 4).sum::<usize>().max(1),
+        } as isize;
+        *room >= 0
+            && match self {
+                Layout::Text(..) => true,
+                Layout::Array(items) => items.iter().all(|v| v.fits(room)),
+                Layout::Object(entries) => entries.iter().all(|(_, v)| v.fits(room)),
+            }
+    }
+
+    fn compact(&self, out: &mut String) {
+        match self {
+            Layout::Text(text, _) => out.push_str(text),
+            Layout::Array(items) => {
+                out.push('[');
+                for (i, v) in items.iter().enumerate() {
+                    if i > 0 {
+                        out.push(',');
+                    }
+                    v.compact(out);
+                }
+                out.push(']');
+            }
+            Layout::Object(entries) => {
+                out.push('{');
+                for (i, (k, v)) in entries.iter().enumerate() {
+                    if i > 0 {
+                        out.push(',');
+                    }
+                    out.push_str(&Value::String(k.clone()).to_string());
+                    out.push(':');
+                    v.compact(out);
+                }
+                out.push('}');
+            }
+        }
+    }
+}
+
+/// The width the layout counts for `v` (strings without their escapes), counted only up
+/// to one more than a line holds: past that, all it decides is that `v` does not fit.
+fn width(v: &Value) -> usize {
+    fn count(v: &Value, left: &mut isize) -> bool {
+        *left -= match v {
+            Value::Array(a) => 1 + a.len().max(1),
+            Value::Object(o) => 1 + o.iter().map(|(k, _)| k.len() + 4).sum::<usize>().max(1),
+            Value::String(s) => s.len() + 2,
+            other => other.to_string().len(),
+        } as isize;
+        *left >= 0
+            && match v {
+                Value::Array(a) => a.iter().all(|x| count(x, left)),
+                Value::Object(o) => o.values().all(|x| count(x, left)),
+                _ => true,
+            }
+    }
+    let cap = JSON_LINE as isize + 1;
+    let mut left = cap;
+    count(v, &mut left);
+    (cap - left.max(0)) as usize
+}
