@@ -113,12 +113,20 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
     }
 }
 
+/// The format tag of a file of these specs: one that shares nothing is
+/// specc-compiled/1, which older readers read.
+fn format_of(specs: &[SpecRecord]) -> &'static str {
+    if specs.iter().any(|s| !s.shared.is_empty()) {
+        FORMAT_SHARED
+    } else {
+        FORMAT
+    }
+}
+
 /// Compiled specs as the JSON document planners load.
 pub fn to_json(specs: &[CompiledSpec]) -> Value {
     let specs: Vec<SpecRecord> = specs.iter().map(spec_record).collect();
-    // A file that shares nothing is specc-compiled/1, which older readers read.
-    let format = if specs.iter().any(|s| !s.shared.is_empty()) { FORMAT_SHARED } else { FORMAT };
-    let file = CompiledFile { format: format.to_string(), specs };
+    let file = CompiledFile { format: format_of(&specs).to_string(), specs };
     serde_json::to_value(file).expect("a compiled file serialises: strings, numbers and arrays")
 }
 
@@ -128,7 +136,7 @@ pub fn to_json(specs: &[CompiledSpec]) -> Value {
 /// linear in size: below `JSON_DEEPEST` levels a value is written on one line.
 pub fn to_json_text(specs: &[CompiledSpec]) -> String {
     let mut records: Vec<SpecRecord> = specs.iter().map(spec_record).collect();
-    let format = if records.iter().any(|s| !s.shared.is_empty()) { FORMAT_SHARED } else { FORMAT };
+    let format = format_of(&records);
     // The transitions go into the layout one compact string each, never as Values.
     let transitions: Vec<Vec<TransitionRecord>> =
         records.iter_mut().map(|r| std::mem::take(&mut r.automaton.transitions)).collect();
