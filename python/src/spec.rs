@@ -289,7 +289,8 @@ impl Spec {
         self.inner.formula.is_some()
     }
 
-    /// The compiled JSON document (`specc-compiled/1`) of this spec alone.
+    /// The compiled JSON document of this spec alone (`specc-compiled/1`, or `/2` when
+    /// its predicates share large expressions; docs/compiled-format.md).
     fn to_json(&self) -> String {
         export::to_json_text(std::slice::from_ref(&self.inner.compiled))
     }

@@ -1,7 +1,7 @@
 //! Compiled specs to and from text: the versioned JSON a planner loads
-//! (`specc-compiled/1`, documented in docs/compiled-format.md), Graphviz DOT, HOA v1
-//! and a readable listing for people and snapshot tests. Loading validates everything
-//! and reports the first problem as a typed error.
+//! (`specc-compiled/1`, or `/2` with shared expressions; docs/compiled-format.md),
+//! Graphviz DOT, HOA v1 and a readable listing for people and snapshot tests. Loading
+//! validates everything and reports the first problem as a typed error.
 
 use std::fmt::Write as _;
 

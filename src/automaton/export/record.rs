@@ -1,5 +1,5 @@
-//! `specc-compiled/1` as serde types, field for field as docs/compiled-format.md lists
-//! them. Serde checks the shape (types, required fields, expression tags); `read.rs`
+//! `specc-compiled/1` and `/2` as serde types, field for field as
+//! docs/compiled-format.md lists them. Serde checks the shape (types, required fields, expression tags); `read.rs`
 //! checks what the shape cannot say (indices in range, products without repeats) and
 //! builds the `CompiledSpec`.
 
