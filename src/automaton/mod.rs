@@ -33,7 +33,7 @@ pub use reading::Reader;
 pub use undefined::UndefinedValue;
 pub use warnings::warnings;
 
-use crate::logic::{NamedProduct, Nnf, Predicate, Program, Spec};
+use crate::logic::{NamedProduct, Nnf, Predicate, Program, Spec, Tape};
 use construct::{construct, ConstructionLimit};
 use dd::{Dd, NodeId, NodeLimitExceeded};
 use trim::ClassGraph;
@@ -353,6 +353,20 @@ pub struct CompiledSpec {
     pub names: Vec<NamedProduct>,
     /// The minimal automaton over the predicates.
     pub automaton: Automaton,
+}
+
+impl CompiledSpec {
+    /// Every predicate's `mu` on one tape over the spec's state: output i is p_i.
+    pub fn tape(&self) -> Tape {
+        self.tape_over(self.state.len())
+    }
+
+    /// The same tape over rows of `width` components whose first are the spec's state
+    /// (a rollout's rows, with the model's other components after them).
+    pub fn tape_over(&self, width: usize) -> Tape {
+        let mus: Vec<_> = self.predicates.iter().map(|p| p.mu.clone()).collect();
+        Tape::new(&mus, width)
+    }
 }
 
 /// Compiles every spec of a checked program.

@@ -55,17 +55,16 @@ impl<'a> StlObjective<'a> {
         horizon: usize,
     ) -> Result<StlObjective<'a>, PlanError> {
         check_state(spec, dynamics)?;
-        let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
-        let tape = Tape::new(&mus, spec.state.len());
-        let circuit = RobustnessCircuit::new(&formula, mus.len(), horizon + 1, MAX_CIRCUIT_NODES)
+        let tape = spec.tape();
+        let circuit = RobustnessCircuit::new(&formula, spec.predicates.len(), horizon + 1, MAX_CIRCUIT_NODES)
             .map_err(PlanError::objective)?;
         Ok(StlObjective {
             formula,
             tape,
-            preds: mus.len(),
+            preds: spec.predicates.len(),
             dynamics,
             smoothing,
-            history_mu: vec![Vec::new(); mus.len()],
+            history_mu: vec![Vec::new(); spec.predicates.len()],
             past: 0,
             circuit,
             horizon,

@@ -9,7 +9,6 @@ use super::plan::rounded;
 use super::trace::{for_each_row, for_each_row_backward};
 use super::{load_program, print_stdout, Reported};
 use crate::automaton::{CompiledSpec, StateId};
-use crate::logic::Tape;
 use crate::monitor::{robustness, Backward};
 use crate::operator::NamedOperator;
 use crate::semiring::SemiringName;
@@ -68,8 +67,7 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     let (mut q, mut next) = (operator.initial_weights(), vec![0.0; operator.num_states()]);
     let mut kept: Vec<Vec<f64>> = vec![Vec::new(); if keep { spec.predicates.len() } else { 0 }];
     let mut now = vec![0.0; spec.predicates.len()];
-    let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
-    let tape = Tape::new(&mus, spec.state.len());
+    let tape = spec.tape();
     let mut slots = vec![0.0; tape.slots()];
     let mut run: Vec<Option<u32>> = Vec::new();
     let mut state = Some(spec.automaton.initial());

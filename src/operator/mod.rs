@@ -95,8 +95,7 @@ impl<S: Semiring> MatrixOperator<S> {
     /// ```
     pub fn new(spec: &CompiledSpec, semiring: S, margin: f64) -> MatrixOperator<S> {
         let a = &spec.automaton;
-        let mus: Vec<_> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
-        let tape = Tape::new(&mus, spec.state.len());
+        let tape = spec.tape();
         let mut circuit = Circuit::default();
         let mut by_target: Vec<Vec<(StateId, GateId)>> = vec![Vec::new(); a.num_states()];
         let mut transitions = 0;

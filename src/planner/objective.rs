@@ -8,7 +8,7 @@ use std::cell::RefCell;
 use super::PlanError;
 use crate::automaton::{CompiledSpec, StateId};
 use crate::dynamics::{rollout, Adjoint, Dynamics};
-use crate::logic::{Expr, Tape};
+use crate::logic::Tape;
 use crate::operator::{FactoredRun, MatrixOperator, Workspace};
 use crate::semiring::Semiring;
 
@@ -72,11 +72,10 @@ pub struct Acceptance {
 impl Acceptance {
     /// For rollouts of rows of n components (the spec's state comes first in each).
     pub fn new(spec: &CompiledSpec, from: Option<StateId>, n: usize) -> Acceptance {
-        let mus: Vec<Expr> = spec.predicates.iter().map(|p| p.mu.clone()).collect();
         Acceptance {
             from,
             n,
-            tape: Tape::new(&mus, n),
+            tape: spec.tape_over(n),
             guards: FactoredRun::new(&spec.automaton),
             rows: RefCell::new(Vec::new()),
             values: RefCell::new(Vec::new()),
