@@ -160,14 +160,12 @@ impl Expr {
     }
 
     fn reads_state_in(&self, memo: &mut Memo<bool>) -> bool {
-        let mut r = |a: &Arc<Expr>| memo.once(a, |memo, e| e.reads_state_in(memo));
-        match self {
-            Expr::Const(_) => false,
-            Expr::Var(_) => true,
-            Expr::Neg(a) | Expr::Abs(a) | Expr::Sqrt(a) | Expr::Exp(a) | Expr::Sin(a) | Expr::Cos(a) => r(a),
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => r(a) || r(b),
-            Expr::Min(v) | Expr::Max(v) | Expr::Norm(v) => v.iter().any(|e| e.reads_state_in(memo)),
+        if let Expr::Var(_) = self {
+            return true;
         }
+        let mut reads = false;
+        self.for_each_operand(|o| reads = reads || memo.operand(o, |memo, e| e.reads_state_in(memo)));
+        reads
     }
 
     /// Nodes of the tree the expression stands for, every shared node counted as often
@@ -177,15 +175,25 @@ impl Expr {
     }
 
     fn tree_size_in(&self, memo: &mut Memo<u64>) -> u64 {
-        let mut n = |a: &Arc<Expr>| memo.once(a, |memo, e| e.tree_size_in(memo));
-        1u64.saturating_add(match self {
-            Expr::Const(_) | Expr::Var(_) => 0,
-            Expr::Neg(a) | Expr::Abs(a) | Expr::Sqrt(a) | Expr::Exp(a) | Expr::Sin(a) | Expr::Cos(a) => n(a),
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => n(a).saturating_add(n(b)),
-            Expr::Min(v) | Expr::Max(v) | Expr::Norm(v) => {
-                v.iter().fold(0, |acc, e| acc.saturating_add(e.tree_size_in(memo)))
+        let mut size = 1u64;
+        self.for_each_operand(|o| size = size.saturating_add(memo.operand(o, |memo, e| e.tree_size_in(memo))));
+        size
+    }
+
+    /// Hands each operand to `f`, left to right: what a walk that treats every operator
+    /// alike (sizes, sharing, state reads) needs instead of a match of its own.
+    pub fn for_each_operand<'a>(&'a self, mut f: impl FnMut(Operand<'a>)) {
+        match self {
+            Expr::Const(_) | Expr::Var(_) => {}
+            Expr::Neg(a) | Expr::Abs(a) | Expr::Sqrt(a) | Expr::Exp(a) | Expr::Sin(a) | Expr::Cos(a) => {
+                f(Operand::Shared(a))
             }
-        })
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
+                f(Operand::Shared(a));
+                f(Operand::Shared(b));
+            }
+            Expr::Min(v) | Expr::Max(v) | Expr::Norm(v) => v.iter().for_each(|e| f(Operand::Inline(e))),
+        }
     }
 
     /// Writes the expression with state components named by `names`.
@@ -302,7 +310,23 @@ pub struct Memo<T> {
     done: FxHashMap<usize, T>,
 }
 
+/// An operand of an expression node (`Expr::for_each_operand`).
+pub enum Operand<'a> {
+    /// Behind its own pointer, which other parents may hold too.
+    Shared(&'a Arc<Expr>),
+    /// An argument of `min`, `max` or `norm`, held in its parent's list.
+    Inline(&'a Expr),
+}
+
 impl<T: Clone> Memo<T> {
+    /// `walk(operand)`, computed once if the operand is a shared node.
+    pub fn operand(&mut self, o: Operand<'_>, walk: impl FnOnce(&mut Memo<T>, &Expr) -> T) -> T {
+        match o {
+            Operand::Shared(a) => self.once(a, walk),
+            Operand::Inline(e) => walk(self, e),
+        }
+    }
+
     /// A memo with nothing in it (no allocation until a shared node is met).
     pub fn new() -> Memo<T> {
         Memo { done: FxHashMap::default() }

@@ -10,7 +10,7 @@ mod formula;
 mod tape;
 
 pub use check::{check, CheckError, CheckOptions, FileChecker, DEFAULT_MAX_DEPTH, DEFAULT_MAX_EXPANDED};
-pub use expr::{ConstBits, Expr, Memo, DISPLAY_LIMIT};
+pub use expr::{ConstBits, Expr, Memo, Operand, DISPLAY_LIMIT};
 pub use formula::{Formula, Nnf, Window};
 pub use tape::{BatchAdjoint, Tape};
 

@@ -10,7 +10,7 @@ use rustc_hash::FxHashMap as HashMap;
 use std::sync::Arc;
 
 use super::record::{ExprTree, Operator};
-use crate::logic::Expr;
+use crate::logic::{Expr, Operand};
 
 /// Tree size (nodes) at or below which a repeated node is written out at each use:
 /// small repeats (`x` in `x in [a, b]`) read better inline, and cost little.
@@ -39,7 +39,7 @@ impl Census {
     /// The tree size of `e`, counting each node the first time it is reached.
     fn visit(&mut self, e: &Expr) -> u64 {
         let mut size = 1u64;
-        for_each_operand(e, &mut |operand| {
+        e.for_each_operand(|operand| {
             let n = match operand {
                 Operand::Shared(a) => self.reach(a),
                 Operand::Inline(e) => self.visit(e),
@@ -94,7 +94,7 @@ impl Writer {
             Expr::Norm(_) => Operator::Norm,
         };
         let mut operands = Vec::new();
-        for_each_operand(e, &mut |operand| {
+        e.for_each_operand(|operand| {
             operands.push(match operand {
                 Operand::Shared(a) => self.operand(a),
                 Operand::Inline(e) => self.tree(e),
@@ -117,27 +117,6 @@ impl Writer {
         self.shared.push(tree);
         self.entry.insert(address(a), k);
         ExprTree::Ref(k)
-    }
-}
-
-enum Operand<'a> {
-    /// An operand behind its own pointer, which other parents may hold too.
-    Shared(&'a Arc<Expr>),
-    /// An argument of `min`, `max` or `norm`, held in its parent's list.
-    Inline(&'a Expr),
-}
-
-fn for_each_operand<'a>(e: &'a Expr, f: &mut dyn FnMut(Operand<'a>)) {
-    match e {
-        Expr::Const(_) | Expr::Var(_) => {}
-        Expr::Neg(a) | Expr::Abs(a) | Expr::Sqrt(a) | Expr::Exp(a) | Expr::Sin(a) | Expr::Cos(a) => {
-            f(Operand::Shared(a))
-        }
-        Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) => {
-            f(Operand::Shared(a));
-            f(Operand::Shared(b));
-        }
-        Expr::Min(v) | Expr::Max(v) | Expr::Norm(v) => v.iter().for_each(|e| f(Operand::Inline(e))),
     }
 }
 
