@@ -9,7 +9,8 @@
 
 use std::collections::VecDeque;
 
-use crate::logic::{Nnf, Window};
+use crate::logic::{Memo, Nnf, Window};
+use std::sync::Arc;
 
 mod stream;
 pub use stream::Backward;
@@ -30,6 +31,12 @@ pub use stream::Backward;
 /// # Ok::<(), specc::Error>(())
 /// ```
 pub fn robustness(formula: &Nnf, mu: &[Vec<f64>], n: usize) -> Vec<f64> {
+    robustness_in(formula, mu, n, &mut Memo::new())
+}
+
+/// `robustness`, each shared node's signal computed once and kept while the walk lasts.
+fn robustness_in(formula: &Nnf, mu: &[Vec<f64>], n: usize, memo: &mut Memo<Arc<[f64]>>) -> Vec<f64> {
+    let mut rho = |g: &Arc<Nnf>| memo.once(g, |memo, g| Arc::from(robustness_in(g, mu, n, memo)));
     match formula {
         Nnf::True => vec![f64::INFINITY; n],
         Nnf::False => vec![f64::NEG_INFINITY; n],
@@ -38,8 +45,8 @@ pub fn robustness(formula: &Nnf, mu: &[Vec<f64>], n: usize) -> Vec<f64> {
             let conj = matches!(formula, Nnf::And(_));
             let mut acc = vec![if conj { f64::INFINITY } else { f64::NEG_INFINITY }; n];
             for p in parts {
-                let r = robustness(p, mu, n);
-                for (a, b) in acc.iter_mut().zip(r) {
+                let r = rho(p);
+                for (a, &b) in acc.iter_mut().zip(r.iter()) {
                     *a = if conj { a.min(b) } else { a.max(b) };
                 }
             }
@@ -47,17 +54,18 @@ pub fn robustness(formula: &Nnf, mu: &[Vec<f64>], n: usize) -> Vec<f64> {
         }
         Nnf::Next(a) | Nnf::WeakNext(a) => {
             let end = if matches!(formula, Nnf::Next(_)) { f64::NEG_INFINITY } else { f64::INFINITY };
-            let r = robustness(a, mu, n);
+            let r = rho(a);
             (0..n).map(|t| if t + 1 < n { r[t + 1] } else { end }).collect()
         }
         Nnf::Until(w, l, r) => {
-            let (lr, rr) = (robustness(l, mu, n), robustness(r, mu, n));
+            let (lr, rr) = (rho(l), rho(r));
             until(*w, &lr, &rr, **l == Nnf::True)
         }
         Nnf::Release(w, l, r) => {
-            let neg = |v: Vec<f64>| v.into_iter().map(|x| -x).collect::<Vec<f64>>();
-            let (lr, rr) = (neg(robustness(l, mu, n)), neg(robustness(r, mu, n)));
-            neg(until(*w, &lr, &rr, **l == Nnf::False))
+            let neg = |v: Arc<[f64]>| v.iter().map(|x| -x).collect::<Vec<f64>>();
+            let (lr, rr) = (neg(rho(l)), neg(rho(r)));
+            let u = until(*w, &lr, &rr, **l == Nnf::False);
+            u.into_iter().map(|x| -x).collect()
         }
     }
 }

@@ -114,12 +114,21 @@ fn with_scene(toml: String) -> Vec<(&'static str, String)> {
 
 // Blow-ups of the checker: every name expands to its definition.
 
+/// A pred used twice is one node, like a def: 30 lines are a DAG of 30 nodes (2^30 as a
+/// tree), which checking, the normal form, the construction and the monitor walk once.
+/// Before the sharing, this file aborted `check` at 15.7 GB; then E0403 refused it at
+/// p22 after 2.3 s and 0.86 GB.
 #[test]
-fn a_doubling_pred_chain_meets_the_expanded_size_limit() {
+fn a_doubling_pred_chain_is_shared_not_copied() {
     let text = "state x\npred p0 = x > 0\n".to_string()
         + &lines(29, |i| format!("pred p{} = p{i} & p{i}", i + 1))
         + "spec s = F p29\n";
-    case("pred_chain_30", &[("chain.spec", text)], &["check", "chain.spec"]);
+    let (dir, _) = case(
+        "pred_chain_30",
+        &[("chain.spec", text), ("trace.csv", "x\n-1\n2\n".into())],
+        &["monitor", "chain.spec", "--trace", "trace.csv"],
+    );
+    assert_eq!(run(&dir, &["compile", "chain.spec", "-o", "chain.json"]), "exit 0\n");
 }
 
 /// A def used twice is one node: the chain is a DAG of one node per line, which
@@ -151,8 +160,9 @@ fn a_long_linear_def_chain_meets_the_depth_limit() {
     case("def_chain_100000", &[("chain.spec", text)], &["compile", "chain.spec", "-o", "chain.json"]);
 }
 
+/// Shared, a chain of specs is linear in size, but deep: it meets the depth limit.
 #[test]
-fn a_long_spec_chain_meets_the_limit_in_linear_time() {
+fn a_long_spec_chain_meets_the_depth_limit() {
     let text = "state x\nspec s0 = F x > 0\n".to_string() + &lines(9_999, |i| format!("spec s{} = F s{i}", i + 1));
     case("spec_chain_10000", &[("chain.spec", text)], &["check", "chain.spec"]);
 }

@@ -12,7 +12,8 @@
 use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{fold_balanced, Dd, NodeId, NodeLimitExceeded};
-use crate::logic::{Nnf, Window};
+use crate::logic::{Memo, Nnf, Window};
+use std::sync::Arc;
 
 /// An obligation id; ids are only meaningful within their `Terms`.
 pub type TermId = u32;
@@ -124,34 +125,39 @@ impl Terms {
         id
     }
 
-    /// Interns a normal-form formula.
+    /// Interns a normal-form formula, each of its shared nodes once.
     pub fn add_nnf(&mut self, f: &Nnf) -> TermId {
+        self.add_nnf_in(f, &mut Memo::new())
+    }
+
+    fn add_nnf_in(&mut self, f: &Nnf, memo: &mut Memo<TermId>) -> TermId {
+        let mut add = |g: &Arc<Nnf>| memo.once(g, |memo, g| self.add_nnf_in(g, memo));
         match f {
             Nnf::True => TRUE,
             Nnf::False => FALSE,
             Nnf::Lit(i, pos) => self.lit(*i as u32, *pos),
             Nnf::And(v) => {
-                let parts = v.iter().map(|g| self.add_nnf(g)).collect();
+                let parts = v.iter().map(add).collect();
                 self.and(parts)
             }
             Nnf::Or(v) => {
-                let parts = v.iter().map(|g| self.add_nnf(g)).collect();
+                let parts = v.iter().map(add).collect();
                 self.or(parts)
             }
             Nnf::Next(a) => {
-                let a = self.add_nnf(a);
+                let a = add(a);
                 self.next(a)
             }
             Nnf::WeakNext(a) => {
-                let a = self.add_nnf(a);
+                let a = add(a);
                 self.weak_next(a)
             }
             Nnf::Until(w, l, r) => {
-                let (l, r) = (self.add_nnf(l), self.add_nnf(r));
+                let (l, r) = (add(l), add(r));
                 self.until(*w, l, r)
             }
             Nnf::Release(w, l, r) => {
-                let (l, r) = (self.add_nnf(l), self.add_nnf(r));
+                let (l, r) = (add(l), add(r));
                 self.release(*w, l, r)
             }
         }

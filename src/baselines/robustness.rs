@@ -10,7 +10,8 @@
 //! over-approximates max by at most tau ln k; the exact circuit takes the subgradient
 //! that sends each seed to the first maximising (minimising) operand.
 
-use crate::logic::{Nnf, Window};
+use crate::logic::{Memo, Nnf, Window};
+use std::sync::Arc;
 
 /// How max and min are taken.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,6 +41,9 @@ enum Node {
         len: u32,
     },
 }
+
+/// An operand's nodes at every step, shared by the parents that read them.
+type Row = Result<Arc<[u32]>, CircuitTooLarge>;
 
 /// Why a circuit was not built.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -102,7 +106,7 @@ impl RobustnessCircuit {
             children: Vec::new(),
             max_nodes,
         };
-        let row = b.row(formula, steps.max(1))?;
+        let row = b.row(formula, steps.max(1), &mut Memo::new())?;
         Ok(b.finish(row[0], preds, steps.max(1)))
     }
 
@@ -303,8 +307,14 @@ impl Builder {
         self.extremum(l.dual, ops)
     }
 
+    /// `row` of an operand, once per shared node: a node's row is its nodes, and
+    /// every parent reads them.
+    fn operand(&mut self, g: &Arc<Nnf>, n: usize, memo: &mut Memo<Row>) -> Row {
+        memo.once(g, |memo, g| self.row(g, n, memo).map(Arc::from))
+    }
+
     /// The node of rho(f, t) for every t < n.
-    fn row(&mut self, f: &Nnf, n: usize) -> Result<Vec<u32>, CircuitTooLarge> {
+    fn row(&mut self, f: &Nnf, n: usize, memo: &mut Memo<Row>) -> Result<Vec<u32>, CircuitTooLarge> {
         Ok(match f {
             Nnf::True => vec![TOP; n],
             Nnf::False => vec![BOTTOM; n],
@@ -312,7 +322,7 @@ impl Builder {
                 .map(|t| self.push(Node::Leaf { pred: *i as u32, t: t as u32, positive: *positive }))
                 .collect::<Result<_, _>>()?,
             Nnf::And(parts) | Nnf::Or(parts) => {
-                let rows = parts.iter().map(|p| self.row(p, n)).collect::<Result<Vec<_>, _>>()?;
+                let rows = parts.iter().map(|p| self.operand(p, n, memo)).collect::<Result<Vec<_>, _>>()?;
                 let is_max = matches!(f, Nnf::Or(_));
                 let mut ops = Vec::with_capacity(rows.len());
                 let mut out = Vec::with_capacity(n);
@@ -325,15 +335,15 @@ impl Builder {
             }
             Nnf::Next(a) | Nnf::WeakNext(a) => {
                 let end = if matches!(f, Nnf::Next(_)) { BOTTOM } else { TOP };
-                let r = self.row(a, n)?;
+                let r = self.operand(a, n, memo)?;
                 (0..n).map(|t| if t + 1 < n { r[t + 1] } else { end }).collect()
             }
             Nnf::Until(w, l, r) => {
-                let (lr, rr) = (self.row(l, n)?, self.row(r, n)?);
+                let (lr, rr) = (self.operand(l, n, memo)?, self.operand(r, n, memo)?);
                 self.until(Lattice { dual: false }, *w, &lr, &rr, **l == Nnf::True)?
             }
             Nnf::Release(w, l, r) => {
-                let (lr, rr) = (self.row(l, n)?, self.row(r, n)?);
+                let (lr, rr) = (self.operand(l, n, memo)?, self.operand(r, n, memo)?);
                 self.until(Lattice { dual: true }, *w, &lr, &rr, **l == Nnf::False)?
             }
         })
@@ -466,16 +476,16 @@ mod tests {
 
     #[test]
     fn windows_and_untils_match_the_monitor() {
-        let a = Box::new(Nnf::Lit(0, true));
-        let b = Box::new(Nnf::Lit(1, false));
+        let a = Arc::new(Nnf::Lit(0, true));
+        let b = Arc::new(Nnf::Lit(1, false));
         let formulas = [
-            Nnf::Until(Window::new(0, Some(3)), Box::new(Nnf::True), a.clone()),
-            Nnf::Release(Window::new(1, Some(4)), Box::new(Nnf::False), a.clone()),
+            Nnf::Until(Window::new(0, Some(3)), Arc::new(Nnf::True), a.clone()),
+            Nnf::Release(Window::new(1, Some(4)), Arc::new(Nnf::False), a.clone()),
             Nnf::Until(Window::new(2, None), b.clone(), a.clone()),
             Nnf::Until(Window::new(1, Some(3)), b.clone(), a.clone()),
             Nnf::Release(Window::new(0, None), b.clone(), a.clone()),
             Nnf::Release(Window::new(2, Some(5)), a.clone(), b.clone()),
-            Nnf::And(vec![Nnf::Next(a.clone()), Nnf::WeakNext(b.clone())]),
+            Nnf::And(vec![Arc::new(Nnf::Next(a.clone())), Arc::new(Nnf::WeakNext(b.clone()))]),
         ];
         let rows = vec![
             (0..9).map(|t| ((t * 7 % 5) as f64 - 2.0) * 0.3).collect::<Vec<f64>>(),
@@ -495,7 +505,7 @@ mod tests {
     #[test]
     fn the_exact_gradient_picks_the_binding_sample_and_lse_spreads_it() {
         // G[0,3] p0 at t = 0 binds at the minimum sample.
-        let f = Nnf::Release(Window::new(0, Some(3)), Box::new(Nnf::False), Box::new(Nnf::Lit(0, true)));
+        let f = Nnf::Release(Window::new(0, Some(3)), Arc::new(Nnf::False), Arc::new(Nnf::Lit(0, true)));
         let mu = vec![0.5, 0.2, 0.9, 0.4];
         let c = RobustnessCircuit::new(&f, 1, 4, 100).unwrap();
         let mut d = vec![0.0; 4];
@@ -510,8 +520,8 @@ mod tests {
     #[test]
     fn only_what_time_zero_needs_is_kept_and_size_is_bounded() {
         let f = Nnf::And(vec![
-            Nnf::Lit(0, true),
-            Nnf::Until(Window::new(0, None), Box::new(Nnf::True), Box::new(Nnf::Lit(1, true))),
+            Arc::new(Nnf::Lit(0, true)),
+            Arc::new(Nnf::Until(Window::new(0, None), Arc::new(Nnf::True), Arc::new(Nnf::Lit(1, true)))),
         ]);
         let c = RobustnessCircuit::new(&f, 2, 100, 1 << 20).unwrap();
         // p0 once, p1 at every step, the suffix chain, the conjunction.

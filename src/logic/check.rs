@@ -96,8 +96,8 @@ struct Symbol {
     /// Index into the table of its kind.
     index: usize,
     span: Span,
-    /// Nodes of its body with every pred and spec replaced by its definition (1 for a
-    /// state component, a param or a def, which is one shared node), saturating.
+    /// Nodes a use of it adds to what names it: 1, as every item is one shared node,
+    /// or `u64::MAX` once a limit refused it (so that what grows from it is skipped).
     expanded: u64,
     /// How deeply its body nests with every name replaced by its definition (1 for a
     /// state component or a param): what the recursive passes descend.
@@ -113,6 +113,10 @@ struct Atom {
     holds: String,
     fails: String,
 }
+
+/// A pred's or spec's formula, shared by every item that names it; `None` where
+/// lowering reported an error.
+type Lowered = Option<Arc<Formula<Atom>>>;
 
 /// A pred or spec named in an item's body, by its index among its kind.
 #[derive(Clone, Copy, Debug)]
@@ -131,9 +135,9 @@ struct Checker<'a> {
     defs: Vec<Option<Arc<Expr>>>,
     /// Every expression node built, so that each is built once.
     interner: share::Interner,
-    preds: Vec<Option<Formula<Atom>>>,
+    preds: Vec<Lowered>,
     pred_names: Vec<(String, Span)>,
-    specs: Vec<(String, Span, Option<Formula<Atom>>)>,
+    specs: Vec<(String, Span, Lowered)>,
     /// The preds and specs the item being lowered names, then each pred's and each
     /// spec's (parallel to `preds` and `specs`): what names a spec's predicates.
     uses: Vec<Use>,
@@ -244,10 +248,7 @@ impl<'a> Checker<'a> {
                 let lowered = if size.is_some() { self.real(body) } else { None };
                 let lowered = lowered.map(|e| self.interner.share(e));
                 let idx = self.defs.len();
-                // A use of a def is one shared node, however large the def: it adds one
-                // node to what uses it (and its depth to what nests it).
-                let shared = size.map(|s| size::Size { expanded: 1, ..s });
-                if self.declare_sized(name, Kind::Def, idx, shared) {
+                if self.declare_sized(name, Kind::Def, idx, size.map(size::Size::shared)) {
                     self.defs.push(lowered);
                 }
             }
@@ -256,7 +257,7 @@ impl<'a> Checker<'a> {
                 self.uses.clear();
                 let lowered = if size.is_some() { self.formula(body, false) } else { None };
                 let idx = self.preds.len();
-                if self.declare_sized(name, Kind::Pred, idx, size) {
+                if self.declare_sized(name, Kind::Pred, idx, size.map(size::Size::shared)) {
                     self.preds.push(lowered);
                     self.pred_names.push((name.text.clone(), name.span));
                     self.pred_uses.push(std::mem::take(&mut self.uses));
@@ -267,7 +268,7 @@ impl<'a> Checker<'a> {
                 self.uses.clear();
                 let lowered = if size.is_some() { self.formula(body, true) } else { None };
                 let idx = self.specs.len();
-                if self.declare_sized(name, Kind::Spec, idx, size) {
+                if self.declare_sized(name, Kind::Spec, idx, size.map(size::Size::shared)) {
                     self.specs.push((name.text.clone(), *span, lowered));
                     self.spec_uses.push(std::mem::take(&mut self.uses));
                 }
@@ -358,21 +359,22 @@ impl<'a> Checker<'a> {
         Atom { mu, span, holds: format!("{l} {holds} {r}"), fails: format!("{l} {fails} {r}") }
     }
 
-    /// Lowers a formula; `temporal` is false inside `pred` items.
-    fn formula(&mut self, e: &ast::Expr, temporal: bool) -> Option<Formula<Atom>> {
-        match &e.kind {
-            ExprKind::Bool(true) => Some(Formula::True),
-            ExprKind::Bool(false) => Some(Formula::False),
+    /// Lowers a formula; `temporal` is false inside `pred` items. A pred or spec it
+    /// names is shared, not copied.
+    fn formula(&mut self, e: &ast::Expr, temporal: bool) -> Lowered {
+        let f = match &e.kind {
+            ExprKind::Bool(true) => Formula::True,
+            ExprKind::Bool(false) => Formula::False,
             ExprKind::Name(n) => {
                 let sym = self.lookup(n, e.span)?;
                 match sym.kind {
                     Kind::Pred => {
                         self.uses.push(Use::Pred(sym.index));
-                        self.preds[sym.index].clone()
+                        return self.preds[sym.index].clone();
                     }
                     Kind::Spec if temporal => {
                         self.uses.push(Use::Spec(sym.index));
-                        self.specs[sym.index].2.clone()
+                        return self.specs[sym.index].2.clone();
                     }
                     Kind::Spec => {
                         self.error(
@@ -385,7 +387,7 @@ impl<'a> Checker<'a> {
                             .with_secondary(sym.span, "defined here as a spec")
                             .with_help("preds are about one state; make this item a `spec`"),
                         );
-                        None
+                        return None;
                     }
                     _ => {
                         self.error(
@@ -397,7 +399,7 @@ impl<'a> Checker<'a> {
                             )
                             .with_help(format!("compare it, for example `{n} >= 0`")),
                         );
-                        None
+                        return None;
                     }
                 }
             }
@@ -418,7 +420,7 @@ impl<'a> Checker<'a> {
                 let (la, lb) = (la?, lb?);
                 let (la, lb) = (self.interner.share(la), self.interner.share(lb));
                 let mu = if ge { Expr::Sub(la, lb) } else { Expr::Sub(lb, la) };
-                Some(Formula::Atom(self.atom(mu, e.span, a.span, ge, b.span)))
+                Formula::Atom(self.atom(mu, e.span, a.span, ge, b.span))
             }
             ExprKind::In(x, lo, hi) => {
                 let (lx, llo, lhi) = (self.real(x), self.real(lo), self.real(hi));
@@ -440,49 +442,52 @@ impl<'a> Checker<'a> {
                 let (lx, llo, lhi) = (self.interner.share(lx), self.interner.share(llo), self.interner.share(lhi));
                 let above = self.atom(Expr::Sub(lx.clone(), llo), e.span, x.span, true, lo.span);
                 let below = self.atom(Expr::Sub(lhi, lx), e.span, x.span, false, hi.span);
-                Some(Formula::And(vec![Formula::Atom(above), Formula::Atom(below)]))
+                Formula::And(vec![Arc::new(Formula::Atom(above)), Arc::new(Formula::Atom(below))])
             }
-            ExprKind::Not(a) => Some(Formula::Not(Box::new(self.formula(a, temporal)?))),
+            ExprKind::Not(a) => Formula::Not(self.formula(a, temporal)?),
             ExprKind::And(v) | ExprKind::Or(v) => {
-                let parts: Vec<Option<Formula<Atom>>> = v.iter().map(|p| self.formula(p, temporal)).collect();
-                let parts: Vec<Formula<Atom>> = parts.into_iter().collect::<Option<_>>()?;
-                Some(if matches!(e.kind, ExprKind::And(_)) { Formula::And(parts) } else { Formula::Or(parts) })
+                let parts: Vec<Option<Arc<Formula<Atom>>>> = v.iter().map(|p| self.formula(p, temporal)).collect();
+                let parts: Vec<Arc<Formula<Atom>>> = parts.into_iter().collect::<Option<_>>()?;
+                if matches!(e.kind, ExprKind::And(_)) {
+                    Formula::And(parts)
+                } else {
+                    Formula::Or(parts)
+                }
             }
             ExprKind::Implies(a, b) | ExprKind::Iff(a, b) => {
                 let (fa, fb) = (self.formula(a, temporal), self.formula(b, temporal));
-                let (fa, fb) = (Box::new(fa?), Box::new(fb?));
-                Some(if matches!(e.kind, ExprKind::Implies(..)) {
+                let (fa, fb) = (fa?, fb?);
+                if matches!(e.kind, ExprKind::Implies(..)) {
                     Formula::Implies(fa, fb)
                 } else {
                     Formula::Iff(fa, fb)
-                })
+                }
             }
             ExprKind::Prefix(p, a) => {
                 if !temporal {
                     return self.no_temporal(e.span);
                 }
                 let inner = self.formula(a, temporal);
-                let op_span = Span { start: e.span.start, end: a.span.start.max(e.span.start) };
-                let f = match p {
-                    TemporalPrefix::Next => return Some(Formula::Next(Box::new(inner?))),
-                    TemporalPrefix::WeakNext => return Some(Formula::WeakNext(Box::new(inner?))),
+                match p {
+                    TemporalPrefix::Next => Formula::Next(inner?),
+                    TemporalPrefix::WeakNext => Formula::WeakNext(inner?),
                     TemporalPrefix::NextN(n) => {
                         let n = self.bound(n, false);
                         let (n, inner) = (n?, inner?);
                         let n = n.expect("bound() refuses inf here");
-                        return Some(match n {
-                            0 => inner,
-                            1 => Formula::Next(Box::new(inner)),
-                            _ => Formula::Eventually(Window::new(n, Some(n)), Box::new(inner)),
-                        });
+                        match n {
+                            0 => return Some(inner),
+                            1 => Formula::Next(inner),
+                            _ => Formula::Eventually(Window::new(n, Some(n)), inner),
+                        }
                     }
                     TemporalPrefix::Eventually(b) => {
                         let w = self.window(b.as_ref(), true);
-                        Formula::Eventually(w?, Box::new(inner?))
+                        Formula::Eventually(w?, inner?)
                     }
                     TemporalPrefix::Always(b) => {
                         let w = self.window(b.as_ref(), true);
-                        Formula::Always(w?, Box::new(inner?))
+                        Formula::Always(w?, inner?)
                     }
                     TemporalPrefix::StrongAlways(b) => {
                         if matches!(b.hi.value, BoundValue::Inf) {
@@ -496,11 +501,9 @@ impl<'a> Checker<'a> {
                         }
                         let w = self.window(Some(b), false);
                         let (w, inner) = (w?, inner?);
-                        Formula::StrongAlways(w.lo, w.hi.expect("inf refused above"), Box::new(inner))
+                        Formula::StrongAlways(w.lo, w.hi.expect("inf refused above"), inner)
                     }
-                };
-                let _ = op_span;
-                Some(f)
+                }
             }
             ExprKind::Binary(op, a, b) => {
                 if !temporal {
@@ -523,13 +526,13 @@ impl<'a> Checker<'a> {
                     }
                 }
                 let w = self.window(bounds.as_ref(), true);
-                let (w, fa, fb) = (w?, Box::new(fa?), Box::new(fb?));
-                Some(match op {
+                let (w, fa, fb) = (w?, fa?, fb?);
+                match op {
                     TemporalBinary::Until(_) => Formula::Until(w, fa, fb),
                     TemporalBinary::Release(_) => Formula::Release(w, fa, fb),
                     TemporalBinary::WeakUntil(_) => Formula::WeakUntil(fa, fb),
                     TemporalBinary::StrongRelease(_) => Formula::StrongRelease(fa, fb),
-                })
+                }
             }
             _ => {
                 self.error(
@@ -541,12 +544,13 @@ impl<'a> Checker<'a> {
                     )
                     .with_help("compare it with something, for example `... >= 0`"),
                 );
-                None
+                return None;
             }
-        }
+        };
+        Some(Arc::new(f))
     }
 
-    fn no_temporal(&mut self, span: Span) -> Option<Formula<Atom>> {
+    fn no_temporal(&mut self, span: Span) -> Lowered {
         self.error(
             Diagnostic::new("E0211", "a temporal operator inside a `pred` or `def`", span, "temporal formula here")
                 .with_help("preds are about one state; put temporal operators in a `spec`"),

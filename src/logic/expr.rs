@@ -301,13 +301,14 @@ fn write_expr(f: &mut dyn fmt::Write, e: &Expr, names: &[String], min: u8) -> fm
     Ok(())
 }
 
-/// What a walk over an expression found at each node that has more than one owner,
-/// so that the walk visits every node once however many parents share it: checking
-/// makes a `def` used twice one node, and a chain of defs that each use the one before
-/// twice would otherwise cost 2^n. A node with one owner is reached through one parent
-/// only, so it needs no entry, and a tree is walked without a lookup.
+/// What a walk over an expression or a formula found at each node that has more than
+/// one owner, so that the walk visits every node once however many parents share it:
+/// checking makes a `def` (or a `pred`, or a `spec`) used twice one node, and a chain
+/// of them that each use the one before twice would otherwise cost 2^n. A node with
+/// one owner is reached through one parent only, so it needs no entry, and a tree is
+/// walked without a lookup.
 pub struct Memo<T> {
-    done: FxHashMap<usize, T>,
+    done: FxHashMap<(usize, bool), T>,
 }
 
 /// An operand of an expression node (`Expr::for_each_operand`).
@@ -332,12 +333,25 @@ impl<T: Clone> Memo<T> {
         Memo { done: FxHashMap::default() }
     }
 
-    /// `walk(node)` for the node `a` points to, computed once if `a` is shared.
-    pub fn once(&mut self, a: &Arc<Expr>, walk: impl FnOnce(&mut Memo<T>, &Expr) -> T) -> T {
+    /// `walk(node)` for the node `a` points to, computed once if `a` is shared. Any
+    /// node type will do (expressions, formulas): the key is the node's address, and
+    /// every node a memo sees outlives the walk.
+    pub fn once<'a, N>(&mut self, a: &'a Arc<N>, walk: impl FnOnce(&mut Memo<T>, &'a N) -> T) -> T {
+        self.once_under(a, true, walk)
+    }
+
+    /// `once` for walks that meet a node under either polarity (negation normal form,
+    /// where `<->` needs an operand and its negation): one entry per node and polarity.
+    pub fn once_under<'a, N>(
+        &mut self,
+        a: &'a Arc<N>,
+        positive: bool,
+        walk: impl FnOnce(&mut Memo<T>, &'a N) -> T,
+    ) -> T {
         if Arc::strong_count(a) == 1 {
             return walk(self, a);
         }
-        let key = Arc::as_ptr(a) as usize;
+        let key = (Arc::as_ptr(a) as *const u8 as usize, positive);
         if let Some(v) = self.done.get(&key) {
             return v.clone();
         }

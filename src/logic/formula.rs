@@ -2,9 +2,12 @@
 //! step counts, `X[n]` rewritten, every atom a numbered predicate. `Formula` keeps the
 //! user's operators (for printing and explanation); `Nnf` is the normal form the
 //! compiler and the monitor consume: negations on literals only, every derived
-//! operator expanded, every bound explicit.
+//! operator expanded, every bound explicit. Both are DAGs: a name used twice is one
+//! node.
 
+use super::Memo;
 use std::fmt;
+use std::sync::Arc;
 
 /// A time window `[lo, hi]` in steps; `hi == None` is `inf`.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -57,8 +60,10 @@ impl fmt::Display for Window {
 }
 
 /// A checked temporal formula over atoms of type `A` (predicate numbers once a spec
-/// is lowered).
-#[derive(Clone, Debug, PartialEq)]
+/// is lowered). Operands are shared (`Arc`): a `pred` or `spec` named twice is one node
+/// with two parents, so a formula is a DAG whose expanded tree may be exponentially
+/// larger, and every walk below visits a shared node once (`Memo`).
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Formula<A> {
     /// `true`.
     True,
@@ -67,100 +72,100 @@ pub enum Formula<A> {
     /// A predicate.
     Atom(A),
     /// `!f`.
-    Not(Box<Formula<A>>),
+    Not(Arc<Formula<A>>),
     /// `a & b & ...`.
-    And(Vec<Formula<A>>),
+    And(Vec<Arc<Formula<A>>>),
     /// `a | b | ...`.
-    Or(Vec<Formula<A>>),
+    Or(Vec<Arc<Formula<A>>>),
     /// `a -> b`.
-    Implies(Box<Formula<A>>, Box<Formula<A>>),
+    Implies(Arc<Formula<A>>, Arc<Formula<A>>),
     /// `a <-> b`.
-    Iff(Box<Formula<A>>, Box<Formula<A>>),
+    Iff(Arc<Formula<A>>, Arc<Formula<A>>),
     /// `X f` (strong: there is a next step).
-    Next(Box<Formula<A>>),
+    Next(Arc<Formula<A>>),
     /// `WX f` (weak: true at the last step).
-    WeakNext(Box<Formula<A>>),
+    WeakNext(Arc<Formula<A>>),
     /// `F[lo,hi] f`.
-    Eventually(Window, Box<Formula<A>>),
+    Eventually(Window, Arc<Formula<A>>),
     /// `G[lo,hi] f`.
-    Always(Window, Box<Formula<A>>),
+    Always(Window, Arc<Formula<A>>),
     /// `G![lo,hi]`: the window must fit in the trace.
-    StrongAlways(u32, u32, Box<Formula<A>>),
+    StrongAlways(u32, u32, Arc<Formula<A>>),
     /// `a U[lo,hi] b`.
-    Until(Window, Box<Formula<A>>, Box<Formula<A>>),
+    Until(Window, Arc<Formula<A>>, Arc<Formula<A>>),
     /// `a R[lo,hi] b`.
-    Release(Window, Box<Formula<A>>, Box<Formula<A>>),
+    Release(Window, Arc<Formula<A>>, Arc<Formula<A>>),
     /// `a W b`: `(a U b) | G a`.
-    WeakUntil(Box<Formula<A>>, Box<Formula<A>>),
+    WeakUntil(Arc<Formula<A>>, Arc<Formula<A>>),
     /// `a M b`: `b U (a & b)`.
-    StrongRelease(Box<Formula<A>>, Box<Formula<A>>),
+    StrongRelease(Arc<Formula<A>>, Arc<Formula<A>>),
 }
 
 impl<A> Formula<A> {
-    /// Moves the atoms out, left to right, into `out`, dropping the structure.
-    pub fn into_atoms(self, out: &mut Vec<A>) {
+    /// Calls `f` on each operand, left to right.
+    pub fn for_each_operand<'a>(&'a self, mut f: impl FnMut(&'a Arc<Formula<A>>)) {
         use Formula::*;
         match self {
-            True | False => {}
-            Atom(a) => out.push(a),
-            Not(a) | Next(a) | WeakNext(a) | Eventually(_, a) | Always(_, a) | StrongAlways(_, _, a) => {
-                a.into_atoms(out)
-            }
-            And(v) | Or(v) => v.into_iter().for_each(|g| g.into_atoms(out)),
+            True | False | Atom(_) => {}
+            Not(a) | Next(a) | WeakNext(a) | Eventually(_, a) | Always(_, a) | StrongAlways(_, _, a) => f(a),
+            And(v) | Or(v) => v.iter().for_each(f),
             Implies(a, b) | Iff(a, b) | Until(_, a, b) | Release(_, a, b) | WeakUntil(a, b) | StrongRelease(a, b) => {
-                a.into_atoms(out);
-                b.into_atoms(out);
+                f(a);
+                f(b)
             }
         }
     }
 
-    /// Rewrites every atom, keeping the structure; `f` sees atoms left to right.
-    pub fn map_atoms<B>(self, f: &mut dyn FnMut(A) -> B) -> Formula<B> {
+    /// The atoms, left to right, those of a shared node once (where it is first met).
+    pub fn atoms(&self) -> Vec<&A> {
+        let mut out = Vec::new();
+        self.atoms_into(&mut out, &mut Memo::new());
+        out
+    }
+
+    fn atoms_into<'a>(&'a self, out: &mut Vec<&'a A>, seen: &mut Memo<()>) {
+        if let Formula::Atom(a) = self {
+            out.push(a);
+        }
+        self.for_each_operand(|g| seen.once(g, |seen, g| g.atoms_into(out, seen)));
+    }
+
+    /// The same formula with every atom rewritten; `f` sees atoms left to right, those
+    /// of a shared node once, and the result shares what this formula shares.
+    pub fn map_atoms<B>(&self, f: &mut dyn FnMut(&A) -> B) -> Formula<B> {
+        self.map_in(f, &mut Memo::new())
+    }
+
+    fn map_in<B>(&self, f: &mut dyn FnMut(&A) -> B, memo: &mut Memo<Arc<Formula<B>>>) -> Formula<B> {
         use Formula::*;
-        let bx = |g: Box<Formula<A>>, f: &mut dyn FnMut(A) -> B| Box::new(g.map_atoms(f));
+        let mut m = |g: &Arc<Formula<A>>| memo.once(g, |memo, g| Arc::new(g.map_in(f, memo)));
         match self {
             True => True,
             False => False,
             Atom(a) => Atom(f(a)),
-            Not(a) => Not(bx(a, f)),
-            And(v) => And(v.into_iter().map(|g| g.map_atoms(f)).collect()),
-            Or(v) => Or(v.into_iter().map(|g| g.map_atoms(f)).collect()),
-            Implies(a, b) => {
-                let a = bx(a, f);
-                Implies(a, bx(b, f))
-            }
-            Iff(a, b) => {
-                let a = bx(a, f);
-                Iff(a, bx(b, f))
-            }
-            Next(a) => Next(bx(a, f)),
-            WeakNext(a) => WeakNext(bx(a, f)),
-            Eventually(w, a) => Eventually(w, bx(a, f)),
-            Always(w, a) => Always(w, bx(a, f)),
-            StrongAlways(l, h, a) => StrongAlways(l, h, bx(a, f)),
-            Until(w, a, b) => {
-                let a = bx(a, f);
-                Until(w, a, bx(b, f))
-            }
-            Release(w, a, b) => {
-                let a = bx(a, f);
-                Release(w, a, bx(b, f))
-            }
-            WeakUntil(a, b) => {
-                let a = bx(a, f);
-                WeakUntil(a, bx(b, f))
-            }
-            StrongRelease(a, b) => {
-                let a = bx(a, f);
-                StrongRelease(a, bx(b, f))
-            }
+            Not(a) => Not(m(a)),
+            And(v) => And(v.iter().map(m).collect()),
+            Or(v) => Or(v.iter().map(m).collect()),
+            Implies(a, b) => Implies(m(a), m(b)),
+            Iff(a, b) => Iff(m(a), m(b)),
+            Next(a) => Next(m(a)),
+            WeakNext(a) => WeakNext(m(a)),
+            Eventually(w, a) => Eventually(*w, m(a)),
+            Always(w, a) => Always(*w, m(a)),
+            StrongAlways(l, h, a) => StrongAlways(*l, *h, m(a)),
+            Until(w, a, b) => Until(*w, m(a), m(b)),
+            Release(w, a, b) => Release(*w, m(a), m(b)),
+            WeakUntil(a, b) => WeakUntil(m(a), m(b)),
+            StrongRelease(a, b) => StrongRelease(m(a), m(b)),
         }
     }
 }
 
 /// Negation normal form over predicate numbers: the compiler's and the monitor's input.
-/// `F[a,b] p` is `true U[a,b] p` and `G[a,b] p` is `false R[a,b] p`.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+/// `F[a,b] p` is `true U[a,b] p` and `G[a,b] p` is `false R[a,b] p`. Operands are
+/// shared as in `Formula`: what a walk computes for a node it should compute once
+/// (`Memo`), or a formula built by doubling costs the size of its tree.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Nnf {
     /// `true`.
     True,
@@ -169,52 +174,71 @@ pub enum Nnf {
     /// `p_i` when the flag is true, `!p_i` when false.
     Lit(usize, bool),
     /// Conjunction.
-    And(Vec<Nnf>),
+    And(Vec<Arc<Nnf>>),
     /// Disjunction.
-    Or(Vec<Nnf>),
+    Or(Vec<Arc<Nnf>>),
     /// Strong next.
-    Next(Box<Nnf>),
+    Next(Arc<Nnf>),
     /// Weak next.
-    WeakNext(Box<Nnf>),
+    WeakNext(Arc<Nnf>),
     /// `a U[lo,hi] b`.
-    Until(Window, Box<Nnf>, Box<Nnf>),
+    Until(Window, Arc<Nnf>, Arc<Nnf>),
     /// `a R[lo,hi] b`, the dual of `U`.
-    Release(Window, Box<Nnf>, Box<Nnf>),
+    Release(Window, Arc<Nnf>, Arc<Nnf>),
 }
 
-impl Formula<usize> {
-    /// The negation normal form of this formula (spec-language.md, "Meaning").
-    pub fn to_nnf(&self) -> Nnf {
-        nnf(self, true)
+impl Nnf {
+    /// Calls `f` on each operand, left to right.
+    pub fn for_each_operand<'a>(&'a self, f: impl FnMut(&'a Arc<Nnf>)) {
+        match self {
+            Nnf::True | Nnf::False | Nnf::Lit(..) => {}
+            Nnf::And(v) | Nnf::Or(v) => v.iter().for_each(f),
+            Nnf::Next(a) | Nnf::WeakNext(a) => std::iter::once(a).for_each(f),
+            Nnf::Until(_, a, b) | Nnf::Release(_, a, b) => [a, b].into_iter().for_each(f),
+        }
+    }
+
+    /// Nodes of the formula's tree, every shared node counted once per parent,
+    /// saturating: what a walk that does not memoise would visit.
+    pub fn tree_size(&self) -> u64 {
+        self.tree_size_in(&mut Memo::new())
+    }
+
+    fn tree_size_in(&self, memo: &mut Memo<u64>) -> u64 {
+        let mut n = 1u64;
+        self.for_each_operand(|g| n = n.saturating_add(memo.once(g, |memo, g| g.tree_size_in(memo))));
+        n
     }
 }
 
-fn b(n: Nnf) -> Box<Nnf> {
-    Box::new(n)
+impl Formula<usize> {
+    /// The negation normal form of this formula (spec-language.md, "Meaning"). A node
+    /// shared here is converted once under each polarity, and shared in the result.
+    pub fn to_nnf(&self) -> Nnf {
+        nnf(self, true, &mut Memo::new())
+    }
 }
 
-fn nnf(f: &Formula<usize>, positive: bool) -> Nnf {
+/// `f` under the polarity, as an operand: computed once per shared node and polarity.
+fn sub(f: &Arc<Formula<usize>>, positive: bool, done: &mut Memo<Arc<Nnf>>) -> Arc<Nnf> {
+    done.once_under(f, positive, |done, g| Arc::new(nnf(g, positive, done)))
+}
+
+fn nnf(f: &Formula<usize>, positive: bool, done: &mut Memo<Arc<Nnf>>) -> Nnf {
     use Formula as F;
     let pos = positive;
     match f {
-        F::True => {
-            if pos {
+        F::True | F::False => {
+            if matches!(f, F::True) == pos {
                 Nnf::True
             } else {
                 Nnf::False
-            }
-        }
-        F::False => {
-            if pos {
-                Nnf::False
-            } else {
-                Nnf::True
             }
         }
         F::Atom(i) => Nnf::Lit(*i, pos),
-        F::Not(a) => nnf(a, !pos),
+        F::Not(a) => Arc::unwrap_or_clone(sub(a, !pos, done)),
         F::And(v) | F::Or(v) => {
-            let parts = v.iter().map(|g| nnf(g, pos)).collect();
+            let parts = v.iter().map(|g| sub(g, pos, done)).collect();
             if matches!(f, F::And(_)) == pos {
                 Nnf::And(parts)
             } else {
@@ -223,7 +247,7 @@ fn nnf(f: &Formula<usize>, positive: bool) -> Nnf {
         }
         F::Implies(a, c) => {
             // a -> c = !a | c
-            let parts = vec![nnf(a, !pos), nnf(c, pos)];
+            let parts = vec![sub(a, !pos, done), sub(c, pos, done)];
             if pos {
                 Nnf::Or(parts)
             } else {
@@ -232,51 +256,53 @@ fn nnf(f: &Formula<usize>, positive: bool) -> Nnf {
         }
         F::Iff(a, c) => {
             // (a -> c) & (c -> a)
-            let fwd = F::Implies(a.clone(), c.clone());
-            let back = F::Implies(c.clone(), a.clone());
-            nnf(&F::And(vec![fwd, back]), pos)
+            let fwd = Arc::new(F::Implies(a.clone(), c.clone()));
+            let back = Arc::new(F::Implies(c.clone(), a.clone()));
+            nnf(&F::And(vec![fwd, back]), pos, done)
         }
-        F::Next(a) => {
-            if pos {
-                Nnf::Next(b(nnf(a, true)))
+        F::Next(a) | F::WeakNext(a) => {
+            let inner = sub(a, pos, done);
+            // The negation of a strong next is the weak next of the negation.
+            if matches!(f, F::Next(_)) == pos {
+                Nnf::Next(inner)
             } else {
-                Nnf::WeakNext(b(nnf(a, false)))
+                Nnf::WeakNext(inner)
             }
         }
-        F::WeakNext(a) => {
-            if pos {
-                Nnf::WeakNext(b(nnf(a, true)))
-            } else {
-                Nnf::Next(b(nnf(a, false)))
-            }
-        }
-        F::Eventually(w, a) => temporal(*w, true, &F::True, a, pos),
-        F::Always(w, a) => temporal(*w, false, &F::False, a, pos),
+        F::Eventually(w, a) => temporal(*w, true, &Arc::new(F::True), a, pos, done),
+        F::Always(w, a) => temporal(*w, false, &Arc::new(F::False), a, pos, done),
         F::StrongAlways(lo, hi, a) => {
-            let g = F::Always(Window::new(*lo, Some(*hi)), a.clone());
-            let fits = F::Eventually(Window::new(*hi, Some(*hi)), Box::new(F::True));
-            nnf(&F::And(vec![g, fits]), pos)
+            let g = Arc::new(F::Always(Window::new(*lo, Some(*hi)), a.clone()));
+            let fits = Arc::new(F::Eventually(Window::new(*hi, Some(*hi)), Arc::new(F::True)));
+            nnf(&F::And(vec![g, fits]), pos, done)
         }
-        F::Until(w, a, c) => temporal(*w, true, a, c, pos),
-        F::Release(w, a, c) => temporal(*w, false, a, c, pos),
+        F::Until(w, a, c) => temporal(*w, true, a, c, pos, done),
+        F::Release(w, a, c) => temporal(*w, false, a, c, pos, done),
         F::WeakUntil(a, c) => {
             // (a U c) | G a
-            let u = F::Until(Window::ALL, a.clone(), c.clone());
-            let g = F::Always(Window::ALL, a.clone());
-            nnf(&F::Or(vec![u, g]), pos)
+            let u = Arc::new(F::Until(Window::ALL, a.clone(), c.clone()));
+            let g = Arc::new(F::Always(Window::ALL, a.clone()));
+            nnf(&F::Or(vec![u, g]), pos, done)
         }
         F::StrongRelease(a, c) => {
             // c U (a & c)
-            let both = F::And(vec![(**a).clone(), (**c).clone()]);
-            nnf(&F::Until(Window::ALL, c.clone(), Box::new(both)), pos)
+            let both = Arc::new(F::And(vec![a.clone(), c.clone()]));
+            nnf(&F::Until(Window::ALL, c.clone(), both), pos, done)
         }
     }
 }
 
-/// `l U[w] r` (until = true) or `l R[w] r`, under the given polarity: a negated until
-/// is the release of the negations, and the other way round.
-fn temporal(w: Window, until: bool, l: &Formula<usize>, r: &Formula<usize>, pos: bool) -> Nnf {
-    let (lhs, rhs) = (b(nnf(l, pos)), b(nnf(r, pos)));
+/// `l U[w] r` (until = true) or `l R[w] r`, under the given polarity: a negated
+/// until is the release of the negations, and the other way round.
+fn temporal(
+    w: Window,
+    until: bool,
+    l: &Arc<Formula<usize>>,
+    r: &Arc<Formula<usize>>,
+    pos: bool,
+    done: &mut Memo<Arc<Nnf>>,
+) -> Nnf {
+    let (lhs, rhs) = (sub(l, pos, done), sub(r, pos, done));
     if until == pos {
         Nnf::Until(w, lhs, rhs)
     } else {
@@ -300,10 +326,42 @@ mod tests {
 
     #[test]
     fn negation_dualises_temporal_operators() {
-        let f: Formula<usize> =
-            Formula::Not(Box::new(Formula::Eventually(Window::new(1, Some(2)), Box::new(Formula::Atom(0)))));
-        assert_eq!(f.to_nnf(), Nnf::Release(Window::new(1, Some(2)), b(Nnf::False), b(Nnf::Lit(0, false))));
-        let x: Formula<usize> = Formula::Not(Box::new(Formula::Next(Box::new(Formula::Atom(3)))));
-        assert_eq!(x.to_nnf(), Nnf::WeakNext(b(Nnf::Lit(3, false))));
+        let b = Arc::new;
+        let f: Formula<usize> = Formula::Not(b(Formula::Eventually(Window::new(1, Some(2)), b(Formula::Atom(0)))));
+        let want = Nnf::Release(Window::new(1, Some(2)), Arc::new(Nnf::False), Arc::new(Nnf::Lit(0, false)));
+        assert_eq!(f.to_nnf(), want);
+        let x: Formula<usize> = Formula::Not(b(Formula::Next(b(Formula::Atom(3)))));
+        assert_eq!(x.to_nnf(), Nnf::WeakNext(Arc::new(Nnf::Lit(3, false))));
+    }
+
+    /// `p_i = p_(i-1) <-> X p_(i-1)` for `n` levels over `p_0 = atom 0`: each level one
+    /// node used twice, and `<->` needs each operand under both polarities.
+    fn doubling(n: usize) -> Formula<usize> {
+        let mut f = Arc::new(Formula::Atom(0));
+        for _ in 0..n {
+            f = Arc::new(Formula::Iff(f.clone(), Arc::new(Formula::Next(f.clone()))));
+        }
+        Arc::unwrap_or_clone(f)
+    }
+
+    #[test]
+    fn a_shared_formula_is_walked_once_per_node_and_stays_shared() {
+        // 2^200 paths from the root: a walk per path would never end.
+        let f = doubling(200);
+        assert_eq!(f.atoms(), vec![&0]);
+        let renamed = f.map_atoms(&mut |a| a + 1);
+        assert_eq!(renamed.atoms(), vec![&1]);
+        let nnf = f.to_nnf();
+        assert_eq!(nnf.tree_size(), u64::MAX);
+        // One level: (!p | X p) & (!X p | p), negations pushed to the literals.
+        let lit = |pos| Arc::new(Nnf::Lit(0, pos));
+        let or = |a: Arc<Nnf>, b: Arc<Nnf>| Arc::new(Nnf::Or(vec![a, b]));
+        let one = Nnf::And(vec![
+            or(lit(false), Arc::new(Nnf::Next(lit(true)))),
+            or(Arc::new(Nnf::WeakNext(lit(false))), lit(true)),
+        ]);
+        assert_eq!(doubling(1).to_nnf(), one);
+        // Five nodes a level, and four uses of the level below: 5 + 4 * 9.
+        assert_eq!((one.tree_size(), doubling(2).to_nnf().tree_size()), (9, 41));
     }
 }

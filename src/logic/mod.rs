@@ -2,7 +2,8 @@
 //! namespace, definition before use), assigns every node its type (real-valued or
 //! formula), refuses what the language forbids with precise diagnostics, and lowers
 //! each `spec` to a `Formula` over numbered predicates `mu_i(x) >= 0`, every name
-//! expanded. `Formula::to_nnf` gives the normal form the compiler consumes.
+//! expanded (shared, not copied). `Formula::to_nnf` gives the normal form the
+//! compiler consumes.
 
 mod check;
 mod expr;

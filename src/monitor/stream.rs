@@ -6,7 +6,8 @@
 
 use std::collections::VecDeque;
 
-use crate::logic::{Nnf, Window};
+use crate::logic::{Memo, Nnf, Window};
+use std::sync::Arc;
 
 /// The robustness of a formula, fed the predicates' values one step at a time from the
 /// last step to the first.
@@ -79,7 +80,7 @@ impl Backward {
     /// The evaluator of `formula`, before any step.
     pub fn new(formula: &Nnf) -> Backward {
         let mut nodes = Vec::new();
-        flatten(formula, &mut nodes);
+        flatten(formula, &mut nodes, &mut Memo::new());
         let values = vec![0.0; nodes.len()];
         Backward { nodes, values, fed: 0 }
     }
@@ -201,23 +202,23 @@ impl Until {
     }
 }
 
-/// Pushes the nodes of `f`, children first, and returns the index of its root.
-fn flatten(f: &Nnf, nodes: &mut Vec<Node>) -> usize {
+/// Pushes the nodes of `f`, children first, and returns the index of its root. A
+/// shared node is pushed once, where it is first met, and every parent reads it there.
+fn flatten(f: &Nnf, nodes: &mut Vec<Node>, memo: &mut Memo<usize>) -> usize {
+    let mut sub = |g: &Arc<Nnf>| memo.once(g, |memo, g| flatten(g, nodes, memo));
     let node = match f {
         Nnf::True => Node::Constant(f64::INFINITY),
         Nnf::False => Node::Constant(f64::NEG_INFINITY),
         Nnf::Lit(i, positive) => Node::Literal(*i, *positive),
-        Nnf::And(parts) => Node::And(parts.iter().map(|p| flatten(p, nodes)).collect()),
-        Nnf::Or(parts) => Node::Or(parts.iter().map(|p| flatten(p, nodes)).collect()),
-        Nnf::Next(a) | Nnf::WeakNext(a) => {
-            Node::Next { child: flatten(a, nodes), strong: matches!(f, Nnf::Next(_)), later: None }
-        }
+        Nnf::And(parts) => Node::And(parts.iter().map(sub).collect()),
+        Nnf::Or(parts) => Node::Or(parts.iter().map(sub).collect()),
+        Nnf::Next(a) | Nnf::WeakNext(a) => Node::Next { child: sub(a), strong: matches!(f, Nnf::Next(_)), later: None },
         Nnf::Until(w, l, r) | Nnf::Release(w, l, r) => {
             let negated = matches!(f, Nnf::Release(..));
             // As `robustness` does: an until from `true` is a window maximum, and so is
             // a release from `false` (the until of its negations).
             let eventually = **l == if negated { Nnf::False } else { Nnf::True };
-            let (l, r) = (flatten(l, nodes), flatten(r, nodes));
+            let (l, r) = (sub(l), sub(r));
             Node::Until { l, r, negated, until: Until::new(*w, eventually) }
         }
     };

@@ -82,17 +82,18 @@ fn keep_in_workspace(spec: &mut Spec, state: &[String], lo: Option<&[f64]>, hi: 
                     spec.predicates.len() - 1
                 }
             };
-            atoms.push(Formula::Atom(index));
+            atoms.push(Arc::new(Formula::Atom(index)));
         }
     }
     if !atoms.is_empty() {
         let mut literals: Vec<(usize, bool)> =
-            atoms.iter().filter_map(|a| if let Formula::Atom(i) = a { Some((*i, true)) } else { None }).collect();
+            atoms.iter().filter_map(|a| if let Formula::Atom(i) = **a { Some((i, true)) } else { None }).collect();
         literals.sort_unstable();
         literals.dedup();
         spec.names.push(NamedProduct { name: "workspace".into(), literals });
         let task = std::mem::replace(&mut spec.formula, Formula::True);
-        spec.formula = Formula::And(vec![task, Formula::Always(Window::ALL, Box::new(Formula::And(atoms)))]);
+        let always = Formula::Always(Window::ALL, Arc::new(Formula::And(atoms)));
+        spec.formula = Formula::And(vec![Arc::new(task), Arc::new(always)]);
     }
 }
 

@@ -6,7 +6,7 @@ use rustc_hash::FxHashMap as HashMap;
 use std::sync::Arc;
 
 use super::{Atom, CheckError, CheckOptions, Checker, Use};
-use crate::logic::{Expr, Formula, NamedPred, NamedProduct, Predicate, Program, Spec};
+use crate::logic::{Expr, Formula, Memo, NamedPred, NamedProduct, Predicate, Program, Spec};
 use crate::syntax::ast::{self, Item};
 use crate::syntax::{closest, Diagnostic, Span};
 
@@ -98,7 +98,7 @@ impl Checker<'_> {
         }
         let (pred_names, pred_spans): (Vec<String>, Vec<Span>) =
             std::mem::take(&mut self.pred_names).into_iter().unzip();
-        let preds: Vec<(String, Formula<Atom>)> = pred_names
+        let preds: Vec<(String, Arc<Formula<Atom>>)> = pred_names
             .into_iter()
             .zip(std::mem::take(&mut self.preds))
             .map(|(name, f)| (name, f.expect("no diagnostics, so every pred lowered")))
@@ -115,14 +115,15 @@ impl Checker<'_> {
                 // expressions are hash-consed, so equal `mu` are one node and the key is
                 // its address.
                 let mut index: HashMap<usize, usize> = HashMap::default();
-                let formula = f.map_atoms(&mut |a: Atom| {
+                let formula = f.map_atoms(&mut |a: &Atom| {
                     if let Some(&i) = index.get(&identity(&a.mu)) {
                         return i;
                     }
                     index.insert(identity(&a.mu), predicates.len());
                     let text = one_line(self.source.get(a.span.range()).unwrap_or(""));
                     let mu = Expr::clone(&a.mu);
-                    predicates.push(Predicate { mu, text, holds: a.holds, fails: a.fails, preds: Vec::new() });
+                    let (holds, fails) = (a.holds.clone(), a.fails.clone());
+                    predicates.push(Predicate { mu, text, holds, fails, preds: Vec::new() });
                     predicates.len() - 1
                 });
                 let used = reach.preds_of_spec(k);
@@ -134,9 +135,8 @@ impl Checker<'_> {
             .into_iter()
             .zip(pred_spans)
             .map(|((name, f), span)| {
-                let mut atoms = Vec::new();
-                f.into_atoms(&mut atoms);
-                NamedPred { name, span, atoms: atoms.into_iter().map(|a| Expr::clone(&a.mu)).collect() }
+                let atoms = f.atoms().into_iter().map(|a| Expr::clone(&a.mu)).collect();
+                NamedPred { name, span, atoms }
             })
             .collect();
         Ok(Program { state: self.state, params: self.params, specs, preds })
@@ -207,12 +207,10 @@ struct Occurrences {
 }
 
 impl Occurrences {
-    fn new(preds: &[(String, Formula<Atom>)]) -> Occurrences {
+    fn new(preds: &[(String, Arc<Formula<Atom>>)]) -> Occurrences {
         let mut o = Occurrences { id_of: HashMap::default(), atoms: Vec::new(), products: Vec::new() };
         for (_, f) in preds {
-            let mut atoms = Vec::new();
-            f.clone().into_atoms(&mut atoms);
-            let mut ids: Vec<u32> = atoms.iter().map(|a| o.id(identity(&a.mu))).collect();
+            let mut ids: Vec<u32> = f.atoms().iter().map(|a| o.id(identity(&a.mu))).collect();
             ids.sort_unstable();
             ids.dedup();
             o.atoms.push(ids);
@@ -243,7 +241,7 @@ fn identity(mu: &Arc<Expr>) -> usize {
 /// its comparison, and returns those that are products of the spec's predicates: what
 /// a guard can be read by.
 fn name_predicates(
-    preds: &[(String, Formula<Atom>)],
+    preds: &[(String, Arc<Formula<Atom>>)],
     occurrences: &Occurrences,
     used: &[usize],
     index: &HashMap<usize, usize>,
@@ -277,13 +275,27 @@ fn name_predicates(
 }
 
 /// Whether `f` (under `positive`) is a product of literals, each passed to `literal`
-/// (which says whether the atom is one of the spec's).
+/// (which says whether the atom is one of the spec's). A shared node is looked at once
+/// under each polarity: its literals are passed the first time.
 fn product(f: &Formula<Atom>, positive: bool, literal: &mut dyn FnMut(&Atom, bool) -> bool) -> bool {
+    product_in(f, positive, literal, &mut Memo::new())
+}
+
+fn product_in(
+    f: &Formula<Atom>,
+    positive: bool,
+    literal: &mut dyn FnMut(&Atom, bool) -> bool,
+    seen: &mut Memo<bool>,
+) -> bool {
+    let mut all = |v: &[Arc<Formula<Atom>>], positive: bool| {
+        !v.is_empty()
+            && v.iter().all(|g| seen.once_under(g, positive, |seen, g| product_in(g, positive, literal, seen)))
+    };
     match f {
         Formula::Atom(a) => literal(a, positive),
-        Formula::Not(g) => product(g, !positive, literal),
-        Formula::And(v) if positive => !v.is_empty() && v.iter().all(|g| product(g, true, literal)),
-        Formula::Or(v) if !positive => !v.is_empty() && v.iter().all(|g| product(g, false, literal)),
+        Formula::Not(g) => all(std::slice::from_ref(g), !positive),
+        Formula::And(v) if positive => all(v, true),
+        Formula::Or(v) if !positive => all(v, false),
         _ => false,
     }
 }

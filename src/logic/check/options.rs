@@ -7,12 +7,11 @@ use crate::syntax::Diagnostic;
 pub struct CheckOptions {
     /// `--param NAME=VALUE` overrides, applied to the file's `param` items.
     pub params: Vec<(String, f64)>,
-    /// Nodes the file's `def`s, `pred`s and `spec`s may have together with every
-    /// `pred` and `spec` name replaced by its definition (`--max-expanded`). A `def`
-    /// is one shared node wherever it is used (expressions are hash-consed), but a
-    /// formula named twice is two copies to every pass after this one, so `pred p1 =
-    /// p0 & p0` doubling for 30 lines is refused here, at once, rather than costing
-    /// 2^30 steps later.
+    /// Nodes the file's `def`s, `pred`s and `spec`s may have together, each name one
+    /// node wherever it is used (`--max-expanded`): the size of the checked program.
+    /// Every item is one shared node (expressions and formulas are DAGs), so `pred p1
+    /// = p0 & p0` doubling for 30 lines is 30 nodes, not 2^30: the limit bounds what the
+    /// text holds, for callers that pass text past the parser's 16 MiB.
     pub max_expanded: u64,
     /// Levels an item may nest with every name replaced by its definition
     /// (`--max-depth`): the passes after this one recurse that deep, and the compiled
@@ -29,8 +28,7 @@ impl Default for CheckOptions {
 }
 
 /// `CheckOptions::max_expanded`'s default: above the 12 million nodes a 16 MiB
-/// file without repeated names holds at most (`x>0&` four million times), so only
-/// repetition meets it.
+/// file holds at most (`x>0&` four million times).
 pub const DEFAULT_MAX_EXPANDED: u64 = 1 << 24;
 
 /// `CheckOptions::max_depth`'s default: a tenth of what the compiled-JSON reader

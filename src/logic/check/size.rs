@@ -1,17 +1,27 @@
-//! How large an item is with its names replaced by their definitions, and the limits
-//! that keep every later pass bounded: E0403 on the file's expanded nodes (formulas are
-//! copied where a pred or spec is named; a def is one shared node) and E0404 on an
-//! item's nesting depth (what the recursive passes, and the compiled JSON, descend).
+//! How large an item is, and the limits that keep every later pass bounded: E0403 on
+//! the program's nodes (a def, pred or spec is one shared node wherever it is named,
+//! so this is the size of what was written, however often names repeat) and E0404 on
+//! an item's nesting depth with every name replaced by its definition (what the
+//! recursive passes, and the compiled JSON, descend: sharing does not make a chain
+//! shallower).
 
 use super::Checker;
 use crate::syntax::ast::{self, ExprKind};
 use crate::syntax::Diagnostic;
 
-/// An item's expanded nodes and depth, each saturating.
+/// An item's nodes and depth, each saturating.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Size {
     pub(super) expanded: u64,
     pub(super) depth: u64,
+}
+
+impl Size {
+    /// What a use of the item adds to the item that names it: one shared node,
+    /// however large the item, and its whole depth.
+    pub(super) fn shared(self) -> Size {
+        Size { expanded: 1, ..self }
+    }
 }
 
 impl Checker<'_> {
@@ -41,17 +51,17 @@ impl Checker<'_> {
         } else {
             Diagnostic::new(
                 "E0403",
-                format!("`{}` expands to {} nodes with every pred and spec replaced by its definition", name.text, shown(size.expanded)),
+                format!("`{}` brings the program to more than {} nodes", name.text, self.max_expanded),
                 name.span,
-                format!("the file passes the limit of {} expanded nodes here", self.max_expanded),
+                format!("the file passes the limit of {} nodes here", self.max_expanded),
             )
-            .with_help("a def is shared wherever it is used, but every use of a pred or spec copies its formula, so preds that each use the one before twice double in size, and a chain of specs grows with the square of its length; write it without the repetition, or raise the limit with --max-expanded")
+            .with_help("every name counts once wherever it is used, so only the text itself is this large; split the file, or raise the limit with --max-expanded")
         };
         self.error(d);
         None
     }
 
-    /// Nodes of `e` with every pred and spec replaced by its definition, saturating.
+    /// Nodes of `e`, each name one node (the item it names is shared), saturating.
     fn expanded(&self, e: &ast::Expr) -> u64 {
         match &e.kind {
             ExprKind::Name(n) => self.symbols.get(n).map_or(1, |s| s.expanded),
