@@ -131,6 +131,22 @@ fn a_doubling_pred_chain_is_shared_not_copied() {
     assert_eq!(run(&dir, &["compile", "chain.spec", "-o", "chain.json"]), "exit 0\n");
 }
 
+/// Specs that each name the one before twice, under `U` and a negation, so the chain
+/// does not collapse: each needs its operand under both polarities. The normal form is
+/// a DAG of two nodes a level; the construction's canonical forms of its obligations
+/// would need covers of gigabytes (a diagram of a few hundred nodes can have millions
+/// of products), so a cover past its literal budget leaves the obligation as written.
+#[test]
+fn a_doubling_spec_chain_under_until_compiles_and_monitors() {
+    let text = "state x\nspec s0 = x > 0\n".to_string() + &lines(39, |i| format!("spec s{} = s{i} U !s{i}", i + 1));
+    let (dir, _) = case(
+        "until_chain_40",
+        &[("chain.spec", text), ("trace.csv", "x\n1\n1\n-1\n".into())],
+        &["monitor", "chain.spec", "--spec", "s39", "--trace", "trace.csv"],
+    );
+    assert_eq!(run(&dir, &["compile", "chain.spec", "-o", "chain.json"]), "exit 0\n");
+}
+
 /// A def used twice is one node: the chain is a DAG of one node per line, which
 /// checking, monitoring and the compiled JSON (its `shared` list) all walk once. Before
 /// the sharing, 64 lines never finished; then E0403 refused them at d23.

@@ -47,6 +47,11 @@ pub struct Terms {
 /// Decision-diagram nodes one obligation's canonical form may add.
 const CANONICAL_BUDGET: usize = 200_000;
 
+/// Literals the covers made for one obligation's class may hold (about 8 bytes each):
+/// a chain such as `s_i = s_(i-1) U !s_(i-1)` has diagrams within the budget above
+/// whose covers need gigabytes.
+const CANONICAL_COVER_LITERALS: usize = 1 << 20;
+
 /// Junctions with more children than this are not searched for absorption, which
 /// compares every pair: a conjunction of a million atoms would take hours. Absorption
 /// only keeps the construction small; minimisation reaches the same automaton.
@@ -190,7 +195,13 @@ impl Terms {
             self.canonical.insert(t, c);
             return Ok(c);
         }
-        let cover = self.atoms.irredundant_cover(f)?;
+        let Some(cover) = self.atoms.irredundant_cover_bounded(f, CANONICAL_COVER_LITERALS)? else {
+            // As past the node budget, the syntactic form stands, and it represents its
+            // class: a term of the same function is not tried again.
+            self.by_function.insert(f, t);
+            self.canonical.insert(t, t);
+            return Ok(t);
+        };
         let products: Vec<TermId> = cover
             .into_iter()
             .map(|cube| {

@@ -7,6 +7,20 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use super::{Cube, Dd, Literal, NodeId, NodeLimitExceeded};
 
+/// ISOP's results per (lower, upper) pair, and the literals its covers may still hold
+/// (each result is kept, so they add up).
+struct IsopMemo {
+    done: HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>,
+    literals_left: usize,
+    exhausted: bool,
+}
+
+impl IsopMemo {
+    fn new(max_literals: usize) -> IsopMemo {
+        IsopMemo { done: HashMap::default(), literals_left: max_literals, exhausted: false }
+    }
+}
+
 impl Dd {
     /// Whether the cube (literals in increasing variable order) implies the 0/1
     /// diagram `f`.
@@ -86,8 +100,20 @@ impl Dd {
     /// An irredundant sum of prime implicants of the 0/1 diagram `f`: Minato-Morreale
     /// ISOP, then each cube widened to a prime and redundant cubes dropped, so that
     /// no product and no literal can be removed.
+    #[cfg(test)]
     pub fn irredundant_cover(&mut self, f: NodeId) -> Result<Vec<Cube>, NodeLimitExceeded> {
         self.irredundant_cover_within(f, NodeId::FALSE)
+    }
+
+    /// `irredundant_cover`, or `None` once the covers it makes on the way pass
+    /// `max_literals` literals (a cube counting one more): a diagram of a few thousand
+    /// nodes can have a cover of millions of cubes, which no node limit sees.
+    pub fn irredundant_cover_bounded(
+        &mut self,
+        f: NodeId,
+        max_literals: usize,
+    ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+        self.cover(f, NodeId::FALSE, max_literals)
     }
 
     /// An irredundant cover of `f` where the letters of `absent` are don't-cares: its
@@ -96,9 +122,22 @@ impl Dd {
     /// section 1). Every product holds a letter of `f`. For `absent` FALSE this is
     /// `irredundant_cover`.
     pub fn irredundant_cover_within(&mut self, f: NodeId, absent: NodeId) -> Result<Vec<Cube>, NodeLimitExceeded> {
+        Ok(self.cover(f, absent, usize::MAX)?.expect("no literal budget to pass"))
+    }
+
+    fn cover(
+        &mut self,
+        f: NodeId,
+        absent: NodeId,
+        max_literals: usize,
+    ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
         let upper = self.or(f, absent)?;
-        let mut memo = HashMap::default();
-        let (mut cubes, _) = self.isop(f, upper, &mut memo)?;
+        let mut memo = IsopMemo::new(max_literals);
+        let mut cubes = match self.isop(f, upper, &mut memo) {
+            Ok((cubes, _)) => cubes,
+            Err(_) if memo.exhausted => return Ok(None),
+            Err(e) => return Err(e),
+        };
         for cube in cubes.iter_mut() {
             let mut i = 0;
             while i < cube.len() {
@@ -113,7 +152,7 @@ impl Dd {
         }
         cubes.sort();
         cubes.dedup();
-        self.drop_redundant(cubes, absent)
+        self.drop_redundant(cubes, absent).map(Some)
     }
 
     /// Drops, in order, each cube that the kept ones before it, those after it and
@@ -203,7 +242,7 @@ impl Dd {
         lower: NodeId,
         other: NodeId,
         upper: NodeId,
-        memo: &mut HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>,
+        memo: &mut IsopMemo,
     ) -> Result<(Vec<Cube>, NodeId), NodeLimitExceeded> {
         if upper == NodeId::TRUE {
             return Ok(if self.implies(lower, other) {
@@ -248,7 +287,7 @@ impl Dd {
         &mut self,
         lower: NodeId,
         upper: NodeId,
-        memo: &mut HashMap<(NodeId, NodeId), (Vec<Cube>, NodeId)>,
+        memo: &mut IsopMemo,
     ) -> Result<(Vec<Cube>, NodeId), NodeLimitExceeded> {
         if lower == NodeId::FALSE {
             return Ok((Vec::new(), NodeId::FALSE));
@@ -256,7 +295,7 @@ impl Dd {
         if upper == NodeId::TRUE {
             return Ok((vec![Vec::new()], NodeId::TRUE));
         }
-        if let Some(r) = memo.get(&(lower, upper)) {
+        if let Some(r) = memo.done.get(&(lower, upper)) {
             return Ok(r.clone());
         }
         let v = self.var(lower).min(self.var(upper));
@@ -279,9 +318,16 @@ impl Dd {
             }
         }
         cubes.extend(cs);
+        let literals = cubes.iter().map(|c| c.len() + 1).sum::<usize>();
+        if literals > memo.literals_left {
+            // Stops the recursion at once; `cover` tells it from a node limit.
+            memo.exhausted = true;
+            return Err(NodeLimitExceeded(0));
+        }
+        memo.literals_left -= literals;
         let ite = self.node(v, r0, r1)?;
         let r = self.or(ite, rs)?;
-        memo.insert((lower, upper), (cubes.clone(), r));
+        memo.done.insert((lower, upper), (cubes.clone(), r));
         Ok((cubes, r))
     }
 
@@ -443,11 +489,26 @@ mod tests {
         let n = 2000;
         let mut dd = Dd::new(2 * n);
         let f = (0..n as u32).rev().fold(NodeId::FALSE, |rest, v| dd.node(v, rest, NodeId::TRUE).unwrap());
-        let (cubes, r) = dd.isop(f, f, &mut HashMap::default()).expect("the ISOP fits in 2n nodes");
+        let (cubes, r) = dd.isop(f, f, &mut IsopMemo::new(usize::MAX)).expect("the ISOP fits in 2n nodes");
         assert_eq!(r, f);
         assert_eq!(cubes.len(), n);
         assert!(cubes.iter().enumerate().all(|(i, c)| c == &vec![lit(i as u32, true)]));
         assert!(dd.implies(f, f) && !dd.implies(f, NodeId::FALSE) && dd.implies(NodeId::FALSE, f));
+    }
+
+    /// Parity of 10 atoms: a diagram of 19 nodes whose only cover is its 512 minterms.
+    #[test]
+    fn a_cover_past_its_literal_budget_is_refused_not_built() {
+        let mut dd = Dd::new(1 << 20);
+        let (mut even, mut odd) = (NodeId::TRUE, NodeId::FALSE);
+        for v in (0..10).rev() {
+            let (e, o) = (dd.node(v, even, odd).unwrap(), dd.node(v, odd, even).unwrap());
+            (even, odd) = (e, o);
+        }
+        assert_eq!(dd.irredundant_cover_bounded(odd, 1000).unwrap(), None);
+        let cover = dd.irredundant_cover_bounded(odd, usize::MAX).unwrap().expect("no budget to pass");
+        assert_eq!(cover.len(), 512);
+        assert!(cover.iter().all(|c| c.len() == 10));
     }
 
     #[test]
