@@ -368,11 +368,11 @@ impl Terms {
 
     /// The parts of a junction child: its conjuncts inside a disjunction, its
     /// disjuncts inside a conjunction, else itself alone.
-    fn parts(&self, t: TermId, conj: bool) -> Vec<TermId> {
-        match self.get(t) {
-            Term::And(c) if !conj => c.to_vec(),
-            Term::Or(c) if conj => c.to_vec(),
-            _ => vec![t],
+    fn parts<'a>(&'a self, t: &'a TermId, conj: bool) -> &'a [TermId] {
+        match self.get(*t) {
+            Term::And(c) if !conj => c,
+            Term::Or(c) if conj => c,
+            _ => std::slice::from_ref(t),
         }
     }
 
@@ -383,7 +383,13 @@ impl Terms {
         if children.len() < 2 || children.len() > ABSORB_MAX_CHILDREN {
             return children;
         }
-        let parts: Vec<Vec<TermId>> = children.iter().map(|&c| self.parts(c, conj)).collect();
+        let dropped = self.absorbed(&children, conj);
+        children.into_iter().zip(dropped).filter(|(_, d)| !d).map(|(c, _)| c).collect()
+    }
+
+    /// Which of `children` absorption drops.
+    fn absorbed(&self, children: &[TermId], conj: bool) -> Vec<bool> {
+        let parts: Vec<&[TermId]> = children.iter().map(|c| self.parts(c, conj)).collect();
         // `implies` only holds within a family, so in a wide junction the family sets
         // filter out almost every pair before the part-by-part test (a disjunction of
         // 2 187 conjunctions spent three quarters of its compile time on that test).
@@ -415,19 +421,32 @@ impl Terms {
                 }
                 // In a conjunction drop the weaker j; in a disjunction the stronger.
                 let (drop, keep) = if conj { (j, i) } else { (i, j) };
-                let _ = keep;
                 if stronger(i, j) && !(stronger(j, i) && drop < keep) {
                     dropped[drop] = true;
                 }
             }
         }
-        children.into_iter().zip(dropped).filter(|(_, d)| !d).map(|(c, _)| c).collect()
+        dropped
     }
 
     /// Merges or drops bounded operators over the same operands (see the module doc).
     /// Until distributes over the union of its windows in a disjunction, release in a
     /// conjunction; the other way round only containment is sound.
     fn merge_windows(&mut self, parts: Vec<TermId>, conj: bool) -> Vec<TermId> {
+        // Usually no two parts share their operands (each `F v_i` of a conjunction is
+        // its own): one sorted list tells, where grouping made a list per part.
+        let mut operands: Vec<(bool, TermId, TermId)> = parts
+            .iter()
+            .filter_map(|&p| match *self.get(p) {
+                Term::Until(_, l, r) => Some((true, l, r)),
+                Term::Release(_, l, r) => Some((false, l, r)),
+                _ => None,
+            })
+            .collect();
+        operands.sort_unstable();
+        if operands.windows(2).all(|pair| pair[0] != pair[1]) {
+            return parts;
+        }
         let mut groups: HashMap<(bool, TermId, TermId), Vec<Window>> = HashMap::default();
         let mut rest = Vec::new();
         for &p in &parts {
@@ -436,9 +455,6 @@ impl Terms {
                 Term::Release(w, l, r) => groups.entry((false, l, r)).or_default().push(w),
                 _ => rest.push(p),
             }
-        }
-        if groups.values().all(|w| w.len() == 1) {
-            return parts;
         }
         let mut keys: Vec<_> = groups.keys().copied().collect();
         keys.sort_unstable();
