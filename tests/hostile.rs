@@ -176,11 +176,23 @@ fn a_long_linear_def_chain_meets_the_depth_limit() {
     case("def_chain_100000", &[("chain.spec", text)], &["compile", "chain.spec", "-o", "chain.json"]);
 }
 
-/// Shared, a chain of specs is linear in size, but deep: it meets the depth limit.
+/// Shared, a chain of specs is linear in text, but each spec is numbered on its own,
+/// so what lowering writes out grows with the square of the chain: E0403 counts that
+/// as it goes (at s5789 here, in well under a second), not after building it.
 #[test]
-fn a_long_spec_chain_meets_the_depth_limit() {
+fn a_long_spec_chain_meets_the_expanded_size_limit_in_linear_time() {
     let text = "state x\nspec s0 = F x > 0\n".to_string() + &lines(9_999, |i| format!("spec s{} = F s{i}", i + 1));
     case("spec_chain_10000", &[("chain.spec", text)], &["check", "chain.spec"]);
+}
+
+/// Each pred lists the comparisons it makes, those of the preds it names included:
+/// a chain adding one comparison a line lists n^2 / 2 of them.
+#[test]
+fn a_pred_chain_adding_a_comparison_a_line_meets_the_expanded_size_limit() {
+    let text = "state x\npred p0 = x > 0\n".to_string()
+        + &lines(8_999, |i| format!("pred p{} = p{i} & x > {}", i + 1, i + 1))
+        + "spec s = F p8999\n";
+    case("pred_list_9000", &[("chain.spec", text)], &["check", "chain.spec"]);
 }
 
 /// Each spec's predicate `x > 0` is made by every pred of the file; naming it by all

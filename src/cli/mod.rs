@@ -42,7 +42,8 @@ pub struct CheckArgs {
     /// Override a `param` of the file: NAME=VALUE.
     #[arg(long = "param", value_name = "NAME=VALUE", value_parser = parse_param)]
     params: Vec<(String, f64)>,
-    /// Nodes the file's items may have, each name one node (E0403).
+    /// Nodes checking may build: the text's, each name one node, and what it writes
+    /// out per pred and spec (E0403).
     #[arg(long, value_name = "NODES", default_value_t = crate::logic::DEFAULT_MAX_EXPANDED)]
     max_expanded: u64,
     /// Levels an item may nest with every name replaced by its definition (E0404).

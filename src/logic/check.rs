@@ -119,7 +119,7 @@ struct Atom {
 type Lowered = Option<Arc<Formula<Atom>>>;
 
 /// A pred or spec named in an item's body, by its index among its kind.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 enum Use {
     Pred(usize),
     Spec(usize),
@@ -143,6 +143,9 @@ struct Checker<'a> {
     uses: Vec<Use>,
     pred_uses: Vec<Vec<Use>>,
     spec_uses: Vec<Vec<Use>>,
+    /// What lowering writes out for each pred (`size::admit_lowered`), parallel to
+    /// `preds`.
+    pred_nodes: Vec<u64>,
     /// The item being checked (between items, the next one): its index in the file.
     current_item: usize,
     undefined: Vec<names::Undefined>,
@@ -256,9 +259,11 @@ impl<'a> Checker<'a> {
                 let size = self.admit(name, body);
                 self.uses.clear();
                 let lowered = if size.is_some() { self.formula(body, false) } else { None };
+                let (lowered, size, nodes) = self.admit_lowered_item(name, lowered, size, false);
                 let idx = self.preds.len();
                 if self.declare_sized(name, Kind::Pred, idx, size.map(size::Size::shared)) {
                     self.preds.push(lowered);
+                    self.pred_nodes.push(nodes);
                     self.pred_names.push((name.text.clone(), name.span));
                     self.pred_uses.push(std::mem::take(&mut self.uses));
                 }
@@ -267,12 +272,30 @@ impl<'a> Checker<'a> {
                 let size = self.admit(name, body);
                 self.uses.clear();
                 let lowered = if size.is_some() { self.formula(body, true) } else { None };
+                let (lowered, size, _) = self.admit_lowered_item(name, lowered, size, true);
                 let idx = self.specs.len();
                 if self.declare_sized(name, Kind::Spec, idx, size.map(size::Size::shared)) {
                     self.specs.push((name.text.clone(), *span, lowered));
                     self.spec_uses.push(std::mem::take(&mut self.uses));
                 }
             }
+        }
+    }
+
+    /// A lowered pred or spec checked against what lowering will write out for it
+    /// (`size::admit_lowered`): refused, it is not lowered and has no size (so what
+    /// names it is skipped), and counts no nodes.
+    fn admit_lowered_item(
+        &mut self,
+        name: &ast::Ident,
+        lowered: Lowered,
+        size: Option<size::Size>,
+        spec: bool,
+    ) -> (Lowered, Option<size::Size>, u64) {
+        let Some(f) = lowered else { return (None, size, 0) };
+        match self.admit_lowered(name, &f, spec) {
+            Some(nodes) => (Some(f), size, nodes),
+            None => (None, None, 0),
         }
     }
 

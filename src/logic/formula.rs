@@ -130,6 +130,23 @@ impl<A> Formula<A> {
         self.for_each_operand(|g| seen.once(g, |seen, g| g.atoms_into(out, seen)));
     }
 
+    /// Nodes of the formula, a shared node once; the count stops once it passes
+    /// `limit`, so the walk does too.
+    pub fn nodes_up_to(&self, limit: u64) -> u64 {
+        let mut n = 0;
+        self.count_in(&mut n, limit, &mut Memo::new());
+        n
+    }
+
+    fn count_in(&self, n: &mut u64, limit: u64, seen: &mut Memo<()>) {
+        *n += 1;
+        self.for_each_operand(|g| {
+            if *n <= limit {
+                seen.once(g, |seen, g| g.count_in(n, limit, seen))
+            }
+        });
+    }
+
     /// The same formula with every atom rewritten; `f` sees atoms left to right, those
     /// of a shared node once, and the result shares what this formula shares.
     pub fn map_atoms<B>(&self, f: &mut dyn FnMut(&A) -> B) -> Formula<B> {
@@ -351,6 +368,8 @@ mod tests {
         assert_eq!(f.atoms(), vec![&0]);
         let renamed = f.map_atoms(&mut |a| a + 1);
         assert_eq!(renamed.atoms(), vec![&1]);
+        // Two nodes a level (`<->` and `X`), and the atom; a count stops at its limit.
+        assert_eq!((f.nodes_up_to(u64::MAX), f.nodes_up_to(10)), (401, 11));
         let nnf = f.to_nnf();
         assert_eq!(nnf.tree_size(), u64::MAX);
         // One level: (!p | X p) & (!X p | p), negations pushed to the literals.

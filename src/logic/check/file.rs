@@ -43,6 +43,7 @@ impl<'a> FileChecker<'a> {
             uses: Vec::new(),
             pred_uses: Vec::new(),
             spec_uses: Vec::new(),
+            pred_nodes: Vec::new(),
             current_item: 0,
             undefined: Vec::new(),
             expanded_total: 0,

@@ -7,11 +7,13 @@ use crate::syntax::Diagnostic;
 pub struct CheckOptions {
     /// `--param NAME=VALUE` overrides, applied to the file's `param` items.
     pub params: Vec<(String, f64)>,
-    /// Nodes the file's `def`s, `pred`s and `spec`s may have together, each name one
-    /// node wherever it is used (`--max-expanded`): the size of the checked program.
-    /// Every item is one shared node (expressions and formulas are DAGs), so `pred p1
-    /// = p0 & p0` doubling for 30 lines is 30 nodes, not 2^30: the limit bounds what the
-    /// text holds, for callers that pass text past the parser's 16 MiB.
+    /// Nodes checking may build (`--max-expanded`): the text's, each name one node
+    /// wherever it is used (every item is one shared node: expressions and formulas
+    /// are DAGs, so `pred p1 = p0 & p0` doubling for 30 lines is 30 nodes, not 2^30),
+    /// and what it writes out per item, which sharing does not make linear: each spec
+    /// its own numbered copy of what it reaches, each pred its list of comparisons.
+    /// A chain of specs that each name the one before is refused here, as it grows,
+    /// rather than costing n^2 later.
     pub max_expanded: u64,
     /// Levels an item may nest with every name replaced by its definition
     /// (`--max-depth`): the passes after this one recurse that deep, and the compiled
@@ -27,8 +29,8 @@ impl Default for CheckOptions {
     }
 }
 
-/// `CheckOptions::max_expanded`'s default: above the 12 million nodes a 16 MiB
-/// file holds at most (`x>0&` four million times).
+/// `CheckOptions::max_expanded`'s default: above the 12 million nodes the text of a
+/// 16 MiB file holds at most (`x>0&` four million times).
 pub const DEFAULT_MAX_EXPANDED: u64 = 1 << 24;
 
 /// `CheckOptions::max_depth`'s default: a tenth of what the compiled-JSON reader
