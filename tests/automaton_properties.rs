@@ -80,6 +80,28 @@ proptest! {
         }
     }
 
+    /// `F[a,b] F[c,d] p` and `G[a,b] G[c,d] p` become one window in the construction;
+    /// the verdicts say it is sound at the trace's end too.
+    #[test]
+    fn nested_windows_mean_what_they_say(
+        (lo1, d1, lo2, d2) in (0u32..3, prop::option::of(0u32..3), 0u32..3, prop::option::of(0u32..3)),
+        always in any::<bool>(),
+        traces in prop::collection::vec(trace(3, 9), 12),
+    ) {
+        let (hi1, hi2) = (d1.map(|d| lo1 + d), d2.map(|d| lo2 + d));
+        let inner = Box::new(F::Prop(0));
+        let f = if always {
+            F::Alw(lo1, hi1, Box::new(F::Alw(lo2, hi2, inner)))
+        } else {
+            F::Ev(lo1, hi1, Box::new(F::Ev(lo2, hi2, inner)))
+        };
+        let src = source(&f);
+        let specs = specc::compile_str(&src, &CheckOptions::default(), &CompileOptions::default()).unwrap();
+        for t in &traces {
+            prop_assert_eq!(specs[0].automaton.accepts(&letters(&specs[0], t)), holds(&f, t, 0), "{} on {:?}", src, t);
+        }
+    }
+
     #[test]
     fn automata_are_minimal_and_equal_to_the_unminimised_construction(f in formula(3, 4)) {
         let src = source(&f);

@@ -271,6 +271,16 @@ impl Terms {
             // `F[a,b] true` only asks for a step t + a.
             return self.intern(Term::Until(Window::new(w.lo, Some(w.lo)), l, r));
         }
+        if l == TRUE {
+            // `F[a,b] F[c,d] p = F[a+c,b+d] p`: the inner witness's steps are the
+            // sums. A chain of specs that each say `F` of the one before is then one
+            // term, where the nested form cost the construction n^2.
+            if let Term::Until(inner, TRUE, p) = *self.get(r) {
+                if let Some(sum) = w.then(inner) {
+                    return self.until(sum, TRUE, p);
+                }
+            }
+        }
         self.intern(Term::Until(w, l, r))
     }
 
@@ -287,6 +297,14 @@ impl Terms {
         if l == FALSE && r == FALSE {
             // `G[a,b] false` only says that step t + a does not exist.
             return self.intern(Term::Release(Window::new(w.lo, Some(w.lo)), l, r));
+        }
+        if l == FALSE {
+            // `G[a,b] G[c,d] p = G[a+c,b+d] p`, the dual.
+            if let Term::Release(inner, FALSE, p) = *self.get(r) {
+                if let Some(sum) = w.then(inner) {
+                    return self.release(sum, FALSE, p);
+                }
+            }
         }
         self.intern(Term::Release(w, l, r))
     }
@@ -412,21 +430,46 @@ impl Terms {
                 parts[j].iter().all(|&b| parts[i].iter().any(|&a| self.implies(a, b)))
             }
         };
-        let n = children.len();
-        let mut dropped = vec![false; n];
-        for i in 0..n {
-            for j in 0..n {
-                if i == j || dropped[j] || dropped[i] {
-                    continue;
-                }
-                // In a conjunction drop the weaker j; in a disjunction the stronger.
-                let (drop, keep) = if conj { (j, i) } else { (i, j) };
-                if stronger(i, j) && !(stronger(j, i) && drop < keep) {
-                    dropped[drop] = true;
+        let mut dropped = vec![false; children.len()];
+        for group in self.absorption_groups(children, &parts) {
+            for &i in &group {
+                for &j in &group {
+                    if i == j || dropped[j] || dropped[i] {
+                        continue;
+                    }
+                    // In a conjunction drop the weaker j; in a disjunction the stronger.
+                    let (drop, keep) = if conj { (j, i) } else { (i, j) };
+                    if stronger(i, j) && !(stronger(j, i) && drop < keep) {
+                        dropped[drop] = true;
+                    }
                 }
             }
         }
         dropped
+    }
+
+    /// The children `absorbed` compares pairwise, in groups (each in order): all of
+    /// them, unless every child is its own single part. Then `implies` can relate two
+    /// only if they are windows of one until or release over the same operands (equal
+    /// children are merged and constants gone before), so each such family is a group
+    /// and the rest need no test: a disjunction of n `X F^k a` compared n^2 pairs to drop
+    /// none, and a chain of nested `F`s made that n^3 per spec.
+    fn absorption_groups(&self, children: &[TermId], parts: &[&[TermId]]) -> Vec<Vec<usize>> {
+        if parts.iter().any(|p| p.len() != 1) {
+            return vec![(0..children.len()).collect()];
+        }
+        let mut by_family: Vec<(Family, usize)> = children
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| (self.family(c), i))
+            .filter(|((kind, ..), _)| *kind != 0)
+            .collect();
+        by_family.sort_unstable();
+        by_family
+            .chunk_by(|a, b| a.0 == b.0)
+            .filter(|g| g.len() > 1)
+            .map(|g| g.iter().map(|&(_, i)| i).collect())
+            .collect()
     }
 
     /// Merges or drops bounded operators over the same operands (see the module doc).
@@ -494,6 +537,21 @@ mod tests {
 
     fn w(lo: u32, hi: u32) -> Window {
         Window::new(lo, Some(hi))
+    }
+
+    #[test]
+    fn nested_eventually_and_always_are_one_window() {
+        let mut t = Terms::new(1000);
+        let p = t.lit(0, true);
+        let inner = t.until(w(0, 3), TRUE, p);
+        assert_eq!(t.until(w(1, 2), TRUE, inner), t.until(w(1, 5), TRUE, p));
+        let inner = t.release(Window::new(2, None), FALSE, p);
+        assert_eq!(t.release(w(1, 2), FALSE, inner), t.release(Window::new(3, None), FALSE, p));
+        // Only `true U` and `false R` nest so: `q U (F p)` stays.
+        let q = t.lit(1, true);
+        let f = t.until(Window::ALL, TRUE, p);
+        let until = t.until(Window::ALL, q, f);
+        assert!(matches!(t.get(until), Term::Until(_, l, _) if *l == q));
     }
 
     #[test]

@@ -37,6 +37,16 @@ impl Window {
             }
     }
 
+    /// The steps `s + t` for `s` in `self` and `t` in `then`: the window of a window
+    /// inside another (`F[a,b] F[c,d]` is `F[a+c,b+d]`); `None` past `u32::MAX`.
+    pub fn then(self, then: Window) -> Option<Window> {
+        let hi = match (self.hi, then.hi) {
+            (Some(a), Some(b)) => Some(a.checked_add(b)?),
+            _ => None,
+        };
+        Some(Window { lo: self.lo.checked_add(then.lo)?, hi })
+    }
+
     /// The union of two windows when it is one window (they overlap or touch).
     pub fn union(self, other: Window) -> Option<Window> {
         let (first, second) = if self.lo <= other.lo { (self, other) } else { (other, self) };
@@ -338,6 +348,9 @@ mod tests {
         assert_eq!(w(0, 3).union(w(5, 6)), None);
         assert_eq!(w(2, 3).union(Window::new(0, None)), Some(Window::new(0, None)));
         assert!(w(0, 5).contains(w(1, 4)));
+        assert_eq!(w(1, 3).then(w(2, 4)), Some(w(3, 7)));
+        assert_eq!(w(1, 3).then(Window::new(2, None)), Some(Window::new(3, None)));
+        assert_eq!(w(u32::MAX, u32::MAX).then(w(1, 1)), None);
         assert!(!w(1, 4).contains(w(0, 5)));
     }
 
