@@ -224,18 +224,6 @@ impl Nnf {
             Nnf::Until(_, a, b) | Nnf::Release(_, a, b) => [a, b].into_iter().for_each(f),
         }
     }
-
-    /// Nodes of the formula's tree, every shared node counted once per parent,
-    /// saturating: what a walk that does not memoise would visit.
-    pub fn tree_size(&self) -> u64 {
-        self.tree_size_in(&mut Memo::new())
-    }
-
-    fn tree_size_in(&self, memo: &mut Memo<u64>) -> u64 {
-        let mut n = 1u64;
-        self.for_each_operand(|g| n = n.saturating_add(memo.once(g, |memo, g| g.tree_size_in(memo))));
-        n
-    }
 }
 
 impl Formula<usize> {
@@ -364,6 +352,17 @@ mod tests {
         assert_eq!(x.to_nnf(), Nnf::WeakNext(Arc::new(Nnf::Lit(3, false))));
     }
 
+    /// Nodes of the tree, every shared node counted once per parent, saturating: what
+    /// a walk that does not memoise would visit.
+    fn tree_size(n: &Nnf) -> u64 {
+        fn walk(n: &Nnf, memo: &mut Memo<u64>) -> u64 {
+            let mut size = 1u64;
+            n.for_each_operand(|g| size = size.saturating_add(memo.once(g, |memo, g| walk(g, memo))));
+            size
+        }
+        walk(n, &mut Memo::new())
+    }
+
     /// `p_i = p_(i-1) <-> X p_(i-1)` for `n` levels over `p_0 = atom 0`: each level one
     /// node used twice, and `<->` needs each operand under both polarities.
     fn doubling(n: usize) -> Formula<usize> {
@@ -384,7 +383,7 @@ mod tests {
         // Two nodes a level (`<->` and `X`), and the atom; a count stops at its limit.
         assert_eq!((f.nodes_up_to(u64::MAX), f.nodes_up_to(10)), (401, 11));
         let nnf = f.to_nnf();
-        assert_eq!(nnf.tree_size(), u64::MAX);
+        assert_eq!(tree_size(&nnf), u64::MAX);
         // One level: (!p | X p) & (!X p | p), negations pushed to the literals.
         let lit = |pos| Arc::new(Nnf::Lit(0, pos));
         let or = |a: Arc<Nnf>, b: Arc<Nnf>| Arc::new(Nnf::Or(vec![a, b]));
@@ -394,6 +393,6 @@ mod tests {
         ]);
         assert_eq!(doubling(1).to_nnf(), one);
         // Five nodes a level, and four uses of the level below: 5 + 4 * 9.
-        assert_eq!((one.tree_size(), doubling(2).to_nnf().tree_size()), (9, 41));
+        assert_eq!((tree_size(&one), tree_size(&doubling(2).to_nnf())), (9, 41));
     }
 }
