@@ -185,6 +185,16 @@ fn a_long_spec_chain_meets_the_expanded_size_limit_in_linear_time() {
     case("spec_chain_10000", &[("chain.spec", text)], &["check", "chain.spec"]);
 }
 
+/// Within that limit, each spec of the chain is compiled: nested `F`s are one window
+/// to the construction, so 3 000 of them take about a second (they ran past 300 s).
+#[test]
+fn a_chain_of_nested_eventually_compiles_in_linear_time() {
+    let text = "state x\nspec s0 = F x > 0\n".to_string() + &lines(2_999, |i| format!("spec s{} = F s{i}", i + 1));
+    let dir = scratch("f_chain_3000");
+    write(&dir, "chain.spec", text);
+    assert_eq!(run(&dir, &["compile", "chain.spec", "-o", "chain.json"]), "exit 0\n");
+}
+
 /// Each pred lists the comparisons it makes, those of the preds it names included:
 /// a chain adding one comparison a line lists n^2 / 2 of them.
 #[test]
