@@ -196,7 +196,7 @@ fn too_many_predicates_stop_before_the_construction() {
     let err = specc::compile_str(src, &CheckOptions::default(), &options).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "spec `s` has 4 distinct atomic predicates, more than the 3 specc compiles in one spec; split the task into smaller specs"
+        "spec `s` has 4 distinct atomic predicates, more than the 3 specc compiles in one spec; split the task into smaller specs, or raise the limit with --max-predicates"
     );
     let options = CompileOptions { max_predicates: 4, ..CompileOptions::default() };
     assert!(specc::compile_str(src, &CheckOptions::default(), &options).is_ok());
@@ -223,5 +223,5 @@ fn a_guard_past_the_prime_limit_stops_before_its_cover() {
         ..CompileOptions::default()
     };
     let err = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_err();
-    assert_eq!(err.to_string(), "spec `s`: a guard has more than 1000 prime implicants");
+    assert_eq!(err.to_string(), "spec `s`: a guard has more than 1000 prime implicants (raise it with --max-primes)");
 }

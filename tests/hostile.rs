@@ -195,6 +195,16 @@ fn a_chain_of_nested_eventually_compiles_in_linear_time() {
     assert_eq!(run(&dir, &["compile", "chain.spec", "-o", "chain.json"]), "exit 0\n");
 }
 
+/// Every compile limit has its option: the node, prime and predicate limits too.
+#[test]
+fn each_compile_limit_is_named_with_the_option_that_raises_it() {
+    let text = "state x, y\nspec s = F (x > 0 & y > 0) & G !(x > 1)\n".to_string();
+    let (dir, _) = case("limit_options", &[("s.spec", text)], &["compile", "s.spec", "--max-predicates", "2"]);
+    let nodes = run(&dir, &["compile", "s.spec", "--max-nodes", "3"]);
+    assert!(nodes.starts_with("exit 1\n") && nodes.contains("(raise it with --max-nodes)"), "{nodes}");
+    assert_eq!(run(&dir, &["compile", "s.spec", "--max-predicates", "3", "-o", "s.json"]), "exit 0\n");
+}
+
 /// Each pred lists the comparisons it makes, those of the preds it names included:
 /// a chain adding one comparison a line lists n^2 / 2 of them.
 #[test]

@@ -269,7 +269,7 @@ impl fmt::Display for CompileError {
                 "spec `{spec}`: the automaton exceeds the limit of {limit} states (raise it with --max-states, or shorten the windows)"
             ),
             CompileErrorKind::Nodes { spec, limit } => {
-                write!(f, "spec `{spec}`: the construction exceeds the limit of {limit} decision-diagram nodes")
+                write!(f, "spec `{spec}`: the construction exceeds the limit of {limit} decision-diagram nodes (raise it with --max-nodes)")
             }
             CompileErrorKind::Transitions { spec, limit } => write!(
                 f,
@@ -279,10 +279,12 @@ impl fmt::Display for CompileError {
                 f,
                 "spec `{spec}`: the construction makes more than {limit} candidate states (four per state of --max-states; raise that); a conjunction of n independent `F`s has 2^n"
             ),
-            CompileErrorKind::Primes { spec, limit } => write!(f, "spec `{spec}`: a guard has more than {limit} prime implicants"),
+            CompileErrorKind::Primes { spec, limit } => {
+                write!(f, "spec `{spec}`: a guard has more than {limit} prime implicants (raise it with --max-primes)")
+            }
             CompileErrorKind::Predicates { spec, count, limit } => write!(
                 f,
-                "spec `{spec}` has {count} distinct atomic predicates, more than the {limit} specc compiles in one spec; split the task into smaller specs"
+                "spec `{spec}` has {count} distinct atomic predicates, more than the {limit} specc compiles in one spec; split the task into smaller specs, or raise the limit with --max-predicates"
             ),
         }
     }

@@ -98,6 +98,15 @@ pub enum Command {
         /// Stop the construction beyond this many transitions.
         #[arg(long, default_value_t = 2_000_000)]
         max_transitions: usize,
+        /// Stop beyond this many decision-diagram nodes (what bounds the memory).
+        #[arg(long, value_name = "NODES", default_value_t = 5_000_000)]
+        max_nodes: usize,
+        /// Refuse a guard with more prime implicants than this.
+        #[arg(long, value_name = "PRIMES", default_value_t = 100_000)]
+        max_primes: usize,
+        /// Refuse a spec with more atomic predicates than this.
+        #[arg(long, value_name = "PREDICATES", default_value_t = 10_000)]
+        max_predicates: usize,
         /// Refuse an output longer than this many bytes (E0702), before writing it.
         #[arg(long, value_name = "BYTES", default_value_t = compile::DEFAULT_MAX_OUTPUT_BYTES)]
         max_output_bytes: usize,
@@ -257,6 +266,9 @@ pub fn run(cli: Cli) -> ExitCode {
             output,
             max_states,
             max_transitions,
+            max_nodes,
+            max_primes,
+            max_predicates,
             max_output_bytes,
             alphabet,
         } => {
@@ -264,8 +276,10 @@ pub fn run(cli: Cli) -> ExitCode {
             let options = CompileOptions {
                 max_states,
                 max_transitions,
+                max_nodes,
+                max_primes,
+                max_predicates,
                 alphabet: alphabet.unwrap_or_default(),
-                ..CompileOptions::default()
             };
             let out = compile::Output { path: output.as_deref(), emit, max_bytes: max_output_bytes };
             compile::run(&file, spec.as_deref(), check.options(), out, &options)
