@@ -129,32 +129,42 @@ impl<A> Formula<A> {
     /// The atoms, left to right, those of a shared node once (where it is first met).
     pub fn atoms(&self) -> Vec<&A> {
         let mut out = Vec::new();
-        self.atoms_into(&mut out, &mut Memo::new());
+        self.each_node_once(&mut |g| {
+            if let Formula::Atom(a) = g {
+                out.push(a);
+            }
+            true
+        });
         out
-    }
-
-    fn atoms_into<'a>(&'a self, out: &mut Vec<&'a A>, seen: &mut Memo<()>) {
-        if let Formula::Atom(a) = self {
-            out.push(a);
-        }
-        self.for_each_operand(|g| seen.once(g, |seen, g| g.atoms_into(out, seen)));
     }
 
     /// Nodes of the formula, a shared node once; the count stops once it passes
     /// `limit`, so the walk does too.
     pub fn nodes_up_to(&self, limit: u64) -> u64 {
         let mut n = 0;
-        self.count_in(&mut n, limit, &mut Memo::new());
+        self.each_node_once(&mut |_| {
+            n += 1;
+            n <= limit
+        });
         n
     }
 
-    fn count_in(&self, n: &mut u64, limit: u64, seen: &mut Memo<()>) {
-        *n += 1;
+    /// Calls `visit` on each node, a node before its operands and those left to right,
+    /// a shared node once (where it is first met); the walk ends where `visit` says
+    /// false.
+    fn each_node_once<'a>(&'a self, visit: &mut dyn FnMut(&'a Formula<A>) -> bool) {
+        self.visit_in(visit, &mut Memo::new());
+    }
+
+    /// `each_node_once` from this node: whether the walk is to go on.
+    fn visit_in<'a>(&'a self, visit: &mut dyn FnMut(&'a Formula<A>) -> bool, seen: &mut Memo<bool>) -> bool {
+        let mut go_on = visit(self);
         self.for_each_operand(|g| {
-            if *n <= limit {
-                seen.once(g, |seen, g| g.count_in(n, limit, seen))
+            if go_on {
+                go_on = seen.once(g, |seen, g| g.visit_in(visit, seen));
             }
         });
+        go_on
     }
 
     /// The same formula with every atom rewritten; `f` sees atoms left to right, those
