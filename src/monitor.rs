@@ -35,8 +35,8 @@ pub fn robustness(formula: &Nnf, mu: &[Vec<f64>], n: usize) -> Vec<f64> {
 }
 
 /// `robustness`, each shared node's signal computed once and kept while the walk lasts.
-fn robustness_in(formula: &Nnf, mu: &[Vec<f64>], n: usize, memo: &mut Memo<Arc<[f64]>>) -> Vec<f64> {
-    let mut rho = |g: &Arc<Nnf>| memo.once(g, |memo, g| Arc::from(robustness_in(g, mu, n, memo)));
+fn robustness_in(formula: &Nnf, mu: &[Vec<f64>], n: usize, memo: &mut Memo<Arc<Vec<f64>>>) -> Vec<f64> {
+    let mut rho = |g: &Arc<Nnf>| memo.once(g, |memo, g| Arc::new(robustness_in(g, mu, n, memo)));
     match formula {
         Nnf::True => vec![f64::INFINITY; n],
         Nnf::False => vec![f64::NEG_INFINITY; n],
@@ -62,7 +62,7 @@ fn robustness_in(formula: &Nnf, mu: &[Vec<f64>], n: usize, memo: &mut Memo<Arc<[
             until(*w, &lr, &rr, **l == Nnf::True)
         }
         Nnf::Release(w, l, r) => {
-            let neg = |v: Arc<[f64]>| v.iter().map(|x| -x).collect::<Vec<f64>>();
+            let neg = |v: Arc<Vec<f64>>| v.iter().map(|x| -x).collect::<Vec<f64>>();
             let (lr, rr) = (neg(rho(l)), neg(rho(r)));
             let u = until(*w, &lr, &rr, **l == Nnf::False);
             u.into_iter().map(|x| -x).collect()

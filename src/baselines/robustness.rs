@@ -43,7 +43,7 @@ enum Node {
 }
 
 /// An operand's nodes at every step, shared by the parents that read them.
-type Row = Result<Arc<[u32]>, CircuitTooLarge>;
+type Row = Result<Arc<Vec<u32>>, CircuitTooLarge>;
 
 /// Why a circuit was not built.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -310,7 +310,7 @@ impl Builder {
     /// `row` of an operand, once per shared node: a node's row is its nodes, and
     /// every parent reads them.
     fn operand(&mut self, g: &Arc<Nnf>, n: usize, memo: &mut Memo<Row>) -> Row {
-        memo.once(g, |memo, g| self.row(g, n, memo).map(Arc::from))
+        memo.once(g, |memo, g| self.row(g, n, memo).map(Arc::new))
     }
 
     /// The node of rho(f, t) for every t < n.
