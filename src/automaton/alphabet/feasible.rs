@@ -9,8 +9,9 @@
 //! product realised only on a boundary is kept: "empty" is only ever said when proved.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::Duration;
 
-use microlp::{ComparisonOp, OptimizationDirection, Problem};
+use microlp::{ComparisonOp, OptimizationDirection, Problem, SolveOptions, TerminationReason};
 
 use super::shape::Affine;
 
@@ -363,11 +364,22 @@ enum Solved {
     Point(Vec<f64>),
 }
 
+/// Time an LP may take. These LPs have a few dozen rows and solve in microseconds,
+/// but microlp's simplex can cycle on a degenerate one and has no iteration limit: a
+/// random scene of tests/alphabet_properties.rs spun in it for over five minutes. Past
+/// the budget the LP proves nothing, which keeps the letter (sound, and only ever
+/// where the solver would not have answered).
+const LP_TIME_BUDGET: Duration = Duration::from_secs(1);
+
 fn solve(p: &Problem) -> Solved {
-    match catch_unwind(AssertUnwindSafe(|| p.solve())) {
+    let mut options = SolveOptions::default();
+    options.time_limit = Some(LP_TIME_BUDGET);
+    match catch_unwind(AssertUnwindSafe(|| p.solve_with(options))) {
         Ok(Ok(outcome)) => match outcome.solution() {
-            Some(s) => Solved::Point(s.iter().map(|(_, v)| v).collect()),
-            None => Solved::Failed,
+            Some(s) if outcome.termination_reason() == TerminationReason::ProvenOptimal => {
+                Solved::Point(s.iter().map(|(_, v)| v).collect())
+            }
+            _ => Solved::Failed,
         },
         Ok(Err(microlp::Error::Infeasible)) => Solved::Infeasible,
         _ => Solved::Failed,
