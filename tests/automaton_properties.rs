@@ -120,20 +120,24 @@ proptest! {
         let a = &specs[0].automaton;
         let k = specs[0].predicates.len() as u32;
         let transitions = a.transitions();
+        // Three predicates: every guard is listed, none past the factoring bound.
+        let listed = |g: &specc::automaton::Guard| (g.cover().expect("listed").to_vec(), g.primes().expect("listed").to_vec());
         for (i, (from, _, g)) in transitions.iter().enumerate() {
+            let (cover, blake) = listed(g);
             for (from2, _, g2) in &transitions[i + 1..] {
                 if from == from2 {
+                    let cover2 = listed(g2).0;
                     for l in 0..1u32 << k {
-                        prop_assert!(!(sop_holds(&g.cover, l) && sop_holds(&g2.cover, l)), "{}: overlapping guards", src);
+                        prop_assert!(!(sop_holds(&cover, l) && sop_holds(&cover2, l)), "{}: overlapping guards", src);
                     }
                 }
             }
-            let f = |l: u32| sop_holds(&g.cover, l);
+            let f = |l: u32| sop_holds(&cover, l);
             let primes = brute_primes(k, &f);
-            prop_assert_eq!(&g.primes, &primes, "{}: primes", src);
-            for c in &g.cover {
+            prop_assert_eq!(&blake, &primes, "{}: primes", src);
+            for c in &cover {
                 prop_assert!(primes.contains(c), "{}: cover cube {:?} is not prime", src, c);
-                let others: Vec<Cube> = g.cover.iter().filter(|d| *d != c).cloned().collect();
+                let others: Vec<Cube> = cover.iter().filter(|d| *d != c).cloned().collect();
                 prop_assert!((0..1u32 << k).any(|l| cube_holds(c, l) && !sop_holds(&others, l)), "{}: redundant cube", src);
             }
         }
@@ -202,26 +206,31 @@ fn too_many_predicates_stop_before_the_construction() {
     assert!(specc::compile_str(src, &CheckOptions::default(), &options).is_ok());
 }
 
-/// A guard past the prime-implicant limit stops before its irredundant cover is
-/// made: the cover of a parity guard builds many more diagram nodes than its primes
-/// (the parity of 20 atoms spent 18 s and 0.9 GB on it before the message).
+/// A guard past the prime-implicant bound is kept factored before its irredundant
+/// cover is made: the cover of a parity guard builds many more diagram nodes than its
+/// primes (the parity of 20 atoms spent 18 s and 0.9 GB on it before the bound).
 #[test]
-fn a_guard_past_the_prime_limit_stops_before_its_cover() {
+fn a_guard_past_the_prime_bound_is_factored_before_its_cover() {
     let mut parity = String::from("x > 0");
-    for i in 1..14 {
+    for i in 1..10 {
         parity = format!("({parity} <-> x > {i})");
     }
     let src = format!("state x\nspec s = G ({parity} | x > 99)\n");
-    // The construction and the primes fit in 2 000 nodes; making the cover first ran
-    // past 20 000.
     // Independent: over the realisable letters (thresholds on one x) the parity is
-    // a threshold function with few primes.
+    // a threshold function with few primes. Making the cover ran past 20 000 nodes.
     let options = CompileOptions {
-        max_primes: 1000,
+        max_primes: 100,
         max_nodes: 20_000,
         alphabet: Alphabet::Independent,
         ..CompileOptions::default()
     };
-    let err = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap_err();
-    assert_eq!(err.to_string(), "spec `s`: a guard has more than 1000 prime implicants (raise it with --max-primes)");
+    let spec = specc::compile_str(&src, &CheckOptions::default(), &options).unwrap().remove(0);
+    let (_, _, g) = spec.automaton.transitions().into_iter().find(|(f, t, _)| f == t).expect("a self-loop");
+    assert!(g.factored().is_some(), "{g:?}");
+    let k = spec.predicates.len();
+    for letter in 0..1u32 << k {
+        let truth = |i: usize| letter >> i & 1 == 1;
+        let parity = (1..10).fold(truth(0), |v, i| v == truth(i));
+        assert_eq!(g.holds(&truth), parity || truth(10), "letter {letter:#b}");
+    }
 }

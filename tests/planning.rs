@@ -380,3 +380,14 @@ fn workspace_bounds_keep_the_closed_loop_inside() {
     let x = last_x(&bounded, "bounded");
     assert!((-2.0..=2.0).contains(&x), "ends at x = {x}");
 }
+
+/// A room of 30 box obstacles (examples/clutter30.spec): its guards are factored, and
+/// the portfolio plans around every box.
+#[test]
+fn a_room_of_thirty_boxes_is_planned_around_them() {
+    let j = json(&specc(&["plan", &example("clutter30.toml"), "--json"]));
+    assert_eq!(j["satisfied"], true, "{j}");
+    assert!(j["robustness"].as_f64().unwrap() >= 0.0, "the monitor agrees: {}", j["robustness"]);
+    let text = specc(&["compile", &example("clutter30.spec"), "--emit", "text"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("factored"));
+}

@@ -6,7 +6,7 @@ use rustc_hash::FxHashMap as HashMap;
 
 use super::dd::{Dd, NodeId, NodeLimitExceeded};
 use super::trim::ClassGraph;
-use super::{minimize, Automaton, StateId};
+use super::{minimize, Automaton, Guard, StateId};
 
 fn guard_bdd(dd: &mut Dd, cubes: &[super::Cube]) -> Result<NodeId, NodeLimitExceeded> {
     let mut f = NodeId::FALSE;
@@ -25,7 +25,10 @@ fn transition_diagrams(dd: &mut Dd, a: &Automaton, sink: u32) -> Result<Vec<Node
     let mut out = vec![NodeId::leaf(sink); a.num_states()];
     let outside = guard_bdd(dd, a.exclusions())?;
     for (from, to, g) in a.transitions() {
-        let b = guard_bdd(dd, &g.cover)?;
+        let b = match g {
+            Guard::Products { cover, .. } => guard_bdd(dd, cover)?,
+            Guard::Factored(tree) => dd.tree(tree)?,
+        };
         let current = out[from.index()];
         let target = to.0;
         out[from.index()] =

@@ -20,6 +20,14 @@ pub struct Dfa {
     pub transitions: Vec<NodeId>,
     /// Per state, acceptance if the trace ends after it; state 0's entry is unused.
     pub accepting: Vec<bool>,
+    /// Per state, its transitions before the letters outside S were sent to the sink
+    /// (leaves: the construction's own leaf numbers), when some letters are: factored
+    /// guards are read from these, where the alphabet's tests do not tangle with the
+    /// formula's. Empty when every letter is in S.
+    pub unrestricted: Vec<NodeId>,
+    /// The state each leaf of `transitions` became; the leaves of `unrestricted`
+    /// missing here are reached only outside S.
+    pub state_of_leaf: HashMap<u32, u32>,
 }
 
 /// Why the construction stopped.
@@ -189,6 +197,7 @@ pub fn construct(
     let mut successors = 0usize;
     let sink = b.leaf(false, FALSE).value();
     let mut restrict_memo = HashMap::default();
+    let mut unrestricted = Vec::new();
     while next < obligations.len() {
         let term = match obligations[next] {
             None => root,
@@ -196,6 +205,7 @@ pub fn construct(
         };
         let mut e = b.expand(term)?;
         if absent != NodeId::FALSE {
+            unrestricted.push(e);
             e = b.dd.apply(e, absent, &mut restrict_memo, &mut |leaf, out| Ok(if out == 1 { sink } else { leaf }))?;
         }
         let targets = b.dd.leaves(e);
@@ -229,5 +239,5 @@ pub fn construct(
         transitions.push(mapped);
         next += 1;
     }
-    Ok(Dfa { transitions, accepting })
+    Ok(Dfa { transitions, accepting, unrestricted, state_of_leaf })
 }

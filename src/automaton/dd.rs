@@ -8,6 +8,9 @@
 //! products (covers, prime implicants, cube implication) are in `cover`.
 
 mod cover;
+mod factor;
+
+pub use factor::FactorError;
 
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 

@@ -7,15 +7,20 @@ use std::fmt::Write as _;
 
 use serde_json::Value;
 
-use super::{Alphabet, Automaton, CompiledSpec, Cube, Literal, StateId};
+use super::{Alphabet, Automaton, CompiledSpec, Cube, Factored, Guard, Literal, StateId};
 use crate::logic::NamedProduct;
 
 /// The format tag of compiled JSON whose expressions are all trees.
 pub const FORMAT: &str = "specc-compiled/1";
 
 /// The format tag of compiled JSON in which some spec has a `shared` list of
-/// expressions named by `["ref", k]`; readers refuse tags other than these two.
+/// expressions named by `["ref", k]`.
 pub const FORMAT_SHARED: &str = "specc-compiled/2";
+
+/// The format tag of compiled JSON in which some guard is factored (an and/or tree,
+/// docs/semantics.md); it may share expressions as `/2` does. Readers refuse tags
+/// other than these three.
+pub const FORMAT_FACTORED: &str = "specc-compiled/3";
 
 mod layout;
 mod read;
@@ -25,8 +30,8 @@ mod shared;
 use layout::Layout;
 pub use read::{from_json, LoadError, MAX_JSON_DEPTH};
 pub use record::{
-    AutomatonRecord, CompiledFile, ExprTree, NameRecord, Operator, PredicateRecord, SignedLiteral, SpecRecord,
-    StateIndex, StateRecord, TransitionRecord,
+    AutomatonRecord, CompiledFile, ExprTree, FactoredRecord, GuardRecord, NameRecord, Operator, PredicateRecord,
+    SignedLiteral, SpecRecord, StateIndex, StateRecord, TransitionRecord,
 };
 
 fn signed(l: &Literal) -> SignedLiteral {
@@ -35,6 +40,26 @@ fn signed(l: &Literal) -> SignedLiteral {
 
 fn cubes_record(cubes: &[Cube]) -> Vec<Vec<SignedLiteral>> {
     cubes.iter().map(|c| c.iter().map(signed).collect()).collect()
+}
+
+fn tree_record(tree: &Factored) -> FactoredRecord {
+    match tree {
+        Factored::Literal(l) => FactoredRecord::Literal(signed(l)),
+        Factored::And(parts) => FactoredRecord::And(parts.iter().map(tree_record).collect()),
+        Factored::Or(parts) => FactoredRecord::Or(parts.iter().map(tree_record).collect()),
+    }
+}
+
+/// A transition's guard and Blake form as written: the Blake form only where it
+/// differs from the cover, a factored guard as its tree.
+fn guard_record(g: &Guard) -> (GuardRecord, Option<Vec<Vec<SignedLiteral>>>) {
+    match g {
+        Guard::Products { cover, primes } => {
+            // A reader missing `primes` uses `guard`: written only where they differ.
+            (GuardRecord::Products(cubes_record(cover)), (!same_products(primes, cover)).then(|| cubes_record(primes)))
+        }
+        Guard::Factored(tree) => (GuardRecord::Factored(tree_record(tree)), None),
+    }
 }
 
 /// A guard as people read it: `p0 & !p3 | p1`, `true` for the empty product.
@@ -88,12 +113,9 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
     let transitions = a
         .transitions()
         .into_iter()
-        .map(|(f, t, g)| TransitionRecord {
-            from: state(f),
-            to: state(t),
-            guard: cubes_record(&g.cover),
-            // A reader missing `primes` uses `guard`: written only where they differ.
-            primes: (!same_products(&g.primes, &g.cover)).then(|| cubes_record(&g.primes)),
+        .map(|(f, t, g)| {
+            let (guard, primes) = guard_record(g);
+            TransitionRecord { from: state(f), to: state(t), guard, primes }
         })
         .collect();
     SpecRecord {
@@ -113,10 +135,13 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
     }
 }
 
-/// The format tag of a file of these specs: one that shares nothing is
-/// specc-compiled/1, which older readers read.
+/// The format tag of a file of these specs: one that shares nothing and factors no
+/// guard is specc-compiled/1, which older readers read.
 fn format_of(specs: &[SpecRecord]) -> &'static str {
-    if specs.iter().any(|s| !s.shared.is_empty()) {
+    let factored = |s: &SpecRecord| s.automaton.transitions.iter().any(|t| matches!(t.guard, GuardRecord::Factored(_)));
+    if specs.iter().any(factored) {
+        FORMAT_FACTORED
+    } else if specs.iter().any(|s| !s.shared.is_empty()) {
         FORMAT_SHARED
     } else {
         FORMAT
@@ -209,14 +234,11 @@ pub fn to_text(spec: &CompiledSpec) -> String {
             if tags.is_empty() { String::new() } else { format!(" [{}]", tags.join(", ")) }
         );
         for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
-            let _ = writeln!(
-                out,
-                "  -> {}  {}    (size {}, {} primes)",
-                t.0,
-                reader.guard(&g.cover),
-                g.size(),
-                g.primes.len()
-            );
+            let forms = match g.primes() {
+                Some(primes) => format!("{} primes", primes.len()),
+                None => "factored".to_string(),
+            };
+            let _ = writeln!(out, "  -> {}  {}    (size {}, {forms})", t.0, reader.read_guard(g), g.size());
         }
     }
     out
@@ -241,7 +263,7 @@ pub fn to_dot(spec: &CompiledSpec) -> String {
     let widest = transitions
         .iter()
         .filter(|(f, t, _)| f == t)
-        .flat_map(|(_, _, g)| reader.products(&g.cover))
+        .flat_map(|(_, _, g)| reader.guard_lines(g))
         .map(|p| p.chars().count())
         .max()
         .unwrap_or(0);
@@ -258,7 +280,7 @@ pub fn to_dot(spec: &CompiledSpec) -> String {
     let _ = writeln!(out, "  start -> q{};", a.initial().0);
     for (f, t, g) in &transitions {
         // `\l` ends a left-justified line in a Graphviz label.
-        let lines: String = reader.products(&g.cover).iter().map(|p| format!("{}\\l", escape(p))).collect();
+        let lines: String = reader.guard_lines(g).iter().map(|p| format!("{}\\l", escape(p))).collect();
         let label = if lines.is_empty() { "false".to_string() } else { lines };
         let _ = writeln!(out, "  q{} -> q{} [label=\"{label}\"];", f.0, t.0);
     }
@@ -326,21 +348,21 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
         let id = StateId::from_index(s);
         let _ = writeln!(out, "State: {s}{}", if a.is_accepting(id) { " {0}" } else { "" });
         for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
-            let label = g
-                .cover
-                .iter()
-                .map(|c| {
-                    if c.is_empty() {
-                        "t".to_string()
-                    } else {
-                        c.iter()
-                            .map(|l| format!("{}{}", if l.positive { "" } else { "!" }, l.var))
-                            .collect::<Vec<_>>()
-                            .join("&")
-                    }
-                })
-                .collect::<Vec<_>>()
-                .join(" | ");
+            let hoa_literal = |l: Literal| format!("{}{}", if l.positive { "" } else { "!" }, l.var);
+            let label = match g {
+                Guard::Products { cover, .. } => cover
+                    .iter()
+                    .map(|c| {
+                        if c.is_empty() {
+                            "t".to_string()
+                        } else {
+                            c.iter().map(|&l| hoa_literal(l)).collect::<Vec<_>>().join("&")
+                        }
+                    })
+                    .collect::<Vec<_>>()
+                    .join(" | "),
+                Guard::Factored(tree) => tree.text(&hoa_literal).replace("true", "t").replace("false", "f"),
+            };
             let _ = writeln!(out, "  [{label}] {}", t.0);
         }
     }

@@ -13,6 +13,7 @@ mod compare;
 mod construct;
 mod dd;
 pub mod export;
+mod factored;
 mod minimize;
 mod obligations;
 mod reading;
@@ -29,6 +30,7 @@ use petgraph::visit::EdgeRef;
 pub use alphabet::{may_hold, Affine, Alphabet, Exclusions, Shape, UnknownAlphabet};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
+pub use factored::Factored;
 pub use reading::Reader;
 pub use undefined::UndefinedValue;
 pub use warnings::warnings;
@@ -67,24 +69,104 @@ pub fn cover_holds(cover: &[Cube], letter: impl Fn(usize) -> bool) -> bool {
     cover.iter().any(|c| c.iter().all(|l| letter(l.var as usize) == l.positive))
 }
 
-/// A transition's guard: a Boolean function of the predicates in two forms.
+/// A transition's guard: a Boolean function of the predicates, as a sum of products or,
+/// where that would be too large to list, as a factored tree.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Guard {
-    /// An irredundant sum of prime implicants: what people and the JSON read.
-    pub cover: Vec<Cube>,
-    /// Every prime implicant (the Blake canonical form): what weights are defined on.
-    pub primes: Vec<Cube>,
+pub enum Guard {
+    /// The guard as sums of products.
+    Products {
+        /// An irredundant sum of prime implicants: what people and the JSON read.
+        cover: Vec<Cube>,
+        /// Every prime implicant (the Blake canonical form): what weights are defined on.
+        primes: Vec<Cube>,
+    },
+    /// An and/or tree equal to the guard on every letter of S, weighed as it stands
+    /// (docs/semantics.md, "Factored guards"): kept where the Blake form has more than
+    /// [`FACTOR_PAST_PRIMES`] products.
+    Factored(Factored),
 }
+
+/// A guard whose Blake form has more prime implicants than this is kept factored.
+pub const FACTOR_PAST_PRIMES: usize = 4096;
 
 impl Guard {
     /// Whether the guard holds for the truth values `letter(i)` of the predicates.
     pub fn holds(&self, letter: &dyn Fn(usize) -> bool) -> bool {
-        cover_holds(&self.cover, letter)
+        match self {
+            Guard::Products { cover, .. } => cover_holds(cover, letter),
+            Guard::Factored(tree) => tree.holds(letter),
+        }
     }
 
-    /// Total number of literals in the cover, the size reported in listings.
+    /// Total number of literals in the cover (or the tree), the size reported in
+    /// listings.
     pub fn size(&self) -> usize {
-        self.cover.iter().map(Vec::len).sum()
+        match self {
+            Guard::Products { cover, .. } => cover.iter().map(Vec::len).sum(),
+            Guard::Factored(tree) => tree.literals(),
+        }
+    }
+
+    /// The irredundant cover, for a guard kept as products.
+    pub fn cover(&self) -> Option<&[Cube]> {
+        match self {
+            Guard::Products { cover, .. } => Some(cover),
+            Guard::Factored(_) => None,
+        }
+    }
+
+    /// The Blake canonical form, for a guard kept as products.
+    pub fn primes(&self) -> Option<&[Cube]> {
+        match self {
+            Guard::Products { primes, .. } => Some(primes),
+            Guard::Factored(_) => None,
+        }
+    }
+
+    /// The tree, for a factored guard.
+    pub fn factored(&self) -> Option<&Factored> {
+        match self {
+            Guard::Products { .. } => None,
+            Guard::Factored(tree) => Some(tree),
+        }
+    }
+
+    /// Whether the guard is `false` (no product): such a transition is never written.
+    pub fn is_false(&self) -> bool {
+        match self {
+            Guard::Products { cover, .. } => cover.is_empty(),
+            Guard::Factored(Factored::Or(parts)) => parts.is_empty(),
+            Guard::Factored(_) => false,
+        }
+    }
+
+    /// Whether some product of the guard is `true` (the guard always holds).
+    pub fn is_true(&self) -> bool {
+        match self {
+            Guard::Products { cover, .. } => cover.iter().any(|c| c.is_empty()),
+            Guard::Factored(Factored::And(parts)) => parts.is_empty(),
+            Guard::Factored(_) => false,
+        }
+    }
+
+    /// Products of the guard for those that look inside it (the guided planner, the
+    /// explanation of a step): the whole cover, or up to `limit` products of the
+    /// tree's expansion.
+    pub fn some_products(&self, limit: usize) -> std::borrow::Cow<'_, [Cube]> {
+        match self {
+            Guard::Products { cover, .. } => std::borrow::Cow::Borrowed(cover),
+            Guard::Factored(tree) => std::borrow::Cow::Owned(tree.some_products(limit)),
+        }
+    }
+
+    /// A product of the guard that holds on `letter`, if the guard does.
+    pub fn product_holding(&self, letter: &dyn Fn(usize) -> bool) -> Option<Cube> {
+        match self {
+            Guard::Products { cover, .. } => {
+                cover.iter().find(|c| c.iter().all(|l| letter(l.var as usize) == l.positive)).cloned()
+            }
+            Guard::Factored(tree) => tree.product_holding(letter),
+        }
     }
 }
 
@@ -222,7 +304,9 @@ pub struct CompileOptions {
     /// and the candidate successors of one state: what bounds the output and the
     /// time when the states stay few but each has very many successors.
     pub max_transitions: usize,
-    /// Prime implicants per guard.
+    /// Prime implicants listed per guard: a guard whose Blake form has more is kept
+    /// factored (docs/semantics.md, "Factored guards"); at most
+    /// [`FACTOR_PAST_PRIMES`] by default.
     pub max_primes: usize,
     /// Atomic predicates per spec. A guard's products are lists of literals built
     /// and memoised per diagram node, so a product over n predicates costs O(n^2)
@@ -238,7 +322,7 @@ impl Default for CompileOptions {
             max_states: 100_000,
             max_nodes: 5_000_000,
             max_transitions: 2_000_000,
-            max_primes: 100_000,
+            max_primes: FACTOR_PAST_PRIMES,
             max_predicates: 10_000,
             alphabet: Alphabet::Realisable,
         }
@@ -257,7 +341,7 @@ enum CompileErrorKind {
     Nodes { spec: String, limit: usize },
     Transitions { spec: String, limit: usize },
     Successors { spec: String, limit: usize },
-    Primes { spec: String, limit: usize },
+    FactoredLiterals { spec: String, limit: usize },
     Predicates { spec: String, count: usize, limit: usize },
 }
 
@@ -279,9 +363,10 @@ impl fmt::Display for CompileError {
                 f,
                 "spec `{spec}`: the construction makes more than {limit} candidate states (four per state of --max-states; raise that); a conjunction of n independent `F`s has 2^n"
             ),
-            CompileErrorKind::Primes { spec, limit } => {
-                write!(f, "spec `{spec}`: a guard has more than {limit} prime implicants (raise it with --max-primes)")
-            }
+            CompileErrorKind::FactoredLiterals { spec, limit } => write!(
+                f,
+                "spec `{spec}`: a guard too large to list as products has no factored form within {limit} literals (raise it with --max-nodes)"
+            ),
             CompileErrorKind::Predicates { spec, count, limit } => write!(
                 f,
                 "spec `{spec}` has {count} distinct atomic predicates, more than the {limit} specc compiles in one spec; split the task into smaller specs, or raise the limit with --max-predicates"
@@ -304,8 +389,6 @@ pub enum LimitKind {
     Transitions,
     /// Candidate successor states while expanding: four per state allowed.
     Successors,
-    /// `CompileOptions::max_primes`, for one guard.
-    Primes,
     /// `CompileOptions::max_predicates`.
     Predicates,
 }
@@ -318,7 +401,7 @@ impl CompileError {
             CompileErrorKind::Nodes { limit, .. } => (LimitKind::Nodes, *limit),
             CompileErrorKind::Transitions { limit, .. } => (LimitKind::Transitions, *limit),
             CompileErrorKind::Successors { limit, .. } => (LimitKind::Successors, *limit),
-            CompileErrorKind::Primes { limit, .. } => (LimitKind::Primes, *limit),
+            CompileErrorKind::FactoredLiterals { limit, .. } => (LimitKind::Nodes, *limit),
             CompileErrorKind::Predicates { limit, .. } => (LimitKind::Predicates, *limit),
         }
     }
@@ -330,7 +413,7 @@ impl CompileError {
             | CompileErrorKind::Nodes { spec, .. }
             | CompileErrorKind::Transitions { spec, .. }
             | CompileErrorKind::Successors { spec, .. }
-            | CompileErrorKind::Primes { spec, .. }
+            | CompileErrorKind::FactoredLiterals { spec, .. }
             | CompileErrorKind::Predicates { spec, .. } => spec,
         }
     }
@@ -400,8 +483,12 @@ pub(crate) enum Limit {
     Nodes(usize),
     Transitions(usize),
     Successors(usize),
-    Primes(usize),
-    Predicates { count: usize, limit: usize },
+    /// A factored guard's literals, bounded by `max_nodes`.
+    FactoredLiterals(usize),
+    Predicates {
+        count: usize,
+        limit: usize,
+    },
 }
 
 impl Limit {
@@ -412,7 +499,7 @@ impl Limit {
             Limit::Nodes(limit) => CompileErrorKind::Nodes { spec, limit },
             Limit::Transitions(limit) => CompileErrorKind::Transitions { spec, limit },
             Limit::Successors(limit) => CompileErrorKind::Successors { spec, limit },
-            Limit::Primes(limit) => CompileErrorKind::Primes { spec, limit },
+            Limit::FactoredLiterals(limit) => CompileErrorKind::FactoredLiterals { spec, limit },
             Limit::Predicates { count, limit } => CompileErrorKind::Predicates { spec, count, limit },
         }
     }
@@ -446,7 +533,12 @@ pub fn construct_unminimized(program: &Program, spec: &Spec, options: &CompileOp
     let dfa = construct(&mut dd, &spec.nnf(), letters.outside, options).ok()?;
     let keep: Vec<bool> = vec![true; dfa.transitions.len()];
     let order: Vec<u32> = (0..dfa.transitions.len() as u32).collect();
-    build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, &letters, options).ok()
+    let unrestricted = |dd: &mut Dd, s: usize, target: u32| -> Result<Option<NodeId>, NodeLimitExceeded> {
+        let Some(&raw) = dfa.unrestricted.get(s) else { return Ok(None) };
+        let to = |leaf: u32| (dfa.state_of_leaf.get(&leaf) == Some(&target)) as u32;
+        dd.map_leaves(raw, &mut HashMap::default(), &to).map(Some)
+    };
+    build(&mut dd, &dfa.transitions, &dfa.accepting, &keep, &order, &letters, &unrestricted, options).ok()
 }
 
 /// The alphabet S inside the diagram store: the predicates p_0..p_{k-1}, and the
@@ -515,15 +607,35 @@ pub(crate) fn compile_nnf(
     let accepting: Vec<bool> = order.iter().map(|&c| q.accepting[c as usize]).collect();
     let keep: Vec<bool> = order.iter().map(|&c| live[c as usize]).collect();
     let identity: Vec<u32> = (0..order.len() as u32).collect();
-    build(&mut dd, &renumbered, &accepting, &keep, &identity, &letters, options)
+    // A class's guards read from one of its states' transitions before restriction to
+    // S: on S they are the class's own.
+    let mut representative: HashMap<u32, usize> = HashMap::default();
+    for (state, &class) in q.class_of.iter().enumerate() {
+        representative.entry(class).or_insert(state);
+    }
+    let unrestricted = |dd: &mut Dd, s: usize, target: u32| -> Result<Option<NodeId>, NodeLimitExceeded> {
+        let Some(&raw) = dfa.unrestricted.get(representative[&order[s]]) else { return Ok(None) };
+        let to = |leaf: u32| {
+            let state = dfa.state_of_leaf.get(&leaf);
+            let class = state.map(|&st| q.class_of[st as usize]);
+            (class.and_then(|c| number.get(&c)) == Some(&target)) as u32
+        };
+        dd.map_leaves(raw, &mut HashMap::default(), &to).map(Some)
+    };
+    build(&mut dd, &renumbered, &accepting, &keep, &identity, &letters, &unrestricted, options)
 }
 
 /// Guards with don't-cares and at most this many primes get their cover picked from
 /// the primes (`Dd::greedy_cover_within`): each pick scans every prime.
 const GREEDY_COVER_PRIMES: usize = 512;
 
+/// A state's guard into a target (both in the final numbering) read from its
+/// transitions before restriction to S, where the construction kept them.
+type Unrestricted<'a> = dyn Fn(&mut Dd, usize, u32) -> Result<Option<NodeId>, NodeLimitExceeded> + 'a;
+
 /// Turns per-state diagrams (leaves: state numbers in `order`'s numbering, or any
 /// number outside it for the sink) into an `Automaton` with guards.
+#[allow(clippy::too_many_arguments)]
 fn build(
     dd: &mut Dd,
     transitions: &[NodeId],
@@ -531,6 +643,7 @@ fn build(
     keep: &[bool],
     order: &[u32],
     letters: &Letters,
+    unrestricted: &Unrestricted<'_>,
     options: &CompileOptions,
 ) -> Result<Automaton, Limit> {
     let n = order.len();
@@ -551,18 +664,7 @@ fn build(
             let guard = match forms.get(&g) {
                 Some(known) => known.clone(),
                 None => {
-                    // Primes first: their count is what the limit bounds, and an
-                    // irredundant cover of primes has no more cubes than there are
-                    // primes, so a guard past the limit stops before its cover is made
-                    // (parity of 20 atoms: 18 s and 0.9 GB of cover-making before).
-                    let primes = dd.prime_implicants_within(g, letters.outside, options.max_primes)?;
-                    let primes = primes.ok_or(Limit::Primes(options.max_primes))?;
-                    let cover = if letters.outside != NodeId::FALSE && primes.len() <= GREEDY_COVER_PRIMES {
-                        dd.greedy_cover_within(g, letters.outside, &primes)?
-                    } else {
-                        dd.irredundant_cover_within(g, letters.outside)?
-                    };
-                    let guard = Guard { cover, primes };
+                    let guard = guard_forms(dd, g, letters, options, &mut |dd: &mut Dd| unrestricted(dd, s, target))?;
                     forms.insert(g, guard.clone());
                     guard
                 }
@@ -577,4 +679,38 @@ fn build(
         letters.alphabet,
         letters.exclusions.clone(),
     ))
+}
+
+/// One guard's forms: its Blake form and an irredundant cover where the Blake form has
+/// at most `max_primes` products, else a factored tree.
+/// `unrestricted` gives the guard as the construction made it before the letters
+/// outside S were sent to the sink, where it kept that.
+fn guard_forms(
+    dd: &mut Dd,
+    g: NodeId,
+    letters: &Letters,
+    options: &CompileOptions,
+    unrestricted: &mut dyn FnMut(&mut Dd) -> Result<Option<NodeId>, NodeLimitExceeded>,
+) -> Result<Guard, Limit> {
+    // Primes first: their count decides the form, and an irredundant cover of primes
+    // has no more cubes than there are primes, so a guard past the bound stops before
+    // its cover is made (parity of 20 atoms: 18 s and 0.9 GB of cover-making before).
+    let Some(primes) = dd.prime_implicants_within(g, letters.outside, options.max_primes)? else {
+        // The letters outside S are don't-cares. The guard before restriction to S
+        // equals it on S and holds no test of S's (which ties every threshold on x to
+        // every other): it is what the formula says, "outside n boxes" a chain of n
+        // clauses, and factors into that product of sums.
+        let source = unrestricted(dd)?.unwrap_or(g);
+        let tree = dd.factor(source, options.max_nodes).map_err(|e| match e {
+            dd::FactorError::Nodes(e) => Limit::from(e),
+            dd::FactorError::Literals(limit) => Limit::FactoredLiterals(limit),
+        })?;
+        return Ok(Guard::Factored(tree));
+    };
+    let cover = if letters.outside != NodeId::FALSE && primes.len() <= GREEDY_COVER_PRIMES {
+        dd.greedy_cover_within(g, letters.outside, &primes)?
+    } else {
+        dd.irredundant_cover_within(g, letters.outside)?
+    };
+    Ok(Guard::Products { cover, primes })
 }

@@ -3,7 +3,7 @@
 //! does not (`x < 0.0`); never a bare `p_i`. Machines read the signed literals of the
 //! compiled JSON; this is for listings, DOT, `monitor --explain` and warnings.
 
-use super::{CompiledSpec, Literal};
+use super::{CompiledSpec, Factored, Guard, Literal};
 use crate::logic::{NamedProduct, Predicate};
 
 /// Reads one spec's products, literals and letters by name.
@@ -79,6 +79,101 @@ impl Reader<'_> {
             return "false".into();
         }
         self.products(cubes).join(" | ")
+    }
+
+    /// Any guard, as `guard` reads products and `factored` trees.
+    pub fn read_guard(&self, g: &Guard) -> String {
+        match g {
+            Guard::Products { cover, .. } => self.guard(cover),
+            Guard::Factored(tree) => self.factored(tree),
+        }
+    }
+
+    /// A guard in lines for a label: one product a line, or a factored tree's
+    /// conjuncts a few to a line (each line but the last ending in `&`).
+    pub fn guard_lines(&self, g: &Guard) -> Vec<String> {
+        const WIDTH: usize = 60;
+        match g {
+            Guard::Products { cover, .. } => self.products(cover),
+            Guard::Factored(Factored::And(parts)) if !parts.is_empty() => {
+                let mut lines: Vec<String> = Vec::new();
+                for text in self.conjuncts(parts) {
+                    match lines.last_mut() {
+                        Some(line) if line.chars().count() + text.chars().count() < WIDTH => {
+                            line.push_str(" & ");
+                            line.push_str(&text);
+                        }
+                        _ => lines.push(text),
+                    }
+                }
+                let last = lines.len() - 1;
+                lines.iter_mut().take(last).for_each(|l| l.push_str(" &"));
+                lines
+            }
+            Guard::Factored(tree) => vec![self.factored(tree)],
+        }
+    }
+
+    /// A factored tree over the preds' names: an `Or` of the negated sides of a pred
+    /// reads `!red`, the literals of an `And` read as `product` reads them.
+    pub fn factored(&self, tree: &Factored) -> String {
+        match tree {
+            Factored::Literal(l) => self.product(&[*l]),
+            Factored::And(parts) if parts.is_empty() => "true".into(),
+            Factored::Or(parts) if parts.is_empty() => "false".into(),
+            Factored::And(parts) => self.conjuncts(parts).join(" & "),
+            Factored::Or(parts) => {
+                if let Some(name) = self.negated_name(parts) {
+                    return format!("!{name}");
+                }
+                parts
+                    .iter()
+                    .map(|p| match p {
+                        Factored::And(inner) if inner.len() > 1 => format!("({})", self.factored(p)),
+                        _ => self.factored(p),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(" | ")
+            }
+        }
+    }
+
+    /// An `And`'s operands as text: its literals together as one product, then each
+    /// other operand, parenthesised where it is an `Or` of several.
+    fn conjuncts(&self, parts: &[Factored]) -> Vec<String> {
+        let mut cube: Vec<Literal> =
+            parts.iter().filter_map(|p| if let Factored::Literal(l) = p { Some(*l) } else { None }).collect();
+        cube.sort();
+        let mut out = Vec::new();
+        if !cube.is_empty() {
+            out.push(self.product(&cube));
+        }
+        for p in parts.iter().filter(|p| !matches!(p, Factored::Literal(_))) {
+            let text = self.factored(p);
+            out.push(match p {
+                Factored::Or(inner) if inner.len() > 1 && !text.starts_with('!') => format!("({text})"),
+                _ => text,
+            });
+        }
+        out
+    }
+
+    /// The pred whose literals are exactly the negations of `parts`, all literals.
+    fn negated_name(&self, parts: &[Factored]) -> Option<&str> {
+        let mut negated: Vec<(usize, bool)> = Vec::with_capacity(parts.len());
+        for p in parts {
+            let Factored::Literal(l) = p else { return None };
+            negated.push((l.var as usize, !l.positive));
+        }
+        negated.sort_unstable();
+        self.names
+            .iter()
+            .find(|n| {
+                let mut own = n.literals.clone();
+                own.sort_unstable();
+                own == negated
+            })
+            .map(|n| n.name.as_str())
     }
 
     /// The preds (of those that are products) that hold on a letter, in file order of

@@ -59,9 +59,7 @@ pub fn warnings(program: &Program, spec: &Spec, compiled: &CompiledSpec) -> Vec<
 /// the excluded letters writes that guard as `true`.
 fn is_universal(compiled: &CompiledSpec) -> bool {
     let a = &compiled.automaton;
-    a.num_states() == 1
-        && a.is_accepting(a.initial())
-        && a.transitions().iter().any(|(f, t, g)| f == t && g.cover.iter().any(|c| c.is_empty()))
+    a.num_states() == 1 && a.is_accepting(a.initial()) && a.transitions().iter().any(|(f, t, g)| f == t && g.is_true())
 }
 
 #[cfg(test)]

@@ -98,10 +98,10 @@ pub(crate) fn run(
     let floor: usize = compiled
         .iter()
         .flat_map(|c| {
-            c.automaton
-                .transitions()
-                .into_iter()
-                .map(|(_, _, g)| g.cover.iter().map(|cube| 2 * cube.len() + 2).sum::<usize>())
+            c.automaton.transitions().into_iter().map(|(_, _, g)| match g.cover() {
+                Some(cover) => cover.iter().map(|cube| 2 * cube.len() + 2).sum::<usize>(),
+                None => 2 * g.size(),
+            })
         })
         .sum();
     too_long(path, floor, max_bytes, true)?;

@@ -101,8 +101,9 @@ pub enum Command {
         /// Stop beyond this many decision-diagram nodes (what bounds the memory).
         #[arg(long, value_name = "NODES", default_value_t = 5_000_000)]
         max_nodes: usize,
-        /// Refuse a guard with more prime implicants than this.
-        #[arg(long, value_name = "PRIMES", default_value_t = 100_000)]
+        /// List a guard's prime implicants up to this many; past it the guard is kept
+        /// factored (an and/or tree).
+        #[arg(long, value_name = "PRIMES", default_value_t = crate::automaton::FACTOR_PAST_PRIMES)]
         max_primes: usize,
         /// Refuse a spec with more atomic predicates than this.
         #[arg(long, value_name = "PREDICATES", default_value_t = 10_000)]

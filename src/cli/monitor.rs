@@ -149,11 +149,11 @@ fn explain(spec: &CompiledSpec, mu: &[Vec<f64>], run: &[Option<u32>]) -> String 
         let on = reader.holding(&holds);
         let taken = from.and_then(|f| {
             let (_, _, guard) = transitions.iter().find(|(a, b, _)| *a == f && Some(b.as_u32()) == *to)?;
-            guard.cover.iter().find(|c| c.iter().all(|l| holds(l.var as usize) == l.positive))
+            guard.product_holding(&holds)
         });
         let why = match (from, taken) {
             (None, _) => "already rejected".to_string(),
-            (Some(_), Some(cube)) => reader.product(cube),
+            (Some(_), Some(cube)) => reader.product(&cube),
             (Some(_), None) => "no guard holds: rejected".to_string(),
         };
         let shown = |s: Option<u32>| s.map_or("sink".to_string(), |s| s.to_string());

@@ -11,6 +11,7 @@
 use rustc_hash::FxHashMap;
 
 use super::index::{GateId, Slot, SlotLiteral};
+use crate::automaton::{Factored, Literal};
 use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
 #[cfg(target_arch = "x86_64")]
@@ -113,6 +114,30 @@ impl Circuit {
                 self.factor(products, &block_gates)
             })
             .collect()
+    }
+
+    /// Adds a factored guard's tree as it stands, (x) at each `And` and (+) at each
+    /// `Or` (docs/semantics.md, "Factored guards"), and returns its gate. Operands nest
+    /// from the right, as `product` does, so trees that end alike ("outside every
+    /// obstacle" after "in RED" or "not in RED") share their inner gates.
+    pub fn add_tree(&mut self, tree: &Factored, slot: &dyn Fn(Literal) -> SlotLiteral) -> GateId {
+        match tree {
+            Factored::Literal(l) => self.literal(slot(*l)),
+            Factored::And(parts) => {
+                let gates = parts.iter().map(|p| self.add_tree(p, slot)).collect();
+                self.product(gates)
+            }
+            Factored::Or(parts) => {
+                let gates: Vec<GateId> = parts.iter().map(|p| self.add_tree(p, slot)).collect();
+                match gates.split_last() {
+                    // The empty sum, 0~: a product holding a literal and its negation
+                    // would do, but the compiler never writes one (a false guard is no
+                    // transition).
+                    None => panic!("a factored guard holds no empty `Or`: the compiler writes false as no transition"),
+                    Some((&last, rest)) => rest.iter().rev().fold(last, |acc, &g| self.push(Gate::Sum(g, acc))),
+                }
+            }
+        }
     }
 
     /// A product nested from the right, g_0 (x) (g_1 (x) (... (x) g_k)), as `factor`

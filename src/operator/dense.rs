@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::automaton::CompiledSpec;
+use crate::automaton::{CompiledSpec, Factored, Guard};
 use crate::semiring::Semiring;
 
 /// A(x) at margin `margin`: row i, column j weighs the transition from state i to
@@ -38,10 +38,30 @@ pub fn matrix<S: Semiring>(spec: &CompiledSpec, semiring: S, margin: f64, x: &[f
                 semiring.mul(w, semiring.literal(slack))
             })
         };
-        a[(from.index(), to.index())] =
-            guard.primes.iter().map(product).fold(semiring.zero(), |sum, w| semiring.add(sum, w));
+        a[(from.index(), to.index())] = match guard {
+            Guard::Products { primes, .. } => {
+                primes.iter().map(product).fold(semiring.zero(), |sum, w| semiring.add(sum, w))
+            }
+            Guard::Factored(tree) => weigh_tree(semiring, margin, &mu, tree),
+        };
     }
     a
+}
+
+/// A factored guard's weight, (x) at each `And` and (+) at each `Or`.
+fn weigh_tree<S: Semiring>(semiring: S, margin: f64, mu: &[f64], tree: &Factored) -> f64 {
+    match tree {
+        Factored::Literal(l) => {
+            let v = mu[l.var as usize];
+            semiring.literal(if l.positive { v - margin } else { -v - margin })
+        }
+        Factored::And(parts) => {
+            parts.iter().fold(semiring.one(), |w, p| semiring.mul(w, weigh_tree(semiring, margin, mu, p)))
+        }
+        Factored::Or(parts) => {
+            parts.iter().fold(semiring.zero(), |w, p| semiring.add(w, weigh_tree(semiring, margin, mu, p)))
+        }
+    }
 }
 
 /// alpha^T A(x_0) ... A(x_{n-1}) beta over the rows of `xs` (each as long as the

@@ -104,16 +104,31 @@ impl<S: Semiring> MatrixOperator<S> {
             let slot = |var: u32| Slot::new(tape.output_slot(var as usize));
             cube.iter().map(|l| SlotLiteral { slot: slot(l.var), positive: l.positive }).collect()
         };
-        let edges: Vec<(StateId, usize, Vec<Vec<SlotLiteral>>)> = a
-            .transitions()
-            .into_iter()
-            .filter(|(_, _, guard)| !guard.primes.is_empty())
-            .map(|(from, to, guard)| (from, to.index(), guard.primes.iter().map(on_slots).collect()))
+        let transitions_listed = a.transitions();
+        let edges: Vec<(StateId, usize, Vec<Vec<SlotLiteral>>)> = transitions_listed
+            .iter()
+            .filter_map(|(from, to, guard)| Some((*from, to.index(), guard.primes()?.iter().map(on_slots).collect())))
+            .filter(|(_, _, primes): &(_, _, Vec<_>)| !primes.is_empty())
             .collect();
         let guards: Vec<&[Vec<SlotLiteral>]> = edges.iter().map(|(_, _, primes)| primes.as_slice()).collect();
         for ((from, to, _), gate) in edges.iter().zip(circuit.add_guards(&guards)) {
             by_target[*to].push((*from, gate));
             transitions += 1;
+        }
+        let literal_slot = |l: crate::automaton::Literal| SlotLiteral {
+            slot: Slot::new(tape.output_slot(l.var as usize)),
+            positive: l.positive,
+        };
+        for (from, to, guard) in &transitions_listed {
+            if let Some(tree) = guard.factored() {
+                by_target[to.index()].push((*from, circuit.add_tree(tree, &literal_slot)));
+                transitions += 1;
+            }
+        }
+        // Sources in order within each target, as the transitions list them: the fold
+        // order, which decides where a selective (+) sends the gradient on a tie.
+        for list in &mut by_target {
+            list.sort_by_key(|&(from, _)| from);
         }
         let mut guard_gates: Vec<GateId> = by_target.iter().flatten().map(|&(_, g)| g).collect();
         guard_gates.sort_unstable();

@@ -9,7 +9,7 @@
 
 use super::circuit::{Circuit, Gate};
 use super::index::{GateId, Slot, SlotLiteral};
-use crate::automaton::{cover_holds, Automaton, Cube, StateId};
+use crate::automaton::{cover_holds, Automaton, Cube, Literal, StateId};
 
 /// Covers with more products than this are factored.
 const FACTOR_FROM_PRODUCTS: usize = 32;
@@ -38,16 +38,15 @@ pub struct FactoredRun {
 impl FactoredRun {
     /// The factored guards of `automaton`.
     pub fn new(automaton: &Automaton) -> FactoredRun {
-        let transitions: Vec<(StateId, StateId, &[Cube])> = automaton
-            .transitions()
-            .into_iter()
-            .filter(|(_, _, guard)| !guard.cover.is_empty())
-            .map(|(from, to, guard)| (from, to, guard.cover.as_slice()))
+        let listed = automaton.transitions();
+        let transitions: Vec<(StateId, StateId, &[Cube])> = listed
+            .iter()
+            .filter_map(|&(from, to, guard)| Some((from, to, guard.cover()?)))
+            .filter(|(_, _, cover)| !cover.is_empty())
             .collect();
         // The circuit's slots are the predicates' numbers: `step` asks `letter` by them.
+        let literal = |l: &Literal| SlotLiteral { slot: Slot::new(l.var as usize), positive: l.positive };
         let on_slots = |cover: &[Cube]| -> Vec<Vec<SlotLiteral>> {
-            let literal =
-                |l: &crate::automaton::Literal| SlotLiteral { slot: Slot::new(l.var as usize), positive: l.positive };
             cover.iter().map(|cube| cube.iter().map(literal).collect()).collect()
         };
         let mut circuit = Circuit::default();
@@ -64,6 +63,13 @@ impl FactoredRun {
                 Check::Scan(cover.to_vec())
             };
             edges[from.index()].push((check, to));
+        }
+        // Guards the compiler kept factored are circuits as they stand.
+        for &(from, to, guard) in &listed {
+            if let Some(tree) = guard.factored() {
+                let gate = circuit.add_tree(tree, &|l| literal(&l));
+                edges[from.index()].push((Check::Gate(gate), to));
+            }
         }
         let gates = circuit.gates;
         let schedules = edges
@@ -148,7 +154,7 @@ mod tests {
         let run = FactoredRun::new(a);
         let p = spec.predicates.len();
         assert!(p <= 16, "letters are enumerated");
-        let largest = a.transitions().iter().map(|(_, _, g)| g.cover.len()).max().unwrap_or(0);
+        let largest = a.transitions().iter().map(|(_, _, g)| g.cover().map_or(0, <[_]>::len)).max().unwrap_or(0);
         assert!(largest > FACTOR_FROM_PRODUCTS, "some guard is factored, not scanned: {largest} products at most");
         let mut values = Vec::new();
         let mut moves = 0;

@@ -13,7 +13,7 @@ use petgraph::visit::{EdgeFiltered, EdgeRef};
 use super::objective::ControlObjective;
 use super::open_loop::{climb, After, Climb, Init, OpenLoopConfig};
 use super::optimizer::Method;
-use crate::automaton::{Automaton, CompiledSpec, Cube, Shape, StateId};
+use crate::automaton::{Automaton, CompiledSpec, Cube, Factored, Guard, Shape, StateId};
 use crate::dynamics::Dynamics;
 use crate::dynamics::{rollout, Adjoint};
 
@@ -168,8 +168,7 @@ pub fn waypoints(spec: &CompiledSpec, path: &[(StateId, StateId)], x0: &[f64]) -
     for &(from, to) in path {
         let Some((_, _, guard)) = transitions.iter().find(|(f, t, _)| *f == from && *t == to) else { continue };
         let distance = |w: &Waypoint| w.x.iter().zip(&previous.x).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
-        let best = guard
-            .cover
+        let best = candidate_products(spec, guard, &shapes, &previous.x)
             .iter()
             .filter_map(|c| interior_point(&shapes, c, &previous.x))
             .min_by(|a, b| distance(a).total_cmp(&distance(b)));
@@ -177,6 +176,31 @@ pub fn waypoints(spec: &CompiledSpec, path: &[(StateId, StateId)], x0: &[f64]) -
         out.push(next.clone());
         previous = next;
     }
+    out
+}
+
+/// Products of the guard to look for a waypoint in: the whole cover, or for a factored
+/// guard the product that holds at the interior point of its plain conjuncts (the
+/// target region, where its other operands are "outside each obstacle") when the
+/// tree holds there, then a sample of its expansion.
+fn candidate_products(spec: &CompiledSpec, guard: &Guard, shapes: &[Shape], near: &[f64]) -> Vec<Cube> {
+    const SAMPLE: usize = 64;
+    let Some(tree) = guard.factored() else { return guard.some_products(0).into_owned() };
+    let plain: Cube = match tree {
+        Factored::Literal(l) => vec![*l],
+        Factored::And(parts) => {
+            parts.iter().filter_map(|p| if let Factored::Literal(l) = p { Some(*l) } else { None }).collect()
+        }
+        Factored::Or(_) => Vec::new(),
+    };
+    let mut out = Vec::with_capacity(SAMPLE + 1);
+    if let Some(point) = interior_point(shapes, &plain, near) {
+        let mu: Vec<f64> = spec.predicates.iter().map(|p| p.mu.eval(&point.x)).collect();
+        if let Some(product) = tree.product_holding(&|i| mu[i] >= 0.0) {
+            out.push(product);
+        }
+    }
+    out.extend(tree.some_products(SAMPLE));
     out
 }
 
@@ -307,7 +331,9 @@ pub fn guide_paths(spec: &CompiledSpec, x0: &[f64], count: usize) -> Vec<Path> {
         .automaton
         .transitions()
         .into_iter()
-        .filter(|(_, _, g)| g.cover.iter().any(|c| interior_point(&shapes, c, x0).is_some()))
+        .filter(|(_, _, g)| {
+            candidate_products(spec, g, &shapes, x0).iter().any(|c| interior_point(&shapes, c, x0).is_some())
+        })
         .map(|(f, t, _)| (f, t))
         .collect();
     accepting_paths(&spec.automaton, count, &|f, t| usable.contains(&(f, t)))

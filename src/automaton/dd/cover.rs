@@ -7,6 +7,9 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use super::{Cube, Dd, Literal, NodeId, NodeLimitExceeded};
 
+/// Implication questions the prime recursion may ask per prime it may return.
+const PRIME_QUESTIONS_PER_PRIME: usize = 16;
+
 /// ISOP's results per (lower, upper) pair, and the literals its covers may still hold
 /// (each result is kept, so they add up).
 struct IsopMemo {
@@ -351,9 +354,15 @@ impl Dd {
 
     /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), or
     /// `None` if there are more than `limit`.
+    ///
+    /// The recursion asks, for every product of every cofactor, whether it implies the
+    /// other cofactor; past `PRIME_QUESTIONS_PER_PRIME * limit` such questions it gives
+    /// up with `None` too: a guard whose every cofactor has hundreds of primes (outside
+    /// 13 boxes) would otherwise spend seconds before its count passes the limit.
     pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
         let mut memo = HashMap::default();
-        let r = self.primes(f, limit, &mut memo)?;
+        let mut questions = limit.saturating_mul(PRIME_QUESTIONS_PER_PRIME);
+        let r = self.primes(f, limit, &mut memo, &mut questions)?;
         Ok(r.map(|mut v| {
             v.sort();
             v
@@ -365,6 +374,7 @@ impl Dd {
         f: NodeId,
         limit: usize,
         memo: &mut HashMap<NodeId, Option<Vec<Cube>>>,
+        questions: &mut usize,
     ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
         if f == NodeId::FALSE {
             return Ok(Some(Vec::new()));
@@ -379,9 +389,11 @@ impl Dd {
         let (f0, f1) = self.cofactors(f, v);
         let both = self.and(f0, f1)?;
         let result = (|| -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-            let Some(mut out) = self.primes(both, limit, memo)? else { return Ok(None) };
+            let Some(mut out) = self.primes(both, limit, memo, questions)? else { return Ok(None) };
             for (branch, other, positive) in [(f0, f1, false), (f1, f0, true)] {
-                let Some(ps) = self.primes(branch, limit, memo)? else { return Ok(None) };
+                let Some(ps) = self.primes(branch, limit, memo, questions)? else { return Ok(None) };
+                let Some(left) = questions.checked_sub(ps.len()) else { return Ok(None) };
+                *questions = left;
                 for p in ps {
                     if !self.cube_implies(&p, other) {
                         let mut c = p;

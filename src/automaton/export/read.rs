@@ -8,8 +8,8 @@ use serde_json::Value;
 
 use super::record::{SignedLiteral, SpecRecord, StateIndex};
 use super::shared::{self, Unreadable};
-use super::{FORMAT, FORMAT_SHARED};
-use crate::automaton::{Alphabet, Automaton, CompiledSpec, Cube, Guard, Literal, StateId};
+use super::{FactoredRecord, GuardRecord, FORMAT, FORMAT_FACTORED, FORMAT_SHARED};
+use crate::automaton::{Alphabet, Automaton, CompiledSpec, Cube, Factored, Guard, Literal, StateId};
 use crate::logic::{NamedProduct, Predicate};
 
 /// Why a compiled JSON document was refused: where in the document, and what is
@@ -135,10 +135,11 @@ fn from_json_within(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
     let specs = match doc.get("specs") {
         Some(list) => {
             match doc.get("format").and_then(Value::as_str) {
-                Some(FORMAT | FORMAT_SHARED) => {}
+                Some(FORMAT | FORMAT_SHARED | FORMAT_FACTORED) => {}
                 Some(other) => {
-                    let message =
-                        format!("unsupported format `{other}`; this specc reads `{FORMAT}` and `{FORMAT_SHARED}`");
+                    let message = format!(
+                        "unsupported format `{other}`; this specc reads `{FORMAT}`, `{FORMAT_SHARED}` and `{FORMAT_FACTORED}`"
+                    );
                     return Err(refused(LoadErrorKind::Format, "format", message));
                 }
                 None => {
@@ -254,12 +255,26 @@ fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, Load
         let p = format!("{tpath}[{i}]");
         let from = index(t.from, &join(&p, "from"), n, "state")?;
         let to = index(t.to, &join(&p, "to"), n, "state")?;
-        let cover = cubes(&t.guard, &join(&p, "guard"), k)?;
-        let primes = match &t.primes {
-            Some(pr) => cubes(pr, &join(&p, "primes"), k)?,
-            None => cover.clone(),
+        let guard = match &t.guard {
+            GuardRecord::Products(products) => {
+                let cover = cubes(products, &join(&p, "guard"), k)?;
+                let primes = match &t.primes {
+                    Some(pr) => cubes(pr, &join(&p, "primes"), k)?,
+                    None => cover.clone(),
+                };
+                Guard::Products { cover, primes }
+            }
+            GuardRecord::Factored(tree) => {
+                if t.primes.is_some() {
+                    return Err(err(
+                        &join(&p, "primes"),
+                        "a factored guard has no `primes`: it is weighed as its tree",
+                    ));
+                }
+                Guard::Factored(factored(tree, &join(&p, "guard"), k)?)
+            }
         };
-        edges.push((StateId::from_index(from), StateId::from_index(to), Guard { cover, primes }));
+        edges.push((StateId::from_index(from), StateId::from_index(to), guard));
     }
     // Files from before the alphabet existed were compiled over every letter.
     let alphabet = match alphabet {
@@ -282,6 +297,33 @@ fn index(i: StateIndex, path: &str, below: usize, what: &str) -> Result<usize, L
 
 fn cubes(records: &[Vec<SignedLiteral>], path: &str, k: usize) -> Result<Vec<Cube>, LoadError> {
     records.iter().enumerate().map(|(i, c)| cube(c, &format!("{path}[{i}]"), k)).collect()
+}
+
+/// A factored guard's tree over `k` predicates; `path` names the node (operand i of
+/// a junction is `.and[i]` or `.or[i]`).
+fn factored(record: &FactoredRecord, path: &str, k: usize) -> Result<Factored, LoadError> {
+    match record {
+        FactoredRecord::Literal(l) => {
+            let (var, positive) = l.predicate();
+            if var >= k as u64 {
+                return Err(err(path, format!("literal {} names predicate p{var}, but there are {k} predicates", l.0)));
+            }
+            Ok(Factored::Literal(Literal { var: var as u32, positive }))
+        }
+        FactoredRecord::And(parts) | FactoredRecord::Or(parts) => {
+            let conj = matches!(record, FactoredRecord::And(_));
+            let key = if conj { "and" } else { "or" };
+            if !conj && parts.is_empty() {
+                return Err(err(path, "an empty `or` is false, and a false guard is written as no transition"));
+            }
+            let parts = parts
+                .iter()
+                .enumerate()
+                .map(|(i, p)| factored(p, &format!("{path}.{key}[{i}]"), k))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(if conj { Factored::And(parts) } else { Factored::Or(parts) })
+        }
+    }
 }
 
 /// A product of literals over `k` predicates, sorted; no predicate twice.

@@ -108,13 +108,121 @@ pub struct StateRecord {
 pub struct TransitionRecord {
     /// The source state.
     pub from: StateIndex,
-    /// An irredundant sum of prime implicants.
-    pub guard: Vec<Vec<SignedLiteral>>,
+    /// An irredundant sum of prime implicants, or a factored guard's tree
+    /// (specc-compiled/3).
+    pub guard: GuardRecord,
     /// The Blake canonical form, written only where it differs from `guard`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub primes: Option<Vec<Vec<SignedLiteral>>>,
     /// The target state.
     pub to: StateIndex,
+}
+
+/// A guard: an array of products, or an object `{"and": [...]}` / `{"or": [...]}`
+/// whose operands are signed literals or such objects (a factored guard).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum GuardRecord {
+    /// A sum of products in the guard format.
+    Products(Vec<Vec<SignedLiteral>>),
+    /// An and/or tree.
+    Factored(FactoredRecord),
+}
+
+/// A factored guard's tree as written.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FactoredRecord {
+    /// A signed literal.
+    Literal(SignedLiteral),
+    /// `{"and": [...]}`.
+    And(Vec<FactoredRecord>),
+    /// `{"or": [...]}`.
+    Or(Vec<FactoredRecord>),
+}
+
+impl Serialize for GuardRecord {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            GuardRecord::Products(p) => p.serialize(s),
+            GuardRecord::Factored(t) => t.serialize(s),
+        }
+    }
+}
+
+impl Serialize for FactoredRecord {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        match self {
+            FactoredRecord::Literal(l) => l.serialize(s),
+            FactoredRecord::And(parts) | FactoredRecord::Or(parts) => {
+                let key = if matches!(self, FactoredRecord::And(_)) { "and" } else { "or" };
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry(key, parts)?;
+                m.end()
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for GuardRecord {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<GuardRecord, D::Error> {
+        struct Either;
+        impl<'de> Visitor<'de> for Either {
+            type Value = GuardRecord;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a guard: an array of products, or an object {\"and\": [...]} or {\"or\": [...]}")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<GuardRecord, A::Error> {
+                let mut products = Vec::new();
+                while let Some(p) = seq.next_element()? {
+                    products.push(p);
+                }
+                Ok(GuardRecord::Products(products))
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<GuardRecord, A::Error> {
+                junction(map).map(GuardRecord::Factored)
+            }
+        }
+        d.deserialize_any(Either)
+    }
+}
+
+impl<'de> Deserialize<'de> for FactoredRecord {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<FactoredRecord, D::Error> {
+        struct Node;
+        impl<'de> Visitor<'de> for Node {
+            type Value = FactoredRecord;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a signed literal (an integer) or an object {\"and\": [...]} or {\"or\": [...]}")
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<FactoredRecord, E> {
+                Ok(FactoredRecord::Literal(SignedLiteral(v)))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<FactoredRecord, E> {
+                i64::try_from(v)
+                    .map(|v| FactoredRecord::Literal(SignedLiteral(v)))
+                    .map_err(|_| E::invalid_value(de::Unexpected::Unsigned(v), &self))
+            }
+            fn visit_map<A: de::MapAccess<'de>>(self, map: A) -> Result<FactoredRecord, A::Error> {
+                junction(map)
+            }
+        }
+        d.deserialize_any(Node)
+    }
+}
+
+/// `{"and": [...]}` or `{"or": [...]}`: exactly one key.
+fn junction<'de, A: de::MapAccess<'de>>(mut map: A) -> Result<FactoredRecord, A::Error> {
+    let Some(key) = map.next_key::<String>()? else {
+        return Err(de::Error::custom("an empty object: expected {\"and\": [...]} or {\"or\": [...]}"));
+    };
+    let parts: Vec<FactoredRecord> = match key.as_str() {
+        "and" | "or" => map.next_value()?,
+        other => return Err(de::Error::unknown_field(other, &["and", "or"])),
+    };
+    if let Some(extra) = map.next_key::<String>()? {
+        return Err(de::Error::custom(format!("a junction has one key, `{key}`; found `{extra}` too")));
+    }
+    Ok(if key == "and" { FactoredRecord::And(parts) } else { FactoredRecord::Or(parts) })
 }
 
 /// A state's index, checked against the automaton when read.
