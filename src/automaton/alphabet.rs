@@ -75,6 +75,12 @@ impl std::error::Error for UnknownAlphabet {}
 /// after about a tenth of a second.
 const QUESTION_BUDGET: usize = 60_000;
 
+/// Groups of more predicates than this that are all thresholds on one component get
+/// their exclusions from the order of the thresholds (`threshold_chain`) instead of
+/// the search, whose prefixes grow with the square of the group and whose every step
+/// scans what it found: the x-sides of 100 boxes took 0.7 s and stopped incomplete.
+const SEARCH_AT_MOST: usize = 24;
+
 /// What the oracle proved about a spec's predicates.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Exclusions {
@@ -97,7 +103,14 @@ pub fn exclusions(predicates: &[Predicate], dims: usize, alphabet: Alphabet) -> 
     let mut oracle = Oracle { shapes: &shapes, dims, memo: HashMap::default(), questions: 0 };
     let mut found = Exclusions { complete: true, ..Exclusions::default() };
     let mut budget = QUESTION_BUDGET;
+    let mut chains: Vec<Vec<Cube>> = Vec::new();
     for group in groups(&shapes, dims) {
+        if group.len() > SEARCH_AT_MOST {
+            if let Some(chain) = threshold_chain(&shapes, &group) {
+                chains.push(chain);
+                continue;
+            }
+        }
         let mut search = Search { oracle: &mut oracle, group: &group, found: Vec::new(), budget };
         let complete = search.run(0, &mut Vec::new());
         budget = search.budget;
@@ -109,9 +122,35 @@ pub fn exclusions(predicates: &[Predicate], dims: usize, alphabet: Alphabet) -> 
             found.cubes.extend(pairwise(&mut oracle, &group, &mut budget));
         }
     }
+    // The letters outside S are one decision diagram, ordered as the predicates are
+    // numbered (box by box): the thresholds of several components interleaved there
+    // make it grow as the product of their counts (30 boxes: past 5 million nodes).
+    // Each component's chain is kept while that diagram stays small; the others stay
+    // out, and S then keeps letters no state gives (sound: the automaton is still
+    // exact on every trace of states, only not minimal over S).
+    for chain in chains {
+        let mut with = found.cubes.clone();
+        with.extend(chain.iter().cloned());
+        if fits_in(&with, CHAIN_NODES) {
+            found.cubes = with;
+        } else {
+            found.complete = false;
+        }
+    }
     found.cubes = irredundant(found.cubes);
     found.questions = oracle.questions;
     found
+}
+
+/// Decision-diagram nodes the letters outside S may take when threshold chains are
+/// among the exclusions (`exclusions`).
+const CHAIN_NODES: usize = 2_000;
+
+/// Whether the disjunction of `cubes` is a diagram of at most `nodes` nodes.
+fn fits_in(cubes: &[Cube], nodes: usize) -> bool {
+    let mut dd = super::dd::Dd::new(nodes);
+    let diagrams: Result<Vec<_>, _> = cubes.iter().map(|c| dd.cube(c)).collect();
+    diagrams.and_then(|d| super::dd::fold_balanced(&d, &mut |a, b| dd.or(a, b))).is_ok()
 }
 
 /// Whether some state may satisfy the product `cube` of `predicates`' literals: false
@@ -231,6 +270,51 @@ impl Search<'_, '_> {
     }
 }
 
+/// Exclusions for a group of thresholds on one state component (`x >= t` or `x <= t`,
+/// any affine form of one component), or `None` if some predicate of the group is
+/// anything else. Each predicate has a literal that reads `x >= t` (its negation, the
+/// closed `x <= t`, as the oracle reads negations); sorted by t, a letter is realisable
+/// exactly when no "x >= t" literal holds beside a failing one of a smaller t, and
+/// the pairs of neighbouring thresholds (every pair across two neighbouring values
+/// where thresholds tie) say that by transitivity. Exact, sound, no LP asked, and
+/// 2(m - 1) products for m distinct thresholds where the search lists every
+/// irreducible pair.
+fn threshold_chain(shapes: &[Shape], group: &[u32]) -> Option<Vec<Cube>> {
+    let mut levels: Vec<(f64, Literal)> = Vec::with_capacity(group.len());
+    let mut component = None;
+    for &var in group {
+        let Shape::HalfSpace(f) = &shapes[var as usize] else { return None };
+        let mut nonzero = f.a.iter().enumerate().filter(|(_, &a)| a != 0.0);
+        let (c, &a) = nonzero.next()?;
+        if nonzero.next().is_some() || *component.get_or_insert(c) != c || !a.is_finite() || !f.b.is_finite() {
+            return None;
+        }
+        // a x + b >= 0 is x >= -b/a for a > 0, x <= -b/a for a < 0.
+        levels.push((-f.b / a, Literal { var, positive: a > 0.0 }));
+    }
+    levels.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+    let mut blocks: Vec<&[(f64, Literal)]> = Vec::new();
+    let mut start = 0;
+    for i in 1..=levels.len() {
+        if i == levels.len() || levels[i].0 != levels[start].0 {
+            blocks.push(&levels[start..i]);
+            start = i;
+        }
+    }
+    let mut out = Vec::new();
+    for pair in blocks.windows(2) {
+        for &(_, above) in pair[1] {
+            for &(_, below) in pair[0] {
+                let not_below = Literal { var: below.var, positive: !below.positive };
+                let mut cube = vec![above, not_below];
+                cube.sort();
+                out.push(cube);
+            }
+        }
+    }
+    Some(out)
+}
+
 /// Drops literals while the product stays proved empty.
 fn shrink(oracle: &mut Oracle<'_>, mut cube: Cube) -> Cube {
     let mut i = 0;
@@ -328,6 +412,41 @@ mod tests {
         assert!(e.cubes.contains(&vec![lit(1, false), lit(5, true)]) || e.cubes.iter().any(|c| c.len() == 2));
         assert!(e.cubes.iter().all(|c| c.len() <= 2));
         assert!(e.complete);
+    }
+
+    #[test]
+    fn many_thresholds_on_one_component_exclude_by_their_order() {
+        // 30 intervals on x: the chain must give the letters the search gives.
+        let mut src = String::from("state x\n");
+        let mut names = Vec::new();
+        for i in 0..15 {
+            let lo = (i * 37 % 23) as f64 / 10.0 - 1.0;
+            src.push_str(&format!("pred b{i} = x in [{lo}, {}]\n", lo + 0.3));
+            names.push(format!("F b{i}"));
+        }
+        src.push_str(&format!("spec s = {}\n", names.join(" & ")));
+        let program = crate::check_str(&src, &CheckOptions::default()).expect("the test spec checks");
+        let predicates = &program.specs[0].predicates;
+        let shapes: Vec<Shape> = predicates.iter().map(|p| Shape::of(&p.mu, 1)).collect();
+        let group: Vec<u32> = (0..predicates.len() as u32).collect();
+        assert!(group.len() > SEARCH_AT_MOST);
+        let chain = threshold_chain(&shapes, &group).expect("thresholds on x");
+        // Every letter of 2^30 is too many: sample points and random letters.
+        let realisable =
+            |letter: &dyn Fn(u32) -> bool| !chain.iter().any(|c| c.iter().all(|l| letter(l.var) == l.positive));
+        for k in 0..400 {
+            let x = -1.5 + k as f64 * 0.01;
+            let truth: Vec<bool> = predicates.iter().map(|p| p.mu.eval(&[x]) >= 0.0).collect();
+            assert!(realisable(&|v| truth[v as usize]), "x = {x} is excluded");
+        }
+        let mut oracle = Oracle { shapes: &shapes, dims: 1, memo: HashMap::default(), questions: 0 };
+        let mut seed = 0x9e37_79b9u64;
+        for _ in 0..300 {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            let bits = seed >> 4;
+            let cube: Cube = group.iter().map(|&v| lit(v, bits >> (v % 60) & 1 == 1)).collect();
+            assert_eq!(realisable(&|v| bits >> (v % 60) & 1 == 1), oracle.may_hold(&cube), "{cube:?}");
+        }
     }
 
     #[test]
