@@ -122,7 +122,7 @@ struct Expansion<'a> {
 impl Expansion<'_> {
     const MAX_VISITS: usize = 100_000;
 
-    fn products<'t>(&mut self, pending: &mut Vec<&'t Factored>, cube: &mut Cube) {
+    fn products(&mut self, pending: &mut Vec<&Factored>, cube: &mut Cube) {
         self.visits += 1;
         if self.out.len() >= self.limit || self.visits > Self::MAX_VISITS {
             return;
@@ -181,7 +181,7 @@ mod tests {
         let t = outside_two();
         for letter in 0..16u32 {
             let v = |i: usize| letter >> i & 1 == 1;
-            assert_eq!(t.holds(&v), !(v(0) && v(1)) && !(v(2) && v(3)), "{letter:#06b}");
+            assert_eq!(t.holds(&v), !(v(0) && v(1) || v(2) && v(3)), "{letter:#06b}");
         }
         assert!(Factored::And(vec![]).holds(&|_| false));
         assert!(!Factored::Or(vec![]).holds(&|_| true));
