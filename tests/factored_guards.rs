@@ -147,12 +147,21 @@ fn a_damaged_tree_names_its_place() {
     let spec = compile(&clutter(10, 3), Alphabet::Realisable, specc::automaton::FACTOR_PAST_PRIMES);
     let text = export::to_json_text(std::slice::from_ref(&spec));
     let k = spec.predicates.len();
-    // A literal past the predicates, inside the first tree.
-    let at = text.find("{\"and\":[").expect("a tree") + "{\"and\":[".len();
-    let damaged = format!("{}{},{}", &text[..at], k + 5, &text[at..]);
-    let e = export::from_json(&damaged).unwrap_err().to_string();
-    assert!(e.contains(".guard.and[0]") && e.contains(&format!("p{}", k + 5)), "{e}");
-    let damaged = text.replacen("{\"and\":[", "{\"nand\":[", 1);
+    let mut doc: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    let transitions = doc["specs"][0]["automaton"]["transitions"].as_array_mut().expect("transitions");
+    let at = transitions.iter().position(|t| t["guard"].is_object()).expect("a factored guard");
+    // A literal past the predicates, as the first operand of the tree.
+    let mut bad = doc.clone();
+    bad["specs"][0]["automaton"]["transitions"][at]["guard"]["and"]
+        .as_array_mut()
+        .expect("an and")
+        .insert(0, (k + 5).into());
+    let e = export::from_json(&bad.to_string()).unwrap_err().to_string();
+    assert!(e.contains(&format!("transitions[{at}].guard.and[0]")) && e.contains(&format!("p{}", k + 5)), "{e}");
+    // A junction named otherwise.
+    let tree = doc["specs"][0]["automaton"]["transitions"][at]["guard"]["and"].take();
+    doc["specs"][0]["automaton"]["transitions"][at]["guard"] = serde_json::json!({ "nand": tree });
+    let damaged = doc.to_string();
     let e = export::from_json(&damaged).unwrap_err().to_string();
     assert!(e.contains("nand"), "{e}");
 }

@@ -289,8 +289,9 @@ impl Spec {
         self.inner.formula.is_some()
     }
 
-    /// The compiled JSON document of this spec alone (`specc-compiled/1`, or `/2` when
-    /// its predicates share large expressions; docs/compiled-format.md).
+    /// The compiled JSON document of this spec alone (`specc-compiled/1`; `/2` when
+    /// its predicates share large expressions, `/3` when a guard is factored;
+    /// docs/compiled-format.md).
     fn to_json(&self) -> String {
         export::to_json_text(std::slice::from_ref(&self.inner.compiled))
     }
