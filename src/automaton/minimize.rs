@@ -22,6 +22,40 @@ pub struct Quotient {
 /// Minimises the automaton whose state `s` has `transitions[s]` (leaves are states)
 /// and `accepting[s]`.
 ///
+/// Signatures hash-consed apart from the diagram store: a signature is only compared,
+/// never operated on, and making each one a diagram grew the store (and its unique
+/// table, where 40% of long_uni_6008's compile went) by every round's relabelling.
+#[derive(Default)]
+struct Signatures {
+    unique: HashMap<(u32, u32, u32), u32>,
+}
+
+impl Signatures {
+    /// Leaves are classes; a node is (variable, lo, hi), reduced as diagrams are, so
+    /// equal relabelled functions get equal numbers.
+    const LEAF: u32 = 1 << 31;
+
+    fn sign(&mut self, dd: &Dd, f: NodeId, class_of: &[u32], memo: &mut HashMap<NodeId, u32>) -> u32 {
+        if f.is_leaf() {
+            return Self::LEAF | class_of[f.value() as usize];
+        }
+        if let Some(&r) = memo.get(&f) {
+            return r;
+        }
+        let v = dd.var(f);
+        let (lo, hi) = dd.cofactors(f, v);
+        let (l, h) = (self.sign(dd, lo, class_of, memo), self.sign(dd, hi, class_of, memo));
+        let r = if l == h {
+            l
+        } else {
+            let next = self.unique.len() as u32;
+            *self.unique.entry((v, l, h)).or_insert(next)
+        };
+        memo.insert(f, r);
+        r
+    }
+}
+
 /// Partition refinement with a worklist: a state's signature is its transition
 /// diagram with every leaf replaced by the leaf's class, and only the states with a
 /// successor whose class changed are signed again. Classes keep their number when
@@ -46,14 +80,15 @@ pub fn minimize(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool]) -> Resu
             }
         }
     }
-    let mut signature: Vec<NodeId> = vec![NodeId::FALSE; n];
+    let mut signature: Vec<u32> = vec![0; n];
+    let mut signs = Signatures::default();
     let mut dirty: Vec<u32> = (0..n as u32).collect();
     let mut is_dirty = vec![true; n];
     while !dirty.is_empty() {
         let mut memo = HashMap::default();
         let mut touched: Vec<u32> = Vec::new();
         for &s in &dirty {
-            signature[s as usize] = dd.map_leaves(transitions[s as usize], &mut memo, &|t| class_of[t as usize])?;
+            signature[s as usize] = signs.sign(dd, transitions[s as usize], &class_of, &mut memo);
             is_dirty[s as usize] = false;
             touched.push(class_of[s as usize]);
         }
@@ -62,8 +97,8 @@ pub fn minimize(dd: &mut Dd, transitions: &[NodeId], accepting: &[bool]) -> Resu
         let mut moved: Vec<u32> = Vec::new();
         for c in touched {
             let list = std::mem::take(&mut members[c as usize]);
-            let mut parts: Vec<(NodeId, Vec<u32>)> = Vec::new();
-            let mut part_of: HashMap<NodeId, usize> = HashMap::default();
+            let mut parts: Vec<(u32, Vec<u32>)> = Vec::new();
+            let mut part_of: HashMap<u32, usize> = HashMap::default();
             for &s in &list {
                 let sig = signature[s as usize];
                 let k = *part_of.entry(sig).or_insert_with(|| {
