@@ -234,3 +234,32 @@ fn a_guard_past_the_prime_bound_is_factored_before_its_cover() {
         assert_eq!(g.holds(&truth), parity || truth(10), "letter {letter:#b}");
     }
 }
+
+/// A spec whose construction over the realisable letters passes the node limit is
+/// compiled over every letter instead (sound, S then holds every letter): the
+/// realisable alphabet never refuses on nodes what the independent one compiles.
+#[test]
+fn the_node_limit_falls_back_to_every_letter_before_refusing() {
+    let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi2.spec")).unwrap();
+    let at = |alphabet: Alphabet, max_nodes: usize| {
+        let options = CompileOptions { alphabet, max_nodes, ..CompileOptions::default() };
+        specc::compile_str(&src, &CheckOptions::default(), &options)
+    };
+    // The fewest nodes the independent construction needs.
+    let (mut lo, mut hi) = (1usize, 1usize << 20);
+    assert!(at(Alphabet::Independent, hi).is_ok());
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if at(Alphabet::Independent, mid).is_ok() {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    let realisable = at(Alphabet::Realisable, lo).expect("compiles over every letter at the same limit");
+    let a = &realisable[0].automaton;
+    assert_eq!(a.alphabet(), Alphabet::Realisable);
+    // phi2 over its proved exclusions needs more nodes than this, so they were dropped.
+    assert!(a.exclusions().is_empty(), "{} exclusions at {lo} nodes", a.exclusions().len());
+    assert!(at(Alphabet::Realisable, 1 << 20).unwrap()[0].automaton.exclusions().len() > 0);
+}

@@ -466,7 +466,17 @@ pub fn compile_spec(program: &Program, spec: &Spec, options: &CompileOptions) ->
         return Err(named(Limit::Predicates { count: spec.predicates.len(), limit: options.max_predicates }));
     }
     let excluded = alphabet::exclusions(&spec.predicates, program.state.len(), options.alphabet);
-    let automaton = compile_nnf(&spec.nnf(), spec.predicates.len(), options, excluded.cubes).map_err(named)?;
+    let nnf = spec.nnf();
+    let proved_some = !excluded.cubes.is_empty();
+    let automaton = match compile_nnf(&nnf, spec.predicates.len(), options, excluded.cubes) {
+        // Sending the letters outside S to the sink ties every state's diagram to the
+        // alphabet's tests (long_6013: 8 regions, 5 million nodes). Without them S is
+        // every letter, which is sound (it holds every realisable one): an automaton
+        // minimal over that S beats a refusal.
+        Err(Limit::Nodes(_)) if proved_some => compile_nnf(&nnf, spec.predicates.len(), options, Vec::new()),
+        other => other,
+    }
+    .map_err(named)?;
     Ok(CompiledSpec {
         name: spec.name.clone(),
         state: program.state.clone(),
