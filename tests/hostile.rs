@@ -380,3 +380,59 @@ fn a_huge_time_step_overflows_into_an_error_not_a_plan() {
     let (_, outcome) = case("huge_dt_plan", &with_scene(scenario(&[("model.dt", "1e308")])), &["plan", "scene.toml"]);
     assert!(outcome.starts_with("exit 1"), "{outcome}");
 }
+
+// Second round (issue 36): counts that wrap, axes that overwrite, rows that vanish.
+
+fn example(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(name).display().to_string()
+}
+
+/// Four axes of 65 536 points multiply to 2^64, which wrapped to 0 in release builds,
+/// passed the point limit and aborted at 4.5 GB. phi2's unicycle has five components.
+#[test]
+fn grid_axes_whose_product_wraps_are_refused() {
+    let phi2 = example("phi2.toml");
+    let mut args = vec!["sweep", phi2.as_str()];
+    for axis in ["x=-1:1:65536", "y=-1:1:65536", "theta=-1:1:65536", "v=-1:1:65536"] {
+        args.extend(["--x0-grid", axis]);
+    }
+    case("grid_product_wraps", &[], &args);
+}
+
+/// The second axis of one component overwrote the first at every point, so the first
+/// was never planned.
+#[test]
+fn two_axes_of_one_component_are_refused() {
+    let phi1 = example("phi1.toml");
+    case("grid_axis_twice", &[], &["sweep", &phi1, "--x0-grid", "x=-1:1:3", "--x0-grid", "x=0:1:2"]);
+}
+
+/// A row of empty cells was dropped: every later step moved one earlier and the
+/// verdict could flip. A blank line is still skipped.
+#[test]
+fn a_row_of_empty_cells_is_an_error_naming_its_line() {
+    let trace = "x,y\n0,0\n,\n1,1\n".to_string();
+    case(
+        "trace_empty_cells",
+        &[("reach.spec", SCENE.into()), ("t.csv", trace)],
+        &["monitor", "reach.spec", "--trace", "t.csv"],
+    );
+    let blank = "x,y\n0,0\n\n1,1\n".to_string();
+    let (_, outcome) = case(
+        "trace_blank_line",
+        &[("reach.spec", SCENE.into()), ("t.csv", blank)],
+        &["monitor", "reach.spec", "--trace", "t.csv"],
+    );
+    assert!(outcome.starts_with("exit 0"), "{outcome}");
+}
+
+/// A header naming a state component twice read the first column without a word.
+#[test]
+fn a_state_column_named_twice_is_an_error() {
+    let trace = "x,y,x\n0,0,5\n".to_string();
+    case(
+        "trace_column_twice",
+        &[("reach.spec", SCENE.into()), ("t.csv", trace)],
+        &["monitor", "reach.spec", "--trace", "t.csv"],
+    );
+}

@@ -114,7 +114,7 @@ pub(crate) fn run(
     alphabet: Option<Alphabet>,
 ) -> Result<(), Reported> {
     let setup = setup(path, alphabet)?;
-    let mut resolved = Vec::new();
+    let mut resolved: Vec<(usize, &Axis)> = Vec::new();
     for axis in axes {
         let Some(component) = setup.spec.state.iter().position(|s| *s == axis.name) else {
             eprintln!(
@@ -125,13 +125,24 @@ pub(crate) fn run(
             );
             return Err(Reported);
         };
+        if let Some((_, first)) = resolved.iter().find(|(c, _)| *c == component) {
+            // The second axis would overwrite the first at every point: the first
+            // would never be planned.
+            eprintln!(
+                "error: --x0-grid {}: component `{}` already has an axis ({}:{}:{}); give each component one",
+                axis.name, axis.name, first.lo, first.hi, first.count
+            );
+            return Err(Reported);
+        }
         resolved.push((component, axis));
     }
-    let total: usize = axes.iter().map(|a| a.count).product();
-    if total > MAX_POINTS {
-        eprintln!("error: --x0-grid: {total} points, more than the {MAX_POINTS} a sweep plans");
+    // Checked: four axes of 65 536 points multiply to 2^64, which wraps to 0.
+    let total = axes.iter().try_fold(1usize, |n, a| n.checked_mul(a.count)).filter(|&n| n <= MAX_POINTS);
+    let Some(_) = total else {
+        let counts: Vec<String> = axes.iter().map(|a| a.count.to_string()).collect();
+        eprintln!("error: --x0-grid: {} points, more than the {MAX_POINTS} a sweep plans", counts.join(" x "));
         return Err(Reported);
-    }
+    };
     let points = grid(&setup, &resolved);
     let threads = setup.scenario.optimizer.threads;
     let started = Instant::now();

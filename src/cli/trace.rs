@@ -98,7 +98,7 @@ pub(crate) fn for_each_row(
     let bounded = Bounded { inner: file, read: 0, limit: MAX_TRACE_BYTES, line: 0, passed: passed.clone() };
     let mut reader =
         csv::ReaderBuilder::new().has_headers(false).flexible(true).trim(csv::Trim::All).from_reader(bounded);
-    let mut records = reader.records().filter(|r| !matches!(r, Ok(rec) if rec.iter().all(str::is_empty)));
+    let mut records = reader.records().filter(|r| !blank(r));
     let line_of = |r: &csv::StringRecord| r.position().map_or(1, |p| p.line() as usize);
     let bad = |e: csv::Error| {
         let line = e.position().map_or(1, |p| p.line() as usize);
@@ -131,8 +131,21 @@ pub(crate) fn for_each_row(
     let names: Vec<String> = header.iter().map(str::to_string).collect();
     let mut columns = Vec::with_capacity(state.len());
     for s in state {
-        match names.iter().position(|n| n == s) {
-            Some(c) => columns.push(c),
+        let at: Vec<usize> = names.iter().enumerate().filter(|(_, n)| *n == s).map(|(c, _)| c).collect();
+        if let [first, again, ..] = at[..] {
+            return Err(fail(
+                path,
+                header_line,
+                1,
+                format!(
+                    "the header names `{s}` twice (columns {} and {}); which one is the state?",
+                    first + 1,
+                    again + 1
+                ),
+            ));
+        }
+        match at.first() {
+            Some(&c) => columns.push(c),
             None => {
                 return Err(fail(
                     path,
@@ -169,7 +182,12 @@ pub(crate) fn for_each_row(
             // The column as written when nothing is quoted: the cells before, and commas.
             let col = (0..c).map(|k| record[k].len() + 1).sum::<usize>() + 1;
             let v: f64 = cell.parse().map_err(|_| {
-                fail(path, line, col, format!("`{}` in column `{}` is not a number", shown(cell), names[c]))
+                let what = if cell.is_empty() {
+                    format!("the cell in column `{}` is empty: every step needs a number", names[c])
+                } else {
+                    format!("`{}` in column `{}` is not a number", shown(cell), names[c])
+                };
+                fail(path, line, col, what)
             })?;
             if !v.is_finite() {
                 return Err(fail(
@@ -193,6 +211,13 @@ pub(crate) fn for_each_row(
         ));
     }
     Ok((steps, Marks { starts, columns, steps }))
+}
+
+/// A blank line (nothing but spaces), which a trace may have anywhere: skipped. A row
+/// of empty cells (`,`) is not blank: it is a step without numbers, an error, where
+/// skipping it shifted every later step by one.
+fn blank(r: &Result<csv::StringRecord, csv::Error>) -> bool {
+    matches!(r, Ok(rec) if rec.len() <= 1 && rec.iter().all(str::is_empty))
 }
 
 /// Reads the rows of a trace that `for_each_row` read (and checked) again, last first,
@@ -220,7 +245,7 @@ pub(crate) fn for_each_row_backward(
             .from_reader(BufReader::new(file));
         let rows = BLOCK_ROWS.min(marks.steps - k * BLOCK_ROWS);
         block.clear();
-        let records = reader.records().filter(|r| !matches!(r, Ok(rec) if rec.iter().all(str::is_empty)));
+        let records = reader.records().filter(|r| !blank(r));
         for record in records.take(rows) {
             let record = record.map_err(|_| changed())?;
             for &c in &marks.columns {
