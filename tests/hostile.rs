@@ -436,3 +436,9 @@ fn a_state_column_named_twice_is_an_error() {
         &["monitor", "reach.spec", "--trace", "t.csv"],
     );
 }
+
+/// Only `starts = 0` was refused: a billion starts allocated their list and aborted.
+#[test]
+fn a_billion_starts_are_refused_at_their_key() {
+    case("a_billion_starts", &with_scene(scenario(&[("optimizer.starts", "1000000000")])), &["plan", "scene.toml"]);
+}

@@ -97,6 +97,10 @@ fn keep_in_workspace(spec: &mut Spec, state: &[String], lo: Option<&[f64]>, hi: 
     }
 }
 
+/// Bytes the portfolio keeps per start besides the workers' buffers: its place in the
+/// start list and its outcome (measured: 10^7 starts of a 10-step plan, 2.1 GB).
+const BYTES_PER_START: u128 = 256;
+
 /// Bytes a scenario's solves may hold (estimated before they start): 4 GiB.
 const MEMORY_LIMIT: u128 = 4 << 30;
 
@@ -366,6 +370,8 @@ pub fn setup_from(
     let workers = threads.min(scenario.optimizer.starts).max(1) as u128;
     let needs = [
         ("optimizer.iterations", scenario.optimizer.iterations as u128 * 8),
+        // The start list and each start's outcome (10^7 starts held 2.1 GB).
+        ("optimizer.starts", scenario.optimizer.starts as u128 * BYTES_PER_START),
         ("plan.horizon", p.horizon as u128 * per_sample * workers),
         ("mpc.steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
         ("mpc.horizon", scenario.mpc.horizon as u128 * per_sample),
