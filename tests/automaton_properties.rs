@@ -261,5 +261,5 @@ fn the_node_limit_falls_back_to_every_letter_before_refusing() {
     assert_eq!(a.alphabet(), Alphabet::Realisable);
     // phi2 over its proved exclusions needs more nodes than this, so they were dropped.
     assert!(a.exclusions().is_empty(), "{} exclusions at {lo} nodes", a.exclusions().len());
-    assert!(at(Alphabet::Realisable, 1 << 20).unwrap()[0].automaton.exclusions().len() > 0);
+    assert!(!at(Alphabet::Realisable, 1 << 20).unwrap()[0].automaton.exclusions().is_empty());
 }
