@@ -1,12 +1,12 @@
 //! Factored guards (docs/semantics.md, "Factored guards"): a guard kept as an and/or
-//! tree weighs, in every semiring, what its full expansion weighs, with the same
-//! gradient; verdicts over the realisable alphabet agree with the monitor's; the
+//! tree weighs, in every semiring, what its full expansion weighs, with gradients equal
+//! to finite differences; verdicts over the realisable alphabet agree with the monitor's; the
 //! compiled JSON carries the tree and reads back the same.
 
 use proptest::prelude::*;
-use specc::automaton::{export, Alphabet, CompileOptions, CompiledSpec, Guard};
+use specc::automaton::{export, Alphabet, CompileOptions, CompiledSpec, Factored, Guard, Literal};
 use specc::logic::CheckOptions;
-use specc::operator::MatrixOperator;
+use specc::operator::{dense, MatrixOperator};
 use specc::semiring::{Boolean, MaxMin, MaxPlus, Semiring, SoftMaxPlus};
 
 /// Two targets and `n` box obstacles at seeded places in [-2, 2]^2.
@@ -40,26 +40,97 @@ fn factored_guards(spec: &CompiledSpec) -> usize {
     spec.automaton.transitions().iter().filter(|(_, _, g)| matches!(g, Guard::Factored(_))).count()
 }
 
-/// Weight and gradient of `xs` under both specs, which must agree to rounding.
-fn same_weight<S: Semiring + Copy>(
-    listed: &CompiledSpec,
-    factored: &CompiledSpec,
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    a == b || (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
+}
+
+/// Every product of the tree's expansion, as its operands multiply out (contradictory
+/// and repeated products kept: they are terms of the expansion too).
+fn expand(tree: &Factored) -> Vec<Vec<Literal>> {
+    match tree {
+        Factored::Literal(l) => vec![vec![*l]],
+        Factored::And(parts) => parts.iter().fold(vec![Vec::new()], |acc, p| {
+            let terms = expand(p);
+            acc.iter().flat_map(|a| terms.iter().map(move |t| [a.clone(), t.clone()].concat())).collect()
+        }),
+        Factored::Or(parts) => parts.iter().flat_map(expand).collect(),
+    }
+}
+
+fn literal_weight<S: Semiring>(s: &S, margin: f64, mu: &[f64], l: &Literal) -> f64 {
+    let v = mu[l.var as usize];
+    s.literal(if l.positive { v - margin } else { -v - margin })
+}
+
+fn tree_weight<S: Semiring>(s: &S, margin: f64, mu: &[f64], tree: &Factored) -> f64 {
+    match tree {
+        Factored::Literal(l) => literal_weight(s, margin, mu, l),
+        Factored::And(parts) => parts.iter().fold(s.one(), |w, p| s.mul(w, tree_weight(s, margin, mu, p))),
+        Factored::Or(parts) => parts.iter().fold(s.zero(), |w, p| s.add(w, tree_weight(s, margin, mu, p))),
+    }
+}
+
+/// The factored spec's guards weigh their expansions at each state of `xs`; the
+/// operator weighs the trace as the dense oracle does.
+fn weighs_as_expanded<S: Semiring + Copy>(
+    spec: &CompiledSpec,
+    s: S,
+    margin: f64,
+    xs: &[f64],
+) -> Result<f64, TestCaseError> {
+    for x in xs.chunks(2) {
+        let mu: Vec<f64> = spec.predicates.iter().map(|p| p.mu.eval(x)).collect();
+        for (_, _, g) in spec.automaton.transitions() {
+            let Guard::Factored(tree) = g else { continue };
+            let expanded = expand(tree)
+                .iter()
+                .map(|c| c.iter().fold(s.one(), |w, l| s.mul(w, literal_weight(&s, margin, &mu, l))))
+                .fold(s.zero(), |w, p| s.add(w, p));
+            let as_tree = tree_weight(&s, margin, &mu, tree);
+            prop_assert!(close(as_tree, expanded, 1e-9), "tree {} and expansion {}", as_tree, expanded);
+        }
+    }
+    let op = MatrixOperator::new(spec, s, margin);
+    let w = op.weight(&op.initial_weights(), xs, &mut op.workspace());
+    let oracle = dense::weight(spec, s, margin, xs);
+    prop_assert!(close(w, oracle, 1e-9), "operator {} and dense oracle {}", w, oracle);
+    Ok(w)
+}
+
+/// The gradient of the factored spec's weight against central differences, at every
+/// coordinate where the weight is smooth (both one-sided differences agree).
+fn gradient_is_the_difference<S: Semiring + Copy>(
+    spec: &CompiledSpec,
     s: S,
     margin: f64,
     xs: &[f64],
 ) -> Result<(), TestCaseError> {
-    let run = |spec: &CompiledSpec| {
-        let op = MatrixOperator::new(spec, s, margin);
-        let mut ws = op.workspace();
-        let mut grad = vec![0.0; xs.len()];
-        let w = op.weight_gradient(&op.initial_weights(), xs, &mut ws, &mut grad);
-        (w, grad)
-    };
-    let ((w1, g1), (w2, g2)) = (run(listed), run(factored));
-    let close = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
-    prop_assert!(close(w1, w2), "weights {} (expanded) and {} (factored)", w1, w2);
-    for (i, (a, b)) in g1.iter().zip(&g2).enumerate() {
-        prop_assert!(close(*a, *b), "gradient {}: {} (expanded) and {} (factored)", i, a, b);
+    let op = MatrixOperator::new(spec, s, margin);
+    let mut ws = op.workspace();
+    let q0 = op.initial_weights();
+    let mut grad = vec![0.0; xs.len()];
+    let w = op.weight_gradient(&q0, xs, &mut ws, &mut grad);
+    if !w.is_finite() {
+        return Ok(());
+    }
+    let h = 1e-6;
+    for i in 0..xs.len() {
+        let mut at = xs.to_vec();
+        at[i] = xs[i] + h;
+        let up = op.weight(&q0, &at, &mut ws);
+        at[i] = xs[i] - h;
+        let down = op.weight(&q0, &at, &mut ws);
+        let (right, left) = ((up - w) / h, (w - down) / h);
+        if (right - left).abs() < 1e-4 {
+            let central = (up - down) / (2.0 * h);
+            prop_assert!(
+                close(grad[i], central, 1e-4),
+                "coordinate {}: gradient {} and difference {}",
+                i,
+                grad[i],
+                central
+            );
+        }
     }
     Ok(())
 }
@@ -67,8 +138,11 @@ fn same_weight<S: Semiring + Copy>(
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
-    /// Over independent propositions the Blake form of "outside n boxes" is its full
-    /// expansion: the factored tree must weigh the same in every semiring.
+    /// A factored guard weighs its full expansion in every semiring (semantics.md: the
+    /// tree as it stands equals the expansion by distributivity), the operator agrees
+    /// with the dense oracle, and soft-max-plus gradients are the differences. At
+    /// margin 0 in max-plus and max-min every cover weighs the same, so the factored
+    /// automaton weighs what the listed one (its Blake forms) weighs.
     #[test]
     fn a_factored_guard_weighs_its_expansion_in_every_semiring(
         n in 1usize..=4,
@@ -83,10 +157,18 @@ proptest! {
         prop_assert_eq!(factored_guards(&listed), 0);
         prop_assert!(factored_guards(&factored) > 0);
         let xs = &xs[..xs.len() / 2 * 2];
-        same_weight(&listed, &factored, MaxPlus, margin, xs)?;
-        same_weight(&listed, &factored, MaxMin, margin, xs)?;
-        same_weight(&listed, &factored, Boolean, margin, xs)?;
-        same_weight(&listed, &factored, SoftMaxPlus { tau }, margin, xs)?;
+        weighs_as_expanded(&factored, MaxPlus, margin, xs)?;
+        weighs_as_expanded(&factored, MaxMin, margin, xs)?;
+        weighs_as_expanded(&factored, Boolean, margin, xs)?;
+        weighs_as_expanded(&factored, SoftMaxPlus { tau }, margin, xs)?;
+        gradient_is_the_difference(&factored, SoftMaxPlus { tau }, margin, xs)?;
+        gradient_is_the_difference(&factored, MaxPlus, margin, xs)?;
+        for (w_listed, w_factored) in [
+            (weighs_as_expanded(&listed, MaxPlus, 0.0, xs)?, weighs_as_expanded(&factored, MaxPlus, 0.0, xs)?),
+            (weighs_as_expanded(&listed, MaxMin, 0.0, xs)?, weighs_as_expanded(&factored, MaxMin, 0.0, xs)?),
+        ] {
+            prop_assert!(close(w_listed, w_factored, 1e-9), "listed {} and factored {}", w_listed, w_factored);
+        }
     }
 
     /// Over the realisable alphabet the factored automaton accepts exactly what the
