@@ -442,3 +442,11 @@ fn a_state_column_named_twice_is_an_error() {
 fn a_billion_starts_are_refused_at_their_key() {
     case("a_billion_starts", &with_scene(scenario(&[("optimizer.starts", "1000000000")])), &["plan", "scene.toml"]);
 }
+
+/// Past `--max-transitions` while the candidate states were made, the message said to
+/// raise `--max-states`, which changed nothing.
+#[test]
+fn the_transition_limit_names_its_own_option() {
+    let spec = "state a, b, c, d, e, f, g, h\nspec s = F a > 0 & F b > 0 & F c > 0 & F d > 0 & F e > 0 & F f > 0 & F g > 0 & F h > 0\n";
+    case("transition_limit_option", &[("m.spec", spec.into())], &["compile", "m.spec", "--max-transitions", "100"]);
+}

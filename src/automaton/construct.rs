@@ -61,6 +61,9 @@ struct Builder<'a> {
     /// Leaves (candidate successors) allowed: four per state allowed, at most
     /// `max_transitions`.
     max_leaves: usize,
+    /// What passing `max_leaves` is: the transition limit when that is the smaller
+    /// bound (its message names `--max-transitions`), else the candidate states.
+    past_leaves: ConstructionLimit,
 }
 
 fn intern_leaf(leaves: &mut Vec<(bool, TermId)>, index: &mut HashMap<(bool, TermId), u32>, key: (bool, TermId)) -> u32 {
@@ -113,7 +116,7 @@ impl Builder<'_> {
     }
 
     fn combine(&mut self, a: NodeId, b: NodeId, conj: bool) -> Result<NodeId, ConstructionLimit> {
-        let Builder { dd, terms, leaves, leaf_index, and_memo, or_memo, max_leaves, .. } = self;
+        let Builder { dd, terms, leaves, leaf_index, and_memo, or_memo, max_leaves, past_leaves, .. } = self;
         let memo = if conj { and_memo } else { or_memo };
         let mut too_many = false;
         let mut op = |x: u32, y: u32| -> Result<u32, NodeLimitExceeded> {
@@ -127,7 +130,7 @@ impl Builder<'_> {
             Ok(intern_leaf(leaves, leaf_index, key))
         };
         let combined = dd.apply(a, b, memo, &mut op);
-        combined.map_err(|e| if too_many { ConstructionLimit::Successors(*max_leaves) } else { e.into() })
+        combined.map_err(|e| if too_many { *past_leaves } else { e.into() })
     }
 
     /// `l U[a,b] r` = `l & X (l U[a-1,b-1] r)` for a > 0, else `r | (l & X (l U[0,b-1] r))`.
@@ -180,6 +183,11 @@ pub fn construct(
         dd,
         terms: Terms::new(options.max_nodes),
         max_leaves: max_transitions.min(max_states.saturating_mul(4)),
+        past_leaves: if max_transitions < max_states.saturating_mul(4) {
+            ConstructionLimit::Transitions(max_transitions)
+        } else {
+            ConstructionLimit::Successors(max_states.saturating_mul(4))
+        },
         leaves: Vec::new(),
         leaf_index: HashMap::default(),
         expansions: HashMap::default(),
