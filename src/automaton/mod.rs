@@ -1,4 +1,4 @@
-//! Specs to minimal symbolic automata (../shared/design/semantics.md section 1).
+//! Specs to minimal symbolic automata (docs/compiler.md).
 //!
 //! The pipeline: `construct` explores formula progression symbolically (decision
 //! diagrams over the predicates, `dd`), on obligations kept canonical by `obligations`;
@@ -14,6 +14,7 @@ mod construct;
 mod dd;
 pub mod export;
 mod factored;
+mod guard;
 mod minimize;
 mod obligations;
 mod reading;
@@ -31,6 +32,7 @@ pub use alphabet::{may_hold, Affine, Alphabet, Exclusions, Shape, UnknownAlphabe
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 pub use factored::Factored;
+pub use guard::{cover_holds, Guard, FACTOR_PAST_PRIMES};
 pub use reading::Reader;
 pub use undefined::UndefinedValue;
 pub use warnings::warnings;
@@ -61,112 +63,6 @@ impl StateId {
     pub(crate) fn from_index(index: usize) -> StateId {
         debug_assert!(index <= u32::MAX as usize, "state numbers fit u32: the state limit is far below");
         StateId(index as u32)
-    }
-}
-
-/// Whether some product of `cover` holds for the truth values `letter(i)`.
-pub fn cover_holds(cover: &[Cube], letter: impl Fn(usize) -> bool) -> bool {
-    cover.iter().any(|c| c.iter().all(|l| letter(l.var as usize) == l.positive))
-}
-
-/// A transition's guard: a Boolean function of the predicates, as a sum of products or,
-/// where that would be too large to list, as a factored tree.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Guard {
-    /// The guard as sums of products.
-    Products {
-        /// An irredundant sum of prime implicants: what people and the JSON read.
-        cover: Vec<Cube>,
-        /// Every prime implicant (the Blake canonical form): what weights are defined on.
-        primes: Vec<Cube>,
-    },
-    /// An and/or tree equal to the guard on every letter of S, weighed as it stands
-    /// (docs/semantics.md, "Factored guards"): kept where the Blake form has more than
-    /// [`FACTOR_PAST_PRIMES`] products.
-    Factored(Factored),
-}
-
-/// A guard whose Blake form has more prime implicants than this is kept factored.
-pub const FACTOR_PAST_PRIMES: usize = 4096;
-
-impl Guard {
-    /// Whether the guard holds for the truth values `letter(i)` of the predicates.
-    pub fn holds(&self, letter: &dyn Fn(usize) -> bool) -> bool {
-        match self {
-            Guard::Products { cover, .. } => cover_holds(cover, letter),
-            Guard::Factored(tree) => tree.holds(letter),
-        }
-    }
-
-    /// Total number of literals in the cover (or the tree), the size reported in
-    /// listings.
-    pub fn size(&self) -> usize {
-        match self {
-            Guard::Products { cover, .. } => cover.iter().map(Vec::len).sum(),
-            Guard::Factored(tree) => tree.literals(),
-        }
-    }
-
-    /// The irredundant cover, for a guard kept as products.
-    pub fn cover(&self) -> Option<&[Cube]> {
-        match self {
-            Guard::Products { cover, .. } => Some(cover),
-            Guard::Factored(_) => None,
-        }
-    }
-
-    /// The Blake canonical form, for a guard kept as products.
-    pub fn primes(&self) -> Option<&[Cube]> {
-        match self {
-            Guard::Products { primes, .. } => Some(primes),
-            Guard::Factored(_) => None,
-        }
-    }
-
-    /// The tree, for a factored guard.
-    pub fn factored(&self) -> Option<&Factored> {
-        match self {
-            Guard::Products { .. } => None,
-            Guard::Factored(tree) => Some(tree),
-        }
-    }
-
-    /// Whether the guard is `false` (no product): such a transition is never written.
-    pub fn is_false(&self) -> bool {
-        match self {
-            Guard::Products { cover, .. } => cover.is_empty(),
-            Guard::Factored(Factored::Or(parts)) => parts.is_empty(),
-            Guard::Factored(_) => false,
-        }
-    }
-
-    /// Whether some product of the guard is `true` (the guard always holds).
-    pub fn is_true(&self) -> bool {
-        match self {
-            Guard::Products { cover, .. } => cover.iter().any(|c| c.is_empty()),
-            Guard::Factored(Factored::And(parts)) => parts.is_empty(),
-            Guard::Factored(_) => false,
-        }
-    }
-
-    /// Products of the guard for those that look inside it (the guided planner, the
-    /// explanation of a step): the whole cover, or up to `limit` products of the
-    /// tree's expansion.
-    pub fn some_products(&self, limit: usize) -> std::borrow::Cow<'_, [Cube]> {
-        match self {
-            Guard::Products { cover, .. } => std::borrow::Cow::Borrowed(cover),
-            Guard::Factored(tree) => std::borrow::Cow::Owned(tree.some_products(limit)),
-        }
-    }
-
-    /// A product of the guard that holds on `letter`, if the guard does.
-    pub fn product_holding(&self, letter: &dyn Fn(usize) -> bool) -> Option<Cube> {
-        match self {
-            Guard::Products { cover, .. } => {
-                cover.iter().find(|c| c.iter().all(|l| letter(l.var as usize) == l.positive)).cloned()
-            }
-            Guard::Factored(tree) => tree.product_holding(letter),
-        }
     }
 }
 
@@ -305,7 +201,7 @@ pub struct CompileOptions {
     /// time when the states stay few but each has very many successors.
     pub max_transitions: usize,
     /// Prime implicants listed per guard: a guard whose Blake form has more is kept
-    /// factored (docs/semantics.md, "Factored guards"); at most
+    /// factored (docs/compiler.md section 5); at most
     /// [`FACTOR_PAST_PRIMES`] by default.
     pub max_primes: usize,
     /// Atomic predicates per spec. A guard's products are lists of literals built
@@ -635,10 +531,6 @@ pub(crate) fn compile_nnf(
     build(&mut dd, &renumbered, &accepting, &keep, &identity, &letters, &unrestricted, options)
 }
 
-/// Guards with don't-cares and at most this many primes get their cover picked from
-/// the primes (`Dd::greedy_cover_within`): each pick scans every prime.
-const GREEDY_COVER_PRIMES: usize = 512;
-
 /// A state's guard into a target (both in the final numbering) read from its
 /// transitions before restriction to S, where the construction kept them.
 type Unrestricted<'a> = dyn Fn(&mut Dd, usize, u32) -> Result<Option<NodeId>, NodeLimitExceeded> + 'a;
@@ -674,7 +566,7 @@ fn build(
             let guard = match forms.get(&g) {
                 Some(known) => known.clone(),
                 None => {
-                    let guard = guard_forms(dd, g, letters, options, &mut |dd: &mut Dd| unrestricted(dd, s, target))?;
+                    let guard = guard::forms(dd, g, letters, options, &mut |dd: &mut Dd| unrestricted(dd, s, target))?;
                     forms.insert(g, guard.clone());
                     guard
                 }
@@ -689,38 +581,4 @@ fn build(
         letters.alphabet,
         letters.exclusions.clone(),
     ))
-}
-
-/// One guard's forms: its Blake form and an irredundant cover where the Blake form has
-/// at most `max_primes` products, else a factored tree.
-/// `unrestricted` gives the guard as the construction made it before the letters
-/// outside S were sent to the sink, where it kept that.
-fn guard_forms(
-    dd: &mut Dd,
-    g: NodeId,
-    letters: &Letters,
-    options: &CompileOptions,
-    unrestricted: &mut dyn FnMut(&mut Dd) -> Result<Option<NodeId>, NodeLimitExceeded>,
-) -> Result<Guard, Limit> {
-    // Primes first: their count decides the form, and an irredundant cover of primes
-    // has no more cubes than there are primes, so a guard past the bound stops before
-    // its cover is made (parity of 20 atoms: 18 s and 0.9 GB of cover-making before).
-    let Some(primes) = dd.prime_implicants_within(g, letters.outside, options.max_primes)? else {
-        // The letters outside S are don't-cares. The guard before restriction to S
-        // equals it on S and holds no test of S's (which ties every threshold on x to
-        // every other): it is what the formula says, "outside n boxes" a chain of n
-        // clauses, and factors into that product of sums.
-        let source = unrestricted(dd)?.unwrap_or(g);
-        let tree = dd.factor(source, options.max_nodes).map_err(|e| match e {
-            dd::FactorError::Nodes(e) => Limit::from(e),
-            dd::FactorError::Literals(limit) => Limit::FactoredLiterals(limit),
-        })?;
-        return Ok(Guard::Factored(tree));
-    };
-    let cover = if letters.outside != NodeId::FALSE && primes.len() <= GREEDY_COVER_PRIMES {
-        dd.greedy_cover_within(g, letters.outside, &primes)?
-    } else {
-        dd.irredundant_cover_within(g, letters.outside)?
-    };
-    Ok(Guard::Products { cover, primes })
 }

@@ -185,7 +185,10 @@ pub fn waypoints(spec: &CompiledSpec, path: &[(StateId, StateId)], x0: &[f64]) -
 /// tree holds there, then a sample of its expansion.
 fn candidate_products(spec: &CompiledSpec, guard: &Guard, shapes: &[Shape], near: &[f64]) -> Vec<Cube> {
     const SAMPLE: usize = 64;
-    let Some(tree) = guard.factored() else { return guard.some_products(0).into_owned() };
+    let tree = match guard {
+        Guard::Products { cover, .. } => return cover.clone(),
+        Guard::Factored(tree) => tree,
+    };
     let plain: Cube = match tree {
         Factored::Literal(l) => vec![*l],
         Factored::And(parts) => {
