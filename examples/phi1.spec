@@ -1,5 +1,5 @@
 // phi1: reach RED, GREEN and GOAL in any order, never touching BLUE.
-// The scene of ../shared/benchmarks/README.md: a point robot in the plane, single
+// The scene of docs/baselines.md, the paper's Table I: a point robot in the plane, single
 // integrator dynamics, starting at (-1, -1).
 state x, y                       // position in metres
 

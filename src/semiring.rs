@@ -1,4 +1,4 @@
-//! Semirings for automaton weights (../shared/design/semantics.md section 2).
+//! Semirings for automaton weights (docs/runtime.md).
 //!
 //! A weight lives in `f64` in every semiring here (0~ of the tropical ones is -inf).
 //! Besides (+), (x), 0~ and 1~, a semiring states the partial derivatives of (+) and

@@ -1,5 +1,5 @@
 //! Every case of tests/data/conformance/ltlf_dfa.jsonl (MONA via ltlf2dfa; a copy of
-//! ../shared/conformance/): the minimal
+//! the trusted tools' corpus): the minimal
 //! trimmed automaton has the corpus's state count, and every labelled trace gets its
 //! label. None is skipped.
 

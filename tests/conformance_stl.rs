@@ -1,5 +1,5 @@
 //! Every case of tests/data/conformance/stl_robustness.jsonl (rtamt; a copy of
-//! ../shared/conformance/): the monitor's
+//! the trusted tools' corpus): the monitor's
 //! robustness at every step (and the STL-gradient baseline's circuit at t = 0) equals
 //! rtamt's to 1e-9 (infinities as flagged), the automaton's verdict equals `accepted`
 //! under both alphabets, and the automaton over independent propositions has the

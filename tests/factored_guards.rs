@@ -1,4 +1,4 @@
-//! Factored guards (docs/semantics.md, "Factored guards"): a guard kept as an and/or
+//! Factored guards (docs/compiler.md section 5): a guard kept as an and/or
 //! tree weighs, in every semiring, what its full expansion weighs, with gradients equal
 //! to finite differences; verdicts over the realisable alphabet agree with the monitor's; the
 //! compiled JSON carries the tree and reads back the same.

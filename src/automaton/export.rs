@@ -18,7 +18,7 @@ pub const FORMAT: &str = "specc-compiled/1";
 pub const FORMAT_SHARED: &str = "specc-compiled/2";
 
 /// The format tag of compiled JSON in which some guard is factored (an and/or tree,
-/// docs/semantics.md); it may share expressions as `/2` does. Readers refuse tags
+/// docs/compiler.md section 5); it may share expressions as `/2` does. Readers refuse tags
 /// other than these three.
 pub const FORMAT_FACTORED: &str = "specc-compiled/3";
 

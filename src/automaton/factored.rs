@@ -1,5 +1,5 @@
 //! Guards kept factored: an and/or tree over literals that equals the guard on every
-//! letter of the alphabet S (docs/semantics.md, "Factored guards"). The compiler keeps
+//! letter of the alphabet S (docs/compiler.md section 5). The compiler keeps
 //! a guard so when its Blake form would be too large to list ("outside n boxes" is a
 //! product of n sums of 4 literals, 4^n products expanded); the tree is weighed as it
 //! stands, (x) at each `And`, (+) at each `Or`, which by distributivity equals the

@@ -1,5 +1,5 @@
 //! `specc bench`: the paper's Table I, every method on every scene of
-//! ../shared/benchmarks/README.md where it applies, measured in one run, twice: at
+//! docs/baselines.md where it applies, measured in one run, twice: at
 //! the paper's settings (margin 0, no plateau escape, plain Adam) and at specc's own (the
 //! examples as shipped). The scenes are the example scenarios built into the binary,
 //! so the command runs from anywhere.

@@ -1,4 +1,4 @@
-//! The `specc` command line (../shared/design/cli.md): argument parsing with clap,
+//! The `specc` command line (README.md, docs/scenarios.md): argument parsing with clap,
 //! one function per subcommand, diagnostics on stderr, exit status 0 (job done),
 //! 1 (bad input) or 2 (bad command line).
 

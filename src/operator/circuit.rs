@@ -117,7 +117,7 @@ impl Circuit {
     }
 
     /// Adds a factored guard's tree as it stands, (x) at each `And` and (+) at each
-    /// `Or` (docs/semantics.md, "Factored guards"), and returns its gate. Operands nest
+    /// `Or` (docs/compiler.md section 5), and returns its gate. Operands nest
     /// from the right, as `product` does, so trees that end alike ("outside every
     /// obstacle" after "in RED" or "not in RED") share their inner gates.
     pub fn add_tree(&mut self, tree: &Factored, slot: &dyn Fn(Literal) -> SlotLiteral) -> GateId {

@@ -1,5 +1,5 @@
 //! Shared helpers of the integration tests: the conformance corpus, kept in the
-//! repository (`tests/data/conformance/`, a copy of `../shared/conformance/` that
+//! repository (`tests/data/conformance/`, a copy of the trusted tools' corpus (`.ci/run` checks the copy against the original) that
 //! `.ci/run` checks), so that a plain clone tests itself.
 #![allow(dead_code)]
 
