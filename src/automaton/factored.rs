@@ -39,14 +39,6 @@ impl Factored {
         }
     }
 
-    /// Every literal of the tree, left to right (a literal may repeat).
-    pub fn each_literal(&self, visit: &mut dyn FnMut(Literal)) {
-        match self {
-            Factored::Literal(l) => visit(*l),
-            Factored::And(parts) | Factored::Or(parts) => parts.iter().for_each(|p| p.each_literal(visit)),
-        }
-    }
-
     /// A product of the tree's expansion that holds on `letter`, if the tree does:
     /// at each `Or` the first operand that holds, at each `And` every operand. What
     /// `monitor --explain` names as the reason a step moved.

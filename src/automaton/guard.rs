@@ -72,15 +72,6 @@ impl Guard {
         }
     }
 
-    /// Whether the guard is `false` (no product): such a transition is never written.
-    pub fn is_false(&self) -> bool {
-        match self {
-            Guard::Products { cover, .. } => cover.is_empty(),
-            Guard::Factored(Factored::Or(parts)) => parts.is_empty(),
-            Guard::Factored(_) => false,
-        }
-    }
-
     /// Whether some product of the guard is `true` (the guard always holds).
     pub fn is_true(&self) -> bool {
         match self {

@@ -261,7 +261,7 @@ impl fmt::Display for CompileError {
             ),
             CompileErrorKind::FactoredLiterals { spec, limit } => write!(
                 f,
-                "spec `{spec}`: a guard too large to list as products has no factored form within {limit} literals (raise it with --max-nodes)"
+                "spec `{spec}`: a guard too large to list as products has no factored form within {limit} literals and four diagram nodes searched per literal (raise both with --max-nodes)"
             ),
             CompileErrorKind::Predicates { spec, count, limit } => write!(
                 f,

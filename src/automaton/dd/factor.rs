@@ -80,7 +80,12 @@ impl Dd {
     /// An and/or tree equal to the 0/1 diagram `f`, holding at most `max_literals`
     /// literals.
     pub fn factor(&mut self, f: NodeId, max_literals: usize) -> Result<Factored, FactorError> {
-        let mut work = Factoring { memo: HashMap::default(), literals_left: max_literals, limit: max_literals };
+        let mut work = Factoring {
+            memo: HashMap::default(),
+            literals_left: max_literals,
+            visits_left: max_literals.saturating_mul(VISITS_PER_LITERAL),
+            limit: max_literals,
+        };
         work.factor(self, f)
     }
 
@@ -134,8 +139,9 @@ impl Dd {
     }
 
     /// The nodes other than `f` that lie on every path from `f` to the leaf `to`,
-    /// nearest `f` first (edges into the other leaf are left out).
-    fn dominators_of(&self, f: NodeId, to: NodeId) -> Vec<NodeId> {
+    /// nearest `f` first (edges into the other leaf are left out), and how many nodes
+    /// the search visited.
+    fn dominators_of(&self, f: NodeId, to: NodeId) -> (Vec<NodeId>, usize) {
         let mut graph: DiGraph<NodeId, (), u32> = DiGraph::new();
         let mut index: HashMap<NodeId, NodeIndex<u32>> = HashMap::default();
         let root = graph.add_node(f);
@@ -158,21 +164,30 @@ impl Dd {
                 graph.add_edge(from, target, ());
             }
         }
-        let Some(&sink) = index.get(&to) else { return Vec::new() };
+        let visited = graph.node_count();
+        let Some(&sink) = index.get(&to) else { return (Vec::new(), visited) };
         let tree = dominators::simple_fast(&graph, root);
         let mut chain: Vec<NodeId> = match tree.dominators(sink) {
             Some(up) => up.map(|i| graph[i]).filter(|&n| n != f && n != to).collect(),
             None => Vec::new(),
         };
         chain.reverse();
-        chain
+        (chain, visited)
     }
 }
 
-/// One factoring: finished trees by diagram node, and the literals still allowed.
+/// Diagram nodes the dominator searches may visit per literal allowed: each split looks
+/// at the whole sub-diagram it splits, so a diagram that splits only by Shannon, node
+/// by node, costs the square of its size; this bounds that time as the literals bound
+/// the tree.
+const VISITS_PER_LITERAL: usize = 4;
+
+/// One factoring: finished trees by diagram node, the literals still allowed, and the
+/// nodes the dominator searches may still visit.
 struct Factoring {
     memo: HashMap<NodeId, Factored>,
     literals_left: usize,
+    visits_left: usize,
     limit: usize,
 }
 
@@ -201,7 +216,8 @@ impl Factoring {
 
     fn split(&mut self, dd: &mut Dd, f: NodeId) -> Result<Factored, FactorError> {
         for (to, conj) in [(NodeId::TRUE, true), (NodeId::FALSE, false)] {
-            let chain = dd.dominators_of(f, to);
+            let (chain, visited) = dd.dominators_of(f, to);
+            self.visits_left = self.visits_left.checked_sub(visited).ok_or(FactorError::Literals(self.limit))?;
             if chain.is_empty() {
                 continue;
             }
