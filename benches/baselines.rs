@@ -26,7 +26,7 @@ fn controls(h: usize) -> Vec<f64> {
 
 fn iteration(c: &mut Criterion) {
     let (nnf, spec) = phi1();
-    let d = SingleIntegrator { dt: 0.1 };
+    let d = SingleIntegrator::planar(0.1);
     let x0 = [-1.0, -1.0];
     let mut g = c.benchmark_group("iteration");
     for h in [50usize, 200, 1000, 5000] {

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
-"""Runs `specc plan` on every scene of ../shared/benchmarks/suite/ and judges each
-result as that suite's README says: specc reports it satisfied, trajectory.csv is a
-plan of the scene (H + 1 rows from x0, each step the model's, controls in bounds),
-and the scene's STL robustness, computed here from suite.json alone, is >= -1e-9.
+"""Runs `specc plan` on every scene of the planner suites (benches/suites/tier1 and
+tier2, copies of the generated suites) and judges each result as the suite's README
+says: specc reports it satisfied, trajectory.csv is a plan of the scene (H + 1 rows
+from x0, each step the model's, controls in bounds), and the scene's STL robustness,
+computed here from suite.json alone, is >= -1e-9.
 
-    python3 benches/suite.py [--alphabet realisable|independent] [--specc PATH] [--json]
+    python3 benches/suite.py [--tier 1|2] [--alphabet realisable|independent]
+                             [--specc PATH] [--only NAME] [--json]
 
 Plain Python, no packages: the checker must not share code with specc.
 """
@@ -20,15 +22,17 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-SUITE = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "benchmarks", "suite"))
+SUITES = {1: os.path.join(HERE, "suites", "tier1"), 2: os.path.join(HERE, "suites", "tier2")}
 
 
-def region_rho(region, x, y):
+def region_rho(region, p):
+    """A box reads x, y (and z where it has one), a disk x and y: the state's first
+    components, in every model of the suites."""
     if region["shape"] == "box":
-        (x0, x1), (y0, y1) = region["x"], region["y"]
-        return min(x - x0, x1 - x, y - y0, y1 - y)
+        sides = [(0, "x"), (1, "y"), (2, "z")]
+        return min(min(p[i] - region[k][0], region[k][1] - p[i]) for i, k in sides if k in region)
     cx, cy = region["center"]
-    return region["radius"] - math.hypot(x - cx, y - cy)
+    return region["radius"] - math.hypot(p[0] - cx, p[1] - cy)
 
 
 def rho(f, t, xs, regions, H, memo):
@@ -37,8 +41,7 @@ def rho(f, t, xs, regions, H, memo):
         return memo[key]
     op = f["op"]
     if op == "pred":
-        x, y = xs[t]
-        v = region_rho(regions[f["name"]], x, y)
+        v = region_rho(regions[f["name"]], xs[t])
     elif op == "true":
         v = math.inf
     elif op == "not":
@@ -77,7 +80,11 @@ def rho(f, t, xs, regions, H, memo):
 
 def step(dynamics, dt, s, u):
     if dynamics == "single-integrator":
-        return [s[0] + dt * u[0], s[1] + dt * u[1]]
+        return [p + dt * ui for p, ui in zip(s, u)]
+    if dynamics == "double-integrator":
+        d = len(s) // 2
+        p, v = s[:d], s[d:]
+        return [p[i] + dt * v[i] + dt * dt / 2 * u[i] for i in range(d)] + [v[i] + dt * u[i] for i in range(d)]
     x, y, th, v, om = s
     return [x + dt * v * math.cos(th), y + dt * v * math.sin(th), th + dt * om, v + dt * u[0], om + dt * u[1]]
 
@@ -101,14 +108,17 @@ def is_plan(scene, rows):
     return None
 
 
-def run_scene(scene, specc, alphabet):
-    toml = os.path.join(SUITE, scene["name"] + ".toml")
+def run_scene(suite, scene, specc, alphabet):
+    toml = os.path.join(suite, scene["name"] + ".toml")
     with tempfile.TemporaryDirectory() as out:
         cmd = [specc, "plan", toml, "--json", "--out", out]
         if alphabet:
             cmd += ["--alphabet", alphabet]
         started = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        except subprocess.TimeoutExpired:
+            return {"name": scene["name"], "ok": False, "why": "timeout (120 s)", "wall_s": 120.0}
         wall = time.perf_counter() - started
         if proc.returncode != 0:
             return {"name": scene["name"], "ok": False, "why": proc.stderr.strip()[:200], "wall_s": wall}
@@ -119,7 +129,8 @@ def run_scene(scene, specc, alphabet):
     why = why or is_plan(scene, rows)
     r = None
     if why is None:
-        xs = [(float(row[0]), float(row[1])) for row in rows]
+        n = len(scene["x0"])
+        xs = [[float(v) for v in row[:n]] for row in rows]
         r = rho(scene["formula"], 0, xs, scene["regions"], scene["horizon"], {})
         if r < -1e-9:
             why = f"robustness {r:.4f} < 0"
@@ -130,27 +141,34 @@ def run_scene(scene, specc, alphabet):
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--tier", type=int, choices=[1, 2], help="one tier (default: both)")
     ap.add_argument("--alphabet", choices=["realisable", "independent"])
     ap.add_argument("--specc", default=os.path.join(HERE, "..", "target", "release", "specc"))
+    ap.add_argument("--only", help="scenes whose name contains this")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    with open(os.path.join(SUITE, "suite.json")) as f:
-        scenes = json.load(f)["scenes"]
     results = []
-    for scene in scenes:
-        res = run_scene(scene, args.specc, args.alphabet)
-        res["template"] = scene["template_name"]
-        results.append(res)
+    for tier in [args.tier] if args.tier else [1, 2]:
+        with open(os.path.join(SUITES[tier], "suite.json")) as f:
+            scenes = json.load(f)["scenes"]
+        for scene in scenes:
+            if args.only and args.only not in scene["name"]:
+                continue
+            res = run_scene(SUITES[tier], scene, args.specc, args.alphabet)
+            res["template"] = f"{tier}:{scene['template_name']}"
+            results.append(res)
+            if not args.json:
+                print(line(res), flush=True)
     if args.json:
         print(json.dumps(results, indent=1))
         return
-    for r in results:
-        start = f"start {r.get('start')} ({r.get('starts_run')} run)" if r.get("start") else ""
-        print(f"{r['name']:<18} {'ok ' if r['ok'] else 'FAIL'} t*={r.get('t_star')}  wall {r['wall_s']:.2f} s  {start}  {r['why'] or ''}")
     by_template = {}
     for r in results:
-        by_template.setdefault(r["template"], []).append(r["ok"])
-    print("per template: " + ", ".join(f"{t} {sum(v)}/{len(v)}" for t, v in by_template.items()))
+        by_template.setdefault(r["template"], []).append(r)
+    print("per template (satisfied, median and worst wall time):")
+    for t, rs in by_template.items():
+        walls = [r["wall_s"] for r in rs]
+        print(f"  {t:<14} {sum(r['ok'] for r in rs)}/{len(rs)}  median {statistics.median(walls):.2f} s  worst {max(walls):.2f} s")
     ok = [r for r in results if r["ok"]]
     winners = {}
     for r in ok:
@@ -161,6 +179,12 @@ def main():
     walls = [r["wall_s"] for r in results]
     print(f"satisfied {len(ok)} of {len(results)}; median t* {statistics.median(t_stars) if t_stars else None}; "
           f"wall median {statistics.median(walls):.2f} s, worst {max(walls):.2f} s")
+
+
+def line(r):
+    start = f"start {r.get('start')} ({r.get('starts_run')} run)" if r.get("start") else ""
+    rho = f"rho {r['rho']:.3f}" if r.get("rho") is not None else ""
+    return f"{r['name']:<20} {'ok ' if r['ok'] else 'FAIL'} t*={r.get('t_star')}  {rho}  wall {r['wall_s']:.2f} s  {start}  {r['why'] or ''}"
 
 
 if __name__ == "__main__":

@@ -391,3 +391,117 @@ fn a_room_of_thirty_boxes_is_planned_around_them() {
     let text = specc(&["compile", &example("clutter30.spec"), "--emit", "text"]);
     assert!(String::from_utf8_lossy(&text.stdout).contains("factored"));
 }
+
+/// One step of each model of docs/scenarios.md ("Models"), written here from the
+/// table, not from specc's code.
+fn model_step(example: &str, x: &[f64], u: &[f64]) -> Vec<f64> {
+    let dt = 0.1;
+    match example {
+        "drone" => {
+            let (p, v) = x.split_at(3);
+            let mut next: Vec<f64> = (0..3).map(|i| p[i] + dt * v[i] + dt * dt / 2.0 * u[i]).collect();
+            next.extend((0..3).map(|i| v[i] + dt * u[i]));
+            next
+        }
+        "car" => {
+            let (th, v) = (x[2], x[3]);
+            vec![x[0] + dt * v * th.cos(), x[1] + dt * v * th.sin(), th + dt * v * u[1].tan() / 0.3, v + dt * u[0]]
+        }
+        "boat" => {
+            let k = 0.95;
+            vec![
+                x[0] + 0.1 * x[2] + 0.005 * u[0],
+                x[1] + 0.1 * x[3] + 0.005 * u[1] - 0.0005,
+                k * x[2] + 0.1 * u[0],
+                k * x[3] + 0.1 * u[1] - 0.01,
+            ]
+        }
+        other => unreachable!("no model for {other}"),
+    }
+}
+
+/// The double integrator in 3-D, the bicycle and a linear model through `plan`, `mpc`
+/// and `sweep`: each plan is satisfied, and its trajectory.csv follows the model's
+/// step as the table writes it, within the control bounds.
+#[test]
+fn the_models_beyond_the_plane_plan_and_follow_their_dynamics() {
+    let dir = std::env::temp_dir().join(format!("specc-models-{}", std::process::id()));
+    for (name, n, m) in [("drone", 6, 3), ("car", 4, 2), ("boat", 4, 2)] {
+        let out = dir.join(name);
+        let j = json(&specc(&["plan", &example(&format!("{name}.toml")), "--json", "--out", out.to_str().unwrap()]));
+        assert_eq!(j["satisfied"], true, "{name}: {j}");
+        assert!(j["robustness"].as_f64().unwrap() >= 0.0, "{name}: the monitor agrees: {}", j["robustness"]);
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        let rows: Vec<Vec<f64>> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').filter(|c| !c.is_empty()).map(|c| c.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows[0].len(), n + m, "{name}: states then controls");
+        for w in rows.windows(2) {
+            let (x, u) = w[0].split_at(n);
+            let want = model_step(name, x, u);
+            for (a, b) in want.iter().zip(&w[1][..n]) {
+                assert!((a - b).abs() < 1e-9, "{name}: {want:?} vs {:?}", &w[1][..n]);
+            }
+        }
+        let svg = std::fs::read_to_string(out.join("trajectory.svg")).unwrap();
+        assert_eq!(
+            svg.matches("<svg").count(),
+            if name == "drone" { 3 } else { 1 },
+            "{name}: a 3-D path has two panels"
+        );
+        let closed = json(&specc(&["mpc", &example(&format!("{name}.toml")), "--json"]));
+        assert_eq!(closed["satisfied"], true, "{name} in closed loop: {closed}");
+    }
+    let swept = json(&specc(&[
+        "sweep",
+        &example("drone.toml"),
+        "--x0-grid",
+        "x=-0.2:0.2:2",
+        "--x0-grid",
+        "z=0.1:0.3:2",
+        "--json",
+    ]));
+    assert_eq!(swept["points"], 4);
+    assert_eq!(swept["satisfied"], 4, "{swept}");
+}
+
+/// A model's keys in the wrong shape are E0602 errors that name the key and its line.
+#[test]
+fn bad_model_keys_are_named() {
+    let dir = std::env::temp_dir().join(format!("specc-bad-models-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let boat = std::fs::read_to_string(example("boat.toml"))
+        .unwrap()
+        .replace("file = \"boat.spec\"", &format!("file = \"{}\"", example("boat.spec").replace('\\', "/")));
+    let drone = std::fs::read_to_string(example("drone.toml"))
+        .unwrap()
+        .replace("file = \"drone.spec\"", &format!("file = \"{}\"", example("drone.spec").replace('\\', "/")));
+    let cases = [
+        (boat.replace("[0.0, 0.0, 0.0, 0.95]]", "[0.0, 0.0, 0.95]]"), "`A`: row 4 has 3 entries"),
+        (boat.replace("[0.0, 0.1]]", "[0.0, 0.1, 0.0]]"), "`B`: row 4 has 3 entries"),
+        (boat.replace("c = [0.0, -0.0005, 0.0, -0.01]", "c = [0.0]"), "`c`: has 1 entries"),
+        (boat.replace("[0.0, 0.0, 0.95, 0.0],", "[0.0, 0.0, nan, 0.0],"), "`A`: row 3 holds NaN"),
+        (boat.replace("dynamics = \"linear\"", "dynamics = \"unicycle\""), "only the `linear` model reads `A`"),
+        (
+            drone.replace("x0 = [0.0, 0.0, 0.1, 0.0, 0.0, 0.0]", "x0 = [0.0, 0.0, 0.1, 0.0, 0.0]"),
+            "`x0`: has 5 components",
+        ),
+        (drone.replace("u_min = [-3.0, -3.0, -3.0]", "u_min = [-3.0, -3.0]"), "`u_min`: has 2 entries"),
+        (
+            drone.replace("dynamics = \"double-integrator\"", "dynamics = \"bicycle\"\nwheelbase = 0"),
+            "`wheelbase`: 0 is not",
+        ),
+    ];
+    for (k, (text, want)) in cases.iter().enumerate() {
+        assert_ne!(text, if k < 5 { &boat } else { &drone }, "case {k} changed nothing");
+        let p = dir.join(format!("case{k}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let o = specc(&["plan", p.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "case {k}: {err}");
+        assert!(err.contains("E0602") && err.contains(want), "case {k}: wanted {want:?} in {err}");
+        assert!(err.contains(&format!("case{k}.toml:")), "case {k} names the file and line: {err}");
+    }
+}

@@ -59,3 +59,25 @@ def test_bad_scenarios_raise(tmp_path, monkeypatch):
         specc.plan(bad)
     with pytest.raises(TypeError):
         specc.plan(42)
+
+
+def test_models_beyond_the_plane(monkeypatch):
+    """The 3-D double integrator (a dict scenario) and the linear model (a file), as
+    the command line plans them; the linear model's matrices as nested lists."""
+    monkeypatch.chdir(ROOT)
+    drone = {
+        "spec": {"file": "examples/drone.spec"},
+        "model": {"dynamics": "double-integrator", "x0": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0],
+                  "u_min": [-3.0] * 3, "u_max": [3.0] * 3},
+        "plan": {"horizon": 80},
+    }
+    got = specc.plan(drone)
+    assert got["satisfied"] and got["states"].shape == (81, 6) and got["controls"].shape == (80, 3)
+    x, u, dt = got["states"], got["controls"], 0.1
+    assert np.allclose(x[1:, :3], x[:-1, :3] + dt * x[:-1, 3:] + dt * dt / 2 * u, atol=1e-12)
+    assert np.allclose(x[1:, 3:], x[:-1, 3:] + dt * u, atol=1e-12)
+    closed = specc.mpc(str(EXAMPLES / "boat.toml"))
+    assert closed["satisfied"] and closed["states"].shape[1] == 4
+    drone["model"]["x0"] = [0.0] * 5
+    with pytest.raises(ValueError, match="`x0`: has 5 components"):
+        specc.plan(drone)

@@ -247,7 +247,7 @@ mod tests {
     #[test]
     fn control_gradient_equals_finite_differences() {
         let u: Vec<f64> = (0..30).map(|i| 0.4 + 0.3 * (i as f64 * 0.7).sin()).collect();
-        let si = SingleIntegrator { dt: 0.1 };
+        let si = SingleIntegrator::planar(0.1);
         check_gradient(PLANAR, &si, &[-1.0, -1.0], &u, Smoothing::Exact, &[]);
         check_gradient(PLANAR, &si, &[-1.0, -1.0], &u, Smoothing::LogSumExp(0.05), &[]);
         check_gradient(PLANAR, &si, &[-0.5, -0.9], &u, Smoothing::LogSumExp(0.05), &[-1.0, -1.0, -0.8, -0.95]);
@@ -259,7 +259,7 @@ mod tests {
     #[test]
     fn climbing_robustness_reaches_a_goal() {
         let (spec, nnf) = setup("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         // At zero controls every sample ties, the exact subgradient picks x_0 (fixed),
         // and nothing moves: the stall seen outside the project. Smoothing spreads it.
         let mut exact = StlObjective::new(&spec, nnf.clone(), &d, Smoothing::Exact, 20).unwrap();

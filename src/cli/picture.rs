@@ -11,13 +11,10 @@ use crate::logic::{Expr, NamedPred, Program};
 
 /// A region recognised from a pred.
 enum Shape {
-    /// x in [x0, x1] and y in [y0, y1].
+    /// x_i in [lo, hi] for each (i, lo, hi): a box of the components it bounds.
     Box {
         name: String,
-        x0: f64,
-        x1: f64,
-        y0: f64,
-        y1: f64,
+        bounds: Vec<(usize, f64, f64)>,
     },
     Disk {
         name: String,
@@ -60,21 +57,34 @@ fn shape(p: &NamedPred) -> Option<Shape> {
         let (cx, cy, r) = disk(&p.atoms[0])?;
         return Some(Shape::Disk { name: p.name.clone(), cx, cy, r });
     }
-    if p.atoms.len() != 4 {
+    if p.atoms.len() % 2 != 0 {
         return None;
     }
-    let mut b = [f64::NAN; 4]; // x lo, x hi, y lo, y hi
+    // Per component: (lower, upper), each from exactly one atom.
+    let mut sides: std::collections::BTreeMap<usize, (f64, f64)> = std::collections::BTreeMap::new();
     for a in &p.atoms {
         let (i, lower, c) = half_plane(a)?;
-        if i > 1 {
+        let side = sides.entry(i).or_insert((f64::NAN, f64::NAN));
+        let slot = if lower { &mut side.0 } else { &mut side.1 };
+        if !slot.is_nan() {
             return None;
         }
-        b[2 * i + usize::from(!lower)] = c;
+        *slot = c;
     }
-    if b.iter().any(|v| v.is_nan()) {
+    if sides.len() * 2 != p.atoms.len() || sides.values().any(|(lo, hi)| lo.is_nan() || hi.is_nan()) {
         return None;
     }
-    Some(Shape::Box { name: p.name.clone(), x0: b[0], x1: b[1], y0: b[2], y1: b[3] })
+    Some(Shape::Box { name: p.name.clone(), bounds: sides.into_iter().map(|(i, (lo, hi))| (i, lo, hi)).collect() })
+}
+
+impl Shape {
+    /// The shape's rectangle in the plane of components (i, j), when it bounds both.
+    fn rectangle(&self, (i, j): (usize, usize)) -> Option<(f64, f64, f64, f64)> {
+        let Shape::Box { bounds, .. } = self else { return None };
+        let side = |k: usize| bounds.iter().find(|b| b.0 == k).map(|b| (b.1, b.2));
+        let ((x0, x1), (y0, y1)) = (side(i)?, side(j)?);
+        Some((x0, x1, y0, y1))
+    }
 }
 
 fn colour(name: &str, k: usize) -> &'static str {
@@ -159,10 +169,37 @@ fn axes(
     }
 }
 
-/// The planar picture: regions, the path x_0..x_n (columns 0 and 1 of `states`), on
-/// axes named after the first two state components.
-pub(crate) fn planar(program: &Program, states: &[f64], n: usize, title: &str) -> String {
-    planar_marked(program, states, n, title, &[])
+/// The picture of a path x_0..x_n (rows of `n` in `states`) whose first `positions`
+/// components are a position: the plane of the first two with the regions; a 3-D
+/// position gets a second panel beside it, the (x, z) projection; a 1-D one (or a
+/// state of one component) its components against the step.
+pub(crate) fn scene(program: &Program, states: &[f64], n: usize, title: &str, positions: usize, dt: f64) -> String {
+    if positions < 2 || n < 2 {
+        let rows = states.len() / n.max(1);
+        let columns: Vec<(&str, Vec<f64>)> = (0..n)
+            .map(|i| {
+                let name = program.state.get(i).map_or("x", String::as_str);
+                (name, (0..rows).map(|t| states[t * n + i]).collect())
+            })
+            .collect();
+        let panels: Vec<Panel<'_>> = columns.into_iter().map(|(name, v)| (name, vec![(name, v)])).collect();
+        return series(&panels, dt, title);
+    }
+    if positions == 2 {
+        return planar_marked(program, states, n, title, &[], (0, 1));
+    }
+    let left = planar_marked(program, states, n, &format!("{title} (x, y)"), &[], (0, 1));
+    let right = planar_marked(program, states, n, "the same path seen in (x, z)", &[], (0, 2));
+    let width = |svg: &str| -> f64 {
+        svg.split("width=\"").nth(1).and_then(|w| w.split('"').next()).and_then(|w| w.parse().ok()).unwrap_or(655.0)
+    };
+    let (w, h) = (width(&left), 670.0);
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{h}\" viewBox=\"0 0 {} {h}\">\n{left}{}</svg>\n",
+        2.0 * w,
+        2.0 * w,
+        right.replacen("<svg ", &format!("<svg x=\"{w}\" "), 1)
+    )
 }
 
 /// A point drawn as a filled square of its colour (the sweep's map of starts).
@@ -172,10 +209,22 @@ pub(crate) struct Mark<'a> {
     pub colour: &'a str,
 }
 
-/// `planar` with marks drawn over the regions; the view fits the regions, the path and
-/// the marks.
-pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: &str, marks: &[Mark<'_>]) -> String {
-    let shapes: Vec<Shape> = program.preds.iter().filter_map(shape).collect();
+/// The plane of components `(i, j)`: the regions that bound both (disks in the plane
+/// of the first two), the path and the marks over them; the view fits all of them.
+pub(crate) fn planar_marked(
+    program: &Program,
+    states: &[f64],
+    n: usize,
+    title: &str,
+    marks: &[Mark<'_>],
+    (i, j): (usize, usize),
+) -> String {
+    let shapes: Vec<Shape> = program
+        .preds
+        .iter()
+        .filter_map(shape)
+        .filter(|s| s.rectangle((i, j)).is_some() || matches!(s, Shape::Disk { .. }) && (i, j) == (0, 1))
+        .collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let mut extend = |x: f64, y: f64| {
         lo = [lo[0].min(x), lo[1].min(y)];
@@ -183,9 +232,11 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
     };
     for s in &shapes {
         match s {
-            Shape::Box { x0, x1, y0, y1, .. } => {
-                extend(*x0, *y0);
-                extend(*x1, *y1);
+            Shape::Box { .. } => {
+                if let Some((x0, x1, y0, y1)) = s.rectangle((i, j)) {
+                    extend(x0, y0);
+                    extend(x1, y1);
+                }
             }
             Shape::Disk { cx, cy, r, .. } => {
                 extend(cx - r, cy - r);
@@ -194,7 +245,7 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
         }
     }
     for p in states.chunks(n) {
-        extend(p[0], p[1]);
+        extend(p[i], p[j]);
     }
     for m in marks {
         extend(m.x, m.y);
@@ -217,11 +268,13 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
         (y0, y0 + span),
         &sx,
         &sy,
-        (name(0), name(1)),
+        (name(i), name(j)),
     );
     for (k, s) in shapes.iter().enumerate() {
         match s {
-            Shape::Box { name, x0, x1, y0, y1 } => {
+            Shape::Box { name, .. } => {
+                let Some((x0, x1, y0, y1)) = s.rectangle((i, j)) else { continue };
+                let (x0, x1, y0, y1) = (&x0, &x1, &y0, &y1);
                 let c = colour(name, k);
                 let _ = writeln!(
                     out,
@@ -257,7 +310,7 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
             m.colour
         );
     }
-    let points: Vec<String> = states.chunks(n).map(|p| format!("{:.2},{:.2}", sx(p[0]), sy(p[1]))).collect();
+    let points: Vec<String> = states.chunks(n).map(|p| format!("{:.2},{:.2}", sx(p[i]), sy(p[j]))).collect();
     if !points.is_empty() {
         let _ = writeln!(
             out,
@@ -266,9 +319,9 @@ pub(crate) fn planar_marked(program: &Program, states: &[f64], n: usize, title: 
         );
     }
     for p in states.chunks(n) {
-        let _ = writeln!(out, "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"2\" fill=\"black\"/>", sx(p[0]), sy(p[1]));
+        let _ = writeln!(out, "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"2\" fill=\"black\"/>", sx(p[i]), sy(p[j]));
     }
-    let screen: Vec<(f64, f64)> = states.chunks(n).map(|p| (sx(p[0]), sy(p[1]))).collect();
+    let screen: Vec<(f64, f64)> = states.chunks(n).map(|p| (sx(p[i]), sy(p[j]))).collect();
     arrows(&mut out, &screen);
     if let (Some(&(ax, ay)), Some(&(bx, by))) = (screen.first(), screen.last()) {
         let _ = writeln!(out, "<circle cx=\"{ax:.2}\" cy=\"{ay:.2}\" r=\"6\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">start</text>", ax + 8.0, ay - 8.0);

@@ -73,7 +73,7 @@ fn picture(setup: &Setup, states: &[f64], controls: &[f64], title: &str) -> Stri
         ];
         super::picture::series(&panels, setup.dt, title)
     } else {
-        super::picture::planar(&setup.program, states, n, title)
+        super::picture::scene(&setup.program, states, n, title, setup.dynamics.position_dim(), setup.dt)
     }
 }
 

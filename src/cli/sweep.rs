@@ -175,7 +175,7 @@ pub(crate) fn run(
             results.len(),
             results.len() - satisfied
         );
-        let svg = planar_marked(&setup.program, &[], setup.dynamics.state_dim(), &title, &marks);
+        let svg = planar_marked(&setup.program, &[], setup.dynamics.state_dim(), &title, &marks, (0, 1));
         super::output::write_all(&[(dir.join("sweep.svg"), svg.into_bytes())], &[path]).map_err(|e| {
             eprintln!("error: {e}");
             Reported

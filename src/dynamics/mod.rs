@@ -1,22 +1,31 @@
 //! Robot models x_{t+1} = f(x_t, u_t) with their Jacobians, for the planner's adjoint.
 //!
-//! The built-in models (the paper's single integrator, unicycle and car-following
-//! model) have hand-derived Jacobians, checked against finite differences and against
-//! their dual-number versions in the tests. A user-defined model is written once, as a
+//! The built-in models (point masses of any dimension, the paper's unicycle and
+//! car-following model, the kinematic bicycle, a general linear model; by name in
+//! `catalogue`) have hand-derived Jacobians, checked against finite differences and
+//! against dual numbers in the tests. A user-defined model is written once, as a
 //! step function generic over a dual-number type (`DualModel`), and `Differentiated`
 //! gets its Jacobians by forward-mode automatic differentiation (num-dual), so nobody
 //! writes Jacobians by hand; see `examples/custom_model.rs`.
 
 mod adjoint;
+mod catalogue;
 mod dual;
+#[cfg(test)]
+mod dual_checks;
+mod linear;
 mod models;
+mod point_mass;
 
 pub use adjoint::{rollout, Adjoint};
+pub use catalogue::{build, builtin, ModelParams, BUILTIN, DEFAULT_WHEELBASE};
 pub use dual::{Differentiated, DualModel, Number, MAX_DUAL_DIM};
-pub use models::{CarFollowing, SingleIntegrator, Unicycle};
+pub use linear::Linear;
+pub use models::{Bicycle, CarFollowing, Unicycle};
 /// The number trait a `DualModel` is generic over (num-dual's), so that a model needs
 /// no dependency of its own.
 pub use num_dual::DualNum;
+pub use point_mass::{DoubleIntegrator, SingleIntegrator};
 
 use nalgebra::{DMatrixViewMut, DVectorView, DVectorViewMut};
 
@@ -74,7 +83,7 @@ pub struct AdjointStep<'a> {
 /// ```
 /// use specc::dynamics::{vector, vector_mut, Dynamics, SingleIntegrator};
 ///
-/// let model = SingleIntegrator { dt: 0.1 };
+/// let model = SingleIntegrator::planar(0.1);
 /// let mut next = [0.0; 2];
 /// model.step(vector(&[1.0, 2.0]), vector(&[10.0, -10.0]), vector_mut(&mut next));
 /// assert_eq!(next, [2.0, 1.0]);
@@ -90,6 +99,12 @@ pub trait Dynamics: Send + Sync {
     fn state_dim(&self) -> usize;
     /// m, the control's length.
     fn control_dim(&self) -> usize;
+    /// How many leading state components are a position in space (1 to 3), what a
+    /// picture draws and guided starts route over; the default says the first two
+    /// when there are two.
+    fn position_dim(&self) -> usize {
+        self.state_dim().min(2)
+    }
     /// The control that brings the model to rest soonest from `x` (before the caller
     /// clamps it to the bounds), written into `u`; false when the model has no rest to
     /// come to (a car following a lead), which is the default. What a closed loop
@@ -131,14 +146,36 @@ pub struct ModelError {
 
 #[derive(Clone, Debug, PartialEq)]
 enum ModelErrorKind {
-    TooLarge { model: String, states: usize, controls: usize },
+    TooLarge {
+        model: String,
+        states: usize,
+        controls: usize,
+    },
     Invalid(String),
+    /// A scenario key whose value does not make the model.
+    Key {
+        key: &'static str,
+        why: String,
+    },
 }
 
 impl ModelError {
     /// A model's input (a profile, an initial state) that does not make sense.
     pub fn invalid(why: impl Into<String>) -> ModelError {
         ModelError { kind: ModelErrorKind::Invalid(why.into()) }
+    }
+
+    /// The `[model]` key `key` holds a value that does not make a model, `why`.
+    pub fn at(key: &'static str, why: String) -> ModelError {
+        ModelError { kind: ModelErrorKind::Key { key, why } }
+    }
+
+    /// The scenario key at fault, when there is one.
+    pub fn key(&self) -> Option<&'static str> {
+        match &self.kind {
+            ModelErrorKind::Key { key, .. } => Some(key),
+            _ => None,
+        }
     }
 
     /// Whether the model has more states or controls than `MAX_DUAL_DIM`.
@@ -153,25 +190,12 @@ impl std::fmt::Display for ModelError {
             ModelErrorKind::TooLarge { model, states, controls } => {
                 write!(f, "model `{model}` has {states} states and {controls} controls; at most {MAX_DUAL_DIM} of each are supported")
             }
-            ModelErrorKind::Invalid(why) => f.write_str(why),
+            ModelErrorKind::Invalid(why) | ModelErrorKind::Key { why, .. } => f.write_str(why),
         }
     }
 }
 
 impl std::error::Error for ModelError {}
-
-/// The built-in models by scenario name.
-pub fn builtin(name: &str, dt: f64) -> Option<Box<dyn Dynamics>> {
-    Some(match name {
-        "single-integrator" => Box::new(SingleIntegrator { dt }),
-        "unicycle" => Box::new(Unicycle { dt }),
-        "acc" => Box::new(CarFollowing { dt }),
-        _ => return None,
-    })
-}
-
-/// Names `builtin` knows.
-pub const BUILTIN: [&str; 3] = ["single-integrator", "unicycle", "acc"];
 
 #[cfg(test)]
 mod tests {
@@ -271,7 +295,12 @@ mod tests {
 
     #[test]
     fn jacobians_match_finite_differences() {
-        check(&SingleIntegrator { dt: 0.1 }, &[0.3, -0.2], &[1.0, -2.0]);
+        check(&SingleIntegrator::planar(0.1), &[0.3, -0.2], &[1.0, -2.0]);
+        check(&SingleIntegrator { dt: 0.1, dim: 3 }, &[0.3, -0.2, 0.5], &[1.0, -2.0, 0.1]);
+        check(&DoubleIntegrator { dt: 0.1, dim: 3 }, &[0.3, -0.2, 0.5, 1.0, 0.0, -1.0], &[1.0, -2.0, 0.1]);
+        check(&Bicycle { dt: 0.1, wheelbase: 0.5 }, &[0.3, -0.2, 0.7, 1.3], &[0.5, 0.3]);
+        let linear = Linear::from_rows(&[vec![0.9, 0.2], vec![-0.1, 1.0]], &[vec![0.5], vec![0.1]], None).unwrap();
+        check(&linear, &[0.3, -0.2], &[1.0]);
         check(&Unicycle { dt: 0.1 }, &[0.3, -0.2, 0.7, 1.3, -0.4], &[0.5, 0.1]);
         check(&CarFollowing { dt: 0.01 }, &[0.0, 15.0, 40.0, -1.0], &[-2.0]);
         check(&Differentiated::new(DualUnicycle).unwrap(), &[0.3, -0.2, 0.7, 1.3, -0.4], &[0.5, 0.1]);

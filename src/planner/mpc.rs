@@ -246,7 +246,7 @@ mod tests {
         )
         .unwrap()
         .remove(0);
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         let mut obj = Objective::new(&spec, MaxPlus, 0.0, &d).unwrap();
         let solve = OpenLoopConfig {
             u_min: vec![-2.0; 2],

@@ -127,7 +127,7 @@ impl Acceptance {
 ///
 /// let source = "state x, y\nspec reach = F (x >= 1 & y >= 1)\n";
 /// let spec = specc::compile_str(source, &CheckOptions::default(), &CompileOptions::default())?.remove(0);
-/// let model = SingleIntegrator { dt: 0.1 };
+/// let model = SingleIntegrator::planar(0.1);
 /// let mut objective = Objective::new(&spec, MaxPlus, 0.0, &model)?;
 /// let q = objective.operator.initial_weights();
 /// let config = OpenLoopConfig {

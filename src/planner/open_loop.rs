@@ -404,8 +404,8 @@ mod tests {
     fn control_gradient_equals_finite_differences_for_each_model() {
         let planar = spec("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n");
         let u: Vec<f64> = (0..20).map(|i| 0.3 + 0.05 * (i as f64).sin()).collect();
-        check_control_gradient(&planar, SoftMaxPlus { tau: 0.1 }, &SingleIntegrator { dt: 0.1 }, &[-1.0, -1.0], &u);
-        check_control_gradient(&planar, MaxPlus, &SingleIntegrator { dt: 0.1 }, &[-1.0, -1.0], &u);
+        check_control_gradient(&planar, SoftMaxPlus { tau: 0.1 }, &SingleIntegrator::planar(0.1), &[-1.0, -1.0], &u);
+        check_control_gradient(&planar, MaxPlus, &SingleIntegrator::planar(0.1), &[-1.0, -1.0], &u);
         let uni = spec("state x, y, theta, v, omega\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
         check_control_gradient(&uni, SoftMaxPlus { tau: 0.1 }, &Unicycle { dt: 0.1 }, &[-1.0, -1.0, 0.6, 0.5, 0.0], &u);
         let acc = spec("state p, v, d, vr\npred ok = abs(v - 15) < 1\nspec s = F[0,30] ok\n");
@@ -429,7 +429,7 @@ mod tests {
     #[test]
     fn open_loop_reaches_a_goal_and_reports_t_star() {
         let s = spec(REACH_GOAL);
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
         let config =
@@ -449,7 +449,7 @@ mod tests {
         // MPC's case: the warm start already scores 1~ with a zero gradient, so each
         // of the k updates is the zero update (and is skipped, not computed).
         let s = spec(REACH_GOAL);
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         let mut obj = Objective::new(&s, MaxPlus, 0.0, &d).unwrap();
         let q = obj.operator.initial_weights();
         let warm: Vec<f64> = (0..20).map(|i| 0.1 * (i as f64).sin()).collect();
@@ -480,7 +480,7 @@ mod tests {
                 &self.states
             }
         }
-        let mut flat = Flat { dynamics: SingleIntegrator { dt: 0.1 }, states: vec![0.0; 22], calls: 0 };
+        let mut flat = Flat { dynamics: SingleIntegrator::planar(0.1), states: vec![0.0; 22], calls: 0 };
         let plan =
             climb(Climb { objective: &mut flat, post: None, escape: None, accepts: &|_| true }, &[0.0, 0.0], &config);
         assert_eq!((flat.calls, plan.iterations, plan.controls == warm), (1, 30, true));
@@ -506,7 +506,7 @@ mod robustness_tests {
         let source = "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n";
         let program = crate::check_str(source, &CheckOptions::default()).unwrap();
         let spec = crate::automaton::compile_spec(&program, &program.specs[0], &CompileOptions::default()).unwrap();
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         let rho = |states: &[f64]| {
             let mu: Vec<Vec<f64>> =
                 spec.predicates.iter().map(|p| states.chunks(2).map(|x| p.mu.eval(x)).collect()).collect();

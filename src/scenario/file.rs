@@ -63,6 +63,16 @@ pub struct ModelSection {
     pub x_min: Option<Vec<f64>>,
     /// The workspace's upper corner (with `x_min`).
     pub x_max: Option<Vec<f64>>,
+    /// The bicycle's wheelbase, metres (`dynamics::DEFAULT_WHEELBASE` when absent).
+    pub wheelbase: Option<f64>,
+    /// The linear model's A (n x n), as rows.
+    #[serde(rename = "A")]
+    pub a: Option<Vec<Vec<f64>>>,
+    /// The linear model's B (n x m), as rows.
+    #[serde(rename = "B")]
+    pub b: Option<Vec<Vec<f64>>>,
+    /// The linear model's drift c (n entries).
+    pub c: Option<Vec<f64>>,
 }
 
 fn default_semiring() -> String {

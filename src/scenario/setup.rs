@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::{bad_value, load, Scenario, ScenarioError};
 use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec, UnknownAlphabet};
-use crate::dynamics::{builtin, vector, vector_mut, Dynamics, BUILTIN};
+use crate::dynamics::{build, vector, vector_mut, Dynamics, ModelParams};
 use crate::logic::{CheckOptions, Program, Spec};
 use crate::operator::MatrixOperator;
 use crate::planner::mpc::{UnknownWhenSatisfied, WhenSatisfied};
@@ -196,14 +196,17 @@ pub fn setup_from(
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(bad_value(path, &text, "dt", format!("{dt} is not a positive time step")));
     }
-    let dynamics = builtin(&m.dynamics, dt).ok_or_else(|| {
-        bad_value(
-            path,
-            &text,
-            "dynamics",
-            format!("unknown model `{}`; the models are {}", m.dynamics, BUILTIN.join(", ")),
-        )
-    })?;
+    let params = ModelParams {
+        name: &m.dynamics,
+        dt,
+        state_len: m.x0.len(),
+        wheelbase: m.wheelbase,
+        a: m.a.as_deref(),
+        b: m.b.as_deref(),
+        c: m.c.as_deref(),
+    };
+    let dynamics = build(&params)
+        .map_err(|e| bad_value(path, &text, &format!("model.{}", e.key().unwrap_or("dynamics")), e.to_string()))?;
     if let Some(v) = m.x0.iter().find(|v| !v.is_finite()) {
         return Err(bad_value(path, &text, "x0", format!("{v} is not a finite number")));
     }

@@ -413,7 +413,7 @@ mod tests {
         let (spec, nnf) = setup(
             "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred left = x in [-1.2, -0.6]\nspec s = F goal & G x > -1.5 & (left U goal)\n",
         );
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         let plan = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &config(12)).unwrap();
         assert!(plan.optimal, "{}", plan.status);
         let r = rho(&spec, &nnf, &plan.states, 2);
@@ -425,7 +425,7 @@ mod tests {
     #[test]
     fn highs_reaches_the_same_optimum_as_microlp() {
         let (spec, nnf) = setup("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n");
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         let micro = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &config(12)).unwrap();
         let highs =
             plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &MilpConfig { solver: MilpSolver::Highs, ..config(12) })
@@ -439,7 +439,7 @@ mod tests {
         let (spec, nnf) = setup(
             "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred blue = dist((x, y), (0, 0)) <= 0.4\nspec s = F goal & G !blue\n",
         );
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         let plan = plan_milp(&spec, &nnf, &d, &[], &[-1.0, -1.0], &config(15)).unwrap();
         assert_eq!(plan.approximations.polygons, 1);
         let r = rho(&spec, &nnf, &plan.states, 2);
@@ -449,7 +449,7 @@ mod tests {
     #[test]
     fn history_is_constant_and_what_cannot_be_encoded_is_refused() {
         let (spec, nnf) = setup("state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec s = F goal\n");
-        let d = SingleIntegrator { dt: 0.1 };
+        let d = SingleIntegrator::planar(0.1);
         // The goal was already visited: any plan keeps rho at that visit's margin.
         let history = [1.0, 1.0, 0.5, 0.5];
         let plan = plan_milp(&spec, &nnf, &d, &history, &[0.0, 0.0], &config(5)).unwrap();
