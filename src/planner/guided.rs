@@ -1,9 +1,11 @@
 //! Guided starts (issue 19): initial controls that already follow an accepting path
 //! of the automaton. Each path's transitions become waypoints, interior points of the
 //! regions their guards ask for (from the predicates' geometry, as the realisable
-//! alphabet reads it), and the waypoints, spread over the horizon in proportion to
-//! the distance between them, become a reference that a short gradient climb on the
-//! tracking error turns into controls for any model, user-defined ones included.
+//! alphabet reads it). Where the straight way between two waypoints is blocked, a
+//! route around what blocks it is found (`route`); the points, spread over the
+//! horizon in proportion to the distance between them, become a reference that a
+//! short gradient climb on the tracking error turns into controls for any model,
+//! user-defined ones included.
 
 use microlp::{ComparisonOp, OptimizationDirection, Problem};
 use petgraph::algo::astar;
@@ -13,6 +15,8 @@ use petgraph::visit::{EdgeFiltered, EdgeRef};
 use super::objective::ControlObjective;
 use super::open_loop::{climb, After, Climb, Init, OpenLoopConfig};
 use super::optimizer::Method;
+use super::route::{Leg, Router};
+use super::track::Tracker;
 use crate::automaton::{Automaton, CompiledSpec, Cube, Factored, Guard, Shape, StateId};
 use crate::dynamics::Dynamics;
 use crate::dynamics::{rollout, Adjoint};
@@ -290,8 +294,15 @@ impl ControlObjective for Tracking<'_> {
     }
 }
 
-/// Controls that follow the waypoints: Adam on the tracking error from zero controls,
-/// kept within the bounds. None when no waypoint fixes any component.
+/// The configuration's control bounds, one pair per control (unbounded when it has
+/// none).
+fn bounds(config: &OpenLoopConfig, m: usize) -> (Vec<f64>, Vec<f64>) {
+    let side = |b: &[f64], default: f64| if b.len() == m { b.to_vec() } else { vec![default; m] };
+    (side(&config.u_min, f64::NEG_INFINITY), side(&config.u_max, f64::INFINITY))
+}
+
+/// Controls that follow the waypoints: iLQR on the tracking error from zero controls
+/// (`track`), kept within the bounds. None when no waypoint fixes any component.
 pub fn tracking_controls(
     dynamics: &dyn Dynamics,
     x0: &[f64],
@@ -303,14 +314,16 @@ pub fn tracking_controls(
     if !tracked.iter().any(|&t| t) {
         return None;
     }
-    let mut objective = Tracking {
-        dynamics,
-        reference: reference(x0, waypoints, config.horizon),
-        tracked,
-        xs: Vec::new(),
-        gx: Vec::new(),
-        adjoint: Adjoint::new(dynamics),
-    };
+    let reference = reference(x0, waypoints, config.horizon);
+    let (u_min, u_max) = bounds(config, dynamics.control_dim());
+    let tracker = Tracker { dynamics, reference: &reference, tracked: &tracked, u_min: &u_min, u_max: &u_max };
+    if let Some(controls) = tracker.solve(x0) {
+        return Some(controls);
+    }
+    // Where iLQR fails (a Q_uu that is not positive definite: a user model whose
+    // controls do not reach the tracked components), the first-order climb.
+    let mut objective =
+        Tracking { dynamics, reference, tracked, xs: Vec::new(), gx: Vec::new(), adjoint: Adjoint::new(dynamics) };
     let tracking = OpenLoopConfig {
         iterations: TRACKING_UPDATES,
         method: Method::Adam,
@@ -343,7 +356,8 @@ pub fn guide_paths(spec: &CompiledSpec, x0: &[f64], count: usize) -> Vec<Path> {
 }
 
 /// The initial controls of the guided start along `path`, or None when it cannot be
-/// built (no waypoint fixes a component, or the tracking diverged).
+/// built (no waypoint fixes a component, a waypoint is walled in, or the tracking
+/// diverged).
 pub fn guided_start(
     spec: &CompiledSpec,
     dynamics: &dyn Dynamics,
@@ -351,7 +365,51 @@ pub fn guided_start(
     path: &[(StateId, StateId)],
     config: &OpenLoopConfig,
 ) -> Option<Vec<f64>> {
-    tracking_controls(dynamics, x0, &waypoints(spec, path, x0), config)
+    let points = waypoints(spec, path, x0);
+    let routed = routed(spec, path, x0, &points, dynamics.position_dim())?;
+    tracking_controls(dynamics, x0, &routed, config)
+}
+
+/// `points` (the waypoints of `path` from `x0`) with routes between them where the
+/// straight way is blocked, over the first `positions` components that some
+/// waypoint fixes (two or three; with fewer there is no way around to find). None
+/// when a waypoint cannot be reached at all; a leg whose search runs out of budget
+/// stays straight.
+pub fn routed(
+    spec: &CompiledSpec,
+    path: &[(StateId, StateId)],
+    x0: &[f64],
+    points: &[Waypoint],
+    positions: usize,
+) -> Option<Vec<Waypoint>> {
+    let axes: Vec<usize> = (0..positions.min(x0.len())).filter(|&i| points.iter().any(|w| w.fixed[i])).collect();
+    if !(2..=3).contains(&axes.len()) || points.len() != path.len() {
+        return Some(points.to_vec());
+    }
+    let (mut lo, mut hi) = (vec![f64::INFINITY; axes.len()], vec![f64::NEG_INFINITY; axes.len()]);
+    for x in std::iter::once(x0).chain(points.iter().map(|w| w.x.as_slice())) {
+        for (k, &i) in axes.iter().enumerate() {
+            lo[k] = lo[k].min(x[i]);
+            hi[k] = hi[k].max(x[i]);
+        }
+    }
+    let scale = lo.iter().zip(&hi).map(|(a, b)| (b - a).powi(2)).sum::<f64>().sqrt();
+    let mut router = Router::new(spec);
+    let mut out = Vec::with_capacity(points.len());
+    let mut previous = x0.to_vec();
+    for (&(from, _), w) in path.iter().zip(points) {
+        match router.leg(from, &previous, &w.x, &axes, scale) {
+            Leg::Straight | Leg::Unknown => {}
+            Leg::Blocked => return None,
+            Leg::Route(via) => {
+                let fixed: Vec<bool> = (0..x0.len()).map(|i| axes.contains(&i)).collect();
+                out.extend(via.into_iter().map(|x| Waypoint { x, fixed: fixed.clone() }));
+            }
+        }
+        out.push(w.clone());
+        previous = w.x.clone();
+    }
+    Some(out)
 }
 
 #[cfg(test)]

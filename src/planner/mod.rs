@@ -14,6 +14,8 @@ mod objective;
 mod open_loop;
 mod optimizer;
 pub mod portfolio;
+pub mod route;
+mod track;
 
 mod error;
 
