@@ -12,7 +12,7 @@ pub fn cover_holds(cover: &[Cube], letter: impl Fn(usize) -> bool) -> bool {
 
 /// A transition's guard: a Boolean function of the predicates, as a sum of products or,
 /// where that would be too large to list, as a factored tree.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub enum Guard {
     /// The guard as sums of products.
     Products {

@@ -154,6 +154,25 @@ impl<S: Semiring> MatrixOperator<S> {
         }
     }
 
+    /// The same operator under another semiring and margin: the circuit and the
+    /// recursion do not depend on either, so this is a copy, not a second build (a
+    /// long task's circuit takes a second to build).
+    pub fn with_semiring<T: Semiring>(&self, semiring: T, margin: f64) -> MatrixOperator<T> {
+        MatrixOperator {
+            semiring,
+            margin,
+            tape: self.tape.clone(),
+            circuit: self.circuit.clone(),
+            dim: self.dim,
+            states: self.states,
+            accepting: self.accepting.clone(),
+            accepting_rows: self.accepting_rows.clone(),
+            transitions: self.transitions,
+            recursion: self.recursion.clone(),
+            guard_gates: self.guard_gates.clone(),
+        }
+    }
+
     /// The semiring the weights are in.
     pub fn semiring(&self) -> &S {
         &self.semiring

@@ -343,15 +343,19 @@ pub fn tracking_controls(
 /// propositions, `a & b` of two disjoint boxes has none).
 pub fn guide_paths(spec: &CompiledSpec, x0: &[f64], count: usize) -> Vec<Path> {
     let shapes = shapes(spec);
-    let usable: std::collections::HashSet<(StateId, StateId)> = spec
-        .automaton
-        .transitions()
-        .into_iter()
-        .filter(|(_, _, g)| {
+    // One LP search per distinct guard: a long task's counter repeats the same few
+    // guards over thousands of transitions (long_6013: 27 131 transitions, 25 s of
+    // LPs when each was asked on its own).
+    let mut verdicts: std::collections::HashMap<&Guard, bool> = std::collections::HashMap::new();
+    let mut usable: std::collections::HashSet<(StateId, StateId)> = std::collections::HashSet::new();
+    for (f, t, g) in spec.automaton.transitions() {
+        let ok = *verdicts.entry(g).or_insert_with(|| {
             candidate_products(spec, g, &shapes, x0).iter().any(|c| interior_point(&shapes, c, x0).is_some())
-        })
-        .map(|(f, t, _)| (f, t))
-        .collect();
+        });
+        if ok {
+            usable.insert((f, t));
+        }
+    }
     accepting_paths(&spec.automaton, count, &|f, t| usable.contains(&(f, t)))
 }
 

@@ -176,9 +176,24 @@ impl<'a, S: Semiring> Objective<'a, S> {
         dynamics: &'a dyn Dynamics,
     ) -> Result<Objective<'a, S>, PlanError> {
         check_state(spec, dynamics)?;
-        let operator = MatrixOperator::new(spec, semiring, margin);
+        Ok(Objective::from_operator(spec, MatrixOperator::new(spec, semiring, margin), dynamics))
+    }
+
+    /// The objective of an operator already built for `spec` (`MatrixOperator::new`,
+    /// or `with_semiring` of one), through `dynamics`, whose state the caller has
+    /// checked is the spec's (`check_state`).
+    pub fn from_operator(
+        spec: &'a CompiledSpec,
+        operator: MatrixOperator<S>,
+        dynamics: &'a dyn Dynamics,
+    ) -> Objective<'a, S> {
         let ws = operator.workspace();
-        Ok(Objective { spec, operator, dynamics, ws, xs: Vec::new(), gx: Vec::new(), adjoint: Adjoint::new(dynamics) })
+        Objective { spec, operator, dynamics, ws, xs: Vec::new(), gx: Vec::new(), adjoint: Adjoint::new(dynamics) }
+    }
+
+    /// This objective under another semiring and margin, sharing nothing mutable.
+    pub fn with_semiring<T: Semiring>(&self, semiring: T, margin: f64) -> Objective<'a, T> {
+        Objective::from_operator(self.spec, self.operator.with_semiring(semiring, margin), self.dynamics)
     }
 
     /// Rolls `controls` out from `x0` into `states` ((H + 1) x n).

@@ -150,14 +150,10 @@ pub fn open_loop<S: Semiring>(
     let (spec, dynamics) = (objective.spec, objective.dynamics);
     let (semiring, margin) = (*objective.operator.semiring(), objective.operator.margin());
     let mut at_margin = match config.after {
-        After::Margin(m) => {
-            Some(Objective::new(spec, semiring, m, dynamics).expect("same spec and model as the objective"))
-        }
+        After::Margin(m) => Some(objective.with_semiring(semiring, m)),
         _ => None,
     };
-    let mut robust = (config.after == After::Robustness).then(|| {
-        Objective::new(spec, MaxMin, ROBUSTNESS_CEILING, dynamics).expect("same spec and model as the objective")
-    });
+    let mut robust = (config.after == After::Robustness).then(|| objective.with_semiring(MaxMin, ROBUSTNESS_CEILING));
     // The robustness climb starts from the states `q` can be in, not from its weights:
     // what is past is fixed, and max-min reads another semiring's numbers.
     let reachable: Vec<f64> = match robust {
@@ -165,7 +161,15 @@ pub fn open_loop<S: Semiring>(
         None => Vec::new(),
     };
     // Built on the first plateau only: most solves never meet one.
-    let mut escape = config.plateau_tau.map(|tau| LazyEscape { spec, dynamics, tau, margin, q, built: None });
+    let mut escape = config.plateau_tau.map(|tau| LazyEscape {
+        spec,
+        dynamics,
+        base: objective.operator.clone(),
+        tau,
+        margin,
+        q,
+        built: None,
+    });
     let n = dynamics.state_dim();
     // A tape for the verdicts pays off when every iteration asks; MPC's solves
     // (`RunAll`) ask once, at the end.
@@ -195,25 +199,27 @@ pub fn open_loop<S: Semiring>(
 }
 
 /// The soft-max-plus objective of a plateau escape, made when first asked.
-struct LazyEscape<'a> {
+struct LazyEscape<'a, S: Semiring> {
     spec: &'a crate::automaton::CompiledSpec,
     dynamics: &'a dyn crate::dynamics::Dynamics,
+    /// The objective's operator, to copy under soft-max-plus (not to build again).
+    base: crate::operator::MatrixOperator<S>,
     tau: f64,
     margin: f64,
     q: &'a [f64],
     built: Option<Objective<'a, SoftMaxPlus>>,
 }
 
-impl<'a> LazyEscape<'a> {
+impl<'a, S: Semiring> LazyEscape<'a, S> {
     fn get(&mut self) -> &mut Objective<'a, SoftMaxPlus> {
-        let (spec, tau, margin, dynamics) = (self.spec, self.tau, self.margin, self.dynamics);
+        let (spec, dynamics, base, tau, margin) = (self.spec, self.dynamics, &self.base, self.tau, self.margin);
         self.built.get_or_insert_with(|| {
-            Objective::new(spec, SoftMaxPlus { tau }, margin, dynamics).expect("same spec and model as the objective")
+            Objective::from_operator(spec, base.with_semiring(SoftMaxPlus { tau }, margin), dynamics)
         })
     }
 }
 
-impl ControlObjective for LazyEscape<'_> {
+impl<S: Semiring> ControlObjective for LazyEscape<'_, S> {
     fn dynamics(&self) -> &dyn crate::dynamics::Dynamics {
         self.dynamics
     }

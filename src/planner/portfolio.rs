@@ -11,10 +11,11 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use super::guided::{guide_paths, guided_start, Path};
-use super::objective::Objective;
+use super::objective::{check_state, Objective};
 use super::open_loop::{open_loop, Init, OpenLoopConfig, Plan};
 use crate::automaton::CompiledSpec;
 use crate::dynamics::Dynamics;
+use crate::operator::MatrixOperator;
 use crate::semiring::Semiring;
 
 /// Guided starts tried at most (accepting paths, shortest first).
@@ -113,8 +114,22 @@ pub fn portfolio<S: Semiring + Send + Sync>(
     config: &OpenLoopConfig,
     portfolio: &PortfolioConfig,
 ) -> Result<PortfolioPlan, super::PlanError> {
+    let operator = Objective::new(spec, semiring, margin, dynamics)?.operator;
+    portfolio_with(spec, &operator, dynamics, x0, config, portfolio)
+}
+
+/// `portfolio` on an operator already built for `spec`: each worker climbs a copy
+/// of it (a long task's operator takes a second to build, a copy milliseconds).
+pub fn portfolio_with<S: Semiring + Send + Sync>(
+    spec: &CompiledSpec,
+    operator: &MatrixOperator<S>,
+    dynamics: &dyn Dynamics,
+    x0: &[f64],
+    config: &OpenLoopConfig,
+    portfolio: &PortfolioConfig,
+) -> Result<PortfolioPlan, super::PlanError> {
     // Checked once here, so the workers' objectives cannot fail.
-    Objective::new(spec, semiring, margin, dynamics)?;
+    check_state(spec, dynamics)?;
     let started = Instant::now();
     let list = starts(spec, x0, portfolio);
     let first_accepted = AtomicUsize::new(usize::MAX);
@@ -129,8 +144,7 @@ pub fn portfolio<S: Semiring + Send + Sync>(
             (StartKind::Guided(_), Some(path)) => Init::Warm(guided_start(spec, dynamics, x0, path, config)?),
             (StartKind::Guided(_), None) => return None,
         };
-        let mut objective =
-            Objective::new(spec, semiring, margin, dynamics).expect("checked before the workers started");
+        let mut objective = Objective::from_operator(spec, operator.clone(), dynamics);
         let q = objective.operator.initial_weights();
         let one = OpenLoopConfig { init, ..config.clone() };
         let plan = open_loop(&mut objective, x0, &q, Some(spec.automaton.initial()), &one);

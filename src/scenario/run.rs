@@ -9,8 +9,8 @@ use crate::logic::Spec;
 use crate::monitor::robustness;
 use crate::planner::environment::{Environment, LeadCar, ModelEnvironment};
 use crate::planner::mpc::{mpc, ClosedLoop, MpcConfig};
-use crate::planner::portfolio::{portfolio, PortfolioConfig, PortfolioPlan};
-use crate::planner::{open_loop, Objective, OpenLoopConfig};
+use crate::planner::portfolio::{portfolio_with, PortfolioConfig, PortfolioPlan};
+use crate::planner::{check_state, open_loop, Objective, OpenLoopConfig};
 use crate::semiring::{Semiring, WithSemiring};
 
 /// rho at t = 0 of a trajectory (rows of n).
@@ -66,14 +66,22 @@ pub fn portfolio_from<S: Semiring>(
     let config = open_config(setup);
     let started = Instant::now();
     let margin = setup.scenario.objective.margin;
-    let result = portfolio(&setup.spec, s, margin, setup.dynamics.as_ref(), x0, &config, &pf)?;
+    let operator = setup.operator.with_semiring(s, margin);
+    let result = portfolio_with(&setup.spec, &operator, setup.dynamics.as_ref(), x0, &config, &pf)?;
     let outcome = OpenOutcome { plan: result.plan.clone(), wall_ms: started.elapsed().as_secs_f64() * 1e3 };
     Ok((outcome, result))
 }
 
+/// The scenario's objective under `s`, from the operator the set-up built.
+fn objective<S: Semiring>(setup: &Setup, s: S) -> Result<Objective<'_, S>, ScenarioError> {
+    check_state(&setup.spec, setup.dynamics.as_ref())?;
+    let operator = setup.operator.with_semiring(s, setup.scenario.objective.margin);
+    Ok(Objective::from_operator(&setup.spec, operator, setup.dynamics.as_ref()))
+}
+
 /// One open-loop solve from the scenario's `x0` and `init`, without the portfolio.
 pub fn run_open<S: Semiring>(setup: &Setup, s: S) -> Result<OpenOutcome, ScenarioError> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref())?;
+    let mut objective = objective(setup, s)?;
     let q = objective.operator.initial_weights();
     let config = open_config(setup);
     let started = Instant::now();
@@ -117,7 +125,7 @@ pub fn run_closed<S: Semiring>(
     s: S,
     progress: &mut dyn FnMut(usize),
 ) -> Result<(ClosedLoop, f64), ScenarioError> {
-    let mut objective = Objective::new(&setup.spec, s, setup.scenario.objective.margin, setup.dynamics.as_ref())?;
+    let mut objective = objective(setup, s)?;
     let mut env = environment(setup)?;
     let config = mpc_config(setup);
     let started = Instant::now();

@@ -137,6 +137,9 @@ pub struct Setup {
     /// The spec's warnings (docs/language.md's W codes), rendered with their place:
     /// the caller shows them (stderr, Python's `warnings`); the run goes on.
     pub warnings: Vec<String>,
+    /// The spec's operator under max-plus, built once (for the memory estimate) and
+    /// copied under the run's semiring (`MatrixOperator::with_semiring`).
+    pub operator: MatrixOperator<MaxPlus>,
 }
 
 /// Reads a scenario and everything it names, validating each value.
@@ -405,5 +408,6 @@ pub fn setup_from(
         u_max,
         dt,
         warnings,
+        operator,
     })
 }
