@@ -108,9 +108,27 @@ def is_plan(scene, rows):
     return None
 
 
-def run_scene(suite, scene, specc, alphabet):
+def with_after(toml, after, folder):
+    """A copy of the scenario in `folder` whose `[plan] after` is `after` (its spec
+    copied beside it): the scene's own settings but that one."""
+    with open(toml) as f:
+        lines = [l for l in f.read().splitlines() if not l.strip().startswith("after")]
+    at = lines.index("[plan]") + 1
+    lines.insert(at, f'after = "{after}"')
+    spec = os.path.join(os.path.dirname(toml), os.path.basename(toml)[:-5] + ".spec")
+    with open(spec) as f, open(os.path.join(folder, os.path.basename(spec)), "w") as g:
+        g.write(f.read())
+    copy = os.path.join(folder, os.path.basename(toml))
+    with open(copy, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return copy
+
+
+def run_scene(suite, scene, specc, alphabet, after=None):
     toml = os.path.join(suite, scene["name"] + ".toml")
     with tempfile.TemporaryDirectory() as out:
+        if after:
+            toml = with_after(toml, after, out)
         cmd = [specc, "plan", toml, "--json", "--out", out]
         if alphabet:
             cmd += ["--alphabet", alphabet]
@@ -145,6 +163,8 @@ def main():
     ap.add_argument("--alphabet", choices=["realisable", "independent"])
     ap.add_argument("--specc", default=os.path.join(HERE, "..", "target", "release", "specc"))
     ap.add_argument("--only", help="scenes whose name contains this")
+    ap.add_argument("--after", choices=["stop", "margin", "robustness", "effort"],
+                    help="run every scene with this `[plan] after` instead of its own")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     results = []
@@ -154,7 +174,7 @@ def main():
         for scene in scenes:
             if args.only and args.only not in scene["name"]:
                 continue
-            res = run_scene(SUITES[tier], scene, args.specc, args.alphabet)
+            res = run_scene(SUITES[tier], scene, args.specc, args.alphabet, args.after)
             res["template"] = f"{tier}:{scene['template_name']}"
             results.append(res)
             if not args.json:
@@ -177,6 +197,9 @@ def main():
     print("winning starts: " + ", ".join(f"{k} {v}" for k, v in sorted(winners.items())))
     t_stars = [r["t_star"] for r in ok if r["t_star"] is not None]
     walls = [r["wall_s"] for r in results]
+    rhos = [r["rho"] for r in ok if r.get("rho") is not None]
+    if rhos:
+        print(f"robustness of the satisfied plans: median {statistics.median(rhos):.3f}, least {min(rhos):.3f}")
     print(f"satisfied {len(ok)} of {len(results)}; median t* {statistics.median(t_stars) if t_stars else None}; "
           f"wall median {statistics.median(walls):.2f} s, worst {max(walls):.2f} s")
 
