@@ -588,7 +588,8 @@ mod tests {
     #[test]
     fn the_language_docs_list_every_reserved_word() {
         let docs = include_str!("../../docs/language.md");
-        let section = docs.split("## Reserved words").nth(1).and_then(|s| s.split("\n## ").next()).expect("the section");
+        let section =
+            docs.split("## Reserved words").nth(1).and_then(|s| s.split("\n## ").next()).expect("the section");
         let listed: Vec<&str> = section
             .lines()
             .filter(|l| l.starts_with('`'))

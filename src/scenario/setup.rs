@@ -226,6 +226,20 @@ pub fn setup_from(
             ),
         ));
     }
+    // A model sized by x0 (the integrators, `linear`) has the state x0 gives it: the
+    // mistake is x0's. A fixed model's state is what it is: the mistake is the choice.
+    if spec.state.len() != dynamics.state_dim()
+        && matches!(m.dynamics.as_str(), "single-integrator" | "double-integrator" | "linear")
+    {
+        let message = format!(
+            "has {} components, so the {} model's state is ({}); the spec's state is ({})",
+            m.x0.len(),
+            dynamics.name(),
+            dynamics.state_names().join(", "),
+            spec.state.join(", ")
+        );
+        return Err(bad_value(path, &text, "x0", message));
+    }
     if spec.state.len() != dynamics.state_dim() {
         return Err(bad_value(
             path,

@@ -366,7 +366,7 @@ enum Solved {
 
 /// Time an LP may take. These LPs have a few dozen rows and solve in microseconds,
 /// but microlp's simplex can cycle on a degenerate one and has no iteration limit: a
-/// random scene of tests/alphabet_properties.rs spun in it for over five minutes. Past
+/// random scene of tests/it/alphabet_properties.rs spun in it for over five minutes. Past
 /// the budget the LP proves nothing, which keeps the letter (sound, and only ever
 /// where the solver would not have answered).
 const LP_TIME_BUDGET: Duration = Duration::from_secs(1);

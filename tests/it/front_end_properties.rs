@@ -3,7 +3,7 @@
 //! or hang the parser and checker; files large enough to be parsed in pieces keep
 //! their spans and report errors where they are.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, render};
 use proptest::prelude::*;

@@ -8,7 +8,7 @@
 //! there the realisable automaton is minimal over fewer letters (semantics.md section
 //! 1) and may have fewer states, never more. None is skipped.
 
-mod common;
+use crate::common;
 
 use serde_json::Value;
 use specc::automaton::{Alphabet, CompileOptions};

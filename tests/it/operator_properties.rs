@@ -6,7 +6,7 @@
 //! factored recursion gives the weight of semantics.md's dense product
 //! alpha^T A(x_0) ... A(x_{n-1}) beta (`operator::dense`) in every semiring.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, render};
 use proptest::prelude::*;

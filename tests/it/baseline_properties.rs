@@ -2,7 +2,7 @@
 //! exact value is the monitor's rho(0), and the smoothed circuit's gradient with
 //! respect to every predicate sample equals central finite differences.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, render, F};
 use proptest::prelude::*;

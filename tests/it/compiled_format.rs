@@ -1,7 +1,7 @@
 //! The compiled JSON (docs/compiled-format.md): what is written loads back to the same
 //! automaton and the same objective, and every kind of damage is a typed error.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, render};
 use proptest::prelude::*;

@@ -6,7 +6,7 @@
 //! every literal is affine); and for max-plus and max-min at m = 0, w = 0 exactly on
 //! accepted traces.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, render, F};
 use proptest::prelude::*;

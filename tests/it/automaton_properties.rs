@@ -4,7 +4,7 @@
 //! are disjoint, and each cover is an irredundant sum of primes equal to the primes'
 //! sum.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, holds, render, trace, F};
 use proptest::prelude::*;

@@ -3,7 +3,7 @@
 //! trimmed automaton has the corpus's state count, and every labelled trace gets its
 //! label. None is skipped.
 
-mod common;
+use crate::common;
 
 use specc::automaton::CompileOptions;
 use specc::logic::CheckOptions;

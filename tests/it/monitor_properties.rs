@@ -2,7 +2,7 @@
 //! its batch robustness, on random formulas and signals: the same value at every step,
 //! exactly, for every operator and window.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, render};
 use proptest::prelude::*;

@@ -4,7 +4,7 @@
 //! every name written out in full means: the same automaton verdicts, the same
 //! robustness at every step, batch and backward.
 
-mod common;
+use crate::common;
 
 use common::formulas::{formula, render, trace, F};
 use proptest::prelude::*;
