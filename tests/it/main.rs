@@ -15,6 +15,7 @@ mod conformance_stl;
 mod diagnostics;
 mod factored_guards;
 mod front_end_properties;
+mod hoa;
 mod hostile;
 mod monitor_properties;
 mod operator_properties;
