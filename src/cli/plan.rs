@@ -9,9 +9,6 @@ use crate::automaton::Alphabet;
 use crate::planner::After;
 use crate::scenario::{rho, Setup};
 
-/// A progress bar on stderr (indicatif) when asked to; the caller asks only when
-/// stderr is a terminal, so pipes and `--json` output stay clean. indicatif limits how
-/// often it redraws, so updating it at every control step costs next to nothing.
 /// Reads a scenario and everything it names, and shows the spec's warnings on stderr.
 pub(crate) fn setup(path: &Path, alphabet: Option<crate::automaton::Alphabet>) -> Result<Setup, Reported> {
     let setup = crate::scenario::setup(path, alphabet).map_err(report)?;
@@ -21,14 +18,11 @@ pub(crate) fn setup(path: &Path, alphabet: Option<crate::automaton::Alphabet>) -
     Ok(setup)
 }
 
+/// A progress bar on stderr (indicatif) when asked to; the caller asks only when
+/// stderr is a terminal, so pipes and `--json` output stay clean. indicatif limits how
+/// often it redraws, so updating it at every control step costs next to nothing.
 pub(crate) fn progress_printer(show: bool, total: usize) -> impl FnMut(usize) {
-    let bar = show.then(|| {
-        let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
-        let style = indicatif::ProgressStyle::with_template("  {bar:40} {pos}/{len} steps, {elapsed} ({eta} left)")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
-        bar.set_style(style);
-        bar
-    });
+    let bar = show.then(|| progress_bar(total, "steps"));
     move |done: usize| {
         if let Some(bar) = &bar {
             bar.set_position(done as u64);
@@ -37,6 +31,16 @@ pub(crate) fn progress_printer(show: bool, total: usize) -> impl FnMut(usize) {
             }
         }
     }
+}
+
+/// indicatif's bar on stderr over `total` things called `unit`.
+pub(crate) fn progress_bar(total: usize, unit: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr());
+    let template = format!("  {{bar:40}} {{pos}}/{{len}} {unit}, {{elapsed}} ({{eta}} left)");
+    let style =
+        indicatif::ProgressStyle::with_template(&template).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar
 }
 
 /// The trajectory as CSV: state columns, then controls (empty on the last row).

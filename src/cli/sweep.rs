@@ -2,10 +2,14 @@
 //! a spec or a controller against many situations. A grid over some state components
 //! (`--x0-grid x=-2:2:20`, the others from the scenario's `x0`), each point planned by
 //! `specc plan`'s portfolio on one thread, the points spread over the cores by rayon;
-//! a summary (satisfied fraction, t* and rho quantiles) as text or JSON, and a map of
-//! the grid coloured by outcome (SVG).
+//! a summary (satisfied fraction, t* and rho quantiles) as text or JSON, progress on
+//! stderr while it runs, and with `--out` every start's result (CSV and JSON) and a map
+//! of the grid coloured by outcome (SVG).
 
+use std::io::IsTerminal;
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -106,6 +110,77 @@ fn quantiles(mut v: Vec<f64>) -> serde_json::Value {
     json!({"min": q(0.0), "p10": q(0.1), "median": q(0.5), "p90": q(0.9), "max": q(1.0), "count": v.len()})
 }
 
+/// What `--json` prints and `--out` writes as sweep.json: the summary and every start.
+fn summary(setup: &Setup, results: &[Point], wall_ms: f64) -> serde_json::Value {
+    let satisfied = results.iter().filter(|p| p.satisfied).count();
+    let rows: Vec<serde_json::Value> = results
+        .iter()
+        .map(|p| {
+            let r = if p.robustness.is_finite() { json!(p.robustness) } else { serde_json::Value::Null };
+            json!({"x0": p.x0, "satisfied": p.satisfied, "t_star": p.t_star, "robustness": r, "start": p.start})
+        })
+        .collect();
+    json!({
+        "spec": setup.spec.name,
+        "points": results.len(),
+        "satisfied": satisfied,
+        "satisfied_fraction": satisfied as f64 / results.len().max(1) as f64,
+        "t_star": quantiles(results.iter().filter_map(|p| p.t_star.map(|t| t as f64)).collect()),
+        "robustness": quantiles(results.iter().map(|p| p.robustness).collect()),
+        "wall_ms": wall_ms,
+        "results": rows,
+    })
+}
+
+/// Every start as a CSV row: the state components of x0, then satisfied, t_star
+/// (empty when never accepted), robustness (empty when infinite) and the winning start.
+fn results_csv(setup: &Setup, results: &[Point]) -> String {
+    let mut out = setup.spec.state.join(",") + ",satisfied,t_star,robustness,start\n";
+    for p in results {
+        let cells: Vec<String> = p.x0.iter().map(|v| v.to_string()).collect();
+        let t = p.t_star.map(|t| t.to_string()).unwrap_or_default();
+        let r = if p.robustness.is_finite() { p.robustness.to_string() } else { String::new() };
+        out += &format!("{},{},{t},{r},{}\n", cells.join(","), p.satisfied, p.start);
+    }
+    out
+}
+
+/// Progress on stderr: a bar on a terminal; elsewhere (a log, CI) a line at each tenth
+/// of the starts, so that a long sweep is never silent.
+struct Progress {
+    total: usize,
+    done: AtomicUsize,
+    bar: Option<indicatif::ProgressBar>,
+    lines: Mutex<usize>,
+}
+
+impl Progress {
+    fn new(total: usize) -> Progress {
+        let bar = std::io::stderr().is_terminal().then(|| super::plan::progress_bar(total, "starts"));
+        Progress { total, done: AtomicUsize::new(0), bar, lines: Mutex::new(0) }
+    }
+
+    fn one_done(&self, started: Instant) {
+        let done = self.done.fetch_add(1, Ordering::AcqRel) + 1;
+        if let Some(bar) = &self.bar {
+            bar.set_position(done as u64);
+            return;
+        }
+        let tenth = done * 10 / self.total.max(1);
+        let mut printed = self.lines.lock().unwrap_or_else(|e| e.into_inner());
+        if tenth > *printed {
+            *printed = tenth;
+            eprintln!("sweep: {done} of {} starts planned, {:.1} s", self.total, started.elapsed().as_secs_f64());
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
 pub(crate) fn run(
     path: &Path,
     axes: &[Axis],
@@ -150,8 +225,18 @@ pub(crate) fn run(
         eprintln!("error: cannot start {threads} threads: {e}");
         Reported
     })?;
-    let results: Result<Vec<Point>, String> =
-        pool.install(|| points.par_iter().map(|x0| plan_one(&setup, x0)).collect());
+    let progress = Progress::new(points.len());
+    let results: Result<Vec<Point>, String> = pool.install(|| {
+        points
+            .par_iter()
+            .map(|x0| {
+                let point = plan_one(&setup, x0);
+                progress.one_done(started);
+                point
+            })
+            .collect()
+    });
+    progress.finish();
     let results = results.map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
@@ -176,29 +261,18 @@ pub(crate) fn run(
             results.len() - satisfied
         );
         let svg = planar_marked(&setup.program, &[], setup.dynamics.state_dim(), &title, &marks, (0, 1));
-        super::output::write_all(&[(dir.join("sweep.svg"), svg.into_bytes())], &[path]).map_err(|e| {
+        let files = [
+            (dir.join("sweep.svg"), svg.into_bytes()),
+            (dir.join("sweep.csv"), results_csv(&setup, &results).into_bytes()),
+            (dir.join("sweep.json"), format!("{}\n", summary(&setup, &results, wall_ms)).into_bytes()),
+        ];
+        super::output::write_all(&files, &[path]).map_err(|e| {
             eprintln!("error: {e}");
             Reported
         })?;
     }
     if json_out {
-        let rows: Vec<serde_json::Value> = results
-            .iter()
-            .map(|p| {
-                let r = if p.robustness.is_finite() { json!(p.robustness) } else { serde_json::Value::Null };
-                json!({"x0": p.x0, "satisfied": p.satisfied, "t_star": p.t_star, "robustness": r, "start": p.start})
-            })
-            .collect();
-        let j = json!({
-            "spec": setup.spec.name,
-            "points": results.len(),
-            "satisfied": satisfied,
-            "satisfied_fraction": satisfied as f64 / results.len().max(1) as f64,
-            "t_star": t_stars,
-            "robustness": rhos,
-            "wall_ms": wall_ms,
-            "results": rows,
-        });
+        let j = summary(&setup, &results, wall_ms);
         print_stdout(&format!("{j}\n"))
     } else {
         let show = |v: &serde_json::Value, key: &str| v[key].as_f64().map_or("-".to_string(), |x| format!("{x:.3}"));
