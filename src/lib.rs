@@ -143,20 +143,11 @@ impl std::error::Error for Error {
     }
 }
 
-/// What checking an item and freeing its syntax tree cost, as a fraction of parsing it:
-/// callgrind on the generated 10 000-line file of `benches/front_end.rs`, 93M
-/// instructions for `FileChecker::items` and 33M for the drops against 820M for the
-/// parse. It sizes the first piece of a large file (`syntax::parse_into`); wall-clock
-/// times barely change between 0.1 and 0.25.
-const CHECK_LEAD: f64 = 0.15;
-
-/// Parses and checks spec source text. A large file's first piece is checked while the
-/// rest still parses; the result is `logic::check` of `syntax::parse`'s file.
+/// Parses and checks spec source text: `logic::check` of `syntax::parse`'s file.
 pub fn check_str(source: &str, options: &CheckOptions) -> Result<Program, Error> {
-    let mut start = || logic::FileChecker::new(source, options);
-    let mut visit = |checker: &mut logic::FileChecker<'_>, items: Vec<syntax::ast::Item>| checker.items(&items);
-    let checker = syntax::parse_into(source, Limits::default(), CHECK_LEAD, &mut start, &mut visit)
-        .map_err(|d| Error { kind: ErrorKind::Parse(d) })?;
+    let file = syntax::parse(source, Limits::default()).map_err(|d| Error { kind: ErrorKind::Parse(d) })?;
+    let mut checker = logic::FileChecker::new(source, options);
+    checker.items(&file.items);
     checker.finish().map_err(|e| Error { kind: ErrorKind::Check(e) })
 }
 

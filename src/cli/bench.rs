@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use serde_json::{json, Value};
 
 use super::bench_milp::{milp_closed, milp_open};
+use super::bench_run::{finite, Budget, Ran};
 use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
 use crate::baselines::{closed_loop_objective, stl_open_loop, Smoothing, StlObjective, StlReplanner};
@@ -90,17 +91,6 @@ impl Settings {
     }
 }
 
-/// Budgets that `--quick` shrinks.
-pub(super) struct Budget {
-    pub(super) quick: bool,
-    /// Closed loops are cut to this many steps.
-    pub(super) max_steps: usize,
-    pub(super) milp_open: Duration,
-    pub(super) milp_step: Duration,
-    /// Wall time one MILP closed loop may take before it stops re-solving.
-    pub(super) milp_closed_total: Duration,
-}
-
 /// One cell of the table.
 #[derive(Clone, Debug)]
 struct Cell {
@@ -110,26 +100,6 @@ struct Cell {
     /// `None`: the method does not apply; the reason is in `note`.
     ran: Option<Ran>,
     note: Option<String>,
-}
-
-#[derive(Clone, Debug)]
-pub(super) struct Ran {
-    pub(super) t_star: Option<usize>,
-    pub(super) iterations: usize,
-    pub(super) satisfied: bool,
-    pub(super) robustness: f64,
-    /// Per iteration (open loop) or per control step (closed loop), or per solve.
-    pub(super) ms_each: f64,
-    pub(super) wall_ms: f64,
-    pub(super) extra: Value,
-}
-
-pub(super) fn finite(v: f64) -> Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        Value::Null
-    }
 }
 
 fn read_embedded(path: &Path) -> Result<String, ScenarioError> {
@@ -352,6 +322,23 @@ pub(crate) fn run(
             milp_closed_total: Duration::from_secs(120),
         }
     };
+    let keys: Vec<String> = TASKS
+        .iter()
+        .flat_map(|&(scene, closed, _)| {
+            METHODS.iter().map(move |m| format!("{scene}/{}/{}", if closed { "closed" } else { "open" }, m.name()))
+        })
+        .collect();
+    if let Some(f) = filter.filter(|f| !keys.iter().any(|k| k.contains(f))) {
+        let scenes: Vec<&str> =
+            TASKS.iter().map(|t| t.0).collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+        let methods: Vec<&str> = METHODS.iter().map(|m| m.name()).collect();
+        eprintln!(
+            "error: --filter `{f}` matches no cell; cells are SCENE/LOOP/METHOD with SCENE one of {}, LOOP open or closed, METHOD one of {}",
+            scenes.join(", "),
+            methods.join(", ")
+        );
+        return Err(Reported);
+    }
     let started = Instant::now();
     let mut tables: Vec<(Settings, Alphabet, Vec<Cell>)> = Vec::new();
     // Per table, per block: scene, loop, H, k, gamma.

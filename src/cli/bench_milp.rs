@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
-use super::bench::{finite, Budget, Ran};
+use super::bench_run::{finite, Budget, Ran};
 use crate::baselines::milp::{plan_milp, MilpConfig, MilpPlan, MilpSolver};
 use crate::planner::mpc::{receding_horizon, ClosedLoop, Replanner};
 use crate::planner::{Acceptance, After, Init, OpenLoopConfig, Plan};

@@ -4,6 +4,7 @@
 
 mod bench;
 mod bench_milp;
+mod bench_run;
 mod bench_table;
 mod compile;
 mod monitor;

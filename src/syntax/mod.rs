@@ -5,7 +5,7 @@
 
 pub mod ast;
 mod diagnostic;
-mod parallel_parse;
+mod grammar;
 mod parser;
 mod print;
 mod render;
@@ -13,7 +13,7 @@ mod syntax_error;
 
 pub(crate) use diagnostic::write_diagnostics;
 pub use diagnostic::{closest, Diagnostic, Diagnostics, Label, Severity};
-pub use parser::{parse, parse_into, Limits};
+pub use parser::{parse, Limits};
 pub use print::{print_expr, print_file};
 pub use render::{emit, render};
 

@@ -8,16 +8,11 @@
 
 use pest::iterators::Pair;
 use pest::Parser as _;
-use pest_derive::Parser;
 
 use super::ast::*;
-use super::parallel_parse;
+use super::grammar::{Rule, SpecParser};
 use super::syntax_error::pest_error;
 use super::{Diagnostic, Span};
-
-#[derive(Parser)]
-#[grammar = "../grammar/spec.pest"]
-pub(super) struct SpecParser;
 
 /// Bounds on what the front end accepts, so that hostile input fails fast.
 #[derive(Clone, Copy, Debug)]
@@ -37,26 +32,7 @@ impl Default for Limits {
 }
 
 /// Parses a whole file. On failure the diagnostics say where and what was expected.
-/// Files of 64 KiB and more are parsed in pieces on scoped threads, one per core (at
-/// most 8), all joined before this returns; the result is the same as on one thread.
 pub fn parse(source: &str, limits: Limits) -> Result<File, Vec<Diagnostic>> {
-    let mut collect = |all: &mut Vec<Item>, mut items: Vec<Item>| all.append(&mut items);
-    parse_into(source, limits, 0.0, &mut Vec::new, &mut collect).map(|items| File { items })
-}
-
-/// `parse`, handing the file's items to `visit` in source order instead of keeping
-/// them: a large file's first piece is visited (and, unless `visit` keeps its items,
-/// freed) while the others still parse. `lead` is what `visit` costs per item as a
-/// fraction of the parse (see `parallel_parse::parse_into`). When a piece fails, what `start`
-/// made is dropped and the file is parsed again in one piece into a new one, so a
-/// caller sees every item exactly once, or an error.
-pub fn parse_into<T>(
-    source: &str,
-    limits: Limits,
-    lead: f64,
-    start: &mut dyn FnMut() -> T,
-    visit: &mut dyn FnMut(&mut T, Vec<Item>),
-) -> Result<T, Vec<Diagnostic>> {
     if source.len() > limits.max_bytes {
         return Err(vec![Diagnostic::new(
             "E0003",
@@ -74,17 +50,12 @@ pub fn parse_into<T>(
         )
         .with_help("name inner parts with `pred` or `spec` items to keep formulas shallow")]);
     }
-    if let Some(value) = parallel_parse::parse_into(source, limits.max_ast_depth, lead, start, visit) {
-        return Ok(value);
-    }
     let items = items_of(source, limits.max_ast_depth).map_err(|e| match e {
         // Parsed again with pest's attempt tracking on; see pest_error.
         ItemsError::Syntax(e) => vec![pest_error(*e, source)],
         ItemsError::Walk(d) => vec![*d],
     })?;
-    let mut value = start();
-    visit(&mut value, items);
-    Ok(value)
+    Ok(File { items })
 }
 
 /// Why a text has no items: pest refused it, or the walk over its pairs did (or
@@ -94,7 +65,7 @@ pub(super) enum ItemsError {
     Walk(Box<Diagnostic>),
 }
 
-/// The items of a whole file, or of a piece of one (`parallel_parse`).
+/// The items of a file.
 pub(super) fn items_of(text: &str, max_ast_depth: usize) -> Result<Vec<Item>, ItemsError> {
     let mut pairs = SpecParser::parse(Rule::file, text).map_err(|e| ItemsError::Syntax(Box::new(e)))?;
     let file_pair = pairs.next().expect("pest returns the `file` pair for a successful parse");

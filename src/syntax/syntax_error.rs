@@ -4,7 +4,7 @@
 
 use pest::Parser as _;
 
-use super::parser::{Rule, SpecParser};
+use super::grammar::{Rule, SpecParser};
 use super::{Diagnostic, Span};
 
 /// Turns pest's failure into words a user knows. The file is parsed once more with
