@@ -177,27 +177,42 @@ pub fn setup_from(
         ));
     }
     let mut checked = selected[0].clone();
+    // Every value a user can get wrong is checked before the (possibly long) compile,
+    // and every mistake found is reported at once, each at its key and line, as
+    // `specc check` reports every error of a spec. Checks that need a value an earlier
+    // one refused are skipped.
+    let mut errors: Vec<ScenarioError> = Vec::new();
+    let mut bad = |key: &str, message: String| errors.push(bad_value(path, &text, key, message));
     let m = &scenario.model;
+    let state = &program.state;
     for (key, bound) in [("x_min", &m.x_min), ("x_max", &m.x_max)] {
         if let Some(b) = bound {
-            if b.len() != program.state.len() || b.iter().any(|v| v.is_nan()) {
-                let message = format!("needs one number per state component ({}), none NaN", program.state.join(", "));
-                return Err(bad_value(path, &text, key, message));
+            if b.len() != state.len() || b.iter().any(|v| v.is_nan()) {
+                bad(key, format!("needs one number per state component ({}), none NaN", state.join(", ")));
             }
         }
     }
-    keep_in_workspace(&mut checked, &program.state, m.x_min.as_deref(), m.x_max.as_deref());
+    if let (Some(lo), Some(hi)) = (&m.x_min, &m.x_max) {
+        let shared = lo.len().min(hi.len()).min(state.len());
+        if let Some(i) = (0..shared).find(|&i| lo[i] > hi[i]) {
+            bad(
+                "x_min",
+                format!("is above x_max for `{}` ({} > {}): the workspace would be empty", state[i], lo[i], hi[i]),
+            );
+        }
+    }
     let alphabet = match &scenario.objective.alphabet {
         None => Alphabet::default(),
-        Some(name) => name.parse().map_err(|e: UnknownAlphabet| bad_value(path, &text, "alphabet", e.to_string()))?,
+        Some(name) => name.parse().unwrap_or_else(|e: UnknownAlphabet| {
+            bad("alphabet", e.to_string());
+            Alphabet::default()
+        }),
     };
-    let options = CompileOptions { alphabet, ..CompileOptions::default() };
-    let spec = compile_checked(&spec_name, &source, &program, &checked, &options)?;
-    let m = &scenario.model;
     let default_dt = if m.dynamics == "acc" { 0.01 } else { 0.1 };
     let dt = m.dt.unwrap_or(default_dt);
-    if !(dt > 0.0 && dt.is_finite()) {
-        return Err(bad_value(path, &text, "dt", format!("{dt} is not a positive time step")));
+    let dt_ok = dt > 0.0 && dt.is_finite();
+    if !dt_ok {
+        bad("dt", format!("{dt} is not a positive time step"));
     }
     let params = ModelParams {
         name: &m.dynamics,
@@ -208,177 +223,184 @@ pub fn setup_from(
         b: m.b.as_deref(),
         c: m.c.as_deref(),
     };
-    let dynamics = build(&params)
-        .map_err(|e| bad_value(path, &text, &format!("model.{}", e.key().unwrap_or("dynamics")), e.to_string()))?;
-    if let Some(v) = m.x0.iter().find(|v| !v.is_finite()) {
-        return Err(bad_value(path, &text, "x0", format!("{v} is not a finite number")));
-    }
-    if m.x0.len() != dynamics.state_dim() {
-        return Err(bad_value(
-            path,
-            &text,
-            "x0",
-            format!(
-                "has {} components; the {} model's state is ({})",
-                m.x0.len(),
-                dynamics.name(),
-                dynamics.state_names().join(", ")
-            ),
-        ));
-    }
-    // A model sized by x0 (the integrators, `linear`) has the state x0 gives it: the
-    // mistake is x0's. A fixed model's state is what it is: the mistake is the choice.
-    if spec.state.len() != dynamics.state_dim()
-        && matches!(m.dynamics.as_str(), "single-integrator" | "double-integrator" | "linear")
-    {
-        let message = format!(
-            "has {} components, so the {} model's state is ({}); the spec's state is ({})",
-            m.x0.len(),
-            dynamics.name(),
-            dynamics.state_names().join(", "),
-            spec.state.join(", ")
-        );
-        return Err(bad_value(path, &text, "x0", message));
-    }
-    if spec.state.len() != dynamics.state_dim() {
-        return Err(bad_value(
-            path,
-            &text,
-            "dynamics",
-            format!(
-                "the spec's state ({}) and the {} model's state ({}) differ in length",
-                spec.state.join(", "),
-                dynamics.name(),
-                dynamics.state_names().join(", ")
-            ),
-        ));
-    }
-    let cdim = dynamics.control_dim();
-    let bound = |key: &str, v: &Option<Vec<f64>>, default: f64| -> Result<Vec<f64>, ScenarioError> {
-        match v {
-            None => Ok(vec![default; cdim]),
-            Some(b) if b.len() == cdim => Ok(b.clone()),
-            Some(b) => Err(bad_value(
-                path,
-                &text,
-                key,
-                format!(
-                    "has {} entries; the {} model has {cdim} controls ({})",
-                    b.len(),
-                    dynamics.name(),
-                    dynamics.control_names().join(", ")
-                ),
-            )),
+    let dynamics = match build(&params) {
+        Ok(d) => Some(d),
+        Err(e) => {
+            bad(&format!("model.{}", e.key().unwrap_or("dynamics")), e.to_string());
+            None
         }
     };
-    let u_min = bound("u_min", &m.u_min, f64::NEG_INFINITY)?;
-    let u_max = bound("u_max", &m.u_max, f64::INFINITY)?;
-    // Clamping to a NaN bound panics (f64::clamp); +-inf means no bound on that side.
-    for (key, b) in [("u_min", &u_min), ("u_max", &u_max)] {
-        if b.iter().any(|v| v.is_nan()) {
-            return Err(bad_value(path, &text, key, "NaN is not a bound (leave the key out for none)".into()));
+    let x0_finite = m.x0.iter().all(|v| v.is_finite());
+    if let Some(v) = m.x0.iter().find(|v| !v.is_finite()) {
+        bad("x0", format!("{v} is not a finite number"));
+    }
+    let (mut u_min, mut u_max) = (Vec::new(), Vec::new());
+    let mut model_ok = dynamics.is_some();
+    if let Some(dynamics) = &dynamics {
+        if m.x0.len() != dynamics.state_dim() {
+            let names = dynamics.state_names().join(", ");
+            bad("x0", format!("has {} components; the {} model's state is ({names})", m.x0.len(), dynamics.name()));
+            model_ok = false;
+        } else if state.len() != dynamics.state_dim() {
+            // A model sized by x0 (the integrators, `linear`) has the state x0 gives
+            // it: the mistake is x0's. A fixed model's state is what it is: the
+            // mistake is the choice of model.
+            let names = dynamics.state_names().join(", ");
+            if matches!(m.dynamics.as_str(), "single-integrator" | "double-integrator" | "linear") {
+                let message = format!(
+                    "has {} components, so the {} model's state is ({names}); the spec's state is ({})",
+                    m.x0.len(),
+                    dynamics.name(),
+                    state.join(", ")
+                );
+                bad("x0", message);
+            } else {
+                let message = format!(
+                    "the spec's state ({}) and the {} model's state ({names}) differ in length",
+                    state.join(", "),
+                    dynamics.name(),
+                );
+                bad("dynamics", message);
+            }
+            model_ok = false;
+        }
+        let cdim = dynamics.control_dim();
+        let mut bound = |key: &str, v: &Option<Vec<f64>>, default: f64| -> Vec<f64> {
+            match v {
+                None => vec![default; cdim],
+                Some(b) if b.len() == cdim => b.clone(),
+                Some(b) => {
+                    let names = dynamics.control_names().join(", ");
+                    bad(
+                        key,
+                        format!("has {} entries; the {} model has {cdim} controls ({names})", b.len(), dynamics.name()),
+                    );
+                    model_ok = false;
+                    vec![default; cdim]
+                }
+            }
+        };
+        u_min = bound("u_min", &m.u_min, f64::NEG_INFINITY);
+        u_max = bound("u_max", &m.u_max, f64::INFINITY);
+        // Clamping to a NaN bound panics (f64::clamp); +-inf means no bound on that side.
+        for (key, b) in [("u_min", &u_min), ("u_max", &u_max)] {
+            if b.iter().any(|v| v.is_nan()) {
+                bad(key, "NaN is not a bound (leave the key out for none)".into());
+                model_ok = false;
+            }
+        }
+        if u_min.iter().zip(&u_max).any(|(a, b)| a > b) {
+            bad("u_min", "is above u_max".into());
+            model_ok = false;
         }
     }
-    if u_min.iter().zip(&u_max).any(|(a, b)| a > b) {
-        return Err(bad_value(path, &text, "u_min", "is above u_max".into()));
-    }
     let o = &scenario.objective;
-    let semiring: SemiringName = o.semiring.parse().map_err(|e| bad_value(path, &text, "semiring", format!("{e}")))?;
+    let semiring: SemiringName = o.semiring.parse().unwrap_or_else(|e| {
+        bad("semiring", format!("{e}"));
+        SemiringName::MaxPlus
+    });
     if !(o.tau.is_finite() && o.tau > 0.0) {
-        return Err(bad_value(path, &text, "tau", "must be a finite number > 0".into()));
+        bad("tau", "must be a finite number > 0".into());
     }
     if !(o.margin.is_finite() && o.margin >= 0.0) {
-        return Err(bad_value(path, &text, "margin", "must be a finite number >= 0".into()));
+        bad("margin", "must be a finite number >= 0".into());
     }
     let opt = &scenario.optimizer;
-    let method = Method::parse(&opt.method).ok_or_else(|| {
-        bad_value(
-            path,
-            &text,
-            "method",
-            format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method),
-        )
-    })?;
+    let method = Method::parse(&opt.method).unwrap_or_else(|| {
+        let message = format!("unknown method `{}`; use \"adam\", \"adam-normalized\" or \"gradient\"", opt.method);
+        bad("method", message);
+        Method::Adam
+    });
     if !(opt.learning_rate.is_finite() && opt.learning_rate > 0.0) {
-        return Err(bad_value(path, &text, "learning_rate", "must be a finite number > 0".into()));
+        bad("learning_rate", "must be a finite number > 0".into());
     }
     if opt.starts == 0 {
-        return Err(bad_value(path, &text, "starts", "must be at least 1 (1 is the configured start alone)".into()));
+        bad("starts", "must be at least 1 (1 is the configured start alone)".into());
     }
     if !(opt.budget_s.is_finite() && opt.budget_s > 0.0) {
-        return Err(bad_value(path, &text, "budget_s", "must be a positive number of seconds".into()));
+        bad("budget_s", "must be a positive number of seconds".into());
     }
     let init = match opt.init.as_str() {
         "zero" => Init::Zero,
         "noise" => Init::Noise(opt.seed),
         other => {
-            return Err(bad_value(
-                path,
-                &text,
-                "init",
-                format!("unknown initialisation `{other}`; use \"zero\" or \"noise\""),
-            ))
+            bad("init", format!("unknown initialisation `{other}`; use \"zero\" or \"noise\""));
+            Init::Zero
         }
     };
     let p = &scenario.plan;
+    if !(p.after_margin.is_finite() && p.after_margin >= 0.0) {
+        bad("after_margin", "must be a finite number >= 0".into());
+    }
     let after = match p.after.as_str() {
         "stop" => After::Stop,
         "margin" => After::Margin(p.after_margin),
         "effort" => After::Effort(p.effort_weight),
         "robustness" => After::Robustness,
         other => {
-            let message = format!("unknown `{other}`; use \"stop\", \"margin\", \"effort\" or \"robustness\"");
-            return Err(bad_value(path, &text, "plan.after", message));
+            bad("plan.after", format!("unknown `{other}`; use \"stop\", \"margin\", \"effort\" or \"robustness\""));
+            After::Stop
         }
     };
     let mpc_after = match scenario.mpc.after.as_str() {
         "run-all" => After::RunAll,
         "robustness" => After::Robustness,
         other => {
-            return Err(bad_value(
-                path,
-                &text,
-                "mpc.after",
-                format!("unknown `{other}`; use \"run-all\" or \"robustness\""),
-            ))
+            bad("mpc.after", format!("unknown `{other}`; use \"run-all\" or \"robustness\""));
+            After::RunAll
         }
     };
-    let mpc_satisfied: WhenSatisfied = scenario
-        .mpc
-        .satisfied
-        .parse()
-        .map_err(|e: UnknownWhenSatisfied| bad_value(path, &text, "mpc.satisfied", e.to_string()))?;
+    let mpc_satisfied: WhenSatisfied = scenario.mpc.satisfied.parse().unwrap_or_else(|e: UnknownWhenSatisfied| {
+        bad("mpc.satisfied", e.to_string());
+        WhenSatisfied::Hold
+    });
     if p.plateau_tau.is_nan() || p.plateau_tau < 0.0 {
-        return Err(bad_value(path, &text, "plateau_tau", "must be >= 0 (0 turns plateau escape off)".into()));
+        bad("plateau_tau", "must be >= 0 (0 turns plateau escape off)".into());
     }
     if let Some(env) = &scenario.environment {
         if env.lead_speed.iter().any(|(t, v)| !t.is_finite() || !v.is_finite()) {
-            return Err(bad_value(path, &text, "lead_speed", "every (time, speed) point must be finite".into()));
+            bad("lead_speed", "every (time, speed) point must be finite".into());
         }
     }
     for (key, horizon) in [("plan.horizon", p.horizon), ("mpc.horizon", scenario.mpc.horizon)] {
         if horizon == 0 {
-            return Err(bad_value(path, &text, key, "must be at least 1".into()));
+            bad(key, "must be at least 1".into());
         }
     }
     // A step so long that the model leaves the numbers within the horizon (`dt =
     // 1e308`): the plan's states would be infinite whatever its weight said.
-    for sign in [1.0, -1.0] {
-        let u: Vec<f64> = u_min.iter().zip(&u_max).map(|(lo, hi)| f64::clamp(sign, *lo, *hi)).collect();
-        let (mut x, mut next) = (m.x0.clone(), vec![0.0; m.x0.len()]);
-        for _ in 0..p.horizon.min(100_000) {
-            dynamics.step(vector(&x), vector(&u), vector_mut(&mut next));
-            std::mem::swap(&mut x, &mut next);
-            if x.iter().any(|v| !v.is_finite()) {
-                let message = format!(
-                    "a control of {sign} held for the horizon ({} steps of {dt:e} s) takes the {} model's state past the largest number; a shorter step",
-                    p.horizon,
-                    dynamics.name()
-                );
-                return Err(bad_value(path, &text, "model.dt", message));
+    if let (Some(dynamics), true, true, true) = (&dynamics, model_ok, dt_ok, x0_finite) {
+        'signs: for sign in [1.0, -1.0] {
+            let u: Vec<f64> = u_min.iter().zip(&u_max).map(|(lo, hi)| f64::clamp(sign, *lo, *hi)).collect();
+            let (mut x, mut next) = (m.x0.clone(), vec![0.0; m.x0.len()]);
+            for _ in 0..p.horizon.min(100_000) {
+                dynamics.step(vector(&x), vector(&u), vector_mut(&mut next));
+                std::mem::swap(&mut x, &mut next);
+                if x.iter().any(|v| !v.is_finite()) {
+                    let message = format!(
+                        "a control of {sign} held for the horizon ({} steps of {dt:e} s) takes the {} model's state past the largest number; a shorter step",
+                        p.horizon,
+                        dynamics.name()
+                    );
+                    bad("model.dt", message);
+                    break 'signs;
+                }
             }
         }
     }
+    match errors.len() {
+        0 => {}
+        1 => return Err(errors.remove(0)),
+        _ => {
+            let all: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+            return Err(ScenarioError::message(all.join("\n")));
+        }
+    }
+    let dynamics = dynamics.expect("a model that failed to build is an error above");
+    let cdim = dynamics.control_dim();
+    keep_in_workspace(&mut checked, &program.state, m.x_min.as_deref(), m.x_max.as_deref());
+    let options = CompileOptions { alphabet, ..CompileOptions::default() };
+    let spec = compile_checked(&spec_name, &source, &program, &checked, &options)?;
     // What the solves will hold, estimated before anything is allocated: per sample,
     // the operator's workspace rows and, for states and controls, the rollout, its
     // adjoint, Adam's two moments and the best plan so far; each portfolio worker
@@ -393,7 +415,9 @@ pub fn setup_from(
         // The start list and each start's outcome (10^7 starts held 2.1 GB).
         ("optimizer.starts", scenario.optimizer.starts as u128 * BYTES_PER_START),
         ("plan.horizon", p.horizon as u128 * per_sample * workers),
-        ("mpc.steps", scenario.mpc.steps as u128 * (per_sample + scenario.mpc.iterations as u128 * 8)),
+        ("mpc.steps", scenario.mpc.steps as u128 * per_sample),
+        // A weight per update of every step's solve.
+        ("mpc.iterations", scenario.mpc.steps as u128 * scenario.mpc.iterations as u128 * 8),
         ("mpc.horizon", scenario.mpc.horizon as u128 * per_sample),
     ];
     if let Some((key, bytes)) = needs.into_iter().find(|(_, b)| *b > MEMORY_LIMIT) {

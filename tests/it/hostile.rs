@@ -450,3 +450,31 @@ fn the_transition_limit_names_its_own_option() {
     let spec = "state a, b, c, d, e, f, g, h\nspec s = F a > 0 & F b > 0 & F c > 0 & F d > 0 & F e > 0 & F f > 0 & F g > 0 & F h > 0\n";
     case("transition_limit_option", &[("m.spec", spec.into())], &["compile", "m.spec", "--max-transitions", "100"]);
 }
+
+#[test]
+fn an_empty_workspace_is_refused_at_x_min() {
+    let edits = [("model.x_min", "[-1.0, 2.0]"), ("model.x_max", "[1.0, 1.0]")];
+    case("empty_workspace", &with_scene(scenario(&edits)), &["plan", "scene.toml"]);
+}
+
+#[test]
+fn a_negative_after_margin_is_refused() {
+    let edits = [("plan.after", "\"margin\""), ("plan.after_margin", "-0.1")];
+    case("negative_after_margin", &with_scene(scenario(&edits)), &["plan", "scene.toml"]);
+}
+
+#[test]
+fn mpc_iterations_past_any_memory_are_named() {
+    let edits = [("mpc.steps", "1000000"), ("mpc.iterations", "1000000000")];
+    case("huge_mpc_iterations", &with_scene(scenario(&edits)), &["mpc", "scene.toml"]);
+}
+
+#[test]
+fn a_bench_filter_that_matches_nothing_is_an_error() {
+    case("bench_filter_nothing", &[], &["bench", "--quick", "--filter", "phi3"]);
+}
+
+#[test]
+fn a_model_key_the_model_does_not_read_is_refused() {
+    case("wheelbase_for_integrator", &with_scene(scenario(&[("model.wheelbase", "0.3")])), &["plan", "scene.toml"]);
+}

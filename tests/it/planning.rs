@@ -319,6 +319,16 @@ fn a_sweep_plans_every_start_of_the_grid_and_maps_it() {
     assert_eq!(centre["satisfied"], false);
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
     assert_eq!(svg.matches("#d73027").count(), 1, "one red start");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(written, j, "sweep.json is what --json printed");
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows[0], "x,y,satisfied,t_star,robustness,start");
+    assert_eq!(rows.len(), 10, "a row per start");
+    assert_eq!(rows.iter().filter(|r| r.contains(",false,")).count(), 1, "{csv}");
+    let progress = String::from_utf8_lossy(&o.stderr);
+    assert!(progress.contains("sweep: 9 of 9 starts planned"), "progress on stderr: {progress}");
     assert_eq!(svg.matches("#1a9850").count(), 8, "eight green starts");
     let bad = specc(&["sweep", &example("phi1.toml"), "--x0-grid", "z=0:1:3"]);
     assert_eq!(bad.status.code(), Some(1));
@@ -504,4 +514,30 @@ fn bad_model_keys_are_named() {
         assert!(err.contains("E0602") && err.contains(want), "case {k}: wanted {want:?} in {err}");
         assert!(err.contains(&format!("case{k}.toml:")), "case {k} names the file and line: {err}");
     }
+}
+
+/// A scenario with several mistakes reports each, at its key and line, in one run.
+#[test]
+fn every_mistake_of_a_scenario_is_reported_at_once() {
+    let dir = std::env::temp_dir().join(format!("specc-many-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = example("phi1.spec").replace('\\', "/");
+    let text = format!(
+        "[spec]\nfile = \"{spec}\"\n[model]\ndynamics = \"single-integrator\"\ndt = -0.1\nx0 = [0.0, 0.0]\nu_min = [-1.0]\n[objective]\nsemiring = \"tropical\"\n[optimizer]\ninit = \"random\"\n[plan]\nhorizon = 0\n"
+    );
+    let p = dir.join("many.toml");
+    std::fs::write(&p, text).unwrap();
+    let o = specc(&["plan", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    for (place, key) in [
+        (":5:1:", "`dt`"),
+        (":7:1:", "`u_min`"),
+        (":9:1:", "`semiring`"),
+        (":11:1:", "`init`"),
+        (":13:1:", "`horizon`"),
+    ] {
+        assert!(err.contains(&format!("many.toml{place} {key}")), "{key} at {place}: {err}");
+    }
+    assert_eq!(err.matches("error[E0602]").count(), 5, "{err}");
 }
