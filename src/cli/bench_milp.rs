@@ -20,7 +20,7 @@ fn milp_bounds(setup: &Setup) -> (Vec<f64>, Vec<f64>, bool) {
     (lo, hi, defaulted)
 }
 
-fn milp_config(setup: &Setup, horizon: usize, limit: Duration) -> MilpConfig {
+pub(super) fn milp_config(setup: &Setup, horizon: usize, limit: Duration) -> MilpConfig {
     let (u_min, u_max, _) = milp_bounds(setup);
     MilpConfig {
         horizon,
@@ -33,7 +33,7 @@ fn milp_config(setup: &Setup, horizon: usize, limit: Duration) -> MilpConfig {
     }
 }
 
-fn milp_note(setup: &Setup, plan: &MilpPlan) -> String {
+pub(super) fn milp_note(setup: &Setup, plan: &MilpPlan) -> String {
     let (.., defaulted) = milp_bounds(setup);
     let mut parts =
         vec![format!("{} binaries, {} continuous, {} constraints", plan.binaries, plan.continuous, plan.constraints)];

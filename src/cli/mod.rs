@@ -168,6 +168,10 @@ pub enum Command {
         /// else realisable).
         #[arg(long, value_name = "ALPHABET", value_parser = parse_alphabet)]
         alphabet: Option<Alphabet>,
+        /// Plan with the MILP baseline instead (affine models, piecewise-linear
+        /// predicates), giving its solver at most SECONDS (docs/baselines.md).
+        #[arg(long, value_name = "SECONDS")]
+        milp: Option<f64>,
     },
     /// Run receding-horizon control on a scenario (paper Alg. 2).
     #[command(after_help = "Example:\n  specc mpc examples/phi1-mpc.toml --out out/phi1-mpc")]
@@ -300,7 +304,12 @@ pub fn run(cli: Cli) -> ExitCode {
                 alphabet: alphabet.unwrap_or_default(),
             })
         }
-        Command::Plan { scenario, json, out, alphabet } => plan::plan(&scenario, json, out.as_deref(), alphabet),
+        Command::Plan { scenario, json, out, alphabet, milp: None } => {
+            plan::plan(&scenario, json, out.as_deref(), alphabet)
+        }
+        Command::Plan { scenario, json, out, alphabet, milp: Some(limit) } => {
+            plan::plan_milp(&scenario, json, out.as_deref(), alphabet, limit)
+        }
         Command::Mpc { scenario, json, out, alphabet } => plan::closed(&scenario, json, out.as_deref(), alphabet),
         Command::Sweep { scenario, axes, json, out, alphabet } => {
             sweep::run(&scenario, &axes, json, out.as_deref(), alphabet)

@@ -158,6 +158,84 @@ pub(crate) fn plan(path: &Path, json: bool, out: Option<&Path>, alphabet: Option
     }
 }
 
+/// `specc plan --milp SECONDS`: the scenario planned by the MILP baseline (big-M STL
+/// robustness, maximised; docs/baselines.md) instead of the portfolio, for affine
+/// models and piecewise-linear predicates (disks as polygons), with at most that much
+/// solver time; the same outputs as `plan`, judged by the same automaton and monitor.
+pub(crate) fn plan_milp(
+    path: &Path,
+    json: bool,
+    out: Option<&Path>,
+    alphabet: Option<Alphabet>,
+    limit_s: f64,
+) -> Result<(), Reported> {
+    let setup = setup(path, alphabet)?;
+    if !(limit_s.is_finite() && limit_s > 0.0) {
+        eprintln!("error: --milp {limit_s}: the solver's time limit must be a positive number of seconds");
+        return Err(Reported);
+    }
+    let limit = std::time::Duration::from_secs_f64(limit_s.min(1e6));
+    let config = super::bench_milp::milp_config(&setup, setup.scenario.plan.horizon, limit);
+    let started = std::time::Instant::now();
+    let x0 = &setup.scenario.model.x0;
+    let plan =
+        crate::baselines::milp::plan_milp(&setup.spec, &setup.checked.nnf(), setup.dynamics.as_ref(), &[], x0, &config)
+            .map_err(|e| {
+                eprintln!("error: {}: the MILP baseline: {e}", path.display());
+                Reported
+            })?;
+    let wall_ms = started.elapsed().as_secs_f64() * 1e3;
+    let n = setup.dynamics.state_dim();
+    let satisfied =
+        crate::planner::Acceptance::once(&setup.spec, Some(setup.spec.automaton.initial()), n, &plan.states);
+    let r = rho(&setup.checked, &setup.spec, &plan.states, n);
+    let note = super::bench_milp::milp_note(&setup, &plan);
+    if let Some(dir) = out {
+        let title = format!("{} by the MILP ({}): rho = {r:.3}", setup.spec.name, config.solver.name());
+        write_out(dir, path, &setup, &plan.states, &plan.controls, &title)?;
+    }
+    let finite = |v: f64| if v.is_finite() { serde_json::json!(v) } else { serde_json::Value::Null };
+    if json {
+        let j = serde_json::json!({
+            "spec": setup.spec.name,
+            "planner": "milp",
+            "solver": config.solver.name(),
+            "satisfied": satisfied,
+            "t_star": serde_json::Value::Null,
+            "iterations": 0,
+            "robustness": finite(r),
+            "objective": finite(plan.objective),
+            "optimal": plan.optimal,
+            "gap": plan.gap,
+            "status": plan.status,
+            "wall_ms": wall_ms,
+            "build_ms": plan.build_ms,
+            "solve_ms": plan.solve_ms,
+            "binaries": plan.binaries,
+            "model": note,
+            "horizon": setup.scenario.plan.horizon,
+            "trajectory": crate::scenario::trajectory(&setup, &plan.states, &plan.controls),
+        });
+        print_stdout(&format!("{j}\n"))
+    } else {
+        print_stdout(&format!(
+            "{} by the MILP ({}, {} steps of {}): {}\n  robustness {}, encoding's objective {} ({}{}), {:.1} ms in all ({:.1} ms solving)\n  {}\n",
+            setup.spec.name,
+            config.solver.name(),
+            setup.scenario.plan.horizon,
+            setup.dynamics.name(),
+            if satisfied { "satisfied" } else { "not satisfied" },
+            rounded(r),
+            rounded(plan.objective),
+            if plan.optimal { "optimal" } else { "not proved optimal" },
+            plan.gap.map_or(String::new(), |g| format!(", gap {g:.3}")),
+            wall_ms,
+            plan.solve_ms,
+            note
+        ))
+    }
+}
+
 /// What a failed plan went through, and the one change most likely to help.
 fn why_not(p: &crate::planner::Plan, horizon: usize) -> String {
     let updates = p.weights.len().saturating_sub(1).max(1);

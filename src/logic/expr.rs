@@ -268,8 +268,8 @@ fn write_expr(f: &mut dyn fmt::Write, e: &Expr, names: &[String], min: u8) -> fm
         f.write_str(")")
     };
     match e {
-        Expr::Const(c) if c.get() < 0.0 && min > 0 => write!(f, "({})", c.get())?,
-        Expr::Const(c) => write!(f, "{}", c.get())?,
+        Expr::Const(c) if c.get() < 0.0 && min > 0 => write!(f, "({})", crate::syntax::number(c.get()))?,
+        Expr::Const(c) => f.write_str(&crate::syntax::number(c.get()))?,
         Expr::Var(i) => f.write_str(names.get(*i).map(String::as_str).unwrap_or("?"))?,
         Expr::Neg(a) => {
             f.write_str("-")?;

@@ -16,7 +16,7 @@ pub use file::{
 };
 pub use run::{
     closed, closed_summary, environment, mpc_config, open, open_config, open_from, open_summary, portfolio_from, rho,
-    run_closed, run_open, run_portfolio, OpenOutcome,
+    run_closed, run_open, run_portfolio, trajectory, OpenOutcome,
 };
 pub use setup::{check_source, compile_checked, select, setup, setup_from, Setup};
 

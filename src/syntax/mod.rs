@@ -14,7 +14,7 @@ mod syntax_error;
 pub(crate) use diagnostic::write_diagnostics;
 pub use diagnostic::{closest, Diagnostic, Diagnostics, Label, Severity};
 pub use parser::{parse, Limits};
-pub use print::{print_expr, print_file};
+pub use print::{number, print_expr, print_file};
 pub use render::{emit, render};
 
 /// A byte range `start..end` in the source text.

@@ -67,9 +67,17 @@ fn level(e: &Expr) -> u8 {
     }
 }
 
-fn number(v: f64) -> String {
-    // Rust's shortest round-trip formatting; literals are unsigned and finite.
-    format!("{v}")
+/// A number as specc prints it everywhere (listings, diagnostics, the `mu` texts of
+/// compiled files): Rust's shortest text that reads back to the same bits, in
+/// exponent form where the plain one would be long (`1e300`, not 301 digits; `2.5e-7`,
+/// not `0.00000025`).
+pub fn number(v: f64) -> String {
+    let size = v.abs();
+    if v != 0.0 && size.is_finite() && !(1e-5..1e16).contains(&size) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 fn write_expr(out: &mut String, e: &Expr, min_level: u8) {
@@ -218,5 +226,29 @@ fn write_bound(out: &mut String, b: &Bound) {
         }
         BoundValue::Inf => out.push_str("inf"),
         BoundValue::Name(n) => out.push_str(n),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::number;
+
+    #[test]
+    fn numbers_print_short_and_read_back_exactly() {
+        for (v, text) in [
+            (0.1, "0.1"),
+            (123456.0, "123456"),
+            (1e300, "1e300"),
+            (-1e300, "-1e300"),
+            (2.5e-7, "2.5e-7"),
+            (0.0, "0"),
+            (1e15, "1000000000000000"),
+            (1e16, "1e16"),
+        ] {
+            assert_eq!(number(v), text);
+            assert_eq!(number(v).parse::<f64>().unwrap().to_bits(), v.to_bits(), "{text} reads back");
+        }
+        let parsed = crate::syntax::parse(&format!("state x\nspec s = F x > {}\n", number(2.5e-7)), Default::default());
+        assert!(parsed.is_ok(), "the grammar reads the exponent form");
     }
 }

@@ -541,3 +541,35 @@ fn every_mistake_of_a_scenario_is_reported_at_once() {
     }
     assert_eq!(err.matches("error[E0602]").count(), 5, "{err}");
 }
+
+/// `plan --milp`: the MILP baseline on a scenario, judged by the same automaton; a
+/// model with no affine form is refused, saying why.
+#[test]
+fn plan_milp_solves_a_small_scene_and_refuses_a_nonlinear_model() {
+    let dir = std::env::temp_dir().join(format!("specc-milp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("reach.spec"),
+        "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred wall = x in [0.3, 0.5] & y in [-1, 0.9]\nspec reach = F goal & G !wall\n",
+    )
+    .unwrap();
+    let scenario = "[spec]\nfile = \"reach.spec\"\n[model]\ndynamics = \"single-integrator\"\nx0 = [0.0, 0.0]\nu_min = [-2.0, -2.0]\nu_max = [2.0, 2.0]\n[plan]\nhorizon = 15\n";
+    std::fs::write(dir.join("reach.toml"), scenario).unwrap();
+    let toml = dir.join("reach.toml");
+    let j = json(&specc(&["plan", toml.to_str().unwrap(), "--milp", "60", "--json"]));
+    assert_eq!(j["planner"], "milp", "{j}");
+    assert_eq!(j["satisfied"], true, "{j}");
+    assert!(j["robustness"].as_f64().unwrap() > 0.0, "the MILP maximises robustness: {j}");
+    assert_eq!(j["trajectory"]["states"].as_array().unwrap().len(), 16);
+    let uni =
+        scenario.replace("single-integrator", "unicycle").replace("x0 = [0.0, 0.0]", "x0 = [0.0, 0.0, 0.0, 0.0, 0.0]");
+    std::fs::write(
+        dir.join("reach.spec"),
+        "state x, y, theta, v, omega\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\nspec reach = F goal\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("uni.toml"), uni).unwrap();
+    let o = specc(&["plan", dir.join("uni.toml").to_str().unwrap(), "--milp", "5"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not affine"), "{}", String::from_utf8_lossy(&o.stderr));
+}
