@@ -3,8 +3,10 @@ whose forward and backward passes are one host callback into specc (weight and e
 gradient together). It works under ``jax.jit``, ``jax.grad`` and ``jax.vmap``; a batch
 under ``vmap`` reaches specc as one call, spread over all cores.
 
-States ``(..., T, n)`` give weights of shape ``...``, in the dtype of ``states``
-(float32 unless ``jax_enable_x64`` is on; specc computes in float64 either way).
+States ``(..., T, n)`` give weights of shape ``...``, in the dtype of ``states`` when
+it is a floating type (float32 unless ``jax_enable_x64`` is on; specc computes in
+float64 either way); integer or boolean states give JAX's default float type, so a
+weight of -0.5 never reads 0.
 
 >>> import jax, jax.numpy as jnp, specc, specc.jax
 >>> [spec] = specc.compile("state x\\nspec s = F (x > 1)")
@@ -68,4 +70,7 @@ def weight(spec: Spec, states: jax.Array, semiring: str = "max-plus", tau: float
     """
     if jnp.ndim(states) < 2:
         raise ValueError(f"states must have shape (..., T, n); got {jnp.shape(states)}")
-    return _weight_function(spec, str(semiring), float(tau), float(margin))(jnp.asarray(states))
+    states = jnp.asarray(states)
+    if not jnp.issubdtype(states.dtype, jnp.floating):
+        states = states.astype(jnp.result_type(float))
+    return _weight_function(spec, str(semiring), float(tau), float(margin))(states)

@@ -67,10 +67,14 @@ def weight(
     """The automaton weight of ``states`` ``(..., T, n)``, differentiable in ``states``.
 
     Same arguments as ``Spec.weight``; the result has the leading shape ``...`` (a
-    0-dimensional tensor for one trajectory) and the dtype of ``states``.
+    0-dimensional tensor for one trajectory) and the dtype of ``states`` when it is a
+    floating type; integer or boolean states give torch's default float dtype (a
+    weight of -0.5 never reads 0).
     """
     if not isinstance(states, torch.Tensor):
         raise TypeError(f"states must be a torch.Tensor, got {type(states).__name__}")
     if states.dim() < 2:
         raise ValueError(f"states must have shape (..., T, n); got {tuple(states.shape)}")
+    if not states.is_floating_point():
+        states = states.to(torch.get_default_dtype())
     return _Weight.apply(states, spec, semiring, tau, margin, threads)

@@ -445,9 +445,22 @@ impl Spec {
         let op = self.inner.operator(self::semiring(semiring, tau, margin)?, tau, margin);
         let (q, x) = (float_array(q, "q")?, float_array(x, "x")?);
         let q = vector(&q, "q", op.num_states(), false)?;
+        // A weight is at most what the semiring's sums can reach, never +inf; -inf
+        // (a state the run cannot be in) is a weight.
+        if let Some(at) = q.iter().position(|v| *v == f64::INFINITY) {
+            return Err(PyValueError::new_err(format!("q[{at}] is inf: a weight vector holds finite numbers or -inf")));
+        }
         let x = vector(&x, "x", op.dim(), true)?;
         let mut out = vec![0.0; q.len()];
         op.step(q, x, &mut op.workspace(), &mut out);
+        // As `weight` does: a predicate with no value at x is an error naming it.
+        if out.iter().any(|v| v.is_nan()) {
+            let compiled = &self.inner.compiled;
+            return Err(PyValueError::new_err(match compiled.undefined_value(x) {
+                Some(u) => u.to_string(),
+                None => "the step's weights are NaN".to_string(),
+            }));
+        }
         Ok(PyArray1::from_vec(py, out))
     }
 

@@ -71,3 +71,18 @@ def test_jax_grad_jit_and_vmap(phi1):
     np.testing.assert_allclose(np.asarray(vg), exact, rtol=1e-12, atol=1e-12)
     vw = jax.vmap(f)(jnp.asarray(batch))
     np.testing.assert_array_equal(np.asarray(vw), phi1.weight(batch, semiring="soft-max-plus", tau=0.3))
+
+
+def test_integer_states_give_float_weights():
+    """An int32 trajectory's weight of -1.5 reads -1.5 in both adapters, not -1."""
+    [s] = specc.compile("state x\nspec s = F x > 1.5\n")
+    expected = s.weight(np.zeros((3, 1)))
+    assert expected == pytest.approx(-1.5)
+    torch = pytest.importorskip("torch")
+    from specc import torch as specc_torch
+    w = specc_torch.weight(s, torch.zeros((3, 1), dtype=torch.int32))
+    assert w.is_floating_point() and w.item() == pytest.approx(-1.5)
+    jnp = pytest.importorskip("jax.numpy")
+    from specc import jax as specc_jax
+    wj = specc_jax.weight(s, jnp.zeros((3, 1), dtype=jnp.int32))
+    assert jnp.issubdtype(wj.dtype, jnp.floating) and float(wj) == pytest.approx(-1.5)

@@ -151,3 +151,19 @@ def test_exclusions_name_disjoint_regions(phi1):
     assert phi1.exclusions, "phi1's regions are disjoint boxes"
     assert "y >= 0.8 & blue" in phi1.exclusions, "GREEN's floor lies outside BLUE"
     assert not any(e.startswith("p") for e in phi1.exclusions), "read by name, not by index"
+
+
+def test_step_validates_as_weight_does():
+    """A predicate with no value at x is an error naming it, as in `weight`; a weight
+    vector holding +inf is refused (-inf, a state the run is not in, is a weight)."""
+    [s] = specc.compile("state x\npred root = sqrt(x) >= 1\nspec s = F root\n")
+    q = s.start()
+    with pytest.raises(ValueError, match=r"`sqrt\(x\) >= 1` has no value"):
+        s.weight([[-1.0]])
+    with pytest.raises(ValueError, match=r"`sqrt\(x\) >= 1` has no value"):
+        s.step(q, [-1.0])
+    bad = q.copy()
+    bad[0] = np.inf
+    with pytest.raises(ValueError, match=r"q\[0\] is inf"):
+        s.step(bad, [4.0])
+    assert np.all(np.isfinite(s.step(q, [4.0])) | (s.step(q, [4.0]) == -np.inf))
