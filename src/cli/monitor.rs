@@ -34,6 +34,9 @@ fn finite(v: f64) -> serde_json::Value {
     }
 }
 
+/// What --explain may keep of a trace's predicate values, bytes.
+const EXPLAIN_BYTES: usize = 2 << 30;
+
 pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     if !(args.margin.is_finite() && args.margin >= 0.0 && args.tau.is_finite() && args.tau > 0.0) {
         eprintln!("error: --margin must be a finite number >= 0 and --tau a finite number > 0");
@@ -59,9 +62,17 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     // operator's weight vector (its memoised step). Robustness goes backward in time,
     // so a second pass reads the rows again, last block first, through the monitor's
     // backward evaluator: memory bounded whatever the trace's length. A trace that
-    // cannot be read twice (a pipe), or --explain (which prints every step), keeps
-    // each predicate's value per step instead, k numbers a step.
-    let keep = args.explain || !std::fs::metadata(args.trace).is_ok_and(|m| m.is_file());
+    // cannot be read twice (a pipe) is copied to a temporary file as it is read, and
+    // the second pass reads the copy. --explain (which prints every step) keeps each
+    // predicate's value per step instead, k numbers a step, within EXPLAIN_BYTES.
+    let keep = args.explain;
+    let piped = !keep && !std::fs::metadata(args.trace).is_ok_and(|m| m.is_file());
+    let (spool, copy) = if piped {
+        let (spool, file) = super::trace::Spool::new()?;
+        (Some(spool), Some(file))
+    } else {
+        (None, None)
+    };
     let operator = NamedOperator::new(&spec, args.semiring, args.tau, args.margin);
     let mut ws = operator.workspace();
     let (mut q, mut next) = (operator.initial_weights(), vec![0.0; operator.num_states()]);
@@ -71,7 +82,16 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     let mut slots = vec![0.0; tape.slots()];
     let mut run: Vec<Option<u32>> = Vec::new();
     let mut state = Some(spec.automaton.initial());
-    let (n, marks) = for_each_row(args.trace, &spec.state, |t, x| {
+    let k = spec.predicates.len().max(1);
+    let (n, marks) = for_each_row(args.trace, &spec.state, copy, |t, x| {
+        if keep && (t + 1).saturating_mul(k).saturating_mul(8) > EXPLAIN_BYTES {
+            eprintln!(
+                "error[E0501]: {}: --explain keeps every step's {k} predicate values, and past step {t} they pass {} MB; monitor without --explain (memory then stays bounded) or a shorter trace",
+                args.trace.display(),
+                EXPLAIN_BYTES >> 20
+            );
+            return Err(Reported);
+        }
         tape.eval(x, &mut slots, &mut now);
         if now.iter().any(|v| v.is_nan()) {
             let mut u = spec.undefined_value(x).expect("a predicate is NaN at x, so one has no value");
@@ -96,7 +116,8 @@ pub(crate) fn run(args: MonitorArgs) -> Result<(), Reported> {
     } else {
         let mut backward = Backward::new(&nnf);
         let mut rho = f64::NAN;
-        for_each_row_backward(args.trace, &marks, |x| {
+        let again = spool.as_ref().map_or(args.trace, |s| s.path());
+        for_each_row_backward(again, &marks, |x| {
             tape.eval(x, &mut slots, &mut now);
             rho = backward.step(&now);
             Ok(())

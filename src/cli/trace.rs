@@ -61,6 +61,55 @@ impl<R: Read> Read for Bounded<R> {
     }
 }
 
+/// A reader that writes a copy of every byte it reads (a pipe spooled to a file, so
+/// that the backward pass can read it again).
+struct Tee<R> {
+    inner: R,
+    copy: Option<std::fs::File>,
+}
+
+impl<R: Read> Read for Tee<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        if let Some(copy) = &mut self.copy {
+            std::io::Write::write_all(copy, &buf[..n])?;
+        }
+        Ok(n)
+    }
+}
+
+/// A temporary file that holds a piped trace while it is monitored, removed when
+/// dropped.
+pub(crate) struct Spool {
+    path: std::path::PathBuf,
+}
+
+impl Spool {
+    /// A new, empty spool file in the system's temporary folder.
+    pub(crate) fn new() -> Result<(Spool, std::fs::File), Reported> {
+        static MADE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let k = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let name = format!("specc-trace-{}-{k}.csv", std::process::id());
+        let path = std::env::temp_dir().join(name);
+        let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&path).map_err(|e| {
+            eprintln!("error: cannot make a temporary file for a piped trace at {}: {e}", path.display());
+            Reported
+        })?;
+        Ok((Spool { path }, file))
+    }
+
+    /// Where the spooled copy is.
+    pub(crate) fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for Spool {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
 /// Rows between two marks: what a backward pass holds at once (a block of rows).
 const BLOCK_ROWS: usize = 1 << 16;
 
@@ -79,16 +128,19 @@ pub(crate) struct Marks {
 /// never held whole. RFC 4180 through the csv crate (quoted fields, CRLF), a UTF-8
 /// byte-order mark ignored as in spec files, blank lines skipped. Returns the steps,
 /// and where blocks of rows start for a second pass.
+/// With `copy`, every byte read is written there too (a pipe, spooled for the second
+/// pass; the marks are offsets into both).
 pub(crate) fn for_each_row(
     path: &Path,
     state: &[String],
+    copy: Option<std::fs::File>,
     mut row: impl FnMut(usize, &[f64]) -> Result<(), Reported>,
 ) -> Result<(usize, Marks), Reported> {
     let cannot = |e: std::io::Error| {
         eprintln!("error: cannot read {}: {e}", path.display());
         Reported
     };
-    let mut file = BufReader::new(std::fs::File::open(path).map_err(cannot)?);
+    let mut file = BufReader::new(Tee { inner: std::fs::File::open(path).map_err(cannot)?, copy });
     let mut skipped = 0u64;
     if file.fill_buf().map_err(cannot)?.starts_with("\u{feff}".as_bytes()) {
         file.consume(3);
@@ -276,7 +328,7 @@ fn shown(cell: &str) -> String {
 #[cfg(test)]
 fn read_trace(path: &Path, state: &[String]) -> Result<Trace, Reported> {
     let mut values = Vec::new();
-    let (steps, _) = for_each_row(path, state, |_, row| {
+    let (steps, _) = for_each_row(path, state, None, |_, row| {
         values.extend_from_slice(row);
         Ok(())
     })?;

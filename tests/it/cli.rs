@@ -482,3 +482,46 @@ fn hostile_files_and_flags_are_refused_plainly() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--tau a finite number"));
 }
+
+/// A trace from a pipe is spooled for the backward pass: the same verdict, weight and
+/// robustness as from the file, and no copy left behind.
+#[test]
+fn a_piped_trace_gives_what_the_file_gives() {
+    let dir = std::env::temp_dir().join(format!("specc-piped-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("t.csv");
+    let mut rows = String::from("x,y\n");
+    for t in 0..20_000 {
+        let a = t as f64 * 0.001;
+        rows += &format!("{},{}\n", (a * 3.0).sin() * 1.5, (a * 2.0).cos() * 1.5);
+    }
+    std::fs::write(&trace, rows).unwrap();
+    let spec = example("phi1.spec");
+    let before = spools();
+    let from_file = specc(&["monitor", &spec, "--trace", trace.to_str().unwrap(), "--json"]);
+    assert_eq!(from_file.status.code(), Some(0), "{}", String::from_utf8_lossy(&from_file.stderr));
+    let piped = Command::new(env!("CARGO_BIN_EXE_specc"))
+        .args(["monitor", &spec, "--trace", "/dev/stdin", "--json"])
+        .stdin(std::fs::File::open(&trace).unwrap())
+        .output()
+        .unwrap();
+    assert_eq!(piped.status.code(), Some(0), "{}", String::from_utf8_lossy(&piped.stderr));
+    assert_eq!(piped.stdout, from_file.stdout);
+    assert_eq!(spools(), before, "the spool is removed");
+}
+
+/// Spool files of piped traces in the temporary folder (`specc-trace-PID-K.csv`).
+fn spools() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| {
+            n.strip_prefix("specc-trace-").and_then(|r| r.strip_suffix(".csv")).is_some_and(|r| {
+                r.split('-').count() == 2
+                    && r.split('-').all(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
+            })
+        })
+        .collect();
+    names.sort();
+    names
+}
