@@ -47,12 +47,24 @@ __all__ = ["Spec", "SpecError", "SpecWarning", "compile", "from_json", "plan", "
 PathOrSource = Union[str, "os.PathLike[str]"]
 
 
+def _looks_like_text(s: str, suffix: str) -> bool:
+    """Whether a one-line string is spec source (or JSON) rather than a path, though it
+    ends in the suffix: `state x; spec s = F x > 0 // as in my.spec`."""
+    if suffix == ".json":
+        return s.lstrip().startswith(("{", "["))
+    first = s.lstrip().split(None, 1)
+    return "=" in s or (bool(first) and first[0] in ("state", "param", "def", "pred", "spec"))
+
+
 def _read(source_or_path: PathOrSource, suffix: str) -> "tuple[str, str]":
-    """(text, name for messages): a path is read, anything else is the text itself."""
+    """(text, name for messages): a path is read, anything else is the text itself. A
+    one-line string is a path when such a file exists, or when it ends in `suffix` and
+    does not read as source (then a missing file says so)."""
     if isinstance(source_or_path, os.PathLike):
         path = os.fspath(source_or_path)
     elif isinstance(source_or_path, str) and "\n" not in source_or_path and (
-        source_or_path.endswith(suffix) or os.path.isfile(source_or_path)
+        os.path.isfile(source_or_path)
+        or (source_or_path.endswith(suffix) and not _looks_like_text(source_or_path, suffix))
     ):
         path = source_or_path
     else:

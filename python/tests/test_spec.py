@@ -167,3 +167,10 @@ def test_step_validates_as_weight_does():
     with pytest.raises(ValueError, match=r"q\[0\] is inf"):
         s.step(bad, [4.0])
     assert np.all(np.isfinite(s.step(q, [4.0])) | (s.step(q, [4.0]) == -np.inf))
+
+
+def test_one_line_source_ending_in_dot_spec_is_text_not_a_path():
+    [s] = specc.compile("state x; spec s = F x > 0 // as in notes.spec")
+    assert s.name == "s"
+    with pytest.raises(FileNotFoundError):
+        specc.compile("examples/no-such-file.spec")
