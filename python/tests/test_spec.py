@@ -174,3 +174,11 @@ def test_one_line_source_ending_in_dot_spec_is_text_not_a_path():
     assert s.name == "s"
     with pytest.raises(FileNotFoundError):
         specc.compile("examples/no-such-file.spec")
+
+
+def test_an_overflowing_predicate_gives_a_finite_gradient():
+    """exp(1000) is inf: its zero adjoint must add nothing (0 * inf was NaN)."""
+    [s] = specc.compile("state x\npred big = exp(x) > 2\nspec s = F big & G !(x > 5000)\n")
+    for semiring in ["soft-max-plus", "max-plus", "max-min"]:
+        w, g = s.weight_and_grad(np.array([[0.0], [1000.0], [0.5]]), semiring=semiring, tau=0.1)
+        assert np.isfinite(w) and np.all(np.isfinite(g)), (semiring, w, g)

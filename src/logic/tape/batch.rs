@@ -130,8 +130,12 @@ impl Tape {
                 ($j:expr, |$t:ident| $d:expr) => {{
                     live[$j as usize].join(steps);
                     let r = &mut before[$j as usize * n + lo..$j as usize * n + hi];
+                    // A zero adjoint adds nothing, even where the local derivative
+                    // is infinite (exp of 1000, 1/0): 0 * inf would be NaN. A
+                    // select, not a branch, so the loop stays vectorised.
                     for $t in 0..hi - lo {
-                        r[$t] += g[$t] * $d;
+                        let gt = g[$t];
+                        r[$t] += if gt == 0.0 { 0.0 } else { gt * $d };
                     }
                 }};
             }
