@@ -110,9 +110,21 @@ def from_json(text_or_path: PathOrSource) -> List[Spec]:
 Scenario = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 
 
+def _json_safe(value: Any) -> Any:
+    """The scenario dict with infinite floats as the texts "inf" / "-inf", which the
+    scenario reader takes for the bounds that may be open (JSON has no infinity)."""
+    if isinstance(value, Mapping):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) and value in (float("inf"), float("-inf")):
+        return "inf" if value > 0 else "-inf"
+    return value
+
+
 def _run(scenario: Scenario, alphabet: Optional[str], closed_loop: bool) -> Dict[str, Any]:
     if isinstance(scenario, Mapping):
-        document = json.dumps(scenario, allow_nan=True)
+        document = json.dumps(_json_safe(scenario), allow_nan=True)
         summary, states, n, controls, m = _run_scenario(
             document=document, base=os.getcwd(), alphabet=alphabet, closed_loop=closed_loop
         )

@@ -81,3 +81,21 @@ def test_models_beyond_the_plane(monkeypatch):
     drone["model"]["x0"] = [0.0] * 5
     with pytest.raises(ValueError, match="`x0`: has 5 components"):
         specc.plan(drone)
+
+
+def test_a_dict_may_leave_a_workspace_side_open(monkeypatch):
+    """docs/scenarios.md: -inf / inf entries leave a side of the workspace open; a dict
+    says so with float('inf') (JSON has no infinity of its own)."""
+    monkeypatch.chdir(ROOT)
+    scenario = {
+        "spec": {"file": "examples/phi1.spec"},
+        "model": {"dynamics": "single-integrator", "x0": [-1.0, -1.0],
+                  "x_min": [float("-inf"), -2.0], "x_max": [float("inf"), 2.0],
+                  "u_min": [float("-inf"), -3.0], "u_max": [float("inf"), 3.0]},
+        "optimizer": {"starts": 1},
+    }
+    got = specc.plan(scenario)
+    assert got["satisfied"]
+    scenario["model"]["x_max"] = ["wide", 2.0]
+    with pytest.raises(ValueError, match="`wide` is not a bound"):
+        specc.plan(scenario)

@@ -56,12 +56,16 @@ pub struct ModelSection {
     /// The initial state.
     pub x0: Vec<f64>,
     /// Lower control bounds, one per control; unbounded when absent.
+    #[serde(default, deserialize_with = "bounds")]
     pub u_min: Option<Vec<f64>>,
     /// Upper control bounds, one per control.
+    #[serde(default, deserialize_with = "bounds")]
     pub u_max: Option<Vec<f64>>,
     /// The workspace: `G (x_min <= x <= x_max)` joins the spec (docs/planning.md).
+    #[serde(default, deserialize_with = "bounds")]
     pub x_min: Option<Vec<f64>>,
     /// The workspace's upper corner (with `x_min`).
+    #[serde(default, deserialize_with = "bounds")]
     pub x_max: Option<Vec<f64>>,
     /// The bicycle's wheelbase, metres (`dynamics::DEFAULT_WHEELBASE` when absent).
     pub wheelbase: Option<f64>,
@@ -73,6 +77,33 @@ pub struct ModelSection {
     pub b: Option<Vec<Vec<f64>>>,
     /// The linear model's drift c (n entries).
     pub c: Option<Vec<f64>>,
+}
+
+/// A bound as TOML writes it (a float, `inf` and `-inf` included) or as JSON must (a
+/// number, or the text "inf", "-inf", "+inf": JSON has no infinity, and a Python
+/// scenario dict says `float("inf")`).
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum Bound {
+    Number(f64),
+    Text(String),
+}
+
+fn bounds<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<Vec<f64>>, D::Error> {
+    let Some(list) = Option::<Vec<Bound>>::deserialize(d)? else { return Ok(None) };
+    list.into_iter()
+        .map(|b| match b {
+            Bound::Number(v) => Ok(v),
+            Bound::Text(t) => match t.trim() {
+                "inf" | "+inf" | "Infinity" => Ok(f64::INFINITY),
+                "-inf" | "-Infinity" => Ok(f64::NEG_INFINITY),
+                other => Err(serde::de::Error::custom(format!(
+                    "`{other}` is not a bound: a number, or \"inf\" / \"-inf\" for no bound on that side"
+                ))),
+            },
+        })
+        .collect::<Result<Vec<f64>, D::Error>>()
+        .map(Some)
 }
 
 fn default_semiring() -> String {
