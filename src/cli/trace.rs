@@ -232,20 +232,22 @@ pub(crate) fn for_each_row(
         for (slot, &c) in values.iter_mut().zip(&columns) {
             let cell = &record[c];
             // The column as written when nothing is quoted: the cells before, and commas.
-            let col = (0..c).map(|k| record[k].len() + 1).sum::<usize>() + 1;
+            // Counted only for an error: eagerly it cost every cell before the state's
+            // on every row (a wide trace with the state last took 26 s for 10 MB).
+            let col = || (0..c).map(|k| record[k].len() + 1).sum::<usize>() + 1;
             let v: f64 = cell.parse().map_err(|_| {
                 let what = if cell.is_empty() {
                     format!("the cell in column `{}` is empty: every step needs a number", names[c])
                 } else {
                     format!("`{}` in column `{}` is not a number", shown(cell), names[c])
                 };
-                fail(path, line, col, what)
+                fail(path, line, col(), what)
             })?;
             if !v.is_finite() {
                 return Err(fail(
                     path,
                     line,
-                    col,
+                    col(),
                     format!("`{}` in column `{}` is not a finite number", shown(cell), names[c]),
                 ));
             }
