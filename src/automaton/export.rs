@@ -326,26 +326,19 @@ fn ap_names(spec: &CompiledSpec) -> Vec<String> {
         .collect()
 }
 
-/// HOA v1, in the convention Spot uses for automata of finite words (`ltlf2dfa`'s
-/// and Spot's `from_ltlf`): one more proposition, `alive`, holds on every letter of
-/// the finite trace and never after it. Each transition reads `alive` besides its
-/// guard; each accepting state moves on `!alive` to a state that loops on `!alive`,
-/// the one state of the Büchi acceptance set. A finite trace w is accepted iff the
-/// infinite word w (with alive) followed by `!alive` forever is: the automaton is a
-/// true Büchi automaton a HOA tool can read as one.
+/// HOA v1. HOA has no finite-word acceptance, so accepting states carry set 0 under
+/// `Inf(0)` and a header comment says that acceptance is on finite words.
 pub fn to_hoa(spec: &CompiledSpec) -> String {
     let a = &spec.automaton;
     let k = spec.predicates.len();
-    let after = a.num_states();
     let mut out = String::from("HOA: v1\n");
     let _ = writeln!(out, "name: \"{}\"", escape(&spec.name));
-    let _ = writeln!(out, "/* specc: a finite-word automaton, encoded as Spot encodes LTLf: proposition {k}, \"alive\", holds on each letter of the trace and never after; a finite trace is accepted iff the trace followed by !alive forever is. State {after} is where an accepted trace ends. Missing transitions go to a rejecting sink. */");
+    let _ = writeln!(out, "/* specc: acceptance is on finite words: a finite trace is accepted iff its run ends in a state of set 0. Missing transitions go to a rejecting sink. */");
     let _ = writeln!(out, "/* specc: {}: letters no state gives are don't-cares. */", alphabet_text(a));
-    let _ = writeln!(out, "States: {}", after + 1);
+    let _ = writeln!(out, "States: {}", a.num_states());
     let _ = writeln!(out, "Start: {}", a.initial().0);
-    let mut aps: Vec<String> = ap_names(spec).iter().map(|name| format!("\"{}\"", escape(name))).collect();
-    aps.push("\"alive\"".to_string());
-    let _ = writeln!(out, "AP: {} {}", k + 1, aps.join(" "));
+    let aps: Vec<String> = ap_names(spec).iter().map(|name| format!("\"{}\"", escape(name))).collect();
+    let _ = writeln!(out, "AP: {k}{}{}", if k > 0 { " " } else { "" }, aps.join(" "));
     let _ = writeln!(out, "Acceptance: 1 Inf(0)");
     let _ = writeln!(out, "acc-name: Buchi");
     let _ = writeln!(out, "properties: trans-labels explicit-labels state-acc deterministic");
@@ -353,7 +346,7 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
     let transitions = a.transitions();
     for s in 0..a.num_states() {
         let id = StateId::from_index(s);
-        let _ = writeln!(out, "State: {s}");
+        let _ = writeln!(out, "State: {s}{}", if a.is_accepting(id) { " {0}" } else { "" });
         for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
             let hoa_literal = |l: Literal| format!("{}{}", if l.positive { "" } else { "!" }, l.var);
             let label = match g {
@@ -370,14 +363,9 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
                     .join(" | "),
                 Guard::Factored(tree) => tree.text(&hoa_literal).replace("true", "t").replace("false", "f"),
             };
-            let _ = writeln!(out, "  [{k} & ({label})] {}", t.0);
-        }
-        if a.is_accepting(id) {
-            let _ = writeln!(out, "  [!{k}] {after}");
+            let _ = writeln!(out, "  [{label}] {}", t.0);
         }
     }
-    let _ = writeln!(out, "State: {after} {{0}}");
-    let _ = writeln!(out, "  [!{k}] {after}");
     out.push_str("--END--\n");
     out
 }

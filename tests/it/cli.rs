@@ -117,16 +117,13 @@ fn emitters_write_dot_hoa_and_text() {
     let dot = String::from_utf8(specc(&["compile", &example("phi2.spec"), "--emit", "dot"]).stdout).unwrap();
     assert!(dot.starts_with("digraph") && dot.contains("doublecircle"));
     let hoa = String::from_utf8(specc(&["compile", &example("phi2.spec"), "--emit", "hoa"]).stdout).unwrap();
-    assert!(hoa.starts_with("HOA: v1") && hoa.contains("Acceptance: 1 Inf(0)") && hoa.contains("as Spot encodes LTLf"));
-    // phi2's four states and the one an accepted trace ends in; its 13 predicates and
-    // `alive` (tests/it/hoa.rs reads the encoding back).
-    assert!(hoa.contains("States: 5") && hoa.contains("AP: 14"));
+    assert!(hoa.starts_with("HOA: v1") && hoa.contains("Acceptance: 1 Inf(0)") && hoa.contains("finite words"));
+    assert!(hoa.contains("States: 4") && hoa.contains("AP: 13"));
     // Each proposition named once, by what it means: `x in [0.0, 0.9]` is two of them.
-    let aps = hoa.lines().find_map(|l| l.strip_prefix("AP: 14 ")).expect("an AP header");
+    let aps = hoa.lines().find_map(|l| l.strip_prefix("AP: 13 ")).expect("an AP header");
     let names: Vec<&str> = aps.split("\" \"").map(|n| n.trim_matches('"')).collect();
-    assert_eq!(names.len(), 14, "{aps}");
-    assert_eq!(names.last(), Some(&"alive"), "{aps}");
-    assert_eq!(names.iter().collect::<std::collections::HashSet<_>>().len(), 14, "{aps}");
+    assert_eq!(names.len(), 13, "{aps}");
+    assert_eq!(names.iter().collect::<std::collections::HashSet<_>>().len(), 13, "{aps}");
     assert!(names.contains(&"x - 0 >= 0") && names.contains(&"0.9 - x >= 0"), "{aps}");
     let out = std::env::temp_dir().join(format!("specc-cli-{}-out.json", std::process::id()));
     let o = specc(&["compile", &example("phi1.spec"), "-o", out.to_str().unwrap()]);

@@ -1,7 +1,8 @@
-//! `--emit hoa` read back as what HOA says it is, a Büchi automaton over infinite
-//! words, by a reader written here: a finite trace w must be accepted by specc's
-//! automaton exactly when the lasso w (with `alive`) then `!alive` forever is
-//! accepted by the HOA automaton (Spot's encoding of finite words).
+//! `--emit hoa` read back by a reader written here, as the header comment and
+//! docs/compiled-format.md say to read it: HOA has no finite-word acceptance, so a
+//! finite trace is accepted iff its run ends in a state of acceptance set 0. Every
+//! letter of the alphabet must have at most one successor (the automaton is
+//! deterministic), and the verdicts must be specc's on random words.
 
 use std::process::Command;
 
@@ -97,21 +98,21 @@ impl Parser<'_> {
     }
 }
 
-/// A deterministic state-based Büchi automaton as HOA gives it.
-struct Buchi {
+/// A deterministic automaton as HOA gives it, acceptance set 0 on its states.
+struct Hoa {
     start: usize,
     aps: usize,
     accepting: Vec<bool>,
     edges: Vec<Vec<(Label, usize)>>,
 }
 
-fn read(hoa: &str) -> Buchi {
+fn read(hoa: &str) -> Hoa {
     let (header, body) = hoa.split_once("--BODY--\n").expect("a body");
     let field = |name: &str| header.lines().find_map(|l| l.strip_prefix(name)).unwrap_or_else(|| panic!("{name}"));
     assert_eq!(field("Acceptance: "), "1 Inf(0)");
     let states: usize = field("States: ").parse().unwrap();
     let aps: usize = field("AP: ").split_whitespace().next().unwrap().parse().unwrap();
-    let mut b = Buchi {
+    let mut b = Hoa {
         start: field("Start: ").parse().unwrap(),
         aps,
         accepting: vec![false; states],
@@ -135,7 +136,7 @@ fn read(hoa: &str) -> Buchi {
     b
 }
 
-impl Buchi {
+impl Hoa {
     /// The one successor on `letter`, checked to be at most one (deterministic).
     fn next(&self, s: usize, letter: &[bool]) -> Option<usize> {
         let mut on: Vec<usize> = self.edges[s].iter().filter(|(l, _)| l.holds(letter)).map(|(_, t)| *t).collect();
@@ -143,29 +144,16 @@ impl Buchi {
         on.pop()
     }
 
-    /// Whether the lasso `prefix` then `cycle` forever is accepted: the run's states
-    /// along the cycle, from where they start repeating, meet the acceptance set.
-    fn accepts_lasso(&self, prefix: &[Vec<bool>], cycle: &[bool]) -> bool {
+    /// Whether the finite word is accepted: its run ends in acceptance set 0.
+    fn accepts_finite(&self, word: &[Vec<bool>]) -> bool {
         let mut s = self.start;
-        for letter in prefix {
+        for letter in word {
             match self.next(s, letter) {
                 Some(t) => s = t,
                 None => return false,
             }
         }
-        let mut seen = vec![usize::MAX; self.accepting.len()];
-        let mut order = Vec::new();
-        loop {
-            if seen[s] != usize::MAX {
-                return order[seen[s]..].iter().any(|&q: &usize| self.accepting[q]);
-            }
-            seen[s] = order.len();
-            order.push(s);
-            match self.next(s, cycle) {
-                Some(t) => s = t,
-                None => return false,
-            }
-        }
+        self.accepting[s]
     }
 }
 
@@ -185,7 +173,7 @@ fn dfa_accepts(spec: &specc::automaton::CompiledSpec, word: &[Vec<bool>]) -> boo
 }
 
 #[test]
-fn hoa_is_a_buchi_automaton_that_accepts_each_trace_followed_by_not_alive() {
+fn hoa_read_as_a_finite_word_automaton_gives_specs_verdicts() {
     let sources = [
         ("phi1", std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi1.spec")).unwrap()),
         ("phi2", std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi2.spec")).unwrap()),
@@ -203,16 +191,14 @@ fn hoa_is_a_buchi_automaton_that_accepts_each_trace_followed_by_not_alive() {
         for alphabet in ["realisable", "independent"] {
             let options = CompileOptions { alphabet: alphabet.parse().unwrap(), ..CompileOptions::default() };
             let spec = specc::compile_str(source, &CheckOptions::default(), &options).unwrap().remove(0);
-            let hoa = specc::automaton::export::to_hoa(&spec);
-            let b = read(&hoa);
+            let b = read(&specc::automaton::export::to_hoa(&spec));
             let k = spec.predicates.len();
-            assert_eq!(b.aps, k + 1, "{name}: the predicates and `alive`");
-            let (mut yes, mut no) = (0, 0);
+            assert_eq!(b.aps, k, "{name}: one proposition per predicate");
             // Letters outside the realisable alphabet are don't-cares, where two
             // guards may both hold: over it, letters come from sampled states.
             let n = spec.state.len();
-            let mut letter = |realisable: bool| -> Vec<bool> {
-                if !realisable {
+            let mut letter = || -> Vec<bool> {
+                if alphabet == "independent" {
                     return (0..k).map(|_| bit()).collect();
                 }
                 let x: Vec<f64> = (0..n)
@@ -223,24 +209,15 @@ fn hoa_is_a_buchi_automaton_that_accepts_each_trace_followed_by_not_alive() {
                     .collect();
                 spec.predicates.iter().map(|p| p.mu.eval(&x) >= 0.0).collect()
             };
+            let (mut yes, mut no) = (0, 0);
             for trial in 0..400 {
-                let len = 1 + trial % 12;
-                let word: Vec<Vec<bool>> = (0..len).map(|_| letter(alphabet == "realisable")).collect();
-                let alive: Vec<Vec<bool>> = word.iter().map(|l| l.iter().copied().chain([true]).collect()).collect();
-                // Once !alive, the other propositions say nothing: any letter will do.
-                let dead: Vec<bool> = letter(false).into_iter().chain([false]).collect();
+                let word: Vec<Vec<bool>> = (0..1 + trial % 12).map(|_| letter()).collect();
                 let want = dfa_accepts(&spec, &word);
-                assert_eq!(b.accepts_lasso(&alive, &dead), want, "{name} ({alphabet}), word {word:?}");
+                assert_eq!(b.accepts_finite(&word), want, "{name} ({alphabet}), word {word:?}");
                 if want {
                     yes += 1
                 } else {
                     no += 1
-                }
-                // A word that is not alive for its whole finite part is no trace.
-                if len > 1 {
-                    let mut broken = alive.clone();
-                    broken[0][k] = false;
-                    assert!(!b.accepts_lasso(&broken, &dead), "{name}: !alive before the end");
                 }
             }
             assert!(no > 0, "{name}: some words are rejected");
