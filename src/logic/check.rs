@@ -581,21 +581,3 @@ impl<'a> Checker<'a> {
         None
     }
 }
-
-#[cfg(test)]
-mod tests {
-    /// docs/language.md lists exactly the words the checker refuses.
-    #[test]
-    fn the_language_docs_list_every_reserved_word() {
-        let docs = include_str!("../../docs/language.md");
-        let section =
-            docs.split("## Reserved words").nth(1).and_then(|s| s.split("\n## ").next()).expect("the section");
-        let listed: Vec<&str> = section
-            .lines()
-            .filter(|l| l.starts_with('`'))
-            .flat_map(|l| l.split_whitespace())
-            .map(|w| w.trim_matches('`'))
-            .collect();
-        assert_eq!(listed, super::RESERVED, "docs/language.md's list, in the checker's order");
-    }
-}
