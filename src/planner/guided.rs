@@ -294,13 +294,6 @@ impl ControlObjective for Tracking<'_> {
     }
 }
 
-/// The configuration's control bounds, one pair per control (unbounded when it has
-/// none).
-fn bounds(config: &OpenLoopConfig, m: usize) -> (Vec<f64>, Vec<f64>) {
-    let side = |b: &[f64], default: f64| if b.len() == m { b.to_vec() } else { vec![default; m] };
-    (side(&config.u_min, f64::NEG_INFINITY), side(&config.u_max, f64::INFINITY))
-}
-
 /// Controls that follow the waypoints: iLQR on the tracking error from zero controls
 /// (`track`), kept within the bounds. None when no waypoint fixes any component.
 pub fn tracking_controls(
@@ -315,8 +308,8 @@ pub fn tracking_controls(
         return None;
     }
     let reference = reference(x0, waypoints, config.horizon);
-    let (u_min, u_max) = bounds(config, dynamics.control_dim());
-    let tracker = Tracker { dynamics, reference: &reference, tracked: &tracked, u_min: &u_min, u_max: &u_max };
+    let tracker =
+        Tracker { dynamics, reference: &reference, tracked: &tracked, u_min: &config.u_min, u_max: &config.u_max };
     if let Some(controls) = tracker.solve(x0) {
         return Some(controls);
     }

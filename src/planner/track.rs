@@ -30,7 +30,7 @@ pub struct Tracker<'a> {
     pub reference: &'a [f64],
     /// Per state component: whether its error counts.
     pub tracked: &'a [bool],
-    /// Lower control bounds, one per control (-inf for none).
+    /// Lower control bounds, one per control, or none at all (`project`'s layout).
     pub u_min: &'a [f64],
     /// Upper control bounds.
     pub u_max: &'a [f64],
@@ -50,10 +50,7 @@ impl Tracker<'_> {
     }
 
     fn clamp(&self, u: &mut [f64]) {
-        let m = self.u_min.len();
-        for (k, v) in u.iter_mut().enumerate() {
-            *v = v.clamp(self.u_min[k % m], self.u_max[k % m]);
-        }
+        crate::planner::project(u, self.u_min, self.u_max);
     }
 
     /// Controls (H x m) from `x0`, starting from zero controls; None when the
