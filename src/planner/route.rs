@@ -99,8 +99,8 @@ impl<'a> Router<'a> {
     fn leg_with(&mut self, from: StateId, a: &[f64], b: &[f64], axes: &[usize], scale: f64, clearance: f64) -> Leg {
         let dims = axes.len();
         let step = scale.max(1e-9) / if dims >= 3 { STEPS_3D } else { STEPS_2D };
-        let field =
-            Field { router: self, from, axes, base: a.to_vec(), clearance: clearance * step, memo: HashMap::new() };
+        let rings = ring_offsets(dims, clearance * step);
+        let field = Field { router: self, from, axes, base: a.to_vec(), rings, memo: HashMap::new() };
         let field = RefCell::new(field);
         let (pa, pb): (Vec<f64>, Vec<f64>) =
             (axes.iter().map(|&i| a[i]).collect(), axes.iter().map(|&i| b[i]).collect());
@@ -187,8 +187,29 @@ struct Field<'r, 'a> {
     axes: &'r [usize],
     /// The whole state the routed components are written into.
     base: Vec<f64>,
-    clearance: f64,
+    /// Offsets from a point to the points of its clearance rings (`ring_offsets`).
+    rings: Vec<Vec<f64>>,
     memo: HashMap<Cell, bool>,
+}
+
+/// The two rings a point's clearance is checked on, as offsets: the axis directions
+/// and the full diagonals at the clearance, the axis directions at half of it (so that
+/// a wall thinner than the clearance is not stepped over). The 3-D edge diagonals add
+/// little.
+fn ring_offsets(dims: usize, clearance: f64) -> Vec<Vec<f64>> {
+    let mut out = Vec::new();
+    for (dir, _) in moves(dims) {
+        let ones = dir.iter().filter(|v| **v != 0).count();
+        if ones != 1 && ones != dims {
+            continue;
+        }
+        let norm = (ones as f64).sqrt();
+        let radii: &[f64] = if ones == 1 { &[1.0, 0.5] } else { &[1.0] };
+        for r in radii {
+            out.push((0..dims).map(|k| r * clearance * dir[k] as f64 / norm).collect());
+        }
+    }
+    out
 }
 
 impl Field<'_, '_> {
@@ -204,30 +225,18 @@ impl Field<'_, '_> {
         ok
     }
 
-    /// `p` and the points of two rings around it are passable: the axis directions
-    /// and the diagonals at the clearance, the axis directions at half of it (so
-    /// that a wall thinner than the clearance is not stepped over).
+    /// `p` and the points of two rings around it (`ring_offsets`) are passable.
     fn clear(&mut self, p: &[f64]) -> bool {
         if !self.passable(p) {
             return false;
         }
-        let dims = p.len();
         let mut q = p.to_vec();
-        for (dir, _) in moves(dims) {
-            let ones = dir.iter().filter(|v| **v != 0).count();
-            // Axes and full diagonals; the 3-D edge diagonals add little.
-            if ones != 1 && ones != dims {
-                continue;
+        for k in 0..self.rings.len() {
+            for (i, (qi, pi)) in q.iter_mut().zip(p).enumerate() {
+                *qi = pi + self.rings[k][i];
             }
-            let norm = (ones as f64).sqrt();
-            let radii: &[f64] = if ones == 1 { &[1.0, 0.5] } else { &[1.0] };
-            for r in radii {
-                for k in 0..dims {
-                    q[k] = p[k] + r * self.clearance * dir[k] as f64 / norm;
-                }
-                if !self.passable(&q) {
-                    return false;
-                }
+            if !self.passable(&q) {
+                return false;
             }
         }
         true
