@@ -83,6 +83,12 @@ pub fn build(params: &ModelParams<'_>) -> Result<Box<dyn Dynamics>, ModelError> 
     })
 }
 
+/// Whether the model's state length comes from x0 (the integrators) or from the
+/// scenario's matrices sized to it (`linear`), rather than being fixed by the model.
+pub fn sized_by_x0(name: &str) -> bool {
+    matches!(name, "single-integrator" | "double-integrator" | "linear")
+}
+
 /// A built-in model at its paper dimensions (the planar integrators), for code that
 /// names a model without a scenario; None for an unknown name or for `linear`, which
 /// needs matrices.

@@ -18,7 +18,7 @@ mod models;
 mod point_mass;
 
 pub use adjoint::{rollout, Adjoint};
-pub use catalogue::{build, builtin, ModelParams, BUILTIN, DEFAULT_WHEELBASE};
+pub use catalogue::{build, builtin, sized_by_x0, ModelParams, BUILTIN, DEFAULT_WHEELBASE};
 pub use dual::{Differentiated, DualModel, Number, MAX_DUAL_DIM};
 pub use linear::Linear;
 pub use models::{Bicycle, CarFollowing, Unicycle};

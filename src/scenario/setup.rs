@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::{bad_value, load, Scenario, ScenarioError};
 use crate::automaton::{compile_spec, warnings, Alphabet, CompileOptions, CompiledSpec, UnknownAlphabet};
-use crate::dynamics::{build, vector, vector_mut, Dynamics, ModelParams};
+use crate::dynamics::{build, sized_by_x0, vector, vector_mut, Dynamics, ModelParams};
 use crate::logic::{CheckOptions, Program, Spec};
 use crate::operator::MatrixOperator;
 use crate::planner::mpc::{UnknownWhenSatisfied, WhenSatisfied};
@@ -246,7 +246,7 @@ pub fn setup_from(
             // it: the mistake is x0's. A fixed model's state is what it is: the
             // mistake is the choice of model.
             let names = dynamics.state_names().join(", ");
-            if matches!(m.dynamics.as_str(), "single-integrator" | "double-integrator" | "linear") {
+            if sized_by_x0(&m.dynamics) {
                 let message = format!(
                     "has {} components, so the {} model's state is ({names}); the spec's state is ({})",
                     m.x0.len(),
