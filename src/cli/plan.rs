@@ -190,6 +190,9 @@ pub(crate) fn plan_milp(
         crate::planner::Acceptance::once(&setup.spec, Some(setup.spec.automaton.initial()), n, &plan.states);
     let r = rho(&setup.checked, &setup.spec, &plan.states, n);
     let note = super::bench_milp::milp_note(&setup, &plan);
+    // cli.md's JSON keys include the weight: the max-plus weight of the MILP's plan.
+    let weight =
+        setup.operator.weight(&setup.operator.initial_weights(), &plan.states, &mut setup.operator.workspace());
     if let Some(dir) = out {
         let title = format!("{} by the MILP ({}): rho = {r:.3}", setup.spec.name, config.solver.name());
         write_out(dir, path, &setup, &plan.states, &plan.controls, &title)?;
@@ -203,6 +206,7 @@ pub(crate) fn plan_milp(
             "satisfied": satisfied,
             "t_star": serde_json::Value::Null,
             "iterations": 0,
+            "weight": finite(weight),
             "robustness": finite(r),
             "objective": finite(plan.objective),
             "optimal": plan.optimal,
