@@ -312,6 +312,12 @@ impl Spec {
     }
 
     /// The automaton weight of each trajectory.
+    ///
+    /// Under `max-plus` (and `max-min`) a weight of 0 means accepted, below 0 how far
+    /// from it. Under `soft-max-plus` the sign means nothing: max-plus <= soft <=
+    /// max-plus + tau ln(number of accepting paths), and that count grows with the
+    /// horizon (a rejected trajectory of 500 steps can weigh +80 at tau 0.1). Use
+    /// `accepts` for the verdict.
     #[pyo3(signature = (states, semiring = "max-plus", tau = 0.05, margin = 0.0, threads = None))]
     fn weight<'py>(
         &self,
@@ -341,6 +347,9 @@ impl Spec {
     }
 
     /// The weight and its gradient with respect to every state value (same shape).
+    ///
+    /// As for `weight`: under `soft-max-plus` the weight's sign says nothing about
+    /// acceptance (it lies between max-plus and max-plus + tau ln(accepting paths)).
     #[pyo3(signature = (states, semiring = "max-plus", tau = 0.05, margin = 0.0, threads = None))]
     fn weight_and_grad<'py>(
         &self,

@@ -311,7 +311,7 @@ impl Circuit {
         self.eval_rows(s, margin, rows, n, values)
     }
 
-    /// `eval_rows` compiled for AVX2 (see `crate::wide`).
+    /// `eval_rows` compiled for AVX2 (`crate::simd_dispatch`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn eval_rows_avx2<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
@@ -356,6 +356,43 @@ impl Circuit {
     /// consumed; each literal's adjoint at every step is added into its tape row.
     #[allow(clippy::too_many_arguments)]
     pub fn backward_batch<S: Semiring>(
+        &self,
+        s: &S,
+        margin: f64,
+        rows: &[f64],
+        n: usize,
+        values: &[f64],
+        gate_adjoint: &mut [f64],
+        adjoint: &mut BatchAdjoint,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx2() {
+            // SAFETY: the CPU has AVX2 (checked), all that the copy requires.
+            return unsafe { self.backward_rows_avx2(s, margin, rows, n, values, gate_adjoint, adjoint) };
+        }
+        self.backward_rows(s, margin, rows, n, values, gate_adjoint, adjoint)
+    }
+
+    /// `backward_rows` compiled for AVX2 (`crate::simd_dispatch`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn backward_rows_avx2<S: Semiring>(
+        &self,
+        s: &S,
+        margin: f64,
+        rows: &[f64],
+        n: usize,
+        values: &[f64],
+        gate_adjoint: &mut [f64],
+        adjoint: &mut BatchAdjoint,
+    ) {
+        self.backward_rows(s, margin, rows, n, values, gate_adjoint, adjoint)
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn backward_rows<S: Semiring>(
         &self,
         s: &S,
         margin: f64,

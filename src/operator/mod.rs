@@ -23,7 +23,7 @@ use crate::semiring::Semiring;
 use circuit::Circuit;
 use index::{GateId, GuardColumn, Row, Slot, SlotLiteral};
 pub use named::NamedOperator;
-use recursion::{backprop_fold, Incoming, Recursion, StepScratch};
+use recursion::{backprop_fold, Incoming, LseScratch, Recursion, StepScratch};
 pub use verdict::FactoredRun;
 
 /// A compiled spec's weight under a semiring and a margin.
@@ -63,6 +63,9 @@ pub struct Workspace {
     grad_next: Vec<f64>,
     grad_here: Vec<f64>,
     step_scratch: StepScratch,
+    /// Log-sum-exp semirings only: each step's softmax weights, and scratch.
+    softmax: Vec<f64>,
+    lse_scratch: LseScratch,
     /// States (by row place) holding a seed in the selective backward pass, this
     /// step and the next.
     active: Vec<Row>,
@@ -215,7 +218,8 @@ impl<S: Semiring> MatrixOperator<S> {
         let per_step = self.tape.slots()
             + 2 * self.circuit.gates.len()
             + Recursion::guard_width(self.guard_gates.len())
-            + self.recursion.width();
+            + self.recursion.width()
+            + if self.semiring.log_sum_exp_temperature().is_some() { self.recursion.lse_weights_per_step() } else { 0 };
         per_step * std::mem::size_of::<f64>()
     }
 
@@ -255,6 +259,10 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.grad_next, self.recursion.width());
         grow(&mut ws.grad_here, self.recursion.width());
         self.recursion.scratch(&mut ws.step_scratch);
+        if self.semiring.log_sum_exp_temperature().is_some() {
+            grow(&mut ws.softmax, steps.max(1) * self.recursion.lse_weights_per_step());
+            self.recursion.lse_scratch(&mut ws.lse_scratch);
+        }
         for v in [&mut ws.active, &mut ws.reached] {
             v.reserve(self.states.saturating_sub(v.len()));
         }
@@ -289,8 +297,12 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         let (row, next) = ws.forward.split_at_mut(self.recursion.width());
         self.recursion.load(q, row);
-        self.recursion.advance(&self.semiring, row, a, &mut next[..self.states]);
-        self.recursion.unload(&next[..self.states], out);
+        let next = &mut next[..self.states];
+        match self.semiring.log_sum_exp_temperature() {
+            Some(tau) => self.recursion.advance_lse(tau, row, a, next, &mut ws.softmax, &mut ws.lse_scratch),
+            None => self.recursion.advance(&self.semiring, row, a, next),
+        }
+        self.recursion.unload(next, out);
     }
 
     /// Runs the forward recursion over `xs` (n states of `dim` components each, row
@@ -320,10 +332,18 @@ impl<S: Semiring> MatrixOperator<S> {
                 weights[t * g_count + k] = v;
             }
         }
+        let per_step = self.recursion.lse_weights_per_step();
         for t in 0..n {
             let (before, after) = ws.forward.split_at_mut((t + 1) * width);
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
-            self.recursion.advance(s, &mut before[t * width..], a, &mut after[..q]);
+            let (row, next) = (&mut before[t * width..], &mut after[..q]);
+            match s.log_sum_exp_temperature() {
+                Some(tau) => {
+                    let softmax = &mut ws.softmax[t * per_step..(t + 1) * per_step];
+                    self.recursion.advance_lse(tau, row, a, next, softmax, &mut ws.lse_scratch)
+                }
+                None => self.recursion.advance(s, row, a, next),
+            }
         }
         Some(n)
     }
@@ -394,7 +414,11 @@ impl<S: Semiring> MatrixOperator<S> {
                 }
             };
             let (seed, grad_u) = (&mut ws.grad_next[..q], &mut ws.grad_here[..width]);
-            if selective {
+            if s.log_sum_exp_temperature().is_some() {
+                let per_step = self.recursion.lse_weights_per_step();
+                let softmax = &ws.softmax[t * per_step..(t + 1) * per_step];
+                self.recursion.backward_lse(softmax, seed, grad_u, on_guard);
+            } else if selective {
                 ws.reached.clear();
                 self.recursion.backward_selective(s, row, a, seed, &ws.active, grad_u, &mut ws.reached, on_guard);
                 std::mem::swap(&mut ws.active, &mut ws.reached);

@@ -11,6 +11,7 @@
 //! monotone).
 
 mod layout;
+mod log_sum_exp;
 
 use rustc_hash::FxHashMap;
 
@@ -18,6 +19,7 @@ use super::index::{GateId, GuardColumn, Row};
 use crate::automaton::StateId;
 use crate::semiring::Semiring;
 use layout::{FoldOrder, Group, SetPlan};
+pub(crate) use log_sum_exp::LseScratch;
 
 /// A transition into a target: its source, the gate of its guard's weight and that
 /// weight's column in a step's row of guard weights.

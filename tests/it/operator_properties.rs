@@ -195,3 +195,27 @@ fn phi1_operator_stores_only_existing_transitions() {
     assert_eq!(op.num_entries(), spec.automaton.num_transitions());
     assert!(op.num_entries() < 48 * 48 / 10);
 }
+
+/// Soft-max-plus on phi1 over a long horizon (H = 500) at temperatures from 0.01 to
+/// 1: no NaN anywhere in the gradient, and the gradient equals central differences
+/// where the weight is differentiable (a wandering trace through every region).
+#[test]
+fn soft_max_plus_gradient_at_a_long_horizon_equals_finite_differences() {
+    let source = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi1.spec")).unwrap();
+    let spec = specc::compile_str(&source, &CheckOptions::default(), &CompileOptions::default()).unwrap().remove(0);
+    let h = 500;
+    let xs: Vec<f64> = (0..h)
+        .flat_map(|t| {
+            let s = t as f64 / h as f64;
+            [
+                -1.0 + 2.1 * s + 0.3 * (t as f64 * 0.21).sin(),
+                -1.0 + 2.0 * (3.0 * s).sin().abs() + 0.2 * (t as f64 * 0.13).cos(),
+            ]
+        })
+        .collect();
+    let mut checked = 0;
+    for tau in [0.01, 0.1, 1.0] {
+        checked += check_gradient(&spec, SoftMaxPlus { tau }, 0.0, &xs).unwrap();
+    }
+    assert!(checked > 100, "the gradient was compared at {checked} coordinates");
+}

@@ -168,3 +168,82 @@ fn backward_equals_finite_differences() {
         assert!((fd - grad_a[k]).abs() < 1e-6, "da[{k}]: {fd} vs {}", grad_a[k]);
     }
 }
+
+/// The log-sum-exp step (one log per sum) against the pairwise fold, with a 0~
+/// source and a target whose every term is 0~.
+#[test]
+fn log_sum_exp_step_equals_the_pairwise_fold() {
+    let by_target = transitions();
+    let r = Recursion::new(6, &by_target);
+    let mut scratch = LseScratch::default();
+    r.lse_scratch(&mut scratch);
+    for tau in [0.01, 0.3, 1.0] {
+        let s = SoftMaxPlus { tau };
+        for f in [[-0.3, -1.2, -0.1, -0.7, -2.0, -0.4], [f64::NEG_INFINITY, -1.2, -0.1, -0.7, -2.0, f64::NEG_INFINITY]]
+        {
+            let a = [-0.5, -0.05, -0.9, -0.2];
+            let mut row = vec![0.0; r.width()];
+            r.load(&f, &mut row);
+            let mut next = vec![0.0; 6];
+            let mut softmax = vec![0.0; r.lse_weights_per_step()];
+            r.advance_lse(tau, &mut row, &a, &mut next, &mut softmax, &mut scratch);
+            let mut out = vec![0.0; 6];
+            r.unload(&next, &mut out);
+            for (x, y) in out.iter().zip(direct(&s, &by_target, &f, &a)) {
+                assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()) || x == &y, "tau {tau}: {x} vs {y}");
+            }
+            assert!(softmax.iter().all(|w| (0.0..=1.0).contains(w)), "softmax weights are in [0, 1]: {softmax:?}");
+        }
+    }
+    // Every source 0~: every target 0~, weights 0, no NaN.
+    let mut row = vec![f64::NEG_INFINITY; r.width()];
+    let (mut next, mut softmax) = (vec![0.0; 6], vec![1.0; r.lse_weights_per_step()]);
+    r.advance_lse(0.1, &mut row, &[-0.5, -0.05, -0.9, -0.2], &mut next, &mut softmax, &mut scratch);
+    assert!(next.iter().all(|&v| v == f64::NEG_INFINITY), "{next:?}");
+    assert!(softmax.iter().all(|&w| w == 0.0), "{softmax:?}");
+}
+
+#[test]
+fn log_sum_exp_backward_equals_finite_differences() {
+    let by_target = transitions();
+    let r = Recursion::new(6, &by_target);
+    let mut scratch = LseScratch::default();
+    r.lse_scratch(&mut scratch);
+    let tau = 0.3;
+    let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
+    let a = [-0.5, -0.05, -0.9, -0.2];
+    let seed = [0.7, -0.2, 1.1, 0.4, 0.0, 0.9];
+    let run = |f: &[f64], a: &[f64], softmax: &mut Vec<f64>, scratch: &mut LseScratch| {
+        let mut row = vec![0.0; r.width()];
+        r.load(f, &mut row);
+        let mut next = vec![0.0; 6];
+        r.advance_lse(tau, &mut row, a, &mut next, softmax, scratch);
+        let mut out = vec![0.0; 6];
+        r.unload(&next, &mut out);
+        out
+    };
+    let objective = |f: &[f64], a: &[f64], scratch: &mut LseScratch| {
+        let out = run(f, a, &mut vec![0.0; r.lse_weights_per_step()], scratch);
+        out.iter().zip(&seed).filter(|(v, _)| v.is_finite()).map(|(v, w)| v * w).sum::<f64>()
+    };
+    let mut softmax = vec![0.0; r.lse_weights_per_step()];
+    run(&f, &a, &mut softmax, &mut scratch);
+    let (mut grad_u, mut grad_a) = (vec![0.0; r.width()], [0.0; 4]);
+    r.backward_lse(&softmax, &mut in_rows(&r, &seed), &mut grad_u, |gate, v| grad_a[gate.index()] += v);
+    let h = 1e-6;
+    for i in 0..6 {
+        let (mut up, mut down) = (f, f);
+        up[i] += h;
+        down[i] -= h;
+        let fd = (objective(&up, &a, &mut scratch) - objective(&down, &a, &mut scratch)) / (2.0 * h);
+        let g = grad_u[r.position(StateId::from_index(i)).index()];
+        assert!((fd - g).abs() < 1e-6, "df[{i}]: {fd} vs {g}");
+    }
+    for k in 0..4 {
+        let (mut up, mut down) = (a, a);
+        up[k] += h;
+        down[k] -= h;
+        let fd = (objective(&f, &up, &mut scratch) - objective(&f, &down, &mut scratch)) / (2.0 * h);
+        assert!((fd - grad_a[k]).abs() < 1e-6, "da[{k}]: {fd} vs {}", grad_a[k]);
+    }
+}

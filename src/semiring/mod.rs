@@ -37,6 +37,10 @@
 //! assert_eq!(s.mul(s.literal(-1.0), s.one()), (-1.0f64).exp());
 //! ```
 
+mod exp_log;
+
+pub(crate) use exp_log::{exp, ln_1p};
+
 /// A commutative semiring over `f64` with the derivatives the gradient needs.
 pub trait Semiring: Copy + Send + Sync {
     /// The name semantics.md and the command line use.
@@ -64,6 +68,13 @@ pub trait Semiring: Copy + Send + Sync {
     /// operand of every sum, which the operator exploits.
     fn is_selective(&self) -> bool {
         false
+    }
+    /// `Some(tau)` when a (+) b = tau ln(e^(a/tau) + e^(b/tau)) and (x) = +, 0~ = -inf
+    /// (soft-max-plus): the operator then forms each sum of many terms at once, one
+    /// exp per term and one log per sum, and keeps the softmax weights as the sum's
+    /// derivatives. The value is the pairwise fold's, up to a few ulp of rounding.
+    fn log_sum_exp_temperature(&self) -> Option<f64> {
+        None
     }
     /// Whether the weight of a trace is 1~ exactly when the automaton accepts it (at
     /// margin 0, away from predicate boundaries).
@@ -260,11 +271,6 @@ pub struct SoftMaxPlus {
     pub tau: f64,
 }
 
-/// exp(r) rounds to 0 for r below this (under ln 2^-1075 = -745.13).
-const EXP_IS_ZERO_BELOW: f64 = -745.2;
-/// exp(r) overflows to infinity for r above this (over ln f64::MAX = 709.78).
-const EXP_IS_INFINITE_ABOVE: f64 = 709.8;
-
 impl Semiring for SoftMaxPlus {
     fn name(&self) -> &'static str {
         "soft-max-plus"
@@ -275,43 +281,31 @@ impl Semiring for SoftMaxPlus {
     fn one(&self) -> f64 {
         0.0
     }
+    /// hi + tau ln(1 + e^((lo - hi) / tau)), without a branch, so that loops of it
+    /// vectorise (`exp_log`): far apart, e^r is exactly 0 and the sum exactly hi.
+    #[inline]
     fn add(&self, a: f64, b: f64) -> f64 {
-        if a == f64::NEG_INFINITY {
-            return b;
+        let (hi, lo) = (max(a, b), min(a, b));
+        let sum = hi + self.tau * exp_log::ln_1p(exp_log::exp((lo - hi) * (1.0 / self.tau)));
+        // Both 0~: lo - hi is NaN; the sum is 0~.
+        if hi == f64::NEG_INFINITY {
+            hi
+        } else {
+            sum
         }
-        if b == f64::NEG_INFINITY {
-            return a;
-        }
-        let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
-        let r = (lo - hi) / self.tau;
-        // Below this exp(r) rounds to 0, so the sum is hi exactly; libm would take its
-        // slow underflow path to say so.
-        if r < EXP_IS_ZERO_BELOW {
-            return hi;
-        }
-        hi + self.tau * r.exp().ln_1p()
     }
     fn mul(&self, a: f64, b: f64) -> f64 {
         a + b
     }
+    /// The softmax weights, from the difference so that they stay finite: far apart,
+    /// e^r is 0 or inf and the weights exactly 1 and 0; a 0~ operand weighs 0.
+    #[inline]
     fn d_add(&self, a: f64, b: f64) -> (f64, f64) {
-        match (a == f64::NEG_INFINITY, b == f64::NEG_INFINITY) {
-            (true, true) => (0.0, 0.0),
-            (true, false) => (0.0, 1.0),
-            (false, true) => (1.0, 0.0),
-            _ => {
-                // softmax weights, computed from the difference to stay finite; far
-                // apart, exp is 0 or infinite and the weights exactly 1 and 0
-                let r = (b - a) / self.tau;
-                if r < EXP_IS_ZERO_BELOW {
-                    return (1.0, 0.0);
-                }
-                if r > EXP_IS_INFINITE_ABOVE {
-                    return (0.0, 1.0);
-                }
-                let wa = 1.0 / (1.0 + r.exp());
-                (wa, 1.0 - wa)
-            }
+        let wa = 1.0 / (1.0 + exp_log::exp((b - a) * (1.0 / self.tau)));
+        if a == f64::NEG_INFINITY && b == f64::NEG_INFINITY {
+            (0.0, 0.0)
+        } else {
+            (wa, 1.0 - wa)
         }
     }
     fn d_mul(&self, a: f64, b: f64) -> (f64, f64) {
@@ -325,6 +319,9 @@ impl Semiring for SoftMaxPlus {
     }
     fn is_idempotent(&self) -> bool {
         false
+    }
+    fn log_sum_exp_temperature(&self) -> Option<f64> {
+        Some(self.tau)
     }
 }
 
@@ -458,21 +455,30 @@ mod tests {
         assert!(((s.add(a, b + h) - s.add(a, b - h)) / (2.0 * h) - db).abs() < 1e-7);
     }
 
-    /// Far-apart operands skip exp; the result must be what the formula gives.
+    /// The branch-free sum agrees with the formula written over the standard
+    /// library, and far apart it is the larger operand exactly.
     #[test]
-    fn soft_add_far_apart_is_the_formula_to_the_bit() {
+    fn soft_add_is_the_formula_and_far_apart_the_larger_operand() {
         let s = SoftMaxPlus { tau: 0.05 };
-        for gap in [700.0, 745.0, 745.13, 745.2, 745.3, 760.0, 1e6] {
+        for gap in [0.0, 1e-9, 0.3, 1.0, 37.0, 700.0, 745.0, 745.13, 745.2, 745.3, 760.0, 1e6] {
             let (hi, lo) = (-0.3, -0.3 - gap * s.tau);
             let formula = hi + s.tau * ((lo - hi) / s.tau).exp().ln_1p();
-            assert_eq!(s.add(hi, lo).to_bits(), formula.to_bits(), "gap {gap}");
-            assert_eq!(s.add(lo, hi).to_bits(), formula.to_bits(), "gap {gap}");
+            for sum in [s.add(hi, lo), s.add(lo, hi)] {
+                assert!((sum - formula).abs() <= 2.0 * f64::EPSILON * formula.abs(), "gap {gap}: {sum} vs {formula}");
+            }
+            if gap >= 746.0 {
+                assert_eq!(s.add(hi, lo), hi, "gap {gap}");
+            }
         }
-        for r in [-1e6, -745.3, -745.2, -745.0, -700.0, 700.0, 709.7, 709.8, 709.9, 1e6] {
+        for r in [-1e6, -745.3, -745.2, -745.0, -700.0, -1.0, 0.0, 2.5, 700.0, 709.7, 709.8, 709.9, 1e6] {
             let (a, b) = (-0.3, -0.3 + r * s.tau);
             let wa = 1.0 / (1.0 + ((b - a) / s.tau).exp());
-            assert_eq!(s.d_add(a, b), (wa, 1.0 - wa), "r {r}");
+            let (da, db) = s.d_add(a, b);
+            assert!((da - wa).abs() <= 1e-15 && (db - (1.0 - wa)).abs() <= 1e-15, "r {r}: {da} {db} vs {wa}");
         }
+        assert_eq!(s.d_add(-0.3, -1e9), (1.0, 0.0));
+        assert_eq!(s.d_add(-1e9, -0.3), (0.0, 1.0));
+        assert_eq!(s.d_add(f64::NEG_INFINITY, -0.3), (0.0, 1.0));
     }
 
     #[test]
