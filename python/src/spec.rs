@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use specc::automaton::{export, Alphabet, CompileOptions, CompiledSpec};
 use specc::logic::{CheckOptions, Nnf};
-use specc::operator::NamedOperator;
+use specc::operator::{NamedOperator, BATCH_LANES};
 use specc::semiring::SemiringName;
 
 use crate::arrays::{float_array, on_threads, trajectories, vector, Trajectories};
@@ -335,11 +335,15 @@ impl Spec {
             if t.batch.is_none() {
                 return Ok(vec![op.weight(&q0, t.data, &mut op.workspace())]);
             }
+            // Threads take groups of BATCH_LANES trajectories, which step together.
+            let group = BATCH_LANES * t.len();
             on_threads(threads, || {
-                t.data
-                    .par_chunks(t.len())
-                    .map_init(|| op.workspace(), |ws, xs| op.weight(&q0, xs, ws))
-                    .collect::<Vec<f64>>()
+                let mut weights = vec![0.0; t.data.len() / t.len()];
+                weights
+                    .par_chunks_mut(BATCH_LANES)
+                    .zip(t.data.par_chunks(group))
+                    .for_each_init(|| op.batch_workspace(), |ws, (w, xs)| op.weight_batch(&q0, xs, t.steps, ws, w));
+                weights
             })
         })?;
         defined(&self.inner.compiled, &weights, &t)?;
@@ -369,13 +373,18 @@ impl Spec {
                 let w = op.weight_gradient(&q0, t.data, &mut op.workspace(), &mut grad);
                 return Ok((vec![w], grad));
             }
+            let group = BATCH_LANES * t.len();
             on_threads(threads, || {
                 let mut grad = vec![0.0; t.data.len()];
-                let weights = grad
-                    .par_chunks_mut(t.len())
-                    .zip(t.data.par_chunks(t.len()))
-                    .map_init(|| op.workspace(), |ws, (g, xs)| op.weight_gradient(&q0, xs, ws, g))
-                    .collect::<Vec<f64>>();
+                let mut weights = vec![0.0; t.data.len() / t.len()];
+                weights
+                    .par_chunks_mut(BATCH_LANES)
+                    .zip(grad.par_chunks_mut(group))
+                    .zip(t.data.par_chunks(group))
+                    .for_each_init(
+                        || op.batch_workspace(),
+                        |ws, ((w, g), xs)| op.weight_gradient_batch(&q0, xs, t.steps, ws, w, g),
+                    );
                 (weights, grad)
             })
         })?;

@@ -10,6 +10,7 @@
 //! q' = q^T A(x) that MPC keeps. All scratch lives in a `Workspace` that grows to the
 //! longest trace seen and is then reused: the per-iteration loop never allocates.
 
+mod batch;
 mod circuit;
 pub mod dense;
 mod index;
@@ -20,6 +21,7 @@ mod verdict;
 use crate::automaton::{CompiledSpec, Cube, StateId};
 use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
+pub use batch::{BatchWorkspace, BATCH_LANES};
 use circuit::Circuit;
 use index::{GateId, GuardColumn, Row, Slot, SlotLiteral};
 pub use named::NamedOperator;

@@ -2,7 +2,7 @@
 //! name becomes a type. Front ends (the command line, the Python package) hold a
 //! `NamedOperator` and never match on semiring names themselves.
 
-use super::{MatrixOperator, Workspace};
+use super::{BatchWorkspace, MatrixOperator, Workspace};
 use crate::automaton::CompiledSpec;
 use crate::semiring::{Boolean, MaxMin, MaxPlus, SemiringName, SoftMaxPlus};
 
@@ -96,6 +96,31 @@ impl NamedOperator {
     #[track_caller]
     pub fn weight_gradient(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace, grad: &mut [f64]) -> f64 {
         each!(self, op => op.weight_gradient(q0, xs, ws, grad))
+    }
+
+    /// Scratch for the batch forms (`MatrixOperator::batch_workspace`).
+    pub fn batch_workspace(&self) -> BatchWorkspace {
+        each!(self, op => op.batch_workspace())
+    }
+
+    /// The weights of many trajectories of `steps` rows (`MatrixOperator::weight_batch`).
+    #[track_caller]
+    pub fn weight_batch(&self, q0: &[f64], xs: &[f64], steps: usize, ws: &mut BatchWorkspace, weights: &mut [f64]) {
+        each!(self, op => op.weight_batch(q0, xs, steps, ws, weights))
+    }
+
+    /// Their weights and gradients (`MatrixOperator::weight_gradient_batch`).
+    #[track_caller]
+    pub fn weight_gradient_batch(
+        &self,
+        q0: &[f64],
+        xs: &[f64],
+        steps: usize,
+        ws: &mut BatchWorkspace,
+        weights: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        each!(self, op => op.weight_gradient_batch(q0, xs, steps, ws, weights, grad))
     }
 }
 

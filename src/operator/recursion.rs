@@ -10,6 +10,7 @@
 //! evaluation only, never the value (in (max, +) not even the rounding: `+` is
 //! monotone).
 
+mod lanes;
 mod layout;
 mod log_sum_exp;
 
@@ -18,7 +19,9 @@ use rustc_hash::FxHashMap;
 use super::index::{GateId, GuardColumn, Row};
 use crate::automaton::StateId;
 use crate::semiring::Semiring;
+pub(crate) use lanes::{Lanes, LANES};
 use layout::{FoldOrder, Group, SetPlan};
+
 pub(crate) use log_sum_exp::LseScratch;
 
 /// A transition into a target: its source, the gate of its guard's weight and that
@@ -329,8 +332,8 @@ impl Recursion {
     pub fn backward_selective<S: Semiring>(
         &self,
         s: &S,
-        row: &[f64],
-        a: &[f64],
+        row: impl Values,
+        a: impl Values,
         seed: &mut [f64],
         active: &[Row],
         grad_u: &mut [f64],
@@ -345,10 +348,10 @@ impl Recursion {
             }
             let range = self.groups(j.index());
             let (operands, guards) = (&self.operands[range.clone()], &self.guards[range.clone()]);
-            let term = |i: usize| s.mul(row[operands[i].index()], a[guards[i].index()]);
+            let term = |i: usize| s.mul(row.at(operands[i].index()), a.at(guards[i].index()));
             let Some(best) = first_maximum(s, operands.len(), term) else { continue };
             let mut o = operands[best].index();
-            let (d_u, d_a) = s.d_mul(row[o], a[guards[best].index()]);
+            let (d_u, d_a) = s.d_mul(row.at(o), a.at(guards[best].index()));
             if d_a != 0.0 {
                 guard(self.gates[range.start + best], g * d_a);
             }
@@ -360,12 +363,12 @@ impl Recursion {
             // kept in the row by `advance`, is its members' maximum: the first member
             // equal to it is the first maximum, found without comparing the rest.
             while o >= self.states {
-                let total = row[o];
+                let total = row.at(o);
                 if total == s.zero() {
                     break;
                 }
                 let members = self.set(o - self.states);
-                match members.iter().position(|&m| row[m.index()] == total) {
+                match members.iter().position(|&m| row.at(m.index()) == total) {
                     Some(k) => o = members[k].index(),
                     None => break,
                 }
@@ -380,10 +383,37 @@ impl Recursion {
     }
 }
 
+/// A row's values as `backward_selective` reads them: a slice, or one lane of a
+/// row of lanes (`LaneView`).
+pub(crate) trait Values: Copy {
+    fn at(self, i: usize) -> f64;
+}
+
+impl Values for &[f64] {
+    #[inline(always)]
+    fn at(self, i: usize) -> f64 {
+        self[i]
+    }
+}
+
+/// Lane `lane` of a row of lanes.
+#[derive(Clone, Copy)]
+pub(crate) struct LaneView<'a> {
+    pub values: &'a [Lanes],
+    pub lane: usize,
+}
+
+impl Values for LaneView<'_> {
+    #[inline(always)]
+    fn at(self, i: usize) -> f64 {
+        self.values[i][self.lane]
+    }
+}
+
 /// A row of guard weights (`Recursion::guard_width` long) and its index mask.
 #[track_caller]
 #[inline(always)]
-fn masked(a: &[f64]) -> (&[f64], usize) {
+fn masked<T>(a: &[T]) -> (&[T], usize) {
     assert!(a.len().is_power_of_two(), "a row of guard weights is padded to a power of two");
     let mask = a.len() - 1;
     // Sliced with `..=mask` so that the compiler sees `i & mask` is in range.

@@ -219,3 +219,86 @@ fn soft_max_plus_gradient_at_a_long_horizon_equals_finite_differences() {
     }
     assert!(checked > 100, "the gradient was compared at {checked} coordinates");
 }
+
+/// `weight_batch` and `weight_gradient_batch` against one `weight_gradient` per
+/// trajectory, to the bit, in every semiring.
+fn batch_equals_one_at_a_time<S: Semiring>(
+    spec: &CompiledSpec,
+    s: S,
+    xs: &[f64],
+    steps: usize,
+) -> Result<(), TestCaseError> {
+    let op = MatrixOperator::new(spec, s, 0.1);
+    let q0 = op.initial_weights();
+    let count = xs.len() / (2 * steps);
+    let (mut weights, mut grad) = (vec![0.0; count], vec![0.0; xs.len()]);
+    let mut bws = op.batch_workspace();
+    op.weight_gradient_batch(&q0, xs, steps, &mut bws, &mut weights, &mut grad);
+    let mut only = vec![0.0; count];
+    op.weight_batch(&q0, xs, steps, &mut bws, &mut only);
+    let mut ws = op.workspace();
+    for (b, x) in xs.chunks(2 * steps).enumerate() {
+        let mut g = vec![0.0; x.len()];
+        let w = op.weight_gradient(&q0, x, &mut ws, &mut g);
+        prop_assert_eq!(weights[b].to_bits(), w.to_bits(), "{}: weight of trajectory {} of {}", s.name(), b, count);
+        prop_assert_eq!(only[b].to_bits(), w.to_bits(), "{}: weight_batch of trajectory {}", s.name(), b);
+        let bits = |v: &[f64]| v.iter().map(|g| g.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(
+            bits(&grad[b * 2 * steps..(b + 1) * 2 * steps]),
+            bits(&g),
+            "{}: gradient of trajectory {}",
+            s.name(),
+            b
+        );
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 60, ..ProptestConfig::default() })]
+
+    /// Batch sizes from 1 to 11, so that the last lane group is often part full.
+    #[test]
+    fn every_lane_of_a_batch_equals_the_one_trajectory_path(
+        f in formula(3, 3),
+        steps in 1usize..9,
+        count in 1usize..12,
+        seed in prop::collection::vec(-1.5f64..1.5, 2 * 8 * 11),
+    ) {
+        let spec = compile(&f);
+        let xs = &seed[..2 * steps * count];
+        batch_equals_one_at_a_time(&spec, MaxPlus, xs, steps)?;
+        batch_equals_one_at_a_time(&spec, MaxMin, xs, steps)?;
+        batch_equals_one_at_a_time(&spec, Boolean, xs, steps)?;
+        batch_equals_one_at_a_time(&spec, SoftMaxPlus { tau: 0.2 }, xs, steps)?;
+    }
+}
+
+/// A NaN predicate in one trajectory of a batch gives that trajectory a NaN weight
+/// and leaves its gradient untouched; its lane neighbours are weighed as alone.
+#[test]
+fn a_nan_in_one_trajectory_of_a_batch_is_that_rows_alone() {
+    let src = "state x, y\npred a = sqrt(x) >= 0.5\npred b = y >= 0.2\nspec s = F a & G b\n";
+    let spec = specc::compile_str(src, &CheckOptions::default(), &CompileOptions::default()).unwrap().remove(0);
+    let op = MatrixOperator::new(&spec, MaxPlus, 0.0);
+    let steps = 6;
+    let count = 7;
+    let mut xs: Vec<f64> =
+        (0..count * steps).flat_map(|i| [0.1 + 0.05 * (i % 9) as f64, 0.3 - 0.02 * (i % 5) as f64]).collect();
+    xs[2 * (2 * steps + 3)] = -1.0; // trajectory 2, step 3: sqrt(-1)
+    let (mut weights, mut grad) = (vec![0.0; count], vec![0.0; xs.len()]);
+    op.weight_gradient_batch(&op.initial_weights(), &xs, steps, &mut op.batch_workspace(), &mut weights, &mut grad);
+    for b in 0..count {
+        let x = &xs[b * 2 * steps..(b + 1) * 2 * steps];
+        let mut g = vec![0.0; x.len()];
+        let w = op.weight_gradient(&op.initial_weights(), x, &mut op.workspace(), &mut g);
+        if b == 2 {
+            assert!(weights[b].is_nan() && w.is_nan());
+            assert!(grad[b * 2 * steps..(b + 1) * 2 * steps].iter().all(|&v| v == 0.0), "gradient untouched");
+        } else {
+            assert_eq!(weights[b].to_bits(), w.to_bits(), "trajectory {b}");
+            assert!(weights[b].is_finite());
+            assert_eq!(&grad[b * 2 * steps..(b + 1) * 2 * steps], &g[..], "trajectory {b}");
+        }
+    }
+}

@@ -107,7 +107,7 @@ fn assert_selective_matches_general(by_target: &[Vec<Incoming>], f: &[f64], a: &
     let (mut sparse, mut sparse_a, mut reached) = (vec![0.0; r.width()], vec![0.0; a.len()], Vec::new());
     let active: Vec<Row> = (0..n).map(Row::new).collect();
     let mut seed_left = seed;
-    r.backward_selective(&MaxPlus, &row, a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| {
+    r.backward_selective(&MaxPlus, row.as_slice(), a, &mut seed_left, &active, &mut sparse, &mut reached, |g, v| {
         sparse_a[g.index()] += v
     });
     // The same contributions, summed in another order.
