@@ -14,8 +14,14 @@ performance.md keeps the output of one run. Not a test: the numbers are times.
 """
 
 import argparse
+import os
 import pathlib
 import time
+
+# torch's OpenMP workers spin for a while after each parallel region; on a 2-core
+# machine, interleaved with specc's threads, that spinning takes specc's cores.
+# Passive waiting keeps the round-robin fair to both (set before torch loads).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np
 import torch
@@ -57,6 +63,20 @@ def stlcgpp_phi1(r: float = 0.4):
     return robustness
 
 
+def in_float64(run):
+    """`run` with torch's default dtype float64: STLCG++ builds its window masks with
+    `torch.ones`, which would otherwise be float32 and refuse a float64 signal."""
+
+    def wrapped():
+        torch.set_default_dtype(torch.float64)
+        try:
+            return run()
+        finally:
+            torch.set_default_dtype(torch.float32)
+
+    return wrapped
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
@@ -79,7 +99,7 @@ def main() -> None:
         b32, b64 = torch.tensor(batch, dtype=torch.float32), torch.tensor(batch, dtype=torch.float64)
         # The same robustness on every trajectory: float64 to 1e-9, float32 to 1e-4.
         ours = phi1.robustness(batch)
-        theirs64 = torch.func.vmap(robustness)(b64).numpy()
+        theirs64 = in_float64(lambda: torch.func.vmap(robustness)(b64))().numpy()
         theirs32 = torch.func.vmap(robustness)(b32).numpy()
         bad = np.flatnonzero(~np.isclose(theirs64, ours, rtol=0, atol=1e-9))
         assert bad.size == 0, f"H = {horizon}: STLCG++ (float64) and specc differ on {bad.size} trajectories, e.g. {bad[:5]}"
@@ -90,26 +110,34 @@ def main() -> None:
             cases = [
                 (f"one, H = {horizon}", {
                     "f32": lambda: grad_one(b32[0]),
-                    "f64": lambda: grad_one(b64[0]),
+                    "f64": in_float64(lambda: grad_one(b64[0])),
                     "max": lambda: phi1.weight_and_grad(one, threads=threads),
                     "soft": lambda: phi1.weight_and_grad(one, semiring="soft-max-plus", tau=0.1, threads=threads),
                 }),
                 (f"batch {args.batch}, H = {horizon}", {
                     "f32": lambda: grad_batch(b32),
-                    "f64": lambda: grad_batch(b64),
+                    "f64": in_float64(lambda: grad_batch(b64)),
                     "max": lambda: phi1.weight_and_grad(batch, threads=threads),
                     "soft": lambda: phi1.weight_and_grad(batch, semiring="soft-max-plus", tau=0.1, threads=threads),
                 }),
             ]
             for name, runs in cases:
-                best = {key: float("inf") for key in runs}
-                for run in runs.values():
-                    run()  # warm-up (torch.func traces on first call)
+                # The first call warms up (torch.func traces on it); a call that took
+                # over 5 s counts as measured and is not repeated (STLCG++'s batch at
+                # H = 500 takes about 90 s a call).
+                best = {}
+                for key, run in runs.items():
+                    start = time.perf_counter()
+                    run()
+                    if time.perf_counter() - start > 5.0:
+                        best[key] = time.perf_counter() - start
                 for _ in range(args.repeat):
                     for key, run in runs.items():
+                        if best.get(key, 0.0) > 5.0:
+                            continue
                         start = time.perf_counter()
                         run()
-                        best[key] = min(best[key], time.perf_counter() - start)
+                        best[key] = min(best.get(key, float("inf")), time.perf_counter() - start)
                 fmt = lambda s: f"{s * 1e3:.2f} ms" if s >= 1e-3 else f"{s * 1e6:.1f} us"
                 print(
                     f"| {name} | {threads} | {fmt(best['f32'])} | {fmt(best['f64'])} | {fmt(best['max'])} | {fmt(best['soft'])} "
