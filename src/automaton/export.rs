@@ -233,7 +233,7 @@ pub fn to_text(spec: &CompiledSpec) -> String {
             "state {s}{}",
             if tags.is_empty() { String::new() } else { format!(" [{}]", tags.join(", ")) }
         );
-        for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
+        for (_, t, g) in leaving(&transitions, id) {
             let forms = match g.primes() {
                 Some(primes) => format!("{} primes", primes.len()),
                 None => "factored".to_string(),
@@ -242,6 +242,18 @@ pub fn to_text(spec: &CompiledSpec) -> String {
         }
     }
     out
+}
+
+/// The transitions out of `id` in a list sorted by source (`Automaton::transitions`):
+/// a slice found by bisection, so that writing every state's is not quadratic (a
+/// 99 002-state counter took 18 s to print by filtering the whole list per state).
+fn leaving<'a, 'g>(
+    transitions: &'a [(StateId, StateId, &'g Guard)],
+    id: StateId,
+) -> &'a [(StateId, StateId, &'g Guard)] {
+    let start = transitions.partition_point(|(f, _, _)| *f < id);
+    let end = start + transitions[start..].partition_point(|(f, _, _)| *f == id);
+    &transitions[start..end]
 }
 
 /// "realisable alphabet (n exclusions)" or "independent alphabet".
@@ -347,7 +359,7 @@ pub fn to_hoa(spec: &CompiledSpec) -> String {
     for s in 0..a.num_states() {
         let id = StateId::from_index(s);
         let _ = writeln!(out, "State: {s}{}", if a.is_accepting(id) { " {0}" } else { "" });
-        for (_, t, g) in transitions.iter().filter(|(f, _, _)| *f == id) {
+        for (_, t, g) in leaving(&transitions, id) {
             let hoa_literal = |l: Literal| format!("{}{}", if l.positive { "" } else { "!" }, l.var);
             let label = match g {
                 Guard::Products { cover, .. } => cover

@@ -195,6 +195,27 @@ fn a_chain_of_nested_eventually_compiles_in_linear_time() {
     assert_eq!(run(&dir, &["compile", "chain.spec", "-o", "chain.json"]), "exit 0\n");
 }
 
+/// A long bounded window is a counter of as many states, and minimising it splits one
+/// state off per round: each round now costs the states it signs again, not the class
+/// they sit in (F[0,99000] took 54 s, U[0,40000] 8.7 s; now about 1 s and 0.5 s).
+#[test]
+fn long_bounded_windows_compile_to_their_counters() {
+    let dir = scratch("long_windows");
+    write(&dir, "f.spec", "state x, y\nspec s = F[0,99000] x > 0\n");
+    write(&dir, "u.spec", "state x, y\nspec s = x > 0 U[0,40000] y > 0\n");
+    let text = |file: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_specc"))
+            .args(["compile", file, "--emit", "text"])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stdout).unwrap().lines().next().unwrap().to_string()
+    };
+    assert!(text("f.spec").starts_with("spec s: 99002 states, "), "{}", text("f.spec"));
+    assert!(text("u.spec").starts_with("spec s: 40002 states, "), "{}", text("u.spec"));
+}
+
 /// Every compile limit has its option: the node, prime and predicate limits too.
 #[test]
 fn each_compile_limit_is_named_with_the_option_that_raises_it() {
