@@ -212,47 +212,7 @@ impl Recursion {
     /// folds take their groups two at a time (`FoldOrder`), the same value to the bit.
     #[inline]
     pub fn advance<S: Semiring>(&self, s: &S, row: &mut [f64], a: &[f64], next: &mut [f64]) {
-        let mask = self.u_mask;
-        let row = &mut row[..=mask];
-        let (a, a_mask) = masked(a);
-        for (i, span) in self.set_start.windows(2).enumerate() {
-            let operands = &self.set_operands[span[0] as usize..span[1] as usize];
-            let (first, rest) = operands.split_first().expect("a source set has two or more operands");
-            let sum = rest.iter().fold(row[first.index() & mask], |acc, &m| s.add(acc, row[m.index() & mask]));
-            row[(self.states + i) & mask] = sum;
-        }
-        let u = &*row;
-        let next = &mut next[..self.states];
-        let term = |g: Group| s.mul(u[g.operand.index() & mask], a[g.guard.index() & a_mask]);
-        for (slot, &g) in next.iter_mut().zip(&self.folds.first) {
-            *slot = term(g);
-        }
-        for run in &self.folds.runs {
-            let (t, o, len) = (run.target.index(), run.operand.index(), run.len as usize);
-            let weight = a[run.guard.index() & a_mask];
-            for (slot, &x) in next[t..t + len].iter_mut().zip(&u[o..o + len]) {
-                *slot = s.mul(x, weight);
-            }
-        }
-        for &(t, g) in &self.folds.gathers {
-            next[t.index()] = term(g);
-        }
-        if s.is_selective() {
-            for &(i, [one, two]) in &self.folds.pairs {
-                let slot = &mut next[i.index()];
-                *slot = s.add(*slot, s.add(term(one), term(two)));
-            }
-            for &(i, g) in &self.folds.singles {
-                let slot = &mut next[i.index()];
-                *slot = s.add(*slot, term(g));
-            }
-        } else {
-            for &(i, g) in &self.folds.more {
-                let slot = &mut next[i.index()];
-                *slot = s.add(*slot, term(g));
-            }
-        }
-        next[self.reachable..].fill(s.zero());
+        self.advance_lanes_body(s, lanes::one_lane_mut(row), lanes::one_lane(a), lanes::one_lane_mut(next));
     }
 
     /// Reverse mode of `advance`: from the adjoint of `next` (`seed`, zeroed as it is

@@ -1,8 +1,8 @@
-//! The step for `LANES` trajectories at once: every row entry is an array of one value
-//! per trajectory, so each gather of `advance` becomes a contiguous load and each
-//! (+) and (x) one vector operation. The operations and their order are `advance`'s,
-//! lane by lane, so each lane's row is the one `advance` computes for its trajectory,
-//! to the bit.
+//! The step for N trajectories at once: every row entry is an array of one value per
+//! trajectory, so each gather becomes a contiguous load and each (+) and (x) one
+//! vector operation. `advance` is this step with one lane; the batch forms take
+//! `LANES`. The operations and their order are the same for every lane count, so each
+//! lane's row is the one a single trajectory's step computes, to the bit.
 
 use super::layout::Group;
 use super::{masked, Recursion};
@@ -17,13 +17,28 @@ pub(crate) const LANES: usize = 4;
 pub(crate) type Lanes = [f64; LANES];
 
 #[inline(always)]
-fn add<S: Semiring>(s: &S, x: Lanes, y: Lanes) -> Lanes {
+fn add<S: Semiring, const N: usize>(s: &S, x: [f64; N], y: [f64; N]) -> [f64; N] {
     std::array::from_fn(|l| s.add(x[l], y[l]))
 }
 
 #[inline(always)]
-fn mul<S: Semiring>(s: &S, x: Lanes, y: Lanes) -> Lanes {
+fn mul<S: Semiring, const N: usize>(s: &S, x: [f64; N], y: [f64; N]) -> [f64; N] {
     std::array::from_fn(|l| s.mul(x[l], y[l]))
+}
+
+/// A row of values as a row of one-lane entries.
+#[inline(always)]
+pub(super) fn one_lane(values: &[f64]) -> &[[f64; 1]] {
+    // SAFETY: [f64; 1] has the size, alignment and validity of f64, so the slice of
+    // len values is a slice of len one-lane arrays.
+    unsafe { std::slice::from_raw_parts(values.as_ptr().cast(), values.len()) }
+}
+
+/// `one_lane` for writing.
+#[inline(always)]
+pub(super) fn one_lane_mut(values: &mut [f64]) -> &mut [[f64; 1]] {
+    // SAFETY: as in `one_lane`; the borrow is the input's, exclusive.
+    unsafe { std::slice::from_raw_parts_mut(values.as_mut_ptr().cast(), values.len()) }
 }
 
 impl Recursion {
@@ -45,8 +60,15 @@ impl Recursion {
         self.advance_lanes_body(s, row, a, next)
     }
 
+    /// The step over rows of N-lane entries (see `Recursion::advance`).
     #[inline(always)]
-    fn advance_lanes_body<S: Semiring>(&self, s: &S, row: &mut [Lanes], a: &[Lanes], next: &mut [Lanes]) {
+    pub(super) fn advance_lanes_body<S: Semiring, const N: usize>(
+        &self,
+        s: &S,
+        row: &mut [[f64; N]],
+        a: &[[f64; N]],
+        next: &mut [[f64; N]],
+    ) {
         let mask = self.u_mask;
         let row = &mut row[..=mask];
         let (a, a_mask) = masked(a);
@@ -87,6 +109,6 @@ impl Recursion {
                 *slot = add(s, *slot, term(g));
             }
         }
-        next[self.reachable..].fill([s.zero(); LANES]);
+        next[self.reachable..].fill([s.zero(); N]);
     }
 }
