@@ -5,7 +5,7 @@ use std::sync::{Arc, Mutex};
 
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArrayDyn};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use rayon::prelude::*;
@@ -171,6 +171,36 @@ fn defined(spec: &CompiledSpec, weights: &[f64], t: &Trajectories) -> PyResult<(
     }))
 }
 
+/// Raises MemoryError, before any work, when the scratch a call needs cannot be had:
+/// `in_flight` trajectories of `steps` steps at once (lane groups on every worker),
+/// besides `output` result values. Rust aborts the process on a failed allocation; a
+/// Python caller gets an exception it can handle instead. The probe asks for twice the
+/// operator's estimate (the tape's adjoint rows and the allocator's rounding are not
+/// in it) and frees it at once.
+fn room_for(op: &NamedOperator, steps: usize, in_flight: usize, output: usize) -> PyResult<()> {
+    let bytes = 2 * op.workspace_bytes_per_step() as u128 * steps as u128 * in_flight as u128 + 8 * output as u128;
+    let fits = usize::try_from(bytes).is_ok_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok());
+    if fits {
+        return Ok(());
+    }
+    Err(PyMemoryError::new_err(format!(
+        "weighing trajectories of {steps} steps needs about {:.1} GB of scratch ({in_flight} at once), which cannot \
+         be allocated: use shorter trajectories, smaller batches or fewer threads",
+        bytes as f64 / 1e9
+    )))
+}
+
+/// Trajectories in flight at once in a batch call: a lane group per worker.
+fn in_flight(t: &Trajectories, threads: Option<usize>) -> usize {
+    match t.batch {
+        None => 1,
+        Some(b) => {
+            let workers = threads.filter(|&k| k > 0).unwrap_or_else(rayon::current_num_threads);
+            b.min(BATCH_LANES * workers)
+        }
+    }
+}
+
 fn scalar_or_batch<'py>(py: Python<'py>, values: Vec<f64>, batched: bool) -> PyResult<Bound<'py, PyAny>> {
     if batched {
         Ok(PyArray1::from_vec(py, values).into_any())
@@ -330,6 +360,7 @@ impl Spec {
     ) -> PyResult<Bound<'py, PyAny>> {
         let (states, op) = self.inner.weighing(states, semiring, tau, margin)?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
+        room_for(&op, t.steps, in_flight(&t, threads), t.data.len() / t.len())?;
         let q0 = op.initial_weights();
         let weights = py.detach(|| {
             if t.batch.is_none() {
@@ -366,6 +397,7 @@ impl Spec {
     ) -> PyResult<Bound<'py, PyTuple>> {
         let (states, op) = self.inner.weighing(states, semiring, tau, margin)?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
+        room_for(&op, t.steps, in_flight(&t, threads), t.data.len())?;
         let q0 = op.initial_weights();
         let (weights, grad) = py.detach(|| {
             if t.batch.is_none() {

@@ -1,5 +1,9 @@
 """Bad input raises an exception that says what and where; it never crashes."""
 
+import subprocess
+import sys
+import textwrap
+
 import numpy as np
 import pytest
 
@@ -87,3 +91,28 @@ def test_the_examples_raise_no_warning():
         warnings.simplefilter("error", specc.SpecWarning)
         for name in ["phi1", "phi2", "acc"]:
             specc.compile(EXAMPLES / f"{name}.spec")
+
+
+def test_a_trace_too_long_for_the_memory_raises_memory_error_instead_of_aborting():
+    # Run where the address space is capped at 3 GB: weighing 3 million steps of phi1
+    # needs some 10 GB of scratch. Rust would abort the whole process on the failed
+    # allocation; specc checks first and raises, and the interpreter goes on.
+    script = textwrap.dedent(
+        f"""
+        import resource, numpy as np, specc
+        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+        [phi1] = specc.compile({str(EXAMPLES / "phi1.spec")!r})
+        xs = np.zeros((3_000_000, 2))
+        for call in (phi1.weight_and_grad, phi1.weight):
+            try:
+                call(xs)
+            except MemoryError as e:
+                print("MemoryError", "GB of scratch" in str(e))
+        print(phi1.weight(np.zeros((50, 2))))
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.split("\n")
+    assert lines[:2] == ["MemoryError True", "MemoryError True"], done.stdout
+    assert float(lines[2]) < 0.0

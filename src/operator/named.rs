@@ -98,6 +98,11 @@ impl NamedOperator {
         each!(self, op => op.weight_gradient(q0, xs, ws, grad))
     }
 
+    /// Bytes of scratch per step of a trace (`MatrixOperator::workspace_bytes_per_step`).
+    pub fn workspace_bytes_per_step(&self) -> usize {
+        each!(self, op => op.workspace_bytes_per_step())
+    }
+
     /// Scratch for the batch forms (`MatrixOperator::batch_workspace`).
     pub fn batch_workspace(&self) -> BatchWorkspace {
         each!(self, op => op.batch_workspace())
