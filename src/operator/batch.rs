@@ -11,7 +11,7 @@
 
 use super::index::GateId;
 use super::recursion::{backprop_fold, LaneView, Lanes, Recursion, LANES};
-use super::{MatrixOperator, Workspace};
+use super::{grow, MatrixOperator, Workspace};
 use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
 
@@ -123,11 +123,6 @@ impl<S: Semiring> MatrixOperator<S> {
         let m = count * steps;
         let width = self.recursion.width();
         let g_count = Recursion::guard_width(self.guard_gates.len());
-        let grow = |v: &mut Vec<f64>, n: usize| {
-            if v.len() < n {
-                v.resize(n, 0.0);
-            }
-        };
         grow(&mut ws.slots, m * self.tape.slots());
         grow(&mut ws.gates, m * self.circuit.gates.len());
         for (v, n) in [(&mut ws.weights, steps * g_count), (&mut ws.forward, (steps + 1) * width)] {
@@ -153,10 +148,7 @@ impl<S: Semiring> MatrixOperator<S> {
                 }
             }
         }
-        let first = &mut ws.forward[..width];
-        for (j, &v) in q0.iter().enumerate() {
-            first[self.recursion.position(crate::automaton::StateId::from_index(j)).index()] = [v; LANES];
-        }
+        self.recursion.load_as(q0, &mut ws.forward[..width], |v| [v; LANES]);
         for t in 0..steps {
             let (before, after) = ws.forward.split_at_mut((t + 1) * width);
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
@@ -179,11 +171,6 @@ impl<S: Semiring> MatrixOperator<S> {
         let (q, width) = (self.states, self.recursion.width());
         let g_count = Recursion::guard_width(self.guard_gates.len());
         let m = count * steps;
-        let grow = |v: &mut Vec<f64>, n: usize| {
-            if v.len() < n {
-                v.resize(n, 0.0);
-            }
-        };
         grow(&mut ws.grad_next, width);
         grow(&mut ws.grad_here, width);
         let acc = self.accepting.len();

@@ -244,11 +244,6 @@ impl<S: Semiring> MatrixOperator<S> {
     }
 
     fn ensure(&self, ws: &mut Workspace, steps: usize) {
-        let grow = |v: &mut Vec<f64>, n: usize| {
-            if v.len() < n {
-                v.resize(n, 0.0);
-            }
-        };
         grow(&mut ws.slots, self.tape.slots());
         grow(&mut ws.mu, self.tape.outputs());
         grow(&mut ws.gate_values, self.circuit.gates.len());
@@ -447,5 +442,13 @@ impl<S: Semiring> MatrixOperator<S> {
         // reached a predicate.
         self.tape.backward_batch(&ws.batch_slots, n, &mut ws.tape_adjoint, grad);
         w
+    }
+}
+
+/// Grows a scratch vector to at least `n` entries, never shrinking it: workspaces keep
+/// the room of the longest trace seen.
+pub(crate) fn grow(v: &mut Vec<f64>, n: usize) {
+    if v.len() < n {
+        v.resize(n, 0.0);
     }
 }

@@ -175,8 +175,13 @@ impl Recursion {
 
     /// `row[position(j)] = q[j]` for every state.
     pub fn load(&self, q: &[f64], row: &mut [f64]) {
+        self.load_as(q, row, |v| v);
+    }
+
+    /// `load` into a row of other entries (lanes): `row[position(j)] = make(q[j])`.
+    pub fn load_as<T>(&self, q: &[f64], row: &mut [T], make: impl Fn(f64) -> T) {
         for (&p, &v) in self.position.iter().zip(q) {
-            row[p.index()] = v;
+            row[p.index()] = make(v);
         }
     }
 

@@ -8,6 +8,7 @@
 //! associative); the rounding differs by a few ulp.
 
 use super::Recursion;
+use crate::operator::grow;
 use crate::operator::index::GateId;
 use crate::semiring::{exp, ln_1p};
 #[cfg(target_arch = "x86_64")]
@@ -29,11 +30,6 @@ impl Recursion {
     }
 
     pub fn lse_scratch(&self, scratch: &mut LseScratch) {
-        let grow = |v: &mut Vec<f64>, n: usize| {
-            if v.len() < n {
-                v.resize(n, 0.0);
-            }
-        };
         grow(&mut scratch.terms, self.operands.len().max(self.max_set));
         grow(&mut scratch.shift, self.operands.len().max(self.max_set));
         grow(&mut scratch.maxima, self.states);
