@@ -12,14 +12,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use rayon::prelude::*;
-use serde_json::json;
-
 use super::picture::{planar_marked, Mark};
 use super::plan::setup;
 use super::{print_stdout, Reported};
 use crate::automaton::Alphabet;
-use crate::scenario::{open_from, rho, Setup};
+use crate::scenario::sweep::{self, SweepPoint};
+use crate::scenario::Setup;
 
 /// One axis of the grid: `NAME=LO:HI:COUNT`.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,76 +71,28 @@ fn grid(setup: &Setup, axes: &[(usize, &Axis)]) -> Vec<Vec<f64>> {
     points
 }
 
-struct Point {
-    x0: Vec<f64>,
-    satisfied: bool,
-    t_star: Option<usize>,
-    robustness: f64,
-    start: String,
-}
-
-fn plan_one(setup: &Setup, x0: &[f64]) -> Result<Point, String> {
-    let (outcome, pf) = open_from(setup, x0, 1).map_err(|e| e.to_string())?;
-    let n = setup.dynamics.state_dim();
-    let robustness = rho(&setup.checked, &setup.spec, &outcome.plan.states, n);
-    Ok(Point {
-        x0: x0.to_vec(),
-        satisfied: outcome.plan.satisfied,
-        t_star: outcome.plan.t_star,
-        robustness,
-        start: pf.winner.label(),
-    })
-}
-
-/// The q-quantile (nearest rank) of sorted values.
-fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
-    Some(sorted[i])
-}
-
-fn quantiles(mut v: Vec<f64>) -> serde_json::Value {
-    v.retain(|x| x.is_finite());
-    v.sort_by(f64::total_cmp);
-    let q = |p| quantile(&v, p).map_or(serde_json::Value::Null, |x| json!(x));
-    json!({"min": q(0.0), "p10": q(0.1), "median": q(0.5), "p90": q(0.9), "max": q(1.0), "count": v.len()})
-}
-
-/// What `--json` prints and `--out` writes as sweep.json: the summary and every start.
-fn summary(setup: &Setup, results: &[Point], wall_ms: f64) -> serde_json::Value {
-    let satisfied = results.iter().filter(|p| p.satisfied).count();
-    let rows: Vec<serde_json::Value> = results
-        .iter()
-        .map(|p| {
-            let r = if p.robustness.is_finite() { json!(p.robustness) } else { serde_json::Value::Null };
-            json!({"x0": p.x0, "satisfied": p.satisfied, "t_star": p.t_star, "robustness": r, "start": p.start})
-        })
-        .collect();
-    json!({
-        "spec": setup.spec.name,
-        "points": results.len(),
-        "satisfied": satisfied,
-        "satisfied_fraction": satisfied as f64 / results.len().max(1) as f64,
-        "t_star": quantiles(results.iter().filter_map(|p| p.t_star.map(|t| t as f64)).collect()),
-        "robustness": quantiles(results.iter().map(|p| p.robustness).collect()),
-        "wall_ms": wall_ms,
-        "results": rows,
-    })
-}
-
 /// Every start as a CSV row: the state components of x0, then satisfied, t_star
-/// (empty when never accepted), robustness (empty when infinite) and the winning start.
-fn results_csv(setup: &Setup, results: &[Point]) -> String {
-    let mut out = setup.spec.state.join(",") + ",satisfied,t_star,robustness,start\n";
+/// (empty when never accepted), robustness (empty when infinite), the winning start,
+/// the start's wall time and why it could not be planned (empty when it was).
+fn results_csv(setup: &Setup, results: &[SweepPoint]) -> Result<Vec<u8>, csv::Error> {
+    let mut out = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<&str> = setup.spec.state.iter().map(String::as_str).collect();
+    header.extend(["satisfied", "t_star", "robustness", "start", "wall_ms", "error"]);
+    out.write_record(&header)?;
     for p in results {
-        let cells: Vec<String> = p.x0.iter().map(|v| v.to_string()).collect();
-        let t = p.t_star.map(|t| t.to_string()).unwrap_or_default();
-        let r = if p.robustness.is_finite() { p.robustness.to_string() } else { String::new() };
-        out += &format!("{},{},{t},{r},{}\n", cells.join(","), p.satisfied, p.start);
+        let mut row: Vec<String> = p.x0.iter().map(|v| v.to_string()).collect();
+        let wall = format!("{:.3}", p.wall_ms);
+        match &p.outcome {
+            Ok(o) => {
+                let t = o.t_star.map(|t| t.to_string()).unwrap_or_default();
+                let r = if o.robustness.is_finite() { o.robustness.to_string() } else { String::new() };
+                row.extend([o.satisfied.to_string(), t, r, o.start.clone(), wall, String::new()]);
+            }
+            Err(e) => row.extend(["false".into(), String::new(), String::new(), String::new(), wall, e.clone()]),
+        }
+        out.write_record(&row)?;
     }
-    out
+    out.into_inner().map_err(|e| e.into_error().into())
 }
 
 /// Progress on stderr: a bar on a terminal; elsewhere (a log, CI) a line at each tenth
@@ -221,37 +171,23 @@ pub(crate) fn run(
     let points = grid(&setup, &resolved);
     let threads = setup.scenario.optimizer.threads;
     let started = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| {
-        eprintln!("error: cannot start {threads} threads: {e}");
-        Reported
-    })?;
     let progress = Progress::new(points.len());
-    let results: Result<Vec<Point>, String> = pool.install(|| {
-        points
-            .par_iter()
-            .map(|x0| {
-                let point = plan_one(&setup, x0);
-                progress.one_done(started);
-                point
-            })
-            .collect()
-    });
+    let results = sweep::plan_points(&setup, &points, threads, &|| progress.one_done(started));
     progress.finish();
     let results = results.map_err(|e| {
         eprintln!("error: {}: {e}", path.display());
         Reported
     })?;
     let wall_ms = started.elapsed().as_secs_f64() * 1e3;
-    let satisfied = results.iter().filter(|p| p.satisfied).count();
-    let t_stars = quantiles(results.iter().filter_map(|p| p.t_star.map(|t| t as f64)).collect());
-    let rhos = quantiles(results.iter().map(|p| p.robustness).collect());
+    let summary = sweep::summary(&setup.spec.name, &results, wall_ms);
+    let satisfied = results.iter().filter(|p| p.satisfied()).count();
     if let Some(dir) = out {
         let marks: Vec<Mark<'_>> = results
             .iter()
             .map(|p| Mark {
                 x: p.x0[0],
                 y: p.x0.get(1).copied().unwrap_or(0.0),
-                colour: if p.satisfied { "#1a9850" } else { "#d73027" },
+                colour: if p.satisfied() { "#1a9850" } else { "#d73027" },
             })
             .collect();
         let title = format!(
@@ -261,21 +197,25 @@ pub(crate) fn run(
             results.len() - satisfied
         );
         let svg = planar_marked(&setup.program, &[], setup.dynamics.state_dim(), &title, &marks, (0, 1));
+        let csv = results_csv(&setup, &results).map_err(|e| {
+            eprintln!("error: sweep.csv: {e}");
+            Reported
+        })?;
         let files = [
             (dir.join("sweep.svg"), svg.into_bytes()),
-            (dir.join("sweep.csv"), results_csv(&setup, &results).into_bytes()),
-            (dir.join("sweep.json"), format!("{}\n", summary(&setup, &results, wall_ms)).into_bytes()),
+            (dir.join("sweep.csv"), csv),
+            (dir.join("sweep.json"), format!("{summary}\n").into_bytes()),
         ];
         super::output::write_all(&files, &[path]).map_err(|e| {
             eprintln!("error: {e}");
             Reported
         })?;
     }
-    if json_out {
-        let j = summary(&setup, &results, wall_ms);
-        print_stdout(&format!("{j}\n"))
+    let printed = if json_out {
+        print_stdout(&format!("{summary}\n"))
     } else {
         let show = |v: &serde_json::Value, key: &str| v[key].as_f64().map_or("-".to_string(), |x| format!("{x:.3}"));
+        let (t_stars, rhos) = (&summary["t_star"], &summary["robustness"]);
         print_stdout(&format!(
             "{} sweep: {} of {} starts satisfied ({:.1}%), {:.1} s\n  t*: min {}, median {}, p90 {}, max {}\n  robustness: min {}, p10 {}, median {}, max {}\n",
             setup.spec.name,
@@ -283,16 +223,31 @@ pub(crate) fn run(
             results.len(),
             100.0 * satisfied as f64 / results.len().max(1) as f64,
             wall_ms / 1e3,
-            show(&t_stars, "min"),
-            show(&t_stars, "median"),
-            show(&t_stars, "p90"),
-            show(&t_stars, "max"),
-            show(&rhos, "min"),
-            show(&rhos, "p10"),
-            show(&rhos, "median"),
-            show(&rhos, "max"),
+            show(t_stars, "min"),
+            show(t_stars, "median"),
+            show(t_stars, "p90"),
+            show(t_stars, "max"),
+            show(rhos, "min"),
+            show(rhos, "p10"),
+            show(rhos, "median"),
+            show(rhos, "max"),
         ))
+    };
+    // Every start that could be planned is reported above; one that could not is an
+    // error, said after them so that a long sweep loses nothing to it.
+    let failed: Vec<(usize, &String)> =
+        results.iter().enumerate().filter_map(|(i, p)| p.outcome.as_ref().err().map(|e| (i, e))).collect();
+    if let Some((first, why)) = failed.first() {
+        eprintln!(
+            "error: {}: {} of {} starts could not be planned; start {first} ({:?}): {why}",
+            path.display(),
+            failed.len(),
+            results.len(),
+            results[*first].x0
+        );
+        return Err(Reported);
     }
+    printed
 }
 
 #[cfg(test)]
@@ -305,12 +260,5 @@ mod tests {
         for bad in ["x", "x=1:2", "x=a:2:3", "x=2:1:3", "x=0:1:0", "x=nan:1:3", "x=0:1:1000000"] {
             assert!(parse_axis(bad).is_err(), "{bad}");
         }
-    }
-
-    #[test]
-    fn quantiles_by_nearest_rank() {
-        let v: Vec<f64> = (0..=10).map(f64::from).collect();
-        assert_eq!((quantile(&v, 0.0), quantile(&v, 0.5), quantile(&v, 0.9)), (Some(0.0), Some(5.0), Some(9.0)));
-        assert_eq!(quantile(&[], 0.5), None);
     }
 }

@@ -322,13 +322,15 @@ pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
 /// Reads and parses a scenario; `Ok((scenario, text))`.
 pub fn load(path: &Path) -> Result<(Scenario, String), ScenarioError> {
     let text = read_text(path)?;
-    match toml::from_str::<Scenario>(&text) {
-        Ok(s) => Ok((s, text)),
-        Err(e) => {
-            let (line, column) = e.span().map(|s| line_column(&text, s.start)).unwrap_or((1, 1));
-            Err(ScenarioError::message(format!("error[E0601]: {}:{line}:{column}: {}", path.display(), e.message())))
-        }
-    }
+    Ok((parse(path, &text)?, text))
+}
+
+/// Reads the TOML `text` of the scenario file `path` (named in its errors).
+pub fn parse(path: &Path, text: &str) -> Result<Scenario, ScenarioError> {
+    toml::from_str::<Scenario>(text).map_err(|e| {
+        let (line, column) = e.span().map(|s| line_column(text, s.start)).unwrap_or((1, 1));
+        ScenarioError::message(format!("error[E0601]: {}:{line}:{column}: {}", path.display(), e.message()))
+    })
 }
 
 /// Reports a bad value at the line of `key` (the first line that starts with it).

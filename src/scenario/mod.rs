@@ -6,19 +6,20 @@
 mod file;
 mod run;
 mod setup;
+pub mod sweep;
 
 use std::fmt;
 use std::path::Path;
 
 pub use file::{
-    bad_value, line_column, load, EnvironmentSection, ModelSection, MpcSection, ObjectiveSection, OptimizerSection,
-    PlanSection, Scenario, SpecSection,
+    bad_value, line_column, load, parse, EnvironmentSection, ModelSection, MpcSection, ObjectiveSection,
+    OptimizerSection, PlanSection, Scenario, SpecSection,
 };
 pub use run::{
     closed, closed_summary, environment, mpc_config, open, open_config, open_from, open_summary, portfolio_from, rho,
     run_closed, run_open, run_portfolio, trajectory, OpenOutcome,
 };
-pub use setup::{check_source, compile_checked, select, setup, setup_from, Setup};
+pub use setup::{check_source, compile_checked, select, setup, setup_from, setup_precompiled, Setup};
 
 use crate::automaton::UndefinedValue;
 use crate::dynamics::ModelError;

@@ -160,6 +160,20 @@ pub fn setup_from(
     text: &str,
     read_spec: &dyn Fn(&Path) -> Result<String, ScenarioError>,
 ) -> Result<Setup, ScenarioError> {
+    setup_precompiled(path, scenario, text, read_spec, None)
+}
+
+/// `setup_from` with the spec's automaton already compiled (by a `Setup` of the same
+/// scenario elsewhere: `Setup::spec`, sent as compiled JSON to the processes of a
+/// sweep), so that only the cheap checks run again. The compiled spec must be the one
+/// this scenario compiles to: same name, state and predicates, or it is refused.
+pub fn setup_precompiled(
+    path: &Path,
+    scenario: Scenario,
+    text: &str,
+    read_spec: &dyn Fn(&Path) -> Result<String, ScenarioError>,
+    compiled: Option<CompiledSpec>,
+) -> Result<Setup, ScenarioError> {
     let text = text.to_string();
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
     let spec_path = dir.join(&scenario.spec.file);
@@ -400,7 +414,23 @@ pub fn setup_from(
     let cdim = dynamics.control_dim();
     keep_in_workspace(&mut checked, &program.state, m.x_min.as_deref(), m.x_max.as_deref());
     let options = CompileOptions { alphabet, ..CompileOptions::default() };
-    let spec = compile_checked(&spec_name, &source, &program, &checked, &options)?;
+    let spec = match compiled {
+        None => compile_checked(&spec_name, &source, &program, &checked, &options)?,
+        Some(given) => {
+            let same = given.name == checked.name
+                && given.state == program.state
+                && given.predicates.len() == checked.predicates.len()
+                && given.predicates.iter().zip(&checked.predicates).all(|(a, b)| a.mu == b.mu)
+                && given.automaton.alphabet() == alphabet;
+            if !same {
+                return Err(ScenarioError::message(format!(
+                    "error: the compiled spec `{}` given with the scenario is not what {} compiles to",
+                    given.name, spec_name
+                )));
+            }
+            given
+        }
+    };
     // What the solves will hold, estimated before anything is allocated: per sample,
     // the operator's workspace rows and, for states and controls, the rollout, its
     // adjoint, Adam's two moments and the best plan so far; each portfolio worker
