@@ -157,6 +157,29 @@ impl Automaton {
         self.graph.node_indices().filter(|&n| self.graph[n]).map(|n| StateId::from_index(n.index()))
     }
 
+    /// The fewest transitions from each state to an accepting one (0 at an accepting
+    /// state), `None` where none is reachable: breadth first over the edges reversed,
+    /// from every accepting state at once. Guards are not read: a transition counts
+    /// whatever letter it needs.
+    pub fn steps_to_accepting(&self) -> Vec<Option<usize>> {
+        let mut steps = vec![None; self.num_states()];
+        let mut queue: std::collections::VecDeque<NodeIndex<u32>> =
+            self.graph.node_indices().filter(|&n| self.graph[n]).collect();
+        for n in &queue {
+            steps[n.index()] = Some(0);
+        }
+        while let Some(n) = queue.pop_front() {
+            let next = steps[n.index()].map(|d| d + 1);
+            for before in self.graph.neighbors_directed(n, petgraph::Direction::Incoming) {
+                if steps[before.index()].is_none() {
+                    steps[before.index()] = next;
+                    queue.push_back(before);
+                }
+            }
+        }
+        steps
+    }
+
     /// Every transition as (from, to, guard), ordered by source then target.
     pub fn transitions(&self) -> Vec<(StateId, StateId, &Guard)> {
         let mut v: Vec<_> = self
@@ -347,6 +370,19 @@ impl CompiledSpec {
     pub fn tape_over(&self, width: usize) -> Tape {
         let mus: Vec<_> = self.predicates.iter().map(|p| p.mu.clone()).collect();
         Tape::new(&mus, width)
+    }
+
+    /// The regions its named preds describe (boxes and balls), with their names, in
+    /// the order of `names`: what a picture of a plan draws.
+    pub fn regions(&self) -> Vec<(String, crate::logic::region::Region)> {
+        self.names
+            .iter()
+            .filter_map(|named| {
+                let atoms: Option<Vec<_>> =
+                    named.literals.iter().map(|&(i, holds)| Some((&self.predicates.get(i)?.mu, holds))).collect();
+                Some((named.name.clone(), crate::logic::region::recognise(&atoms?)?))
+            })
+            .collect()
     }
 }
 
@@ -581,4 +617,31 @@ fn build(
         letters.alphabet,
         letters.exclusions.clone(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::automaton::CompileOptions;
+    use crate::logic::CheckOptions;
+
+    #[test]
+    fn steps_to_accepting_count_the_transitions_still_missing() {
+        let source = "state x\npred a = x >= 1\npred b = x <= -1\nspec s = F (a & F b) & G x < 5\n";
+        let spec = crate::compile_str(source, &CheckOptions::default(), &CompileOptions::default()).unwrap().remove(0);
+        let automaton = &spec.automaton;
+        let steps = automaton.steps_to_accepting();
+        assert_eq!(steps[automaton.initial().index()], Some(2), "{}", super::export::to_text(&spec));
+        for s in automaton.states() {
+            let d = steps[s.index()];
+            assert_eq!(d == Some(0), automaton.is_accepting(s));
+            // One fewer than the best successor, or none at all.
+            let best = automaton
+                .transitions()
+                .iter()
+                .filter(|(f, _, _)| *f == s)
+                .filter_map(|(_, t, _)| steps[t.index()])
+                .min();
+            assert_eq!(d, if automaton.is_accepting(s) { Some(0) } else { best.map(|b| b + 1) });
+        }
+    }
 }

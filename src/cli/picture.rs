@@ -7,84 +7,18 @@
 
 use std::fmt::Write as _;
 
+use crate::logic::region::{self, Region};
 use crate::logic::{Expr, NamedPred, Program};
 
-/// A region recognised from a pred.
-enum Shape {
-    /// x_i in [lo, hi] for each (i, lo, hi): a box of the components it bounds.
-    Box {
-        name: String,
-        bounds: Vec<(usize, f64, f64)>,
-    },
-    Disk {
-        name: String,
-        cx: f64,
-        cy: f64,
-        r: f64,
-    },
-}
-
-/// `x_i >= c` (true) or `x_i <= c` (false) from `x_i - c` / `c - x_i`.
-fn half_plane(e: &Expr) -> Option<(usize, bool, f64)> {
-    match e {
-        Expr::Sub(a, b) => match (&**a, &**b) {
-            (Expr::Var(i), Expr::Const(c)) => Some((*i, true, c.get())),
-            (Expr::Const(c), Expr::Var(i)) => Some((*i, false, c.get())),
-            _ => None,
-        },
-        _ => None,
-    }
-}
-
-fn disk(e: &Expr) -> Option<(f64, f64, f64)> {
-    let Expr::Sub(r, n) = e else { return None };
-    let (Expr::Const(r), Expr::Norm(parts)) = (&**r, &**n) else { return None };
-    if parts.len() != 2 {
-        return None;
-    }
-    let mut centre = [0.0; 2];
-    for (k, p) in parts.iter().enumerate() {
-        match half_plane(p) {
-            Some((i, true, c)) if i == k => centre[k] = c,
-            _ => return None,
-        }
-    }
-    Some((centre[0], centre[1], r.get()))
+/// A pred's region, with its name.
+struct Shape {
+    name: String,
+    region: Region,
 }
 
 fn shape(p: &NamedPred) -> Option<Shape> {
-    if p.atoms.len() == 1 {
-        let (cx, cy, r) = disk(&p.atoms[0])?;
-        return Some(Shape::Disk { name: p.name.clone(), cx, cy, r });
-    }
-    if p.atoms.len() % 2 != 0 {
-        return None;
-    }
-    // Per component: (lower, upper), each from exactly one atom.
-    let mut sides: std::collections::BTreeMap<usize, (f64, f64)> = std::collections::BTreeMap::new();
-    for a in &p.atoms {
-        let (i, lower, c) = half_plane(a)?;
-        let side = sides.entry(i).or_insert((f64::NAN, f64::NAN));
-        let slot = if lower { &mut side.0 } else { &mut side.1 };
-        if !slot.is_nan() {
-            return None;
-        }
-        *slot = c;
-    }
-    if sides.len() * 2 != p.atoms.len() || sides.values().any(|(lo, hi)| lo.is_nan() || hi.is_nan()) {
-        return None;
-    }
-    Some(Shape::Box { name: p.name.clone(), bounds: sides.into_iter().map(|(i, (lo, hi))| (i, lo, hi)).collect() })
-}
-
-impl Shape {
-    /// The shape's rectangle in the plane of components (i, j), when it bounds both.
-    fn rectangle(&self, (i, j): (usize, usize)) -> Option<(f64, f64, f64, f64)> {
-        let Shape::Box { bounds, .. } = self else { return None };
-        let side = |k: usize| bounds.iter().find(|b| b.0 == k).map(|b| (b.1, b.2));
-        let ((x0, x1), (y0, y1)) = (side(i)?, side(j)?);
-        Some((x0, x1, y0, y1))
-    }
+    let atoms: Vec<(&Expr, bool)> = p.atoms.iter().map(|e| (e, true)).collect();
+    Some(Shape { name: p.name.clone(), region: region::recognise(&atoms)? })
 }
 
 fn colour(name: &str, k: usize) -> &'static str {
@@ -223,7 +157,7 @@ pub(crate) fn planar_marked(
         .preds
         .iter()
         .filter_map(shape)
-        .filter(|s| s.rectangle((i, j)).is_some() || matches!(s, Shape::Disk { .. }) && (i, j) == (0, 1))
+        .filter(|s| s.region.rectangle((i, j)).is_some() || s.region.circle((i, j)).is_some())
         .collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let mut extend = |x: f64, y: f64| {
@@ -231,17 +165,13 @@ pub(crate) fn planar_marked(
         hi = [hi[0].max(x), hi[1].max(y)];
     };
     for s in &shapes {
-        match s {
-            Shape::Box { .. } => {
-                if let Some((x0, x1, y0, y1)) = s.rectangle((i, j)) {
-                    extend(x0, y0);
-                    extend(x1, y1);
-                }
-            }
-            Shape::Disk { cx, cy, r, .. } => {
-                extend(cx - r, cy - r);
-                extend(cx + r, cy + r);
-            }
+        if let Some((x0, x1, y0, y1)) = s.region.rectangle((i, j)) {
+            extend(x0, y0);
+            extend(x1, y1);
+        }
+        if let Some((cx, cy, r)) = s.region.circle((i, j)) {
+            extend(cx - r, cy - r);
+            extend(cx + r, cy + r);
         }
     }
     for p in states.chunks(n) {
@@ -270,35 +200,30 @@ pub(crate) fn planar_marked(
         &sy,
         (name(i), name(j)),
     );
-    for (k, s) in shapes.iter().enumerate() {
-        match s {
-            Shape::Box { name, .. } => {
-                let Some((x0, x1, y0, y1)) = s.rectangle((i, j)) else { continue };
-                let (x0, x1, y0, y1) = (&x0, &x1, &y0, &y1);
-                let c = colour(name, k);
-                let _ = writeln!(
-                    out,
-                    "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.35\" stroke=\"{c}\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">{name}</text>",
-                    sx(*x0),
-                    sy(*y1),
-                    sx(*x1) - sx(*x0),
-                    sy(*y0) - sy(*y1),
-                    sx(*x0) + 3.0,
-                    sy(*y1) + 14.0
-                );
-            }
-            Shape::Disk { name, cx, cy, r } => {
-                let c = colour(name, k);
-                let _ = writeln!(
-                    out,
-                    "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.35\" stroke=\"{c}\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">{name}</text>",
-                    sx(*cx),
-                    sy(*cy),
-                    r / span * size,
-                    sx(*cx) - 12.0,
-                    sy(*cy) + 4.0
-                );
-            }
+    for (k, Shape { name, region }) in shapes.iter().enumerate() {
+        let c = colour(name, k);
+        if let Some((x0, x1, y0, y1)) = region.rectangle((i, j)) {
+            let _ = writeln!(
+                out,
+                "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.35\" stroke=\"{c}\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">{name}</text>",
+                sx(x0),
+                sy(y1),
+                sx(x1) - sx(x0),
+                sy(y0) - sy(y1),
+                sx(x0) + 3.0,
+                sy(y1) + 14.0
+            );
+        }
+        if let Some((cx, cy, r)) = region.circle((i, j)) {
+            let _ = writeln!(
+                out,
+                "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.35\" stroke=\"{c}\"/><text x=\"{:.2}\" y=\"{:.2}\" font-size=\"13\">{name}</text>",
+                sx(cx),
+                sy(cy),
+                r / span * size,
+                sx(cx) - 12.0,
+                sy(cy) + 4.0
+            );
         }
     }
     for m in marks {

@@ -8,6 +8,7 @@
 mod check;
 mod expr;
 mod formula;
+pub mod region;
 mod tape;
 
 pub use check::{check, CheckError, CheckOptions, FileChecker, DEFAULT_MAX_DEPTH, DEFAULT_MAX_EXPANDED};
