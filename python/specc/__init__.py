@@ -42,7 +42,21 @@ from specc._specc import compile_source as _compile_source
 from specc._specc import load_json as _load_json
 from specc._specc import run_scenario as _run_scenario
 
-__all__ = ["Spec", "SpecError", "SpecWarning", "compile", "from_json", "plan", "mpc", "default_threads", "__version__"]
+__all__ = [
+    "Spec",
+    "SpecError",
+    "SpecWarning",
+    "SweepError",
+    "SweepResult",
+    "compile",
+    "from_json",
+    "plan",
+    "mpc",
+    "sweep",
+    "plot",
+    "default_threads",
+    "__version__",
+]
 
 PathOrSource = Union[str, "os.PathLike[str]"]
 
@@ -125,16 +139,20 @@ def _json_safe(value: Any) -> Any:
 def _run(scenario: Scenario, alphabet: Optional[str], closed_loop: bool) -> Dict[str, Any]:
     if isinstance(scenario, Mapping):
         document = json.dumps(_json_safe(scenario), allow_nan=True)
-        summary, states, n, controls, m = _run_scenario(
+        summary, states, n, controls, m, names, regions = _run_scenario(
             document=document, base=os.getcwd(), alphabet=alphabet, closed_loop=closed_loop
         )
     elif isinstance(scenario, (str, os.PathLike)):
-        summary, states, n, controls, m = _run_scenario(path=os.fspath(scenario), alphabet=alphabet, closed_loop=closed_loop)
+        summary, states, n, controls, m, names, regions = _run_scenario(
+            path=os.fspath(scenario), alphabet=alphabet, closed_loop=closed_loop
+        )
     else:
         raise TypeError(f"a scenario is a path to a TOML file or a dict, not {type(scenario).__name__}")
     result = json.loads(summary)
     result["states"] = np.asarray(states, dtype=np.float64).reshape(-1, n)
     result["controls"] = np.asarray(controls, dtype=np.float64).reshape(-1, m)
+    result["state"] = names
+    result["regions"] = regions
     return result
 
 
@@ -158,3 +176,8 @@ def mpc(scenario: Scenario, alphabet: Optional[str] = None) -> Dict[str, Any]:
     ``states`` ``(steps + 1, n)`` and ``controls`` ``(steps, m)``.
     """
     return _run(scenario, alphabet, closed_loop=True)
+
+
+# After the helpers above, which the sweep's module uses.
+from specc._plot import plot  # noqa: E402
+from specc._sweep import SweepError, SweepResult, sweep  # noqa: E402

@@ -4,8 +4,11 @@
 //! the documented API.
 
 mod arrays;
+mod regions;
 mod scenario;
 mod spec;
+mod sweep;
+mod track;
 
 use pyo3::prelude::*;
 
@@ -44,6 +47,9 @@ fn _specc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(spec::restore, m)?)?;
     m.add_function(wrap_pyfunction!(arrays::default_threads, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_task, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_summary, m)?)?;
     m.add("SpecError", m.py().get_type::<SpecError>())?;
     m.add("SpecWarning", m.py().get_type::<SpecWarning>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

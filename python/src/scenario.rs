@@ -5,62 +5,86 @@ use std::path::{Path, PathBuf};
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyList;
 
 use specc::automaton::Alphabet;
 use specc::scenario::{self, Scenario, ScenarioError, Setup};
 
 use crate::SpecError;
 
-fn raise(e: ScenarioError) -> PyErr {
+pub(crate) fn raise(e: ScenarioError) -> PyErr {
     match e.diagnostics() {
         Some(_) => SpecError::new_err(e.to_string()),
         None => PyValueError::new_err(e.to_string()),
     }
 }
 
-fn resolve(
+/// Reads a spec file a scenario names.
+pub(crate) type ReadSpec<'a> = dyn Fn(&Path) -> Result<String, ScenarioError> + 'a;
+
+/// The scenario a path (TOML) or a document (JSON of the same tables) gives, its text,
+/// and the place its relative file names start from.
+pub(crate) fn parse(
     path: Option<&str>,
     document: Option<&str>,
     base: &str,
     alphabet: Option<Alphabet>,
-) -> Result<Setup, ScenarioError> {
-    match (path, document) {
-        (Some(path), _) => scenario::setup(Path::new(path), alphabet),
-        (None, Some(text)) => {
-            let mut parsed: Scenario = serde_json::from_str(text)
-                .map_err(|e| ScenarioError::message(format!("error[E0601]: scenario dict: {e}")))?;
-            if let Some(a) = alphabet {
-                parsed.objective.alphabet = Some(a.name().to_string());
-            }
-            // Files the dict names are found from `base`, as a file's are from its folder.
-            let place = PathBuf::from(base).join("<dict>");
-            scenario::setup_from(&place, parsed, text, &|p| scenario::read_text(p))
+) -> Result<(Scenario, String, PathBuf), ScenarioError> {
+    let (mut parsed, text, place) = match (path, document) {
+        (Some(path), _) => {
+            let (parsed, text) = scenario::load(Path::new(path))?;
+            (parsed, text, PathBuf::from(path))
         }
-        (None, None) => Err(ScenarioError::message("error: a scenario needs a path or a dict".into())),
+        (None, Some(text)) => {
+            let parsed: Scenario = serde_json::from_str(text)
+                .map_err(|e| ScenarioError::message(format!("error[E0601]: scenario dict: {e}")))?;
+            // Files the dict names are found from `base`, as a file's are from its folder.
+            (parsed, text.to_string(), PathBuf::from(base).join("<dict>"))
+        }
+        (None, None) => return Err(ScenarioError::message("error: a scenario needs a path or a dict".into())),
+    };
+    if let Some(a) = alphabet {
+        parsed.objective.alphabet = Some(a.name().to_string());
     }
+    Ok((parsed, text, place))
+}
+
+pub(crate) fn resolve(
+    path: Option<&str>,
+    document: Option<&str>,
+    base: &str,
+    alphabet: Option<Alphabet>,
+    read_spec: &ReadSpec<'_>,
+) -> Result<Setup, ScenarioError> {
+    let (parsed, text, place) = parse(path, document, base, alphabet)?;
+    scenario::setup_from(&place, parsed, &text, read_spec)
+}
+
+pub(crate) fn alphabet(name: Option<&str>) -> PyResult<Option<Alphabet>> {
+    name.map(str::parse::<Alphabet>).transpose().map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
 /// Runs a scenario: `(summary JSON, states, n, controls, m)`, the summary being what
 /// `specc plan --json` (or `specc mpc --json` with `closed_loop`) prints.
 /// What a scenario run hands Python: the summary JSON, the states (rows of n) and the
 /// controls (rows of m).
-type RunOutcome = (String, Vec<f64>, usize, Vec<f64>, usize);
+/// What a scenario run hands Python besides: the spec's state names and its regions.
+type RunOutcome<'py> = (String, Vec<f64>, usize, Vec<f64>, usize, Vec<String>, Bound<'py, PyList>);
 
 #[pyfunction]
 #[pyo3(signature = (path = None, document = None, base = ".", alphabet = None, closed_loop = false))]
-pub(crate) fn run_scenario(
-    py: Python<'_>,
+pub(crate) fn run_scenario<'py>(
+    py: Python<'py>,
     path: Option<&str>,
     document: Option<&str>,
     base: &str,
     alphabet: Option<&str>,
     closed_loop: bool,
-) -> PyResult<RunOutcome> {
-    let alphabet =
-        alphabet.map(str::parse::<Alphabet>).transpose().map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let setup = py.detach(|| resolve(path, document, base, alphabet)).map_err(raise)?;
+) -> PyResult<RunOutcome<'py>> {
+    let alphabet = self::alphabet(alphabet)?;
+    let setup = py.detach(|| resolve(path, document, base, alphabet, &|p| scenario::read_text(p))).map_err(raise)?;
     crate::warn_all(py, &setup.warnings)?;
-    py.detach(|| {
+    let (summary, states, n, controls, m) = py.detach(|| {
         let (n, m) = (setup.dynamics.state_dim(), setup.dynamics.control_dim());
         let failed = |e: scenario::ScenarioError| PyValueError::new_err(format!("error: {e}"));
         if closed_loop {
@@ -73,7 +97,9 @@ pub(crate) fn run_scenario(
             let rho = scenario::rho(&setup.checked, &setup.spec, &outcome.plan.states, n);
             let summary = scenario::open_summary(&setup, &outcome, &starts, rho).to_string();
             let plan = outcome.plan;
-            Ok((summary, plan.states, n, plan.controls, m))
+            Ok::<_, PyErr>((summary, plan.states, n, plan.controls, m))
         }
-    })
+    })?;
+    let regions = crate::regions::regions(py, &setup.spec)?;
+    Ok((summary, states, n, controls, m, setup.spec.state.clone(), regions))
 }

@@ -4,7 +4,7 @@
 use std::sync::{Arc, Mutex};
 
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArrayDyn};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -326,6 +326,12 @@ impl Spec {
         export::to_json_text(std::slice::from_ref(&self.inner.compiled))
     }
 
+    /// The regions its preds describe, to draw the scene: a dict per box
+    /// (`bounds`: component -> (lo, hi)) or ball (`centre`: component -> c, `radius`).
+    fn regions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyList>> {
+        crate::regions::regions(py, &self.inner.compiled)
+    }
+
     /// Graphviz DOT of the automaton.
     fn to_dot(&self) -> String {
         export::to_dot(&self.inner.compiled)
@@ -514,6 +520,69 @@ impl Spec {
         Ok(PyArray1::from_vec(py, out))
     }
 
+    /// The weight vector and the automaton's run stepped together on x: q' = q^T A(x)
+    /// and the run's next state (-1 once it has left the automaton: no accepting path
+    /// is left). One robot (`q` (S,), `run` an int, `x` (n,)) or a batch (`q` (B, S),
+    /// `run` (B,), `x` (B, n)) in one call.
+    #[pyo3(signature = (q, run, x, semiring = "max-plus", tau = 0.05, margin = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn track<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        run: &Bound<'py, PyAny>,
+        x: &Bound<'py, PyAny>,
+        semiring: &str,
+        tau: f64,
+        margin: f64,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let op = self.inner.operator(self::semiring(semiring, tau, margin)?, tau, margin);
+        let (q, x) = (float_array(q, "q")?, float_array(x, "x")?);
+        let (states, n) = (op.num_states(), op.dim());
+        let single = q.shape().len() == 1;
+        let batch = if single { 1 } else { q.shape().first().copied().unwrap_or(0) };
+        let (q_shape, x_shape) = if single { (vec![states], vec![n]) } else { (vec![batch, states], vec![batch, n]) };
+        if q.shape() != q_shape.as_slice() || x.shape() != x_shape.as_slice() {
+            return Err(PyValueError::new_err(format!(
+                "q and x must have shapes ({states},) and ({n},), or (B, {states}) and (B, {n}); got {:?} and {:?}",
+                q.shape(),
+                x.shape()
+            )));
+        }
+        let runs: Vec<i64> = if single {
+            vec![run.extract::<i64>().map_err(|_| PyValueError::new_err("run must be an int for one robot"))?]
+        } else {
+            run.extract::<Vec<i64>>().map_err(|_| PyValueError::new_err(format!("run must be {batch} ints")))?
+        };
+        if runs.len() != batch {
+            return Err(PyValueError::new_err(format!("run has {} entries for a batch of {batch}", runs.len())));
+        }
+        let (q, x) = (q.as_slice()?, x.as_slice()?);
+        if let Some(at) = x.iter().position(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "x holds {} at flat index {at}: every value must be finite",
+                x[at]
+            )));
+        }
+        let mut q_out = vec![0.0; batch * states];
+        let mut runs_out = vec![0i64; batch];
+        let compiled = &self.inner.compiled;
+        py.detach(|| crate::track::track(compiled, &op, q, &runs, x, &mut q_out, &mut runs_out))
+            .map_err(PyValueError::new_err)?;
+        let q_out = ArrayD::from_shape_vec(IxDyn(&q_shape), q_out).expect("the shape holds batch * states values");
+        if single {
+            (q_out.into_pyarray(py), runs_out[0]).into_pyobject(py)
+        } else {
+            (q_out.into_pyarray(py), PyArray1::from_vec(py, runs_out)).into_pyobject(py)
+        }
+    }
+
+    /// The fewest transitions from each automaton state to an accepting one (0 at an
+    /// accepting state; None where none is reachable).
+    fn steps_to_accept(&self) -> Vec<Option<usize>> {
+        self.inner.compiled.automaton.steps_to_accepting()
+    }
+
     /// q^T beta: the weight of stopping with weight vector q.
     #[pyo3(signature = (q, semiring = "max-plus", tau = 0.05, margin = 0.0))]
     fn final_weight(&self, q: &Bound<'_, PyAny>, semiring: &str, tau: f64, margin: f64) -> PyResult<f64> {
@@ -545,6 +614,24 @@ impl Spec {
         let origin = self.inner.origin.as_ref().map(|o| (o.file_name.clone(), o.source.clone(), o.params.clone()));
         let args = (self.to_json(), origin).into_pyobject(py)?;
         PyTuple::new(py, [restore, args.into_any()])
+    }
+
+    /// The automaton as SVG for notebooks, drawn by Graphviz when `dot` is installed;
+    /// None otherwise, so that the next display (`_repr_html_`'s text) is used.
+    fn _repr_svg_(&self, py: Python<'_>) -> Option<String> {
+        let drawn =
+            py.import("specc._display").and_then(|m| m.call_method1("svg", (self.to_dot(), self.num_transitions())));
+        drawn.and_then(|v| v.extract::<Option<String>>()).ok().flatten()
+    }
+
+    /// The automaton for notebooks: the picture inline, or its text form when it cannot
+    /// be drawn (no `dot`, too many transitions); never an error.
+    fn _repr_html_(slf: &Bound<'_, Self>) -> String {
+        let shown = slf.py().import("specc._display").and_then(|m| m.call_method1("show_html", (slf,)));
+        shown.and_then(|v| v.extract::<String>()).unwrap_or_else(|e| {
+            let text = e.to_string().replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+            format!("<pre>{text}</pre>")
+        })
     }
 
     fn __repr__(&self) -> String {
