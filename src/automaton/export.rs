@@ -22,6 +22,7 @@ pub const FORMAT_SHARED: &str = "specc-compiled/2";
 /// other than these three.
 pub const FORMAT_FACTORED: &str = "specc-compiled/3";
 
+mod guards;
 mod layout;
 mod read;
 mod record;

@@ -73,6 +73,28 @@ fn damage_is_a_typed_error_with_its_place() {
         ),
         (damaged(r#"["var",0]"#, r#"["add",["var",0]]"#), "specs[0].predicates[0].expr", "`add` needs 2 operand(s)"),
         (damaged(r#""from":0,"#, ""), "specs[0].automaton.transitions[0]", "missing field `from`"),
+        // Issue 36: what the file says must be what it is read as.
+        (
+            damaged(r#"["var",0]"#, r#"["sub",["var",0],["const",1],["const",2]]"#),
+            "specs[0].predicates[0].expr",
+            "`sub` takes 2 operand(s); the expression has more",
+        ),
+        (damaged(r#"["var",0]"#, r#"["var",0,1]"#), "specs[0].predicates[0].expr", "`var` takes 1 operand(s)"),
+        (
+            damaged(r#""transitions":["#, r#""transitions":[{"from":0,"guard":[[]],"to":1},"#),
+            "specs[0].automaton.transitions[1]",
+            "state 0 has two transitions some letter satisfies",
+        ),
+        (
+            damaged(r#""primes":[[-2,6,7,9],[1,6,7,8],[6,7,8,9]]"#, r#""primes":[[-2,6,7,9],[6,7,8]]"#),
+            "specs[0].automaton.transitions[1]",
+            "primes[1] holds on a letter of the alphabet the guard does not",
+        ),
+        (
+            damaged(r#""primes":[[-2,6,7,9],[1,6,7,8],[6,7,8,9]]"#, r#""primes":[[-2,6,7,9]]"#),
+            "specs[0].automaton.transitions[1]",
+            "the primes do not cover the guard",
+        ),
     ];
     for (text, path, says) in cases {
         let e = from_json(&text).unwrap_err();

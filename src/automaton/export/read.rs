@@ -284,6 +284,7 @@ fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, Load
         }
     };
     let exclusions = cubes(&exclusions, &join(path, "exclusions"), k)?;
+    super::guards::check(&edges, &exclusions).map_err(|f| err(&format!("{tpath}[{}]", f.transition), f.message))?;
     let automaton = Automaton::from_parts(accepting, edges, k, alphabet, exclusions);
     Ok(CompiledSpec { name, state, predicates, names, automaton })
 }

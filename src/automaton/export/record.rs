@@ -456,13 +456,21 @@ impl<'de> Visitor<'de> for TreeVisitor {
                     }
                 }
                 if operands.len() < op.arity().unwrap_or(1) {
-                    return Err(de::Error::custom(format!("`{tag}` needs {} operand(s)", operands.len() + 1)));
+                    let needs = op.arity().map_or("at least 1".to_string(), |a| a.to_string());
+                    return Err(de::Error::custom(format!("`{tag}` needs {needs} operand(s), not {}", operands.len())));
                 }
                 ExprTree::Op(op, operands)
             }
         };
-        // Extra items after the operands are ignored, as before the records existed.
-        while seq.next_element::<IgnoredAny>()?.is_some() {}
+        // An item past the operands would be dropped unread: what the file says and
+        // what it is read as would differ.
+        if seq.next_element::<IgnoredAny>()?.is_some() {
+            let takes = match &tree {
+                ExprTree::Op(op, _) => op.arity().map_or("its".to_string(), |a| a.to_string()),
+                _ => "1".to_string(),
+            };
+            return Err(de::Error::custom(format!("`{tag}` takes {takes} operand(s); the expression has more")));
+        }
         Ok(tree)
     }
 }
