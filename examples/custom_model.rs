@@ -8,7 +8,7 @@ use specc::automaton::CompileOptions;
 use specc::dynamics::{Differentiated, DualModel, Number};
 use specc::logic::CheckOptions;
 use specc::nalgebra::{DVectorView, DVectorViewMut};
-use specc::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
+use specc::planner::{open_loop, After, Cancel, Init, Method, Objective, OpenLoopConfig};
 use specc::semiring::MaxPlus;
 
 /// x, y, heading; controls: speed and steering angle (wheelbase 0.3 m).
@@ -54,6 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         u_min: vec![0.0, -0.6],
         u_max: vec![1.5, 0.6],
         plateau_tau: None,
+        cancel: Cancel::never(),
     };
     let plan = open_loop(&mut objective, &[-1.0, -1.0, 0.0], &q, Some(spec.automaton.initial()), &config);
     let last = &plan.states[plan.states.len() - 3..];

@@ -37,7 +37,7 @@ from typing import Any, Dict, List, Mapping, Optional, Union
 
 import numpy as np
 
-from specc._specc import Spec, SpecError, SpecWarning, __version__, default_threads
+from specc._specc import InternalError, Spec, SpecError, SpecWarning, __version__, default_threads
 from specc._specc import compile_source as _compile_source
 from specc._specc import load_json as _load_json
 from specc._specc import run_scenario as _run_scenario
@@ -46,6 +46,7 @@ __all__ = [
     "Spec",
     "SpecError",
     "SpecWarning",
+    "InternalError",
     "SweepError",
     "SweepResult",
     "compile",

@@ -82,9 +82,13 @@ pub(crate) fn run_scenario<'py>(
     closed_loop: bool,
 ) -> PyResult<RunOutcome<'py>> {
     let alphabet = self::alphabet(alphabet)?;
-    let setup = py.detach(|| resolve(path, document, base, alphabet, &|p| scenario::read_text(p))).map_err(raise)?;
+    let mut setup =
+        crate::detach(py, || resolve(path, document, base, alphabet, &|p| scenario::read_text(p)))?.map_err(raise)?;
     crate::warn_all(py, &setup.warnings)?;
-    let (summary, states, n, controls, m) = py.detach(|| {
+    let cancel = specc::planner::Cancel::new();
+    setup.cancel = cancel.clone();
+    let setup = setup;
+    let (summary, states, n, controls, m) = crate::interruptible(py, &cancel, || {
         let (n, m) = (setup.dynamics.state_dim(), setup.dynamics.control_dim());
         let failed = |e: scenario::ScenarioError| PyValueError::new_err(format!("error: {e}"));
         if closed_loop {
@@ -99,7 +103,7 @@ pub(crate) fn run_scenario<'py>(
             let plan = outcome.plan;
             Ok::<_, PyErr>((summary, plan.states, n, plan.controls, m))
         }
-    })?;
+    })??;
     let regions = crate::regions::regions(py, &setup.spec)?;
     Ok((summary, states, n, controls, m, setup.spec.state.clone(), regions))
 }

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use specc::automaton::{export, Alphabet, CompileOptions, CompiledSpec};
 use specc::logic::{CheckOptions, Nnf};
 use specc::operator::{NamedOperator, BATCH_LANES};
+use specc::planner::Cancel;
 use specc::semiring::SemiringName;
 
 use crate::arrays::{float_array, on_threads, trajectories, vector, Trajectories};
@@ -112,7 +113,8 @@ pub(crate) fn compile_source(
     if let Some((name, value)) = params.iter().find(|(_, v)| !v.is_finite()) {
         return Err(PyValueError::new_err(format!("param {name} = {value}: every param must be finite")));
     }
-    let (specs, warnings) = py.detach(|| compile_all(source, file_name, params, alphabet)).map_err(spec_error)?;
+    let (specs, warnings) =
+        crate::detach(py, || compile_all(source, file_name, params, alphabet))?.map_err(spec_error)?;
     crate::warn_all(py, &warnings)?;
     Ok(specs.into_iter().map(wrap).collect())
 }
@@ -124,7 +126,8 @@ fn loaded(compiled: CompiledSpec) -> Inner {
 /// The specs of a compiled JSON document (`specc compile -o`, `Spec.to_json`).
 #[pyfunction]
 pub(crate) fn load_json(py: Python<'_>, text: &str) -> PyResult<Vec<Spec>> {
-    let specs = py.detach(|| export::from_json(text)).map_err(|e| spec_error(format!("compiled JSON: {e}")))?;
+    let specs =
+        crate::detach(py, || export::from_json(text))?.map_err(|e| spec_error(format!("compiled JSON: {e}")))?;
     Ok(specs.into_iter().map(|c| wrap(loaded(c))).collect())
 }
 
@@ -140,10 +143,27 @@ pub(crate) fn restore(py: Python<'_>, json: &str, origin: Option<PickledOrigin>)
     let Some((file_name, source, params)) = origin else { return Ok(wrap(loaded(compiled))) };
     let origin = Origin { file_name, source, params };
     let check = CheckOptions { params: origin.params.clone(), ..CheckOptions::default() };
-    let program = py
-        .detach(|| specc::check_str(&origin.source, &check))
+    let program = crate::detach(py, || specc::check_str(&origin.source, &check))?
         .map_err(|e| spec_error(format!("pickled source: {e}")))?;
-    let formula = program.specs.iter().find(|s| s.name == compiled.name).map(|s| s.nnf());
+    let Some(checked) = program.specs.iter().find(|s| s.name == compiled.name) else {
+        return Err(spec_error(format!(
+            "pickled source has no spec `{}`, which the pickled automaton is",
+            compiled.name
+        )));
+    };
+    // The monitor reads the formula's predicates by index from the compiled spec's: a
+    // source that does not give the same predicates (and state) belongs to another
+    // automaton, and its robustness would be another spec's, or out of bounds.
+    let same = program.state == compiled.state
+        && checked.predicates.len() == compiled.predicates.len()
+        && checked.predicates.iter().zip(&compiled.predicates).all(|(a, b)| a.mu == b.mu);
+    if !same {
+        return Err(spec_error(format!(
+            "pickled source and automaton disagree: the source's `{}` reads other predicates or another state than the automaton",
+            compiled.name
+        )));
+    }
+    let formula = Some(checked.nnf());
     Ok(wrap(Inner { compiled, formula, origin: Some(origin), operators: Mutex::default() }))
 }
 
@@ -248,6 +268,24 @@ impl Inner {
             return f64::NAN; // no robustness: `defined` says where
         }
         specc::monitor::robustness(formula, &mu, xs.len() / dim)[0]
+    }
+}
+
+/// Samples (trajectories x steps) past which a call may be interrupted: about 10 ms of
+/// weighing phi1; a call shorter than that does not pay for the watching thread.
+const LONG_CALL: usize = 200_000;
+
+/// `interruptible` for a batch of `t` worth watching, plain `detach` otherwise.
+fn long_or_short<T: Send>(
+    py: Python<'_>,
+    t: &Trajectories,
+    cancel: &Cancel,
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    if t.batch.is_some() && t.data.len() / t.dim.max(1) > LONG_CALL {
+        crate::interruptible(py, cancel, work)
+    } else {
+        crate::detach(py, work)
     }
 }
 
@@ -368,7 +406,8 @@ impl Spec {
         let t = trajectories(&states, &self.inner.compiled.state)?;
         room_for(&op, t.steps, in_flight(&t, threads), t.data.len() / t.len())?;
         let q0 = op.initial_weights();
-        let weights = py.detach(|| {
+        let cancel = Cancel::new();
+        let weights = long_or_short(py, &t, &cancel, || {
             if t.batch.is_none() {
                 return Ok(vec![op.weight(&q0, t.data, &mut op.workspace())]);
             }
@@ -376,13 +415,17 @@ impl Spec {
             let group = BATCH_LANES * t.len();
             on_threads(threads, || {
                 let mut weights = vec![0.0; t.data.len() / t.len()];
-                weights
-                    .par_chunks_mut(BATCH_LANES)
-                    .zip(t.data.par_chunks(group))
-                    .for_each_init(|| op.batch_workspace(), |ws, (w, xs)| op.weight_batch(&q0, xs, t.steps, ws, w));
+                weights.par_chunks_mut(BATCH_LANES).zip(t.data.par_chunks(group)).for_each_init(
+                    || op.batch_workspace(),
+                    |ws, (w, xs)| {
+                        if !cancel.is_cancelled() {
+                            op.weight_batch(&q0, xs, t.steps, ws, w)
+                        }
+                    },
+                );
                 weights
             })
-        })?;
+        })??;
         defined(&self.inner.compiled, &weights, &t)?;
         scalar_or_batch(py, weights, t.batch.is_some())
     }
@@ -405,7 +448,8 @@ impl Spec {
         let t = trajectories(&states, &self.inner.compiled.state)?;
         room_for(&op, t.steps, in_flight(&t, threads), t.data.len())?;
         let q0 = op.initial_weights();
-        let (weights, grad) = py.detach(|| {
+        let cancel = Cancel::new();
+        let (weights, grad) = long_or_short(py, &t, &cancel, || {
             if t.batch.is_none() {
                 let mut grad = vec![0.0; t.data.len()];
                 let w = op.weight_gradient(&q0, t.data, &mut op.workspace(), &mut grad);
@@ -421,11 +465,15 @@ impl Spec {
                     .zip(t.data.par_chunks(group))
                     .for_each_init(
                         || op.batch_workspace(),
-                        |ws, ((w, g), xs)| op.weight_gradient_batch(&q0, xs, t.steps, ws, w, g),
+                        |ws, ((w, g), xs)| {
+                            if !cancel.is_cancelled() {
+                                op.weight_gradient_batch(&q0, xs, t.steps, ws, w, g)
+                            }
+                        },
                     );
                 (weights, grad)
             })
-        })?;
+        })??;
         defined(&self.inner.compiled, &weights, &t)?;
         let grad = ArrayD::from_shape_vec(IxDyn(&t.shape()), grad)
             .expect("the gradient has the states' shape")
@@ -444,7 +492,7 @@ impl Spec {
         let states = float_array(states, "states")?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
         let inner = &*self.inner;
-        let verdicts = py.detach(|| per_trajectory(&t, threads, |xs| inner.accepts(xs)))?;
+        let verdicts = crate::detach(py, || per_trajectory(&t, threads, |xs| inner.accepts(xs)))??;
         if t.batch.is_some() {
             Ok(PyArray1::from_vec(py, verdicts).into_any())
         } else {
@@ -469,7 +517,7 @@ impl Spec {
         let states = float_array(states, "states")?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
         let inner = &*self.inner;
-        let rho = py.detach(|| per_trajectory(&t, threads, |xs| inner.robustness(formula, xs)))?;
+        let rho = crate::detach(py, || per_trajectory(&t, threads, |xs| inner.robustness(formula, xs)))??;
         defined(&self.inner.compiled, &rho, &t)?;
         scalar_or_batch(py, rho, t.batch.is_some())
     }
@@ -567,7 +615,7 @@ impl Spec {
         let mut q_out = vec![0.0; batch * states];
         let mut runs_out = vec![0i64; batch];
         let compiled = &self.inner.compiled;
-        py.detach(|| crate::track::track(compiled, &op, q, &runs, x, &mut q_out, &mut runs_out))
+        crate::detach(py, || crate::track::track(compiled, &op, q, &runs, x, &mut q_out, &mut runs_out))?
             .map_err(PyValueError::new_err)?;
         let q_out = ArrayD::from_shape_vec(IxDyn(&q_shape), q_out).expect("the shape holds batch * states values");
         if single {

@@ -38,17 +38,16 @@ pub(crate) fn sweep_task<'py>(
 ) -> PyResult<Prepared<'py>> {
     let chosen = self::alphabet(alphabet)?;
     let read: Mutex<Option<(PathBuf, String)>> = Mutex::new(None);
-    let (setup, text, place) = py
-        .detach(|| {
-            let (parsed, text, place) = parse(path, document, base, chosen)?;
-            let reader = |p: &Path| {
-                let source = scenario::read_text(p)?;
-                *read.lock().unwrap_or_else(|e| e.into_inner()) = Some((p.to_path_buf(), source.clone()));
-                Ok(source)
-            };
-            Ok::<_, ScenarioError>((scenario::setup_from(&place, parsed, &text, &reader)?, text, place))
-        })
-        .map_err(raise)?;
+    let (setup, text, place) = crate::detach(py, || {
+        let (parsed, text, place) = parse(path, document, base, chosen)?;
+        let reader = |p: &Path| {
+            let source = scenario::read_text(p)?;
+            *read.lock().unwrap_or_else(|e| e.into_inner()) = Some((p.to_path_buf(), source.clone()));
+            Ok(source)
+        };
+        Ok::<_, ScenarioError>((scenario::setup_from(&place, parsed, &text, &reader)?, text, place))
+    })?
+    .map_err(raise)?;
     crate::warn_all(py, &setup.warnings)?;
     let (spec_path, spec_source) =
         read.into_inner().unwrap_or_else(|e| e.into_inner()).expect("a scenario that set up has read its spec file");
@@ -133,10 +132,12 @@ fn starts(flat: &[f64], n: usize) -> PyResult<Vec<Vec<f64>>> {
 #[pyfunction]
 pub(crate) fn sweep_run(py: Python<'_>, task: Task, flat: Vec<f64>, n: usize, threads: usize) -> PyResult<Planned> {
     let starts = starts(&flat, n)?;
-    py.detach(|| {
-        let setup = restore(&task)?;
+    let cancel = specc::planner::Cancel::new();
+    crate::interruptible(py, &cancel, || {
+        let mut setup = restore(&task)?;
+        setup.cancel = cancel.clone();
         sweep::plan_points(&setup, &starts, threads, &|| {})
-    })
+    })?
     .map(|points| columns(&points))
     .map_err(|e| match e.diagnostics() {
         Some(_) => raise(e),

@@ -116,3 +116,39 @@ def test_a_trace_too_long_for_the_memory_raises_memory_error_instead_of_aborting
     lines = done.stdout.split("\n")
     assert lines[:2] == ["MemoryError True", "MemoryError True"], done.stdout
     assert float(lines[2]) < 0.0
+
+
+def test_a_pickle_whose_source_and_automaton_disagree_is_refused(phi1):
+    import pickle
+
+    restore, (json_text, origin) = phi1.__reduce__()
+    file_name, source, params = origin
+    # Same name, one predicate fewer: robustness would read past the automaton's.
+    other = "state x, y\npred goal = x >= 1\nspec phi1 = F goal\n"
+    with pytest.raises(specc.SpecError, match="pickled source and automaton disagree"):
+        restore(json_text, (file_name, other, params))
+    with pytest.raises(specc.SpecError, match="pickled source has no spec `phi1`"):
+        restore(json_text, (file_name, other.replace("spec phi1", "spec other"), params))
+    # What specc itself pickles still loads, and the monitor works on it.
+    again = pickle.loads(pickle.dumps(phi1))
+    assert again.robustness([[-1.0, -1.0]]) == phi1.robustness([[-1.0, -1.0]])
+
+
+def test_from_json_refuses_what_compile_never_writes(phi1):
+    import json
+
+    doc = json.loads(phi1.to_json())
+    transitions = doc["specs"][0]["automaton"]["transitions"]
+    nondeterministic = json.loads(json.dumps(doc))
+    nondeterministic["specs"][0]["automaton"]["transitions"].insert(0, {"from": 0, "guard": [[]], "to": 1})
+    with pytest.raises(specc.SpecError, match=r"transitions\[1\].*not deterministic"):
+        specc.from_json(json.dumps(nondeterministic))
+    extra = json.loads(json.dumps(doc))
+    extra["specs"][0]["predicates"][0]["expr"] = ["sub", ["var", 0], ["const", 0.0], ["const", 1.0]]
+    with pytest.raises(specc.SpecError, match="`sub` takes 2 operand"):
+        specc.from_json(json.dumps(extra))
+    with_primes = next(i for i, t in enumerate(transitions) if "primes" in t and len(t["primes"]) > 1)
+    wrong = json.loads(json.dumps(doc))
+    wrong["specs"][0]["automaton"]["transitions"][with_primes]["primes"] = wrong["specs"][0]["automaton"]["transitions"][with_primes]["primes"][:1]
+    with pytest.raises(specc.SpecError, match="the primes do not cover the guard"):
+        specc.from_json(json.dumps(wrong))

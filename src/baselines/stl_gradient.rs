@@ -278,6 +278,7 @@ mod tests {
             u_min: vec![-2.0; 2],
             u_max: vec![2.0; 2],
             plateau_tau: None,
+            cancel: crate::planner::Cancel::never(),
         };
         let plan = stl_open_loop(&mut obj, &[-1.0, -1.0], &accepts, &config);
         assert!(plan.satisfied && plan.t_star.is_some(), "{:?}", plan.t_star);

@@ -7,6 +7,7 @@
 //! dw/dx_t pulled back through the dynamics (the discrete adjoint), exact.
 //! Acceptance (and so t*) is always decided by the Boolean run of the automaton.
 
+mod cancel;
 pub mod environment;
 pub mod guided;
 pub mod mpc;
@@ -19,6 +20,7 @@ mod track;
 
 mod error;
 
+pub use cancel::Cancel;
 pub use error::PlanError;
 pub use objective::{check_state, Acceptance, ControlObjective, Memoised, Objective};
 pub use open_loop::{climb, effort, open_loop, After, Climb, Init, OpenLoopConfig, Plan};

@@ -190,6 +190,9 @@ pub fn receding_horizon(
     let mut solve = OpenLoopConfig { init: Init::Zero, ..config.solve.clone() };
     let (u_min, u_max, horizon) = (&solve.u_min, &solve.u_max, solve.horizon);
     for t in 0..config.steps {
+        if config.solve.cancel.is_cancelled() {
+            break;
+        }
         let started = Instant::now();
         if config.satisfied == WhenSatisfied::Hold && planner.dynamics().rest(vector(&x), vector_mut(&mut rest)) {
             super::project(&mut rest, u_min, u_max);

@@ -122,7 +122,7 @@ impl Acceptance {
 /// use specc::automaton::CompileOptions;
 /// use specc::dynamics::SingleIntegrator;
 /// use specc::logic::CheckOptions;
-/// use specc::planner::{open_loop, After, Init, Method, Objective, OpenLoopConfig};
+/// use specc::planner::{open_loop, After, Cancel, Init, Method, Objective, OpenLoopConfig};
 /// use specc::semiring::MaxPlus;
 ///
 /// let source = "state x, y\nspec reach = F (x >= 1 & y >= 1)\n";
@@ -140,6 +140,7 @@ impl Acceptance {
 ///     u_min: vec![-1.0; 2],
 ///     u_max: vec![1.0; 2],
 ///     plateau_tau: None,
+///     cancel: Cancel::never(),
 /// };
 /// let plan = open_loop(&mut objective, &[0.0, 0.0], &q, Some(spec.automaton.initial()), &config);
 /// assert!(plan.satisfied);

@@ -79,6 +79,9 @@ pub struct OpenLoopConfig {
     /// take that step on the soft-max-plus weight at this temperature instead, which
     /// weighs every run. `None` keeps to the chosen semiring (the paper's setting).
     pub plateau_tau: Option<f64>,
+    /// Stops the climb between updates when set (Ctrl-C in Python); the plan so far
+    /// is returned and is not a result.
+    pub cancel: super::Cancel,
 }
 
 impl OpenLoopConfig {
@@ -95,6 +98,7 @@ impl OpenLoopConfig {
             u_min: Vec::new(),
             u_max: Vec::new(),
             plateau_tau: None,
+            cancel: super::Cancel::never(),
         }
     }
 }
@@ -268,7 +272,7 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
     let mut escapes = 0usize;
     let mut applied = 0;
     loop {
-        if config.after == After::RunAll && applied >= config.iterations {
+        if (config.after == After::RunAll && applied >= config.iterations) || config.cancel.is_cancelled() {
             break;
         }
         let in_post = t_star.is_some() && post.is_some();

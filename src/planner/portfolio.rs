@@ -135,7 +135,9 @@ pub fn portfolio_with<S: Semiring + Send + Sync>(
     let first_accepted = AtomicUsize::new(usize::MAX);
     let solve = |(i, (kind, path)): (usize, &(StartKind, Option<Path>))| -> Option<Plan> {
         let late = portfolio.budget.is_some_and(|b| i > 0 && started.elapsed() > b);
-        if i > first_accepted.load(Ordering::Acquire) || late {
+        // The first start always runs (its climb stops at once when cancelled).
+        let cancelled = i > 0 && config.cancel.is_cancelled();
+        if i > first_accepted.load(Ordering::Acquire) || late || cancelled {
             return None;
         }
         let init = match (kind, path) {

@@ -40,6 +40,7 @@ pub fn open_config(setup: &Setup) -> OpenLoopConfig {
         u_min: setup.u_min.clone(),
         u_max: setup.u_max.clone(),
         plateau_tau: Some(setup.scenario.plan.plateau_tau).filter(|&t| t > 0.0),
+        cancel: setup.cancel.clone(),
     }
 }
 
@@ -115,6 +116,7 @@ pub fn mpc_config(setup: &Setup) -> MpcConfig {
         u_max: setup.u_max.clone(),
         // The closed loop keeps to its semiring: [mpc] has no plateau escape.
         plateau_tau: None,
+        cancel: setup.cancel.clone(),
     };
     MpcConfig { steps: mc.steps, solve, satisfied: setup.mpc_satisfied }
 }

@@ -9,7 +9,7 @@ use crate::dynamics::{build, sized_by_x0, vector, vector_mut, Dynamics, ModelPar
 use crate::logic::{CheckOptions, Program, Spec};
 use crate::operator::MatrixOperator;
 use crate::planner::mpc::{UnknownWhenSatisfied, WhenSatisfied};
-use crate::planner::{After, Init, Method};
+use crate::planner::{After, Cancel, Init, Method};
 use crate::semiring::{MaxPlus, SemiringName};
 use crate::syntax::Diagnostic;
 
@@ -140,6 +140,8 @@ pub struct Setup {
     /// The spec's operator under max-plus, built once (for the memory estimate) and
     /// copied under the run's semiring (`MatrixOperator::with_semiring`).
     pub operator: MatrixOperator<MaxPlus>,
+    /// Set to stop the scenario's planners early (`planner::Cancel`); never by default.
+    pub cancel: Cancel,
 }
 
 /// Reads a scenario and everything it names, validating each value.
@@ -477,5 +479,6 @@ pub fn setup_precompiled(
         dt,
         warnings,
         operator,
+        cancel: Cancel::never(),
     })
 }

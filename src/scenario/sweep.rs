@@ -101,6 +101,11 @@ pub fn plan_points(
         starts
             .par_iter()
             .map(|x0| {
+                // Cancelled: the starts not begun are not planned (their error says
+                // so); the caller throws the sweep away.
+                if setup.cancel.is_cancelled() {
+                    return SweepPoint { x0: x0.clone(), outcome: Err("cancelled".into()), wall_ms: 0.0 };
+                }
                 let point = plan_point(setup, x0);
                 done();
                 point
