@@ -215,7 +215,7 @@ fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, Load
         .into_iter()
         .enumerate()
         .map(|(i, n)| {
-            let product = cube(&n.product, &format!("{names_path}[{i}].product"), k)?;
+            let product = cube(&n.product, &|| format!("{names_path}[{i}].product"), k)?;
             let literals = product.iter().map(|l| (l.var as usize, l.positive)).collect();
             Ok(NamedProduct { name: n.name, literals })
         })
@@ -297,7 +297,7 @@ fn index(i: StateIndex, path: &str, below: usize, what: &str) -> Result<usize, L
 }
 
 fn cubes(records: &[Vec<SignedLiteral>], path: &str, k: usize) -> Result<Vec<Cube>, LoadError> {
-    records.iter().enumerate().map(|(i, c)| cube(c, &format!("{path}[{i}]"), k)).collect()
+    records.iter().enumerate().map(|(i, c)| cube(c, &|| format!("{path}[{i}]"), k)).collect()
 }
 
 /// A factored guard's tree over `k` predicates; `path` names the node (operand i of
@@ -327,17 +327,19 @@ fn factored(record: &FactoredRecord, path: &str, k: usize) -> Result<Factored, L
     }
 }
 
-/// A product of literals over `k` predicates, sorted; no predicate twice.
-fn cube(literals: &[SignedLiteral], path: &str, k: usize) -> Result<Cube, LoadError> {
-    let mut cube: Cube = Vec::new();
+/// A product of literals over `k` predicates, sorted; no predicate twice. `path` is
+/// made only for an error: a large automaton has millions of literals, and formatting
+/// each one's path was a quarter of reading it.
+fn cube(literals: &[SignedLiteral], path: &dyn Fn() -> String, k: usize) -> Result<Cube, LoadError> {
+    let mut cube: Cube = Vec::with_capacity(literals.len());
     for (j, &l) in literals.iter().enumerate() {
-        let lp = format!("{path}[{j}]");
+        let lp = || format!("{}[{j}]", path());
         let (var, positive) = l.predicate();
         if var >= k as u64 {
-            return Err(err(&lp, format!("literal {} names predicate p{var}, but there are {k} predicates", l.0)));
+            return Err(err(&lp(), format!("literal {} names predicate p{var}, but there are {k} predicates", l.0)));
         }
         if cube.iter().any(|x| u64::from(x.var) == var) {
-            return Err(err(&lp, format!("predicate p{var} appears twice in one product")));
+            return Err(err(&lp(), format!("predicate p{var} appears twice in one product")));
         }
         cube.push(Literal { var: var as u32, positive });
     }
