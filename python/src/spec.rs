@@ -210,6 +210,23 @@ fn room_for(op: &NamedOperator, steps: usize, in_flight: usize, output: usize) -
     )))
 }
 
+/// The monitor keeps a signal of `steps` values per predicate and per formula node
+/// (each shared node once) while it walks a trajectory; `in_flight` trajectories at
+/// once. Probed as `room_for` does, so that a trace too long raises MemoryError.
+fn signals_fit(formula: &Nnf, predicates: usize, steps: usize, in_flight: usize) -> PyResult<()> {
+    let signals = predicates as u128 + formula.distinct_nodes() as u128;
+    let bytes = 8 * signals * steps as u128 * in_flight as u128;
+    let fits = usize::try_from(bytes).is_ok_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok());
+    if fits {
+        return Ok(());
+    }
+    Err(PyMemoryError::new_err(format!(
+        "the robustness of trajectories of {steps} steps needs about {:.1} GB of signals ({in_flight} at once, \
+         {signals} signals each), which cannot be allocated: use shorter trajectories or fewer threads",
+        bytes as f64 / 1e9
+    )))
+}
+
 /// Trajectories in flight at once in a batch call: a lane group per worker.
 fn in_flight(t: &Trajectories, threads: Option<usize>) -> usize {
     match t.batch {
@@ -516,6 +533,7 @@ impl Spec {
         })?;
         let states = float_array(states, "states")?;
         let t = trajectories(&states, &self.inner.compiled.state)?;
+        signals_fit(formula, self.inner.compiled.predicates.len(), t.steps, in_flight(&t, threads))?;
         let inner = &*self.inner;
         let rho = crate::detach(py, || per_trajectory(&t, threads, |xs| inner.robustness(formula, xs)))??;
         defined(&self.inner.compiled, &rho, &t)?;

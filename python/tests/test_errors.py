@@ -109,6 +109,12 @@ def test_a_trace_too_long_for_the_memory_raises_memory_error_instead_of_aborting
             except MemoryError as e:
                 print("MemoryError", "GB of scratch" in str(e))
         print(phi1.weight(np.zeros((50, 2))))
+        # 10 million steps (160 MB): the monitor's signals, a few dozen of them, need
+        # several GB.
+        try:
+            phi1.robustness(np.zeros((10_000_000, 2)))
+        except MemoryError as e:
+            print("MemoryError", "GB of signals" in str(e))
         """
     )
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
@@ -116,6 +122,7 @@ def test_a_trace_too_long_for_the_memory_raises_memory_error_instead_of_aborting
     lines = done.stdout.split("\n")
     assert lines[:2] == ["MemoryError True", "MemoryError True"], done.stdout
     assert float(lines[2]) < 0.0
+    assert lines[3] == "MemoryError True", done.stdout
 
 
 def test_a_pickle_whose_source_and_automaton_disagree_is_refused(phi1):

@@ -234,6 +234,23 @@ impl Nnf {
             Nnf::Until(_, a, b) | Nnf::Release(_, a, b) => [a, b].into_iter().for_each(f),
         }
     }
+
+    /// Nodes below and including this one, a shared operand once: how many signals a
+    /// walk that computes each node once (the monitor) keeps.
+    pub fn distinct_nodes(&self) -> usize {
+        let mut seen = std::collections::HashSet::new();
+        let mut stack: Vec<&Nnf> = vec![self];
+        let mut count = 1;
+        while let Some(node) = stack.pop() {
+            node.for_each_operand(|a| {
+                if seen.insert(Arc::as_ptr(a)) {
+                    count += 1;
+                    stack.push(a);
+                }
+            });
+        }
+        count
+    }
 }
 
 impl Formula<usize> {
@@ -338,6 +355,16 @@ fn temporal(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn distinct_nodes_count_a_shared_operand_once() {
+        let p = Arc::new(Nnf::Lit(0, true));
+        let both = Arc::new(Nnf::And(vec![p.clone(), Arc::new(Nnf::Lit(1, false))]));
+        let f = Nnf::Or(vec![both.clone(), both, p]);
+        // Or, And, p0, !p1: the second And and the second p0 are the same nodes.
+        assert_eq!(f.distinct_nodes(), 4);
+        assert_eq!(Nnf::True.distinct_nodes(), 1);
+    }
 
     #[test]
     fn windows_union_only_when_they_touch() {
