@@ -22,6 +22,11 @@ pub(crate) fn raise(e: ScenarioError) -> PyErr {
 /// Reads a spec file a scenario names.
 pub(crate) type ReadSpec<'a> = dyn Fn(&Path) -> Result<String, ScenarioError> + 'a;
 
+/// A scenario dict, as `specc.plan` sends it: JSON of the TOML file's tables.
+pub(crate) fn from_dict(text: &str) -> Result<Scenario, ScenarioError> {
+    serde_json::from_str(text).map_err(|e| ScenarioError::message(format!("error[E0601]: scenario dict: {e}")))
+}
+
 /// The scenario a path (TOML) or a document (JSON of the same tables) gives, its text,
 /// and the place its relative file names start from.
 pub(crate) fn parse(
@@ -36,8 +41,7 @@ pub(crate) fn parse(
             (parsed, text, PathBuf::from(path))
         }
         (None, Some(text)) => {
-            let parsed: Scenario = serde_json::from_str(text)
-                .map_err(|e| ScenarioError::message(format!("error[E0601]: scenario dict: {e}")))?;
+            let parsed = from_dict(text)?;
             // Files the dict names are found from `base`, as a file's are from its folder.
             (parsed, text.to_string(), PathBuf::from(base).join("<dict>"))
         }
@@ -87,7 +91,6 @@ pub(crate) fn run_scenario<'py>(
     crate::warn_all(py, &setup.warnings)?;
     let cancel = specc::planner::Cancel::new();
     setup.cancel = cancel.clone();
-    let setup = setup;
     let (summary, states, n, controls, m) = crate::interruptible(py, &cancel, || {
         let (n, m) = (setup.dynamics.state_dim(), setup.dynamics.control_dim());
         let failed = |e: scenario::ScenarioError| PyValueError::new_err(format!("error: {e}"));

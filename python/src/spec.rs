@@ -192,15 +192,20 @@ fn defined(spec: &CompiledSpec, weights: &[f64], t: &Trajectories) -> PyResult<(
 }
 
 /// Raises MemoryError, before any work, when the scratch a call needs cannot be had:
+/// Whether `bytes` can be allocated now: asked of the allocator (and freed at once),
+/// since Rust aborts the process on a failed allocation and a Python caller should get
+/// a MemoryError it can handle instead.
+fn can_allocate(bytes: u128) -> bool {
+    usize::try_from(bytes).is_ok_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok())
+}
+
 /// `in_flight` trajectories of `steps` steps at once (lane groups on every worker),
-/// besides `output` result values. Rust aborts the process on a failed allocation; a
-/// Python caller gets an exception it can handle instead. The probe asks for twice the
+/// besides `output` result values (`can_allocate`). The probe asks for twice the
 /// operator's estimate (the tape's adjoint rows and the allocator's rounding are not
 /// in it) and frees it at once.
 fn room_for(op: &NamedOperator, steps: usize, in_flight: usize, output: usize) -> PyResult<()> {
     let bytes = 2 * op.workspace_bytes_per_step() as u128 * steps as u128 * in_flight as u128 + 8 * output as u128;
-    let fits = usize::try_from(bytes).is_ok_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok());
-    if fits {
+    if can_allocate(bytes) {
         return Ok(());
     }
     Err(PyMemoryError::new_err(format!(
@@ -216,8 +221,7 @@ fn room_for(op: &NamedOperator, steps: usize, in_flight: usize, output: usize) -
 fn signals_fit(formula: &Nnf, predicates: usize, steps: usize, in_flight: usize) -> PyResult<()> {
     let signals = predicates as u128 + formula.distinct_nodes() as u128;
     let bytes = 8 * signals * steps as u128 * in_flight as u128;
-    let fits = usize::try_from(bytes).is_ok_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok());
-    if fits {
+    if can_allocate(bytes) {
         return Ok(());
     }
     Err(PyMemoryError::new_err(format!(

@@ -14,7 +14,7 @@ use specc::automaton::export;
 use specc::scenario::sweep::{self, PointOutcome, SweepPoint};
 use specc::scenario::{self, Scenario, ScenarioError, Setup};
 
-use crate::scenario::{alphabet, parse, raise};
+use crate::scenario::{alphabet, from_dict, parse, raise};
 
 /// What crosses to a worker, all text: how the scenario is written (`"toml"` or
 /// `"json"`), its text, the place its names start from, the alphabet asked for, the
@@ -72,8 +72,7 @@ fn restore(task: &Task) -> Result<Setup, ScenarioError> {
     let place = PathBuf::from(place);
     let mut parsed: Scenario = match kind.as_str() {
         "toml" => scenario::parse(&place, text)?,
-        "json" => serde_json::from_str(text)
-            .map_err(|e| ScenarioError::message(format!("error[E0601]: scenario dict: {e}")))?,
+        "json" => from_dict(text)?,
         other => {
             return Err(ScenarioError::message(format!("error: a sweep task's scenario is toml or json, not {other}")))
         }
