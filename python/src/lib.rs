@@ -4,6 +4,8 @@
 //! the documented API.
 
 mod arrays;
+mod calls;
+mod load;
 mod regions;
 mod scenario;
 mod spec;
@@ -131,9 +133,9 @@ pub(crate) fn warn_all(py: Python<'_>, warnings: &[String]) -> PyResult<()> {
 #[pymodule]
 fn _specc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<spec::Spec>()?;
-    m.add_function(wrap_pyfunction!(spec::compile_source, m)?)?;
-    m.add_function(wrap_pyfunction!(spec::load_json, m)?)?;
-    m.add_function(wrap_pyfunction!(spec::restore, m)?)?;
+    m.add_function(wrap_pyfunction!(load::compile_source, m)?)?;
+    m.add_function(wrap_pyfunction!(load::load_json, m)?)?;
+    m.add_function(wrap_pyfunction!(load::restore, m)?)?;
     m.add_function(wrap_pyfunction!(arrays::default_threads, m)?)?;
     m.add_function(wrap_pyfunction!(scenario::run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_task, m)?)?;

@@ -5,166 +5,49 @@ use std::sync::{Arc, Mutex};
 
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyMemoryError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use rayon::prelude::*;
 
-use specc::automaton::{export, Alphabet, CompileOptions, CompiledSpec};
-use specc::logic::{CheckOptions, Nnf};
+use specc::automaton::{export, CompiledSpec};
+use specc::logic::Nnf;
 use specc::operator::{NamedOperator, BATCH_LANES};
 use specc::planner::Cancel;
 use specc::semiring::SemiringName;
 
-use crate::arrays::{float_array, on_threads, trajectories, vector, Trajectories};
+use crate::arrays::{float_array, on_threads, trajectories, vector};
+use crate::calls::{defined, in_flight, long_or_short, per_trajectory, room_for, scalar_or_batch, signals_fit};
+use crate::load::{load_json, Origin};
 use crate::SpecError;
-
-/// The text a spec was checked from: a pickle carries it so that the robustness
-/// monitor, which reads the formula rather than the automaton, survives the trip.
-#[derive(Clone)]
-struct Origin {
-    file_name: String,
-    source: String,
-    params: Vec<(String, f64)>,
-}
 
 /// An operator's cache key: the semiring, then tau's and the margin's bits.
 type OperatorKey = (SemiringName, u64, u64);
 
-/// A spec's origin as pickled: file name, source, `--param` overrides.
-type PickledOrigin = (String, String, Vec<(String, f64)>);
-
-struct Inner {
-    compiled: CompiledSpec,
+pub(crate) struct Inner {
+    pub(crate) compiled: CompiledSpec,
     /// The formula's normal form, for `robustness`; `None` for a spec loaded from
     /// compiled JSON, which holds the automaton only.
-    formula: Option<Nnf>,
-    origin: Option<Origin>,
+    pub(crate) formula: Option<Nnf>,
+    pub(crate) origin: Option<Origin>,
     /// Operators built so far, by (semiring, tau bits, margin bits): building one
     /// costs more than weighing a short trajectory.
-    operators: Mutex<Vec<(OperatorKey, Arc<NamedOperator>)>>,
+    pub(crate) operators: Mutex<Vec<(OperatorKey, Arc<NamedOperator>)>>,
 }
 
 /// A compiled spec. Made by `specc.compile` or `Spec.from_json`; immutable, shared
 /// freely between threads, and picklable.
 #[pyclass(frozen, module = "specc._specc", name = "Spec")]
 pub(crate) struct Spec {
-    inner: Arc<Inner>,
+    pub(crate) inner: Arc<Inner>,
 }
 
-fn spec_error(message: String) -> PyErr {
+pub(crate) fn spec_error(message: String) -> PyErr {
     SpecError::new_err(message)
 }
 
-/// Parses, checks and compiles every spec of `source` (named `file_name` in messages).
-/// Returns the specs with the file's warnings, rendered.
-fn compile_all(
-    source: &str,
-    file_name: &str,
-    params: Vec<(String, f64)>,
-    alphabet: Alphabet,
-) -> Result<(Vec<Inner>, Vec<String>), String> {
-    let check = CheckOptions { params: params.clone(), ..CheckOptions::default() };
-    let render = |e: specc::Error| e.render(file_name, source);
-    let program = specc::check_str(source, &check).map_err(render)?;
-    let options = CompileOptions { alphabet, ..CompileOptions::default() };
-    let compiled = specc::automaton::compile_program(&program, &options).map_err(|e| render(e.into()))?;
-    let mut seen = std::collections::HashSet::new();
-    let warnings: Vec<_> = program
-        .specs
-        .iter()
-        .zip(&compiled)
-        .flat_map(|(checked, c)| specc::automaton::warnings(&program, checked, c))
-        .filter(|d| seen.insert((d.code, d.primary.span)))
-        .collect();
-    let rendered =
-        if warnings.is_empty() { Vec::new() } else { vec![specc::syntax::render(file_name, source, &warnings)] };
-    let origin = Origin { file_name: file_name.to_string(), source: source.to_string(), params };
-    let specs = program
-        .specs
-        .iter()
-        .zip(compiled)
-        .map(|(checked, compiled)| Inner {
-            compiled,
-            formula: Some(checked.nnf()),
-            origin: Some(origin.clone()),
-            operators: Mutex::default(),
-        })
-        .collect();
-    Ok((specs, rendered))
-}
-
-fn wrap(inner: Inner) -> Spec {
+pub(crate) fn wrap(inner: Inner) -> Spec {
     Spec { inner: Arc::new(inner) }
-}
-
-/// `compile(source, file_name, params, alphabet)`: the specs of a source text.
-#[pyfunction]
-#[pyo3(signature = (source, file_name = "<string>", params = Vec::new(), alphabet = "realisable"))]
-pub(crate) fn compile_source(
-    py: Python<'_>,
-    source: &str,
-    file_name: &str,
-    params: Vec<(String, f64)>,
-    alphabet: &str,
-) -> PyResult<Vec<Spec>> {
-    let alphabet: Alphabet =
-        alphabet.parse().map_err(|e: specc::automaton::UnknownAlphabet| PyValueError::new_err(e.to_string()))?;
-    if let Some((name, value)) = params.iter().find(|(_, v)| !v.is_finite()) {
-        return Err(PyValueError::new_err(format!("param {name} = {value}: every param must be finite")));
-    }
-    let (specs, warnings) =
-        crate::detach(py, || compile_all(source, file_name, params, alphabet))?.map_err(spec_error)?;
-    crate::warn_all(py, &warnings)?;
-    Ok(specs.into_iter().map(wrap).collect())
-}
-
-fn loaded(compiled: CompiledSpec) -> Inner {
-    Inner { compiled, formula: None, origin: None, operators: Mutex::default() }
-}
-
-/// The specs of a compiled JSON document (`specc compile -o`, `Spec.to_json`).
-#[pyfunction]
-pub(crate) fn load_json(py: Python<'_>, text: &str) -> PyResult<Vec<Spec>> {
-    let specs =
-        crate::detach(py, || export::from_json(text))?.map_err(|e| spec_error(format!("compiled JSON: {e}")))?;
-    Ok(specs.into_iter().map(|c| wrap(loaded(c))).collect())
-}
-
-/// Unpickles a spec: its compiled JSON, and the source it came from when there was one.
-#[pyfunction]
-#[pyo3(signature = (json, origin = None))]
-pub(crate) fn restore(py: Python<'_>, json: &str, origin: Option<PickledOrigin>) -> PyResult<Spec> {
-    let mut specs = load_json(py, json)?;
-    if specs.len() != 1 {
-        return Err(spec_error(format!("a pickled spec holds one spec, not {}", specs.len())));
-    }
-    let compiled = Arc::try_unwrap(specs.remove(0).inner).ok().expect("a spec just loaded is not shared").compiled;
-    let Some((file_name, source, params)) = origin else { return Ok(wrap(loaded(compiled))) };
-    let origin = Origin { file_name, source, params };
-    let check = CheckOptions { params: origin.params.clone(), ..CheckOptions::default() };
-    let program = crate::detach(py, || specc::check_str(&origin.source, &check))?
-        .map_err(|e| spec_error(format!("pickled source: {e}")))?;
-    let Some(checked) = program.specs.iter().find(|s| s.name == compiled.name) else {
-        return Err(spec_error(format!(
-            "pickled source has no spec `{}`, which the pickled automaton is",
-            compiled.name
-        )));
-    };
-    // The monitor reads the formula's predicates by index from the compiled spec's: a
-    // source that does not give the same predicates (and state) belongs to another
-    // automaton, and its robustness would be another spec's, or out of bounds.
-    let same = program.state == compiled.state
-        && checked.predicates.len() == compiled.predicates.len()
-        && checked.predicates.iter().zip(&compiled.predicates).all(|(a, b)| a.mu == b.mu);
-    if !same {
-        return Err(spec_error(format!(
-            "pickled source and automaton disagree: the source's `{}` reads other predicates or another state than the automaton",
-            compiled.name
-        )));
-    }
-    let formula = Some(checked.nnf());
-    Ok(wrap(Inner { compiled, formula, origin: Some(origin), operators: Mutex::default() }))
 }
 
 fn semiring(name: &str, tau: f64, margin: f64) -> PyResult<SemiringName> {
@@ -176,78 +59,6 @@ fn semiring(name: &str, tau: f64, margin: f64) -> PyResult<SemiringName> {
         return Err(PyValueError::new_err(format!("margin = {margin}: the margin must be a finite number >= 0")));
     }
     Ok(parsed)
-}
-
-/// A float for one trajectory, an array of `B` for a batch.
-/// A NaN weight means a predicate had no value on that trajectory: a ValueError that
-/// names the trajectory (in a batch), the predicate, the step and the state.
-fn defined(spec: &CompiledSpec, weights: &[f64], t: &Trajectories) -> PyResult<()> {
-    let Some(k) = weights.iter().position(|w| w.is_nan()) else { return Ok(()) };
-    let which = if t.batch.is_some() { format!("trajectory {k}: ") } else { String::new() };
-    let undefined = t.data.chunks(t.len().max(1)).nth(k).and_then(|xs| spec.undefined_value(xs));
-    Err(PyValueError::new_err(match undefined {
-        Some(u) => format!("{which}{u}"),
-        None => format!("{which}the weight is NaN"),
-    }))
-}
-
-/// Raises MemoryError, before any work, when the scratch a call needs cannot be had:
-/// Whether `bytes` can be allocated now: asked of the allocator (and freed at once),
-/// since Rust aborts the process on a failed allocation and a Python caller should get
-/// a MemoryError it can handle instead.
-fn can_allocate(bytes: u128) -> bool {
-    usize::try_from(bytes).is_ok_and(|b| Vec::<u8>::new().try_reserve_exact(b).is_ok())
-}
-
-/// `in_flight` trajectories of `steps` steps at once (lane groups on every worker),
-/// besides `output` result values (`can_allocate`). The probe asks for twice the
-/// operator's estimate (the tape's adjoint rows and the allocator's rounding are not
-/// in it) and frees it at once.
-fn room_for(op: &NamedOperator, steps: usize, in_flight: usize, output: usize) -> PyResult<()> {
-    let bytes = 2 * op.workspace_bytes_per_step() as u128 * steps as u128 * in_flight as u128 + 8 * output as u128;
-    if can_allocate(bytes) {
-        return Ok(());
-    }
-    Err(PyMemoryError::new_err(format!(
-        "weighing trajectories of {steps} steps needs about {:.1} GB of scratch ({in_flight} at once), which cannot \
-         be allocated: use shorter trajectories, smaller batches or fewer threads",
-        bytes as f64 / 1e9
-    )))
-}
-
-/// The monitor keeps a signal of `steps` values per predicate and per formula node
-/// (each shared node once) while it walks a trajectory; `in_flight` trajectories at
-/// once. Probed as `room_for` does, so that a trace too long raises MemoryError.
-fn signals_fit(formula: &Nnf, predicates: usize, steps: usize, in_flight: usize) -> PyResult<()> {
-    let signals = predicates as u128 + formula.distinct_nodes() as u128;
-    let bytes = 8 * signals * steps as u128 * in_flight as u128;
-    if can_allocate(bytes) {
-        return Ok(());
-    }
-    Err(PyMemoryError::new_err(format!(
-        "the robustness of trajectories of {steps} steps needs about {:.1} GB of signals ({in_flight} at once, \
-         {signals} signals each), which cannot be allocated: use shorter trajectories or fewer threads",
-        bytes as f64 / 1e9
-    )))
-}
-
-/// Trajectories in flight at once in a batch call: a lane group per worker.
-fn in_flight(t: &Trajectories, threads: Option<usize>) -> usize {
-    match t.batch {
-        None => 1,
-        Some(b) => {
-            let workers = threads.filter(|&k| k > 0).unwrap_or_else(rayon::current_num_threads);
-            b.min(BATCH_LANES * workers)
-        }
-    }
-}
-
-fn scalar_or_batch<'py>(py: Python<'py>, values: Vec<f64>, batched: bool) -> PyResult<Bound<'py, PyAny>> {
-    if batched {
-        Ok(PyArray1::from_vec(py, values).into_any())
-    } else {
-        Ok(values[0].into_pyobject(py)?.into_any())
-    }
 }
 
 impl Inner {
@@ -290,38 +101,6 @@ impl Inner {
         }
         specc::monitor::robustness(formula, &mu, xs.len() / dim)[0]
     }
-}
-
-/// Samples (trajectories x steps) past which a call may be interrupted: about 10 ms of
-/// weighing phi1; a call shorter than that does not pay for the watching thread.
-const LONG_CALL: usize = 200_000;
-
-/// `interruptible` for a batch of `t` worth watching, plain `detach` otherwise.
-fn long_or_short<T: Send>(
-    py: Python<'_>,
-    t: &Trajectories,
-    cancel: &Cancel,
-    work: impl FnOnce() -> T + Send,
-) -> PyResult<T> {
-    if t.batch.is_some() && t.data.len() / t.dim.max(1) > LONG_CALL {
-        crate::interruptible(py, cancel, work)
-    } else {
-        crate::detach(py, work)
-    }
-}
-
-/// Runs `each` on every trajectory of `t` in parallel, results in order. A single
-/// trajectory runs on the calling thread: handing it to a pool costs a wake-up, which
-/// is more than weighing it.
-fn per_trajectory<T: Send>(
-    t: &Trajectories,
-    threads: Option<usize>,
-    each: impl Fn(&[f64]) -> T + Sync + Send,
-) -> PyResult<Vec<T>> {
-    if t.batch.is_none() {
-        return Ok(vec![each(t.data)]);
-    }
-    on_threads(threads, || t.data.par_chunks(t.len()).map(each).collect())
 }
 
 #[pymethods]

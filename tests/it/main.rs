@@ -21,3 +21,4 @@ mod monitor_properties;
 mod operator_properties;
 mod planning;
 mod sharing_properties;
+mod sweep;
