@@ -20,7 +20,7 @@ pub struct Dfa {
     pub transitions: Vec<NodeId>,
     /// Per state, acceptance if the trace ends after it; state 0's entry is unused.
     pub accepting: Vec<bool>,
-    /// Per state, its transitions before the letters outside S were sent to the sink
+    /// Per state, its transitions before they were constrained to S
     /// (leaves: the construction's own leaf numbers), when some letters are: factored
     /// guards are read from these, where the alphabet's tests do not tangle with the
     /// formula's. Empty when every letter is in S.
@@ -168,14 +168,17 @@ impl Builder<'_> {
     }
 }
 
-/// Explores the reachable states of `formula`'s automaton, breadth first. Letters of
-/// `absent` (a 0/1 diagram) lead to the rejecting sink: the states reachable only
-/// through them are never made, and two states that differ only on them get equal
-/// diagrams, so minimisation is over the remaining alphabet.
+/// Explores the reachable states of `formula`'s automaton, breadth first, over the
+/// letters of `inside` (a nonempty 0/1 diagram: the alphabet S). Each state's diagram
+/// is constrained to S (`Dd::constrain`): a letter outside S goes where the nearest
+/// letter of S goes, so the states reachable only outside S are never made, and two
+/// states equal on S get equal diagrams, which makes minimisation over S. Sending the
+/// letters outside S to the sink did that too, but tied every diagram to every test
+/// of S (long_6013: 2.3 million nodes and the limit passed, 1.5 million now).
 pub fn construct(
     dd: &mut Dd,
     formula: &Nnf,
-    absent: NodeId,
+    inside: NodeId,
     options: &CompileOptions,
 ) -> Result<Dfa, ConstructionLimit> {
     let (max_states, max_transitions) = (options.max_states, options.max_transitions);
@@ -203,8 +206,7 @@ pub fn construct(
     let mut accepting = vec![false];
     let mut next = 0usize;
     let mut successors = 0usize;
-    let sink = b.leaf(false, FALSE).value();
-    let mut restrict_memo = HashMap::default();
+    let mut constrain_memo = HashMap::default();
     let mut unrestricted = Vec::new();
     while next < obligations.len() {
         let term = match obligations[next] {
@@ -212,9 +214,9 @@ pub fn construct(
             Some(leaf) => b.leaves[leaf as usize].1,
         };
         let mut e = b.expand(term)?;
-        if absent != NodeId::FALSE {
+        if inside != NodeId::TRUE {
             unrestricted.push(e);
-            e = b.dd.apply(e, absent, &mut restrict_memo, &mut |leaf, out| Ok(if out == 1 { sink } else { leaf }))?;
+            e = b.dd.constrain(e, inside, &mut constrain_memo)?;
         }
         let targets = b.dd.leaves(e);
         successors += targets.len();

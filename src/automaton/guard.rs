@@ -98,8 +98,8 @@ const GREEDY_COVER_PRIMES: usize = 512;
 
 /// One guard's forms: its Blake form and an irredundant cover where the Blake form has
 /// at most `max_primes` products, else a factored tree.
-/// `unrestricted` gives the guard as the construction made it before the letters
-/// outside S were sent to the sink, where it kept that.
+/// `unrestricted` gives the guard as the construction made it before it was
+/// constrained to S, where it kept that.
 pub(super) fn forms(
     dd: &mut Dd,
     g: NodeId,
@@ -111,7 +111,7 @@ pub(super) fn forms(
     // has no more cubes than there are primes, so a guard past the bound stops before
     // its cover is made (parity of 20 atoms: 18 s and 0.9 GB of cover-making before).
     let Some(primes) = dd.prime_implicants_within(g, letters.outside, options.max_primes)? else {
-        // The letters outside S are don't-cares. The guard before restriction to S
+        // The letters outside S are don't-cares. The guard before constraining to S
         // equals it on S and holds no test of S's (which ties every threshold on x to
         // every other): it is what the formula says, "outside n boxes" a chain of n
         // clauses, and factors into that product of sums.

@@ -230,10 +230,8 @@ pub fn compile_spec(program: &Program, spec: &Spec, options: &CompileOptions) ->
     let nnf = spec.nnf();
     let proved_some = !excluded.cubes.is_empty();
     let automaton = match compile_nnf(&nnf, spec.predicates.len(), options, excluded.cubes) {
-        // Sending the letters outside S to the sink ties every state's diagram to the
-        // alphabet's tests (long_6013: 8 regions, 5 million nodes). Without them S is
-        // every letter, which is sound (it holds every realisable one): an automaton
-        // minimal over that S beats a refusal.
+        // Past the node limit over S, S is every letter, which is sound (it holds every
+        // realisable one): an automaton minimal over that S beats a refusal.
         Err(Limit::Nodes(_)) if proved_some => compile_nnf(&nnf, spec.predicates.len(), options, Vec::new()),
         other => other,
     }
@@ -301,7 +299,7 @@ pub fn construct_unminimized(program: &Program, spec: &Spec, options: &CompileOp
     let excluded = alphabet::exclusions(&spec.predicates, program.state.len(), options.alphabet).cubes;
     let mut dd = Dd::new(options.max_nodes);
     let letters = Letters::new(&mut dd, spec.predicates.len(), options.alphabet, excluded).ok()?;
-    let dfa = construct(&mut dd, &spec.nnf(), letters.outside, options).ok()?;
+    let dfa = construct(&mut dd, &spec.nnf(), letters.inside, options).ok()?;
     let keep: Vec<bool> = vec![true; dfa.transitions.len()];
     let order: Vec<u32> = (0..dfa.transitions.len() as u32).collect();
     let unrestricted = |dd: &mut Dd, s: usize, target: u32| -> Result<Option<NodeId>, NodeLimitExceeded> {
@@ -320,6 +318,8 @@ struct Letters {
     exclusions: Vec<Cube>,
     /// The letters outside S (FALSE for the independent alphabet).
     outside: NodeId,
+    /// The letters of S, its complement.
+    inside: NodeId,
 }
 
 impl Letters {
@@ -331,7 +331,8 @@ impl Letters {
     ) -> Result<Letters, NodeLimitExceeded> {
         let cubes = exclusions.iter().map(|c| dd.cube(c)).collect::<Result<Vec<_>, _>>()?;
         let outside = dd::fold_balanced(&cubes, &mut |a, b| dd.or(a, b))?.unwrap_or(NodeId::FALSE);
-        Ok(Letters { predicates, alphabet, exclusions, outside })
+        let inside = dd.not(outside)?;
+        Ok(Letters { predicates, alphabet, exclusions, outside, inside })
     }
 }
 
@@ -347,7 +348,7 @@ pub(crate) fn compile_nnf(
     }
     let mut dd = Dd::new(options.max_nodes);
     let letters = Letters::new(&mut dd, predicates, options.alphabet, excluded)?;
-    let dfa = construct(&mut dd, formula, letters.outside, options)?;
+    let dfa = construct(&mut dd, formula, letters.inside, options)?;
     let mut best: Option<(usize, minimize::Quotient, ClassGraph, Vec<bool>)> = None;
     for initial_accepts in [false, true] {
         let mut accepting = dfa.accepting.clone();
@@ -427,7 +428,9 @@ fn build(
             dd.leaves(t).into_iter().filter(|&x| (x as usize) < n && keep[x as usize]).collect();
         targets.sort_unstable();
         for target in targets {
+            // Exact on S and false outside it, as the forms read a guard.
             let g = dd.map_leaves(t, &mut HashMap::default(), &|x| (x == target) as u32)?;
+            let g = dd.and(g, letters.inside)?;
             let guard = match forms.get(&g) {
                 Some(known) => known.clone(),
                 None => {
