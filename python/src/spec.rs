@@ -158,8 +158,8 @@ impl Spec {
     }
 
     /// The compiled JSON document of this spec alone (`specc-compiled/1`; `/2` when
-    /// its predicates share large expressions, `/3` when a guard is factored;
-    /// docs/compiled-format.md).
+    /// its predicates share large expressions, `/3` when a guard is factored, `/4`
+    /// when transitions share long Blake forms; docs/compiled-format.md).
     fn to_json(&self) -> String {
         export::to_json_text(std::slice::from_ref(&self.inner.compiled))
     }

@@ -5,6 +5,7 @@
 
 use std::fmt::Write as _;
 
+use rustc_hash::FxHashMap as HashMap;
 use serde_json::Value;
 
 use super::{Alphabet, Automaton, CompiledSpec, Cube, Factored, Guard, Literal, StateId};
@@ -18,9 +19,18 @@ pub const FORMAT: &str = "specc-compiled/1";
 pub const FORMAT_SHARED: &str = "specc-compiled/2";
 
 /// The format tag of compiled JSON in which some guard is factored (an and/or tree,
-/// docs/compiler.md section 5); it may share expressions as `/2` does. Readers refuse tags
-/// other than these three.
+/// docs/compiler.md section 5); it may share expressions as `/2` does.
 pub const FORMAT_FACTORED: &str = "specc-compiled/3";
+
+/// The format tag of compiled JSON in which some spec has a `shared_primes` list of
+/// Blake forms that transitions name by index; it may have what `/2` and `/3` add.
+/// Readers refuse tags other than these four.
+pub const FORMAT_SHARED_PRIMES: &str = "specc-compiled/4";
+
+/// A Blake form of more literals than this that two transitions of a spec have is
+/// written once, in `shared_primes`: a long task's counter repeats a few guards
+/// thousands of times (long_6013: 56 MB of JSON, 98% of it primes, 23 distinct).
+pub const SHARE_PRIMES_ABOVE: usize = 64;
 
 mod guards;
 mod layout;
@@ -32,7 +42,7 @@ use layout::Layout;
 pub use read::{from_json, LoadError, MAX_JSON_DEPTH};
 pub use record::{
     AutomatonRecord, CompiledFile, ExprTree, FactoredRecord, GuardRecord, NameRecord, Operator, PredicateRecord,
-    SignedLiteral, SpecRecord, StateIndex, StateRecord, TransitionRecord,
+    PrimesRecord, SignedLiteral, SpecRecord, StateIndex, StateRecord, TransitionRecord,
 };
 
 fn signed(l: &Literal) -> SignedLiteral {
@@ -52,15 +62,42 @@ fn tree_record(tree: &Factored) -> FactoredRecord {
 }
 
 /// A transition's guard and Blake form as written: the Blake form only where it
-/// differs from the cover, a factored guard as its tree.
-fn guard_record(g: &Guard) -> (GuardRecord, Option<Vec<Vec<SignedLiteral>>>) {
+/// differs from the cover (by its index in `shared` where it is there), a factored
+/// guard as its tree.
+fn guard_record(g: &Guard, shared: &HashMap<&[Cube], u64>) -> (GuardRecord, Option<PrimesRecord>) {
     match g {
         Guard::Products { cover, primes } => {
             // A reader missing `primes` uses `guard`: written only where they differ.
-            (GuardRecord::Products(cubes_record(cover)), (!same_products(primes, cover)).then(|| cubes_record(primes)))
+            let written = (!same_products(primes, cover)).then(|| match shared.get(&primes[..]) {
+                Some(&k) => PrimesRecord::Shared(k),
+                None => PrimesRecord::Listed(cubes_record(primes)),
+            });
+            (GuardRecord::Products(cubes_record(cover)), written)
         }
         Guard::Factored(tree) => (GuardRecord::Factored(tree_record(tree)), None),
     }
+}
+
+/// The Blake forms of more than [`SHARE_PRIMES_ABOVE`] literals that more than one
+/// transition has, in order of first use, and each one's index.
+fn shared_primes<'g>(transitions: &[(StateId, StateId, &'g Guard)]) -> (Vec<&'g [Cube]>, HashMap<&'g [Cube], u64>) {
+    let mut uses: HashMap<&[Cube], usize> = HashMap::default();
+    let mut order = Vec::new();
+    for (_, _, g) in transitions {
+        if let Guard::Products { cover, primes } = g {
+            let literals: usize = primes.iter().map(Vec::len).sum();
+            if literals > SHARE_PRIMES_ABOVE && !same_products(primes, cover) {
+                let n = uses.entry(&primes[..]).or_insert(0);
+                if *n == 0 {
+                    order.push(&primes[..]);
+                }
+                *n += 1;
+            }
+        }
+    }
+    let list: Vec<&[Cube]> = order.into_iter().filter(|p| uses[p] > 1).collect();
+    let index = list.iter().enumerate().map(|(k, &p)| (p, k as u64)).collect();
+    (list, index)
 }
 
 /// A guard as people read it: `p0 & !p3 | p1`, `true` for the empty product.
@@ -111,11 +148,12 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
         .collect();
     let state = |s: StateId| StateIndex(s.as_u32().into());
     let states = a.states().map(|s| StateRecord { id: state(s), accepting: a.is_accepting(s) }).collect();
-    let transitions = a
-        .transitions()
-        .into_iter()
-        .map(|(f, t, g)| {
-            let (guard, primes) = guard_record(g);
+    let edges = a.transitions();
+    let (shared_list, shared_index) = shared_primes(&edges);
+    let transitions = edges
+        .iter()
+        .map(|&(f, t, g)| {
+            let (guard, primes) = guard_record(g, &shared_index);
             TransitionRecord { from: state(f), to: state(t), guard, primes }
         })
         .collect();
@@ -124,6 +162,7 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
         state: spec.state.clone(),
         shared,
         predicates,
+        shared_primes: shared_list.into_iter().map(cubes_record).collect(),
         names,
         alphabet: Some(a.alphabet().name().to_string()),
         exclusions: cubes_record(a.exclusions()),
@@ -140,7 +179,9 @@ pub fn spec_record(spec: &CompiledSpec) -> SpecRecord {
 /// guard is specc-compiled/1, which older readers read.
 fn format_of(specs: &[SpecRecord]) -> &'static str {
     let factored = |s: &SpecRecord| s.automaton.transitions.iter().any(|t| matches!(t.guard, GuardRecord::Factored(_)));
-    if specs.iter().any(factored) {
+    if specs.iter().any(|s| !s.shared_primes.is_empty()) {
+        FORMAT_SHARED_PRIMES
+    } else if specs.iter().any(factored) {
         FORMAT_FACTORED
     } else if specs.iter().any(|s| !s.shared.is_empty()) {
         FORMAT_SHARED

@@ -2,6 +2,8 @@
 //! (an irredundant cover and the Blake form weights are defined on), or factored as an
 //! and/or tree where the list would be too long (docs/compiler.md section 5).
 
+use std::sync::Arc;
+
 use super::dd::{self, Dd, NodeId, NodeLimitExceeded};
 use super::{CompileOptions, Cube, Factored, Letters, Limit};
 
@@ -17,9 +19,11 @@ pub enum Guard {
     /// The guard as sums of products.
     Products {
         /// An irredundant sum of prime implicants: what people and the JSON read.
-        cover: Vec<Cube>,
+        cover: Arc<[Cube]>,
         /// Every prime implicant (the Blake canonical form): what weights are defined on.
-        primes: Vec<Cube>,
+        /// Shared: the transitions of a long task's counter repeat a few guards
+        /// thousands of times (long_6013: 7 895 transitions, 23 Blake forms).
+        primes: Arc<[Cube]>,
     },
     /// An and/or tree equal to the guard on every letter of S, weighed as it stands
     /// (docs/compiler.md section 5): kept where the Blake form has more than
@@ -127,5 +131,5 @@ pub(super) fn forms(
     } else {
         dd.irredundant_cover_within(g, letters.outside)?
     };
-    Ok(Guard::Products { cover, primes })
+    Ok(Guard::Products { cover: cover.into(), primes: primes.into() })
 }

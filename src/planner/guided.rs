@@ -190,7 +190,7 @@ pub fn waypoints(spec: &CompiledSpec, path: &[(StateId, StateId)], x0: &[f64]) -
 fn candidate_products(spec: &CompiledSpec, guard: &Guard, shapes: &[Shape], near: &[f64]) -> Vec<Cube> {
     const SAMPLE: usize = 64;
     let tree = match guard {
-        Guard::Products { cover, .. } => return cover.clone(),
+        Guard::Products { cover, .. } => return cover.to_vec(),
         Guard::Factored(tree) => tree,
     };
     let plain: Cube = match tree {

@@ -5,8 +5,10 @@ use crate::common;
 
 use common::formulas::{formula, render};
 use proptest::prelude::*;
-use specc::automaton::export::{from_json, to_json, to_json_text};
-use specc::automaton::CompileOptions;
+use std::sync::Arc;
+
+use specc::automaton::export::{from_json, to_json, to_json_text, SHARE_PRIMES_ABOVE};
+use specc::automaton::{CompileOptions, Guard};
 use specc::logic::CheckOptions;
 use specc::operator::MatrixOperator;
 use specc::semiring::SoftMaxPlus;
@@ -220,6 +222,53 @@ fn a_ref_to_no_earlier_entry_is_an_error_with_its_place() {
     damaged.replace_range(first..first, r#"["ref",0],"#);
     let e = from_json(&damaged).unwrap_err();
     assert!(e.path() == "specs[0].shared[0]" && e.message().contains("no earlier entry"), "{e}");
+}
+
+/// Two deadlines and three boxes to avoid: the counters' states repeat a few guards
+/// whose Blake forms (modulo the realisable alphabet's don't-cares) are long.
+const DEADLINES: &str = "state x, y
+pred a = x in [0, 1] & y in [0, 1]
+pred b = x in [-2, -1] & y in [0, 1]
+pred o1 = x in [2, 3] & y in [0, 1]
+pred o2 = x in [0, 1] & y in [2, 3]
+pred o3 = x in [-3, -2] & y in [-3, -2]
+spec s = F[0,20] a & F[0,10] b & G !(o1 | o2 | o3)
+";
+
+#[test]
+fn repeated_blake_forms_are_written_once_and_load_back_shared() {
+    let specs = specc::compile_str(DEADLINES, &CheckOptions::default(), &CompileOptions::default()).unwrap();
+    let text = to_json_text(&specs);
+    assert!(text.contains("\"specc-compiled/4\"") && text.contains("\"shared_primes\""), "{text}");
+    round_trips(DEADLINES, &CheckOptions::default(), &[0.5, 0.5, -1.5, 0.5, 0.5, 0.5]);
+    // Equal Blake forms are one list in memory after loading, as the file has them.
+    let loaded = from_json(&text).unwrap().remove(0);
+    let primes: Vec<_> = loaded
+        .automaton
+        .transitions()
+        .into_iter()
+        .filter_map(|(_, _, g)| match g {
+            Guard::Products { primes, .. } if primes.iter().map(Vec::len).sum::<usize>() > SHARE_PRIMES_ABOVE => {
+                Some(primes.clone())
+            }
+            _ => None,
+        })
+        .collect();
+    let shared = primes.iter().enumerate().any(|(i, p)| primes[..i].iter().any(|q| Arc::ptr_eq(p, q)));
+    assert!(shared, "no two transitions share a Blake form");
+}
+
+#[test]
+fn a_primes_index_past_the_shared_list_is_an_error_with_its_place() {
+    let specs = specc::compile_str(DEADLINES, &CheckOptions::default(), &CompileOptions::default()).unwrap();
+    let text = serde_json::to_string(&to_json(&specs)).unwrap();
+    let at = text.find(r#""primes":0"#).expect("a transition names shared entry 0");
+    let damaged = format!("{}\"primes\":99{}", &text[..at], &text[at + r#""primes":0"#.len()..]);
+    let e = from_json(&damaged).unwrap_err();
+    assert!(e.path().starts_with("specs[0].automaton.transitions[") && e.path().ends_with("].primes"), "{e}");
+    assert!(e.message().contains("entry 99 of `shared_primes`"), "{e}");
+    let e = from_json(&text.replacen(r#""primes":0"#, r#""primes":"zero""#, 1)).unwrap_err();
+    assert!(e.message().contains("index of an entry of `shared_primes`"), "{e}");
 }
 
 /// A random DAG of defs over x and y: each def combines the one before with an

@@ -39,7 +39,7 @@ type Built<'a> = HashMap<&'a [Cube], NodeId>;
 fn diagram<'a>(dd: &mut Dd, guard: &'a Guard, built: &mut Built<'a>) -> Result<NodeId, NodeLimitExceeded> {
     match guard {
         Guard::Products { cover, .. } => {
-            if let Some(&f) = built.get(cover.as_slice()) {
+            if let Some(&f) = built.get(&cover[..]) {
                 return Ok(f);
             }
             let f = sum(dd, cover)?;
@@ -88,7 +88,7 @@ pub(super) fn check(edges: &[(StateId, StateId, Guard)], exclusions: &[Cube]) ->
         }
         if let Guard::Products { cover, primes } = guard {
             // The same cover with the same primes is checked once.
-            if !primes_checked.insert((cover.as_slice(), primes.as_slice())) {
+            if !primes_checked.insert((cover, primes)) {
                 continue;
             }
             let allowed = dd.or(g, excluded).map_err(|_| too_large(i))?;

@@ -2,13 +2,14 @@
 //! its path in the document, expressions however deep `compile` wrote them.
 
 use std::fmt;
+use std::sync::Arc;
 
 use serde::Deserialize;
 use serde_json::Value;
 
 use super::record::{SignedLiteral, SpecRecord, StateIndex};
 use super::shared::{self, Unreadable};
-use super::{FactoredRecord, GuardRecord, FORMAT, FORMAT_FACTORED, FORMAT_SHARED};
+use super::{FactoredRecord, GuardRecord, PrimesRecord, FORMAT, FORMAT_FACTORED, FORMAT_SHARED, FORMAT_SHARED_PRIMES};
 use crate::automaton::{Alphabet, Automaton, CompiledSpec, Cube, Factored, Guard, Literal, StateId};
 use crate::logic::{NamedProduct, Predicate};
 
@@ -135,10 +136,10 @@ fn from_json_within(text: &str) -> Result<Vec<CompiledSpec>, LoadError> {
     let specs = match doc.get("specs") {
         Some(list) => {
             match doc.get("format").and_then(Value::as_str) {
-                Some(FORMAT | FORMAT_SHARED | FORMAT_FACTORED) => {}
+                Some(FORMAT | FORMAT_SHARED | FORMAT_FACTORED | FORMAT_SHARED_PRIMES) => {}
                 Some(other) => {
                     let message = format!(
-                        "unsupported format `{other}`; this specc reads `{FORMAT}`, `{FORMAT_SHARED}` and `{FORMAT_FACTORED}`"
+                        "unsupported format `{other}`; this specc reads `{FORMAT}`, `{FORMAT_SHARED}`, `{FORMAT_FACTORED}` and `{FORMAT_SHARED_PRIMES}`"
                     );
                     return Err(refused(LoadErrorKind::Format, "format", message));
                 }
@@ -183,6 +184,7 @@ fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, Load
         state,
         shared: shared_records,
         predicates: predicate_records,
+        shared_primes: shared_prime_records,
         names: name_records,
         alphabet,
         exclusions,
@@ -220,6 +222,12 @@ fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, Load
             Ok(NamedProduct { name: n.name, literals })
         })
         .collect::<Result<Vec<_>, LoadError>>()?;
+    let primes_path = join(path, "shared_primes");
+    let shared_primes = shared_prime_records
+        .iter()
+        .enumerate()
+        .map(|(j, list)| cubes(list, &format!("{primes_path}[{j}]"), k).map(Arc::from))
+        .collect::<Result<Vec<Arc<[Cube]>>, LoadError>>()?;
     let apath = join(path, "automaton");
     let states_path = join(&apath, "states");
     let n = automaton.states.len();
@@ -257,9 +265,16 @@ fn spec_from_record(record: SpecRecord, path: &str) -> Result<CompiledSpec, Load
         let to = index(t.to, &join(&p, "to"), n, "state")?;
         let guard = match &t.guard {
             GuardRecord::Products(products) => {
-                let cover = cubes(products, &join(&p, "guard"), k)?;
+                let cover: Arc<[Cube]> = cubes(products, &join(&p, "guard"), k)?.into();
                 let primes = match &t.primes {
-                    Some(pr) => cubes(pr, &join(&p, "primes"), k)?,
+                    Some(PrimesRecord::Listed(pr)) => cubes(pr, &join(&p, "primes"), k)?.into(),
+                    Some(PrimesRecord::Shared(j)) => {
+                        let entry = usize::try_from(*j).ok().and_then(|j| shared_primes.get(j));
+                        entry.cloned().ok_or_else(|| {
+                            let there = shared_primes.len();
+                            err(&join(&p, "primes"), format!("names entry {j} of `shared_primes`, which has {there}"))
+                        })?
+                    }
                     None => cover.clone(),
                 };
                 Guard::Products { cover, primes }

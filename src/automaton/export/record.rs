@@ -1,4 +1,4 @@
-//! `specc-compiled/1` and `/2` as serde types, field for field as
+//! `specc-compiled/1` to `/4` as serde types, field for field as
 //! docs/compiled-format.md lists them. Serde checks the shape (types, required fields, expression tags); `read.rs`
 //! checks what the shape cannot say (indices in range, products without repeats) and
 //! builds the `CompiledSpec`.
@@ -32,6 +32,10 @@ pub struct SpecRecord {
     pub shared: Vec<ExprTree>,
     /// Predicate `p_i` at index i.
     pub predicates: Vec<PredicateRecord>,
+    /// Blake forms that transitions name by index in their `primes`, each written once
+    /// (specc-compiled/4; absent when none is shared).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shared_primes: Vec<Vec<Vec<SignedLiteral>>>,
     /// The preds the spec names that are products of its literals (absent in older files).
     #[serde(default)]
     pub names: Vec<NameRecord>,
@@ -111,11 +115,53 @@ pub struct TransitionRecord {
     /// An irredundant sum of prime implicants, or a factored guard's tree
     /// (specc-compiled/3).
     pub guard: GuardRecord,
-    /// The Blake canonical form, written only where it differs from `guard`.
+    /// The Blake canonical form, written only where it differs from `guard`: listed,
+    /// or the index of an entry of the spec's `shared_primes` (specc-compiled/4).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub primes: Option<Vec<Vec<SignedLiteral>>>,
+    pub primes: Option<PrimesRecord>,
     /// The target state.
     pub to: StateIndex,
+}
+
+/// A transition's Blake form as written.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PrimesRecord {
+    /// The products, in the guard format.
+    Listed(Vec<Vec<SignedLiteral>>),
+    /// An index into the spec's `shared_primes`.
+    Shared(u64),
+}
+
+impl Serialize for PrimesRecord {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            PrimesRecord::Listed(p) => p.serialize(s),
+            PrimesRecord::Shared(k) => s.serialize_u64(*k),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for PrimesRecord {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<PrimesRecord, D::Error> {
+        struct Either;
+        impl<'de> Visitor<'de> for Either {
+            type Value = PrimesRecord;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("primes: an array of products, or the index of an entry of `shared_primes`")
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<PrimesRecord, E> {
+                Ok(PrimesRecord::Shared(v))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PrimesRecord, A::Error> {
+                let mut products = Vec::new();
+                while let Some(p) = seq.next_element()? {
+                    products.push(p);
+                }
+                Ok(PrimesRecord::Listed(products))
+            }
+        }
+        d.deserialize_any(Either)
+    }
 }
 
 /// A guard: an array of products, or an object `{"and": [...]}` / `{"or": [...]}`
