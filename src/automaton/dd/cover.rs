@@ -390,21 +390,28 @@ impl Dd {
         let both = self.and(f0, f1)?;
         let result = (|| -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
             let Some(mut out) = self.primes(both, limit, memo, questions)? else { return Ok(None) };
-            for (branch, other, positive) in [(f0, f1, false), (f1, f0, true)] {
+            // A prime p of f0 implies f1 exactly when it is a prime of f0 & f1 (it
+            // implies both; a larger implicant of f0 & f1 would be one of f0): so the
+            // question is a lookup among the primes just made, not a walk of f1.
+            let of_both: HashSet<&Cube> = out.iter().collect();
+            let mut extended = Vec::new();
+            for (branch, positive) in [(f0, false), (f1, true)] {
                 let Some(ps) = self.primes(branch, limit, memo, questions)? else { return Ok(None) };
                 let Some(left) = questions.checked_sub(ps.len()) else { return Ok(None) };
                 *questions = left;
                 for p in ps {
-                    if !self.cube_implies(&p, other) {
+                    if !of_both.contains(&p) {
                         let mut c = p;
                         c.insert(0, Literal { var: v, positive });
-                        out.push(c);
+                        extended.push(c);
                     }
                 }
-                if out.len() > limit {
+                if of_both.len() + extended.len() > limit {
                     return Ok(None);
                 }
             }
+            drop(of_both);
+            out.append(&mut extended);
             Ok(Some(out))
         })()?;
         memo.insert(f, result.clone());
