@@ -58,6 +58,10 @@ struct Builder<'a> {
     expansions: HashMap<TermId, NodeId>,
     and_memo: HashMap<(NodeId, NodeId), NodeId>,
     or_memo: HashMap<(NodeId, NodeId), NodeId>,
+    /// The leaf two leaves combine into, by (leaf, leaf, conjunction): the diagrams'
+    /// memos are by node pairs, and the same two successors meet under many of them
+    /// (long_6013: a junction of obligations built again for each).
+    leaf_pairs: HashMap<(u32, u32, bool), u32>,
     /// Leaves (candidate successors) allowed: four per state allowed, at most
     /// `max_transitions`.
     max_leaves: usize,
@@ -116,10 +120,14 @@ impl Builder<'_> {
     }
 
     fn combine(&mut self, a: NodeId, b: NodeId, conj: bool) -> Result<NodeId, ConstructionLimit> {
-        let Builder { dd, terms, leaves, leaf_index, and_memo, or_memo, max_leaves, past_leaves, .. } = self;
+        let Builder { dd, terms, leaves, leaf_index, and_memo, or_memo, leaf_pairs, max_leaves, past_leaves, .. } =
+            self;
         let memo = if conj { and_memo } else { or_memo };
         let mut too_many = false;
         let mut op = |x: u32, y: u32| -> Result<u32, NodeLimitExceeded> {
+            if let Some(&known) = leaf_pairs.get(&(x, y, conj)) {
+                return Ok(known);
+            }
             let ((bx, tx), (by, ty)) = (leaves[x as usize], leaves[y as usize]);
             let key = if conj { (bx && by, terms.and(vec![tx, ty])) } else { (bx || by, terms.or(vec![tx, ty])) };
             if leaves.len() >= *max_leaves {
@@ -127,7 +135,9 @@ impl Builder<'_> {
                 too_many = true;
                 return Err(NodeLimitExceeded(0));
             }
-            Ok(intern_leaf(leaves, leaf_index, key))
+            let leaf = intern_leaf(leaves, leaf_index, key);
+            leaf_pairs.insert((x, y, conj), leaf);
+            Ok(leaf)
         };
         let combined = dd.apply(a, b, memo, &mut op);
         combined.map_err(|e| if too_many { *past_leaves } else { e.into() })
@@ -196,6 +206,7 @@ pub fn construct(
         expansions: HashMap::default(),
         and_memo: HashMap::default(),
         or_memo: HashMap::default(),
+        leaf_pairs: HashMap::default(),
     };
     let root = b.terms.add_nnf(formula);
     // State 0 is the fresh initial state; the others are leaves, by leaf value.
