@@ -5,12 +5,15 @@
 //! ever enumerated.
 //!
 //! Variables are predicate numbers; smaller numbers sit nearer the root. Sums of
-//! products (covers, prime implicants, cube implication) are in `cover`.
+//! products (covers, cube implication) are in `cover`, prime implicants in `primes`.
 
 mod cover;
 mod factor;
+mod primes;
 
 pub use factor::FactorError;
+
+use std::collections::hash_map::Entry;
 
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
@@ -128,16 +131,19 @@ impl Dd {
             return Ok(lo);
         }
         let n = Node { var, lo, hi };
-        if let Some(&id) = self.unique.get(&n) {
-            return Ok(id);
+        // One hash and probe for a hit or a miss (a lookup, then an insert, was two).
+        match self.unique.entry(n) {
+            Entry::Occupied(e) => Ok(*e.get()),
+            Entry::Vacant(e) => {
+                if self.nodes.len() >= self.node_limit {
+                    return Err(NodeLimitExceeded(self.node_limit));
+                }
+                let id = NodeId(self.nodes.len() as u32);
+                self.nodes.push(n);
+                e.insert(id);
+                Ok(id)
+            }
         }
-        if self.nodes.len() >= self.node_limit {
-            return Err(NodeLimitExceeded(self.node_limit));
-        }
-        let id = NodeId(self.nodes.len() as u32);
-        self.nodes.push(n);
-        self.unique.insert(n, id);
-        Ok(id)
     }
 
     /// The variable tested at `id`, or `u32::MAX` for a leaf.

@@ -1,14 +1,10 @@
 //! Sums of products on top of the diagram store: cubes, the question "does this cube
-//! imply f" that widening, the greedy cover pass and the primes all ask, the
-//! irredundant cover (what people and the JSON read) and the Blake canonical form
-//! (what weights are defined on, semantics.md section 2).
+//! imply f" that widening and the greedy cover pass ask, and the irredundant cover
+//! (what people and the JSON read). The Blake canonical form is in `primes`.
 
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use super::{Cube, Dd, Literal, NodeId, NodeLimitExceeded};
-
-/// Implication questions the prime recursion may ask per prime it may return.
-const PRIME_QUESTIONS_PER_PRIME: usize = 16;
 
 /// ISOP's results per (lower, upper) pair, and the literals its covers may still hold
 /// (each result is kept, so they add up).
@@ -332,90 +328,6 @@ impl Dd {
         let r = self.or(ite, rs)?;
         memo.done.insert((lower, upper), (cubes.clone(), r));
         Ok((cubes, r))
-    }
-
-    /// The Blake canonical form of `f` with the letters of `absent` as don't-cares
-    /// (semantics.md section 2): the primes of `f | absent` that hold a letter of
-    /// `f`. `None` if `f | absent` has more than `limit` primes.
-    pub fn prime_implicants_within(
-        &mut self,
-        f: NodeId,
-        absent: NodeId,
-        limit: usize,
-    ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-        if absent == NodeId::FALSE {
-            return self.prime_implicants(f, limit);
-        }
-        let upper = self.or(f, absent)?;
-        let Some(primes) = self.prime_implicants(upper, limit)? else { return Ok(None) };
-        let not_f = self.not(f)?;
-        Ok(Some(primes.into_iter().filter(|p| !self.cube_implies(p, not_f)).collect()))
-    }
-
-    /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), or
-    /// `None` if there are more than `limit`.
-    ///
-    /// The recursion asks, for every product of every cofactor, whether it implies the
-    /// other cofactor; past `PRIME_QUESTIONS_PER_PRIME * limit` such questions it gives
-    /// up with `None` too: a guard whose every cofactor has hundreds of primes (outside
-    /// 13 boxes) would otherwise spend seconds before its count passes the limit.
-    pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-        let mut memo = HashMap::default();
-        let mut questions = limit.saturating_mul(PRIME_QUESTIONS_PER_PRIME);
-        let r = self.primes(f, limit, &mut memo, &mut questions)?;
-        Ok(r.map(|mut v| {
-            v.sort();
-            v
-        }))
-    }
-
-    fn primes(
-        &mut self,
-        f: NodeId,
-        limit: usize,
-        memo: &mut HashMap<NodeId, Option<Vec<Cube>>>,
-        questions: &mut usize,
-    ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-        if f == NodeId::FALSE {
-            return Ok(Some(Vec::new()));
-        }
-        if f == NodeId::TRUE {
-            return Ok(Some(vec![Vec::new()]));
-        }
-        if let Some(r) = memo.get(&f) {
-            return Ok(r.clone());
-        }
-        let v = self.var(f);
-        let (f0, f1) = self.cofactors(f, v);
-        let both = self.and(f0, f1)?;
-        let result = (|| -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-            let Some(mut out) = self.primes(both, limit, memo, questions)? else { return Ok(None) };
-            // A prime p of f0 implies f1 exactly when it is a prime of f0 & f1 (it
-            // implies both; a larger implicant of f0 & f1 would be one of f0): so the
-            // question is a lookup among the primes just made, not a walk of f1.
-            let of_both: HashSet<&Cube> = out.iter().collect();
-            let mut extended = Vec::new();
-            for (branch, positive) in [(f0, false), (f1, true)] {
-                let Some(ps) = self.primes(branch, limit, memo, questions)? else { return Ok(None) };
-                let Some(left) = questions.checked_sub(ps.len()) else { return Ok(None) };
-                *questions = left;
-                for p in ps {
-                    if !of_both.contains(&p) {
-                        let mut c = p;
-                        c.insert(0, Literal { var: v, positive });
-                        extended.push(c);
-                    }
-                }
-                if of_both.len() + extended.len() > limit {
-                    return Ok(None);
-                }
-            }
-            drop(of_both);
-            out.append(&mut extended);
-            Ok(Some(out))
-        })()?;
-        memo.insert(f, result.clone());
-        Ok(result)
     }
 }
 

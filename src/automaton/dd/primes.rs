@@ -1,0 +1,151 @@
+//! The Blake canonical form, all prime implicants of a 0/1 diagram (what weights are
+//! defined on, semantics.md section 2), by the Coudert-Madre recursion
+//! `primes(f) = primes(f0 & f1) + !v primes(f0) + v primes(f1)`.
+//!
+//! Each product the recursion makes is its top literal put before a product of a
+//! cofactor, so products are kept as hash-consed lists in an arena: making one costs a
+//! cell, equal products are equal ids, and a node's primes are a list of ids. Cloning
+//! vectors of literals at every level was most of the work (anyorder_6002: malloc and
+//! free 50% of the compile).
+
+use std::rc::Rc;
+
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+
+use super::{Cube, Dd, Literal, NodeId, NodeLimitExceeded};
+
+/// Implication questions the prime recursion may ask per prime it may return.
+const PRIME_QUESTIONS_PER_PRIME: usize = 16;
+
+/// A product in the arena; `EMPTY` is the empty product (`true`).
+type ProductId = u32;
+
+const EMPTY: ProductId = u32::MAX;
+
+/// Products as lists: a cell is a literal and the rest of its product, whose variables
+/// all come after the literal's. Hash-consed, so a product is one id however it was made.
+#[derive(Default)]
+struct Products {
+    cells: Vec<(Literal, ProductId)>,
+    index: HashMap<(Literal, ProductId), ProductId>,
+}
+
+impl Products {
+    fn cons(&mut self, first: Literal, rest: ProductId) -> ProductId {
+        let cells = &mut self.cells;
+        *self.index.entry((first, rest)).or_insert_with(|| {
+            cells.push((first, rest));
+            (cells.len() - 1) as ProductId
+        })
+    }
+
+    fn cube(&self, mut p: ProductId) -> Cube {
+        let mut cube = Vec::new();
+        while p != EMPTY {
+            let (l, rest) = self.cells[p as usize];
+            cube.push(l);
+            p = rest;
+        }
+        cube
+    }
+}
+
+/// A node's primes, or `None` where a bound was passed.
+type Primes = Option<Rc<Vec<ProductId>>>;
+
+struct Recursion {
+    products: Products,
+    memo: HashMap<NodeId, Primes>,
+    limit: usize,
+    questions: usize,
+}
+
+impl Dd {
+    /// The Blake canonical form of `f` with the letters of `absent` as don't-cares
+    /// (semantics.md section 2): the primes of `f | absent` that hold a letter of
+    /// `f`. `None` if `f | absent` has more than `limit` primes.
+    pub fn prime_implicants_within(
+        &mut self,
+        f: NodeId,
+        absent: NodeId,
+        limit: usize,
+    ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+        if absent == NodeId::FALSE {
+            return self.prime_implicants(f, limit);
+        }
+        let upper = self.or(f, absent)?;
+        let Some(primes) = self.prime_implicants(upper, limit)? else { return Ok(None) };
+        let not_f = self.not(f)?;
+        Ok(Some(primes.into_iter().filter(|p| !self.cube_implies(p, not_f)).collect()))
+    }
+
+    /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), sorted,
+    /// or `None` if there are more than `limit`.
+    ///
+    /// The recursion asks, for every product of every cofactor, whether it implies the
+    /// other cofactor; past `PRIME_QUESTIONS_PER_PRIME * limit` such questions it gives
+    /// up with `None` too: a guard whose every cofactor has hundreds of primes (outside
+    /// 13 boxes) would otherwise spend seconds before its count passes the limit.
+    pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+        let mut r = Recursion {
+            products: Products::default(),
+            memo: HashMap::default(),
+            limit,
+            questions: limit.saturating_mul(PRIME_QUESTIONS_PER_PRIME),
+        };
+        let Some(ids) = self.primes(f, &mut r)? else { return Ok(None) };
+        let mut cubes: Vec<Cube> = ids.iter().map(|&p| r.products.cube(p)).collect();
+        cubes.sort();
+        Ok(Some(cubes))
+    }
+
+    fn primes(&mut self, f: NodeId, r: &mut Recursion) -> Result<Primes, NodeLimitExceeded> {
+        if f == NodeId::FALSE {
+            return Ok(Some(Rc::new(Vec::new())));
+        }
+        if f == NodeId::TRUE {
+            return Ok(Some(Rc::new(vec![EMPTY])));
+        }
+        if let Some(known) = r.memo.get(&f) {
+            return Ok(known.clone());
+        }
+        let v = self.var(f);
+        let (f0, f1) = self.cofactors(f, v);
+        let both = self.and(f0, f1)?;
+        let result = self.extend_primes(v, f0, f1, both, r)?;
+        r.memo.insert(f, result.clone());
+        Ok(result)
+    }
+
+    /// `primes(f0 & f1)`, then each prime of f0 that does not imply f1 after `!v`, and
+    /// each of f1 that does not imply f0 after `v`.
+    fn extend_primes(
+        &mut self,
+        v: u32,
+        f0: NodeId,
+        f1: NodeId,
+        both: NodeId,
+        r: &mut Recursion,
+    ) -> Result<Primes, NodeLimitExceeded> {
+        let Some(of_both) = self.primes(both, r)? else { return Ok(None) };
+        // A prime p of f0 implies f1 exactly when it is a prime of f0 & f1 (it implies
+        // both; a larger implicant of f0 & f1 would be one of f0): so the question is a
+        // lookup among the primes just made, not a walk of f1.
+        let in_both: HashSet<ProductId> = of_both.iter().copied().collect();
+        let mut out: Vec<ProductId> = of_both.as_ref().clone();
+        for (branch, positive) in [(f0, false), (f1, true)] {
+            let Some(ps) = self.primes(branch, r)? else { return Ok(None) };
+            let Some(left) = r.questions.checked_sub(ps.len()) else { return Ok(None) };
+            r.questions = left;
+            for &p in ps.iter() {
+                if !in_both.contains(&p) {
+                    out.push(r.products.cons(Literal { var: v, positive }, p));
+                }
+            }
+            if out.len() > r.limit {
+                return Ok(None);
+            }
+        }
+        Ok(Some(Rc::new(out)))
+    }
+}
