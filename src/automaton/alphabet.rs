@@ -111,8 +111,9 @@ pub fn exclusions(predicates: &[Predicate], dims: usize, alphabet: Alphabet) -> 
                 continue;
             }
         }
-        let mut search = Search { oracle: &mut oracle, group: &group, found: Vec::new(), budget };
-        let complete = search.run(0, &mut Vec::new());
+        let mut search =
+            Search { oracle: &mut oracle, group: &group, found: Vec::new(), with: HashMap::default(), budget };
+        let complete = search.run(0, &mut Vec::new(), 0);
         budget = search.budget;
         found.cubes.append(&mut search.found);
         if !complete {
@@ -240,27 +241,41 @@ struct Search<'a, 'b> {
     oracle: &'a mut Oracle<'b>,
     group: &'a [u32],
     found: Vec<Cube>,
+    /// For each literal, the exclusions in `found` that hold it.
+    with: HashMap<Literal, Vec<usize>>,
     budget: usize,
 }
 
 impl Search<'_, '_> {
-    /// False when the budget ran out.
-    fn run(&mut self, depth: usize, prefix: &mut Cube) -> bool {
+    /// False when the budget ran out. `prefix` passed the test below when `found` had
+    /// `known` entries.
+    fn run(&mut self, depth: usize, prefix: &mut Cube, known: usize) -> bool {
         let Some(&var) = self.group.get(depth) else { return true };
         for positive in [false, true] {
-            prefix.push(Literal { var, positive });
-            if !self.found.iter().any(|e| contains(prefix, e)) {
+            let literal = Literal { var, positive };
+            prefix.push(literal);
+            // Whether a known exclusion is inside the prefix. One without the new
+            // literal is inside the shorter prefix, which none of the first `known`
+            // was: so only the exclusions with the literal and the later ones are
+            // tried (scanning every exclusion at every step was most of a search).
+            let with_literal = self.with.get(&literal).map_or(&[][..], Vec::as_slice);
+            let excluded = with_literal.iter().any(|&e| contains(prefix, &self.found[e]))
+                || self.found[known..].iter().any(|e| contains(prefix, e));
+            if !excluded {
                 if self.budget == 0 {
                     return false;
                 }
                 self.budget -= 1;
                 if self.oracle.may_hold(prefix) {
-                    if !self.run(depth + 1, prefix) {
+                    if !self.run(depth + 1, prefix, self.found.len()) {
                         return false;
                     }
                 } else {
                     let irreducible = shrink(self.oracle, prefix.clone());
                     self.budget = self.budget.saturating_sub(prefix.len());
+                    for &l in &irreducible {
+                        self.with.entry(l).or_default().push(self.found.len());
+                    }
                     self.found.push(irreducible);
                 }
             }
