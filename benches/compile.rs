@@ -2,6 +2,10 @@
 //! `G (a -> F[0,b] c)` and `F G![0,b] a` with b, and rooms of n box obstacles
 //! (`F (r1 & F r2) & G !(o1 | ... | on)`, factored guards).
 
+#[path = "common/rooms.rs"]
+mod rooms;
+use rooms::room;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use specc::automaton::{Alphabet, CompileOptions};
 use specc::logic::CheckOptions;
@@ -33,25 +37,6 @@ fn examples(c: &mut Criterion) {
         }
     }
     g.finish();
-}
-
-/// Two targets and `n` boxes, at fixed seeded places in [-2, 2]^2.
-fn room(n: usize) -> String {
-    let mut state = 0x853c_49e6_748f_ea9bu64;
-    let mut next = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut boxed = || {
-        let (cx, cy, h) = (-1.8 + 3.6 * next(), -1.8 + 3.6 * next(), 0.05 + 0.15 * next());
-        format!("x in [{:.3}, {:.3}] & y in [{:.3}, {:.3}]", cx - h, cx + h, cy - h, cy + h)
-    };
-    let mut src = format!("state x, y\npred r1 = {}\npred r2 = {}\n", boxed(), boxed());
-    for i in 0..n {
-        src.push_str(&format!("pred o{i} = {}\n", boxed()));
-    }
-    let obstacles: Vec<String> = (0..n).map(|i| format!("o{i}")).collect();
-    src + &format!("spec s = F (r1 & F r2) & G !({})\n", obstacles.join(" | "))
 }
 
 fn rooms(c: &mut Criterion) {

@@ -1,6 +1,10 @@
 //! Weight plus gradient of the matrix operator (docs/performance.md): phi1 at H = 50,
-//! phi2 at H = 80 (under both alphabets), ACC at H = 250, phi1 as H grows to 5000, and the monitor on 10^6
-//! samples of phi1.
+//! phi2 at H = 80 (under both alphabets), ACC at H = 250, phi1 as H grows to 5000,
+//! rooms of n box obstacles at H = 100 (factored guards: linear in n), and the monitor
+//! on 10^6 samples of phi1.
+
+#[path = "common/rooms.rs"]
+mod rooms;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use specc::automaton::{Alphabet, CompileOptions, CompiledSpec};
@@ -93,5 +97,24 @@ fn monitor(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, weight_gradient, monitor);
+/// A room's weight plus gradient per planner iteration, H = 100: "outside n boxes" is
+/// a factored guard of 4n literals, so the cost grows with n linearly.
+fn rooms(c: &mut Criterion) {
+    let mut g = c.benchmark_group("room_weight_gradient");
+    for n in [4usize, 8, 13, 30, 100] {
+        let spec = specc::compile_str(&rooms::room(n), &CheckOptions::default(), &CompileOptions::default())
+            .unwrap()
+            .remove(0);
+        let xs = trajectory(101, 2);
+        let op = MatrixOperator::new(&spec, MaxPlus, 0.0);
+        let (mut ws, q) = (op.workspace(), op.initial_weights());
+        let mut grad = vec![0.0; xs.len()];
+        g.bench_with_input(BenchmarkId::new("boxes", n), &n, |b, _| {
+            b.iter(|| op.weight_gradient(&q, black_box(&xs), &mut ws, &mut grad))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, weight_gradient, rooms, monitor);
 criterion_main!(benches);
