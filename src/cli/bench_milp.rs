@@ -132,6 +132,7 @@ impl Replanner for MilpReplanner<'_> {
             satisfied: false,
             after: After::RunAll,
             plateau_steps: 0,
+            score: None,
         }
     }
     fn observe(&mut self, x: &[f64]) -> Result<(), crate::planner::PlanError> {

@@ -124,6 +124,11 @@ pub struct Plan {
     pub after: After,
     /// Updates taken on the soft-max-plus weight to leave a plateau.
     pub plateau_steps: usize,
+    /// How `after` ranks the returned plan among accepted ones, higher better: the
+    /// weight at the margin (`Margin`), the robustness less `ROBUSTNESS_CEILING`
+    /// (`Robustness`), minus the effort (`Effort`), the weight otherwise. `None` when
+    /// no rollout was accepted.
+    pub score: Option<f64>,
 }
 
 /// The initial controls of a solve.
@@ -346,6 +351,7 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
         }
         applied += 1;
     }
+    let score = best.as_ref().map(|(s, _)| *s);
     let controls = match (config.after, best) {
         (After::RunAll, _) | (_, None) => u,
         (_, Some((_, b))) => b,
@@ -363,6 +369,7 @@ pub fn climb(c: Climb<'_>, x0: &[f64], config: &OpenLoopConfig) -> Plan {
         satisfied,
         after: config.after,
         plateau_steps: escapes,
+        score: if config.after == After::RunAll { None } else { score },
     }
 }
 

@@ -1,9 +1,14 @@
 //! A portfolio of open-loop solves (issue 19): the configured start, guided starts
 //! along accepting paths (`guided`) and seeded noise starts, climbed in parallel on a
-//! rayon pool. The result is the accepted plan of the earliest start in the list, or,
-//! when none is accepted, the plan of greatest weight (the earliest on a tie): the
-//! same for any thread count. Starts after an accepted one are not begun; a
-//! wall-clock budget stops starting new ones (the only thing that depends on timing).
+//! rayon pool. With `after = stop` the result is the accepted plan of the earliest
+//! start in the list, and starts after an accepted one are not begun. When `after`
+//! goes on past acceptance for a quality (robustness, a margin, less effort), every
+//! start runs and the accepted plan that quality ranks best wins: the earliest
+//! accepted one can sit a millimetre from a wall where a later start, routed through
+//! the wider gap, keeps 0.2 (maze_6001). When none is accepted, the plan of greatest
+//! weight wins. Ties go to the earliest start, so the result is the same for any
+//! thread count; a wall-clock budget stops starting new ones (the only thing that
+//! depends on timing).
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
@@ -12,7 +17,7 @@ use rayon::prelude::*;
 
 use super::guided::{guide_paths, guided_start, Path};
 use super::objective::{check_state, Objective};
-use super::open_loop::{open_loop, Init, OpenLoopConfig, Plan};
+use super::open_loop::{open_loop, After, Init, OpenLoopConfig, Plan};
 use crate::automaton::CompiledSpec;
 use crate::dynamics::Dynamics;
 use crate::operator::MatrixOperator;
@@ -84,6 +89,8 @@ pub struct Tried {
     pub t_star: Option<usize>,
     /// The weight of its plan.
     pub weight: f64,
+    /// How `after` ranked its plan (`Plan::score`).
+    pub score: Option<f64>,
 }
 
 /// The list of starts: the configured one first, then guided (each with its path,
@@ -132,12 +139,14 @@ pub fn portfolio_with<S: Semiring + Send + Sync>(
     check_state(spec, dynamics)?;
     let started = Instant::now();
     let list = starts(spec, x0, portfolio);
+    // Whether accepted plans are ranked by what `after` climbs, so every start runs.
+    let by_score = matches!(config.after, After::Margin(_) | After::Robustness | After::Effort(_));
     let first_accepted = AtomicUsize::new(usize::MAX);
     let solve = |(i, (kind, path)): (usize, &(StartKind, Option<Path>))| -> Option<Plan> {
         let late = portfolio.budget.is_some_and(|b| i > 0 && started.elapsed() > b);
         // The first start always runs (its climb stops at once when cancelled).
         let cancelled = i > 0 && config.cancel.is_cancelled();
-        if i > first_accepted.load(Ordering::Acquire) || late || cancelled {
+        if (!by_score && i > first_accepted.load(Ordering::Acquire)) || late || cancelled {
             return None;
         }
         let init = match (kind, path) {
@@ -164,9 +173,17 @@ pub fn portfolio_with<S: Semiring + Send + Sync>(
             .map_err(super::PlanError::workers)?;
         pool.install(|| list.par_iter().enumerate().map(solve).collect())
     };
-    let chosen = plans
-        .iter()
-        .position(|p| p.as_ref().is_some_and(|p| p.satisfied))
+    let accepted_score = |i: usize| plans[i].as_ref().filter(|p| p.satisfied).map(|p| p.score.unwrap_or(p.weight));
+    let best_accepted = if by_score {
+        // The greatest score, the earliest on a tie.
+        (0..plans.len())
+            .filter_map(|i| Some((i, accepted_score(i)?)))
+            .reduce(|best, next| if next.1 > best.1 { next } else { best })
+            .map(|(i, _)| i)
+    } else {
+        plans.iter().position(|p| p.as_ref().is_some_and(|p| p.satisfied))
+    };
+    let chosen = best_accepted
         .or_else(|| {
             // A plan that met a NaN predicate (weight NaN) ranks below every weight.
             let weight = |i: usize| match plans[i].as_ref().map(|p| p.weight) {
@@ -179,15 +196,19 @@ pub fn portfolio_with<S: Semiring + Send + Sync>(
         })
         .expect("the first start always runs");
     // Starts after the chosen accepted one may have run on other threads before they
-    // knew; drop them, so the outcome does not depend on the thread count.
-    let accepted = plans[chosen].as_ref().is_some_and(|p| p.satisfied);
+    // knew; drop them, so the outcome does not depend on the thread count. (Ranked by
+    // score, every start ran and is kept.)
+    let accepted = !by_score && plans[chosen].as_ref().is_some_and(|p| p.satisfied);
     let outcomes: Vec<(StartKind, Option<Tried>)> = list
         .iter()
         .zip(&plans)
         .enumerate()
         .map(|(i, ((kind, _), p))| {
             let kept = !(accepted && i > chosen);
-            (kind.clone(), p.as_ref().filter(|_| kept).map(|p| Tried { t_star: p.t_star, weight: p.weight }))
+            (
+                kind.clone(),
+                p.as_ref().filter(|_| kept).map(|p| Tried { t_star: p.t_star, weight: p.weight, score: p.score }),
+            )
         })
         .collect();
     let ran = outcomes.iter().filter(|(_, o)| o.is_some()).count();
@@ -232,6 +253,28 @@ mod tests {
         assert_eq!((&one.winner, one.plan.t_star, one.plan.weight), (&two.winner, two.plan.t_star, two.plan.weight));
         assert_eq!(one.plan.controls, two.plan.controls);
         assert_eq!(one.outcomes, two.outcomes);
+    }
+
+    #[test]
+    fn going_on_for_robustness_every_start_runs_and_the_most_robust_wins() {
+        // A goal past a box: every kind of start gets there, each as deep as its climb.
+        let src = "state x, y\npred goal = x in [0.8, 1.2] & y in [0.8, 1.2]\npred wall = x in [0.3, 0.6] & y in [0.2, 0.7]\n\
+                   spec reach = F goal & G !wall\n";
+        let spec = crate::compile_str(src, &CheckOptions::default(), &CompileOptions::default()).expect("it compiles");
+        let spec = spec.into_iter().next().expect("one spec");
+        let model = builtin("single-integrator", 0.1).expect("a built-in model");
+        let config = OpenLoopConfig { after: After::Robustness, ..OpenLoopConfig::paper(40, 300) };
+        let run = |threads| {
+            let pf = PortfolioConfig { starts: 6, threads, budget: None, seed: 1 };
+            portfolio(&spec, MaxPlus, 0.0, model.as_ref(), &[0.0, 0.0], &config, &pf).expect("the portfolio runs")
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.ran, 6, "every start runs: {:?}", one.outcomes);
+        let accepted: Vec<f64> = one.outcomes.iter().filter_map(|(_, t)| t.as_ref()?.score).collect();
+        assert!(accepted.len() >= 2, "two starts are accepted: {:?}", one.outcomes);
+        let best = accepted.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!(one.plan.satisfied && one.plan.score == Some(best), "{:?} of {accepted:?}", one.plan.score);
+        assert_eq!((&one.winner, &one.plan.controls, &one.outcomes), (&two.winner, &two.plan.controls, &two.outcomes));
     }
 
     #[test]
