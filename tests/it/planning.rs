@@ -409,6 +409,9 @@ fn the_models_beyond_the_plane_plan_and_follow_their_dynamics() {
             .map(|l| l.split(',').filter(|c| !c.is_empty()).map(|c| c.parse().unwrap()).collect())
             .collect();
         assert_eq!(rows[0].len(), n + m, "{name}: states then controls");
+        if name == "drone" {
+            assert!(rows.iter().all(|r| r[2] >= 0.0), "the drone stays above the floor: {csv}");
+        }
         for w in rows.windows(2) {
             let (x, u) = w[0].split_at(n);
             let want = model_step(name, x, u);
