@@ -1,5 +1,6 @@
 //! Compiled specs to and from text: the versioned JSON a planner loads
-//! (`specc-compiled/1`, or `/2` with shared expressions; docs/compiled-format.md),
+//! (`specc-compiled/1`; `/2` with shared expressions, `/3` with factored guards, `/4`
+//! with shared Blake forms; docs/compiled-format.md),
 //! Graphviz DOT, HOA v1 and a readable listing for people and snapshot tests. Loading
 //! validates everything and reports the first problem as a typed error.
 
