@@ -94,6 +94,8 @@ pub struct Dd {
     /// queries for its capacity: a fresh set per query spent 15% of a compile
     /// (avoiding 7 boxes) growing itself.
     held: HashSet<(NodeId, NodeId, usize)>,
+    /// The prime recursion's results, kept across the guards of a compile.
+    prime_memo: primes::PrimeMemo,
 }
 
 /// The store grew past its node limit.
@@ -110,6 +112,7 @@ impl Dd {
             or_cache: HashMap::default(),
             not_cache: HashMap::default(),
             held: HashSet::default(),
+            prime_memo: primes::PrimeMemo::default(),
         }
     }
 

@@ -53,11 +53,68 @@ impl Products {
 /// A node's primes, or `None` where a bound was passed.
 type Primes = Option<Rc<Vec<ProductId>>>;
 
-struct Recursion {
+/// A node's primes and the questions its own level asked, or `None` past a bound.
+type Level = Option<(Rc<Vec<ProductId>>, usize)>;
+
+/// A node's primes as one recursion made them, what making them asked, and the nodes
+/// it recursed into.
+struct Made {
+    primes: Rc<Vec<ProductId>>,
+    questions: usize,
+    parts: [NodeId; 3],
+}
+
+/// The recursion's results, kept in the store across the guards of a compile: the
+/// guards of one spec are the diagrams `guard | not-S` of many guards, which share
+/// most of their nodes (the exclusions'), and each made them again. Only results are
+/// kept, never a `None`: a bound passed depends on the call.
+#[derive(Debug, Default)]
+pub(super) struct PrimeMemo {
     products: Products,
-    memo: HashMap<NodeId, Primes>,
+    made: HashMap<NodeId, Made>,
+    /// The `limit` the results were made under (each passed it).
+    limit: usize,
+}
+
+impl std::fmt::Debug for Products {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} product cells", self.cells.len())
+    }
+}
+
+impl std::fmt::Debug for Made {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} primes", self.primes.len())
+    }
+}
+
+/// One call's bounds and the nodes it has reached. A node made in an earlier call is
+/// reused, and the questions making it asked are counted again for every node of its
+/// recursion this call has not reached yet: so a call passes its question budget
+/// exactly where a call with a fresh memo would, and the same guards are factored.
+struct Recursion {
+    memo: PrimeMemo,
+    reached: HashSet<NodeId>,
     limit: usize,
     questions: usize,
+}
+
+impl Recursion {
+    /// Counts the questions of `f`'s recursion not yet counted in this call; false
+    /// when the budget runs out.
+    fn count_reused(&mut self, f: NodeId) -> bool {
+        let mut stack = vec![f];
+        while let Some(n) = stack.pop() {
+            let Some(made) = self.memo.made.get(&n) else { continue };
+            if !self.reached.insert(n) {
+                continue;
+            }
+            let Some(left) = self.questions.checked_sub(made.questions) else { return false };
+            self.questions = left;
+            stack.extend(made.parts);
+        }
+        true
+    }
 }
 
 impl Dd {
@@ -87,14 +144,16 @@ impl Dd {
     /// up with `None` too: a guard whose every cofactor has hundreds of primes (outside
     /// 13 boxes) would otherwise spend seconds before its count passes the limit.
     pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-        let mut r = Recursion {
-            products: Products::default(),
-            memo: HashMap::default(),
-            limit,
-            questions: limit.saturating_mul(PRIME_QUESTIONS_PER_PRIME),
-        };
-        let Some(ids) = self.primes(f, &mut r)? else { return Ok(None) };
-        let mut cubes: Vec<Cube> = ids.iter().map(|&p| r.products.cube(p)).collect();
+        let mut memo = std::mem::take(&mut self.prime_memo);
+        if memo.limit != limit {
+            memo = PrimeMemo { limit, ..PrimeMemo::default() };
+        }
+        let questions = limit.saturating_mul(PRIME_QUESTIONS_PER_PRIME);
+        let mut r = Recursion { memo, reached: HashSet::default(), limit, questions };
+        let found = self.primes(f, &mut r);
+        self.prime_memo = r.memo;
+        let Some(ids) = found? else { return Ok(None) };
+        let mut cubes: Vec<Cube> = ids.iter().map(|&p| self.prime_memo.products.cube(p)).collect();
         cubes.sort();
         Ok(Some(cubes))
     }
@@ -106,19 +165,21 @@ impl Dd {
         if f == NodeId::TRUE {
             return Ok(Some(Rc::new(vec![EMPTY])));
         }
-        if let Some(known) = r.memo.get(&f) {
-            return Ok(known.clone());
+        if let Some(made) = r.memo.made.get(&f) {
+            let primes = made.primes.clone();
+            return Ok(r.count_reused(f).then_some(primes));
         }
         let v = self.var(f);
         let (f0, f1) = self.cofactors(f, v);
         let both = self.and(f0, f1)?;
-        let result = self.extend_primes(v, f0, f1, both, r)?;
-        r.memo.insert(f, result.clone());
-        Ok(result)
+        let Some((primes, questions)) = self.extend_primes(v, f0, f1, both, r)? else { return Ok(None) };
+        r.reached.insert(f);
+        r.memo.made.insert(f, Made { primes: primes.clone(), questions, parts: [both, f0, f1] });
+        Ok(Some(primes))
     }
 
     /// `primes(f0 & f1)`, then each prime of f0 that does not imply f1 after `!v`, and
-    /// each of f1 that does not imply f0 after `v`.
+    /// each of f1 that does not imply f0 after `v`; and the questions this level asked.
     fn extend_primes(
         &mut self,
         v: u32,
@@ -126,26 +187,28 @@ impl Dd {
         f1: NodeId,
         both: NodeId,
         r: &mut Recursion,
-    ) -> Result<Primes, NodeLimitExceeded> {
+    ) -> Result<Level, NodeLimitExceeded> {
         let Some(of_both) = self.primes(both, r)? else { return Ok(None) };
         // A prime p of f0 implies f1 exactly when it is a prime of f0 & f1 (it implies
         // both; a larger implicant of f0 & f1 would be one of f0): so the question is a
         // lookup among the primes just made, not a walk of f1.
         let in_both: HashSet<ProductId> = of_both.iter().copied().collect();
         let mut out: Vec<ProductId> = of_both.as_ref().clone();
+        let mut asked = 0;
         for (branch, positive) in [(f0, false), (f1, true)] {
             let Some(ps) = self.primes(branch, r)? else { return Ok(None) };
             let Some(left) = r.questions.checked_sub(ps.len()) else { return Ok(None) };
             r.questions = left;
+            asked += ps.len();
             for &p in ps.iter() {
                 if !in_both.contains(&p) {
-                    out.push(r.products.cons(Literal { var: v, positive }, p));
+                    out.push(r.memo.products.cons(Literal { var: v, positive }, p));
                 }
             }
             if out.len() > r.limit {
                 return Ok(None);
             }
         }
-        Ok(Some(Rc::new(out)))
+        Ok(Some((Rc::new(out), asked)))
     }
 }
