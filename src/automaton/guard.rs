@@ -97,7 +97,7 @@ impl Guard {
 }
 
 /// Guards with don't-cares and at most this many primes get their cover picked from
-/// the primes (`Dd::greedy_cover_within`): each pick scans every prime.
+/// the primes (`Dd::greedy_cover_within`).
 const GREEDY_COVER_PRIMES: usize = 512;
 
 /// One guard's forms: its Blake form and an irredundant cover where the Blake form has

@@ -6,6 +6,36 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use super::{Cube, Dd, Literal, NodeId, NodeLimitExceeded};
 
+/// A prime waiting to be picked by `greedy_cover_within`: its share of the uncovered
+/// letters as measured after `picks` picks. The heap's top is the largest share, then
+/// the fewest literals, then the first prime.
+struct Candidate {
+    share: f64,
+    literals: usize,
+    index: usize,
+    picks: usize,
+}
+
+impl Ord for Candidate {
+    fn cmp(&self, other: &Candidate) -> std::cmp::Ordering {
+        self.share.total_cmp(&other.share).then(other.literals.cmp(&self.literals)).then(other.index.cmp(&self.index))
+    }
+}
+
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Candidate) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, other: &Candidate) -> bool {
+        self.cmp(other) == std::cmp::Ordering::Equal
+    }
+}
+
+impl Eq for Candidate {}
+
 /// ISOP's results per (lower, upper) pair, and the literals its covers may still hold
 /// (each result is kept, so they add up).
 struct IsopMemo {
@@ -186,33 +216,43 @@ impl Dd {
     /// the ISOP's split follows the variable order (`red & !green` over two boxes
     /// came out as two products of four literals each rather than `red`), while the
     /// largest prime is the region a person wrote.
+    ///
+    /// A prime's share only shrinks as letters get covered, so a share measured
+    /// before the last pick bounds it from above: the primes wait in a heap by the
+    /// share last measured, and only the top one is measured again. It is picked
+    /// when its fresh share still heads the heap, which is the prime a scan of all
+    /// of them would pick (drone.spec: 54% of its compile went to those scans).
     pub fn greedy_cover_within(
         &mut self,
         f: NodeId,
         absent: NodeId,
         primes: &[Cube],
     ) -> Result<Vec<Cube>, NodeLimitExceeded> {
-        let mut uncovered = f;
-        let mut picked: Vec<Cube> = Vec::new();
         let diagrams = primes.iter().map(|p| self.cube(p)).collect::<Result<Vec<_>, _>>()?;
         let mut share_memo = HashMap::default();
+        let mut waiting = std::collections::BinaryHeap::with_capacity(primes.len());
+        for (i, &d) in diagrams.iter().enumerate() {
+            let part = self.and(d, f)?;
+            let share = self.share(part, &mut share_memo);
+            waiting.push(Candidate { share, literals: primes[i].len(), index: i, picks: 0 });
+        }
+        let mut uncovered = f;
+        let mut picked: Vec<Cube> = Vec::new();
         while uncovered != NodeId::FALSE {
-            let mut best: Option<(f64, usize)> = None;
-            for (i, &d) in diagrams.iter().enumerate() {
-                let part = self.and(d, uncovered)?;
-                let share = self.share(part, &mut share_memo);
-                let better = match best {
-                    None => share > 0.0,
-                    Some((s, j)) => share > s || (share == s && primes[i].len() < primes[j].len()),
-                };
-                if better {
-                    best = Some((share, i));
-                }
+            let Some(mut top) = waiting.pop() else { break };
+            if top.share <= 0.0 {
+                break;
             }
-            let Some((_, i)) = best else { break };
-            let not_d = self.not(diagrams[i])?;
+            if top.picks < picked.len() {
+                let part = self.and(diagrams[top.index], uncovered)?;
+                top.share = self.share(part, &mut share_memo);
+                top.picks = picked.len();
+                waiting.push(top);
+                continue;
+            }
+            let not_d = self.not(diagrams[top.index])?;
             uncovered = self.and(uncovered, not_d)?;
-            picked.push(primes[i].clone());
+            picked.push(primes[top.index].clone());
         }
         picked.sort();
         self.drop_redundant(picked, absent)
@@ -440,6 +480,71 @@ mod tests {
         let cover = dd.irredundant_cover_bounded(odd, usize::MAX).unwrap().expect("no budget to pass");
         assert_eq!(cover.len(), 512);
         assert!(cover.iter().all(|c| c.len() == 10));
+    }
+
+    /// The greedy pick as a scan of every prime at every step, the oracle of the
+    /// heap-driven `greedy_cover_within`.
+    fn greedy_by_scans(dd: &mut Dd, f: NodeId, absent: NodeId, primes: &[Cube]) -> Vec<Cube> {
+        let (mut uncovered, mut picked, mut memo) = (f, Vec::new(), HashMap::default());
+        while uncovered != NodeId::FALSE {
+            let mut best: Option<(f64, usize)> = None;
+            for (i, p) in primes.iter().enumerate() {
+                let d = dd.cube(p).unwrap();
+                let part = dd.and(d, uncovered).unwrap();
+                let share = dd.share(part, &mut memo);
+                let better = match best {
+                    None => share > 0.0,
+                    Some((s, j)) => share > s || (share == s && p.len() < primes[j].len()),
+                };
+                if better {
+                    best = Some((share, i));
+                }
+            }
+            let Some((_, i)) = best else { break };
+            let d = dd.cube(&primes[i]).unwrap();
+            let not_d = dd.not(d).unwrap();
+            uncovered = dd.and(uncovered, not_d).unwrap();
+            picked.push(primes[i].clone());
+        }
+        picked.sort();
+        dd.drop_redundant(picked, absent).unwrap()
+    }
+
+    #[test]
+    fn the_greedy_cover_picks_what_scanning_every_prime_picks() {
+        const VARS: u32 = 6;
+        let mut dd = Dd::new(1 << 20);
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed >> 32
+        };
+        let function = |dd: &mut Dd, table: u64| -> NodeId {
+            let mut f = NodeId::FALSE;
+            for x in (0..1u64 << VARS).filter(|x| table >> x & 1 == 1) {
+                let minterm: Vec<Literal> = (0..VARS).map(|v| lit(v, x >> v & 1 == 1)).collect();
+                let c = dd.cube(&minterm).unwrap();
+                f = dd.or(f, c).unwrap();
+            }
+            f
+        };
+        let mut picks = 0;
+        for _ in 0..200 {
+            let table = next() << 32 | next();
+            let dont_care = next() & next() & (next() << 32 | next()) & !table;
+            let (f, absent) = (function(&mut dd, table), function(&mut dd, dont_care));
+            let primes = dd.prime_implicants_within(f, absent, usize::MAX).unwrap().unwrap();
+            let cover = dd.greedy_cover_within(f, absent, &primes).unwrap();
+            assert_eq!(cover, greedy_by_scans(&mut dd, f, absent, &primes), "tables {table:#x}, {dont_care:#x}");
+            let union = cover.iter().fold(NodeId::FALSE, |u, c| {
+                let c = dd.cube(c).unwrap();
+                dd.or(u, c).unwrap()
+            });
+            let upper = dd.or(f, absent).unwrap();
+            assert!(dd.implies(f, union) && dd.implies(union, upper), "a cover of {table:#x} within {dont_care:#x}");
+            picks += cover.len();
+        }
+        assert!(picks > 400, "covers of several products each: {picks} in all");
     }
 
     #[test]
