@@ -56,6 +56,33 @@ impl Layout {
         Layout::Text(text, width)
     }
 
+    /// A container kept whole (`whole`), opened one level: its items or entries, each
+    /// kept whole in turn. None for an empty container. Only `whole` texts are
+    /// opened (every other container text sits where nothing is opened), so a key
+    /// holds no escape and an item's width is its length. Splitting the text where
+    /// it stands costs a scan of it; reading it back as a `Value` cost a quarter of
+    /// the compile of a spec whose guards have hundreds of primes (clutter_6015).
+    fn open_whole(text: &str) -> Option<Layout> {
+        let inner = &text[1..text.len() - 1];
+        if inner.is_empty() {
+            return None;
+        }
+        let items = top_level_items(inner);
+        let whole = |item: &str| Layout::whole(item.to_string());
+        Some(if text.starts_with('{') {
+            Layout::Object(
+                items
+                    .map(|entry| {
+                        let colon = entry.find("\":").expect("an entry of JSON specc wrote has a key") + 1;
+                        (entry[1..colon - 1].to_string(), whole(&entry[colon + 1..]))
+                    })
+                    .collect(),
+            )
+        } else {
+            Layout::Array(items.map(whole).collect())
+        })
+    }
+
     /// The entry `key` of an object, if it is one and has it.
     pub(super) fn entry(&mut self, key: &str) -> Option<&mut Layout> {
         match self {
@@ -72,8 +99,7 @@ impl Layout {
                 // A container kept whole that does not fit is opened after all.
                 let container = text.starts_with('[') || text.starts_with('{');
                 if container && indent < JSON_DEEPEST && *width > room {
-                    let v: Value = serde_json::from_str(text).expect("a layout's text is JSON it wrote");
-                    if let opened @ (Layout::Array(_) | Layout::Object(_)) = Layout::of(v) {
+                    if let Some(opened) = Layout::open_whole(text) {
                         return opened.write(indent, out);
                     }
                 }
@@ -153,6 +179,33 @@ impl Layout {
     }
 }
 
+/// The items of a compact JSON array's or object's inside, split at its top-level
+/// commas (those outside every bracket and string).
+fn top_level_items(inner: &str) -> impl Iterator<Item = &str> {
+    let mut starts = vec![0];
+    let (mut depth, mut in_string, mut escaped) = (0usize, false, false);
+    for (i, b) in inner.bytes().enumerate() {
+        if in_string {
+            match b {
+                _ if escaped => escaped = false,
+                b'\\' => escaped = true,
+                b'"' => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match b {
+            b'"' => in_string = true,
+            b'[' | b'{' => depth += 1,
+            b']' | b'}' => depth -= 1,
+            b',' if depth == 0 => starts.push(i + 1),
+            _ => {}
+        }
+    }
+    starts.push(inner.len() + 1);
+    (0..starts.len() - 1).map(move |k| &inner[starts[k]..starts[k + 1] - 1])
+}
+
 /// The width the layout counts for `v` (strings without their escapes), counted only up
 /// to one more than a line holds: past that, all it decides is that `v` does not fit.
 fn width(v: &Value) -> usize {
@@ -174,4 +227,35 @@ fn width(v: &Value) -> usize {
     let mut left = cap;
     count(v, &mut left);
     (cap - left.max(0)) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn written(layout: &Layout, indent: usize) -> String {
+        let mut out = String::new();
+        layout.write(indent, &mut out);
+        out
+    }
+
+    /// A text kept whole and opened where it stands is laid out as the value it is.
+    #[test]
+    fn a_whole_text_opens_as_its_value_would() {
+        let cubes: Vec<String> = (0..40).map(|i| format!("[-{},{},{}]", i + 1, i + 2, -(i + 30))).collect();
+        let tree = r#"{"and":[{"or":[1,-2,3,-4,5,-6,7,-8,9,-10,11,-12,13]},{"or":[14,15,-16,17,18,19,20,21,22,23,24,25,26,27,28,29]},-30]}"#;
+        let texts = [
+            format!(r#"{{"from":0,"guard":[{}],"primes":[{}],"to":1}}"#, cubes[..3].join(","), cubes.join(",")),
+            format!(r#"{{"from":2,"guard":{tree},"to":3}}"#),
+            r#"{"from":1,"guard":[[]],"primes":[],"to":1}"#.to_string(),
+            format!("[{}]", (0..30).map(|_| tree).collect::<Vec<_>>().join(",")),
+        ];
+        for text in &texts {
+            let value: Value = serde_json::from_str(text).unwrap();
+            for indent in [0, 8, 20, 24] {
+                assert_eq!(written(&Layout::whole(text.clone()), indent), written(&Layout::of(value.clone()), indent));
+            }
+        }
+        assert!(written(&Layout::whole(texts[0].clone()), 8).lines().count() > 40, "the primes go one a line");
+    }
 }
