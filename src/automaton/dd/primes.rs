@@ -94,6 +94,7 @@ impl std::fmt::Debug for Made {
 /// exactly where a call with a fresh memo would, and the same guards are factored.
 struct Recursion {
     memo: PrimeMemo,
+    in_both: Marks,
     reached: HashSet<NodeId>,
     limit: usize,
     questions: usize,
@@ -149,7 +150,7 @@ impl Dd {
             memo = PrimeMemo { limit, ..PrimeMemo::default() };
         }
         let questions = limit.saturating_mul(PRIME_QUESTIONS_PER_PRIME);
-        let mut r = Recursion { memo, reached: HashSet::default(), limit, questions };
+        let mut r = Recursion { memo, in_both: Marks::default(), reached: HashSet::default(), limit, questions };
         let found = self.primes(f, &mut r);
         self.prime_memo = r.memo;
         let Some(ids) = found? else { return Ok(None) };
@@ -189,19 +190,20 @@ impl Dd {
         r: &mut Recursion,
     ) -> Result<Level, NodeLimitExceeded> {
         let Some(of_both) = self.primes(both, r)? else { return Ok(None) };
+        let Some(of_f0) = self.primes(f0, r)? else { return Ok(None) };
+        let Some(of_f1) = self.primes(f1, r)? else { return Ok(None) };
+        let asked = of_f0.len() + of_f1.len();
+        let Some(left) = r.questions.checked_sub(asked) else { return Ok(None) };
+        r.questions = left;
         // A prime p of f0 implies f1 exactly when it is a prime of f0 & f1 (it implies
         // both; a larger implicant of f0 & f1 would be one of f0): so the question is a
-        // lookup among the primes just made, not a walk of f1.
-        let in_both: HashSet<ProductId> = of_both.iter().copied().collect();
+        // lookup among the primes just made, not a walk of f1. The three recursions
+        // come first, so that the marks of `of_both` stay while they are read.
+        let in_both = r.in_both.mark(&of_both, r.memo.products.cells.len());
         let mut out: Vec<ProductId> = of_both.as_ref().clone();
-        let mut asked = 0;
-        for (branch, positive) in [(f0, false), (f1, true)] {
-            let Some(ps) = self.primes(branch, r)? else { return Ok(None) };
-            let Some(left) = r.questions.checked_sub(ps.len()) else { return Ok(None) };
-            r.questions = left;
-            asked += ps.len();
+        for (ps, positive) in [(&of_f0, false), (&of_f1, true)] {
             for &p in ps.iter() {
-                if !in_both.contains(&p) {
+                if !r.in_both.holds(in_both, p) {
                     out.push(r.memo.products.cons(Literal { var: v, positive }, p));
                 }
             }
@@ -210,5 +212,37 @@ impl Dd {
             }
         }
         Ok(Some((Rc::new(out), asked)))
+    }
+}
+
+/// Membership in one list of products at a time, by marking them: a set built and
+/// dropped at every level of the recursion was a quarter of its time.
+#[derive(Default)]
+struct Marks {
+    /// The mark of each product (`EMPTY` at 0, product `p` at `p + 1`).
+    of: Vec<u32>,
+    last: u32,
+}
+
+impl Marks {
+    /// Marks `products` (ids below `count`, or `EMPTY`) with a new mark, returned.
+    fn mark(&mut self, products: &[ProductId], count: usize) -> u32 {
+        if self.last == u32::MAX {
+            self.of.iter_mut().for_each(|m| *m = 0);
+            self.last = 0;
+        }
+        self.last += 1;
+        if self.of.len() < count + 1 {
+            self.of.resize(count + 1, 0);
+        }
+        for &p in products {
+            self.of[p.wrapping_add(1) as usize] = self.last;
+        }
+        self.last
+    }
+
+    /// Whether `p` carries `mark`.
+    fn holds(&self, mark: u32, p: ProductId) -> bool {
+        self.of.get(p.wrapping_add(1) as usize) == Some(&mark)
     }
 }
