@@ -228,13 +228,11 @@ impl Dd {
         absent: NodeId,
         primes: &[Cube],
     ) -> Result<Vec<Cube>, NodeLimitExceeded> {
-        let diagrams = primes.iter().map(|p| self.cube(p)).collect::<Result<Vec<_>, _>>()?;
-        let mut share_memo = HashMap::default();
+        let mut memo = HashMap::default();
         let mut waiting = std::collections::BinaryHeap::with_capacity(primes.len());
-        for (i, &d) in diagrams.iter().enumerate() {
-            let part = self.and(d, f)?;
-            let share = self.share(part, &mut share_memo);
-            waiting.push(Candidate { share, literals: primes[i].len(), index: i, picks: 0 });
+        for (index, prime) in primes.iter().enumerate() {
+            let share = self.share_within(prime, f, &mut memo);
+            waiting.push(Candidate { share, literals: prime.len(), index, picks: 0 });
         }
         let mut uncovered = f;
         let mut picked: Vec<Cube> = Vec::new();
@@ -244,13 +242,13 @@ impl Dd {
                 break;
             }
             if top.picks < picked.len() {
-                let part = self.and(diagrams[top.index], uncovered)?;
-                top.share = self.share(part, &mut share_memo);
+                top.share = self.share_within(&primes[top.index], uncovered, &mut memo);
                 top.picks = picked.len();
                 waiting.push(top);
                 continue;
             }
-            let not_d = self.not(diagrams[top.index])?;
+            let d = self.cube(&primes[top.index])?;
+            let not_d = self.not(d)?;
             uncovered = self.and(uncovered, not_d)?;
             picked.push(primes[top.index].clone());
         }
@@ -258,18 +256,36 @@ impl Dd {
         self.drop_redundant(picked, absent)
     }
 
-    /// The fraction of all letters at which the 0/1 diagram `f` holds.
-    fn share(&self, f: NodeId, memo: &mut HashMap<NodeId, f64>) -> f64 {
-        if f.is_leaf() {
-            return f.value() as f64;
+    /// The fraction of all letters at which both the cube (literals in increasing
+    /// variable order) and the 0/1 diagram `f` hold: the share of `cube & f`, walked
+    /// along the cube instead of built (building it for every prime the greedy cover
+    /// measures was most of that cover's time). `memo` is scratch.
+    fn share_within(&self, cube: &[Literal], f: NodeId, memo: &mut HashMap<(NodeId, usize), f64>) -> f64 {
+        memo.clear();
+        self.share_from(cube, 0, f, memo)
+    }
+
+    fn share_from(&self, cube: &[Literal], mut at: usize, f: NodeId, memo: &mut HashMap<(NodeId, usize), f64>) -> f64 {
+        // Each literal of the cube halves the letters, wherever it sits.
+        let v = if f.is_leaf() { u32::MAX } else { self.nodes[f.0 as usize].var };
+        let mut scale = 1.0;
+        while at < cube.len() && cube[at].var < v {
+            scale /= 2.0;
+            at += 1;
         }
-        if let Some(&s) = memo.get(&f) {
-            return s;
+        if f.is_leaf() {
+            return scale * f.value() as f64;
+        }
+        if let Some(&s) = memo.get(&(f, at)) {
+            return scale * s;
         }
         let n = self.nodes[f.0 as usize];
-        let s = (self.share(n.lo, memo) + self.share(n.hi, memo)) / 2.0;
-        memo.insert(f, s);
-        s
+        let s = match cube.get(at) {
+            Some(l) if l.var == v => self.share_from(cube, at + 1, if l.positive { n.hi } else { n.lo }, memo) / 2.0,
+            _ => (self.share_from(cube, at, n.lo, memo) + self.share_from(cube, at, n.hi, memo)) / 2.0,
+        };
+        memo.insert((f, at), s);
+        scale * s
     }
 
     /// `isop(lower & !other, upper)`: the part of one cofactor's lower bound that the
@@ -485,13 +501,13 @@ mod tests {
     /// The greedy pick as a scan of every prime at every step, the oracle of the
     /// heap-driven `greedy_cover_within`.
     fn greedy_by_scans(dd: &mut Dd, f: NodeId, absent: NodeId, primes: &[Cube]) -> Vec<Cube> {
-        let (mut uncovered, mut picked, mut memo) = (f, Vec::new(), HashMap::default());
+        let (mut uncovered, mut picked) = (f, Vec::new());
         while uncovered != NodeId::FALSE {
             let mut best: Option<(f64, usize)> = None;
             for (i, p) in primes.iter().enumerate() {
                 let d = dd.cube(p).unwrap();
                 let part = dd.and(d, uncovered).unwrap();
-                let share = dd.share(part, &mut memo);
+                let share = dd.share_within(&[], part, &mut HashMap::default());
                 let better = match best {
                     None => share > 0.0,
                     Some((s, j)) => share > s || (share == s && p.len() < primes[j].len()),
