@@ -1,7 +1,8 @@
 //! Weight plus gradient of the matrix operator (docs/performance.md): phi1 at H = 50,
 //! phi2 at H = 80 (under both alphabets), ACC at H = 250, phi1 as H grows to 5000,
 //! rooms of n box obstacles at H = 100 (factored guards: linear in n), and the monitor
-//! on 10^6 samples of phi1.
+//! on 10^6 samples of phi1; and batches of 1 024 random walks of phi1 (H = 50) in
+//! lanes, one thread.
 
 #[path = "common/rooms.rs"]
 mod rooms;
@@ -116,5 +117,46 @@ fn rooms(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, weight_gradient, rooms, monitor);
+/// `n` random walks of `steps` states in the plane, one after another: a seeded start in
+/// [-1.5, 1.5]^2 and steps of about 0.1, as the Python benchmark draws them.
+fn walks(n: usize, steps: usize) -> Vec<f64> {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut xs = Vec::with_capacity(n * steps * 2);
+    for _ in 0..n {
+        let mut at = [-1.5 + 3.0 * uniform(), -1.5 + 3.0 * uniform()];
+        for _ in 0..steps {
+            for a in &mut at {
+                *a += 0.1 * (uniform() + uniform() + uniform() - 1.5) * 2.0;
+            }
+            xs.extend_from_slice(&at);
+        }
+    }
+    xs
+}
+
+fn batches(c: &mut Criterion) {
+    let mut g = c.benchmark_group("batch");
+    let (_, phi1) = load("phi1");
+    let (n, steps) = (1024, 51);
+    let xs = walks(n, steps);
+    let (mut weights, mut grad) = (vec![0.0; n], vec![0.0; xs.len()]);
+    let op = MatrixOperator::new(&phi1, MaxPlus, 0.0);
+    let mut ws = op.batch_workspace();
+    let q = op.initial_weights();
+    g.bench_function("phi1/max-plus/1024xH=50", |b| {
+        b.iter(|| op.weight_gradient_batch(&q, black_box(&xs), steps, &mut ws, &mut weights, &mut grad))
+    });
+    let soft = MatrixOperator::new(&phi1, SoftMaxPlus { tau: 0.1 }, 0.0);
+    let mut ws = soft.batch_workspace();
+    g.bench_function("phi1/soft-max-plus/1024xH=50", |b| {
+        b.iter(|| soft.weight_gradient_batch(&q, black_box(&xs), steps, &mut ws, &mut weights, &mut grad))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, weight_gradient, rooms, monitor, batches);
 criterion_main!(benches);

@@ -135,7 +135,8 @@ impl<S: Semiring> MatrixOperator<S> {
         for (l, d) in defined.iter_mut().enumerate().take(count) {
             let rows =
                 (0..self.tape.outputs()).map(|k| &self.tape.output_row(&ws.slots, m, k)[l * steps..(l + 1) * steps]);
-            *d = !rows.into_iter().any(|row| row.iter().any(|v| v.is_nan()));
+            // A fold, not `any`: it does not stop early, so it vectorises.
+            *d = !rows.into_iter().any(|row| row.iter().fold(false, |nan, v| nan | v.is_nan()));
         }
         self.circuit.eval_batch(s, self.margin, &ws.slots, m, &mut ws.gates);
         let weights = &mut ws.weights[..steps * g_count];
