@@ -179,12 +179,11 @@ impl Layout {
     }
 }
 
-/// The items of a compact JSON array's or object's inside, split at its top-level
-/// commas (those outside every bracket and string).
-fn top_level_items(inner: &str) -> impl Iterator<Item = &str> {
-    let mut starts = vec![0];
-    let (mut depth, mut in_string, mut escaped) = (0usize, false, false);
-    for (i, b) in inner.bytes().enumerate() {
+/// The bytes of JSON text outside its strings (quotes and contents skipped), with
+/// their offsets: where brackets and commas are structure.
+pub(super) fn outside_strings(text: &str) -> impl Iterator<Item = (usize, u8)> + '_ {
+    let (mut in_string, mut escaped) = (false, false);
+    text.bytes().enumerate().filter(move |&(_, b)| {
         if in_string {
             match b {
                 _ if escaped => escaped = false,
@@ -192,10 +191,20 @@ fn top_level_items(inner: &str) -> impl Iterator<Item = &str> {
                 b'"' => in_string = false,
                 _ => {}
             }
-            continue;
+            return false;
         }
+        in_string = b == b'"';
+        !in_string
+    })
+}
+
+/// The items of a compact JSON array's or object's inside, split at its top-level
+/// commas (those outside every bracket and string).
+fn top_level_items(inner: &str) -> impl Iterator<Item = &str> {
+    let mut starts = vec![0];
+    let mut depth = 0usize;
+    for (i, b) in outside_strings(inner) {
         match b {
-            b'"' => in_string = true,
             b'[' | b'{' => depth += 1,
             b']' | b'}' => depth -= 1,
             b',' if depth == 0 => starts.push(i + 1),

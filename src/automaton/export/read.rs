@@ -7,6 +7,7 @@ use std::sync::Arc;
 use serde::Deserialize;
 use serde_json::Value;
 
+use super::layout::outside_strings;
 use super::record::{SignedLiteral, SpecRecord, StateIndex};
 use super::shared::{self, Unreadable};
 use super::{FactoredRecord, GuardRecord, PrimesRecord, FORMAT, FORMAT_FACTORED, FORMAT_SHARED, FORMAT_SHARED_PRIMES};
@@ -103,19 +104,9 @@ const STACK_PER_LEVEL: usize = 4 << 10;
 
 /// The deepest nesting of `[` and `{` in JSON text, strings skipped.
 fn nesting_depth(text: &str) -> usize {
-    let (mut depth, mut deepest, mut in_string, mut escaped) = (0usize, 0usize, false, false);
-    for b in text.bytes() {
-        if in_string {
-            match b {
-                _ if escaped => escaped = false,
-                b'\\' => escaped = true,
-                b'"' => in_string = false,
-                _ => {}
-            }
-            continue;
-        }
+    let (mut depth, mut deepest) = (0usize, 0usize);
+    for (_, b) in outside_strings(text) {
         match b {
-            b'"' => in_string = true,
             b'[' | b'{' => {
                 depth += 1;
                 deepest = deepest.max(depth);
