@@ -415,6 +415,18 @@ mod tests {
         assert_eq!(cover.len(), 2);
     }
 
+    /// The function over variables 0..vars (at most 6) whose truth table is `table`:
+    /// bit x is its value at the assignment x (bit v of x is variable v).
+    fn from_table(dd: &mut Dd, table: u64, vars: u32) -> NodeId {
+        let mut f = NodeId::FALSE;
+        for x in (0..1u64 << vars).filter(|x| table >> x & 1 == 1) {
+            let minterm: Vec<Literal> = (0..vars).map(|v| lit(v, x >> v & 1 == 1)).collect();
+            let c = dd.cube(&minterm).unwrap();
+            f = dd.or(f, c).unwrap();
+        }
+        f
+    }
+
     /// f at one assignment (bit v of `x` is variable v), by walking the diagram.
     fn eval(dd: &Dd, mut f: NodeId, x: u32) -> bool {
         while !f.is_leaf() {
@@ -433,15 +445,7 @@ mod tests {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (seed >> 33) as u32
         };
-        let function = |dd: &mut Dd, table: u32| -> NodeId {
-            let mut f = NodeId::FALSE;
-            for x in (0..1u32 << VARS).filter(|x| table >> x & 1 == 1) {
-                let minterm: Vec<Literal> = (0..VARS).map(|v| lit(v, x >> v & 1 == 1)).collect();
-                let c = dd.cube(&minterm).unwrap();
-                f = dd.or(f, c).unwrap();
-            }
-            f
-        };
+        let function = |dd: &mut Dd, table: u32| from_table(dd, table.into(), VARS);
         let (mut held, mut failed, mut implications) = (0, 0, 0);
         for _ in 0..300 {
             // One dense table and one sparse, so that both answers occur often.
@@ -535,15 +539,7 @@ mod tests {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             seed >> 32
         };
-        let function = |dd: &mut Dd, table: u64| -> NodeId {
-            let mut f = NodeId::FALSE;
-            for x in (0..1u64 << VARS).filter(|x| table >> x & 1 == 1) {
-                let minterm: Vec<Literal> = (0..VARS).map(|v| lit(v, x >> v & 1 == 1)).collect();
-                let c = dd.cube(&minterm).unwrap();
-                f = dd.or(f, c).unwrap();
-            }
-            f
-        };
+        let function = |dd: &mut Dd, table: u64| from_table(dd, table, VARS);
         let mut picks = 0;
         for _ in 0..200 {
             let table = next() << 32 | next();
