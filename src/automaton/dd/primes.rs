@@ -216,7 +216,7 @@ impl Dd {
 }
 
 /// Membership in one list of products at a time, by marking them: a set built and
-/// dropped at every level of the recursion was a quarter of its time.
+/// dropped at every level of the recursion cost anyorder_6007 a fifth of its compile.
 #[derive(Default)]
 struct Marks {
     /// The mark of each product (`EMPTY` at 0, product `p` at `p + 1`).
@@ -228,7 +228,7 @@ impl Marks {
     /// Marks `products` (ids below `count`, or `EMPTY`) with a new mark, returned.
     fn mark(&mut self, products: &[ProductId], count: usize) -> u32 {
         if self.last == u32::MAX {
-            self.of.iter_mut().for_each(|m| *m = 0);
+            self.of.fill(0);
             self.last = 0;
         }
         self.last += 1;
