@@ -315,8 +315,10 @@ impl<S: Semiring> MatrixOperator<S> {
         let s = &self.semiring;
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
         // One pass over the predicate rows, n values each: the semirings' min and max
-        // would read a NaN as the other operand and give the trace a weight.
-        if (0..self.tape.outputs()).any(|k| self.tape.output_row(&ws.batch_slots, n, k).iter().any(|v| v.is_nan())) {
+        // would read a NaN as the other operand and give the trace a weight. A fold
+        // per row, not `any`, so that it vectorises.
+        let has_nan = |row: &[f64]| row.iter().fold(false, |nan, v| nan | v.is_nan());
+        if (0..self.tape.outputs()).any(|k| has_nan(self.tape.output_row(&ws.batch_slots, n, k))) {
             return None;
         }
         self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates);
