@@ -138,7 +138,7 @@ impl<S: Semiring> MatrixOperator<S> {
             // A fold, not `any`: it does not stop early, so it vectorises.
             *d = !rows.into_iter().any(|row| row.iter().fold(false, |nan, v| nan | v.is_nan()));
         }
-        self.circuit.eval_batch(s, self.margin, &ws.slots, m, &mut ws.gates);
+        self.circuit.eval_batch(s, self.margin, &ws.slots, m, &mut ws.gates, None);
         let weights = &mut ws.weights[..steps * g_count];
         weights.fill([s.zero(); LANES]);
         for (k, &g) in self.guard_gates.iter().enumerate() {

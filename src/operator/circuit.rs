@@ -13,7 +13,7 @@ use rustc_hash::FxHashMap;
 use super::index::{GateId, Slot, SlotLiteral};
 use crate::automaton::{Factored, Literal};
 use crate::logic::BatchAdjoint;
-use crate::semiring::Semiring;
+use crate::semiring::{Semiring, SoftMaxPlus};
 #[cfg(target_arch = "x86_64")]
 use crate::simd_dispatch::has_avx2;
 
@@ -301,25 +301,53 @@ impl Circuit {
 
 impl Circuit {
     /// Gate values at every step: `rows` are the tape's batch rows (n values per
-    /// slot); `values` (at least `gates.len() * n`) receives one row per gate.
-    pub fn eval_batch<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
+    /// slot); `values` (at least `gates.len() * n`) receives one row per gate. With
+    /// `sum_weights` (as long as `values`) and a log-sum-exp (+), each sum gate's row
+    /// there receives its first operand's softmax weight, which `backward_batch` then
+    /// reads instead of taking an exp again.
+    pub fn eval_batch<S: Semiring>(
+        &self,
+        s: &S,
+        margin: f64,
+        rows: &[f64],
+        n: usize,
+        values: &mut [f64],
+        sum_weights: Option<&mut [f64]>,
+    ) {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that `eval_rows_avx2` requires.
-            return unsafe { self.eval_rows_avx2(s, margin, rows, n, values) };
+            return unsafe { self.eval_rows_avx2(s, margin, rows, n, values, sum_weights) };
         }
-        self.eval_rows(s, margin, rows, n, values)
+        self.eval_rows(s, margin, rows, n, values, sum_weights)
     }
 
     /// `eval_rows` compiled for AVX2 (`crate::simd_dispatch`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn eval_rows_avx2<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
-        self.eval_rows(s, margin, rows, n, values)
+    unsafe fn eval_rows_avx2<S: Semiring>(
+        &self,
+        s: &S,
+        margin: f64,
+        rows: &[f64],
+        n: usize,
+        values: &mut [f64],
+        sum_weights: Option<&mut [f64]>,
+    ) {
+        self.eval_rows(s, margin, rows, n, values, sum_weights)
     }
 
     #[inline(always)]
-    fn eval_rows<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
+    fn eval_rows<S: Semiring>(
+        &self,
+        s: &S,
+        margin: f64,
+        rows: &[f64],
+        n: usize,
+        values: &mut [f64],
+        mut sum_weights: Option<&mut [f64]>,
+    ) {
+        let tau = s.log_sum_exp_temperature();
         for (i, g) in self.gates.iter().enumerate() {
             let (before, rest) = values.split_at_mut(i * n);
             let out = &mut rest[..n];
@@ -338,11 +366,19 @@ impl Circuit {
                         }
                     }
                 }
-                Gate::Sum(a, b) => {
-                    for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
-                        *o = s.add(x, y);
+                Gate::Sum(a, b) => match (tau, sum_weights.as_deref_mut()) {
+                    (Some(tau), Some(weights)) => {
+                        let w = &mut weights[i * n..(i + 1) * n];
+                        for (((o, w), &x), &y) in out.iter_mut().zip(w).zip(row(a)).zip(row(b)) {
+                            (*o, *w) = SoftMaxPlus::add_and_weight(tau, x, y);
+                        }
                     }
-                }
+                    _ => {
+                        for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
+                            *o = s.add(x, y);
+                        }
+                    }
+                },
                 Gate::Product(a, b) => {
                     for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
                         *o = s.mul(x, y);
@@ -362,15 +398,16 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         values: &[f64],
+        sum_weights: Option<&[f64]>,
         gate_adjoint: &mut [f64],
         adjoint: &mut BatchAdjoint,
     ) {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that the copy requires.
-            return unsafe { self.backward_rows_avx2(s, margin, rows, n, values, gate_adjoint, adjoint) };
+            return unsafe { self.backward_rows_avx2(s, margin, rows, n, values, sum_weights, gate_adjoint, adjoint) };
         }
-        self.backward_rows(s, margin, rows, n, values, gate_adjoint, adjoint)
+        self.backward_rows(s, margin, rows, n, values, sum_weights, gate_adjoint, adjoint)
     }
 
     /// `backward_rows` compiled for AVX2 (`crate::simd_dispatch`).
@@ -384,10 +421,11 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         values: &[f64],
+        sum_weights: Option<&[f64]>,
         gate_adjoint: &mut [f64],
         adjoint: &mut BatchAdjoint,
     ) {
-        self.backward_rows(s, margin, rows, n, values, gate_adjoint, adjoint)
+        self.backward_rows(s, margin, rows, n, values, sum_weights, gate_adjoint, adjoint)
     }
 
     #[inline(always)]
@@ -399,6 +437,7 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         values: &[f64],
+        sum_weights: Option<&[f64]>,
         gate_adjoint: &mut [f64],
         adjoint: &mut BatchAdjoint,
     ) {
@@ -431,7 +470,21 @@ impl Circuit {
                     let r_lo = &mut first[lo_row * n..(lo_row + 1) * n];
                     let r_hi = &mut second[..n];
                     let a_is_lo = a.index() == lo_row;
-                    if a == b {
+                    if let (true, Some(weights)) = (sum, sum_weights) {
+                        // The forward pass's weights: no exp here. A sum of two 0~
+                        // passes nothing, as `d_add` says.
+                        let (w, v) = (&weights[i * n..(i + 1) * n], &values[i * n..(i + 1) * n]);
+                        for t in 0..n {
+                            let (da, db) = if v[t] == f64::NEG_INFINITY { (0.0, 0.0) } else { (w[t], 1.0 - w[t]) };
+                            if a == b {
+                                r_hi[t] += g[t] * (da + db);
+                            } else {
+                                let (dl, dh) = if a_is_lo { (da, db) } else { (db, da) };
+                                r_lo[t] += g[t] * dl;
+                                r_hi[t] += g[t] * dh;
+                            }
+                        }
+                    } else if a == b {
                         for t in 0..n {
                             let (da, db) = if sum { s.d_add(va[t], vb[t]) } else { s.d_mul(va[t], vb[t]) };
                             r_hi[t] += g[t] * (da + db);

@@ -60,6 +60,8 @@ pub struct Workspace {
     tape_adjoint: BatchAdjoint,
     batch_gates: Vec<f64>,
     batch_gate_adjoint: Vec<f64>,
+    /// Soft-max-plus: each sum gate's first softmax weight per step (`Circuit::eval_batch`).
+    batch_sum_weights: Vec<f64>,
     /// Guard weights per step, n x |guard gates|: the recursion reads one row a step.
     weights: Vec<f64>,
     grad_next: Vec<f64>,
@@ -221,7 +223,11 @@ impl<S: Semiring> MatrixOperator<S> {
             + 2 * self.circuit.gates.len()
             + Recursion::guard_width(self.guard_gates.len())
             + self.recursion.width()
-            + if self.semiring.log_sum_exp_temperature().is_some() { self.recursion.lse_weights_per_step() } else { 0 };
+            + if self.semiring.log_sum_exp_temperature().is_some() {
+                self.recursion.lse_weights_per_step() + self.circuit.gates.len()
+            } else {
+                0
+            };
         per_step * std::mem::size_of::<f64>()
     }
 
@@ -252,6 +258,9 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.batch_slots, steps * self.tape.slots());
         grow(&mut ws.batch_gates, steps * self.circuit.gates.len());
         grow(&mut ws.batch_gate_adjoint, steps * self.circuit.gates.len());
+        if self.semiring.log_sum_exp_temperature().is_some() {
+            grow(&mut ws.batch_sum_weights, steps * self.circuit.gates.len());
+        }
         grow(&mut ws.weights, steps.max(1) * Recursion::guard_width(self.guard_gates.len()));
         grow(&mut ws.grad_next, self.recursion.width());
         grow(&mut ws.grad_here, self.recursion.width());
@@ -321,7 +330,8 @@ impl<S: Semiring> MatrixOperator<S> {
         if (0..self.tape.outputs()).any(|k| has_nan(self.tape.output_row(&ws.batch_slots, n, k))) {
             return None;
         }
-        self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates);
+        let sum_weights = s.log_sum_exp_temperature().map(|_| &mut ws.batch_sum_weights[..]);
+        self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates, sum_weights);
         let g_count = Recursion::guard_width(self.guard_gates.len());
         // Transposed gate by gate: each source row is read once, in order.
         let weights = &mut ws.weights[..n * g_count];
@@ -430,12 +440,14 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         if !sparse {
             let gates = &ws.batch_gates;
+            let sum_weights = s.log_sum_exp_temperature().map(|_| &ws.batch_sum_weights[..]);
             self.circuit.backward_batch(
                 s,
                 self.margin,
                 &ws.batch_slots,
                 n,
                 gates,
+                sum_weights,
                 &mut ws.batch_gate_adjoint,
                 &mut ws.tape_adjoint,
             );
