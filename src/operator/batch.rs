@@ -9,6 +9,7 @@
 //! `weight` and `weight_gradient` to the bit. Soft-max-plus loops over the trajectories
 //! (its own step already vectorises over a step's terms).
 
+use super::circuit::GateRows;
 use super::index::GateId;
 use super::recursion::{backprop_fold, LaneView, Lanes, Recursion, LANES};
 use super::{grow, MatrixOperator, Workspace};
@@ -138,7 +139,8 @@ impl<S: Semiring> MatrixOperator<S> {
             // A fold, not `any`: it does not stop early, so it vectorises.
             *d = !rows.into_iter().any(|row| row.iter().fold(false, |nan, v| nan | v.is_nan()));
         }
-        self.circuit.eval_batch(s, self.margin, &ws.slots, m, &mut ws.gates, None);
+        let out = GateRows { values: &mut ws.gates, sum_weights: None };
+        self.circuit.eval_batch(s, self.margin, &ws.slots, m, out);
         let weights = &mut ws.weights[..steps * g_count];
         weights.fill([s.zero(); LANES]);
         for (k, &g) in self.guard_gates.iter().enumerate() {

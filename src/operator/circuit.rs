@@ -30,6 +30,15 @@ pub(crate) enum Gate {
     Product(GateId, GateId),
 }
 
+/// Where `Circuit::eval_batch` writes: `values` (at least `gates.len() * n`) one row
+/// per gate; with `sum_weights` (as long) and a log-sum-exp (+), each sum gate's row
+/// there its first operand's softmax weight, which `backward_batch` then reads instead
+/// of taking an exp again.
+pub(crate) struct GateRows<'a> {
+    pub values: &'a mut [f64],
+    pub sum_weights: Option<&'a mut [f64]>,
+}
+
 /// Gates in topological order.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Circuit {
@@ -301,52 +310,27 @@ impl Circuit {
 
 impl Circuit {
     /// Gate values at every step: `rows` are the tape's batch rows (n values per
-    /// slot); `values` (at least `gates.len() * n`) receives one row per gate. With
-    /// `sum_weights` (as long as `values`) and a log-sum-exp (+), each sum gate's row
-    /// there receives its first operand's softmax weight, which `backward_batch` then
-    /// reads instead of taking an exp again.
-    pub fn eval_batch<S: Semiring>(
-        &self,
-        s: &S,
-        margin: f64,
-        rows: &[f64],
-        n: usize,
-        values: &mut [f64],
-        sum_weights: Option<&mut [f64]>,
-    ) {
+    /// slot); `out` receives one row per gate (and, for a log-sum-exp (+), the sum
+    /// gates' weights: `GateRows`).
+    pub fn eval_batch<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: GateRows<'_>) {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that `eval_rows_avx2` requires.
-            return unsafe { self.eval_rows_avx2(s, margin, rows, n, values, sum_weights) };
+            return unsafe { self.eval_rows_avx2(s, margin, rows, n, out) };
         }
-        self.eval_rows(s, margin, rows, n, values, sum_weights)
+        self.eval_rows(s, margin, rows, n, out)
     }
 
     /// `eval_rows` compiled for AVX2 (`crate::simd_dispatch`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn eval_rows_avx2<S: Semiring>(
-        &self,
-        s: &S,
-        margin: f64,
-        rows: &[f64],
-        n: usize,
-        values: &mut [f64],
-        sum_weights: Option<&mut [f64]>,
-    ) {
-        self.eval_rows(s, margin, rows, n, values, sum_weights)
+    unsafe fn eval_rows_avx2<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: GateRows<'_>) {
+        self.eval_rows(s, margin, rows, n, out)
     }
 
     #[inline(always)]
-    fn eval_rows<S: Semiring>(
-        &self,
-        s: &S,
-        margin: f64,
-        rows: &[f64],
-        n: usize,
-        values: &mut [f64],
-        mut sum_weights: Option<&mut [f64]>,
-    ) {
+    fn eval_rows<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: GateRows<'_>) {
+        let GateRows { values, mut sum_weights } = out;
         let tau = s.log_sum_exp_temperature();
         for (i, g) in self.gates.iter().enumerate() {
             let (before, rest) = values.split_at_mut(i * n);

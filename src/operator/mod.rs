@@ -22,7 +22,7 @@ use crate::automaton::{CompiledSpec, Cube, StateId};
 use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
 pub use batch::{BatchWorkspace, BATCH_LANES};
-use circuit::Circuit;
+use circuit::{Circuit, GateRows};
 use index::{GateId, GuardColumn, Row, Slot, SlotLiteral};
 pub use named::NamedOperator;
 use recursion::{backprop_fold, Incoming, LseScratch, Recursion, StepScratch};
@@ -331,7 +331,8 @@ impl<S: Semiring> MatrixOperator<S> {
             return None;
         }
         let sum_weights = s.log_sum_exp_temperature().map(|_| &mut ws.batch_sum_weights[..]);
-        self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates, sum_weights);
+        let out = GateRows { values: &mut ws.batch_gates, sum_weights };
+        self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, out);
         let g_count = Recursion::guard_width(self.guard_gates.len());
         // Transposed gate by gate: each source row is read once, in order.
         let weights = &mut ws.weights[..n * g_count];
