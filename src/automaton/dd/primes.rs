@@ -96,6 +96,8 @@ struct Recursion {
     memo: PrimeMemo,
     in_both: Marks,
     reached: HashSet<NodeId>,
+    /// `count_reused`'s scratch, kept so that a memo hit allocates nothing.
+    stack: Vec<NodeId>,
     limit: usize,
     questions: usize,
 }
@@ -104,15 +106,16 @@ impl Recursion {
     /// Counts the questions of `f`'s recursion not yet counted in this call; false
     /// when the budget runs out.
     fn count_reused(&mut self, f: NodeId) -> bool {
-        let mut stack = vec![f];
-        while let Some(n) = stack.pop() {
+        self.stack.clear();
+        self.stack.push(f);
+        while let Some(n) = self.stack.pop() {
             let Some(made) = self.memo.made.get(&n) else { continue };
             if !self.reached.insert(n) {
                 continue;
             }
             let Some(left) = self.questions.checked_sub(made.questions) else { return false };
             self.questions = left;
-            stack.extend(made.parts);
+            self.stack.extend(made.parts);
         }
         true
     }
@@ -150,7 +153,14 @@ impl Dd {
             memo = PrimeMemo { limit, ..PrimeMemo::default() };
         }
         let questions = limit.saturating_mul(PRIME_QUESTIONS_PER_PRIME);
-        let mut r = Recursion { memo, in_both: Marks::default(), reached: HashSet::default(), limit, questions };
+        let mut r = Recursion {
+            memo,
+            in_both: Marks::default(),
+            reached: HashSet::default(),
+            stack: Vec::new(),
+            limit,
+            questions,
+        };
         let found = self.primes(f, &mut r);
         self.prime_memo = r.memo;
         let Some(ids) = found? else { return Ok(None) };
