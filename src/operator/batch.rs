@@ -12,7 +12,7 @@
 use super::circuit::GateRows;
 use super::index::GateId;
 use super::recursion::{backprop_fold, LaneView, Lanes, Recursion, LANES};
-use super::{grow, MatrixOperator, Workspace};
+use super::{grow, has_nan, MatrixOperator, Workspace};
 use crate::logic::BatchAdjoint;
 use crate::semiring::Semiring;
 
@@ -136,8 +136,7 @@ impl<S: Semiring> MatrixOperator<S> {
         for (l, d) in defined.iter_mut().enumerate().take(count) {
             let rows =
                 (0..self.tape.outputs()).map(|k| &self.tape.output_row(&ws.slots, m, k)[l * steps..(l + 1) * steps]);
-            // A fold, not `any`: it does not stop early, so it vectorises.
-            *d = !rows.into_iter().any(|row| row.iter().fold(false, |nan, v| nan | v.is_nan()));
+            *d = !rows.into_iter().any(has_nan);
         }
         let out = GateRows { values: &mut ws.gates, sum_weights: None };
         self.circuit.eval_batch(s, self.margin, &ws.slots, m, out);

@@ -324,9 +324,7 @@ impl<S: Semiring> MatrixOperator<S> {
         let s = &self.semiring;
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
         // One pass over the predicate rows, n values each: the semirings' min and max
-        // would read a NaN as the other operand and give the trace a weight. A fold
-        // per row, not `any`, so that it vectorises.
-        let has_nan = |row: &[f64]| row.iter().fold(false, |nan, v| nan | v.is_nan());
+        // would read a NaN as the other operand and give the trace a weight.
         if (0..self.tape.outputs()).any(|k| has_nan(self.tape.output_row(&ws.batch_slots, n, k))) {
             return None;
         }
@@ -458,6 +456,12 @@ impl<S: Semiring> MatrixOperator<S> {
         self.tape.backward_batch(&ws.batch_slots, n, &mut ws.tape_adjoint, grad);
         w
     }
+}
+
+/// Whether a row holds a NaN: a fold over all of it, not `any`, which stops early
+/// and so runs one value at a time where the fold vectorises.
+pub(crate) fn has_nan(row: &[f64]) -> bool {
+    row.iter().fold(false, |nan, v| nan | v.is_nan())
 }
 
 /// Grows a scratch vector to at least `n` entries, never shrinking it: workspaces keep
