@@ -9,7 +9,6 @@
 //! `weight` and `weight_gradient` to the bit. Soft-max-plus loops over the trajectories
 //! (its own step already vectorises over a step's terms).
 
-use super::circuit::GateRows;
 use super::index::GateId;
 use super::recursion::{backprop_fold, LaneView, Lanes, Recursion, LANES};
 use super::{grow, has_nan, MatrixOperator, Workspace};
@@ -138,8 +137,7 @@ impl<S: Semiring> MatrixOperator<S> {
                 (0..self.tape.outputs()).map(|k| &self.tape.output_row(&ws.slots, m, k)[l * steps..(l + 1) * steps]);
             *d = !rows.into_iter().any(has_nan);
         }
-        let out = GateRows { values: &mut ws.gates, sum_weights: None };
-        self.circuit.eval_batch(s, self.margin, &ws.slots, m, out);
+        self.circuit.eval_batch(s, self.margin, &ws.slots, m, &mut ws.gates);
         let weights = &mut ws.weights[..steps * g_count];
         weights.fill([s.zero(); LANES]);
         for (k, &g) in self.guard_gates.iter().enumerate() {

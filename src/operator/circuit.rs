@@ -13,9 +13,12 @@ use rustc_hash::FxHashMap;
 use super::index::{GateId, Slot, SlotLiteral};
 use crate::automaton::{Factored, Literal};
 use crate::logic::BatchAdjoint;
-use crate::semiring::{Semiring, SoftMaxPlus};
+use crate::semiring::Semiring;
 #[cfg(target_arch = "x86_64")]
 use crate::simd_dispatch::has_avx2;
+
+mod split;
+pub(crate) use split::SplitRows;
 
 /// A gate; operands are indices of earlier gates.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -28,15 +31,6 @@ pub(crate) enum Gate {
     },
     Sum(GateId, GateId),
     Product(GateId, GateId),
-}
-
-/// Where `Circuit::eval_batch` writes: `values` (at least `gates.len() * n`) one row
-/// per gate; with `sum_weights` (as long) and a log-sum-exp (+), each sum gate's row
-/// there its first operand's softmax weight, which `backward_batch` then reads instead
-/// of taking an exp again.
-pub(crate) struct GateRows<'a> {
-    pub values: &'a mut [f64],
-    pub sum_weights: Option<&'a mut [f64]>,
 }
 
 /// Gates in topological order.
@@ -310,9 +304,10 @@ impl Circuit {
 
 impl Circuit {
     /// Gate values at every step: `rows` are the tape's batch rows (n values per
-    /// slot); `out` receives one row per gate (and, for a log-sum-exp (+), the sum
-    /// gates' weights: `GateRows`).
-    pub fn eval_batch<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: GateRows<'_>) {
+    /// slot); `out` receives one row per gate (at least `gates.len() * n` values).
+    /// A log-sum-exp (+) goes through `eval_batch_split` instead, which keeps what
+    /// the backward pass needs without an exp per sum.
+    pub fn eval_batch<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that `eval_rows_avx2` requires.
@@ -324,14 +319,12 @@ impl Circuit {
     /// `eval_rows` compiled for AVX2 (`crate::simd_dispatch`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn eval_rows_avx2<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: GateRows<'_>) {
+    unsafe fn eval_rows_avx2<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: &mut [f64]) {
         self.eval_rows(s, margin, rows, n, out)
     }
 
     #[inline(always)]
-    fn eval_rows<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, out: GateRows<'_>) {
-        let GateRows { values, mut sum_weights } = out;
-        let tau = s.log_sum_exp_temperature();
+    fn eval_rows<S: Semiring>(&self, s: &S, margin: f64, rows: &[f64], n: usize, values: &mut [f64]) {
         for (i, g) in self.gates.iter().enumerate() {
             let (before, rest) = values.split_at_mut(i * n);
             let out = &mut rest[..n];
@@ -350,19 +343,11 @@ impl Circuit {
                         }
                     }
                 }
-                Gate::Sum(a, b) => match (tau, sum_weights.as_deref_mut()) {
-                    (Some(tau), Some(weights)) => {
-                        let w = &mut weights[i * n..(i + 1) * n];
-                        for (((o, w), &x), &y) in out.iter_mut().zip(w).zip(row(a)).zip(row(b)) {
-                            (*o, *w) = SoftMaxPlus::add_and_weight(tau, x, y);
-                        }
+                Gate::Sum(a, b) => {
+                    for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
+                        *o = s.add(x, y);
                     }
-                    _ => {
-                        for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
-                            *o = s.add(x, y);
-                        }
-                    }
-                },
+                }
                 Gate::Product(a, b) => {
                     for ((o, &x), &y) in out.iter_mut().zip(row(a)).zip(row(b)) {
                         *o = s.mul(x, y);
@@ -374,6 +359,8 @@ impl Circuit {
 
     /// The batch form of `backward`: `gate_adjoint` holds seeds per gate row and is
     /// consumed; each literal's adjoint at every step is added into its tape row.
+    /// With `sum_weights` (a log-sum-exp (+), `eval_batch_split`), `values` are the
+    /// split form's mantissas, 0 exactly where a weight is 0~.
     #[allow(clippy::too_many_arguments)]
     pub fn backward_batch<S: Semiring>(
         &self,
@@ -459,13 +446,24 @@ impl Circuit {
                         // passes nothing, as `d_add` says.
                         let (w, v) = (&weights[i * n..(i + 1) * n], &values[i * n..(i + 1) * n]);
                         for t in 0..n {
-                            let (da, db) = if v[t] == f64::NEG_INFINITY { (0.0, 0.0) } else { (w[t], 1.0 - w[t]) };
+                            let (da, db) = if v[t] == 0.0 { (0.0, 0.0) } else { (w[t], 1.0 - w[t]) };
                             if a == b {
                                 r_hi[t] += g[t] * (da + db);
                             } else {
                                 let (dl, dh) = if a_is_lo { (da, db) } else { (db, da) };
                                 r_lo[t] += g[t] * dl;
                                 r_hi[t] += g[t] * dh;
+                            }
+                        }
+                    } else if sum_weights.is_some() {
+                        // A product of mantissas: (x) is +, derivative 1 unless 0~.
+                        for t in 0..n {
+                            let d = if va[t] == 0.0 || vb[t] == 0.0 { 0.0 } else { 1.0 };
+                            if a == b {
+                                r_hi[t] += g[t] * (d + d);
+                            } else {
+                                r_lo[t] += g[t] * d;
+                                r_hi[t] += g[t] * d;
                             }
                         }
                     } else if a == b {

@@ -16,13 +16,14 @@ pub mod dense;
 mod index;
 mod named;
 mod recursion;
+mod split;
 mod verdict;
 
 use crate::automaton::{CompiledSpec, Cube, StateId};
 use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
 pub use batch::{BatchWorkspace, BATCH_LANES};
-use circuit::{Circuit, GateRows};
+use circuit::Circuit;
 use index::{GateId, GuardColumn, Row, Slot, SlotLiteral};
 pub use named::NamedOperator;
 use recursion::{backprop_fold, Incoming, LseScratch, Recursion, StepScratch};
@@ -60,8 +61,14 @@ pub struct Workspace {
     tape_adjoint: BatchAdjoint,
     batch_gates: Vec<f64>,
     batch_gate_adjoint: Vec<f64>,
-    /// Soft-max-plus: each sum gate's first softmax weight per step (`Circuit::eval_batch`).
+    /// Log-sum-exp semirings only, whose weights are kept in split form (mantissas
+    /// where the others keep weights, `split`): the gates' exponents, each sum gate's
+    /// first softmax weight per step (`Circuit::eval_batch_split`), and the
+    /// exponents of `weights` and `forward`.
+    batch_gate_exponents: Vec<f64>,
     batch_sum_weights: Vec<f64>,
+    weight_exponents: Vec<f64>,
+    forward_exponents: Vec<f64>,
     /// Guard weights per step, n x |guard gates|: the recursion reads one row a step.
     weights: Vec<f64>,
     grad_next: Vec<f64>,
@@ -224,7 +231,10 @@ impl<S: Semiring> MatrixOperator<S> {
             + Recursion::guard_width(self.guard_gates.len())
             + self.recursion.width()
             + if self.semiring.log_sum_exp_temperature().is_some() {
-                self.recursion.lse_weights_per_step() + self.circuit.gates.len()
+                self.recursion.lse_weights_per_step()
+                    + 2 * self.circuit.gates.len()
+                    + Recursion::guard_width(self.guard_gates.len())
+                    + self.recursion.width()
             } else {
                 0
             };
@@ -260,6 +270,9 @@ impl<S: Semiring> MatrixOperator<S> {
         grow(&mut ws.batch_gate_adjoint, steps * self.circuit.gates.len());
         if self.semiring.log_sum_exp_temperature().is_some() {
             grow(&mut ws.batch_sum_weights, steps * self.circuit.gates.len());
+            grow(&mut ws.batch_gate_exponents, steps * self.circuit.gates.len());
+            grow(&mut ws.weight_exponents, steps.max(1) * Recursion::guard_width(self.guard_gates.len()));
+            grow(&mut ws.forward_exponents, (steps + 1) * self.recursion.width());
         }
         grow(&mut ws.weights, steps.max(1) * Recursion::guard_width(self.guard_gates.len()));
         grow(&mut ws.grad_next, self.recursion.width());
@@ -290,6 +303,9 @@ impl<S: Semiring> MatrixOperator<S> {
             q.len() == self.states && out.len() == self.states && x.len() >= self.dim,
             "step: dimensions do not match the operator"
         );
+        if let Some(tau) = self.semiring.log_sum_exp_temperature() {
+            return self.step_split(tau, q, &x[..self.dim], ws, out);
+        }
         self.ensure(ws, 1);
         self.eval_state(x, ws);
         if ws.mu[..self.tape.outputs()].iter().any(|v| v.is_nan()) {
@@ -304,10 +320,7 @@ impl<S: Semiring> MatrixOperator<S> {
         let (row, next) = ws.forward.split_at_mut(self.recursion.width());
         self.recursion.load(q, row);
         let next = &mut next[..self.states];
-        match self.semiring.log_sum_exp_temperature() {
-            Some(tau) => self.recursion.advance_lse(tau, row, a, next, &mut ws.softmax, &mut ws.lse_scratch),
-            None => self.recursion.advance(&self.semiring, row, a, next),
-        }
+        self.recursion.advance(&self.semiring, row, a, next);
         self.recursion.unload(next, out);
     }
 
@@ -316,11 +329,11 @@ impl<S: Semiring> MatrixOperator<S> {
     /// first computed for all n steps at once (row per slot, vectorised over time);
     /// only the recursion itself, which is small, runs step by step.
     /// `None` when a predicate is NaN at some step: the trace has no weight.
-    fn forward(&self, q0: &[f64], xs: &[f64], ws: &mut Workspace) -> Option<usize> {
-        let n = xs.len() / self.dim.max(1);
+    /// A log-sum-exp semiring's rows are in split form (`split`): `forward` holds
+    /// their mantissas and `forward_exponents` their exponents.
+    fn forward(&self, q0: &[f64], xs: &[f64], n: usize, ws: &mut Workspace) -> Option<usize> {
         self.ensure(ws, n);
         let (q, width) = (self.states, self.recursion.width());
-        self.recursion.load(q0, &mut ws.forward[..width]);
         let s = &self.semiring;
         self.tape.eval_batch(xs, n, &mut ws.batch_slots);
         // One pass over the predicate rows, n values each: the semirings' min and max
@@ -328,9 +341,12 @@ impl<S: Semiring> MatrixOperator<S> {
         if (0..self.tape.outputs()).any(|k| has_nan(self.tape.output_row(&ws.batch_slots, n, k))) {
             return None;
         }
-        let sum_weights = s.log_sum_exp_temperature().map(|_| &mut ws.batch_sum_weights[..]);
-        let out = GateRows { values: &mut ws.batch_gates, sum_weights };
-        self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, out);
+        if let Some(tau) = s.log_sum_exp_temperature() {
+            self.forward_split(tau, q0, n, ws);
+            return Some(n);
+        }
+        self.recursion.load(q0, &mut ws.forward[..width]);
+        self.circuit.eval_batch(s, self.margin, &ws.batch_slots, n, &mut ws.batch_gates);
         let g_count = Recursion::guard_width(self.guard_gates.len());
         // Transposed gate by gate: each source row is read once, in order.
         let weights = &mut ws.weights[..n * g_count];
@@ -340,18 +356,10 @@ impl<S: Semiring> MatrixOperator<S> {
                 weights[t * g_count + k] = v;
             }
         }
-        let per_step = self.recursion.lse_weights_per_step();
         for t in 0..n {
             let (before, after) = ws.forward.split_at_mut((t + 1) * width);
             let a = &ws.weights[t * g_count..(t + 1) * g_count];
-            let (row, next) = (&mut before[t * width..], &mut after[..q]);
-            match s.log_sum_exp_temperature() {
-                Some(tau) => {
-                    let softmax = &mut ws.softmax[t * per_step..(t + 1) * per_step];
-                    self.recursion.advance_lse(tau, row, a, next, softmax, &mut ws.lse_scratch)
-                }
-                None => self.recursion.advance(s, row, a, next),
-            }
+            self.recursion.advance(s, &mut before[t * width..], a, &mut after[..q]);
         }
         Some(n)
     }
@@ -364,8 +372,12 @@ impl<S: Semiring> MatrixOperator<S> {
             q0.len() == self.states && xs.len() % self.dim.max(1) == 0,
             "weight: dimensions do not match the operator"
         );
-        let Some(n) = self.forward(q0, xs, ws) else { return f64::NAN };
-        self.row_final_weight(&ws.forward[n * self.recursion.width()..])
+        let n = xs.len() / self.dim.max(1);
+        let Some(n) = self.forward(q0, xs, n, ws) else { return f64::NAN };
+        match self.semiring.log_sum_exp_temperature() {
+            Some(tau) => self.split_final_weight(tau, n, ws, false),
+            None => self.row_final_weight(&ws.forward[n * self.recursion.width()..]),
+        }
     }
 
     /// `final_weight` of a recursion row (states in row order).
@@ -382,17 +394,25 @@ impl<S: Semiring> MatrixOperator<S> {
             q0.len() == self.states && xs.len() % self.dim.max(1) == 0 && grad.len() == xs.len(),
             "weight_gradient: dimensions do not match the operator"
         );
-        let Some(n) = self.forward(q0, xs, ws) else { return f64::NAN };
+        let n = xs.len() / self.dim.max(1);
+        let Some(n) = self.forward(q0, xs, n, ws) else { return f64::NAN };
         let (q, width) = (self.states, self.recursion.width());
         let s = &self.semiring;
         // w = fold over accepting states of f_n[j].
         let f_n = n * width;
         let acc = self.accepting.len();
-        for (i, &j) in self.accepting_rows.iter().enumerate() {
-            ws.final_terms[i] = ws.forward[f_n + j.index()];
-        }
-        let w = self.row_final_weight(&ws.forward[f_n..]);
-        backprop_fold(s, &ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads[..acc], 1.0);
+        let w = match s.log_sum_exp_temperature() {
+            // The accepting states' softmax weights, into `final_grads`.
+            Some(tau) => self.split_final_weight(tau, n, ws, true),
+            None => {
+                for (i, &j) in self.accepting_rows.iter().enumerate() {
+                    ws.final_terms[i] = ws.forward[f_n + j.index()];
+                }
+                let (terms, prefix, grads) = (&ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads);
+                backprop_fold(s, terms, prefix, &mut grads[..acc], 1.0);
+                self.row_final_weight(&ws.forward[f_n..])
+            }
+        };
         ws.grad_next[..width].fill(0.0);
         for (i, &j) in self.accepting_rows.iter().enumerate() {
             ws.grad_next[j.index()] += ws.final_grads[i];

@@ -22,7 +22,7 @@ use crate::semiring::Semiring;
 pub(crate) use lanes::{Lanes, LANES};
 use layout::{FoldOrder, Group, SetPlan};
 
-pub(crate) use log_sum_exp::LseScratch;
+pub(crate) use log_sum_exp::{LseScratch, Split, SplitMut};
 
 /// A transition into a target: its source, the gate of its guard's weight and that
 /// weight's column in a step's row of guard weights.

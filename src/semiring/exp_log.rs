@@ -38,7 +38,18 @@ const EXP_COEFFICIENTS: [f64; 12] = [
 pub(crate) fn exp(x: f64) -> f64 {
     // Clamped so that the exponent arithmetic below stays in range; outside, the
     // result is 0 or inf either way. NaN passes through and makes the result NaN.
-    let x = x.clamp(-746.0, 710.0);
+    let (p, k) = reduced_exp(x.clamp(-746.0, 710.0));
+    // 2^k in two factors, each a normal number for k in [-1077, 1025]: the result
+    // may be subnormal or overflow, the factors never. The halves are split in
+    // floating point because x86 has no vector arithmetic shift of 64-bit integers.
+    let half = (k * 0.5 + ROUND) - ROUND;
+    p * power_of_two(half) * power_of_two(k - half)
+}
+
+/// e^x = p 2^k with k the integer nearest x / ln 2 and p = e^r, |r| <= ln(2)/2, for
+/// |x| < 2^50 (k must fit the rounding trick).
+#[inline(always)]
+fn reduced_exp(x: f64) -> (f64, f64) {
     let k = (x * LOG2_E + ROUND) - ROUND;
     let r = (x - k * LN2_HI) - k * LN2_LO;
     // sum_j c_j r^j as its even and odd halves in r^2: two chains half as long,
@@ -49,12 +60,77 @@ pub(crate) fn exp(x: f64) -> f64 {
         even = even * r2 + EXP_COEFFICIENTS[2 * j];
         odd = odd * r2 + EXP_COEFFICIENTS[2 * j + 1];
     }
-    let p = 1.0 + r * (1.0 + r * (even + r * odd));
-    // 2^k in two factors, each a normal number for k in [-1077, 1025]: the result
-    // may be subnormal or overflow, the factors never. The halves are split in
-    // floating point because x86 has no vector arithmetic shift of 64-bit integers.
-    let half = (k * 0.5 + ROUND) - ROUND;
-    p * power_of_two(half) * power_of_two(k - half)
+    (1.0 + r * (1.0 + r * (even + r * odd)), k)
+}
+
+/// The exponent 0 is kept with in split form (below): aligned to any other value's
+/// exponent it scales to 0, and sums of a few of them stay finite.
+pub(crate) const ZERO_EXPONENT: f64 = -4_611_686_018_427_387_904.0;
+
+/// Past this |x|, `split_exp` saturates: e^x is 0 (or a value no sum can reach).
+const SPLIT_LIMIT: f64 = 1e15;
+
+/// e^x in split form (m, e), e^x = m 2^e with m in [1, 2) and e an integer-valued
+/// float: the range of e^x is that of e, so nothing under- or overflows where e^x as
+/// one float would (e^(v / tau) at tau = 1e-6). 0 for x = -inf is (0, `ZERO_EXPONENT`).
+/// Accuracy: m within 2 ulp of e^(x - e ln 2) for |x| < 2^11; beyond, r loses
+/// |x| 2^-53 absolutely, which is v's own rounding once multiplied back by tau.
+#[inline(always)]
+pub(crate) fn split_exp(x: f64) -> (f64, f64) {
+    let (p, k) = reduced_exp(x.clamp(-SPLIT_LIMIT, SPLIT_LIMIT));
+    let (m, e) = normalize(p, k);
+    if x < -SPLIT_LIMIT {
+        (0.0, ZERO_EXPONENT)
+    } else {
+        (m, e)
+    }
+}
+
+/// The bits of the mantissa field, and of 1.0.
+const MANTISSA_BITS: u64 = (1 << 52) - 1;
+const ONE_BITS: u64 = 0x3ff0_0000_0000_0000;
+
+/// m 2^e with its mantissa brought into [1, 2), for m = 0 or m normal (what the
+/// split arithmetic makes; never subnormal); NaN and inf pass through.
+#[inline(always)]
+pub(crate) fn normalize(m: f64, e: f64) -> (f64, f64) {
+    let bits = m.to_bits();
+    // m >= 0: the top bits are the biased exponent alone, which the rounding trick
+    // turns into a float without a conversion instruction.
+    let k = f64::from_bits(ROUND.to_bits().wrapping_add(bits >> 52)) - (ROUND + 1023.0);
+    let mantissa = f64::from_bits((bits & MANTISSA_BITS) | ONE_BITS);
+    if m == 0.0 {
+        (0.0, ZERO_EXPONENT)
+    } else if m.is_finite() {
+        (mantissa, e + k)
+    } else {
+        (m, e)
+    }
+}
+
+/// m 2^(e - to) for an exponent e <= to (both integer-valued): a term brought to the
+/// scale of the largest of its sum. 0 where it lies below 2^-1022 of it, beyond what
+/// a sum with it can show.
+#[inline(always)]
+pub(crate) fn align(m: f64, e: f64, to: f64) -> f64 {
+    let d = e - to;
+    let scaled = m * power_of_two(d.max(-1022.0));
+    if d < -1022.0 {
+        0.0
+    } else {
+        scaled
+    }
+}
+
+/// ln(m 2^e) for m in [1, 2): -inf for 0.
+#[inline(always)]
+pub(crate) fn split_ln(m: f64, e: f64) -> f64 {
+    let v = (e * LN2_HI + ln_1p(m - 1.0)) + e * LN2_LO;
+    if m == 0.0 {
+        f64::NEG_INFINITY
+    } else {
+        v
+    }
 }
 
 /// 2^e for an integer-valued e in [-1022, 1023], built from its bits.
@@ -152,6 +228,44 @@ mod tests {
         }
         assert!(exp(f64::NAN).is_nan());
         assert_eq!(exp(0.0), 1.0);
+    }
+
+    #[test]
+    fn split_exp_is_exp_with_the_exponent_apart() {
+        let mut x = -745.0;
+        while x < 709.0 {
+            let (m, e) = split_exp(x);
+            assert!((1.0..2.0).contains(&m), "x {x}: mantissa {m}");
+            let whole = m * 2f64.powi(e as i32);
+            if whole >= f64::MIN_POSITIVE {
+                assert!(ulps(whole, x.exp()) <= 2, "x {x}: {whole} vs {}", x.exp());
+            }
+            // Back to x through the logarithm, to x's own rounding.
+            let back = split_ln(m, e);
+            assert!((back - x).abs() <= 4.0 * f64::EPSILON * x.abs().max(1.0), "x {x}: ln gives {back}");
+            x += 0.098_765_432_1;
+        }
+        // Far beyond one float's range: e^(-1e6) and e^(1e6) keep their logarithm.
+        for x in [-1e6, -123_456.7, 98_765.4, 1e6] {
+            let (m, e) = split_exp(x);
+            assert!((split_ln(m, e) - x).abs() <= 1e-15 * x.abs(), "x {x}");
+        }
+        assert_eq!(split_exp(f64::NEG_INFINITY), (0.0, ZERO_EXPONENT));
+        assert_eq!(split_ln(0.0, ZERO_EXPONENT), f64::NEG_INFINITY);
+        assert_eq!(split_exp(0.0), (1.0, 0.0));
+    }
+
+    #[test]
+    fn split_sums_align_and_normalise() {
+        assert_eq!(normalize(6.0, 3.0), (1.5, 5.0));
+        assert_eq!(normalize(0.75, 0.0), (1.5, -1.0));
+        assert_eq!(normalize(0.0, 7.0), (0.0, ZERO_EXPONENT));
+        assert!(normalize(f64::NAN, 1.0).0.is_nan());
+        assert_eq!(align(1.5, -3.0, 0.0), 1.5 / 8.0);
+        assert_eq!(align(1.5, -1023.0, 0.0), 0.0);
+        assert_eq!(align(1.0, -1022.0, 0.0), f64::MIN_POSITIVE);
+        assert_eq!(align(0.0, ZERO_EXPONENT, 12.0), 0.0);
+        assert_eq!(align(0.0, ZERO_EXPONENT, ZERO_EXPONENT), 0.0);
     }
 
     #[test]

@@ -39,7 +39,7 @@
 
 mod exp_log;
 
-pub(crate) use exp_log::{exp, ln_1p};
+pub(crate) use exp_log::{align, normalize, split_exp, split_ln, ZERO_EXPONENT};
 
 /// A commutative semiring over `f64` with the derivatives the gradient needs.
 pub trait Semiring: Copy + Send + Sync {
@@ -271,24 +271,6 @@ pub struct SoftMaxPlus {
     pub tau: f64,
 }
 
-impl SoftMaxPlus {
-    /// `add(a, b)` at temperature `tau` and `a`'s softmax weight, `d_add(a, b).0`
-    /// (bit for bit where a >= b; where a < b, e / (1 + e) with the same e, equal to
-    /// `d_add`'s to rounding), from one exp: a circuit keeps the weights it makes
-    /// going forward, and its backward pass takes no exp. Unused, the weight is
-    /// compiled away.
-    #[inline(always)]
-    pub(crate) fn add_and_weight(tau: f64, a: f64, b: f64) -> (f64, f64) {
-        let (hi, lo) = (max(a, b), min(a, b));
-        let e = exp_log::exp((lo - hi) * (1.0 / tau));
-        let sum = hi + tau * exp_log::ln_1p(e);
-        // Both 0~: lo - hi is NaN; the sum is 0~.
-        let sum = if hi == f64::NEG_INFINITY { hi } else { sum };
-        let weight = if a >= b { 1.0 / (1.0 + e) } else { e / (1.0 + e) };
-        (sum, weight)
-    }
-}
-
 impl Semiring for SoftMaxPlus {
     fn name(&self) -> &'static str {
         "soft-max-plus"
@@ -303,7 +285,14 @@ impl Semiring for SoftMaxPlus {
     /// vectorise (`exp_log`): far apart, e^r is exactly 0 and the sum exactly hi.
     #[inline]
     fn add(&self, a: f64, b: f64) -> f64 {
-        SoftMaxPlus::add_and_weight(self.tau, a, b).0
+        let (hi, lo) = (max(a, b), min(a, b));
+        let sum = hi + self.tau * exp_log::ln_1p(exp_log::exp((lo - hi) * (1.0 / self.tau)));
+        // Both 0~: lo - hi is NaN; the sum is 0~.
+        if hi == f64::NEG_INFINITY {
+            hi
+        } else {
+            sum
+        }
     }
     fn mul(&self, a: f64, b: f64) -> f64 {
         a + b

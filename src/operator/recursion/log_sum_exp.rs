@@ -1,25 +1,41 @@
-//! The step for a log-sum-exp (+) (soft-max-plus): each sum of m terms is formed at
-//! once, tau ln(sum_k e^((t_k - max)/tau)) + max, one exp per term and one log per
-//! sum, instead of m - 1 pairwise sums of an exp and a log each. The softmax weights
-//! e^((t_k - sum)/tau) a sum's terms receive are its derivatives; the forward pass
-//! keeps them, so the backward pass multiplies and never takes an exp. The exps of a
-//! step are one loop over all its groups, which vectorises (`semiring::exp_log`).
-//! Mathematically this is the pairwise fold's value (the log semiring's (+) is
-//! associative); the rounding differs by a few ulp.
+//! The step for a log-sum-exp (+) (soft-max-plus) in split form. A weight v is kept
+//! as e^(v/tau) = m 2^e (`semiring::split_exp`): there (+) is a plain sum and (x) a
+//! product, so a step takes no exp and no log. A sum of k terms is brought to the
+//! largest term's exponent (a power of two built from bits), added, and its mantissa
+//! normalised; each term's share of its sum is its softmax weight, which the forward
+//! pass keeps, so the backward pass only multiplies. The exponent carries the range
+//! one float lacks: a state far behind the best (e^(-800) at tau 0.01) keeps its
+//! weight and its gradient, which e^(v/tau) as one float would lose to underflow.
+//! Mathematically this is the pairwise fold's value; the rounding differs by a few
+//! ulp of e^(v/tau), that is a few ulp of tau, not of v.
 
 use super::Recursion;
 use crate::operator::grow;
 use crate::operator::index::GateId;
-use crate::semiring::{exp, ln_1p};
+use crate::semiring::{align, normalize, ZERO_EXPONENT};
 #[cfg(target_arch = "x86_64")]
 use crate::simd_dispatch::has_avx2;
 
-/// Scratch for `advance_lse`, sized by `Recursion::lse_scratch`.
+/// Values in split form, mantissas and exponents side by side.
+#[derive(Clone, Copy)]
+pub(crate) struct Split<'a> {
+    pub m: &'a [f64],
+    pub e: &'a [f64],
+}
+
+/// `Split` for writing.
+pub(crate) struct SplitMut<'a> {
+    pub m: &'a mut [f64],
+    pub e: &'a mut [f64],
+}
+
+/// Scratch for `advance_split`, sized by `Recursion::lse_scratch`.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct LseScratch {
-    terms: Vec<f64>,
+    mantissas: Vec<f64>,
+    exponents: Vec<f64>,
     shift: Vec<f64>,
-    maxima: Vec<f64>,
+    top: Vec<f64>,
     total: Vec<f64>,
 }
 
@@ -30,53 +46,55 @@ impl Recursion {
     }
 
     pub fn lse_scratch(&self, scratch: &mut LseScratch) {
-        grow(&mut scratch.terms, self.operands.len().max(self.max_set));
-        grow(&mut scratch.shift, self.operands.len().max(self.max_set));
-        grow(&mut scratch.maxima, self.states);
+        let n = self.operands.len().max(self.max_set);
+        for v in [&mut scratch.mantissas, &mut scratch.exponents, &mut scratch.shift] {
+            grow(v, n);
+        }
+        grow(&mut scratch.top, self.states);
         grow(&mut scratch.total, self.states);
     }
 
-    /// `advance` for (+) = tau ln(e^(a/tau) + e^(b/tau)) and (x) = +, writing each
-    /// term's softmax weight into `softmax` (`lse_weights_per_step` entries).
-    pub fn advance_lse(
+    /// `advance` for (+) = tau ln(e^(a/tau) + e^(b/tau)) and (x) = + in split form:
+    /// `row` holds f (each entry e^(f/tau), split) in its first `states` entries and
+    /// receives the set sums after them, `a` is the step's guard weights (split),
+    /// `next` receives f^T A, and `softmax` each term's softmax weight
+    /// (`lse_weights_per_step` entries).
+    pub fn advance_split(
         &self,
-        tau: f64,
-        row: &mut [f64],
-        a: &[f64],
-        next: &mut [f64],
+        row: SplitMut<'_>,
+        a: Split<'_>,
+        next: SplitMut<'_>,
         softmax: &mut [f64],
         scratch: &mut LseScratch,
     ) {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that the copy requires.
-            return unsafe { self.advance_lse_avx2(tau, row, a, next, softmax, scratch) };
+            return unsafe { self.advance_split_avx2(row, a, next, softmax, scratch) };
         }
-        self.advance_lse_body(tau, row, a, next, softmax, scratch)
+        self.advance_split_body(row, a, next, softmax, scratch)
     }
 
-    /// `advance_lse_body` compiled for AVX2 (`crate::simd_dispatch`).
+    /// `advance_split_body` compiled for AVX2 (`crate::simd_dispatch`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn advance_lse_avx2(
+    unsafe fn advance_split_avx2(
         &self,
-        tau: f64,
-        row: &mut [f64],
-        a: &[f64],
-        next: &mut [f64],
+        row: SplitMut<'_>,
+        a: Split<'_>,
+        next: SplitMut<'_>,
         softmax: &mut [f64],
         scratch: &mut LseScratch,
     ) {
-        self.advance_lse_body(tau, row, a, next, softmax, scratch)
+        self.advance_split_body(row, a, next, softmax, scratch)
     }
 
     #[inline(always)]
-    fn advance_lse_body(
+    fn advance_split_body(
         &self,
-        tau: f64,
-        row: &mut [f64],
-        a: &[f64],
-        next: &mut [f64],
+        row: SplitMut<'_>,
+        a: Split<'_>,
+        next: SplitMut<'_>,
         softmax: &mut [f64],
         scratch: &mut LseScratch,
     ) {
@@ -85,47 +103,56 @@ impl Recursion {
         for (i, span) in self.set_start.windows(2).enumerate() {
             let range = span[0] as usize..span[1] as usize;
             let operands = &self.set_operands[range.clone()];
-            let terms = &mut scratch.terms[..operands.len()];
-            for (t, o) in terms.iter_mut().zip(operands) {
-                *t = row[o.index()];
+            let (m, e) = (&mut scratch.mantissas[..operands.len()], &mut scratch.exponents[..operands.len()]);
+            for ((m, e), o) in m.iter_mut().zip(e.iter_mut()).zip(operands) {
+                (*m, *e) = (row.m[o.index()], row.e[o.index()]);
             }
-            row[self.states + i] = sum_one(tau, terms, &mut set_weights[range]);
+            let top = largest(e);
+            let weights = &mut set_weights[range];
+            for ((w, &m), &e) in weights.iter_mut().zip(m.iter()).zip(e.iter()) {
+                *w = align(m, e, top);
+            }
+            let total: f64 = weights.iter().sum();
+            share(weights, total);
+            (row.m[self.states + i], row.e[self.states + i]) = normalize(total, top);
         }
         let groups = self.operands.len();
-        let terms = &mut scratch.terms[..groups];
-        for ((t, o), g) in terms.iter_mut().zip(&self.operands).zip(&self.guards) {
-            *t = row[o.index()] + a[g.index()];
+        let (m, e) = (&mut scratch.mantissas[..groups], &mut scratch.exponents[..groups]);
+        for (k, (o, g)) in self.operands.iter().zip(&self.guards).enumerate() {
+            m[k] = row.m[o.index()] * a.m[g.index()];
+            e[k] = row.e[o.index()] + a.e[g.index()];
         }
-        // Each target's largest term, spread over its groups.
-        let (shift, maxima, total) =
-            (&mut scratch.shift[..groups], &mut scratch.maxima[..self.states], &mut scratch.total[..self.states]);
-        for (j, m) in maxima.iter_mut().enumerate().take(self.reachable) {
+        // Each target's largest exponent, spread over its groups.
+        let (shift, top, total) =
+            (&mut scratch.shift[..groups], &mut scratch.top[..self.states], &mut scratch.total[..self.states]);
+        for (j, t) in top.iter_mut().enumerate().take(self.reachable) {
             let range = self.groups(j);
-            *m = largest(&terms[range.clone()]);
-            shift[range].fill(*m);
+            *t = largest(&e[range.clone()]);
+            shift[range].fill(*t);
         }
         let weights = &mut group_weights[..groups];
-        for ((w, &t), &m) in weights.iter_mut().zip(terms.iter()).zip(shift.iter()) {
-            *w = scaled_exp(tau, t, m);
+        for (((w, &m), &e), &to) in weights.iter_mut().zip(m.iter()).zip(e.iter()).zip(shift.iter()) {
+            *w = align(m, e, to);
         }
         for (j, sum) in total.iter_mut().enumerate().take(self.reachable) {
             *sum = weights[self.groups(j)].iter().sum();
         }
-        for ((v, &m), &sum) in next[..self.reachable].iter_mut().zip(maxima.iter()).zip(total.iter()) {
-            *v = finish(tau, m, sum);
+        let targets = next.m.iter_mut().zip(next.e.iter_mut()).zip(top.iter()).zip(total.iter());
+        for (((m, e), &t), &sum) in targets.take(self.reachable) {
+            (*m, *e) = normalize(sum, t);
         }
         for (j, &sum) in total.iter().enumerate().take(self.reachable) {
-            let scale = if sum > 0.0 { 1.0 / sum } else { 0.0 };
-            for w in &mut weights[self.groups(j)] {
-                *w *= scale;
-            }
+            share(&mut weights[self.groups(j)], sum);
         }
-        next[self.reachable..self.states].fill(f64::NEG_INFINITY);
+        next.m[self.reachable..self.states].fill(0.0);
+        next.e[self.reachable..self.states].fill(ZERO_EXPONENT);
     }
 
-    /// Reverse mode of `advance_lse` from the weights it kept: adds the adjoint of f
-    /// into `grad_u[..states]` (zero on the set part on entry) and reports each
+    /// Reverse mode of `advance_split` from the weights it kept: adds the adjoint of
+    /// f into `grad_u[..states]` (zero on the set part on entry) and reports each
     /// guard's adjoint to `guard`; `seed` is zeroed as it is read, as in `backward`.
+    /// Adjoints are of the weights v, not of e^(v/tau): the softmax weights are the
+    /// derivatives of a log-sum-exp.
     pub fn backward_lse(
         &self,
         softmax: &[f64],
@@ -161,46 +188,19 @@ impl Recursion {
     }
 }
 
-/// e^((t - m)/tau), 0 for a 0~ term (and when every term is 0~, m = -inf).
+/// Terms aligned to their sum's scale, divided by the sum: their softmax weights
+/// (all 0 when every term was 0~).
 #[inline(always)]
-fn scaled_exp(tau: f64, t: f64, m: f64) -> f64 {
-    let e = exp((t - m) * (1.0 / tau));
-    if t == f64::NEG_INFINITY {
-        0.0
-    } else {
-        e
-    }
-}
-
-/// m + tau ln(total), 0~ when every term was 0~ (m = -inf, total 0). `total` >= 1
-/// otherwise: the largest term contributes e^0.
-#[inline(always)]
-fn finish(tau: f64, m: f64, total: f64) -> f64 {
-    let sum = m + tau * ln_1p(total - 1.0);
-    if m == f64::NEG_INFINITY {
-        m
-    } else {
-        sum
-    }
-}
-
-/// One log-sum-exp of `terms`, its softmax weights into `weights`.
-#[inline(always)]
-fn sum_one(tau: f64, terms: &[f64], weights: &mut [f64]) -> f64 {
-    let m = largest(terms);
-    for (w, &t) in weights.iter_mut().zip(terms) {
-        *w = scaled_exp(tau, t, m);
-    }
-    let total: f64 = weights.iter().sum();
+fn share(weights: &mut [f64], total: f64) {
     let scale = if total > 0.0 { 1.0 / total } else { 0.0 };
-    for w in weights.iter_mut() {
+    for w in weights {
         *w *= scale;
     }
-    finish(tau, m, total)
 }
 
-/// The largest of `terms`, -inf for none.
+/// The largest of `exponents`, -inf for none (0~ terms carry `ZERO_EXPONENT`, so a
+/// sum of only them has that exponent, and `normalize` keeps it).
 #[inline(always)]
-fn largest(terms: &[f64]) -> f64 {
-    terms.iter().fold(f64::NEG_INFINITY, |m, &t| if t > m { t } else { m })
+fn largest(exponents: &[f64]) -> f64 {
+    exponents.iter().fold(f64::NEG_INFINITY, |m, &t| if t > m { t } else { m })
 }

@@ -169,26 +169,52 @@ fn backward_equals_finite_differences() {
     }
 }
 
-/// The log-sum-exp step (one log per sum) against the pairwise fold, with a 0~
-/// source and a target whose every term is 0~.
+/// `advance_split` on weights given as weights: into split form, one step, back.
+fn split_step(
+    r: &Recursion,
+    tau: f64,
+    f: &[f64],
+    a: &[f64],
+    softmax: &mut [f64],
+    scratch: &mut LseScratch,
+) -> Vec<f64> {
+    use crate::semiring::{split_exp, split_ln};
+    let (mut row_m, mut row_e) = (vec![0.0; r.width()], vec![0.0; r.width()]);
+    let split = |v: &[f64]| v.iter().map(|&v| split_exp(v / tau)).unzip::<f64, f64, Vec<f64>, Vec<f64>>();
+    let (fm, fe) = split(f);
+    r.load(&fm, &mut row_m);
+    r.load(&fe, &mut row_e);
+    let (am, ae) = split(a);
+    let (mut next_m, mut next_e) = (vec![0.0; f.len()], vec![0.0; f.len()]);
+    r.advance_split(
+        SplitMut { m: &mut row_m, e: &mut row_e },
+        Split { m: &am, e: &ae },
+        SplitMut { m: &mut next_m, e: &mut next_e },
+        softmax,
+        scratch,
+    );
+    let (mut out_m, mut out_e) = (vec![0.0; f.len()], vec![0.0; f.len()]);
+    r.unload(&next_m, &mut out_m);
+    r.unload(&next_e, &mut out_e);
+    out_m.iter().zip(&out_e).map(|(&m, &e)| tau * split_ln(m, e)).collect()
+}
+
+/// The split step (no exp or log per sum) against the pairwise fold, with a 0~
+/// source and a target whose every term is 0~, and weights far beyond one float's
+/// exponent range at tau = 1e-4 (e^(-2 / 1e-4)).
 #[test]
-fn log_sum_exp_step_equals_the_pairwise_fold() {
+fn split_step_equals_the_pairwise_fold() {
     let by_target = transitions();
     let r = Recursion::new(6, &by_target);
     let mut scratch = LseScratch::default();
     r.lse_scratch(&mut scratch);
-    for tau in [0.01, 0.3, 1.0] {
+    for tau in [1e-4, 0.01, 0.3, 1.0] {
         let s = SoftMaxPlus { tau };
         for f in [[-0.3, -1.2, -0.1, -0.7, -2.0, -0.4], [f64::NEG_INFINITY, -1.2, -0.1, -0.7, -2.0, f64::NEG_INFINITY]]
         {
             let a = [-0.5, -0.05, -0.9, -0.2];
-            let mut row = vec![0.0; r.width()];
-            r.load(&f, &mut row);
-            let mut next = vec![0.0; 6];
             let mut softmax = vec![0.0; r.lse_weights_per_step()];
-            r.advance_lse(tau, &mut row, &a, &mut next, &mut softmax, &mut scratch);
-            let mut out = vec![0.0; 6];
-            r.unload(&next, &mut out);
+            let out = split_step(&r, tau, &f, &a, &mut softmax, &mut scratch);
             for (x, y) in out.iter().zip(direct(&s, &by_target, &f, &a)) {
                 assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()) || x == &y, "tau {tau}: {x} vs {y}");
             }
@@ -196,15 +222,14 @@ fn log_sum_exp_step_equals_the_pairwise_fold() {
         }
     }
     // Every source 0~: every target 0~, weights 0, no NaN.
-    let mut row = vec![f64::NEG_INFINITY; r.width()];
-    let (mut next, mut softmax) = (vec![0.0; 6], vec![1.0; r.lse_weights_per_step()]);
-    r.advance_lse(0.1, &mut row, &[-0.5, -0.05, -0.9, -0.2], &mut next, &mut softmax, &mut scratch);
-    assert!(next.iter().all(|&v| v == f64::NEG_INFINITY), "{next:?}");
+    let mut softmax = vec![1.0; r.lse_weights_per_step()];
+    let out = split_step(&r, 0.1, &[f64::NEG_INFINITY; 6], &[-0.5, -0.05, -0.9, -0.2], &mut softmax, &mut scratch);
+    assert!(out.iter().all(|&v| v == f64::NEG_INFINITY), "{out:?}");
     assert!(softmax.iter().all(|&w| w == 0.0), "{softmax:?}");
 }
 
 #[test]
-fn log_sum_exp_backward_equals_finite_differences() {
+fn split_backward_equals_finite_differences() {
     let by_target = transitions();
     let r = Recursion::new(6, &by_target);
     let mut scratch = LseScratch::default();
@@ -213,21 +238,12 @@ fn log_sum_exp_backward_equals_finite_differences() {
     let f = [-0.3, -1.2, -0.1, -0.7, -2.0, -0.4];
     let a = [-0.5, -0.05, -0.9, -0.2];
     let seed = [0.7, -0.2, 1.1, 0.4, 0.0, 0.9];
-    let run = |f: &[f64], a: &[f64], softmax: &mut Vec<f64>, scratch: &mut LseScratch| {
-        let mut row = vec![0.0; r.width()];
-        r.load(f, &mut row);
-        let mut next = vec![0.0; 6];
-        r.advance_lse(tau, &mut row, a, &mut next, softmax, scratch);
-        let mut out = vec![0.0; 6];
-        r.unload(&next, &mut out);
-        out
-    };
     let objective = |f: &[f64], a: &[f64], scratch: &mut LseScratch| {
-        let out = run(f, a, &mut vec![0.0; r.lse_weights_per_step()], scratch);
+        let out = split_step(&r, tau, f, a, &mut vec![0.0; r.lse_weights_per_step()], scratch);
         out.iter().zip(&seed).filter(|(v, _)| v.is_finite()).map(|(v, w)| v * w).sum::<f64>()
     };
     let mut softmax = vec![0.0; r.lse_weights_per_step()];
-    run(&f, &a, &mut softmax, &mut scratch);
+    split_step(&r, tau, &f, &a, &mut softmax, &mut scratch);
     let (mut grad_u, mut grad_a) = (vec![0.0; r.width()], [0.0; 4]);
     r.backward_lse(&softmax, &mut in_rows(&r, &seed), &mut grad_u, |gate, v| grad_a[gate.index()] += v);
     let h = 1e-6;

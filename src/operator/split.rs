@@ -1,0 +1,88 @@
+//! The forward pass of a log-sum-exp semiring (soft-max-plus) in split form: every
+//! weight v is kept as e^(v/tau) = m 2^e (`semiring::split_exp`), so the circuit's
+//! sums and the recursion's folds are plain sums and products (no exp or log per
+//! operation), and a weight far below the best keeps its value and its gradient,
+//! which e^(v/tau) as one float would lose to underflow. Weights leave the split
+//! form only where the caller reads them: the final weight, and `step`'s vector.
+//! The backward pass is the one of every semiring, fed with the softmax weights
+//! this pass keeps (`Recursion::backward_lse`, `Circuit::backward_batch`).
+
+use super::circuit::SplitRows;
+use super::recursion::{Recursion, Split, SplitMut};
+use super::{MatrixOperator, Workspace};
+use crate::semiring::{align, normalize, split_exp, split_ln, Semiring};
+
+impl<S: Semiring> MatrixOperator<S> {
+    /// `forward` from the circuit on, for (+) a log-sum-exp at temperature `tau`:
+    /// the tape's rows are in `ws.batch_slots` and have no NaN.
+    pub(super) fn forward_split(&self, tau: f64, q0: &[f64], n: usize, ws: &mut Workspace) {
+        let (q, width) = (self.states, self.recursion.width());
+        let out = SplitRows {
+            mantissas: &mut ws.batch_gates,
+            exponents: &mut ws.batch_gate_exponents,
+            sum_weights: &mut ws.batch_sum_weights,
+        };
+        self.circuit.eval_batch_split(&self.semiring, tau, self.margin, &ws.batch_slots, n, out);
+        let g_count = Recursion::guard_width(self.guard_gates.len());
+        // Transposed gate by gate, as `forward` does.
+        let (weights, exponents) = (&mut ws.weights[..n * g_count], &mut ws.weight_exponents[..n * g_count]);
+        for (k, &g) in self.guard_gates.iter().enumerate() {
+            let rows = g.index() * n..(g.index() + 1) * n;
+            let sources = ws.batch_gates[rows.clone()].iter().zip(&ws.batch_gate_exponents[rows]);
+            for (t, (&m, &e)) in sources.enumerate() {
+                weights[t * g_count + k] = m;
+                exponents[t * g_count + k] = e;
+            }
+        }
+        let inverse = 1.0 / tau;
+        for (j, &v) in q0.iter().enumerate() {
+            let p = self.recursion.position(crate::automaton::StateId::from_index(j)).index();
+            (ws.forward[p], ws.forward_exponents[p]) = split_exp(v * inverse);
+        }
+        let per_step = self.recursion.lse_weights_per_step();
+        for t in 0..n {
+            let (m_before, m_after) = ws.forward.split_at_mut((t + 1) * width);
+            let (e_before, e_after) = ws.forward_exponents.split_at_mut((t + 1) * width);
+            let row = SplitMut { m: &mut m_before[t * width..], e: &mut e_before[t * width..] };
+            let next = SplitMut { m: &mut m_after[..q], e: &mut e_after[..q] };
+            let steps = t * g_count..(t + 1) * g_count;
+            let a = Split { m: &ws.weights[steps.clone()], e: &ws.weight_exponents[steps] };
+            let softmax = &mut ws.softmax[t * per_step..(t + 1) * per_step];
+            self.recursion.advance_split(row, a, next, softmax, &mut ws.lse_scratch);
+        }
+    }
+
+    /// The weight of ending after `n` steps, from `forward_split`'s last row; with
+    /// `seeds`, each accepting state's softmax weight (its derivative) goes into
+    /// `ws.final_grads`.
+    pub(super) fn split_final_weight(&self, tau: f64, n: usize, ws: &mut Workspace, seeds: bool) -> f64 {
+        let last = n * self.recursion.width();
+        let (m, e) = (&ws.forward[last..], &ws.forward_exponents[last..]);
+        let top = self.accepting_rows.iter().fold(f64::NEG_INFINITY, |t, r| t.max(e[r.index()]));
+        let total: f64 = self.accepting_rows.iter().map(|r| align(m[r.index()], e[r.index()], top)).sum();
+        if seeds {
+            let scale = if total > 0.0 { 1.0 / total } else { 0.0 };
+            for (g, r) in ws.final_grads.iter_mut().zip(&self.accepting_rows) {
+                *g = align(m[r.index()], e[r.index()], top) * scale;
+            }
+        }
+        let (m, e) = normalize(total, top);
+        tau * split_ln(m, e)
+    }
+
+    /// `step` for a log-sum-exp (+): the one-step forward pass, its row read back as
+    /// weights.
+    pub(super) fn step_split(&self, tau: f64, q: &[f64], x: &[f64], ws: &mut Workspace, out: &mut [f64]) {
+        if self.forward(q, x, 1, ws).is_none() {
+            // No letter at x (CompiledSpec::undefined_value says which predicate).
+            out.fill(f64::NAN);
+            return;
+        }
+        let width = self.recursion.width();
+        let (m, e) = (&ws.forward[width..], &ws.forward_exponents[width..]);
+        for (j, v) in out.iter_mut().enumerate() {
+            let p = self.recursion.position(crate::automaton::StateId::from_index(j)).index();
+            *v = tau * split_ln(m[p], e[p]);
+        }
+    }
+}
