@@ -22,6 +22,7 @@ use crate::semiring::Semiring;
 pub(crate) use lanes::{Lanes, LANES};
 use layout::{FoldOrder, Group, SetPlan};
 
+use log_sum_exp::SplitLayout;
 pub(crate) use log_sum_exp::{LseScratch, Split, SplitMut};
 
 /// A transition into a target: its source, the gate of its guard's weight and that
@@ -52,6 +53,8 @@ pub(crate) struct Recursion {
     /// The groups in the order the forward pass folds them (see `FoldOrder`). Sets
     /// need no such layout: they are sorted by size, so their loop lengths repeat.
     folds: FoldOrder,
+    /// How a log-sum-exp step adds up in split form.
+    split: SplitLayout,
     /// Rows hold the states in their own order, most groups first: the reachable
     /// states are a prefix of the row, and the c-th groups of all targets that have
     /// one are a prefix of it too. `position[j]` is where automaton state j sits;
@@ -134,7 +137,9 @@ impl Recursion {
                 .map(|i| groups_of(i).map(|k| Group { operand: operands[k], guard: guards[k] }).collect::<Vec<_>>())
                 .collect::<Vec<_>>(),
         );
+        let split = SplitLayout::new(states, reachable, &plan.operands, &plan.start, &incoming);
         Recursion {
+            split,
             states,
             u_mask: width - 1,
             max_set: plan.start.windows(2).map(|w| (w[1] - w[0]) as usize).max().unwrap_or(0),

@@ -9,9 +9,10 @@
 //! Mathematically this is the pairwise fold's value; the rounding differs by a few
 //! ulp of e^(v/tau), that is a few ulp of tau, not of v.
 
-use super::Recursion;
+use super::{masked, Recursion};
 use crate::operator::grow;
 use crate::operator::index::GateId;
+use crate::operator::index::Row;
 use crate::semiring::{align, normalize, ZERO_EXPONENT};
 #[cfg(target_arch = "x86_64")]
 use crate::simd_dispatch::has_avx2;
@@ -29,14 +30,168 @@ pub(crate) struct SplitMut<'a> {
     pub e: &'a mut [f64],
 }
 
+/// Sums over consecutive runs of terms, laid out for flat loops: sum j adds the
+/// terms `first[j]..first[j + 1]`. Each pass over the terms or the sums is one loop,
+/// whatever the sums' lengths (per-sum loops of one to eight trips cost more in
+/// branches than in arithmetic), and the passes that fold a sum's terms go through
+/// `more` column by column (every sum's second term, then every third, ...), so a
+/// sum still adds its terms in their order.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Sums {
+    first: Vec<u32>,
+    /// The sum each term belongs to.
+    owner: Vec<u32>,
+    /// (sum, term) for every term but its sum's first, column by column.
+    more: Vec<(u32, u32)>,
+    /// Scratch rows are padded to powers of two; indices are masked with these, which
+    /// the compiler can prove in range.
+    term_mask: usize,
+    sum_mask: usize,
+    /// Sums of two or more terms come first; the `singles` after them have one term
+    /// each, the terms from `first[sums - singles]` on, in order: such a sum is its
+    /// term, normalised, with weight 1 (0 for 0~), and skips the passes above.
+    singles: usize,
+}
+
+impl Sums {
+    /// `starts`: the first term of each sum, then the number of terms.
+    fn new(starts: &[u32]) -> Sums {
+        let sums = starts.len() - 1;
+        let span = |j: usize| starts[j] as usize..starts[j + 1] as usize;
+        let owner: Vec<u32> = (0..sums).flat_map(|j| span(j).map(move |_| j as u32)).collect();
+        let longest = (0..sums).map(|j| span(j).len()).max().unwrap_or(0);
+        let mut more = Vec::new();
+        for c in 1..longest {
+            more.extend((0..sums).filter(|&j| span(j).len() > c).map(|j| (j as u32, starts[j] + c as u32)));
+        }
+        let terms = *starts.last().expect("a sum layout has its end") as usize;
+        let singles = (0..sums).rev().take_while(|&j| span(j).len() == 1).count();
+        let (multi, singles) = match (0..sums - singles).all(|j| span(j).len() >= 2) {
+            true => (sums - singles, singles),
+            false => (sums, 0),
+        };
+        let lead = starts[multi] as usize;
+        Sums {
+            singles,
+            owner: owner[..lead].to_vec(),
+            first: starts[..multi].to_vec(),
+            more,
+            term_mask: terms.next_power_of_two() - 1,
+            sum_mask: multi.next_power_of_two() - 1,
+        }
+    }
+
+    /// Adds up the terms (`m`, `e`: split form, `term_mask + 1` entries) into
+    /// `out_m`, `out_e` (one per sum), each term's share of its sum into `weights`.
+    #[inline(always)]
+    fn add_up(&self, m: &[f64], e: &[f64], weights: &mut [f64], scratch: &mut SumScratch, out: SplitMut<'_>) {
+        let (terms, sums) = (self.owner.len(), self.first.len());
+        let (tm, sm) = (self.term_mask, self.sum_mask);
+        let (m, e) = (&m[..=tm], &e[..=tm]);
+        let singles = terms..terms + self.singles;
+        let outputs = out.m[sums..sums + self.singles].iter_mut().zip(out.e[sums..sums + self.singles].iter_mut());
+        let ones = m[singles.clone()].iter().zip(&e[singles.clone()]).zip(weights[singles].iter_mut());
+        for ((om, oe), ((&m, &e), w)) in outputs.zip(ones) {
+            (*om, *oe) = normalize(m, e);
+            *w = if m > 0.0 { 1.0 } else { 0.0 };
+        }
+        let (top, total) = (&mut scratch.top[..=sm], &mut scratch.total[..=sm]);
+        for (t, &k) in top.iter_mut().zip(&self.first) {
+            *t = e[k as usize & tm];
+        }
+        for &(j, k) in &self.more {
+            let (t, x) = (&mut top[j as usize & sm], e[k as usize & tm]);
+            *t = if x > *t { x } else { *t };
+        }
+        let weights = &mut weights[..terms];
+        for (k, (w, &j)) in weights.iter_mut().zip(&self.owner).enumerate() {
+            *w = align(m[k & tm], e[k & tm], top[j as usize & sm]);
+        }
+        for (s, &k) in total.iter_mut().zip(&self.first) {
+            *s = weights[k as usize];
+        }
+        for &(j, k) in &self.more {
+            total[j as usize & sm] += weights[k as usize];
+        }
+        let outputs = out.m[..sums].iter_mut().zip(out.e[..sums].iter_mut());
+        for ((om, oe), (&s, &t)) in outputs.zip(total.iter().zip(top.iter())) {
+            (*om, *oe) = normalize(s, t);
+        }
+        for s in total.iter_mut() {
+            *s = if *s > 0.0 { 1.0 / *s } else { 0.0 };
+        }
+        for (w, &j) in weights.iter_mut().zip(&self.owner) {
+            *w *= total[j as usize & sm];
+        }
+    }
+}
+
+/// How `advance_split` adds up a step: the source sets level by level (a set's
+/// operands are states or sets of lower levels), then the targets.
+#[derive(Clone, Debug, Default)]
+pub(super) struct SplitLayout {
+    /// The sets of each level (a range of set numbers) and their sums.
+    levels: Vec<(std::ops::Range<usize>, Sums)>,
+    targets: Sums,
+}
+
+impl SplitLayout {
+    /// From the recursion's layout: `set_start` over `set_operands` (row places;
+    /// from `states` on, sets), and `incoming` over the groups of the `reachable`
+    /// targets.
+    pub fn new(
+        states: usize,
+        reachable: usize,
+        set_operands: &[Row],
+        set_start: &[u32],
+        incoming: &[u32],
+    ) -> SplitLayout {
+        let sets = set_start.len() - 1;
+        let mut level = vec![0usize; sets];
+        for i in 0..sets {
+            let operands = &set_operands[set_start[i] as usize..set_start[i + 1] as usize];
+            level[i] = operands
+                .iter()
+                .filter(|o| o.index() >= states)
+                .map(|o| level[o.index() - states] + 1)
+                .max()
+                .unwrap_or(0);
+        }
+        let mut levels = Vec::new();
+        let mut lo = 0;
+        while lo < sets {
+            let hi = lo + level[lo..].iter().take_while(|&&l| l == level[lo]).count();
+            let base = set_start[lo];
+            let starts: Vec<u32> = set_start[lo..=hi].iter().map(|&s| s - base).collect();
+            levels.push((lo..hi, Sums::new(&starts)));
+            lo = hi;
+        }
+        SplitLayout { levels, targets: Sums::new(&incoming[..=reachable]) }
+    }
+
+    fn scratch(&self, scratch: &mut LseScratch) {
+        let sums = self.levels.iter().map(|(_, s)| s).chain([&self.targets]);
+        let (terms, count) = sums.fold((0, 0), |(t, c), s| (t.max(s.term_mask + 1), c.max(s.sum_mask + 1)));
+        grow(&mut scratch.mantissas, terms);
+        grow(&mut scratch.exponents, terms);
+        grow(&mut scratch.sums.top, count);
+        grow(&mut scratch.sums.total, count);
+    }
+}
+
+/// Per-sum scratch of `Sums::add_up`.
+#[derive(Clone, Debug, Default)]
+struct SumScratch {
+    top: Vec<f64>,
+    total: Vec<f64>,
+}
+
 /// Scratch for `advance_split`, sized by `Recursion::lse_scratch`.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct LseScratch {
     mantissas: Vec<f64>,
     exponents: Vec<f64>,
-    shift: Vec<f64>,
-    top: Vec<f64>,
-    total: Vec<f64>,
+    sums: SumScratch,
 }
 
 impl Recursion {
@@ -46,12 +201,7 @@ impl Recursion {
     }
 
     pub fn lse_scratch(&self, scratch: &mut LseScratch) {
-        let n = self.operands.len().max(self.max_set);
-        for v in [&mut scratch.mantissas, &mut scratch.exponents, &mut scratch.shift] {
-            grow(v, n);
-        }
-        grow(&mut scratch.top, self.states);
-        grow(&mut scratch.total, self.states);
+        self.split.scratch(scratch);
     }
 
     /// `advance` for (+) = tau ln(e^(a/tau) + e^(b/tau)) and (x) = + in split form:
@@ -99,51 +249,29 @@ impl Recursion {
         scratch: &mut LseScratch,
     ) {
         let (group_weights, set_weights) = softmax.split_at_mut(self.operands.len());
-        // Sets in order: a set's operands are states or sets before it.
-        for (i, span) in self.set_start.windows(2).enumerate() {
-            let range = span[0] as usize..span[1] as usize;
-            let operands = &self.set_operands[range.clone()];
-            let (m, e) = (&mut scratch.mantissas[..operands.len()], &mut scratch.exponents[..operands.len()]);
-            for ((m, e), o) in m.iter_mut().zip(e.iter_mut()).zip(operands) {
-                (*m, *e) = (row.m[o.index()], row.e[o.index()]);
+        let mask = self.u_mask;
+        let (row_m, row_e) = (&mut row.m[..=mask], &mut row.e[..=mask]);
+        let LseScratch { mantissas, exponents, sums } = scratch;
+        for (range, layout) in &self.split.levels {
+            let operands = self.set_start[range.start] as usize..self.set_start[range.end] as usize;
+            for (k, o) in self.set_operands[operands.clone()].iter().enumerate() {
+                mantissas[k] = row_m[o.index() & mask];
+                exponents[k] = row_e[o.index() & mask];
             }
-            let top = largest(e);
-            let weights = &mut set_weights[range];
-            for ((w, &m), &e) in weights.iter_mut().zip(m.iter()).zip(e.iter()) {
-                *w = align(m, e, top);
-            }
-            let total: f64 = weights.iter().sum();
-            share(weights, total);
-            (row.m[self.states + i], row.e[self.states + i]) = normalize(total, top);
+            let places = self.states + range.start..self.states + range.end;
+            let out = SplitMut { m: &mut row_m[places.clone()], e: &mut row_e[places] };
+            layout.add_up(mantissas, exponents, &mut set_weights[operands], sums, out);
         }
+        let (a_m, a_mask) = masked(a.m);
+        let a_e = &a.e[..=a_mask];
         let groups = self.operands.len();
-        let (m, e) = (&mut scratch.mantissas[..groups], &mut scratch.exponents[..groups]);
+        let (m, e) = (&mut mantissas[..groups], &mut exponents[..groups]);
         for (k, (o, g)) in self.operands.iter().zip(&self.guards).enumerate() {
-            m[k] = row.m[o.index()] * a.m[g.index()];
-            e[k] = row.e[o.index()] + a.e[g.index()];
+            m[k] = row_m[o.index() & mask] * a_m[g.index() & a_mask];
+            e[k] = row_e[o.index() & mask] + a_e[g.index() & a_mask];
         }
-        // Each target's largest exponent, spread over its groups.
-        let (shift, top, total) =
-            (&mut scratch.shift[..groups], &mut scratch.top[..self.states], &mut scratch.total[..self.states]);
-        for (j, t) in top.iter_mut().enumerate().take(self.reachable) {
-            let range = self.groups(j);
-            *t = largest(&e[range.clone()]);
-            shift[range].fill(*t);
-        }
-        let weights = &mut group_weights[..groups];
-        for (((w, &m), &e), &to) in weights.iter_mut().zip(m.iter()).zip(e.iter()).zip(shift.iter()) {
-            *w = align(m, e, to);
-        }
-        for (j, sum) in total.iter_mut().enumerate().take(self.reachable) {
-            *sum = weights[self.groups(j)].iter().sum();
-        }
-        let targets = next.m.iter_mut().zip(next.e.iter_mut()).zip(top.iter()).zip(total.iter());
-        for (((m, e), &t), &sum) in targets.take(self.reachable) {
-            (*m, *e) = normalize(sum, t);
-        }
-        for (j, &sum) in total.iter().enumerate().take(self.reachable) {
-            share(&mut weights[self.groups(j)], sum);
-        }
+        let targets = SplitMut { m: &mut next.m[..self.reachable], e: &mut next.e[..self.reachable] };
+        self.split.targets.add_up(mantissas, exponents, group_weights, sums, targets);
         next.m[self.reachable..self.states].fill(0.0);
         next.e[self.reachable..self.states].fill(ZERO_EXPONENT);
     }
@@ -186,21 +314,4 @@ impl Recursion {
             }
         }
     }
-}
-
-/// Terms aligned to their sum's scale, divided by the sum: their softmax weights
-/// (all 0 when every term was 0~).
-#[inline(always)]
-fn share(weights: &mut [f64], total: f64) {
-    let scale = if total > 0.0 { 1.0 / total } else { 0.0 };
-    for w in weights {
-        *w *= scale;
-    }
-}
-
-/// The largest of `exponents`, -inf for none (0~ terms carry `ZERO_EXPONENT`, so a
-/// sum of only them has that exponent, and `normalize` keeps it).
-#[inline(always)]
-fn largest(exponents: &[f64]) -> f64 {
-    exponents.iter().fold(f64::NEG_INFINITY, |m, &t| if t > m { t } else { m })
 }
