@@ -38,6 +38,11 @@ pub(crate) enum Gate {
 pub(crate) struct Circuit {
     pub gates: Vec<Gate>,
     index: FxHashMap<Gate, GateId>,
+    /// The most literals a product of the weights has, counted with multiplicity:
+    /// a weight lies within e^(-degree L / tau) .. e^(degree L / tau) of 1~ times
+    /// the number of its products, for literal weights of magnitude at most L.
+    degree: u32,
+    degrees: Vec<u32>,
 }
 
 impl Circuit {
@@ -51,6 +56,14 @@ impl Circuit {
             return i;
         }
         let i = GateId::new(self.gates.len());
+        let degree = match g {
+            Gate::One => 0,
+            Gate::Literal { .. } => 1,
+            Gate::Sum(a, b) => self.degrees[a.index()].max(self.degrees[b.index()]),
+            Gate::Product(a, b) => self.degrees[a.index()] + self.degrees[b.index()],
+        };
+        self.degree = self.degree.max(degree);
+        self.degrees.push(degree);
         self.gates.push(g);
         self.index.insert(g, i);
         i

@@ -69,6 +69,9 @@ pub struct Workspace {
     batch_sum_weights: Vec<f64>,
     weight_exponents: Vec<f64>,
     forward_exponents: Vec<f64>,
+    /// The guards' adjoints per step (n x guard columns), gathered by the backward
+    /// pass and added into the gate rows at its end.
+    guard_adjoint: Vec<f64>,
     /// Guard weights per step, n x |guard gates|: the recursion reads one row a step.
     weights: Vec<f64>,
     grad_next: Vec<f64>,
@@ -233,7 +236,7 @@ impl<S: Semiring> MatrixOperator<S> {
             + if self.semiring.log_sum_exp_temperature().is_some() {
                 self.recursion.lse_weights_per_step()
                     + 2 * self.circuit.gates.len()
-                    + Recursion::guard_width(self.guard_gates.len())
+                    + 2 * Recursion::guard_width(self.guard_gates.len())
                     + self.recursion.width()
             } else {
                 0
@@ -273,6 +276,7 @@ impl<S: Semiring> MatrixOperator<S> {
             grow(&mut ws.batch_gate_exponents, steps * self.circuit.gates.len());
             grow(&mut ws.weight_exponents, steps.max(1) * Recursion::guard_width(self.guard_gates.len()));
             grow(&mut ws.forward_exponents, (steps + 1) * self.recursion.width());
+            grow(&mut ws.guard_adjoint, steps * Recursion::guard_width(self.guard_gates.len()));
         }
         grow(&mut ws.weights, steps.max(1) * Recursion::guard_width(self.guard_gates.len()));
         grow(&mut ws.grad_next, self.recursion.width());
@@ -426,36 +430,36 @@ impl<S: Semiring> MatrixOperator<S> {
             ws.batch_gate_adjoint[..self.circuit.gates.len() * n].fill(0.0);
         }
         ws.grad_here[..width].fill(0.0);
-        let selective = s.is_selective();
-        ws.active.clear();
-        ws.active.extend(self.accepting_rows.iter().copied().filter(|&j| ws.grad_next[j.index()] != 0.0));
-        for t in (0..n).rev() {
-            let row = &ws.forward[t * width..(t + 1) * width];
-            let a = &ws.weights[t * g_count..(t + 1) * g_count];
-            let (rows, gate_rows) = (&ws.batch_slots, &ws.batch_gates);
-            let (tape_adjoint, gate_adjoint) = (&mut ws.tape_adjoint, &mut ws.batch_gate_adjoint);
-            let on_guard = |gate: GateId, seed: f64| {
-                if sparse {
-                    self.circuit.backward_sparse(s, self.margin, rows, n, t, gate_rows, gate, seed, tape_adjoint);
+        if s.log_sum_exp_temperature().is_some() {
+            self.backward_split(n, ws);
+        } else {
+            let selective = s.is_selective();
+            ws.active.clear();
+            ws.active.extend(self.accepting_rows.iter().copied().filter(|&j| ws.grad_next[j.index()] != 0.0));
+            for t in (0..n).rev() {
+                let row = &ws.forward[t * width..(t + 1) * width];
+                let a = &ws.weights[t * g_count..(t + 1) * g_count];
+                let (rows, gate_rows) = (&ws.batch_slots, &ws.batch_gates);
+                let (tape_adjoint, gate_adjoint) = (&mut ws.tape_adjoint, &mut ws.batch_gate_adjoint);
+                let on_guard = |gate: GateId, seed: f64| {
+                    if sparse {
+                        self.circuit.backward_sparse(s, self.margin, rows, n, t, gate_rows, gate, seed, tape_adjoint);
+                    } else {
+                        gate_adjoint[gate.index() * n + t] += seed;
+                    }
+                };
+                let (seed, grad_u) = (&mut ws.grad_next[..q], &mut ws.grad_here[..width]);
+                if selective {
+                    ws.reached.clear();
+                    self.recursion.backward_selective(s, row, a, seed, &ws.active, grad_u, &mut ws.reached, on_guard);
+                    std::mem::swap(&mut ws.active, &mut ws.reached);
                 } else {
-                    gate_adjoint[gate.index() * n + t] += seed;
+                    self.recursion.backward(s, row, a, seed, grad_u, &mut ws.step_scratch, on_guard);
                 }
-            };
-            let (seed, grad_u) = (&mut ws.grad_next[..q], &mut ws.grad_here[..width]);
-            if s.log_sum_exp_temperature().is_some() {
-                let per_step = self.recursion.lse_weights_per_step();
-                let softmax = &ws.softmax[t * per_step..(t + 1) * per_step];
-                self.recursion.backward_lse(softmax, seed, grad_u, on_guard);
-            } else if selective {
-                ws.reached.clear();
-                self.recursion.backward_selective(s, row, a, seed, &ws.active, grad_u, &mut ws.reached, on_guard);
-                std::mem::swap(&mut ws.active, &mut ws.reached);
-            } else {
-                self.recursion.backward(s, row, a, seed, grad_u, &mut ws.step_scratch, on_guard);
+                // grad_here now holds df_t (and zeros after it): the next seed. The seed
+                // was zeroed as it was read, ready to collect the step before.
+                std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);
             }
-            // grad_here now holds df_t (and zeros after it): the next seed. The seed
-            // was zeroed as it was read, ready to collect the step before.
-            std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);
         }
         if !sparse {
             let gates = &ws.batch_gates;

@@ -22,16 +22,23 @@ impl<S: Semiring> MatrixOperator<S> {
             exponents: &mut ws.batch_gate_exponents,
             sum_weights: &mut ws.batch_sum_weights,
         };
-        self.circuit.eval_batch_split(&self.semiring, tau, self.margin, &ws.batch_slots, n, out);
+        let plain = self.circuit.eval_batch_split(&self.semiring, tau, self.margin, &ws.batch_slots, n, out);
         let g_count = Recursion::guard_width(self.guard_gates.len());
-        // Transposed gate by gate, as `forward` does.
+        // Transposed gate by gate, as `forward` does; a plain pass's weights are
+        // brought into split form here.
         let (weights, exponents) = (&mut ws.weights[..n * g_count], &mut ws.weight_exponents[..n * g_count]);
         for (k, &g) in self.guard_gates.iter().enumerate() {
             let rows = g.index() * n..(g.index() + 1) * n;
-            let sources = ws.batch_gates[rows.clone()].iter().zip(&ws.batch_gate_exponents[rows]);
-            for (t, (&m, &e)) in sources.enumerate() {
-                weights[t * g_count + k] = m;
-                exponents[t * g_count + k] = e;
+            if plain {
+                for (t, &v) in ws.batch_gates[rows].iter().enumerate() {
+                    (weights[t * g_count + k], exponents[t * g_count + k]) = normalize(v, 0.0);
+                }
+            } else {
+                let sources = ws.batch_gates[rows.clone()].iter().zip(&ws.batch_gate_exponents[rows]);
+                for (t, (&m, &e)) in sources.enumerate() {
+                    weights[t * g_count + k] = m;
+                    exponents[t * g_count + k] = e;
+                }
             }
         }
         let inverse = 1.0 / tau;
@@ -68,6 +75,30 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         let (m, e) = normalize(total, top);
         tau * split_ln(m, e)
+    }
+
+    /// The backward pass through the recursion, from the seeds in `ws.grad_next`:
+    /// each step's guard adjoints go into a row of guard columns (one write each,
+    /// in order), added into the gate rows once at the end.
+    pub(super) fn backward_split(&self, n: usize, ws: &mut Workspace) {
+        let (q, width) = (self.states, self.recursion.width());
+        let g_count = Recursion::guard_width(self.guard_gates.len());
+        let per_step = self.recursion.lse_weights_per_step();
+        let guard_rows = &mut ws.guard_adjoint[..n * g_count];
+        guard_rows.fill(0.0);
+        for t in (0..n).rev() {
+            let softmax = &ws.softmax[t * per_step..(t + 1) * per_step];
+            let (seed, grad_u) = (&mut ws.grad_next[..q], &mut ws.grad_here[..width]);
+            self.recursion.backward_lse(softmax, seed, grad_u, &mut guard_rows[t * g_count..(t + 1) * g_count]);
+            // grad_here now holds df_t: the next seed; the seed was zeroed as read.
+            std::mem::swap(&mut ws.grad_next, &mut ws.grad_here);
+        }
+        for (k, &g) in self.guard_gates.iter().enumerate() {
+            let gate_row = &mut ws.batch_gate_adjoint[g.index() * n..(g.index() + 1) * n];
+            for (t, d) in gate_row.iter_mut().enumerate() {
+                *d += guard_rows[t * g_count + k];
+            }
+        }
     }
 
     /// `step` for a log-sum-exp (+): the one-step forward pass, its row read back as

@@ -3,13 +3,21 @@
 //! takes one exp; a product multiplies mantissas and adds exponents; a sum aligns
 //! its operands to the larger exponent and adds them, and the first operand's share
 //! of the sum is its softmax weight, kept for `Circuit::backward_batch`. Sums and
-//! products take no exp and no log, so the circuit costs about what max-plus's does
-//! plus one exp per literal and step.
+//! products take no exp and no log.
+//!
+//! Where the literals of a trace are small against tau, every weight of every gate
+//! is a normal float as e^(v/tau) itself (the circuit's degree bounds how far a
+//! product can go), and the pass runs plain: products and sums of floats, the
+//! exponents all 0, the same values to rounding at a third of the work.
 
 use super::{Circuit, Gate};
-use crate::semiring::{align, normalize, split_exp, Semiring};
+use crate::semiring::{align, exp, normalize, split_exp, Semiring};
 #[cfg(target_arch = "x86_64")]
 use crate::simd_dispatch::has_avx2;
+
+/// Past this, e^(degree L / tau) might leave the normal floats (e^(+-708)), with room
+/// for sums of many products.
+const PLAIN_RANGE: f64 = 600.0;
 
 /// Where `Circuit::eval_batch_split` writes, one row of n per gate each: the
 /// mantissas (0 for 0~), the exponents, and for sum gates the first operand's
@@ -23,7 +31,9 @@ pub(crate) struct SplitRows<'a> {
 impl Circuit {
     /// Gate values at every step in split form, for a semiring whose (+) is a
     /// log-sum-exp at temperature `tau` and whose (x) is +; `rows` are the tape's
-    /// batch rows (n values per slot).
+    /// batch rows (n values per slot). True when the pass ran plain: then the
+    /// mantissa rows hold e^(v/tau) itself (normal or 0) and the exponent rows are
+    /// not written (they are 0).
     pub fn eval_batch_split<S: Semiring>(
         &self,
         s: &S,
@@ -32,16 +42,16 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         out: SplitRows<'_>,
-    ) {
+    ) -> bool {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that the copy requires.
             return unsafe { self.eval_split_avx2(s, tau, margin, rows, n, out) };
         }
-        self.eval_split(s, tau, margin, rows, n, out)
+        self.eval_split_or_plain(s, tau, margin, rows, n, out)
     }
 
-    /// `eval_split` compiled for AVX2 (`crate::simd_dispatch`).
+    /// `eval_split_or_plain` compiled for AVX2 (`crate::simd_dispatch`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn eval_split_avx2<S: Semiring>(
@@ -52,8 +62,78 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         out: SplitRows<'_>,
-    ) {
-        self.eval_split(s, tau, margin, rows, n, out)
+    ) -> bool {
+        self.eval_split_or_plain(s, tau, margin, rows, n, out)
+    }
+
+    #[inline(always)]
+    fn eval_split_or_plain<S: Semiring>(
+        &self,
+        s: &S,
+        tau: f64,
+        margin: f64,
+        rows: &[f64],
+        n: usize,
+        out: SplitRows<'_>,
+    ) -> bool {
+        // The largest |literal weight| / tau of the trace (inf or NaN: not plain).
+        let inverse = 1.0 / tau;
+        let mut largest = 0.0f64;
+        for g in &self.gates {
+            if let Gate::Literal { slot, positive } = *g {
+                let sign = if positive { 1.0 } else { -1.0 };
+                let mu = &rows[slot.index() * n..(slot.index() + 1) * n];
+                largest = mu.iter().fold(largest, |l, &v| {
+                    let x = (s.literal(sign * v - margin) * inverse).abs();
+                    if x > l || x.is_nan() {
+                        x
+                    } else {
+                        l
+                    }
+                });
+            }
+        }
+        let plain = largest * f64::from(self.degree) <= PLAIN_RANGE;
+        if plain {
+            self.eval_plain(s, inverse, margin, rows, n, out);
+        } else {
+            self.eval_split(s, tau, margin, rows, n, out);
+        }
+        plain
+    }
+
+    /// `eval_split` where every weight is a normal float: e^(v/tau) directly.
+    #[inline(always)]
+    fn eval_plain<S: Semiring>(&self, s: &S, inverse: f64, margin: f64, rows: &[f64], n: usize, out: SplitRows<'_>) {
+        let SplitRows { mantissas: values, sum_weights, .. } = out;
+        for (i, g) in self.gates.iter().enumerate() {
+            let (before, rest) = values.split_at_mut(i * n);
+            let out = &mut rest[..n];
+            let row = |j: super::GateId| &before[j.index() * n..(j.index() + 1) * n];
+            match *g {
+                Gate::One => out.fill(1.0),
+                Gate::Literal { slot, positive } => {
+                    let mu = &rows[slot.index() * n..(slot.index() + 1) * n];
+                    let sign = if positive { 1.0 } else { -1.0 };
+                    for (o, &v) in out.iter_mut().zip(mu) {
+                        *o = exp(s.literal(sign * v - margin) * inverse);
+                    }
+                }
+                Gate::Sum(a, b) => {
+                    let w_out = &mut sum_weights[i * n..(i + 1) * n];
+                    for ((o, w), (&x, &y)) in out.iter_mut().zip(w_out.iter_mut()).zip(row(a).iter().zip(row(b))) {
+                        let total = x + y;
+                        *w = if total > 0.0 { x / total } else { 0.0 };
+                        *o = total;
+                    }
+                }
+                Gate::Product(a, b) => {
+                    for (o, (&x, &y)) in out.iter_mut().zip(row(a).iter().zip(row(b))) {
+                        *o = x * y;
+                    }
+                }
+            }
+        }
     }
 
     #[inline(always)]
@@ -98,5 +178,68 @@ impl Circuit {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::operator::index::{Slot, SlotLiteral};
+    use crate::semiring::{split_ln, SoftMaxPlus};
+
+    /// (!p0 | !p1 | !p2 | !p3) & (p4 | !p5) over n steps of made-up slacks.
+    fn circuit_and_rows(n: usize) -> (Circuit, super::super::GateId, Vec<f64>) {
+        let lit = |slot: usize, positive: bool| SlotLiteral { slot: Slot::new(slot), positive };
+        let mut cubes = Vec::new();
+        for a in 0..4 {
+            cubes.push(vec![lit(a, false), lit(4, true)]);
+            cubes.push(vec![lit(a, false), lit(5, false)]);
+        }
+        let mut c = Circuit::default();
+        let out = c.add_sum_of_products(&cubes);
+        let rows = (0..6 * n).map(|i| ((i * 37 % 101) as f64 / 101.0 - 0.5) * 3.0).collect();
+        (c, out, rows)
+    }
+
+    fn weights(c: &Circuit, s: SoftMaxPlus, rows: &[f64], n: usize, plain: bool) -> (Vec<f64>, Vec<f64>) {
+        let g = c.gates.len() * n;
+        let (mut m, mut e, mut w) = (vec![0.0; g], vec![0.0; g], vec![0.0; g]);
+        let out = SplitRows { mantissas: &mut m, exponents: &mut e, sum_weights: &mut w };
+        match plain {
+            true => c.eval_plain(&s, 1.0 / s.tau, 0.0, rows, n, out),
+            false => c.eval_split(&s, s.tau, 0.0, rows, n, out),
+        }
+        let values = m.iter().zip(&e).map(|(&m, &e)| if plain { s.tau * m.ln() } else { s.tau * split_ln(m, e) });
+        (values.collect(), w)
+    }
+
+    /// Both passes give the log domain's weights and the same softmax weights, and
+    /// the plain one is taken only where the literals are small against tau.
+    #[test]
+    fn the_plain_pass_equals_the_split_pass_where_it_is_taken() {
+        let n = 7;
+        let (c, out, rows) = circuit_and_rows(n);
+        let s = SoftMaxPlus { tau: 0.2 };
+        let (plain, plain_w) = weights(&c, s, &rows, n, true);
+        let (split, split_w) = weights(&c, s, &rows, n, false);
+        for (x, y) in plain.iter().zip(&split).chain(plain_w.iter().zip(&split_w)) {
+            assert!((x - y).abs() <= 1e-13 * (1.0 + y.abs()), "{x} vs {y}");
+        }
+        for t in 0..n {
+            let mut v = vec![0.0; c.gates.len()];
+            let mu: Vec<f64> = (0..6).map(|k| rows[k * n + t]).collect();
+            c.eval(&s, 0.0, &mu, &mut v);
+            let x = split[out.index() * n + t];
+            assert!((x - v[out.index()]).abs() <= 1e-12, "step {t}: {x} vs {}", v[out.index()]);
+        }
+        let run = |tau: f64| {
+            let g = c.gates.len() * n;
+            let (mut m, mut e, mut w) = (vec![0.0; g], vec![0.0; g], vec![0.0; g]);
+            let out = SplitRows { mantissas: &mut m, exponents: &mut e, sum_weights: &mut w };
+            c.eval_split_or_plain(&SoftMaxPlus { tau }, tau, 0.0, &rows, n, out)
+        };
+        // Literals of magnitude 1.5 at degree 2: plain up to 1.5 * 2 / tau = 600.
+        assert!(run(0.2) && run(0.006));
+        assert!(!run(0.004) && !run(1e-6));
     }
 }

@@ -11,7 +11,6 @@
 
 use super::{masked, Recursion};
 use crate::operator::grow;
-use crate::operator::index::GateId;
 use crate::operator::index::Row;
 use crate::semiring::{align, normalize, ZERO_EXPONENT};
 #[cfg(target_arch = "x86_64")]
@@ -277,17 +276,11 @@ impl Recursion {
     }
 
     /// Reverse mode of `advance_split` from the weights it kept: adds the adjoint of
-    /// f into `grad_u[..states]` (zero on the set part on entry) and reports each
-    /// guard's adjoint to `guard`; `seed` is zeroed as it is read, as in `backward`.
-    /// Adjoints are of the weights v, not of e^(v/tau): the softmax weights are the
-    /// derivatives of a log-sum-exp.
-    pub fn backward_lse(
-        &self,
-        softmax: &[f64],
-        seed: &mut [f64],
-        grad_u: &mut [f64],
-        mut guard: impl FnMut(GateId, f64),
-    ) {
+    /// f into `grad_u[..states]` (zero on the set part on entry) and each guard's
+    /// adjoint into `grad_a` (by guard column); `seed` is zeroed as it is read, as
+    /// in `backward`. Adjoints are of the weights v, not of e^(v/tau): the softmax
+    /// weights are the derivatives of a log-sum-exp.
+    pub fn backward_lse(&self, softmax: &[f64], seed: &mut [f64], grad_u: &mut [f64], grad_a: &mut [f64]) {
         let (group_weights, set_weights) = softmax.split_at(self.operands.len());
         for (j, g) in seed.iter_mut().enumerate().take(self.reachable) {
             let g = std::mem::take(g);
@@ -296,10 +289,8 @@ impl Recursion {
             }
             for k in self.groups(j) {
                 let ge = g * group_weights[k];
-                if ge != 0.0 {
-                    grad_u[self.operands[k].index()] += ge;
-                    guard(self.gates[k], ge);
-                }
+                grad_u[self.operands[k].index()] += ge;
+                grad_a[self.guards[k].index()] += ge;
             }
         }
         seed[self.reachable..].fill(0.0);

@@ -245,7 +245,7 @@ fn split_backward_equals_finite_differences() {
     let mut softmax = vec![0.0; r.lse_weights_per_step()];
     split_step(&r, tau, &f, &a, &mut softmax, &mut scratch);
     let (mut grad_u, mut grad_a) = (vec![0.0; r.width()], [0.0; 4]);
-    r.backward_lse(&softmax, &mut in_rows(&r, &seed), &mut grad_u, |gate, v| grad_a[gate.index()] += v);
+    r.backward_lse(&softmax, &mut in_rows(&r, &seed), &mut grad_u, &mut grad_a);
     let h = 1e-6;
     for i in 0..6 {
         let (mut up, mut down) = (f, f);
