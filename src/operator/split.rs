@@ -46,17 +46,58 @@ impl<S: Semiring> MatrixOperator<S> {
             let p = self.recursion.position(crate::automaton::StateId::from_index(j)).index();
             (ws.forward[p], ws.forward_exponents[p]) = split_exp(v * inverse);
         }
+        // Steps go plain (`Recursion::advance_plain`: row t at the one exponent
+        // `scale`) for as long as they can, then in split form to the end.
+        let mut scale = self.plain_row(0, ws);
         let per_step = self.recursion.lse_weights_per_step();
         for t in 0..n {
             let (m_before, m_after) = ws.forward.split_at_mut((t + 1) * width);
             let (e_before, e_after) = ws.forward_exponents.split_at_mut((t + 1) * width);
-            let row = SplitMut { m: &mut m_before[t * width..], e: &mut e_before[t * width..] };
-            let next = SplitMut { m: &mut m_after[..q], e: &mut e_after[..q] };
             let steps = t * g_count..(t + 1) * g_count;
             let a = Split { m: &ws.weights[steps.clone()], e: &ws.weight_exponents[steps] };
             let softmax = &mut ws.softmax[t * per_step..(t + 1) * per_step];
+            if let Some(e) = scale {
+                let (row, next) = (&mut m_before[t * width..], &mut m_after[..q]);
+                let guards = self.guard_gates.len();
+                match self.recursion.advance_plain(row, a, guards, next, softmax, &mut ws.lse_scratch) {
+                    Some(more) => {
+                        scale = Some(e + more);
+                        continue;
+                    }
+                    None => {
+                        let exponents = &mut e_before[t * width..t * width + q];
+                        for (m, x) in row[..q].iter_mut().zip(exponents) {
+                            (*m, *x) = normalize(*m, e);
+                        }
+                        scale = None;
+                    }
+                }
+            }
+            let row = SplitMut { m: &mut m_before[t * width..], e: &mut e_before[t * width..] };
+            let next = SplitMut { m: &mut m_after[..q], e: &mut e_after[..q] };
             self.recursion.advance_split(row, a, next, softmax, &mut ws.lse_scratch);
         }
+        if let Some(e) = scale {
+            let last = n * width..n * width + q;
+            for (m, x) in ws.forward[last.clone()].iter_mut().zip(&mut ws.forward_exponents[last]) {
+                (*m, *x) = normalize(*m, e);
+            }
+        }
+    }
+
+    /// Row t (split form) at one exponent, in place, if every weight stays a normal
+    /// float there: that exponent.
+    fn plain_row(&self, t: usize, ws: &mut Workspace) -> Option<f64> {
+        let places = t * self.recursion.width()..t * self.recursion.width() + self.states;
+        let (m, e) = (&mut ws.forward[places.clone()], &ws.forward_exponents[places]);
+        let scale = e.iter().fold(f64::NEG_INFINITY, |t, &x| t.max(x));
+        if m.iter().zip(e).any(|(&m, &x)| m > 0.0 && align(m, x, scale) == 0.0) {
+            return None;
+        }
+        for (m, &x) in m.iter_mut().zip(e) {
+            *m = align(*m, x, scale);
+        }
+        Some(scale)
     }
 
     /// The weight of ending after `n` steps, from `forward_split`'s last row; with

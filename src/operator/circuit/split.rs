@@ -201,7 +201,9 @@ mod tests {
         (c, out, rows)
     }
 
-    fn weights(c: &Circuit, s: SoftMaxPlus, rows: &[f64], n: usize, plain: bool) -> (Vec<f64>, Vec<f64>) {
+    /// The pass's gate rows as (mantissa, exponent) per gate and step, normalised,
+    /// and its sum weights.
+    fn pass(c: &Circuit, s: SoftMaxPlus, rows: &[f64], n: usize, plain: bool) -> (Vec<(f64, f64)>, Vec<f64>) {
         let g = c.gates.len() * n;
         let (mut m, mut e, mut w) = (vec![0.0; g], vec![0.0; g], vec![0.0; g]);
         let out = SplitRows { mantissas: &mut m, exponents: &mut e, sum_weights: &mut w };
@@ -209,22 +211,23 @@ mod tests {
             true => c.eval_plain(&s, 1.0 / s.tau, 0.0, rows, n, out),
             false => c.eval_split(&s, s.tau, 0.0, rows, n, out),
         }
-        let values = m.iter().zip(&e).map(|(&m, &e)| if plain { s.tau * m.ln() } else { s.tau * split_ln(m, e) });
-        (values.collect(), w)
+        (m.iter().zip(&e).map(|(&m, &e)| normalize(m, if plain { 0.0 } else { e })).collect(), w)
     }
 
-    /// Both passes give the log domain's weights and the same softmax weights, and
-    /// the plain one is taken only where the literals are small against tau.
+    /// Both passes compute the same mantissas and softmax weights to the bit
+    /// (scaling by powers of two is exact for normal floats), equal to the log
+    /// domain's weights, and the plain one is taken only where the literals are small
+    /// against tau.
     #[test]
-    fn the_plain_pass_equals_the_split_pass_where_it_is_taken() {
+    fn the_plain_pass_is_the_split_pass_where_it_is_taken() {
         let n = 7;
         let (c, out, rows) = circuit_and_rows(n);
         let s = SoftMaxPlus { tau: 0.2 };
-        let (plain, plain_w) = weights(&c, s, &rows, n, true);
-        let (split, split_w) = weights(&c, s, &rows, n, false);
-        for (x, y) in plain.iter().zip(&split).chain(plain_w.iter().zip(&split_w)) {
-            assert!((x - y).abs() <= 1e-13 * (1.0 + y.abs()), "{x} vs {y}");
-        }
+        let (plain, plain_w) = pass(&c, s, &rows, n, true);
+        let (split, split_w) = pass(&c, s, &rows, n, false);
+        assert_eq!(plain, split);
+        assert_eq!(plain_w, split_w);
+        let split: Vec<f64> = split.iter().map(|&(m, e)| s.tau * split_ln(m, e)).collect();
         for t in 0..n {
             let mut v = vec![0.0; c.gates.len()];
             let mu: Vec<f64> = (0..6).map(|k| rows[k * n + t]).collect();

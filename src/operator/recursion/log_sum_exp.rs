@@ -9,6 +9,8 @@
 //! Mathematically this is the pairwise fold's value; the rounding differs by a few
 //! ulp of e^(v/tau), that is a few ulp of tau, not of v.
 
+mod plain;
+
 use super::{masked, Recursion};
 use crate::operator::grow;
 use crate::operator::index::Row;
@@ -191,6 +193,8 @@ pub(crate) struct LseScratch {
     mantissas: Vec<f64>,
     exponents: Vec<f64>,
     sums: SumScratch,
+    /// A step's guard weights at one exponent (`advance_plain`).
+    guards: Vec<f64>,
 }
 
 impl Recursion {
@@ -201,6 +205,8 @@ impl Recursion {
 
     pub fn lse_scratch(&self, scratch: &mut LseScratch) {
         self.split.scratch(scratch);
+        let columns = self.guards.iter().map(|g| g.index() + 1).max().unwrap_or(0);
+        grow(&mut scratch.guards, Recursion::guard_width(columns));
     }
 
     /// `advance` for (+) = tau ln(e^(a/tau) + e^(b/tau)) and (x) = + in split form:
@@ -250,7 +256,7 @@ impl Recursion {
         let (group_weights, set_weights) = softmax.split_at_mut(self.operands.len());
         let mask = self.u_mask;
         let (row_m, row_e) = (&mut row.m[..=mask], &mut row.e[..=mask]);
-        let LseScratch { mantissas, exponents, sums } = scratch;
+        let LseScratch { mantissas, exponents, sums, .. } = scratch;
         for (range, layout) in &self.split.levels {
             let operands = self.set_start[range.start] as usize..self.set_start[range.end] as usize;
             for (k, o) in self.set_operands[operands.clone()].iter().enumerate() {

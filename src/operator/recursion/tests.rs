@@ -263,3 +263,56 @@ fn split_backward_equals_finite_differences() {
         assert!((fd - grad_a[k]).abs() < 1e-6, "da[{k}]: {fd} vs {}", grad_a[k]);
     }
 }
+
+/// The plain step is the split step to the bit (mantissas, exponents, softmax
+/// weights), and refuses where a weight would leave the normal floats.
+#[test]
+fn plain_step_is_the_split_step_to_the_bit() {
+    use crate::semiring::{align, normalize, split_exp};
+    let by_target = transitions();
+    let r = Recursion::new(6, &by_target);
+    let mut scratch = LseScratch::default();
+    r.lse_scratch(&mut scratch);
+    let tau = 0.07;
+    let split = |v: &[f64]| v.iter().map(|&v| split_exp(v / tau)).unzip::<f64, f64, Vec<f64>, Vec<f64>>();
+    let (am, ae) = split(&[-0.5, -0.05, -0.9, -0.2]);
+    for f in [[-0.3, -1.2, -0.1, -0.7, -2.0, -0.4], [f64::NEG_INFINITY, -1.2, -0.1, -40.0, -2.0, f64::NEG_INFINITY]] {
+        let (fm, fe) = split(&f);
+        let (mut row_m, mut row_e) = (vec![0.0; r.width()], vec![0.0; r.width()]);
+        r.load(&fm, &mut row_m);
+        r.load(&fe, &mut row_e);
+        let (mut next_m, mut next_e) = (vec![0.0; 6], vec![0.0; 6]);
+        let mut softmax = vec![0.0; r.lse_weights_per_step()];
+        let (row_m0, row_e0) = (row_m.clone(), row_e.clone());
+        r.advance_split(
+            SplitMut { m: &mut row_m, e: &mut row_e },
+            Split { m: &am, e: &ae },
+            SplitMut { m: &mut next_m, e: &mut next_e },
+            &mut softmax,
+            &mut scratch,
+        );
+        let scale = row_e0[..6].iter().fold(f64::NEG_INFINITY, |t, &x| t.max(x));
+        let mut plain: Vec<f64> =
+            (0..r.width()).map(|i| if i < 6 { align(row_m0[i], row_e0[i], scale) } else { 0.0 }).collect();
+        let (mut next, mut plain_softmax) = (vec![0.0; 6], vec![0.0; r.lse_weights_per_step()]);
+        let more =
+            r.advance_plain(&mut plain, Split { m: &am, e: &ae }, 4, &mut next, &mut plain_softmax, &mut scratch);
+        let more = more.expect("every weight is a normal float");
+        for j in 0..6 {
+            assert_eq!(normalize(next[j], scale + more), (next_m[j], next_e[j]), "state {j} of {f:?}");
+        }
+        assert_eq!(plain_softmax, softmax, "{f:?}");
+    }
+    // State 4 at the bottom of the normal floats, entering target 1 on a guard of
+    // 2^-30: their product is subnormal, which the split step would keep exact.
+    let (fm, _) = split(&[-0.3, -1.2, -0.1, -0.7, -2.0, -0.4]);
+    let mut plain = vec![0.0; r.width()];
+    r.load(&fm, &mut plain);
+    let p = r.position(StateId::from_index(4)).index();
+    plain[p] = f64::MIN_POSITIVE;
+    let (mut next, mut softmax) = (vec![0.0; 6], vec![0.0; r.lse_weights_per_step()]);
+    let (am_small, ae_small) = (vec![1.0, 1.0, 1.0, 1.0], vec![-30.0, 0.0, 0.0, 0.0]);
+    let refused =
+        r.advance_plain(&mut plain, Split { m: &am_small, e: &ae_small }, 4, &mut next, &mut softmax, &mut scratch);
+    assert_eq!(refused, None);
+}
