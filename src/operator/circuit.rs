@@ -18,7 +18,7 @@ use crate::semiring::Semiring;
 use crate::simd_dispatch::has_avx2;
 
 mod split;
-pub(crate) use split::SplitRows;
+pub(crate) use split::{SoftAdjoint, SplitRows};
 
 /// A gate; operands are indices of earlier gates.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -372,8 +372,8 @@ impl Circuit {
 
     /// The batch form of `backward`: `gate_adjoint` holds seeds per gate row and is
     /// consumed; each literal's adjoint at every step is added into its tape row.
-    /// With `sum_weights` (a log-sum-exp (+), `eval_batch_split`), `values` are the
-    /// split form's mantissas, 0 exactly where a weight is 0~.
+    /// With `soft` (a log-sum-exp (+), `eval_batch_split`), `values` are the split
+    /// form's mantissas, 0 exactly where a weight is 0~.
     #[allow(clippy::too_many_arguments)]
     pub fn backward_batch<S: Semiring>(
         &self,
@@ -382,16 +382,16 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         values: &[f64],
-        sum_weights: Option<&[f64]>,
+        soft: Option<SoftAdjoint<'_>>,
         gate_adjoint: &mut [f64],
         adjoint: &mut BatchAdjoint,
     ) {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that the copy requires.
-            return unsafe { self.backward_rows_avx2(s, margin, rows, n, values, sum_weights, gate_adjoint, adjoint) };
+            return unsafe { self.backward_rows_avx2(s, margin, rows, n, values, soft, gate_adjoint, adjoint) };
         }
-        self.backward_rows(s, margin, rows, n, values, sum_weights, gate_adjoint, adjoint)
+        self.backward_rows(s, margin, rows, n, values, soft, gate_adjoint, adjoint)
     }
 
     /// `backward_rows` compiled for AVX2 (`crate::simd_dispatch`).
@@ -405,11 +405,11 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         values: &[f64],
-        sum_weights: Option<&[f64]>,
+        soft: Option<SoftAdjoint<'_>>,
         gate_adjoint: &mut [f64],
         adjoint: &mut BatchAdjoint,
     ) {
-        self.backward_rows(s, margin, rows, n, values, sum_weights, gate_adjoint, adjoint)
+        self.backward_rows(s, margin, rows, n, values, soft, gate_adjoint, adjoint)
     }
 
     #[inline(always)]
@@ -421,7 +421,7 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         values: &[f64],
-        sum_weights: Option<&[f64]>,
+        soft: Option<SoftAdjoint<'_>>,
         gate_adjoint: &mut [f64],
         adjoint: &mut BatchAdjoint,
     ) {
@@ -454,31 +454,10 @@ impl Circuit {
                     let r_lo = &mut first[lo_row * n..(lo_row + 1) * n];
                     let r_hi = &mut second[..n];
                     let a_is_lo = a.index() == lo_row;
-                    if let (true, Some(weights)) = (sum, sum_weights) {
-                        // The forward pass's weights: no exp here. A sum of two 0~
-                        // passes nothing, as `d_add` says.
-                        let (w, v) = (&weights[i * n..(i + 1) * n], &values[i * n..(i + 1) * n]);
-                        for t in 0..n {
-                            let (da, db) = if v[t] == 0.0 { (0.0, 0.0) } else { (w[t], 1.0 - w[t]) };
-                            if a == b {
-                                r_hi[t] += g[t] * (da + db);
-                            } else {
-                                let (dl, dh) = if a_is_lo { (da, db) } else { (db, da) };
-                                r_lo[t] += g[t] * dl;
-                                r_hi[t] += g[t] * dh;
-                            }
-                        }
-                    } else if sum_weights.is_some() {
-                        // A product of mantissas: (x) is +, derivative 1 unless 0~.
-                        for t in 0..n {
-                            let d = if va[t] == 0.0 || vb[t] == 0.0 { 0.0 } else { 1.0 };
-                            if a == b {
-                                r_hi[t] += g[t] * (d + d);
-                            } else {
-                                r_lo[t] += g[t] * d;
-                                r_hi[t] += g[t] * d;
-                            }
-                        }
+                    if let Some(soft) = soft {
+                        let (w, v) = (&soft.sum_weights[i * n..(i + 1) * n], &values[i * n..(i + 1) * n]);
+                        let (ra, rb) = if a_is_lo { (r_lo, r_hi) } else { (r_hi, r_lo) };
+                        split::soft_adjoint(sum, a == b, soft.zero_free, (w, v, va, vb), g, ra, rb);
                     } else if a == b {
                         for t in 0..n {
                             let (da, db) = if sum { s.d_add(va[t], vb[t]) } else { s.d_mul(va[t], vb[t]) };

@@ -23,7 +23,7 @@ use crate::automaton::{CompiledSpec, Cube, StateId};
 use crate::logic::{BatchAdjoint, Tape};
 use crate::semiring::Semiring;
 pub use batch::{BatchWorkspace, BATCH_LANES};
-use circuit::Circuit;
+use circuit::{Circuit, SoftAdjoint};
 use index::{GateId, GuardColumn, Row, Slot, SlotLiteral};
 pub use named::NamedOperator;
 use recursion::{backprop_fold, Incoming, LseScratch, Recursion, StepScratch};
@@ -72,6 +72,8 @@ pub struct Workspace {
     /// The guards' adjoints per step (n x guard columns), gathered by the backward
     /// pass and added into the gate rows at its end.
     guard_adjoint: Vec<f64>,
+    /// Whether the last split circuit pass had no 0~ weight (`SplitPass`).
+    zero_free: bool,
     /// Guard weights per step, n x |guard gates|: the recursion reads one row a step.
     weights: Vec<f64>,
     grad_next: Vec<f64>,
@@ -463,14 +465,16 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         if !sparse {
             let gates = &ws.batch_gates;
-            let sum_weights = s.log_sum_exp_temperature().map(|_| &ws.batch_sum_weights[..]);
+            let soft = s
+                .log_sum_exp_temperature()
+                .map(|_| SoftAdjoint { sum_weights: &ws.batch_sum_weights, zero_free: ws.zero_free });
             self.circuit.backward_batch(
                 s,
                 self.margin,
                 &ws.batch_slots,
                 n,
                 gates,
-                sum_weights,
+                soft,
                 &mut ws.batch_gate_adjoint,
                 &mut ws.tape_adjoint,
             );

@@ -22,14 +22,15 @@ impl<S: Semiring> MatrixOperator<S> {
             exponents: &mut ws.batch_gate_exponents,
             sum_weights: &mut ws.batch_sum_weights,
         };
-        let plain = self.circuit.eval_batch_split(&self.semiring, tau, self.margin, &ws.batch_slots, n, out);
+        let pass = self.circuit.eval_batch_split(&self.semiring, tau, self.margin, &ws.batch_slots, n, out);
+        ws.zero_free = pass.zero_free;
         let g_count = Recursion::guard_width(self.guard_gates.len());
         // Transposed gate by gate, as `forward` does; a plain pass's weights are
         // brought into split form here.
         let (weights, exponents) = (&mut ws.weights[..n * g_count], &mut ws.weight_exponents[..n * g_count]);
         for (k, &g) in self.guard_gates.iter().enumerate() {
             let rows = g.index() * n..(g.index() + 1) * n;
-            if plain {
+            if pass.plain {
                 for (t, &v) in ws.batch_gates[rows].iter().enumerate() {
                     (weights[t * g_count + k], exponents[t * g_count + k]) = normalize(v, 0.0);
                 }

@@ -19,6 +19,60 @@ use crate::simd_dispatch::has_avx2;
 /// for sums of many products.
 const PLAIN_RANGE: f64 = 600.0;
 
+/// What `Circuit::eval_batch_split` did: whether it ran plain, and whether no gate
+/// weight is 0~ anywhere (no literal is), so that the backward pass need not ask.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct SplitPass {
+    pub plain: bool,
+    pub zero_free: bool,
+}
+
+/// What `Circuit::backward_batch` reads of a split pass besides the mantissas.
+#[derive(Clone, Copy)]
+pub(crate) struct SoftAdjoint<'a> {
+    pub sum_weights: &'a [f64],
+    pub zero_free: bool,
+}
+
+/// Adds one gate's adjoint row `g` into its operands' rows, `ra` for the first and
+/// `rb` for the second (`same`: one operand twice, whose row is `ra`), after a split
+/// pass: a sum passes g w and g (1 - w), w its first operand's softmax weight, a
+/// product g to both, and nothing where the gate's weight is 0~ (`value`, its
+/// mantissa, is 0; a product's where an operand's is). `rows` are (weights, value,
+/// first operand's value, second's), each this gate's step row.
+#[inline(always)]
+pub(super) fn soft_adjoint(
+    sum: bool,
+    same: bool,
+    zero_free: bool,
+    rows: (&[f64], &[f64], &[f64], &[f64]),
+    g: &[f64],
+    ra: &mut [f64],
+    rb: &mut [f64],
+) {
+    let (w, value, va, vb) = rows;
+    let n = g.len();
+    let live = |t: usize| zero_free || if sum { value[t] != 0.0 } else { va[t] != 0.0 && vb[t] != 0.0 };
+    match (sum, same) {
+        (true, true) => (0..n).for_each(|t| ra[t] += if live(t) { g[t] * (w[t] + (1.0 - w[t])) } else { 0.0 }),
+        (false, true) => (0..n).for_each(|t| ra[t] += if live(t) { g[t] * 2.0 } else { 0.0 }),
+        (true, false) => {
+            for t in 0..n {
+                let (da, db) = if live(t) { (w[t], 1.0 - w[t]) } else { (0.0, 0.0) };
+                ra[t] += g[t] * da;
+                rb[t] += g[t] * db;
+            }
+        }
+        (false, false) => {
+            for t in 0..n {
+                let d = if live(t) { 1.0 } else { 0.0 };
+                ra[t] += g[t] * d;
+                rb[t] += g[t] * d;
+            }
+        }
+    }
+}
+
 /// Where `Circuit::eval_batch_split` writes, one row of n per gate each: the
 /// mantissas (0 for 0~), the exponents, and for sum gates the first operand's
 /// softmax weight.
@@ -31,9 +85,9 @@ pub(crate) struct SplitRows<'a> {
 impl Circuit {
     /// Gate values at every step in split form, for a semiring whose (+) is a
     /// log-sum-exp at temperature `tau` and whose (x) is +; `rows` are the tape's
-    /// batch rows (n values per slot). True when the pass ran plain: then the
-    /// mantissa rows hold e^(v/tau) itself (normal or 0) and the exponent rows are
-    /// not written (they are 0).
+    /// batch rows (n values per slot). When the pass ran plain, the mantissa rows
+    /// hold e^(v/tau) itself (a normal float) and the exponent rows are not written
+    /// (they are 0).
     pub fn eval_batch_split<S: Semiring>(
         &self,
         s: &S,
@@ -42,7 +96,7 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         out: SplitRows<'_>,
-    ) -> bool {
+    ) -> SplitPass {
         #[cfg(target_arch = "x86_64")]
         if has_avx2() {
             // SAFETY: the CPU has AVX2 (checked), all that the copy requires.
@@ -62,7 +116,7 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         out: SplitRows<'_>,
-    ) -> bool {
+    ) -> SplitPass {
         self.eval_split_or_plain(s, tau, margin, rows, n, out)
     }
 
@@ -75,7 +129,7 @@ impl Circuit {
         rows: &[f64],
         n: usize,
         out: SplitRows<'_>,
-    ) -> bool {
+    ) -> SplitPass {
         // The largest |literal weight| / tau of the trace (inf or NaN: not plain).
         let inverse = 1.0 / tau;
         let mut largest = 0.0f64;
@@ -99,7 +153,8 @@ impl Circuit {
         } else {
             self.eval_split(s, tau, margin, rows, n, out);
         }
-        plain
+        // `split_exp` makes 0~ of a literal below -SPLIT_LIMIT only.
+        SplitPass { plain, zero_free: largest < 1e15 }
     }
 
     /// `eval_split` where every weight is a normal float: e^(v/tau) directly.
@@ -239,10 +294,29 @@ mod tests {
             let g = c.gates.len() * n;
             let (mut m, mut e, mut w) = (vec![0.0; g], vec![0.0; g], vec![0.0; g]);
             let out = SplitRows { mantissas: &mut m, exponents: &mut e, sum_weights: &mut w };
-            c.eval_split_or_plain(&SoftMaxPlus { tau }, tau, 0.0, &rows, n, out)
+            c.eval_split_or_plain(&SoftMaxPlus { tau }, tau, 0.0, &rows, n, out).plain
         };
         // Literals of magnitude 1.5 at degree 2: plain up to 1.5 * 2 / tau = 600.
         assert!(run(0.2) && run(0.006));
         assert!(!run(0.004) && !run(1e-6));
+    }
+
+    /// A gate passes its adjoint to both operands by the kept weights, nothing
+    /// where its weight is 0~, and the zero-free pass skips only that question.
+    #[test]
+    fn soft_adjoints_follow_the_weights_and_stop_at_zero() {
+        let (w, g) = ([0.25, 0.5], [2.0, 4.0]);
+        let (live, dead) = ([1.5, 1.0], [1.5, 0.0]);
+        let run = |sum: bool, same: bool, zero_free: bool, value: &[f64; 2]| {
+            let (mut ra, mut rb) = ([0.0; 2], [0.0; 2]);
+            soft_adjoint(sum, same, zero_free, (&w, value, value, &live), &g, &mut ra, &mut rb);
+            (ra, rb)
+        };
+        assert_eq!(run(true, false, false, &live), ([0.5, 2.0], [1.5, 2.0]));
+        assert_eq!(run(true, false, false, &dead), ([0.5, 0.0], [1.5, 0.0]));
+        assert_eq!(run(true, false, true, &live), run(true, false, false, &live));
+        assert_eq!(run(false, false, false, &dead), ([2.0, 0.0], [2.0, 0.0]));
+        assert_eq!(run(false, true, false, &live), ([4.0, 8.0], [0.0, 0.0]));
+        assert_eq!(run(true, true, false, &dead), ([2.0, 0.0], [0.0, 0.0]));
     }
 }
