@@ -40,8 +40,10 @@ pub(crate) struct SplitMut<'a> {
 #[derive(Clone, Debug, Default)]
 pub(super) struct Sums {
     first: Vec<u32>,
-    /// The sum each term belongs to.
+    /// The sum each term belongs to, and how many terms the sums of two or more
+    /// have (the first `lead`).
     owner: Vec<u32>,
+    lead: usize,
     /// (sum, term) for every term but its sum's first, column by column.
     more: Vec<(u32, u32)>,
     /// Scratch rows are padded to powers of two; indices are masked with these, which
@@ -74,7 +76,8 @@ impl Sums {
         let lead = starts[multi] as usize;
         Sums {
             singles,
-            owner: owner[..lead].to_vec(),
+            owner,
+            lead,
             first: starts[..multi].to_vec(),
             more,
             term_mask: terms.next_power_of_two() - 1,
@@ -86,7 +89,7 @@ impl Sums {
     /// `out_m`, `out_e` (one per sum), each term's share of its sum into `weights`.
     #[inline(always)]
     fn add_up(&self, m: &[f64], e: &[f64], weights: &mut [f64], scratch: &mut SumScratch, out: SplitMut<'_>) {
-        let (terms, sums) = (self.owner.len(), self.first.len());
+        let (terms, sums) = (self.lead, self.first.len());
         let (tm, sm) = (self.term_mask, self.sum_mask);
         let (m, e) = (&m[..=tm], &e[..=tm]);
         let singles = terms..terms + self.singles;
@@ -282,33 +285,30 @@ impl Recursion {
     }
 
     /// Reverse mode of `advance_split` from the weights it kept: adds the adjoint of
-    /// f into `grad_u[..states]` (zero on the set part on entry) and each guard's
-    /// adjoint into `grad_a` (by guard column); `seed` is zeroed as it is read, as
-    /// in `backward`. Adjoints are of the weights v, not of e^(v/tau): the softmax
-    /// weights are the derivatives of a log-sum-exp.
+    /// f into `grad_u[..states]` (zero on the set part on entry and on return) and
+    /// each guard's adjoint into `grad_a` (by guard column); `seed` is zeroed, as in
+    /// `backward`. Adjoints are of the weights v, not of e^(v/tau): the softmax
+    /// weights are the derivatives of a log-sum-exp. Flat like the forward pass: one
+    /// loop over the groups, then one over each level's set operands.
     pub fn backward_lse(&self, softmax: &[f64], seed: &mut [f64], grad_u: &mut [f64], grad_a: &mut [f64]) {
         let (group_weights, set_weights) = softmax.split_at(self.operands.len());
-        for (j, g) in seed.iter_mut().enumerate().take(self.reachable) {
-            let g = std::mem::take(g);
-            if g == 0.0 {
-                continue;
-            }
-            for k in self.groups(j) {
-                let ge = g * group_weights[k];
-                grad_u[self.operands[k].index()] += ge;
-                grad_a[self.guards[k].index()] += ge;
-            }
+        let targets = &self.split.targets.owner;
+        let (seed, mask) = (&mut seed[..self.states], self.u_mask);
+        let grad_u = &mut grad_u[..=mask];
+        for (((&j, &w), o), g) in targets.iter().zip(group_weights).zip(&self.operands).zip(&self.guards) {
+            let ge = seed[j as usize] * w;
+            grad_u[o.index() & mask] += ge;
+            grad_a[g.index()] += ge;
         }
-        seed[self.reachable..].fill(0.0);
-        for i in (0..self.set_start.len() - 1).rev() {
-            let g = std::mem::take(&mut grad_u[self.states + i]);
-            if g == 0.0 {
-                continue;
+        seed.fill(0.0);
+        for (range, layout) in self.split.levels.iter().rev() {
+            let operands = self.set_start[range.start] as usize..self.set_start[range.end] as usize;
+            let members = self.set_operands[operands.clone()].iter().zip(&set_weights[operands]);
+            for ((o, &w), &i) in members.zip(&layout.owner) {
+                let g = grad_u[(self.states + range.start + i as usize) & mask];
+                grad_u[o.index() & mask] += g * w;
             }
-            let range = self.set_start[i] as usize..self.set_start[i + 1] as usize;
-            for (o, &w) in self.set_operands[range.clone()].iter().zip(&set_weights[range]) {
-                grad_u[o.index()] += g * w;
-            }
+            grad_u[self.states + range.start..self.states + range.end].fill(0.0);
         }
     }
 }

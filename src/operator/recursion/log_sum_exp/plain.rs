@@ -17,7 +17,7 @@ impl Sums {
     /// `add_up` for plain terms `t` (`term_mask + 1` entries): sums into `out`.
     #[inline(always)]
     fn add_up_plain(&self, t: &[f64], weights: &mut [f64], scratch: &mut SumScratch, out: &mut [f64]) {
-        let (terms, sums) = (self.owner.len(), self.first.len());
+        let (terms, sums) = (self.lead, self.first.len());
         let (tm, sm) = (self.term_mask, self.sum_mask);
         let t = &t[..=tm];
         let singles = terms..terms + self.singles;
@@ -98,7 +98,7 @@ impl Recursion {
         let mut lost = false;
         for ((p, &m), &e) in plain[..guards].iter_mut().zip(&a.m[..guards]).zip(&a.e[..guards]) {
             *p = align(m, e, scale);
-            lost |= m > 0.0 && *p == 0.0;
+            lost |= (m > 0.0) & (*p == 0.0);
         }
         let (group_weights, set_weights) = softmax.split_at_mut(self.operands.len());
         let mask = self.u_mask;
@@ -116,7 +116,8 @@ impl Recursion {
         for (t, (o, g)) in terms[..groups].iter_mut().zip(self.operands.iter().zip(&self.guards)) {
             let (u, w) = (row[o.index() & mask], plain[g.index() & a_mask]);
             *t = u * w;
-            lost |= *t < f64::MIN_POSITIVE && u > 0.0 && w > 0.0;
+            // `&`, not `&&`: no branch, so the loop vectorises.
+            lost |= (*t < f64::MIN_POSITIVE) & (u > 0.0) & (w > 0.0);
         }
         self.split.targets.add_up_plain(terms, group_weights, sums, &mut next[..self.reachable]);
         next[self.reachable..self.states].fill(0.0);
@@ -132,7 +133,7 @@ impl Recursion {
         for v in next.iter_mut() {
             let before = *v;
             *v *= factor;
-            lost |= before > 0.0 && *v < f64::MIN_POSITIVE;
+            lost |= (before > 0.0) & (*v < f64::MIN_POSITIVE);
         }
         (!lost).then_some(scale + k)
     }
