@@ -302,3 +302,33 @@ fn a_nan_in_one_trajectory_of_a_batch_is_that_rows_alone() {
         }
     }
 }
+
+/// An empty trace weighs q0's final weight, and one step from q0 is `step`, in every
+/// semiring; soft-max-plus also from weights far apart at a small tau (e^(-32.9 / 1e-3)
+/// between the first state and the last), which its split form keeps.
+#[test]
+fn an_empty_trace_weighs_the_final_weight_and_one_step_is_step() {
+    let source = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/phi1.spec")).unwrap();
+    let spec = specc::compile_str(&source, &CheckOptions::default(), &CompileOptions::default()).unwrap().remove(0);
+    fn check<S: Semiring>(spec: &CompiledSpec, s: S) {
+        let op = MatrixOperator::new(spec, s, 0.0);
+        let mut ws = op.workspace();
+        let n = op.num_states();
+        let q0: Vec<f64> = (0..n).map(|j| if j % 3 == 2 { f64::NEG_INFINITY } else { -(j as f64) * 0.7 }).collect();
+        let (empty, expected) = (op.weight(&q0, &[], &mut ws), op.final_weight(&q0));
+        assert!(
+            empty == expected || (empty - expected).abs() <= 1e-12 * expected.abs(),
+            "{}: {empty} vs {expected}",
+            s.name()
+        );
+        let x = [0.45, -0.7];
+        let mut next = vec![0.0; n];
+        op.step(&q0, &x, &mut ws, &mut next);
+        let (one, stepped) = (op.weight(&q0, &x, &mut ws), op.final_weight(&next));
+        assert!(one == stepped || (one - stepped).abs() <= 1e-12 * stepped.abs(), "{}: {one} vs {stepped}", s.name());
+    }
+    check(&spec, MaxPlus);
+    check(&spec, MaxMin);
+    check(&spec, SoftMaxPlus { tau: 0.3 });
+    check(&spec, SoftMaxPlus { tau: 1e-3 });
+}
