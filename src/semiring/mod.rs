@@ -70,9 +70,11 @@ pub trait Semiring: Copy + Send + Sync {
         false
     }
     /// `Some(tau)` when a (+) b = tau ln(e^(a/tau) + e^(b/tau)) and (x) = +, 0~ = -inf
-    /// (soft-max-plus): the operator then forms each sum of many terms at once, one
-    /// exp per term and one log per sum, and keeps the softmax weights as the sum's
-    /// derivatives. The value is the pairwise fold's, up to a few ulp of rounding.
+    /// (soft-max-plus): the operator then keeps each weight v as e^(v/tau), a mantissa
+    /// and a binary exponent, so its sums and products take no exp or log (one exp per
+    /// literal, one log for the final weight), and keeps the softmax weights as the
+    /// sums' derivatives. The value is the pairwise fold's up to a few ulp of
+    /// e^(v/tau); `add` and `d_add` are not called on that path.
     fn log_sum_exp_temperature(&self) -> Option<f64> {
         None
     }
