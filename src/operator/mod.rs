@@ -414,8 +414,7 @@ impl<S: Semiring> MatrixOperator<S> {
                 for (i, &j) in self.accepting_rows.iter().enumerate() {
                     ws.final_terms[i] = ws.forward[f_n + j.index()];
                 }
-                let (terms, prefix, grads) = (&ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads);
-                backprop_fold(s, terms, prefix, &mut grads[..acc], 1.0);
+                backprop_fold(s, &ws.final_terms[..acc], &mut ws.final_prefix[..acc], &mut ws.final_grads[..acc], 1.0);
                 self.row_final_weight(&ws.forward[f_n..])
             }
         };

@@ -43,13 +43,13 @@ impl<S: Semiring> MatrixOperator<S> {
             }
         }
         let inverse = 1.0 / tau;
-        for (j, &v) in q0.iter().enumerate() {
-            let p = self.recursion.position(crate::automaton::StateId::from_index(j)).index();
-            (ws.forward[p], ws.forward_exponents[p]) = split_exp(v * inverse);
+        self.recursion.load(q0, &mut ws.forward[..width]);
+        for (m, e) in ws.forward[..q].iter_mut().zip(&mut ws.forward_exponents[..q]) {
+            (*m, *e) = split_exp(*m * inverse);
         }
         // Steps go plain (`Recursion::advance_plain`: row t at the one exponent
         // `scale`) for as long as they can, then in split form to the end.
-        let mut scale = self.plain_row(0, ws);
+        let mut scale = self.plain_first_row(ws);
         let per_step = self.recursion.lse_weights_per_step();
         for t in 0..n {
             let (m_before, m_after) = ws.forward.split_at_mut((t + 1) * width);
@@ -66,10 +66,7 @@ impl<S: Semiring> MatrixOperator<S> {
                         continue;
                     }
                     None => {
-                        let exponents = &mut e_before[t * width..t * width + q];
-                        for (m, x) in row[..q].iter_mut().zip(exponents) {
-                            (*m, *x) = normalize(*m, e);
-                        }
+                        to_split(&mut row[..q], &mut e_before[t * width..t * width + q], e);
                         scale = None;
                     }
                 }
@@ -80,17 +77,14 @@ impl<S: Semiring> MatrixOperator<S> {
         }
         if let Some(e) = scale {
             let last = n * width..n * width + q;
-            for (m, x) in ws.forward[last.clone()].iter_mut().zip(&mut ws.forward_exponents[last]) {
-                (*m, *x) = normalize(*m, e);
-            }
+            to_split(&mut ws.forward[last.clone()], &mut ws.forward_exponents[last], e);
         }
     }
 
-    /// Row t (split form) at one exponent, in place, if every weight stays a normal
-    /// float there: that exponent.
-    fn plain_row(&self, t: usize, ws: &mut Workspace) -> Option<f64> {
-        let places = t * self.recursion.width()..t * self.recursion.width() + self.states;
-        let (m, e) = (&mut ws.forward[places.clone()], &ws.forward_exponents[places]);
+    /// The first row (split form) at one exponent, in place, if every weight stays
+    /// a normal float there: that exponent.
+    fn plain_first_row(&self, ws: &mut Workspace) -> Option<f64> {
+        let (m, e) = (&mut ws.forward[..self.states], &ws.forward_exponents[..self.states]);
         let scale = e.iter().fold(f64::NEG_INFINITY, |t, &x| t.max(x));
         if m.iter().zip(e).any(|(&m, &x)| m > 0.0 && align(m, x, scale) == 0.0) {
             return None;
@@ -151,11 +145,18 @@ impl<S: Semiring> MatrixOperator<S> {
             out.fill(f64::NAN);
             return;
         }
-        let width = self.recursion.width();
-        let (m, e) = (&ws.forward[width..], &ws.forward_exponents[width..]);
-        for (j, v) in out.iter_mut().enumerate() {
-            let p = self.recursion.position(crate::automaton::StateId::from_index(j)).index();
-            *v = tau * split_ln(m[p], e[p]);
+        // The row read back as weights in place (the pass is over), then by state.
+        let next = self.recursion.width()..self.recursion.width() + self.states;
+        for (m, &e) in ws.forward[next.clone()].iter_mut().zip(&ws.forward_exponents[next.clone()]) {
+            *m = tau * split_ln(*m, e);
         }
+        self.recursion.unload(&ws.forward[next], out);
+    }
+}
+
+/// A plain row at exponent `scale` brought back to split form, in place.
+fn to_split(mantissas: &mut [f64], exponents: &mut [f64], scale: f64) {
+    for (m, e) in mantissas.iter_mut().zip(exponents) {
+        (*m, *e) = normalize(*m, scale);
     }
 }

@@ -50,9 +50,9 @@ pub(super) struct Sums {
     /// the compiler can prove in range.
     term_mask: usize,
     sum_mask: usize,
-    /// Sums of two or more terms come first; the `singles` after them have one term
-    /// each, the terms from `first[sums - singles]` on, in order: such a sum is its
-    /// term, normalised, with weight 1 (0 for 0~), and skips the passes above.
+    /// Sums of two or more terms come first (`first` lists only them); the `singles`
+    /// after them have one term each, the terms from `lead` on, in order: such a sum
+    /// is its term, normalised, with weight 1 (0 for 0~), and skips the passes above.
     singles: usize,
 }
 
