@@ -68,7 +68,7 @@ fn reduced_exp(x: f64) -> (f64, f64) {
 pub(crate) const ZERO_EXPONENT: f64 = -4_611_686_018_427_387_904.0;
 
 /// Past this |x|, `split_exp` saturates: e^x is 0 (or a value no sum can reach).
-const SPLIT_LIMIT: f64 = 1e15;
+pub(crate) const SPLIT_LIMIT: f64 = 1e15;
 
 /// e^x in split form (m, e), e^x = m 2^e with m in [1, 2) and e an integer-valued
 /// float: the range of e^x is that of e, so nothing under- or overflows where e^x as

@@ -39,7 +39,7 @@
 
 mod exp_log;
 
-pub(crate) use exp_log::{align, exp, normalize, split_exp, split_ln, ZERO_EXPONENT};
+pub(crate) use exp_log::{align, exp, normalize, split_exp, split_ln, SPLIT_LIMIT, ZERO_EXPONENT};
 
 /// A commutative semiring over `f64` with the derivatives the gradient needs.
 pub trait Semiring: Copy + Send + Sync {

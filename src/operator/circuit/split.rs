@@ -11,7 +11,7 @@
 //! exponents all 0, the same values to rounding at a third of the work.
 
 use super::{Circuit, Gate};
-use crate::semiring::{align, exp, normalize, split_exp, Semiring};
+use crate::semiring::{align, exp, normalize, split_exp, Semiring, SPLIT_LIMIT};
 #[cfg(target_arch = "x86_64")]
 use crate::simd_dispatch::has_avx2;
 
@@ -154,7 +154,7 @@ impl Circuit {
             self.eval_split(s, tau, margin, rows, n, out);
         }
         // `split_exp` makes 0~ of a literal below -SPLIT_LIMIT only.
-        SplitPass { plain, zero_free: largest < 1e15 }
+        SplitPass { plain, zero_free: largest <= SPLIT_LIMIT }
     }
 
     /// `eval_split` where every weight is a normal float: e^(v/tau) directly.
