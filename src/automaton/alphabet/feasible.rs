@@ -100,6 +100,9 @@ impl Regions {
         if self.half_spaces.iter().any(|f| f.a.iter().all(|&a| a == 0.0) && f.b < 0.0) {
             return false;
         }
+        if self.disjoint_balls() {
+            return false;
+        }
         let intervals = self.intervals(dims);
         if let Some(box_) = &intervals {
             if box_.iter().any(|(lo, hi)| lo > hi) {
@@ -120,6 +123,22 @@ impl Regions {
             },
         };
         !self.outside.iter().any(|o| self.inside_ball(o, &convex))
+    }
+
+    /// Whether two balls inside have the same linear rows and centres farther apart
+    /// than their radii allow: |A x + b| <= r and |A x + c| <= s give |b - c| <= r + s
+    /// by the triangle inequality, so the product is empty whatever A is. Two disks
+    /// were nearly every LP of a cluttered room (clutter_6010: 385 questions, Kelley's
+    /// cuts taking 26 us each where this takes a few nanoseconds).
+    fn disjoint_balls(&self) -> bool {
+        self.inside.iter().enumerate().any(|(i, p)| {
+            self.inside[i + 1..].iter().any(|q| {
+                p.rows.len() == q.rows.len() && p.rows.iter().zip(&q.rows).all(|(u, v)| u.a == v.a) && {
+                    let apart = p.rows.iter().zip(&q.rows).map(|(u, v)| (u.b - v.b).powi(2)).sum::<f64>().sqrt();
+                    apart > p.radius + q.radius
+                }
+            })
+        })
     }
 
     /// The bounds each single-component half-space puts on its component, when every
@@ -452,6 +471,38 @@ mod tests {
         assert!(meet(vec![], vec![disk(0.0, 0.0, 1.0), disk(1.9, 0.0, 1.0)], vec![]));
         assert!(!meet(vec![], vec![disk(0.2, 0.0, 0.5)], vec![disk(0.0, 0.0, 1.0)]));
         assert!(meet(vec![], vec![disk(0.6, 0.0, 0.5)], vec![disk(0.0, 0.0, 1.0)]));
+    }
+
+    #[test]
+    fn disks_apart_are_proved_empty_without_the_lp_and_as_the_lp_proves() {
+        // Touching disks share a point (the relaxation keeps it); ellipses with the
+        // same rows are disks in their own metric.
+        assert!(meet(vec![], vec![disk(0.0, 0.0, 1.0), disk(2.0, 0.0, 1.0)], vec![]));
+        let ellipse = |cx: f64| Ball { rows: vec![half(&[2.0, 0.0], -2.0 * cx), half(&[0.0, 1.0], 0.0)], radius: 1.0 };
+        assert!(!meet(vec![], vec![ellipse(0.0), ellipse(1.1)], vec![]));
+        assert!(meet(vec![], vec![ellipse(0.0), ellipse(0.9)], vec![]));
+        // Against Kelley's cuts on random pairs away from tangency.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut empty = 0;
+        for _ in 0..300 {
+            let (p, q) =
+                (disk(next() * 4.0 - 2.0, next() * 4.0 - 2.0, next()), disk(next() * 4.0 - 2.0, next(), next()));
+            let apart = ((p.rows[0].b - q.rows[0].b).powi(2) + (p.rows[1].b - q.rows[1].b).powi(2)).sqrt();
+            if (apart - p.radius - q.radius).abs() < 1e-3 {
+                continue;
+            }
+            let regions = Regions { half_spaces: vec![], inside: vec![p, q], outside: vec![] };
+            let by_lp = matches!(Lp::new(&regions, 2).solve(), Verdict::Empty);
+            assert_eq!(regions.disjoint_balls(), by_lp, "{regions:?}");
+            empty += usize::from(by_lp);
+        }
+        assert!(empty > 50, "the pairs must include disjoint ones: {empty}");
     }
 
     #[test]
