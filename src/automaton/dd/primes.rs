@@ -72,6 +72,11 @@ struct Made {
 pub(super) struct PrimeMemo {
     products: Products,
     made: HashMap<NodeId, Made>,
+    /// Whether a product implies a node (`prime_implicants_within`'s filter where
+    /// the don't-cares have more primes than the limit).
+    within: HashMap<(NodeId, ProductId), bool>,
+    /// The primes of each diagram of don't-cares asked for, `None` past the limit.
+    of_absent: HashMap<NodeId, Option<Rc<HashSet<ProductId>>>>,
     /// The `limit` the results were made under (each passed it).
     limit: usize,
 }
@@ -124,7 +129,7 @@ impl Recursion {
 impl Dd {
     /// The Blake canonical form of `f` with the letters of `absent` as don't-cares
     /// (semantics.md section 2): the primes of `f | absent` that hold a letter of
-    /// `f`. `None` if `f | absent` has more than `limit` primes.
+    /// `f` outside `absent`. `None` if `f | absent` has more than `limit` primes.
     pub fn prime_implicants_within(
         &mut self,
         f: NodeId,
@@ -135,9 +140,76 @@ impl Dd {
             return self.prime_implicants(f, limit);
         }
         let upper = self.or(f, absent)?;
-        let Some(primes) = self.prime_implicants(upper, limit)? else { return Ok(None) };
-        let not_f = self.not(f)?;
-        Ok(Some(primes.into_iter().filter(|p| !self.cube_implies(p, not_f)).collect()))
+        let Some(ids) = self.prime_ids(upper, limit)? else { return Ok(None) };
+        // A prime p of f | absent misses every letter of f outside `absent` exactly
+        // when p implies `absent`, and then p is a prime of `absent` (an implicant of
+        // `absent` is one of f | absent, so none is larger). `absent` is one diagram
+        // for all the guards of a compile: its primes are found once and each prime
+        // of a guard is looked up among them. Walking `not f` along each prime, as
+        // before, cost half as much as finding the primes (clutter_6015).
+        let kept: Vec<ProductId> = match self.primes_of_absent(absent, limit)? {
+            Some(of_absent) => ids.iter().copied().filter(|p| !of_absent.contains(p)).collect(),
+            None => {
+                let mut memo = std::mem::take(&mut self.prime_memo);
+                let (products, known) = (&memo.products, &mut memo.within);
+                let kept = ids.iter().copied().filter(|&p| !self.product_implies(absent, p, products, known)).collect();
+                self.prime_memo = memo;
+                kept
+            }
+        };
+        Ok(Some(self.sorted_cubes(&kept)))
+    }
+
+    /// The primes of `absent` as a set of the memo's products, made once per diagram;
+    /// `None` past `limit`.
+    fn primes_of_absent(
+        &mut self,
+        absent: NodeId,
+        limit: usize,
+    ) -> Result<Option<Rc<HashSet<ProductId>>>, NodeLimitExceeded> {
+        if let Some(known) = self.prime_memo.of_absent.get(&absent) {
+            return Ok(known.clone());
+        }
+        let set = self.prime_ids(absent, limit)?.map(|ids| Rc::new(ids.iter().copied().collect::<HashSet<_>>()));
+        self.prime_memo.of_absent.insert(absent, set.clone());
+        Ok(set)
+    }
+
+    /// Whether every letter of the product `p` is one of the 0/1 diagram `f`'s.
+    fn product_implies(
+        &self,
+        f: NodeId,
+        p: ProductId,
+        products: &Products,
+        known: &mut HashMap<(NodeId, ProductId), bool>,
+    ) -> bool {
+        if f.is_leaf() || p == EMPTY {
+            // A reduced diagram that is not a leaf fails on some letter of `true`.
+            return f == NodeId::TRUE;
+        }
+        if let Some(&answer) = known.get(&(f, p)) {
+            return answer;
+        }
+        let (literal, rest) = products.cells[p as usize];
+        let v = self.var(f);
+        let (lo, hi) = self.cofactors(f, v);
+        let answer = if v < literal.var {
+            self.product_implies(lo, p, products, known) && self.product_implies(hi, p, products, known)
+        } else if v == literal.var {
+            self.product_implies(if literal.positive { hi } else { lo }, rest, products, known)
+        } else {
+            self.product_implies(f, rest, products, known)
+        };
+        known.insert((f, p), answer);
+        answer
+    }
+
+    /// Product ids as cubes, sorted.
+    fn sorted_cubes(&self, ids: &[ProductId]) -> Vec<Cube> {
+        let mut cubes: Vec<Cube> = ids.iter().map(|&p| self.prime_memo.products.cube(p)).collect();
+        // Distinct products: the unstable sort's order is the stable one's.
+        cubes.sort_unstable();
+        cubes
     }
 
     /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), sorted,
@@ -148,6 +220,11 @@ impl Dd {
     /// up with `None` too: a guard whose every cofactor has hundreds of primes (outside
     /// 13 boxes) would otherwise spend seconds before its count passes the limit.
     pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
+        Ok(self.prime_ids(f, limit)?.map(|ids| self.sorted_cubes(&ids)))
+    }
+
+    /// `prime_implicants` as ids of the memo's products.
+    fn prime_ids(&mut self, f: NodeId, limit: usize) -> Result<Option<Rc<Vec<ProductId>>>, NodeLimitExceeded> {
         let mut memo = std::mem::take(&mut self.prime_memo);
         if memo.limit != limit {
             memo = PrimeMemo { limit, ..PrimeMemo::default() };
@@ -163,10 +240,7 @@ impl Dd {
         };
         let found = self.primes(f, &mut r);
         self.prime_memo = r.memo;
-        let Some(ids) = found? else { return Ok(None) };
-        let mut cubes: Vec<Cube> = ids.iter().map(|&p| self.prime_memo.products.cube(p)).collect();
-        cubes.sort();
-        Ok(Some(cubes))
+        found
     }
 
     fn primes(&mut self, f: NodeId, r: &mut Recursion) -> Result<Primes, NodeLimitExceeded> {
@@ -254,5 +328,90 @@ impl Marks {
     /// Whether `p` carries `mark`.
     fn holds(&self, mark: u32, p: ProductId) -> bool {
         self.of.get(p.wrapping_add(1) as usize) == Some(&mark)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const VARS: u32 = 5;
+
+    fn table(dd: &mut Dd, bits: u32) -> NodeId {
+        let mut f = NodeId::FALSE;
+        for letter in (0..1u32 << VARS).filter(|m| bits >> m & 1 == 1) {
+            let minterm: Cube = (0..VARS).map(|v| Literal { var: v, positive: letter >> v & 1 == 1 }).collect();
+            let c = dd.cube(&minterm).unwrap();
+            f = dd.or(f, c).unwrap();
+        }
+        f
+    }
+
+    /// The letters of a cube as a truth table.
+    fn letters(cube: &[Literal]) -> u32 {
+        (0..1u32 << VARS)
+            .filter(|m| cube.iter().all(|l| (m >> l.var & 1 == 1) == l.positive))
+            .fold(0, |t, m| t | 1 << m)
+    }
+
+    /// semantics.md section 2 by enumeration: the cubes that imply f | absent, that no
+    /// literal can leave and still do so, and that hold a letter of f outside absent.
+    fn blake_within(f: u32, absent: u32) -> Vec<Cube> {
+        let upper = f | absent;
+        let mut out = Vec::new();
+        for code in 0..3u32.pow(VARS) {
+            let cube: Cube = (0..VARS)
+                .filter_map(|v| match code / 3u32.pow(v) % 3 {
+                    0 => None,
+                    k => Some(Literal { var: v, positive: k == 2 }),
+                })
+                .collect();
+            let implies = |c: &[Literal]| letters(c) & !upper == 0;
+            let prime = implies(&cube)
+                && (0..cube.len()).all(|i| {
+                    let mut wider = cube.clone();
+                    wider.remove(i);
+                    !implies(&wider)
+                });
+            if prime && letters(&cube) & f & !absent != 0 {
+                out.push(cube);
+            }
+        }
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn primes_within_dont_cares_are_those_the_definition_lists() {
+        let mut dd = Dd::new(1 << 20);
+        let mut seed = 0x853c_49e6_748f_ea9bu64;
+        let mut next = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 32) as u32
+        };
+        let mut kept = 0;
+        for round in 0..300 {
+            // Some rounds let f and the don't-cares overlap: f's letters there are don't-cares too.
+            let (t, d) = (next(), next() & next());
+            let dont_care = if round % 3 == 0 { d } else { d & !t };
+            let (f, absent) = (table(&mut dd, t), table(&mut dd, dont_care));
+            let want = blake_within(t, dont_care);
+            let got = dd.prime_implicants_within(f, absent, usize::MAX).unwrap().expect("no limit to pass");
+            assert_eq!(got, want, "f {t:#x}, don't-cares {dont_care:#x}");
+            kept += got.len();
+        }
+        assert!(kept > 300, "the functions must have primes to keep: {kept}");
+    }
+
+    #[test]
+    fn primes_within_dont_cares_past_the_limit_of_the_dont_cares_own() {
+        // The don't-cares are parity (16 primes, past a limit of 8); f is every other
+        // letter, so f | absent is true: one prime, kept, found by walking `absent`.
+        let mut dd = Dd::new(1 << 16);
+        let parity = (0..1u32 << VARS).filter(|m| m.count_ones() % 2 == 1).fold(0, |t, m| t | 1 << m);
+        let (f, absent) = (table(&mut dd, !parity), table(&mut dd, parity));
+        assert_eq!(dd.prime_implicants(absent, 8).unwrap(), None);
+        assert_eq!(dd.prime_implicants_within(f, absent, 8).unwrap(), Some(vec![Vec::new()]));
+        assert_eq!(dd.prime_implicants_within(f, absent, 8).unwrap(), Some(blake_within(!parity, parity)));
     }
 }
