@@ -56,31 +56,45 @@ impl Layout {
         Layout::Text(text, width)
     }
 
-    /// A container kept whole (`whole`), opened one level: its items or entries, each
-    /// kept whole in turn. None for an empty container. Only `whole` texts are
-    /// opened (every other container text sits where nothing is opened), so a key
-    /// holds no escape and an item's width is its length. Splitting the text where
-    /// it stands costs a scan of it; reading it back as a `Value` cost a quarter of
-    /// the compile of a spec whose guards have hundreds of primes (clutter_6015).
-    fn open_whole(text: &str) -> Option<Layout> {
+    /// Writes a container kept whole (`whole`) that does not fit at `indent`: its
+    /// items or entries one a line, each written as a `whole` text in turn. Only
+    /// `whole` texts are opened (every other container text sits where nothing is
+    /// opened), so a key holds no escape and an item's width is its length. The text
+    /// is split where it stands and written from its slices: reading it back as a
+    /// `Value` cost a quarter of the compile of a spec whose guards have hundreds of
+    /// primes (clutter_6015), and a `String` per item still a tenth.
+    fn write_opened(text: &str, indent: usize, out: &mut String) {
         let inner = &text[1..text.len() - 1];
-        if inner.is_empty() {
-            return None;
+        let (open, close) = if text.starts_with('{') { ('{', '}') } else { ('[', ']') };
+        out.push(open);
+        for (i, item) in top_level_items(inner).enumerate() {
+            out.push_str(if i == 0 { "\n" } else { ",\n" });
+            out.extend(std::iter::repeat_n(' ', indent + 2));
+            let value = if open == '{' {
+                let colon = item.find("\":").expect("an entry of JSON specc wrote has a key") + 1;
+                out.push_str(&item[..colon]);
+                out.push_str(": ");
+                &item[colon + 1..]
+            } else {
+                item
+            };
+            Layout::write_text(value, value.len(), indent + 2, out);
         }
-        let items = top_level_items(inner);
-        let whole = |item: &str| Layout::whole(item.to_string());
-        Some(if text.starts_with('{') {
-            Layout::Object(
-                items
-                    .map(|entry| {
-                        let colon = entry.find("\":").expect("an entry of JSON specc wrote has a key") + 1;
-                        (entry[1..colon - 1].to_string(), whole(&entry[colon + 1..]))
-                    })
-                    .collect(),
-            )
+        out.push('\n');
+        out.extend(std::iter::repeat_n(' ', indent));
+        out.push(close);
+    }
+
+    /// Writes a `Text` of `width` at `indent`: a container kept whole that does not
+    /// fit is opened after all.
+    fn write_text(text: &str, width: usize, indent: usize, out: &mut String) {
+        let container = text.starts_with('[') || text.starts_with('{');
+        let room = JSON_LINE.saturating_sub(indent);
+        if container && indent < JSON_DEEPEST && width > room && text.len() > 2 {
+            Layout::write_opened(text, indent, out);
         } else {
-            Layout::Array(items.map(whole).collect())
-        })
+            out.push_str(text);
+        }
     }
 
     /// The entry `key` of an object, if it is one and has it.
@@ -95,17 +109,7 @@ impl Layout {
     pub(super) fn write(&self, indent: usize, out: &mut String) {
         let room = JSON_LINE.saturating_sub(indent);
         let (open, close) = match self {
-            Layout::Text(text, width) => {
-                // A container kept whole that does not fit is opened after all.
-                let container = text.starts_with('[') || text.starts_with('{');
-                if container && indent < JSON_DEEPEST && *width > room {
-                    if let Some(opened) = Layout::open_whole(text) {
-                        return opened.write(indent, out);
-                    }
-                }
-                out.push_str(text);
-                return;
-            }
+            Layout::Text(text, width) => return Layout::write_text(text, *width, indent, out),
             Layout::Array(_) => ('[', ']'),
             Layout::Object(_) => ('{', '}'),
         };
