@@ -96,6 +96,11 @@ pub struct Dd {
     held: HashSet<(NodeId, NodeId, usize)>,
     /// The prime recursion's results, kept across the guards of a compile.
     prime_memo: primes::PrimeMemo,
+    /// One more than the largest variable of any node made.
+    variables: u32,
+    /// `greedy_cover_within`'s first share of each prime, by the diagram of the
+    /// letters outside the don't-cares it was measured on: the same for every guard.
+    first_shares: HashMap<(NodeId, Cube), f64>,
 }
 
 /// The store grew past its node limit.
@@ -113,6 +118,8 @@ impl Dd {
             not_cache: HashMap::default(),
             held: HashSet::default(),
             prime_memo: primes::PrimeMemo::default(),
+            variables: 0,
+            first_shares: HashMap::default(),
         }
     }
 
@@ -144,6 +151,7 @@ impl Dd {
                 let id = NodeId(self.nodes.len() as u32);
                 self.nodes.push(n);
                 e.insert(id);
+                self.variables = self.variables.max(var + 1);
                 Ok(id)
             }
         }
