@@ -15,7 +15,7 @@ use rustc_hash::FxHashMap as HashMap;
 use super::dd::{Cube, Literal};
 use crate::logic::Predicate;
 use feasible::{Ball, Regions};
-pub use shape::{Affine, Shape};
+pub use shape::{Affine, Coefficients, Shape};
 
 /// Which letters the compiler may assume absent.
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, Hash)]
@@ -219,7 +219,7 @@ impl Oracle<'_> {
                     regions.half_spaces.push(Affine { a: f.a.iter().map(|a| -a).collect(), b: -f.b })
                 }
                 (Shape::Ball { rows, radius, inside }, positive) => {
-                    let ball = Ball { rows: rows.clone(), radius: *radius };
+                    let ball = Ball { rows: std::borrow::Cow::Borrowed(rows), radius: *radius };
                     if *inside == positive {
                         regions.inside.push(ball);
                     } else {

@@ -26,7 +26,7 @@ mod warnings;
 use rustc_hash::FxHashMap as HashMap;
 use std::fmt;
 
-pub use alphabet::{may_hold, Affine, Alphabet, Exclusions, Shape, UnknownAlphabet};
+pub use alphabet::{may_hold, Affine, Alphabet, Coefficients, Exclusions, Shape, UnknownAlphabet};
 pub use compare::{equivalent, minimal_size};
 pub use dd::{Cube, Literal};
 pub use factored::Factored;

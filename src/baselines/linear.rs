@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use crate::logic::{Expr, Memo};
 
-/// c + sum_i coeffs[i] x_i.
+/// c + sum_i coeffs\[i\] x_i.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Affine {
     /// One per state component.

@@ -108,7 +108,7 @@ pub fn interior_point(shapes: &[Shape], cube: &Cube, previous: &[f64]) -> Option
                 if let [row] = &balls[..] {
                     let scale = row.a.iter().map(|v| v * v).sum::<f64>().sqrt();
                     rows.push((row.a.iter().map(|v| -v).collect(), radius - row.b, scale));
-                    rows.push((row.a.clone(), radius + row.b, scale));
+                    rows.push((row.a.to_vec(), radius + row.b, scale));
                 } else if let [u, v] = &balls[..] {
                     for k in 0..8 {
                         let angle = k as f64 * std::f64::consts::FRAC_PI_4;

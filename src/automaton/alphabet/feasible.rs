@@ -8,6 +8,7 @@
 //! by a ball inside it. Every constraint is relaxed by a small tolerance first, so a
 //! product realised only on a boundary is kept: "empty" is only ever said when proved.
 
+use std::borrow::Cow;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Duration;
 
@@ -26,12 +27,13 @@ fn slack(f: &Affine) -> f64 {
 
 /// A ball `|rows(x)| <= radius` (or `>=` for an outside).
 #[derive(Clone, Debug)]
-pub struct Ball {
-    pub rows: Vec<Affine>,
+pub struct Ball<'a> {
+    /// Borrowed from the predicate's shape: a question copies no rows.
+    pub rows: Cow<'a, [Affine]>,
     pub radius: f64,
 }
 
-impl Ball {
+impl Ball<'_> {
     fn slack(&self) -> f64 {
         SLACK * (1.0 + self.radius.abs() + self.rows.iter().map(slack).sum::<f64>() / SLACK)
     }
@@ -49,13 +51,13 @@ impl Ball {
 /// A product of literals as regions: `f >= 0` for each half-space, balls inside and
 /// outside.
 #[derive(Clone, Debug, Default)]
-pub struct Regions {
+pub struct Regions<'a> {
     pub half_spaces: Vec<Affine>,
-    pub inside: Vec<Ball>,
-    pub outside: Vec<Ball>,
+    pub inside: Vec<Ball<'a>>,
+    pub outside: Vec<Ball<'a>>,
 }
 
-impl Regions {
+impl Regions<'_> {
     /// Whether some state may lie in every region: false only when proved empty.
     pub fn may_meet(mut self, dims: usize) -> bool {
         // A one-row ball is a slab |f| <= r, two half-spaces; its outside is two
@@ -133,8 +135,8 @@ impl Regions {
     fn disjoint_balls(&self) -> bool {
         self.inside.iter().enumerate().any(|(i, p)| {
             self.inside[i + 1..].iter().any(|q| {
-                p.rows.len() == q.rows.len() && p.rows.iter().zip(&q.rows).all(|(u, v)| u.a == v.a) && {
-                    let apart = p.rows.iter().zip(&q.rows).map(|(u, v)| (u.b - v.b).powi(2)).sum::<f64>().sqrt();
+                p.rows.len() == q.rows.len() && p.rows.iter().zip(q.rows.iter()).all(|(u, v)| u.a == v.a) && {
+                    let apart = p.rows.iter().zip(q.rows.iter()).map(|(u, v)| (u.b - v.b).powi(2)).sum::<f64>().sqrt();
                     apart > p.radius + q.radius
                 }
             })
@@ -164,11 +166,12 @@ impl Regions {
 
     /// Whether the convex part lies strictly inside the ball `outside`, so that its
     /// complement leaves nothing.
-    fn inside_ball(&self, outside: &Ball, convex: &Convex) -> bool {
+    fn inside_ball(&self, outside: &Ball<'_>, convex: &Convex<'_>) -> bool {
         // A ball inside with the same linear rows, nearer than the radii allow.
         let nested = self.inside.iter().any(|b| {
-            b.rows.len() == outside.rows.len() && b.rows.iter().zip(&outside.rows).all(|(p, q)| p.a == q.a) && {
-                let shift: f64 = b.rows.iter().zip(&outside.rows).map(|(p, q)| (p.b - q.b).powi(2)).sum::<f64>().sqrt();
+            b.rows.len() == outside.rows.len() && b.rows.iter().zip(outside.rows.iter()).all(|(p, q)| p.a == q.a) && {
+                let shift: f64 =
+                    b.rows.iter().zip(outside.rows.iter()).map(|(p, q)| (p.b - q.b).powi(2)).sum::<f64>().sqrt();
                 b.radius + shift < outside.radius
             }
         });
@@ -177,7 +180,7 @@ impl Regions {
         }
         // The box of the rows' ranges, inside the ball.
         let mut far = 0.0;
-        for row in &outside.rows {
+        for row in outside.rows.iter() {
             let Some((lo, hi)) = convex.range(row) else { return false };
             far += lo.abs().max(hi.abs()).powi(2);
         }
@@ -186,7 +189,7 @@ impl Regions {
 }
 
 /// The largest distance from 0 to |row| for `x` in the box's closest point, per ball.
-fn closest_in_box(ball: &Ball, box_: &[(f64, f64)]) -> f64 {
+fn closest_in_box(ball: &Ball<'_>, box_: &[(f64, f64)]) -> f64 {
     ball.rows
         .iter()
         .map(|row| {
@@ -216,12 +219,12 @@ fn range_on_box(f: &Affine, box_: &[(f64, f64)]) -> (f64, f64) {
 }
 
 /// What the convex part is known as: a box, or the last LP's constraints.
-enum Convex {
+enum Convex<'a> {
     Box(Vec<(f64, f64)>),
-    Lp(Lp),
+    Lp(Lp<'a>),
 }
 
-impl Convex {
+impl Convex<'_> {
     /// Bounds on `f` over the convex part (an outer bound), or None if unbounded.
     fn range(&self, f: &Affine) -> Option<(f64, f64)> {
         let (lo, hi) = match self {
@@ -234,27 +237,27 @@ impl Convex {
     }
 }
 
-enum Verdict {
+enum Verdict<'a> {
     Empty,
-    Met(Lp),
-    Unknown(Lp),
+    Met(Lp<'a>),
+    Unknown(Lp<'a>),
 }
 
 /// Half-spaces plus cutting planes of the balls inside: every cut is a valid
 /// inequality (the norm lies above its tangent planes), so the LP's feasible set
 /// always contains the convex part.
-struct Lp {
+struct Lp<'a> {
     dims: usize,
     /// `a . x + b >= 0`.
     rows: Vec<Affine>,
-    balls: Vec<Ball>,
+    balls: Vec<Ball<'a>>,
     /// Per ball, tangent cuts `a . x + b <= t` as affines.
     cuts: Vec<Affine>,
     cut_ball: Vec<usize>,
 }
 
-impl Lp {
-    fn new(regions: &Regions, dims: usize) -> Lp {
+impl<'a> Lp<'a> {
+    fn new(regions: &Regions<'a>, dims: usize) -> Lp<'a> {
         Lp {
             dims,
             rows: regions.half_spaces.clone(),
@@ -265,7 +268,7 @@ impl Lp {
     }
 
     /// Kelley's method on min_x max_j (|rows_j(x)| - r_j) over the half-spaces.
-    fn solve(mut self) -> Verdict {
+    fn solve(mut self) -> Verdict<'a> {
         for _ in 0..MAX_CUTS {
             let Some((x, t)) = self.minimise_violation() else {
                 return Verdict::Empty;
@@ -288,13 +291,13 @@ impl Lp {
                 met = false;
                 // |rows(y)| >= norm + g . (y - x) with g = sum_k v_k a_k / norm.
                 let mut g = vec![0.0; self.dims];
-                for (vk, row) in v.iter().zip(&ball.rows) {
+                for (vk, row) in v.iter().zip(ball.rows.iter()) {
                     for (gi, ai) in g.iter_mut().zip(&row.a) {
                         *gi += vk / norm * ai;
                     }
                 }
                 let b = norm - ball.radius - g.iter().zip(&x).map(|(g, x)| g * x).sum::<f64>();
-                self.cuts.push(Affine { a: g, b });
+                self.cuts.push(Affine { a: g.into(), b });
                 self.cut_ball.push(j);
             }
             if met {
@@ -410,11 +413,11 @@ mod tests {
     use super::*;
 
     fn half(a: &[f64], b: f64) -> Affine {
-        Affine { a: a.to_vec(), b }
+        Affine { a: a.into(), b }
     }
 
-    fn disk(cx: f64, cy: f64, r: f64) -> Ball {
-        Ball { rows: vec![half(&[1.0, 0.0], -cx), half(&[0.0, 1.0], -cy)], radius: r }
+    fn disk(cx: f64, cy: f64, r: f64) -> Ball<'static> {
+        Ball { rows: vec![half(&[1.0, 0.0], -cx), half(&[0.0, 1.0], -cy)].into(), radius: r }
     }
 
     /// `lo <= x <= hi`, `lo' <= y <= hi'`.
@@ -422,7 +425,7 @@ mod tests {
         vec![half(&[1.0, 0.0], -x.0), half(&[-1.0, 0.0], x.1), half(&[0.0, 1.0], -y.0), half(&[0.0, -1.0], y.1)]
     }
 
-    fn meet(half_spaces: Vec<Affine>, inside: Vec<Ball>, outside: Vec<Ball>) -> bool {
+    fn meet(half_spaces: Vec<Affine>, inside: Vec<Ball<'_>>, outside: Vec<Ball<'_>>) -> bool {
         Regions { half_spaces, inside, outside }.may_meet(2)
     }
 
@@ -478,7 +481,8 @@ mod tests {
         // Touching disks share a point (the relaxation keeps it); ellipses with the
         // same rows are disks in their own metric.
         assert!(meet(vec![], vec![disk(0.0, 0.0, 1.0), disk(2.0, 0.0, 1.0)], vec![]));
-        let ellipse = |cx: f64| Ball { rows: vec![half(&[2.0, 0.0], -2.0 * cx), half(&[0.0, 1.0], 0.0)], radius: 1.0 };
+        let ellipse =
+            |cx: f64| Ball { rows: vec![half(&[2.0, 0.0], -2.0 * cx), half(&[0.0, 1.0], 0.0)].into(), radius: 1.0 };
         assert!(!meet(vec![], vec![ellipse(0.0), ellipse(1.1)], vec![]));
         assert!(meet(vec![], vec![ellipse(0.0), ellipse(0.9)], vec![]));
         // Against Kelley's cuts on random pairs away from tangency.
@@ -508,7 +512,7 @@ mod tests {
     #[test]
     fn a_slab_outside_is_two_half_spaces() {
         // |x - 1| >= 0.5 with 0.6 <= x <= 1.4: empty; with x <= 1.6: not.
-        let slab = Ball { rows: vec![half(&[1.0, 0.0], -1.0)], radius: 0.5 };
+        let slab = Ball { rows: vec![half(&[1.0, 0.0], -1.0)].into(), radius: 0.5 };
         assert!(!meet(vec![half(&[1.0, 0.0], -0.6), half(&[-1.0, 0.0], 1.4)], vec![], vec![slab.clone()]));
         assert!(meet(vec![half(&[1.0, 0.0], -0.6), half(&[-1.0, 0.0], 1.6)], vec![], vec![slab]));
     }

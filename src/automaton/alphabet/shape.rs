@@ -6,18 +6,21 @@ use std::sync::Arc;
 
 use crate::logic::{Expr, Memo};
 
+/// Coefficients of an affine form, inline up to six state components.
+pub type Coefficients = smallvec::SmallVec<[f64; 6]>;
+
 /// An affine function a . x + b of the state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Affine {
     /// One coefficient per state component.
-    pub a: Vec<f64>,
+    pub a: Coefficients,
     /// The constant.
     pub b: f64,
 }
 
 impl Affine {
     fn constant(n: usize, b: f64) -> Affine {
-        Affine { a: vec![0.0; n], b }
+        Affine { a: smallvec::smallvec![0.0; n], b }
     }
 
     /// The value at `x`.
@@ -167,9 +170,9 @@ mod tests {
     #[test]
     fn boxes_are_half_planes_on_one_component() {
         let s = shapes("state x, y\npred a = x in [0.5, 1] & y > 2\nspec s = F a\n");
-        assert_eq!(s[0], Shape::HalfSpace(Affine { a: vec![1.0, 0.0], b: -0.5 }));
-        assert_eq!(s[1], Shape::HalfSpace(Affine { a: vec![-1.0, 0.0], b: 1.0 }));
-        assert_eq!(s[2], Shape::HalfSpace(Affine { a: vec![0.0, 1.0], b: -2.0 }));
+        assert_eq!(s[0], Shape::HalfSpace(Affine { a: smallvec::smallvec![1.0, 0.0], b: -0.5 }));
+        assert_eq!(s[1], Shape::HalfSpace(Affine { a: smallvec::smallvec![-1.0, 0.0], b: 1.0 }));
+        assert_eq!(s[2], Shape::HalfSpace(Affine { a: smallvec::smallvec![0.0, 1.0], b: -2.0 }));
     }
 
     #[test]
@@ -178,11 +181,21 @@ mod tests {
             "state x, y\ndef d = 2 * x - y\npred a = dist((x, y), (1, 2)) <= 0.5\npred b = dist((x, y), (0, 0)) >= 1\n\
              pred c = abs(d - 1) < 0.1\npred e = x * y > 1\nspec s = F (a & b & c & e & x > d / 4)\n",
         );
-        let disk = vec![Affine { a: vec![1.0, 0.0], b: -1.0 }, Affine { a: vec![0.0, 1.0], b: -2.0 }];
+        let disk = vec![
+            Affine { a: smallvec::smallvec![1.0, 0.0], b: -1.0 },
+            Affine { a: smallvec::smallvec![0.0, 1.0], b: -2.0 },
+        ];
         assert_eq!(s[0], Shape::Ball { rows: disk, radius: 0.5, inside: true });
         assert!(matches!(&s[1], Shape::Ball { radius, inside: false, .. } if *radius == 1.0));
-        assert_eq!(s[2], Shape::Ball { rows: vec![Affine { a: vec![2.0, -1.0], b: -1.0 }], radius: 0.1, inside: true });
+        assert_eq!(
+            s[2],
+            Shape::Ball {
+                rows: vec![Affine { a: smallvec::smallvec![2.0, -1.0], b: -1.0 }],
+                radius: 0.1,
+                inside: true
+            }
+        );
         assert_eq!(s[3], Shape::Opaque);
-        assert_eq!(s[4], Shape::HalfSpace(Affine { a: vec![0.5, 0.25], b: 0.0 }));
+        assert_eq!(s[4], Shape::HalfSpace(Affine { a: smallvec::smallvec![0.5, 0.25], b: 0.0 }));
     }
 }
