@@ -1,4 +1,5 @@
-//! Compile times (docs/performance.md): the examples under both alphabets, the growth of
+//! Compile times (docs/performance.md): the examples and the small specs of the suites
+//! where the realisable alphabet costs most, under both alphabets, the growth of
 //! `G (a -> F[0,b] c)` and `F G![0,b] a` with b, and rooms of n box obstacles
 //! (`F (r1 & F r2) & G !(o1 | ... | on)`, factored guards).
 
@@ -15,6 +16,25 @@ fn examples(c: &mut Criterion) {
     let mut g = c.benchmark_group("compile");
     for name in ["phi1", "phi2", "acc"] {
         let src = std::fs::read_to_string(format!("{}/examples/{name}.spec", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        for alphabet in [Alphabet::Realisable, Alphabet::Independent] {
+            let options = CompileOptions { alphabet, ..CompileOptions::default() };
+            g.bench_function(format!("{name}/{alphabet}"), |b| {
+                b.iter(|| specc::compile_str(black_box(&src), &CheckOptions::default(), &options).unwrap())
+            });
+        }
+    }
+    g.finish();
+    // The suites' specs where the realisable alphabet's own work is most of the compile
+    // (docs/performance.md, "The small specs"): in process, both alphabets.
+    let mut g = c.benchmark_group("small");
+    for path in [
+        "examples/drone.spec",
+        "benches/suites/tier1/passage_5013.spec",
+        "benches/suites/tier2/clutter_6015.spec",
+        "benches/suites/tier2/space_di3_6019.spec",
+    ] {
+        let src = std::fs::read_to_string(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let name = path.rsplit('/').next().and_then(|f| f.strip_suffix(".spec")).unwrap();
         for alphabet in [Alphabet::Realisable, Alphabet::Independent] {
             let options = CompileOptions { alphabet, ..CompileOptions::default() };
             g.bench_function(format!("{name}/{alphabet}"), |b| {
