@@ -16,6 +16,44 @@ struct Candidate {
     picks: usize,
 }
 
+/// `share_from`'s memory of one walk: the share below each node reached. A walk
+/// along a cube reaches a node of variable v with every literal before v consumed, so
+/// the node alone is the key; a stamp per node says which walk wrote it, so a walk
+/// starts without clearing anything (a hash map cleared per prime was most of the
+/// walks' time: drone.spec).
+#[derive(Default)]
+struct ShareMemo {
+    stamp: Vec<u32>,
+    share: Vec<f64>,
+    walk: u32,
+}
+
+impl ShareMemo {
+    /// A new walk over a store of `nodes` nodes.
+    fn start(&mut self, nodes: usize) {
+        if self.walk == u32::MAX {
+            self.stamp.fill(0);
+            self.walk = 0;
+        }
+        self.walk += 1;
+        if self.stamp.len() < nodes {
+            self.stamp.resize(nodes, 0);
+            self.share.resize(nodes, 0.0);
+        }
+    }
+
+    fn get(&self, f: NodeId) -> Option<f64> {
+        let i = f.0 as usize;
+        (self.stamp[i] == self.walk).then(|| self.share[i])
+    }
+
+    fn insert(&mut self, f: NodeId, share: f64) {
+        let i = f.0 as usize;
+        self.stamp[i] = self.walk;
+        self.share[i] = share;
+    }
+}
+
 impl Ord for Candidate {
     fn cmp(&self, other: &Candidate) -> std::cmp::Ordering {
         self.share.total_cmp(&other.share).then(other.literals.cmp(&self.literals)).then(other.index.cmp(&self.index))
@@ -228,7 +266,7 @@ impl Dd {
         absent: NodeId,
         primes: &[Cube],
     ) -> Result<Vec<Cube>, NodeLimitExceeded> {
-        let mut memo = HashMap::default();
+        let mut memo = ShareMemo::default();
         // Where f holds no letter of `absent`, a prime p of f | absent meets f exactly
         // where it meets not-absent, one diagram for every guard of a compile: the
         // first shares are measured on it and kept (the guards of drone.spec list 1 247
@@ -278,12 +316,12 @@ impl Dd {
     /// variable order) and the 0/1 diagram `f` hold: the share of `cube & f`, walked
     /// along the cube instead of built (building it for every prime the greedy cover
     /// measures was most of that cover's time). `memo` is scratch.
-    fn share_within(&self, cube: &[Literal], f: NodeId, memo: &mut HashMap<(NodeId, usize), f64>) -> f64 {
-        memo.clear();
+    fn share_within(&self, cube: &[Literal], f: NodeId, memo: &mut ShareMemo) -> f64 {
+        memo.start(self.nodes.len());
         self.share_from(cube, 0, f, memo)
     }
 
-    fn share_from(&self, cube: &[Literal], mut at: usize, f: NodeId, memo: &mut HashMap<(NodeId, usize), f64>) -> f64 {
+    fn share_from(&self, cube: &[Literal], mut at: usize, f: NodeId, memo: &mut ShareMemo) -> f64 {
         // Each literal of the cube halves the letters, wherever it sits.
         let v = if f.is_leaf() { u32::MAX } else { self.nodes[f.0 as usize].var };
         let mut scale = 1.0;
@@ -294,7 +332,7 @@ impl Dd {
         if f.is_leaf() {
             return scale * f.value() as f64;
         }
-        if let Some(&s) = memo.get(&(f, at)) {
+        if let Some(s) = memo.get(f) {
             return scale * s;
         }
         let n = self.nodes[f.0 as usize];
@@ -302,7 +340,7 @@ impl Dd {
             Some(l) if l.var == v => self.share_from(cube, at + 1, if l.positive { n.hi } else { n.lo }, memo) / 2.0,
             _ => (self.share_from(cube, at, n.lo, memo) + self.share_from(cube, at, n.hi, memo)) / 2.0,
         };
-        memo.insert((f, at), s);
+        memo.insert(f, s);
         scale * s
     }
 
@@ -529,7 +567,7 @@ mod tests {
             for (i, p) in primes.iter().enumerate() {
                 let d = dd.cube(p).unwrap();
                 let part = dd.and(d, uncovered).unwrap();
-                let share = dd.share_within(&[], part, &mut HashMap::default());
+                let share = dd.share_within(&[], part, &mut ShareMemo::default());
                 let better = match best {
                     None => share > 0.0,
                     Some((s, j)) => share > s || (share == s && p.len() < primes[j].len()),
