@@ -9,6 +9,7 @@
 
 mod cover;
 mod factor;
+mod greedy;
 mod primes;
 
 pub use factor::FactorError;
