@@ -101,7 +101,7 @@ pub struct Dd {
     variables: u32,
     /// `greedy_cover_within`'s first share of each prime, by the diagram of the
     /// letters outside the don't-cares it was measured on: the same for every guard.
-    first_shares: HashMap<(NodeId, Cube), f64>,
+    first_shares: HashMap<NodeId, HashMap<Cube, f64>>,
 }
 
 /// The store grew past its node limit.

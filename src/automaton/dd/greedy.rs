@@ -100,20 +100,19 @@ impl Dd {
         // primes, 513 of them distinct). Every share is a count of letters over 2^n,
         // exact in a float for n <= 53 variables, so it is the share measured on f to
         // the bit; past that the first shares are measured on f, as before.
-        let kept =
-            if self.variables <= 53 && self.and(f, absent)? == NodeId::FALSE { Some(self.not(absent)?) } else { None };
+        let exact = self.variables <= 53;
+        let on_s = if exact && self.and(f, absent)? == NodeId::FALSE { Some(self.not(absent)?) } else { None };
         let mut waiting = std::collections::BinaryHeap::with_capacity(primes.len());
         for (index, prime) in primes.iter().enumerate() {
-            let share = match kept {
-                Some(inside) => match self.first_shares.get(&(inside, prime.clone())) {
-                    Some(&share) => share,
-                    None => {
-                        let share = self.share_within(prime, inside, &mut memo);
-                        self.first_shares.insert((inside, prime.clone()), share);
-                        share
-                    }
-                },
-                None => self.share_within(prime, f, &mut memo),
+            let known = on_s.and_then(|s| self.first_shares.get(&s).and_then(|shares| shares.get(&prime[..])).copied());
+            let share = match (known, on_s) {
+                (Some(share), _) => share,
+                (None, Some(s)) => {
+                    let share = self.share_within(prime, s, &mut memo);
+                    self.first_shares.entry(s).or_default().insert(prime.clone(), share);
+                    share
+                }
+                (None, None) => self.share_within(prime, f, &mut memo),
             };
             waiting.push(Candidate { share, literals: prime.len(), index, picks: 0 });
         }

@@ -333,18 +333,13 @@ impl Marks {
 
 #[cfg(test)]
 mod tests {
+    use super::super::cover::tests::from_table;
     use super::*;
 
     const VARS: u32 = 5;
 
     fn table(dd: &mut Dd, bits: u32) -> NodeId {
-        let mut f = NodeId::FALSE;
-        for letter in (0..1u32 << VARS).filter(|m| bits >> m & 1 == 1) {
-            let minterm: Cube = (0..VARS).map(|v| Literal { var: v, positive: letter >> v & 1 == 1 }).collect();
-            let c = dd.cube(&minterm).unwrap();
-            f = dd.or(f, c).unwrap();
-        }
-        f
+        from_table(dd, bits.into(), VARS)
     }
 
     /// The letters of a cube as a truth table.
