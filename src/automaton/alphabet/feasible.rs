@@ -38,6 +38,14 @@ impl Ball<'_> {
         SLACK * (1.0 + self.radius.abs() + self.rows.iter().map(slack).sum::<f64>() / SLACK)
     }
 
+    /// The distance between two balls' centres in their common metric, where both have
+    /// the same linear rows (`|A x + b|` and `|A x + c|`: then |b - c|).
+    fn centres_apart(&self, other: &Ball<'_>) -> Option<f64> {
+        let same =
+            self.rows.len() == other.rows.len() && self.rows.iter().zip(other.rows.iter()).all(|(u, v)| u.a == v.a);
+        same.then(|| self.rows.iter().zip(other.rows.iter()).map(|(u, v)| (u.b - v.b).powi(2)).sum::<f64>().sqrt())
+    }
+
     /// Component read by each row, where each row reads one and no two the same one.
     fn axis_aligned(&self) -> Option<Vec<usize>> {
         let axes: Vec<usize> = self.rows.iter().map(Affine::single_component).collect::<Option<_>>()?;
@@ -134,12 +142,7 @@ impl Regions<'_> {
     /// cuts taking 26 us each where this takes a few nanoseconds).
     fn disjoint_balls(&self) -> bool {
         self.inside.iter().enumerate().any(|(i, p)| {
-            self.inside[i + 1..].iter().any(|q| {
-                p.rows.len() == q.rows.len() && p.rows.iter().zip(q.rows.iter()).all(|(u, v)| u.a == v.a) && {
-                    let apart = p.rows.iter().zip(q.rows.iter()).map(|(u, v)| (u.b - v.b).powi(2)).sum::<f64>().sqrt();
-                    apart > p.radius + q.radius
-                }
-            })
+            self.inside[i + 1..].iter().any(|q| p.centres_apart(q).is_some_and(|apart| apart > p.radius + q.radius))
         })
     }
 
@@ -168,13 +171,8 @@ impl Regions<'_> {
     /// complement leaves nothing.
     fn inside_ball(&self, outside: &Ball<'_>, convex: &Convex<'_>) -> bool {
         // A ball inside with the same linear rows, nearer than the radii allow.
-        let nested = self.inside.iter().any(|b| {
-            b.rows.len() == outside.rows.len() && b.rows.iter().zip(outside.rows.iter()).all(|(p, q)| p.a == q.a) && {
-                let shift: f64 =
-                    b.rows.iter().zip(outside.rows.iter()).map(|(p, q)| (p.b - q.b).powi(2)).sum::<f64>().sqrt();
-                b.radius + shift < outside.radius
-            }
-        });
+        let nested =
+            self.inside.iter().any(|b| b.centres_apart(outside).is_some_and(|shift| b.radius + shift < outside.radius));
         if nested {
             return true;
         }
