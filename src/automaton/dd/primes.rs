@@ -1,6 +1,7 @@
 //! The Blake canonical form, all prime implicants of a 0/1 diagram (what weights are
 //! defined on, semantics.md section 2), by the Coudert-Madre recursion
-//! `primes(f) = primes(f0 & f1) + !v primes(f0) + v primes(f1)`.
+//! `primes(f) = primes(f0 & f1) + !v primes(f0) + v primes(f1)`, and its form modulo
+//! don't-cares, by the same recursion over pairs (see `kept`).
 //!
 //! Each product the recursion makes is its top literal put before a product of a
 //! cofactor, so products are kept as hash-consed lists in an arena: making one costs a
@@ -50,18 +51,22 @@ impl Products {
     }
 }
 
-/// A node's primes, or `None` where a bound was passed.
+/// A function u and don't-cares d within it (d implies u): the recursion's subproblem,
+/// the primes of u that do not imply d. With d `false`, all of u's primes.
+type Pair = (NodeId, NodeId);
+
+/// A pair's primes, or `None` where a bound was passed.
 type Primes = Option<Rc<Vec<ProductId>>>;
 
-/// A node's primes and the questions its own level asked, or `None` past a bound.
+/// A pair's primes and the questions its own level asked, or `None` past a bound.
 type Level = Option<(Rc<Vec<ProductId>>, usize)>;
 
-/// A node's primes as one recursion made them, what making them asked, and the nodes
+/// A pair's primes as one recursion made them, what making them asked, and the pairs
 /// it recursed into.
 struct Made {
     primes: Rc<Vec<ProductId>>,
     questions: usize,
-    parts: [NodeId; 3],
+    parts: [Pair; 3],
 }
 
 /// The recursion's results, kept in the store across the guards of a compile: the
@@ -71,12 +76,7 @@ struct Made {
 #[derive(Debug, Default)]
 pub(super) struct PrimeMemo {
     products: Products,
-    made: HashMap<NodeId, Made>,
-    /// Whether a product implies a node (`prime_implicants_within`'s filter where
-    /// the don't-cares have more primes than the limit).
-    within: HashMap<(NodeId, ProductId), bool>,
-    /// The primes of each diagram of don't-cares asked for, `None` past the limit.
-    of_absent: HashMap<NodeId, Option<Rc<HashSet<ProductId>>>>,
+    made: HashMap<Pair, Made>,
     /// The `limit` the results were made under (each passed it).
     limit: usize,
 }
@@ -93,26 +93,26 @@ impl std::fmt::Debug for Made {
     }
 }
 
-/// One call's bounds and the nodes it has reached. A node made in an earlier call is
-/// reused, and the questions making it asked are counted again for every node of its
+/// One call's bounds and the pairs it has reached. A pair made in an earlier call is
+/// reused, and the questions making it asked are counted again for every pair of its
 /// recursion this call has not reached yet: so a call passes its question budget
 /// exactly where a call with a fresh memo would, and the same guards are factored.
 struct Recursion {
     memo: PrimeMemo,
     in_both: Marks,
-    reached: HashSet<NodeId>,
+    reached: HashSet<Pair>,
     /// `count_reused`'s scratch, kept so that a memo hit allocates nothing.
-    stack: Vec<NodeId>,
+    stack: Vec<Pair>,
     limit: usize,
     questions: usize,
 }
 
 impl Recursion {
-    /// Counts the questions of `f`'s recursion not yet counted in this call; false
+    /// Counts the questions of `pair`'s recursion not yet counted in this call; false
     /// when the budget runs out.
-    fn count_reused(&mut self, f: NodeId) -> bool {
+    fn count_reused(&mut self, pair: Pair) -> bool {
         self.stack.clear();
-        self.stack.push(f);
+        self.stack.push(pair);
         while let Some(n) = self.stack.pop() {
             let Some(made) = self.memo.made.get(&n) else { continue };
             if !self.reached.insert(n) {
@@ -129,79 +129,16 @@ impl Recursion {
 impl Dd {
     /// The Blake canonical form of `f` with the letters of `absent` as don't-cares
     /// (semantics.md section 2): the primes of `f | absent` that hold a letter of
-    /// `f` outside `absent`. `None` if `f | absent` has more than `limit` primes.
+    /// `f` outside `absent`. `None` if there are more than `limit`, or if finding
+    /// them passes the question budget (`prime_implicants`).
     pub fn prime_implicants_within(
         &mut self,
         f: NodeId,
         absent: NodeId,
         limit: usize,
     ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-        if absent == NodeId::FALSE {
-            return self.prime_implicants(f, limit);
-        }
         let upper = self.or(f, absent)?;
-        let Some(ids) = self.prime_ids(upper, limit)? else { return Ok(None) };
-        // A prime p of f | absent misses every letter of f outside `absent` exactly
-        // when p implies `absent`, and then p is a prime of `absent` (an implicant of
-        // `absent` is one of f | absent, so none is larger). `absent` is one diagram
-        // for all the guards of a compile: its primes are found once and each prime
-        // of a guard is looked up among them. Walking `not f` along each prime, as
-        // before, cost half as much as finding the primes (clutter_6015).
-        let kept: Vec<ProductId> = match self.primes_of_absent(absent, limit)? {
-            Some(of_absent) => ids.iter().copied().filter(|p| !of_absent.contains(p)).collect(),
-            None => {
-                let mut memo = std::mem::take(&mut self.prime_memo);
-                let (products, known) = (&memo.products, &mut memo.within);
-                let kept = ids.iter().copied().filter(|&p| !self.product_implies(absent, p, products, known)).collect();
-                self.prime_memo = memo;
-                kept
-            }
-        };
-        Ok(Some(self.sorted_cubes(&kept)))
-    }
-
-    /// The primes of `absent` as a set of the memo's products, made once per diagram;
-    /// `None` past `limit`.
-    fn primes_of_absent(
-        &mut self,
-        absent: NodeId,
-        limit: usize,
-    ) -> Result<Option<Rc<HashSet<ProductId>>>, NodeLimitExceeded> {
-        if let Some(known) = self.prime_memo.of_absent.get(&absent) {
-            return Ok(known.clone());
-        }
-        let set = self.prime_ids(absent, limit)?.map(|ids| Rc::new(ids.iter().copied().collect::<HashSet<_>>()));
-        self.prime_memo.of_absent.insert(absent, set.clone());
-        Ok(set)
-    }
-
-    /// Whether every letter of the product `p` is one of the 0/1 diagram `f`'s.
-    fn product_implies(
-        &self,
-        f: NodeId,
-        p: ProductId,
-        products: &Products,
-        known: &mut HashMap<(NodeId, ProductId), bool>,
-    ) -> bool {
-        if f.is_leaf() || p == EMPTY {
-            // A reduced diagram that is not a leaf fails on some letter of `true`.
-            return f == NodeId::TRUE;
-        }
-        if let Some(&answer) = known.get(&(f, p)) {
-            return answer;
-        }
-        let (literal, rest) = products.cells[p as usize];
-        let v = self.var(f);
-        let (lo, hi) = self.cofactors(f, v);
-        let answer = if v < literal.var {
-            self.product_implies(lo, p, products, known) && self.product_implies(hi, p, products, known)
-        } else if v == literal.var {
-            self.product_implies(if literal.positive { hi } else { lo }, rest, products, known)
-        } else {
-            self.product_implies(f, rest, products, known)
-        };
-        known.insert((f, p), answer);
-        answer
+        Ok(self.prime_ids((upper, absent), limit)?.map(|ids| self.sorted_cubes(&ids)))
     }
 
     /// Product ids as cubes, sorted.
@@ -219,12 +156,13 @@ impl Dd {
     /// other cofactor; past `PRIME_QUESTIONS_PER_PRIME * limit` such questions it gives
     /// up with `None` too: a guard whose every cofactor has hundreds of primes (outside
     /// 13 boxes) would otherwise spend seconds before its count passes the limit.
+    #[cfg(test)]
     pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
-        Ok(self.prime_ids(f, limit)?.map(|ids| self.sorted_cubes(&ids)))
+        self.prime_implicants_within(f, NodeId::FALSE, limit)
     }
 
-    /// `prime_implicants` as ids of the memo's products.
-    fn prime_ids(&mut self, f: NodeId, limit: usize) -> Result<Option<Rc<Vec<ProductId>>>, NodeLimitExceeded> {
+    /// `prime_implicants_within` of a pair, as ids of the memo's products.
+    fn prime_ids(&mut self, pair: Pair, limit: usize) -> Result<Option<Rc<Vec<ProductId>>>, NodeLimitExceeded> {
         let mut memo = std::mem::take(&mut self.prime_memo);
         if memo.limit != limit {
             memo = PrimeMemo { limit, ..PrimeMemo::default() };
@@ -238,51 +176,65 @@ impl Dd {
             limit,
             questions,
         };
-        let found = self.primes(f, &mut r);
+        let found = self.kept(pair, &mut r);
         self.prime_memo = r.memo;
         found
     }
 
-    fn primes(&mut self, f: NodeId, r: &mut Recursion) -> Result<Primes, NodeLimitExceeded> {
-        if f == NodeId::FALSE {
+    /// The primes of u that do not imply d, for d within u. With v the top variable
+    /// of either and 0, 1 its cofactors, a prime of u is a prime of u0 & u1, or !v p
+    /// for a prime p of u0 that does not imply u1, or v p likewise; it does not imply
+    /// d when p does not imply d0 & d1, d0 or d1. So the recursion is the primes' own
+    /// on the pairs (u0 & u1, d0 & d1), (u0, d0), (u1, d1), and never makes the
+    /// primes that lie in the don't-cares: the Blake form of `guard | not-S` can have
+    /// thousands where the guard's form modulo not-S has tens (3-D boxes).
+    fn kept(&mut self, (u, d): Pair, r: &mut Recursion) -> Result<Primes, NodeLimitExceeded> {
+        if u == d {
             return Ok(Some(Rc::new(Vec::new())));
         }
-        if f == NodeId::TRUE {
+        if u == NodeId::TRUE {
             return Ok(Some(Rc::new(vec![EMPTY])));
         }
-        if let Some(made) = r.memo.made.get(&f) {
+        if let Some(made) = r.memo.made.get(&(u, d)) {
             let primes = made.primes.clone();
-            return Ok(r.count_reused(f).then_some(primes));
+            return Ok(r.count_reused((u, d)).then_some(primes));
         }
-        let v = self.var(f);
-        let (f0, f1) = self.cofactors(f, v);
-        let both = self.and(f0, f1)?;
-        let Some((primes, questions)) = self.extend_primes(v, f0, f1, both, r)? else { return Ok(None) };
-        r.reached.insert(f);
-        r.memo.made.insert(f, Made { primes: primes.clone(), questions, parts: [both, f0, f1] });
+        let v = self.var(u).min(self.var(d));
+        let ((u0, u1), (d0, d1)) = (self.cofactors(u, v), self.cofactors(d, v));
+        let d_both = self.and(d0, d1)?;
+        let Some((primes, questions, parts)) = (if u0 == u1 {
+            // Every prime of u leaves v free: it does not imply d when it does not
+            // imply d's part that holds for both values of v.
+            let pair = (u, d_both);
+            let primes = self.kept(pair, r)?;
+            primes.map(|p| (p, 0, [pair; 3]))
+        } else {
+            let parts = [(self.and(u0, u1)?, d_both), (u0, d0), (u1, d1)];
+            self.extend_primes(v, parts, r)?.map(|(p, q)| (p, q, parts))
+        }) else {
+            return Ok(None);
+        };
+        r.reached.insert((u, d));
+        r.memo.made.insert((u, d), Made { primes: primes.clone(), questions, parts });
         Ok(Some(primes))
     }
 
-    /// `primes(f0 & f1)`, then each prime of f0 that does not imply f1 after `!v`, and
-    /// each of f1 that does not imply f0 after `v`; and the questions this level asked.
-    fn extend_primes(
-        &mut self,
-        v: u32,
-        f0: NodeId,
-        f1: NodeId,
-        both: NodeId,
-        r: &mut Recursion,
-    ) -> Result<Level, NodeLimitExceeded> {
-        let Some(of_both) = self.primes(both, r)? else { return Ok(None) };
-        let Some(of_f0) = self.primes(f0, r)? else { return Ok(None) };
-        let Some(of_f1) = self.primes(f1, r)? else { return Ok(None) };
+    /// `kept(u0 & u1, d0 & d1)`, then each prime of (u0, d0) that does not imply u1
+    /// after `!v`, and each of (u1, d1) that does not imply u0 after `v`; and the
+    /// questions this level asked.
+    fn extend_primes(&mut self, v: u32, [both, zero, one]: [Pair; 3], r: &mut Recursion) -> Result<Level, NodeLimitExceeded> {
+        let Some(of_both) = self.kept(both, r)? else { return Ok(None) };
+        let Some(of_f0) = self.kept(zero, r)? else { return Ok(None) };
+        let Some(of_f1) = self.kept(one, r)? else { return Ok(None) };
         let asked = of_f0.len() + of_f1.len();
         let Some(left) = r.questions.checked_sub(asked) else { return Ok(None) };
         r.questions = left;
-        // A prime p of f0 implies f1 exactly when it is a prime of f0 & f1 (it implies
-        // both; a larger implicant of f0 & f1 would be one of f0): so the question is a
-        // lookup among the primes just made, not a walk of f1. The three recursions
-        // come first, so that the marks of `of_both` stay while they are read.
+        // A prime p of u0 implies u1 exactly when it is a prime of u0 & u1 (it implies
+        // both; a larger implicant of u0 & u1 would be one of u0); p does not imply d0,
+        // so not d0 & d1 either, and then it is a prime of u0 & u1 exactly when it is
+        // one of the pair (u0 & u1, d0 & d1). So the question is a lookup among the
+        // primes just made, not a walk of u1. The three recursions come first, so
+        // that the marks of `of_both` stay while they are read.
         let in_both = r.in_both.mark(&of_both, r.memo.products.cells.len());
         let mut out: Vec<ProductId> = of_both.as_ref().clone();
         for (ps, positive) in [(&of_f0, false), (&of_f1, true)] {
@@ -399,14 +351,25 @@ mod tests {
     }
 
     #[test]
-    fn primes_within_dont_cares_past_the_limit_of_the_dont_cares_own() {
-        // The don't-cares are parity (16 primes, past a limit of 8); f is every other
-        // letter, so f | absent is true: one prime, kept, found by walking `absent`.
+    fn the_limit_counts_the_primes_kept_not_those_in_the_dont_cares() {
+        // The don't-cares are parity (16 primes, past a limit of 8) and f is every other
+        // letter: f | absent is true, one prime, kept. Then the don't-cares are the
+        // parity of x1..x4 and f is x0 outside them: f | absent has 9 primes (8 in the
+        // don't-cares), past the limit, and the form modulo the don't-cares is x0.
         let mut dd = Dd::new(1 << 16);
         let parity = (0..1u32 << VARS).filter(|m| m.count_ones() % 2 == 1).fold(0, |t, m| t | 1 << m);
         let (f, absent) = (table(&mut dd, !parity), table(&mut dd, parity));
         assert_eq!(dd.prime_implicants(absent, 8).unwrap(), None);
         assert_eq!(dd.prime_implicants_within(f, absent, 8).unwrap(), Some(vec![Vec::new()]));
         assert_eq!(dd.prime_implicants_within(f, absent, 8).unwrap(), Some(blake_within(!parity, parity)));
+        let x0 = (0..1u32 << VARS).filter(|m| m & 1 == 1).fold(0, |t, m| t | 1 << m);
+        let high = (0..1u32 << VARS).filter(|m| (m >> 1).count_ones() % 2 == 1).fold(0, |t, m| t | 1 << m);
+        let (f, absent) = (table(&mut dd, x0 & !high), table(&mut dd, high));
+        let upper = table(&mut dd, x0 | high);
+        assert_eq!(dd.prime_implicants(upper, 9).unwrap().map(|p| p.len()), Some(9));
+        assert_eq!(dd.prime_implicants(upper, 8).unwrap(), None);
+        let want = vec![vec![Literal { var: 0, positive: true }]];
+        assert_eq!(blake_within(x0 & !high, high), want);
+        assert_eq!(dd.prime_implicants_within(f, absent, 8).unwrap(), Some(want));
     }
 }
