@@ -129,8 +129,11 @@ impl Recursion {
 impl Dd {
     /// The Blake canonical form of `f` with the letters of `absent` as don't-cares
     /// (semantics.md section 2): the primes of `f | absent` that hold a letter of
-    /// `f` outside `absent`. `None` if there are more than `limit`, or if finding
-    /// them passes the question budget (`prime_implicants`).
+    /// `f` outside `absent`. `None` if there are more than `limit`, or past
+    /// `PRIME_QUESTIONS_PER_PRIME * limit` questions: the recursion asks, for every
+    /// product of every cofactor, whether it implies the other cofactor, and a guard
+    /// whose every cofactor has hundreds of primes (outside 13 boxes) would otherwise
+    /// spend seconds before its count passes the limit.
     pub fn prime_implicants_within(
         &mut self,
         f: NodeId,
@@ -150,12 +153,8 @@ impl Dd {
     }
 
     /// All prime implicants of the 0/1 diagram `f` (its Blake canonical form), sorted,
-    /// or `None` if there are more than `limit`.
-    ///
-    /// The recursion asks, for every product of every cofactor, whether it implies the
-    /// other cofactor; past `PRIME_QUESTIONS_PER_PRIME * limit` such questions it gives
-    /// up with `None` too: a guard whose every cofactor has hundreds of primes (outside
-    /// 13 boxes) would otherwise spend seconds before its count passes the limit.
+    /// or `None` past the bounds of `prime_implicants_within`, whose form with no
+    /// don't-cares this is.
     #[cfg(test)]
     pub fn prime_implicants(&mut self, f: NodeId, limit: usize) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
         self.prime_implicants_within(f, NodeId::FALSE, limit)
@@ -222,7 +221,12 @@ impl Dd {
     /// `kept(u0 & u1, d0 & d1)`, then each prime of (u0, d0) that does not imply u1
     /// after `!v`, and each of (u1, d1) that does not imply u0 after `v`; and the
     /// questions this level asked.
-    fn extend_primes(&mut self, v: u32, [both, zero, one]: [Pair; 3], r: &mut Recursion) -> Result<Level, NodeLimitExceeded> {
+    fn extend_primes(
+        &mut self,
+        v: u32,
+        [both, zero, one]: [Pair; 3],
+        r: &mut Recursion,
+    ) -> Result<Level, NodeLimitExceeded> {
         let Some(of_both) = self.kept(both, r)? else { return Ok(None) };
         let Some(of_f0) = self.kept(zero, r)? else { return Ok(None) };
         let Some(of_f1) = self.kept(one, r)? else { return Ok(None) };
