@@ -338,15 +338,21 @@ pub(super) mod tests {
         f == NodeId::TRUE
     }
 
+    /// A reproducible stream of 32 random bits per call: the high half of a 64-bit
+    /// linear congruential generator's state.
+    pub(in crate::automaton::dd) fn random_bits(mut seed: u64) -> impl FnMut() -> u64 {
+        move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed >> 32
+        }
+    }
+
     #[test]
     fn cube_implies_either_agrees_with_every_assignment() {
         const VARS: u32 = 5;
         let mut dd = Dd::new(100_000);
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 33) as u32
-        };
+        let mut bits = random_bits(0x2545_f491_4f6c_dd1d);
+        let mut next = move || (bits() >> 1) as u32;
         let function = |dd: &mut Dd, table: u32| from_table(dd, table.into(), VARS);
         let (mut held, mut failed, mut implications) = (0, 0, 0);
         for _ in 0..300 {
@@ -375,17 +381,11 @@ pub(super) mod tests {
         assert!(implications > 10 && implications < 590, "both answers occur: {implications} of 600 implications");
     }
 
-    /// The ISOP of x_0 | ... | x_1999 adds one node per atom (its cube, then shared
-    /// with the chain); negating every suffix, as it once did, took n^2 / 2.
     #[test]
     fn an_unwidened_isop_cover_is_one_the_redundancy_pass_keeps_whole() {
         const VARS: u32 = 6;
         let mut dd = Dd::new(1 << 20);
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            seed >> 32
-        };
+        let mut next = random_bits(0x2545_f491_4f6c_dd1d);
         let mut whole = 0;
         for round in 0..300 {
             let table = next() << 32 | next();
@@ -412,6 +412,8 @@ pub(super) mod tests {
         assert!(whole > 30, "some covers are their ISOPs: {whole}");
     }
 
+    /// The ISOP of x_0 | ... | x_1999 adds one node per atom (its cube, then shared
+    /// with the chain); negating every suffix, as it once did, took n^2 / 2.
     #[test]
     fn a_wide_disjunction_has_its_isop_in_linearly_many_nodes() {
         let n = 2000;

@@ -173,7 +173,7 @@ impl Dd {
 
 #[cfg(test)]
 mod tests {
-    use super::super::cover::tests::from_table;
+    use super::super::cover::tests::{from_table, random_bits};
     use super::*;
 
     /// The greedy pick as a scan of every prime at every step, the oracle of the
@@ -208,11 +208,7 @@ mod tests {
     fn the_greedy_cover_picks_what_scanning_every_prime_picks() {
         const VARS: u32 = 6;
         let mut dd = Dd::new(1 << 20);
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            seed >> 32
-        };
+        let mut next = random_bits(0x9e37_79b9_7f4a_7c15);
         let function = |dd: &mut Dd, table: u64| from_table(dd, table, VARS);
         let mut picks = 0;
         for _ in 0..200 {

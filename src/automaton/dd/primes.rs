@@ -289,7 +289,7 @@ impl Marks {
 
 #[cfg(test)]
 mod tests {
-    use super::super::cover::tests::from_table;
+    use super::super::cover::tests::{from_table, random_bits};
     use super::*;
 
     const VARS: u32 = 5;
@@ -335,11 +335,8 @@ mod tests {
     #[test]
     fn primes_within_dont_cares_are_those_the_definition_lists() {
         let mut dd = Dd::new(1 << 20);
-        let mut seed = 0x853c_49e6_748f_ea9bu64;
-        let mut next = move || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 32) as u32
-        };
+        let mut bits = random_bits(0x853c_49e6_748f_ea9b);
+        let mut next = move || bits() as u32;
         let mut kept = 0;
         for round in 0..300 {
             // Some rounds let f and the don't-cares overlap: f's letters there are don't-cares too.
