@@ -249,3 +249,35 @@ fn a_damaged_tree_names_its_place() {
     let e = export::from_json(&damaged).unwrap_err().to_string();
     assert!(e.contains("nand"), "{e}");
 }
+
+/// Five 3-D boxes: the guard of the accepting self-loop, `!o0 & ... & !o4`, has 1 707
+/// primes modulo not-S, within the limit. The recursion over (guard | not-S, not-S)
+/// pairs passes its question budget there (one function with many don't-cares is many
+/// pairs), and the primes of `guard | not-S`, filtered, are within it: the guard is
+/// listed, as it was before the pair recursion, and so are the two guards that only
+/// the pairs list (factored before: their `guard | not-S` has more than 4 096 primes).
+#[test]
+fn a_guard_within_the_limit_is_listed_where_the_pairs_pass_their_budget() {
+    let src = "state x, y, z
+pred r1 = x in [-1.845, -1.700] & y in [0.039, 0.184] & z in [1.137, 1.283]
+pred r2 = x in [1.251, 1.369] & y in [0.964, 1.081] & z in [-0.596, -0.479]
+pred o0 = x in [-0.284, 0.006] & y in [-1.595, -1.306] & z in [1.472, 1.762]
+pred o1 = x in [-0.103, 0.211] & y in [-0.759, -0.445] & z in [-1.718, -1.404]
+pred o2 = x in [-0.484, -0.136] & y in [0.532, 0.881] & z in [-0.880, -0.531]
+pred o3 = x in [-1.078, -0.758] & y in [-0.097, 0.223] & z in [-1.418, -1.098]
+pred o4 = x in [-0.899, -0.551] & y in [1.055, 1.404] & z in [-1.237, -0.889]
+spec s = F (r1 & F r2) & G !(o0 | o1 | o2 | o3 | o4)
+";
+    let spec = compile(src, Alphabet::Realisable, specc::automaton::FACTOR_PAST_PRIMES);
+    let listed: Vec<usize> = spec
+        .automaton
+        .transitions()
+        .iter()
+        .filter_map(|(_, _, g)| match g {
+            Guard::Products { primes, .. } => Some(primes.len()),
+            Guard::Factored(_) => None,
+        })
+        .collect();
+    assert!(listed.contains(&1707), "the accepting self-loop is listed: {listed:?}");
+    assert_eq!(factored_guards(&spec), 2, "listed: {listed:?}");
+}

@@ -55,6 +55,15 @@ impl Products {
 /// the primes of u that do not imply d. With d `false`, all of u's primes.
 type Pair = (NodeId, NodeId);
 
+/// The bound a prime recursion passed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Passed {
+    /// More primes than the limit.
+    Limit,
+    /// More questions than the budget.
+    Budget,
+}
+
 /// A pair's primes, or `None` where a bound was passed.
 type Primes = Option<Rc<Vec<ProductId>>>;
 
@@ -105,6 +114,8 @@ struct Recursion {
     stack: Vec<Pair>,
     limit: usize,
     questions: usize,
+    /// Whether the call ended on its question budget (not on the limit).
+    over_budget: bool,
 }
 
 impl Recursion {
@@ -118,7 +129,10 @@ impl Recursion {
             if !self.reached.insert(n) {
                 continue;
             }
-            let Some(left) = self.questions.checked_sub(made.questions) else { return false };
+            let Some(left) = self.questions.checked_sub(made.questions) else {
+                self.over_budget = true;
+                return false;
+            };
             self.questions = left;
             self.stack.extend(made.parts);
         }
@@ -141,7 +155,22 @@ impl Dd {
         limit: usize,
     ) -> Result<Option<Vec<Cube>>, NodeLimitExceeded> {
         let upper = self.or(f, absent)?;
-        Ok(self.prime_ids((upper, absent), limit)?.map(|ids| self.sorted_cubes(&ids)))
+        match self.prime_ids((upper, absent), limit)? {
+            Ok(ids) => Ok(Some(self.sorted_cubes(&ids))),
+            // A part of the pair's primes is past the limit, so all of them are.
+            Err(Passed::Limit) => Ok(None),
+            Err(Passed::Budget) if absent == NodeId::FALSE => Ok(None),
+            // The pairs can ask more than the primes of `upper` alone do (one function
+            // with many don't-cares is many pairs): where those are within the bounds,
+            // the form is those that do not imply `absent` (a 3-D room of 5 boxes: a
+            // guard of 1 707 primes).
+            Err(Passed::Budget) => {
+                let Ok(ids) = self.prime_ids((upper, NodeId::FALSE), limit)? else { return Ok(None) };
+                let mut cubes = self.sorted_cubes(&ids);
+                cubes.retain(|c| !self.cube_implies(c, absent));
+                Ok(Some(cubes))
+            }
+        }
     }
 
     /// Product ids as cubes, sorted.
@@ -160,8 +189,9 @@ impl Dd {
         self.prime_implicants_within(f, NodeId::FALSE, limit)
     }
 
-    /// `prime_implicants_within` of a pair, as ids of the memo's products.
-    fn prime_ids(&mut self, pair: Pair, limit: usize) -> Result<Option<Rc<Vec<ProductId>>>, NodeLimitExceeded> {
+    /// `prime_implicants_within` of a pair, as ids of the memo's products, or which
+    /// bound was passed.
+    fn prime_ids(&mut self, pair: Pair, limit: usize) -> Result<Result<Rc<Vec<ProductId>>, Passed>, NodeLimitExceeded> {
         let mut memo = std::mem::take(&mut self.prime_memo);
         if memo.limit != limit {
             memo = PrimeMemo { limit, ..PrimeMemo::default() };
@@ -174,10 +204,11 @@ impl Dd {
             stack: Vec::new(),
             limit,
             questions,
+            over_budget: false,
         };
         let found = self.kept(pair, &mut r);
         self.prime_memo = r.memo;
-        found
+        Ok(found?.ok_or(if r.over_budget { Passed::Budget } else { Passed::Limit }))
     }
 
     /// The primes of u that do not imply d, for d within u. With v the top variable
@@ -231,7 +262,10 @@ impl Dd {
         let Some(of_f0) = self.kept(zero, r)? else { return Ok(None) };
         let Some(of_f1) = self.kept(one, r)? else { return Ok(None) };
         let asked = of_f0.len() + of_f1.len();
-        let Some(left) = r.questions.checked_sub(asked) else { return Ok(None) };
+        let Some(left) = r.questions.checked_sub(asked) else {
+            r.over_budget = true;
+            return Ok(None);
+        };
         r.questions = left;
         // A prime p of u0 implies u1 exactly when it is a prime of u0 & u1 (it implies
         // both; a larger implicant of u0 & u1 would be one of u0); p does not imply d0,
